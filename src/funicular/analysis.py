@@ -1,0 +1,158 @@
+"""Analysis: quantities that are functions of (model, positions).
+
+Forces are positive in tension. Reactions are the forces the supports exert
+on the particles, per restrained axis (zero on free axes), so that reactions
+plus applied loads sum to zero for a structure in equilibrium.
+
+Examples
+--------
+>>> from funicular import solve
+>>> from funicular.examples import chain
+>>> from funicular.analysis import reactions_balance
+>>> model = chain(n=10, stiffness=1e5)
+>>> r = solve(model)
+>>> bool(reactions_balance(model, r.positions) < 1e-9)
+True
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .assembly import particles_spring_forces, springs_axial_forces, springs_of, springs_vectors
+from .model import Model
+
+__all__ = [
+    "STATES",
+    "springs_lengths",
+    "springs_extensions",
+    "springs_strains",
+    "springs_forces",
+    "springs_states",
+    "particles_residuals",
+    "particles_reactions",
+    "reactions_balance",
+    "load_scale",
+    "load_path",
+    "standing_positions",
+    "reference_height",
+    "forces_summary",
+]
+
+STATES = ("tension", "compression", "slack")
+
+
+def springs_lengths(model: Model, positions: np.ndarray) -> np.ndarray:
+    """(m,) current spring lengths."""
+    return springs_vectors(positions, model.springs_ends)[1]
+
+
+def springs_extensions(model: Model, positions: np.ndarray) -> np.ndarray:
+    """(m,) length minus rest length."""
+    return springs_lengths(model, positions) - model.springs_rest_lengths
+
+
+def springs_strains(model: Model, positions: np.ndarray) -> np.ndarray:
+    """(m,) engineering strain (length - rest length) / rest length."""
+    return springs_extensions(model, positions) / model.springs_rest_lengths
+
+
+def springs_forces(model: Model, positions: np.ndarray) -> np.ndarray:
+    """(m,) axial forces, + tension, - compression, 0 for slack cables / struts."""
+    return springs_axial_forces(springs_lengths(model, positions), springs_of(model))[0]
+
+
+def springs_states(model: Model, positions: np.ndarray, forces: np.ndarray | None = None) -> np.ndarray:
+    """(m,) state names: ``tension``, ``compression`` or ``slack``.
+
+    A spring is slack when it carries no force: a ``tension_only`` spring shorter
+    than its rest length, a ``compression_only`` one longer, or any spring at
+    exactly its rest length.
+    """
+    f = springs_forces(model, positions) if forces is None else forces
+    out = np.full(len(f), "slack", dtype=object)
+    out[f > 0] = "tension"
+    out[f < 0] = "compression"
+    return out
+
+
+def _net_forces(model: Model, positions: np.ndarray) -> np.ndarray:
+    d, lengths = springs_vectors(positions, model.springs_ends)
+    forces = springs_axial_forces(lengths, springs_of(model))[0]
+    internal = particles_spring_forces(model.n_particles, model.springs_ends, d, lengths, forces)
+    return internal + model.external_forces
+
+
+def particles_residuals(model: Model, positions: np.ndarray) -> np.ndarray:
+    """(n, 3) out-of-balance force on free dofs (zero on restrained ones)."""
+    return np.where(model.fixed, 0.0, _net_forces(model, positions))
+
+
+def particles_reactions(model: Model, positions: np.ndarray) -> np.ndarray:
+    """(n, 3) support reactions on restrained dofs (zero on free ones)."""
+    return np.where(model.fixed, -_net_forces(model, positions), 0.0)
+
+
+def load_scale(model: Model) -> float:
+    """The total applied load Σ |m_i g + P_i| that residuals are measured against.
+
+    Falls back to 1 for a model with no load at all (pure self-stress).
+    """
+    w = float(np.sum(np.linalg.norm(model.external_forces, axis=1)))
+    return w if w > 0 else 1.0
+
+
+def reactions_balance(model: Model, positions: np.ndarray) -> float:
+    """|Σ reactions + Σ loads| / total load: zero (to round-off) in equilibrium.
+
+    The reactions come from the spring forces at the supports alone, so this
+    measures how well the supports carry what the structure is loaded with.
+    """
+    total = particles_reactions(model, positions).sum(axis=0) + model.external_forces.sum(axis=0)
+    return float(np.linalg.norm(total) / load_scale(model))
+
+
+def load_path(model: Model, positions: np.ndarray) -> float:
+    """Σ |N| · l over the springs (force × length), a measure of material need."""
+    lengths = springs_lengths(model, positions)
+    return float(np.sum(np.abs(springs_forces(model, positions)) * lengths))
+
+
+def reference_height(model: Model, positions: np.ndarray, axis: int = 2) -> float:
+    """The supports' level: mean height of the particles restrained along ``axis``.
+
+    Falls back to the mean of the restrained particles, then of all particles.
+    """
+    mask = model.fixed[:, axis]
+    if not mask.any():
+        mask = model.fixed.any(axis=1)
+    if not mask.any():
+        mask = np.ones(model.n_particles, bool)
+    return float(positions[mask, axis].mean())
+
+
+def standing_positions(model: Model, positions: np.ndarray, axis: int | None = None) -> np.ndarray:
+    """The inverted (standing) form: mirror vertically about the supports' level.
+
+    ``z -> 2 z_ref - z``, with z the axis of the largest gravity component
+    (default). Under the same downward loads every tension of the hanging form
+    becomes the same compression of the standing one (Hooke's inversion).
+    """
+    if axis is None:
+        axis = int(np.argmax(np.abs(model.gravity))) if np.any(model.gravity) else 2
+    z_ref = reference_height(model, positions, axis)
+    out = np.array(positions, dtype=float, copy=True)
+    out[:, axis] = 2.0 * z_ref - out[:, axis]
+    return out
+
+
+def forces_summary(forces: np.ndarray) -> dict[str, float | int]:
+    """Counts and extremes of a force array: tension / compression / slack."""
+    return {
+        "tension": int(np.sum(forces > 0)),
+        "compression": int(np.sum(forces < 0)),
+        "slack": int(np.sum(forces == 0)),
+        "max_tension": float(forces.max(initial=0.0)),
+        "max_compression": float(-forces.min(initial=0.0)),
+    }
+

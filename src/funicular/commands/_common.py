@@ -1,0 +1,77 @@
+"""Helpers shared by the sub-commands."""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import ModelError
+from ..examples import EXAMPLES, build
+from ..io.result import load_model_or_result
+from ..model import Model
+
+__all__ = ["load_target", "Progress", "format_summary"]
+
+
+def load_target(target: str) -> tuple[Model, np.ndarray | None]:
+    """An example name or a model / result file: (model, positions of a result or None)."""
+    if target in EXAMPLES and not Path(target).exists():
+        return build(target), None
+    if not Path(target).exists() and not target.endswith(".json"):
+        known = ", ".join(sorted(EXAMPLES))
+        raise ModelError(f"{target!r} is neither a model file nor an example ({known})")
+    model, positions, _ = load_model_or_result(target)
+    return model, positions
+
+
+class Progress:
+    """Iteration / residual display on a terminal (stderr), silent when piped."""
+
+    def __init__(self, label: str, stream=None, interval: float = 0.1) -> None:
+        self.stream = stream or sys.stderr
+        self.enabled = self.stream.isatty() and not os.environ.get("FUNICULAR_QUIET")
+        self.label = label
+        self.interval = interval
+        self._last = 0.0
+        self._shown = False
+
+    def __call__(self, iteration: int, relative_residual: float) -> None:
+        if not self.enabled:
+            return
+        now = time.monotonic()
+        if now - self._last < self.interval:
+            return
+        self._last = now
+        self._shown = True
+        self.stream.write(f"\r{self.label}: iteration {iteration:5d}  residual {relative_residual:9.3e}")
+        self.stream.flush()
+
+    def close(self) -> None:
+        if self.enabled and self._shown:
+            self.stream.write("\r" + " " * 60 + "\r")
+            self.stream.flush()
+
+
+def format_summary(model: Model, result) -> str:
+    """A few lines an engineer reads first."""
+    f = result.forces
+    force_unit = model.units.get("force", "")
+    reactions = result.reactions.sum(axis=0)
+    weight = model.external_forces.sum(axis=0)
+    lines = [
+        f"{'converged' if result.converged else 'NOT converged'}: {result.reason}",
+        f"iterations {result.iterations}, relative residual {result.relative_residual:.3e} "
+        f"(largest out-of-balance force {result.residual:.3e} {force_unit}), "
+        f"time {result.seconds:.3f} s [{result.backend}]",
+        f"stability: {result.stability}",
+        f"springs: {int((f > 0).sum())} tension, {int((f < 0).sum())} compression, "
+        f"{int((f == 0).sum())} slack; max tension {f.max(initial=0.0):.6g} {force_unit}, "
+        f"max compression {max(0.0, -f.min(initial=0.0)):.6g} {force_unit}",
+        "reactions total [" + ", ".join(f"{v:.6g}" for v in reactions) + f"] {force_unit}"
+        + " vs. applied loads [" + ", ".join(f"{v:.6g}" for v in weight) + "]",
+    ]
+    return "\n".join(lines)

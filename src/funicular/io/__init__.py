@@ -1,0 +1,1 @@
+"""File formats: the result file here; exporters and importers one module per format."""

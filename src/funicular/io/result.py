@@ -1,0 +1,121 @@
+"""The result file (``funicular-result`` version 1).
+
+Contract (fields are added, never renamed)::
+
+    {"format": "funicular-result", "version": 1,
+     "converged": bool, "iterations": int,
+     "residual": float,            # largest out-of-balance force
+     "relative_residual": float,   # residual / total applied load
+     "particles": [{"position": [x, y, z], "reaction": [rx, ry, rz]}, ...],
+     "springs": [{"force": f, "length": l, "state": "tension"|"compression"|"slack"}, ...],
+     "reason": str, "stable": bool, "stability": str, "energy": float,
+     "units": {...}, "name": str,
+     "model": {...}}               # the model file it came from, so exports need nothing else
+
+Particles and springs are in the model's order.
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Any
+
+import numpy as np
+
+from ..analysis import springs_states
+from ..errors import ModelError
+from ..model import Model, read_json, write_json_atomic
+
+__all__ = ["RESULT_FORMAT", "result_document", "write_result", "read_result", "load_model_or_result"]
+
+RESULT_FORMAT, RESULT_VERSION = "funicular-result", 1
+
+
+def result_document(model: Model, result: Any, **extra: Any) -> dict[str, Any]:
+    """The result file document of ``result`` (an :class:`~funicular.Equilibrium` or alike).
+
+    ``result`` needs ``positions``, ``forces``, ``lengths``, ``reactions``,
+    ``converged``, ``iterations``, ``residual`` and ``relative_residual``;
+    ``reason``, ``stable``, ``stability`` and ``energy`` are written when present.
+    """
+    positions = np.asarray(result.positions, float)
+    forces = np.asarray(result.forces, float)
+    states = springs_states(model, positions, forces)
+    doc: dict[str, Any] = {
+        "format": RESULT_FORMAT,
+        "version": RESULT_VERSION,
+        "name": model.name,
+        "units": dict(model.units),
+        "converged": bool(result.converged),
+        "iterations": int(result.iterations),
+        "residual": float(result.residual),
+        "relative_residual": float(result.relative_residual),
+    }
+    for key in ("reason", "stability"):
+        if hasattr(result, key):
+            doc[key] = str(getattr(result, key))
+    if hasattr(result, "stable"):
+        doc["stable"] = bool(result.stable)
+    if hasattr(result, "energy"):
+        doc["energy"] = float(result.energy)
+    doc["particles"] = [
+        {"position": p, "reaction": r}
+        for p, r in zip(positions.tolist(), np.asarray(result.reactions, float).tolist(), strict=True)
+    ]
+    doc["springs"] = [
+        {"force": f, "length": length, "state": s}
+        for f, length, s in zip(forces.tolist(), np.asarray(result.lengths).tolist(), states, strict=True)
+    ]
+    doc.update(extra)
+    doc["model"] = model.to_dict()
+    return doc
+
+
+def write_result(path: str | os.PathLike, model: Model, result: Any, **extra: Any) -> None:
+    """Write the result file atomically."""
+    write_json_atomic(path, result_document(model, result, **extra))
+
+
+def read_result(path: str | os.PathLike) -> tuple[Model, np.ndarray, dict[str, Any]]:
+    """Read a result file: the model it embeds, the positions (n, 3) and the document."""
+    doc = read_json(path, "result")
+    try:
+        return _from_result_document(doc)
+    except ModelError as exc:
+        raise ModelError(f"{path}: {exc}") from None
+
+
+def _from_result_document(doc: Any) -> tuple[Model, np.ndarray, dict[str, Any]]:
+    if not isinstance(doc, dict) or doc.get("format") != RESULT_FORMAT:
+        got = doc.get("format") if isinstance(doc, dict) else type(doc).__name__
+        raise ModelError(f"'format' must be {RESULT_FORMAT!r}, got {got!r}")
+    if doc.get("version") != RESULT_VERSION:
+        raise ModelError(f"unsupported result file version {doc.get('version')!r}; this funicular reads 1")
+    if "model" not in doc:
+        raise ModelError("the result file does not embed its model ('model' is missing)")
+    model = Model.from_dict(doc["model"])
+    particles = doc.get("particles")
+    if not isinstance(particles, list) or len(particles) != model.n_particles:
+        raise ModelError("'particles' must list one entry per particle of the model")
+    try:
+        positions = np.array([p["position"] for p in particles], float).reshape(-1, 3)
+    except (TypeError, KeyError, ValueError):
+        raise ModelError("every particle of a result needs a 'position' of 3 numbers") from None
+    if not np.isfinite(positions).all():
+        raise ModelError("result positions must be finite numbers")
+    return model, positions, doc
+
+
+def load_model_or_result(path: str | os.PathLike) -> tuple[Model, np.ndarray | None, dict[str, Any] | None]:
+    """Read a model file or a result file: (model, positions or None, result document or None)."""
+    doc = read_json(path, "model or result")
+    if isinstance(doc, dict) and doc.get("format") == RESULT_FORMAT:
+        try:
+            model, positions, doc = _from_result_document(doc)
+        except ModelError as exc:
+            raise ModelError(f"{path}: {exc}") from None
+        return model, positions, doc
+    try:
+        return Model.from_dict(doc), None, None
+    except ModelError as exc:
+        raise ModelError(f"{path}: {exc}") from None

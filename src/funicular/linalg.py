@@ -1,0 +1,172 @@
+"""Sparse symmetric factorisation behind one small interface.
+
+Back ends, best first:
+
+``cholmod``
+    SuiteSparse CHOLMOD through scikit-sparse (``pip install funicular[fast]``,
+    needs Debian's ``libsuitesparse-dev``): supernodal Cholesky, symbolic
+    analysis done once per sparsity pattern.
+``superlu``
+    SciPy's SuperLU, always available. Run in symmetric mode without off-diagonal
+    pivoting (an LDLᵀ in disguise), with the fill-reducing ordering of the first
+    factorisation reused for every later one of the same pattern.
+
+Both report whether the matrix is positive definite: that is what the static
+solver's stability check and its choice of Hessian rest on.
+
+Examples
+--------
+>>> import numpy as np, scipy.sparse as sp
+>>> f = Factorizer("superlu")
+>>> A = sp.csr_matrix(np.array([[4.0, 1.0], [1.0, 3.0]]))
+>>> fac = f.factor(A)
+>>> fac.positive_definite, np.round(fac.solve(np.array([1.0, 2.0])), 6).tolist()
+(True, [0.090909, 0.636364])
+"""
+
+from __future__ import annotations
+
+import warnings
+from typing import Any
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from .errors import SolverError
+
+__all__ = ["Factorizer", "Factorization", "available_backends", "default_backend"]
+
+try:  # pragma: no cover - depends on the machine
+    from sksparse import cholmod as _cholmod
+except Exception:  # ImportError, or a broken shared library
+    _cholmod = None
+
+
+def available_backends() -> list[str]:
+    """Names of the back ends that work on this machine, best first."""
+    return (["cholmod"] if _cholmod is not None else []) + ["superlu"]
+
+
+def default_backend() -> str:
+    """The best available back end."""
+    return available_backends()[0]
+
+
+class Factorization:
+    """A factorised matrix: ``solve(b)`` and whether the matrix was positive definite.
+
+    ``positive_definite`` is False when the factorisation met a non-positive
+    pivot; ``solve`` is then unavailable.
+    """
+
+    def __init__(self, solve: Any, positive_definite: bool, negative_pivots: int = 0) -> None:
+        self._solve = solve
+        self.positive_definite = positive_definite
+        self.negative_pivots = negative_pivots
+
+    def solve(self, b: np.ndarray) -> np.ndarray:
+        """Solve A x = b."""
+        if self._solve is None:
+            raise SolverError("the matrix is not positive definite; it has no factorisation to use")
+        return self._solve(b)
+
+
+class Factorizer:
+    """Factorises symmetric matrices of one sparsity pattern again and again.
+
+    Parameters
+    ----------
+    backend : {"cholmod", "superlu"}, optional
+        Default: the best available.
+    """
+
+    def __init__(self, backend: str | None = None) -> None:
+        backend = backend or default_backend()
+        if backend not in ("cholmod", "superlu"):
+            raise SolverError(f"unknown linear solver back end {backend!r}; use cholmod or superlu")
+        if backend not in available_backends():
+            raise SolverError(
+                "the cholmod back end needs scikit-sparse: pip install 'funicular[fast]' "
+                "(with Debian's libsuitesparse-dev)"
+            )
+        self.backend = backend
+        self._symbolic: Any = None
+        self._pattern: tuple[int, int] | None = None
+        self.factorizations = 0
+
+    def _same_pattern(self, A: sp.spmatrix) -> bool:
+        key = (A.shape[0], A.nnz)
+        if self._pattern != key:
+            self._pattern = key
+            self._symbolic = None
+            return False
+        return self._symbolic is not None
+
+    def factor(self, A: sp.spmatrix) -> Factorization:
+        """Factorise the symmetric matrix ``A`` (CSR or CSC, full storage)."""
+        self.factorizations += 1
+        if A.shape[0] == 0:
+            return Factorization(lambda b: np.zeros(0), True)
+        if self.backend == "cholmod":
+            return self._factor_cholmod(sp.csc_matrix(A))
+        return self._factor_superlu(A)
+
+    # ------------------------------------------------------------ cholmod
+    def _factor_cholmod(self, A: sp.csc_matrix) -> Factorization:
+        assert _cholmod is not None
+        if not self._same_pattern(A):
+            self._symbolic = _cholmod.analyze(A, mode="supernodal")
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                factor = self._symbolic.cholesky(A)
+        except _cholmod.CholmodNotPositiveDefiniteError:
+            return Factorization(None, False)
+        return Factorization(factor.solve_A, True)
+
+    # ------------------------------------------------------------ superlu
+    def _factor_superlu(self, A: sp.spmatrix) -> Factorization:
+        if not self._same_pattern(A):
+            lu = _superlu(sp.csc_matrix(A), "MMD_AT_PLUS_A")
+            if lu is not None:
+                # SuperLU's perm_c is such that A[order][:, order] is the matrix it factorised
+                self._symbolic = np.argsort(lu.perm_c)
+            return _superlu_result(lu, None)
+        perm = self._symbolic
+        Ap = sp.csc_matrix(A)[perm][:, perm]
+        lu = _superlu(sp.csc_matrix(Ap), "NATURAL")
+        return _superlu_result(lu, perm)
+
+
+def _superlu(A: sp.csc_matrix, permc: str) -> Any:
+    try:
+        return spla.splu(
+            A,
+            permc_spec=permc,
+            diag_pivot_thresh=0.0,
+            options={"SymmetricMode": True},
+        )
+    except RuntimeError:  # exactly singular
+        return None
+
+
+def _superlu_result(lu: Any, perm: np.ndarray | None) -> Factorization:
+    if lu is None:
+        return Factorization(None, False)
+    if not np.array_equal(lu.perm_r, lu.perm_c):
+        # off-diagonal pivoting happened: inertia unknown, treat as not definite
+        return Factorization(None, False)
+    pivots = lu.U.diagonal()
+    negative = int(np.sum(pivots <= 0))
+    if negative or not np.all(np.isfinite(pivots)):
+        return Factorization(None, False, negative)
+    if perm is None:
+        return Factorization(lu.solve, True)
+
+    def solve(b: np.ndarray) -> np.ndarray:
+        x = np.empty_like(b)
+        x[perm] = lu.solve(b[perm])
+        return x
+
+    return Factorization(solve, True)

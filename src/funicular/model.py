@@ -1,0 +1,726 @@
+"""The model: what the designer draws.
+
+Particles, springs and loads held as flat numpy arrays (structure of arrays),
+with a small builder API on top and the JSON model file.
+
+Examples
+--------
+Two supports and one hanging mass:
+
+>>> from funicular import Model, solve
+>>> m = Model(name="one mass")
+>>> a = m.add_particle([0, 0, 0], fixed=True)
+>>> b = m.add_particle([1, 0, 0], mass=2.0)
+>>> c = m.add_particle([2, 0, 0], fixed=True)
+>>> m.add_spring(a, b, stiffness=1e4)
+0
+>>> m.add_spring(b, c, stiffness=1e4)
+1
+>>> r = solve(m)
+>>> bool(r.converged), round(float(r.reactions[[a, c], 2].sum()), 6)
+(True, 19.62)
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+from collections.abc import Iterable, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .errors import ModelError
+
+__all__ = [
+    "BEHAVIORS",
+    "ELASTIC",
+    "TENSION_ONLY",
+    "COMPRESSION_ONLY",
+    "DEFAULT_UNITS",
+    "Model",
+    "write_json_atomic",
+]
+
+BEHAVIORS = ("elastic", "tension_only", "compression_only")
+ELASTIC, TENSION_ONLY, COMPRESSION_ONLY = 0, 1, 2
+DEFAULT_UNITS = {"length": "m", "force": "kN", "mass": "t"}
+DEFAULT_GRAVITY = (0.0, 0.0, -9.81)
+MODEL_FORMAT, MODEL_VERSION = "funicular-model", 1
+
+_AXES = {"x": 0, "y": 1, "z": 2}
+
+
+def write_json_atomic(path: str | os.PathLike, document: Any, *, indent: int | None = 1) -> None:
+    """Write ``document`` as JSON to ``path`` through a temporary file and a rename.
+
+    An error while writing never leaves half a file behind.
+    """
+    write_text_atomic(path, json.dumps(document, indent=indent, allow_nan=False) + "\n")
+
+
+def write_text_atomic(path: str | os.PathLike, text: str | bytes) -> None:
+    """Write ``text`` (str or bytes) to ``path`` atomically (temporary file + rename)."""
+    path = Path(path)
+    directory = path.parent if str(path.parent) else Path(".")
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=directory)
+    try:
+        mode = "wb" if isinstance(text, bytes) else "w"
+        with os.fdopen(fd, mode, **({} if mode == "wb" else {"encoding": "utf-8"})) as fh:
+            fh.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise
+
+
+def _axes_mask(axes: bool | str | Sequence[bool] | None, what: str) -> np.ndarray:
+    """Turn ``True`` / ``"xz"`` / ``[True, False, True]`` into a (3,) bool mask."""
+    if axes is None or isinstance(axes, (bool, np.bool_)):
+        return np.full(3, bool(axes))
+    if isinstance(axes, str):
+        mask = np.zeros(3, bool)
+        for ch in axes.lower():
+            if ch not in _AXES:
+                raise ModelError(f"{what}: unknown axis {ch!r} in {axes!r}; use x, y and z")
+            mask[_AXES[ch]] = True
+        return mask
+    values = list(axes)
+    if len(values) != 3 or not all(isinstance(v, (bool, np.bool_)) for v in values):
+        raise ModelError(f"{what}: 'fixed' must be true/false or 3 booleans, got {axes!r}")
+    return np.array(values, bool)
+
+
+class Model:
+    """A particle-spring model (structure of arrays).
+
+    Parameters are keyword-only arrays; every one may be omitted to start empty.
+
+    Parameters
+    ----------
+    positions : (n, 3) float
+        Particle coordinates.
+    masses : (n,) float, optional
+        Lumped masses (default 1.0). Gravity acts on them.
+    fixed : (n, 3) bool, optional
+        Support restraint per axis (default free).
+    loads : (n, 3) float, optional
+        Point loads per particle (default zero), added to the weights.
+    springs_ends : (m, 2) int
+        Particle indices joined by each spring.
+    springs_stiffness : (m,) float, optional
+        Stiffness k (force per unit extension); NaN where ``springs_EA`` gives it.
+    springs_EA : (m,) float, optional
+        Axial rigidity EA, so that k = EA / rest length; NaN where k is given.
+    springs_rest_lengths : (m,) float, optional
+        Rest lengths; NaN (or omitted) means the initial distance.
+    springs_damping : (m,) float, optional
+        Damping coefficient along the spring (force per unit relative speed).
+    springs_behavior : (m,) int or str, optional
+        0 ``elastic``, 1 ``tension_only`` (a cable), 2 ``compression_only`` (a strut).
+    springs_groups : (m,) str, optional
+        Group names (for edits such as "scale the rest lengths of group ribs").
+    gravity : (3,) float
+        Gravitational acceleration acting on the masses (default (0, 0, -9.81)).
+    faces : list of index tuples, optional
+        Faces of a net (quads, triangles), used by views and exports only.
+    name : str
+    units : dict
+        The units the user chose (``length``, ``force``, ``mass``); recorded, never converted.
+    validate : bool
+        Check the model at once (default True).
+    """
+
+    def __init__(
+        self,
+        *,
+        positions: Any = None,
+        masses: Any = None,
+        fixed: Any = None,
+        loads: Any = None,
+        springs_ends: Any = None,
+        springs_stiffness: Any = None,
+        springs_EA: Any = None,
+        springs_rest_lengths: Any = None,
+        springs_damping: Any = None,
+        springs_behavior: Any = None,
+        springs_groups: Any = None,
+        gravity: Any = DEFAULT_GRAVITY,
+        faces: Iterable[Sequence[int]] | None = None,
+        name: str = "",
+        units: dict[str, str] | None = None,
+        validate: bool = True,
+    ) -> None:
+        pos = np.zeros((0, 3)) if positions is None else np.array(positions, dtype=float)
+        if pos.ndim != 2 or pos.shape[1] != 3:
+            raise ModelError(f"positions must have shape (n, 3), got {pos.shape}")
+        n = len(pos)
+        self.positions = pos
+        self.masses = _column(masses, n, 1.0, float, "masses")
+        self.fixed = _block(fixed, n, bool, "fixed")
+        self.loads = _block(loads, n, float, "loads")
+        ends = np.zeros((0, 2), np.int64) if springs_ends is None else np.asarray(springs_ends)
+        if ends.size == 0:
+            ends = np.zeros((0, 2), np.int64)
+        if ends.ndim != 2 or ends.shape[1] != 2:
+            raise ModelError(f"springs_ends must have shape (m, 2), got {ends.shape}")
+        if not np.issubdtype(ends.dtype, np.integer):
+            if not np.all(np.isfinite(ends)) or np.any(ends != np.round(ends)):
+                raise ModelError("springs_ends must hold integer particle indices")
+        self.springs_ends = ends.astype(np.int64)
+        m = len(self.springs_ends)
+        k = _column(springs_stiffness, m, np.nan, float, "springs_stiffness")
+        ea = _column(springs_EA, m, np.nan, float, "springs_EA")
+        if springs_stiffness is None and springs_EA is None and m:
+            raise ModelError("give springs_stiffness or springs_EA for the springs")
+        self.springs_stiffness = k
+        self.springs_EA = ea
+        self.springs_rest_lengths = _column(
+            springs_rest_lengths, m, np.nan, float, "springs_rest_lengths"
+        )
+        self.springs_damping = _column(springs_damping, m, 0.0, float, "springs_damping")
+        self.springs_behavior = _behaviors(springs_behavior, m)
+        if springs_groups is None:
+            self.springs_groups = np.full(m, "", dtype=object)
+        else:
+            self.springs_groups = np.array([str(g) for g in springs_groups], dtype=object)
+            if len(self.springs_groups) != m:
+                raise ModelError(f"springs_groups must have length {m}")
+        g = np.array(gravity, dtype=float)
+        if g.shape != (3,):
+            raise ModelError(f"gravity must be 3 numbers, got {gravity!r}")
+        self.gravity = g
+        self.faces: list[tuple[int, ...]] = [tuple(int(i) for i in f) for f in (faces or [])]
+        self.name = str(name)
+        self.units = dict(DEFAULT_UNITS if units is None else units)
+        self._fill_rest_lengths()
+        if validate:
+            self.validate()
+
+    # ------------------------------------------------------------------ sizes
+    @property
+    def n_particles(self) -> int:
+        """Number of particles n."""
+        return len(self.positions)
+
+    @property
+    def n_springs(self) -> int:
+        """Number of springs m."""
+        return len(self.springs_ends)
+
+    @property
+    def springs_k(self) -> np.ndarray:
+        """(m,) effective stiffness: k, or EA / rest length where EA was given."""
+        ea = self.springs_EA
+        return np.where(np.isnan(ea), self.springs_stiffness, ea / self.springs_rest_lengths)
+
+    @property
+    def external_forces(self) -> np.ndarray:
+        """(n, 3) weight m·g plus point loads on every particle."""
+        return self.masses[:, None] * self.gravity[None, :] + self.loads
+
+    def __repr__(self) -> str:
+        label = f" {self.name!r}" if self.name else ""
+        return (
+            f"<Model{label}: {self.n_particles} particles, {self.n_springs} springs, "
+            f"{int(self.fixed.any(axis=1).sum())} supports>"
+        )
+
+    # ---------------------------------------------------------------- builder
+    def add_particle(
+        self,
+        position: Sequence[float],
+        *,
+        mass: float = 1.0,
+        fixed: bool | str | Sequence[bool] = False,
+        load: Sequence[float] | None = None,
+    ) -> int:
+        """Append a particle and return its index."""
+        i = self.n_particles
+        p = _vec3_value(position, f"particle {i}: position")
+        mass_value = _number_value(mass, f"particle {i}: mass")
+        if not mass_value >= 0:
+            raise ModelError(f"particle {i}: mass must be a finite number >= 0, got {mass!r}")
+        self.positions = np.vstack([self.positions, p[None, :]])
+        self.masses = np.append(self.masses, mass_value)
+        self.fixed = np.vstack([self.fixed, _axes_mask(fixed, f"particle {i}")[None, :]])
+        self.loads = np.vstack([self.loads, np.zeros((1, 3))])
+        if load is not None:
+            self.load(i, load)
+        return i
+
+    def add_spring(
+        self,
+        i: int,
+        j: int,
+        *,
+        stiffness: float | None = None,
+        EA: float | None = None,
+        rest_length: float | None = None,
+        damping: float = 0.0,
+        behavior: str = "elastic",
+        group: str = "",
+    ) -> int:
+        """Append a spring from particle ``i`` to ``j`` and return its index.
+
+        Give exactly one of ``stiffness`` (k, force per unit extension) and ``EA``
+        (axial rigidity, k = EA / rest length). ``rest_length`` defaults to the
+        current distance between the particles.
+        """
+        s = self.n_springs
+        if (stiffness is None) == (EA is None):
+            which = "neither" if stiffness is None else "both"
+            raise ModelError(f"spring {s}: give exactly one of 'stiffness' and 'EA', got {which}")
+        if behavior not in BEHAVIORS:
+            raise ModelError(
+                f"spring {s}: unknown behavior {behavior!r}; expected one of "
+                + ", ".join(repr(b) for b in BEHAVIORS)
+            )
+        ends = np.array([[_index_value(i, f"spring {s}: end"), _index_value(j, f"spring {s}: end")]])
+        candidate = self.copy()
+        candidate.springs_ends = np.vstack([self.springs_ends, ends])
+        candidate.springs_stiffness = np.append(
+            self.springs_stiffness, np.nan if stiffness is None else float(stiffness)
+        )
+        candidate.springs_EA = np.append(self.springs_EA, np.nan if EA is None else float(EA))
+        candidate.springs_rest_lengths = np.append(
+            self.springs_rest_lengths, np.nan if rest_length is None else float(rest_length)
+        )
+        candidate.springs_damping = np.append(self.springs_damping, float(damping))
+        candidate.springs_behavior = np.append(
+            self.springs_behavior, np.int8(BEHAVIORS.index(behavior))
+        )
+        candidate.springs_groups = np.append(self.springs_groups, np.array([str(group)], object))
+        candidate._fill_rest_lengths()
+        candidate._validate_springs(only=slice(s, s + 1))
+        self.__dict__.update(candidate.__dict__)
+        return s
+
+    def fix(self, i: int, axes: bool | str | Sequence[bool] = True) -> None:
+        """Restrain particle ``i`` on ``axes`` (``True`` = all, ``"xz"``, or 3 booleans)."""
+        self._check_particle(i)
+        self.fixed[i] |= _axes_mask(axes, f"particle {i}")
+
+    def release(self, i: int, axes: bool | str | Sequence[bool] = True) -> None:
+        """Free particle ``i`` on ``axes``."""
+        self._check_particle(i)
+        self.fixed[i] &= ~_axes_mask(axes, f"particle {i}")
+
+    def load(self, i: int, force: Sequence[float]) -> None:
+        """Add the point load ``force`` (3 numbers) to particle ``i``."""
+        self._check_particle(i)
+        self.loads[i] += _vec3_value(force, f"load on particle {i}: force")
+
+    def copy(self) -> Model:
+        """A deep copy (arrays are copied)."""
+        new = Model.__new__(Model)
+        for key, value in self.__dict__.items():
+            if isinstance(value, np.ndarray):
+                new.__dict__[key] = value.copy()
+            elif isinstance(value, (list, dict)):
+                new.__dict__[key] = type(value)(value)
+            else:
+                new.__dict__[key] = value
+        return new
+
+    def _check_particle(self, i: Any) -> None:
+        i = _index_value(i, "particle")
+        if not 0 <= i < self.n_particles:
+            raise ModelError(
+                f"particle {i} does not exist (the model has {self.n_particles} particles)"
+            )
+
+    def _fill_rest_lengths(self) -> None:
+        missing = np.isnan(self.springs_rest_lengths)
+        if missing.any():
+            ends = self.springs_ends[missing]
+            n = self.n_particles
+            ok = (ends >= 0).all(axis=1) & (ends < n).all(axis=1)
+            lengths = np.full(len(ends), np.nan)
+            if ok.any():
+                e = ends[ok]
+                lengths[ok] = np.linalg.norm(self.positions[e[:, 1]] - self.positions[e[:, 0]], axis=1)
+            self.springs_rest_lengths[missing] = lengths
+
+    # ------------------------------------------------------------- validation
+    def validate(self) -> None:
+        """Raise :class:`ModelError` naming the first offending item, if any."""
+        n = self.n_particles
+        bad = ~np.isfinite(self.positions).all(axis=1)
+        if bad.any():
+            i = int(np.argmax(bad))
+            raise ModelError(
+                f"particle {i}: position must be 3 finite numbers, got {self.positions[i].tolist()}"
+            )
+        bad = ~(np.isfinite(self.masses) & (self.masses >= 0))
+        if bad.any():
+            i = int(np.argmax(bad))
+            raise ModelError(f"particle {i}: mass must be a finite number >= 0, got {self.masses[i]}")
+        bad = ~np.isfinite(self.loads).all(axis=1)
+        if bad.any():
+            i = int(np.argmax(bad))
+            raise ModelError(f"particle {i}: load must be 3 finite numbers, got {self.loads[i].tolist()}")
+        if not np.isfinite(self.gravity).all():
+            raise ModelError(f"gravity must be 3 finite numbers, got {self.gravity.tolist()}")
+        for f, face in enumerate(self.faces):
+            if len(face) < 3 or any(not 0 <= v < n for v in face):
+                raise ModelError(f"face {f}: needs 3 or more existing particle indices, got {list(face)}")
+        self._validate_springs()
+
+    def _validate_springs(self, only: slice | None = None) -> None:
+        n = self.n_particles
+        sl = slice(None) if only is None else only
+        offset = 0 if only is None else (only.start or 0)
+        ends = self.springs_ends[sl]
+
+        def first(mask: np.ndarray) -> int:
+            return int(np.argmax(mask))
+
+        out = (ends < 0) | (ends >= n)
+        if out.any():
+            s = first(out.any(axis=1))
+            e = int(ends[s][out[s]][0])
+            raise ModelError(
+                f"spring {s + offset}: end {e} is out of range (the model has {n} particles)"
+            )
+        same = ends[:, 0] == ends[:, 1]
+        if same.any():
+            s = first(same)
+            raise ModelError(f"spring {s + offset} joins particle {int(ends[s, 0])} to itself")
+        k = self.springs_stiffness[sl]
+        ea = self.springs_EA[sl]
+        both = ~np.isnan(k) & ~np.isnan(ea)
+        neither = np.isnan(k) & np.isnan(ea)
+        for mask, word in ((both, "both"), (neither, "neither")):
+            if mask.any():
+                s = first(mask)
+                raise ModelError(
+                    f"spring {s + offset}: give exactly one of 'stiffness' and 'EA', got {word}"
+                )
+        for values, label in ((k, "stiffness"), (ea, "EA")):
+            given = ~np.isnan(values)
+            bad = given & ~(np.isfinite(values) & (values > 0))
+            if bad.any():
+                s = first(bad)
+                raise ModelError(f"spring {s + offset}: {label} must be finite and > 0, got {values[s]}")
+        rest = self.springs_rest_lengths[sl]
+        bad = ~(np.isfinite(rest) & (rest > 0))
+        if bad.any():
+            s = first(bad)
+            hint = " (its ends coincide: give rest_length)" if rest[s] == 0 else ""
+            raise ModelError(f"spring {s + offset}: rest length must be finite and > 0, got {rest[s]}{hint}")
+        damping = self.springs_damping[sl]
+        bad = ~(np.isfinite(damping) & (damping >= 0))
+        if bad.any():
+            s = first(bad)
+            raise ModelError(f"spring {s + offset}: damping must be finite and >= 0, got {damping[s]}")
+        # duplicates: the same unordered pair twice (checked over all springs)
+        if self.n_springs > 1:
+            pairs = np.sort(self.springs_ends, axis=1)
+            key = pairs[:, 0] * (n + 1) + pairs[:, 1]
+            order = np.argsort(key, kind="stable")
+            dup = np.flatnonzero(key[order][1:] == key[order][:-1])
+            if dup.size:
+                later = order[dup + 1]
+                earlier = order[dup]
+                pick = int(np.argmin(np.maximum(later, earlier)))
+                s, t = sorted((int(later[pick]), int(earlier[pick])), reverse=True)
+                i, j = (int(v) for v in self.springs_ends[s])
+                raise ModelError(
+                    f"spring {s} duplicates spring {t}: both join particles {min(i, j)} and {max(i, j)}"
+                )
+
+    # ---------------------------------------------------------------- file I/O
+    def to_dict(self) -> dict[str, Any]:
+        """The model as a ``funicular-model`` version 1 document."""
+        particles = []
+        for i in range(self.n_particles):
+            fx = self.fixed[i]
+            entry: dict[str, Any] = {
+                "position": self.positions[i].tolist(),
+                "mass": float(self.masses[i]),
+                "fixed": bool(fx[0]) if fx.all() or not fx.any() else fx.tolist(),
+            }
+            particles.append(entry)
+        springs = []
+        k, ea = self.springs_stiffness, self.springs_EA
+        for s in range(self.n_springs):
+            entry = {"ends": self.springs_ends[s].tolist()}
+            if np.isnan(ea[s]):
+                entry["stiffness"] = float(k[s])
+            else:
+                entry["EA"] = float(ea[s])
+            entry["rest_length"] = float(self.springs_rest_lengths[s])
+            entry["damping"] = float(self.springs_damping[s])
+            entry["behavior"] = BEHAVIORS[int(self.springs_behavior[s])]
+            if self.springs_groups[s]:
+                entry["group"] = self.springs_groups[s]
+            springs.append(entry)
+        loads = [
+            {"particle": int(i), "force": self.loads[i].tolist()}
+            for i in np.flatnonzero(np.any(self.loads != 0, axis=1))
+        ]
+        doc: dict[str, Any] = {
+            "format": MODEL_FORMAT,
+            "version": MODEL_VERSION,
+            "name": self.name,
+            "units": dict(self.units),
+            "gravity": self.gravity.tolist(),
+            "particles": particles,
+            "springs": springs,
+            "loads": loads,
+        }
+        if self.faces:
+            doc["faces"] = [list(f) for f in self.faces]
+        return doc
+
+    @classmethod
+    def from_dict(cls, doc: Any) -> Model:
+        """Build a model from a ``funicular-model`` document; raise :class:`ModelError`."""
+        return _model_from_document(doc)
+
+    @classmethod
+    def from_file(cls, path: str | os.PathLike) -> Model:
+        """Read a model file (JSON); every problem is a :class:`ModelError` naming the item."""
+        doc = read_json(path, "model")
+        try:
+            return cls.from_dict(doc)
+        except ModelError as exc:
+            raise ModelError(f"{path}: {exc}") from None
+
+    def to_file(self, path: str | os.PathLike) -> None:
+        """Write the model file atomically (temporary file, then rename)."""
+        write_json_atomic(path, self.to_dict())
+
+
+def read_json(path: str | os.PathLike, what: str) -> Any:
+    """Read a JSON file, turning every failure into a :class:`ModelError`."""
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
+        raise ModelError(f"cannot read {what} file {str(path)!r}: {reason}") from None
+    try:
+        return json.loads(text, parse_constant=_reject_constant)
+    except json.JSONDecodeError as exc:
+        raise ModelError(
+            f"{path} is not valid JSON: line {exc.lineno} column {exc.colno}: {exc.msg}"
+        ) from None
+    except (ValueError, RecursionError) as exc:
+        raise ModelError(f"{path} is not valid JSON: {exc}") from None
+
+
+def _reject_constant(name: str) -> Any:
+    raise ValueError(f"{name} is not a number")
+
+
+# ------------------------------------------------------------------ helpers
+def _column(values: Any, n: int, default: float, dtype: type, what: str) -> np.ndarray:
+    if values is None:
+        return np.full(n, default, dtype=dtype)
+    arr = np.array(values, dtype=dtype)
+    if arr.ndim == 0:
+        arr = np.full(n, arr.item(), dtype=dtype)
+    if arr.shape != (n,):
+        raise ModelError(f"{what} must have shape ({n},), got {arr.shape}")
+    return arr
+
+
+def _block(values: Any, n: int, dtype: type, what: str) -> np.ndarray:
+    if values is None:
+        return np.zeros((n, 3), dtype=dtype)
+    arr = np.array(values, dtype=dtype)
+    if arr.shape != (n, 3):
+        raise ModelError(f"{what} must have shape ({n}, 3), got {arr.shape}")
+    return arr
+
+
+def _behaviors(values: Any, m: int) -> np.ndarray:
+    if values is None:
+        return np.zeros(m, np.int8)
+    out = np.empty(m, np.int8)
+    values = list(values)
+    if len(values) != m:
+        raise ModelError(f"springs_behavior must have length {m}")
+    for s, v in enumerate(values):
+        if isinstance(v, str):
+            if v not in BEHAVIORS:
+                raise ModelError(
+                    f"spring {s}: unknown behavior {v!r}; expected one of "
+                    + ", ".join(repr(b) for b in BEHAVIORS)
+                )
+            out[s] = BEHAVIORS.index(v)
+        else:
+            if int(v) not in (0, 1, 2):
+                raise ModelError(f"spring {s}: unknown behavior code {v!r}")
+            out[s] = int(v)
+    return out
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(
+        value, (bool, np.bool_)
+    )
+
+
+def _number_value(value: Any, what: str) -> float:
+    if not _is_number(value):
+        raise ModelError(f"{what} must be a number, got {value!r}")
+    try:
+        x = float(value)
+    except OverflowError:
+        raise ModelError(f"{what} must be a finite number, got {value!r}") from None
+    if not math.isfinite(x):
+        raise ModelError(f"{what} must be a finite number, got {value!r}")
+    return x
+
+
+def _vec3_value(value: Any, what: str) -> np.ndarray:
+    if isinstance(value, np.ndarray):
+        value = value.tolist()
+    if not isinstance(value, (list, tuple)) or len(value) != 3:
+        raise ModelError(f"{what} must be 3 finite numbers, got {value!r}")
+    try:
+        return np.array([_number_value(v, what) for v in value], float)
+    except ModelError:
+        raise ModelError(f"{what} must be 3 finite numbers, got {value!r}") from None
+
+
+def _index_value(value: Any, what: str) -> int:
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+        if isinstance(value, float) and value.is_integer():
+            return int(value)
+        raise ModelError(f"{what} must be an integer index, got {value!r}")
+    return int(value)
+
+
+def _model_from_document(doc: Any) -> Model:
+    if not isinstance(doc, dict):
+        raise ModelError(f"a model file must hold a JSON object, got {type(doc).__name__}")
+    fmt = doc.get("format")
+    if fmt != MODEL_FORMAT:
+        raise ModelError(f"'format' must be {MODEL_FORMAT!r}, got {fmt!r}")
+    version = doc.get("version")
+    if not _is_number(version) or version != MODEL_VERSION:
+        raise ModelError(f"unsupported model file version {version!r}; this funicular reads version 1")
+    name = doc.get("name", "")
+    if name is None:
+        name = ""
+    if not isinstance(name, str):
+        raise ModelError(f"'name' must be a string, got {name!r}")
+    units = doc.get("units", DEFAULT_UNITS)
+    if not isinstance(units, dict) or not all(
+        isinstance(k, str) and isinstance(v, str) for k, v in units.items()
+    ):
+        raise ModelError(f"'units' must map quantity names to unit names, got {units!r}")
+    units = {**DEFAULT_UNITS, **units}
+    gravity = _vec3_value(doc.get("gravity", list(DEFAULT_GRAVITY)), "'gravity'")
+
+    particles = doc.get("particles")
+    if not isinstance(particles, list):
+        raise ModelError(f"'particles' must be a list, got {type(particles).__name__}")
+    n = len(particles)
+    positions = np.zeros((n, 3))
+    masses = np.ones(n)
+    fixed = np.zeros((n, 3), bool)
+    for i, p in enumerate(particles):
+        if not isinstance(p, dict):
+            raise ModelError(f"particle {i}: must be an object, got {p!r}")
+        if "position" not in p:
+            raise ModelError(f"particle {i}: missing 'position'")
+        positions[i] = _vec3_value(p["position"], f"particle {i}: position")
+        mass = _number_value(p.get("mass", 1.0), f"particle {i}: mass")
+        if mass < 0:
+            raise ModelError(f"particle {i}: mass must be a finite number >= 0, got {p.get('mass')!r}")
+        masses[i] = mass
+        fixed[i] = _axes_mask(p.get("fixed", False), f"particle {i}")
+
+    springs = doc.get("springs", [])
+    if not isinstance(springs, list):
+        raise ModelError(f"'springs' must be a list, got {type(springs).__name__}")
+    m = len(springs)
+    ends = np.zeros((m, 2), np.int64)
+    k = np.full(m, np.nan)
+    ea = np.full(m, np.nan)
+    rest = np.full(m, np.nan)
+    damping = np.zeros(m)
+    behavior = np.zeros(m, np.int8)
+    groups = np.full(m, "", dtype=object)
+    for s, sp in enumerate(springs):
+        if not isinstance(sp, dict):
+            raise ModelError(f"spring {s}: must be an object, got {sp!r}")
+        e = sp.get("ends")
+        if not isinstance(e, list) or len(e) != 2:
+            raise ModelError(f"spring {s}: 'ends' must be two particle indices, got {e!r}")
+        for c, v in enumerate(e):
+            idx = _index_value(v, f"spring {s}: end")
+            if not 0 <= idx < n:
+                raise ModelError(f"spring {s}: end {idx} is out of range (the model has {n} particles)")
+            ends[s, c] = idx
+        has_k, has_ea = "stiffness" in sp, "EA" in sp
+        if has_k == has_ea:
+            which = "both" if has_k else "neither"
+            raise ModelError(f"spring {s}: give exactly one of 'stiffness' and 'EA', got {which}")
+        if has_k:
+            k[s] = _number_value(sp["stiffness"], f"spring {s}: stiffness")
+        else:
+            ea[s] = _number_value(sp["EA"], f"spring {s}: EA")
+        if sp.get("rest_length") is not None:
+            rest[s] = _number_value(sp["rest_length"], f"spring {s}: rest length")
+        damping[s] = _number_value(sp.get("damping", 0.0), f"spring {s}: damping")
+        b = sp.get("behavior", "elastic")
+        if not isinstance(b, str) or b not in BEHAVIORS:
+            raise ModelError(
+                f"spring {s}: unknown behavior {b!r}; expected one of "
+                + ", ".join(repr(x) for x in BEHAVIORS)
+            )
+        behavior[s] = BEHAVIORS.index(b)
+        g = sp.get("group", "")
+        if not isinstance(g, str):
+            raise ModelError(f"spring {s}: 'group' must be a string, got {g!r}")
+        groups[s] = g
+
+    loads = np.zeros((n, 3))
+    load_list = doc.get("loads", [])
+    if not isinstance(load_list, list):
+        raise ModelError(f"'loads' must be a list, got {type(load_list).__name__}")
+    for li, ld in enumerate(load_list):
+        if not isinstance(ld, dict):
+            raise ModelError(f"load {li}: must be an object, got {ld!r}")
+        pi = _index_value(ld.get("particle"), f"load {li}: particle")
+        if not 0 <= pi < n:
+            raise ModelError(f"load {li}: particle {pi} does not exist (the model has {n} particles)")
+        loads[pi] += _vec3_value(ld.get("force"), f"load {li}: force")
+
+    faces = doc.get("faces", [])
+    if not isinstance(faces, list):
+        raise ModelError(f"'faces' must be a list, got {type(faces).__name__}")
+    face_list = []
+    for f, face in enumerate(faces):
+        if not isinstance(face, list):
+            raise ModelError(f"face {f}: must be a list of particle indices, got {face!r}")
+        face_list.append(tuple(_index_value(v, f"face {f}: index") for v in face))
+
+    return Model(
+        positions=positions,
+        masses=masses,
+        fixed=fixed,
+        loads=loads,
+        springs_ends=ends,
+        springs_stiffness=k,
+        springs_EA=ea,
+        springs_rest_lengths=rest,
+        springs_damping=damping,
+        springs_behavior=behavior,
+        springs_groups=groups,
+        gravity=gravity,
+        faces=face_list,
+        name=name,
+        units=units,
+    )
