@@ -62,7 +62,9 @@ def springs_forces(model: Model, positions: np.ndarray) -> np.ndarray:
     return springs_axial_forces(springs_lengths(model, positions), springs_of(model))[0]
 
 
-def springs_states(model: Model, positions: np.ndarray, forces: np.ndarray | None = None) -> np.ndarray:
+def springs_states(
+    model: Model, positions: np.ndarray, forces: np.ndarray | None = None
+) -> np.ndarray:
     """(m,) state names: ``tension``, ``compression`` or ``slack``.
 
     A spring is slack when it carries no force: a ``tension_only`` spring shorter
@@ -155,4 +157,3 @@ def forces_summary(forces: np.ndarray) -> dict[str, float | int]:
         "max_tension": float(forces.max(initial=0.0)),
         "max_compression": float(-forces.min(initial=0.0)),
     }
-

@@ -153,7 +153,9 @@ def springs_damping_forces(
     return springs.damping * np.einsum("ij,ij->i", u, dv)
 
 
-def springs_damping_blocks(vectors: np.ndarray, lengths: np.ndarray, springs: Springs) -> np.ndarray:
+def springs_damping_blocks(
+    vectors: np.ndarray, lengths: np.ndarray, springs: Springs
+) -> np.ndarray:
     """Blocks (m, 6, 6) of the damping matrix C (derivative of damping forces by velocity)."""
     safe = np.maximum(lengths, _TINY)
     u = vectors / safe[:, None]

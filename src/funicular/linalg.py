@@ -43,6 +43,9 @@ except Exception:  # ImportError, or a broken shared library
     _cholmod = None
 
 
+_SUPERNODAL_FROM = 20000
+
+
 def available_backends() -> list[str]:
     """Names of the back ends that work on this machine, best first."""
     return (["cholmod"] if _cholmod is not None else []) + ["superlu"]
@@ -92,6 +95,7 @@ class Factorizer:
             )
         self.backend = backend
         self._symbolic: Any = None
+        self._mode = "supernodal"
         self._pattern: tuple[int, int] | None = None
         self.factorizations = 0
 
@@ -116,13 +120,21 @@ class Factorizer:
     def _factor_cholmod(self, A: sp.csc_matrix) -> Factorization:
         assert _cholmod is not None
         if not self._same_pattern(A):
-            self._symbolic = _cholmod.analyze(A, mode="supernodal")
+            # simplicial LDLᵀ is faster below ~2·10⁴ unknowns, supernodal LLᵀ above
+            self._mode = "simplicial" if A.shape[0] < _SUPERNODAL_FROM else "supernodal"
+            self._symbolic = _cholmod.analyze(A, mode=self._mode)
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
                 factor = self._symbolic.cholesky(A)
         except _cholmod.CholmodNotPositiveDefiniteError:
             return Factorization(None, False)
+        if self._mode == "simplicial":
+            # LDLᵀ without pivoting: the signs of D are the inertia (Sylvester)
+            pivots = factor.D()
+            negative = int(np.sum(~(pivots > 0)))
+            if negative:
+                return Factorization(None, False, negative)
         return Factorization(factor.solve_A, True)
 
     # ------------------------------------------------------------ superlu

@@ -9,9 +9,9 @@ Two supports and one hanging mass:
 
 >>> from funicular import Model, solve
 >>> m = Model(name="one mass")
->>> a = m.add_particle([0, 0, 0], fixed=True)
+>>> a = m.add_particle([0, 0, 0], mass=0.0, fixed=True)
 >>> b = m.add_particle([1, 0, 0], mass=2.0)
->>> c = m.add_particle([2, 0, 0], fixed=True)
+>>> c = m.add_particle([2, 0, 0], mass=0.0, fixed=True)
 >>> m.add_spring(a, b, stiffness=1e4)
 0
 >>> m.add_spring(b, c, stiffness=1e4)
@@ -282,7 +282,9 @@ class Model:
                 f"spring {s}: unknown behavior {behavior!r}; expected one of "
                 + ", ".join(repr(b) for b in BEHAVIORS)
             )
-        ends = np.array([[_index_value(i, f"spring {s}: end"), _index_value(j, f"spring {s}: end")]])
+        ends = np.array(
+            [[_index_value(i, f"spring {s}: end"), _index_value(j, f"spring {s}: end")]]
+        )
         candidate = self.copy()
         candidate.springs_ends = np.vstack([self.springs_ends, ends])
         candidate.springs_stiffness = np.append(
@@ -345,7 +347,9 @@ class Model:
             lengths = np.full(len(ends), np.nan)
             if ok.any():
                 e = ends[ok]
-                lengths[ok] = np.linalg.norm(self.positions[e[:, 1]] - self.positions[e[:, 0]], axis=1)
+                lengths[ok] = np.linalg.norm(
+                    self.positions[e[:, 1]] - self.positions[e[:, 0]], axis=1
+                )
             self.springs_rest_lengths[missing] = lengths
 
     # ------------------------------------------------------------- validation
@@ -361,16 +365,22 @@ class Model:
         bad = ~(np.isfinite(self.masses) & (self.masses >= 0))
         if bad.any():
             i = int(np.argmax(bad))
-            raise ModelError(f"particle {i}: mass must be a finite number >= 0, got {self.masses[i]}")
+            raise ModelError(
+                f"particle {i}: mass must be a finite number >= 0, got {self.masses[i]}"
+            )
         bad = ~np.isfinite(self.loads).all(axis=1)
         if bad.any():
             i = int(np.argmax(bad))
-            raise ModelError(f"particle {i}: load must be 3 finite numbers, got {self.loads[i].tolist()}")
+            raise ModelError(
+                f"particle {i}: load must be 3 finite numbers, got {self.loads[i].tolist()}"
+            )
         if not np.isfinite(self.gravity).all():
             raise ModelError(f"gravity must be 3 finite numbers, got {self.gravity.tolist()}")
         for f, face in enumerate(self.faces):
             if len(face) < 3 or any(not 0 <= v < n for v in face):
-                raise ModelError(f"face {f}: needs 3 or more existing particle indices, got {list(face)}")
+                raise ModelError(
+                    f"face {f}: needs 3 or more existing particle indices, got {list(face)}"
+                )
         self._validate_springs()
 
     def _validate_springs(self, only: slice | None = None) -> None:
@@ -408,18 +418,24 @@ class Model:
             bad = given & ~(np.isfinite(values) & (values > 0))
             if bad.any():
                 s = first(bad)
-                raise ModelError(f"spring {s + offset}: {label} must be finite and > 0, got {values[s]}")
+                raise ModelError(
+                    f"spring {s + offset}: {label} must be finite and > 0, got {values[s]}"
+                )
         rest = self.springs_rest_lengths[sl]
         bad = ~(np.isfinite(rest) & (rest > 0))
         if bad.any():
             s = first(bad)
             hint = " (its ends coincide: give rest_length)" if rest[s] == 0 else ""
-            raise ModelError(f"spring {s + offset}: rest length must be finite and > 0, got {rest[s]}{hint}")
+            raise ModelError(
+                f"spring {s + offset}: rest length must be finite and > 0, got {rest[s]}{hint}"
+            )
         damping = self.springs_damping[sl]
         bad = ~(np.isfinite(damping) & (damping >= 0))
         if bad.any():
             s = first(bad)
-            raise ModelError(f"spring {s + offset}: damping must be finite and >= 0, got {damping[s]}")
+            raise ModelError(
+                f"spring {s + offset}: damping must be finite and >= 0, got {damping[s]}"
+            )
         # duplicates: the same unordered pair twice (checked over all springs)
         if self.n_springs > 1:
             pairs = np.sort(self.springs_ends, axis=1)
@@ -432,8 +448,9 @@ class Model:
                 pick = int(np.argmin(np.maximum(later, earlier)))
                 s, t = sorted((int(later[pick]), int(earlier[pick])), reverse=True)
                 i, j = (int(v) for v in self.springs_ends[s])
+                low, high = min(i, j), max(i, j)
                 raise ModelError(
-                    f"spring {s} duplicates spring {t}: both join particles {min(i, j)} and {max(i, j)}"
+                    f"spring {s} duplicates spring {t}: both join particles {low} and {high}"
                 )
 
     # ---------------------------------------------------------------- file I/O
@@ -608,7 +625,9 @@ def _model_from_document(doc: Any) -> Model:
         raise ModelError(f"'format' must be {MODEL_FORMAT!r}, got {fmt!r}")
     version = doc.get("version")
     if not _is_number(version) or version != MODEL_VERSION:
-        raise ModelError(f"unsupported model file version {version!r}; this funicular reads version 1")
+        raise ModelError(
+            f"unsupported model file version {version!r}; this funicular reads version 1"
+        )
     name = doc.get("name", "")
     if name is None:
         name = ""
@@ -637,7 +656,9 @@ def _model_from_document(doc: Any) -> Model:
         positions[i] = _vec3_value(p["position"], f"particle {i}: position")
         mass = _number_value(p.get("mass", 1.0), f"particle {i}: mass")
         if mass < 0:
-            raise ModelError(f"particle {i}: mass must be a finite number >= 0, got {p.get('mass')!r}")
+            raise ModelError(
+                f"particle {i}: mass must be a finite number >= 0, got {p.get('mass')!r}"
+            )
         masses[i] = mass
         fixed[i] = _axes_mask(p.get("fixed", False), f"particle {i}")
 
@@ -661,7 +682,9 @@ def _model_from_document(doc: Any) -> Model:
         for c, v in enumerate(e):
             idx = _index_value(v, f"spring {s}: end")
             if not 0 <= idx < n:
-                raise ModelError(f"spring {s}: end {idx} is out of range (the model has {n} particles)")
+                raise ModelError(
+                    f"spring {s}: end {idx} is out of range (the model has {n} particles)"
+                )
             ends[s, c] = idx
         has_k, has_ea = "stiffness" in sp, "EA" in sp
         if has_k == has_ea:
@@ -695,7 +718,9 @@ def _model_from_document(doc: Any) -> Model:
             raise ModelError(f"load {li}: must be an object, got {ld!r}")
         pi = _index_value(ld.get("particle"), f"load {li}: particle")
         if not 0 <= pi < n:
-            raise ModelError(f"load {li}: particle {pi} does not exist (the model has {n} particles)")
+            raise ModelError(
+                f"load {li}: particle {pi} does not exist (the model has {n} particles)"
+            )
         loads[pi] += _vec3_value(ld.get("force"), f"load {li}: force")
 
     faces = doc.get("faces", [])

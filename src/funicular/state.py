@@ -21,7 +21,9 @@ class State(NamedTuple):
     time: float = 0.0
 
     @classmethod
-    def of(cls, positions: np.ndarray, velocities: np.ndarray | None = None, time: float = 0.0) -> State:
+    def of(
+        cls, positions: np.ndarray, velocities: np.ndarray | None = None, time: float = 0.0
+    ) -> State:
         """A state holding read-only copies of the arrays."""
         p = np.array(positions, dtype=float)
         v = np.zeros_like(p) if velocities is None else np.array(velocities, dtype=float)

@@ -101,7 +101,8 @@ def build_structure(springs_ends: np.ndarray, fixed: np.ndarray) -> Structure:
     Examples
     --------
     >>> import numpy as np
-    >>> s = build_structure(np.array([[0, 1], [1, 2]]), np.array([[1, 1, 1], [0, 0, 0], [1, 1, 1]], bool))
+    >>> fixed = np.array([[1, 1, 1], [0, 0, 0], [1, 1, 1]], bool)
+    >>> s = build_structure(np.array([[0, 1], [1, 2]]), fixed)
     >>> s.n_free, s.nnz
     (3, 9)
     """

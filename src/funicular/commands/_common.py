@@ -47,7 +47,9 @@ class Progress:
             return
         self._last = now
         self._shown = True
-        self.stream.write(f"\r{self.label}: iteration {iteration:5d}  residual {relative_residual:9.3e}")
+        self.stream.write(
+            f"\r{self.label}: iteration {iteration:5d}  residual {relative_residual:9.3e}"
+        )
         self.stream.flush()
 
     def close(self) -> None:
@@ -71,7 +73,11 @@ def format_summary(model: Model, result) -> str:
         f"springs: {int((f > 0).sum())} tension, {int((f < 0).sum())} compression, "
         f"{int((f == 0).sum())} slack; max tension {f.max(initial=0.0):.6g} {force_unit}, "
         f"max compression {max(0.0, -f.min(initial=0.0)):.6g} {force_unit}",
-        "reactions total [" + ", ".join(f"{v:.6g}" for v in reactions) + f"] {force_unit}"
-        + " vs. applied loads [" + ", ".join(f"{v:.6g}" for v in weight) + "]",
+        "reactions total ["
+        + ", ".join(f"{v:.6g}" for v in reactions)
+        + f"] {force_unit}"
+        + " vs. applied loads ["
+        + ", ".join(f"{v:.6g}" for v in weight)
+        + "]",
     ]
     return "\n".join(lines)

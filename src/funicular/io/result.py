@@ -26,7 +26,13 @@ from ..analysis import springs_states
 from ..errors import ModelError
 from ..model import Model, read_json, write_json_atomic
 
-__all__ = ["RESULT_FORMAT", "result_document", "write_result", "read_result", "load_model_or_result"]
+__all__ = [
+    "RESULT_FORMAT",
+    "result_document",
+    "write_result",
+    "read_result",
+    "load_model_or_result",
+]
 
 RESULT_FORMAT, RESULT_VERSION = "funicular-result", 1
 
@@ -60,11 +66,15 @@ def result_document(model: Model, result: Any, **extra: Any) -> dict[str, Any]:
         doc["energy"] = float(result.energy)
     doc["particles"] = [
         {"position": p, "reaction": r}
-        for p, r in zip(positions.tolist(), np.asarray(result.reactions, float).tolist(), strict=True)
+        for p, r in zip(
+            positions.tolist(), np.asarray(result.reactions, float).tolist(), strict=True
+        )
     ]
     doc["springs"] = [
         {"force": f, "length": length, "state": s}
-        for f, length, s in zip(forces.tolist(), np.asarray(result.lengths).tolist(), states, strict=True)
+        for f, length, s in zip(
+            forces.tolist(), np.asarray(result.lengths).tolist(), states, strict=True
+        )
     ]
     doc.update(extra)
     doc["model"] = model.to_dict()
@@ -90,7 +100,9 @@ def _from_result_document(doc: Any) -> tuple[Model, np.ndarray, dict[str, Any]]:
         got = doc.get("format") if isinstance(doc, dict) else type(doc).__name__
         raise ModelError(f"'format' must be {RESULT_FORMAT!r}, got {got!r}")
     if doc.get("version") != RESULT_VERSION:
-        raise ModelError(f"unsupported result file version {doc.get('version')!r}; this funicular reads 1")
+        raise ModelError(
+            f"unsupported result file version {doc.get('version')!r}; this funicular reads 1"
+        )
     if "model" not in doc:
         raise ModelError("the result file does not embed its model ('model' is missing)")
     model = Model.from_dict(doc["model"])
@@ -106,7 +118,9 @@ def _from_result_document(doc: Any) -> tuple[Model, np.ndarray, dict[str, Any]]:
     return model, positions, doc
 
 
-def load_model_or_result(path: str | os.PathLike) -> tuple[Model, np.ndarray | None, dict[str, Any] | None]:
+def load_model_or_result(
+    path: str | os.PathLike,
+) -> tuple[Model, np.ndarray | None, dict[str, Any] | None]:
     """Read a model file or a result file: (model, positions or None, result document or None)."""
     doc = read_json(path, "model or result")
     if isinstance(doc, dict) and doc.get("format") == RESULT_FORMAT:

@@ -196,9 +196,13 @@ class _Problem:
         net = particles_spring_forces(self.n, self.springs.ends, d, lengths, forces) + self.external
         return energy, net, (d, lengths, forces, active)
 
-    def hessian(self, cache: tuple, treatment: str) -> np.ndarray:
-        d, lengths, forces, active = cache
-        blocks = springs_stiffness_blocks(d, lengths, forces, active, self.springs, treatment=treatment)
+    def hessian(self, cache: tuple, treatment: str, forces: np.ndarray | None = None) -> np.ndarray:
+        """Tangent stiffness data; ``forces`` replaces N in the geometric stiffness if given."""
+        d, lengths, actual, active = cache
+        forces = actual if forces is None else forces
+        blocks = springs_stiffness_blocks(
+            d, lengths, forces, active, self.springs, treatment=treatment
+        )
         return self.structure.scatter(blocks)
 
     def noise(self, x: np.ndarray, cache: tuple) -> float:
@@ -206,7 +210,9 @@ class _Problem:
         d, lengths, forces, active = cache
         ends = self.springs.ends
         scale = np.linalg.norm(x[ends[:, 0]], axis=1) + np.linalg.norm(x[ends[:, 1]], axis=1)
-        per_spring = 4 * _EPS * (np.abs(forces) + np.where(active, self.springs.k, 0.0) * (scale + lengths))
+        per_spring = (
+            4 * _EPS * (np.abs(forces) + np.where(active, self.springs.k, 0.0) * (scale + lengths))
+        )
         per_particle = np.bincount(ends.ravel(), weights=np.repeat(per_spring, 2), minlength=self.n)
         per_particle += 4 * _EPS * np.linalg.norm(self.external, axis=1)
         return float(per_particle.max(initial=0.0))
@@ -289,7 +295,9 @@ def solve(
     history: list[float] = []
     iterations = 0
 
-    def finish(converged, reason, stable=False, stability="not checked", unsupported=(), roundoff=False):
+    def finish(
+        converged, reason, stable=False, stability="not checked", unsupported=(), roundoff=False
+    ):
         energy, net, cache = problem.evaluate(x)
         residuals = np.where(model.fixed, 0.0, net)
         residual = float(np.abs(residuals).max(initial=0.0))
@@ -323,17 +331,26 @@ def solve(
         return finish(True, "converged", True, "no free degrees of freedom")
 
     budget = _Budget(max_iterations)
-    warm = False
+    warm, hint = False, None
     if continuation and positions is None:
-        for factor in _stages(problem):
+        factor = _first_stage(problem)
+        for _stage in range(12):
+            if factor >= 0.3:
+                break
             stage = _Problem(model, structure, factor)
-            out = _newton(stage, x, 1e-3, budget, factorizer, None, [], warm=warm)
+            out = _newton(stage, x, 1e-3, budget, factorizer, None, [], warm=warm, hint=hint)
             if out.status == "diverged":
                 break  # let the real problem report it
-            x, warm = out.x, True
+            x, warm, hint = out.x, True, out.cache[2]
+            strain = float(np.max(np.abs(hint) / (stage.springs.k * stage.springs.rest_lengths)))
+            # stiffen so that the largest strain drops to ~5 %, then 100x per stage
+            factor *= 100.0 if strain <= 0.05 else max(10.0, strain / 0.05)
     escapes = 0
     while True:
-        out = _newton(problem, x, tolerance, budget, factorizer, progress, history, warm=warm)
+        out = _newton(
+            problem, x, tolerance, budget, factorizer, progress, history, warm=warm, hint=hint
+        )
+        hint = None
         x = out.x
         iterations = budget.iterations
         if out.status != "converged":
@@ -369,22 +386,18 @@ class _Outcome(NamedTuple):
     unsupported: tuple
 
 
-def _stages(problem: _Problem) -> list[float]:
-    """Stiffness factors of the continuation stages (empty for soft models)."""
+def _first_stage(problem: _Problem) -> float:
+    """Stiffness factor of the first continuation stage (1 for soft models: no stages).
+
+    Springs are softened until k·L over the median particle load is 30.
+    """
     springs = problem.springs
-    if len(springs.k) == 0:
-        return []
     loads = np.linalg.norm(problem.external, axis=1)
     loads = loads[loads > 0]
-    if loads.size == 0:
-        return []
+    if len(springs.k) == 0 or loads.size == 0:
+        return 1.0
     ratio = float(np.median(springs.k) * np.median(springs.rest_lengths) / np.median(loads))
-    factors = []
-    factor = 30.0 / ratio
-    while factor < 0.3:
-        factors.append(factor)
-        factor *= 100.0
-    return factors
+    return min(1.0, 30.0 / ratio)
 
 
 def _newton(
@@ -396,8 +409,18 @@ def _newton(
     progress: Callable[[int, float], None] | None,
     history: list[float],
     warm: bool = False,
+    hint: np.ndarray | None = None,
 ) -> _Outcome:
-    """Levenberg–Marquardt-damped Newton iterations until ``tolerance`` or the budget."""
+    """Levenberg–Marquardt-damped Newton iterations until ``tolerance`` or the budget.
+
+    The geometric stiffness uses the spring forces of the *linearised* previous
+    step (a mixed, force-and-displacement linearisation) rather than k (l − L)
+    recomputed at the new positions: with stiff springs a small error in length
+    makes the recomputed force, and so the geometric stiffness, far too large,
+    which shrinks Newton's steps along the net's soft (inextensional) modes.
+    Both agree at equilibrium, so quadratic convergence is kept. ``hint`` seeds
+    those forces (e.g. with the physical forces of a previous continuation stage).
+    """
     structure = problem.structure
     free = problem.free
     scale = load_scale(problem.model)
@@ -415,6 +438,7 @@ def _newton(
     nu = 2.0
     extent = float(np.ptp(x, axis=0).max(initial=0.0)) + length_scale
     start = x.copy()
+    n_hat = cache[2] if hint is None else np.asarray(hint, float)
     work_scale = float(np.abs(problem.external.ravel()[free] * x.ravel()[free]).sum())
 
     def outcome(status, reason="", roundoff=False, unsupported=()):
@@ -440,7 +464,7 @@ def _newton(
             return outcome("converged", "converged")
         if budget.spent:
             return stopped(f"not converged within {budget.iterations} iterations")
-        h_exact = problem.hessian(cache, "exact")
+        h_exact = problem.hessian(cache, "exact", n_hat)
         h_pd = None
         accepted = False
         for _attempt in range(60):
@@ -448,7 +472,7 @@ def _newton(
             fac = factorizer.factor(structure.matrix(h_exact + _diag(structure, lam)))
             if not fac.positive_definite:
                 if h_pd is None:
-                    h_pd = problem.hessian(cache, "pd")
+                    h_pd = problem.hessian(cache, "pd", n_hat)
                 used = h_pd
                 fac = factorizer.factor(structure.matrix(h_pd + _diag(structure, lam)))
                 if not fac.positive_definite:
@@ -471,12 +495,29 @@ def _newton(
             good = actual > 0 and predicted > 0
             if not good and abs(actual) <= noise and t_residual < residual:
                 good, actual = True, predicted  # below energy round-off: judge by the residual
+            if not good and predicted > 0:
+                # the direction descends but the step is too long for the quadratic model:
+                # backtrack along it (no new factorisation) before damping harder
+                slope = -float(g @ step)
+                for alpha in (0.5, 0.25, 0.125):
+                    trial = x.copy()
+                    trial.ravel()[free] += alpha * step
+                    t_energy, t_net, t_cache = problem.evaluate(trial)
+                    if energy - t_energy >= 1e-4 * alpha * slope:
+                        t_g = -t_net.ravel()[free]
+                        good, step = True, alpha * step
+                        actual = predicted = 1.0
+                        lam = (
+                            lam * 4 + lam_floor
+                        )  # the model was too optimistic: damp more next time
+                        break
             if good and np.isfinite(t_energy):
                 rho = actual / predicted if predicted > 0 else 1.0
                 lam *= max(0.1, 1 - (2 * rho - 1) ** 3)
                 if lam < lam_floor:
                     lam = 0.0
                 nu = 2.0
+                n_hat = _linearised_forces(problem, x, cache, step, free)
                 x, energy, net, cache, g = trial, t_energy, t_net, t_cache, t_g
                 accepted = True
                 break
@@ -494,6 +535,20 @@ def _newton(
             return outcome("diverged", why, unsupported=far)
 
 
+def _linearised_forces(
+    problem: _Problem, x: np.ndarray, cache: tuple, step: np.ndarray, free: np.ndarray
+) -> np.ndarray:
+    """Spring forces k (l + u·Δ − L) predicted by the linearisation of the step just taken."""
+    d, lengths, _, _ = cache
+    delta = np.zeros(x.size)
+    delta[free] = step
+    delta = delta.reshape(-1, 3)
+    ends = problem.springs.ends
+    u = d / np.maximum(lengths, 1e-300)[:, None]
+    dl = np.einsum("ij,ij->i", u, delta[ends[:, 1]] - delta[ends[:, 0]])
+    return springs_axial_forces(lengths + dl, problem.springs)[0]
+
+
 def _diag(structure: Structure, lam: float) -> np.ndarray:
     data = np.zeros(structure.nnz)
     data[structure.diagonal_slots] = lam
@@ -505,7 +560,11 @@ def _stability(problem: _Problem, cache: tuple, factorizer: Factorizer):
     structure = problem.structure
     h = structure.matrix(problem.hessian(cache, "exact"))
     if factorizer.factor(h).positive_definite:
-        return True, "verified: the exact Hessian is positive definite (a strict energy minimum)", None
+        return (
+            True,
+            "verified: the exact Hessian is positive definite (a strict energy minimum)",
+            None,
+        )
     try:
         values, vectors = spla.eigsh(h.tocsc(), k=1, which="SA", tol=1e-8, maxiter=20 * h.shape[0])
         lowest, direction = float(values[0]), vectors[:, 0]
