@@ -1,0 +1,843 @@
+"""Time integration: watch the particles fall into equilibrium.
+
+Equations of motion on the free degrees of freedom (supports are removed
+dofs, exactly as in the static solver)::
+
+    M a = f_springs(x) + f_damping(x, v) − c_drag v + m g + P
+
+``f_damping`` acts along each spring on the relative velocity of its ends
+(coefficient ``springs_damping``, force per unit relative speed); ``c_drag``
+is viscous drag on every particle (the surrounding medium, force per unit
+speed). Time is physical: seconds in the model's mass and stiffness units.
+
+Integrators
+-----------
+``implicit``
+    Linearised backward Euler (Baraff & Witkin, "Large steps in cloth
+    simulation", 1998)::
+
+        (M + h C + h² K) Δv = h (f − h K v),   v' = v + Δv,   x' = x + h v'
+
+    with K = −∂f/∂x the tangent stiffness (the ``"pd"`` treatment of
+    :func:`funicular.assembly.springs_stiffness_blocks`, which keeps the
+    system positive definite) and C the damping matrix (spring damping plus
+    drag). One sparse Cholesky per step on the same
+    :class:`~funicular.structure.Structure` and scatter as the static solver;
+    stable for stiff springs at a display-rate step; it damps (numerically)
+    what it cannot resolve.
+``rk4``
+    Classical explicit Runge–Kutta, as in the Processing particle-spring
+    library the paper used. Conditionally stable: see *Stable step*.
+``semi-implicit``
+    Symplectic (semi-implicit) Euler, v' = v + h a(x, v), x' = x + h v':
+    the cheap explicit option; energy oscillates but does not drift.
+
+Stable step
+-----------
+The largest rate of the linearised system is bounded by block Gershgorin on
+M⁻¹K and M⁻¹C: with ``ω² = max_i (2 / M_i) Σ_{s∋i} (k_s + |N_s| / l_s)`` and
+``γ = max_i (2 Σ_{s∋i} c_s + c_drag) / M_i`` every eigenvalue λ of the
+first-order system has ``|λ| ≤ ρ = (γ + √(γ² + 4ω²)) / 2``. RK4 is stable
+for ``h ρ ≤ 2.78`` and symplectic Euler for ``h ω ≤ 2``; a step ``dt``
+larger than ``0.9 × 2.78 / ρ`` (RK4) or ``0.9 × 2 / ρ`` (symplectic) is
+split into equal sub-steps, at most ``max_substeps`` of them, beyond which
+:class:`~funicular.errors.SolverError` says so (use ``implicit`` then).
+The estimate is refreshed every step (geometric stiffness changes).
+
+Massless particles
+------------------
+A free particle of zero mass has no inertia and would accelerate without
+bound. For dynamics every particle's inertia is ``max(m_i, m_floor)`` with
+``m_floor = 1e-3 ×`` the mean of the positive masses (1e-3 if there are
+none); gravity still acts on the true mass, so the static equilibrium the
+motion settles to is unchanged.
+
+Stop rules
+----------
+See :class:`StopRules`. Every run is bounded (time or step limit); a run that
+ends on its limit while settle limits were asked for says "never settled" and
+names free-falling particles (parts that no support holds against a net
+load). A step that produces a non-finite value is rejected and the run stops
+at once, naming the step and the particles: the state never holds a NaN.
+
+Examples
+--------
+>>> from funicular.examples import chain
+>>> from funicular.solvers.dynamics import StopRules, simulate
+>>> run = simulate(chain(6), drag=2.0, stop=StopRules(max_speed=1e-4, max_time=60))
+>>> run.settled, run.stopped_by
+(True, 'max_speed')
+"""
+
+from __future__ import annotations
+
+import math
+import time as _time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+
+from ..analysis import load_scale
+from ..assembly import (
+    particles_spring_forces,
+    springs_axial_forces,
+    springs_damping_forces,
+    springs_of,
+    springs_vectors,
+)
+from ..errors import ModelError, SolverError
+from ..linalg import Factorizer
+from ..model import Model
+from ..state import State
+from ..structure import Structure, build_structure
+from .static import unsupported_particles
+
+__all__ = [
+    "INTEGRATORS",
+    "DEFAULT_MAX_STEPS",
+    "StopRules",
+    "Frames",
+    "Simulation",
+    "StepInfo",
+    "Integrator",
+    "simulate",
+    "dynamic_masses",
+    "stable_step",
+]
+
+INTEGRATORS = ("implicit", "rk4", "semi-implicit")
+DEFAULT_MAX_STEPS = 100_000
+"""Step limit applied when a :class:`StopRules` gives neither a time nor a step limit."""
+
+_TINY = 1e-300
+_MASS_FLOOR = 1e-3
+_RK4_LIMIT = 2.78
+_SYMPLECTIC_LIMIT = 2.0
+_SAFETY = 0.9
+
+
+def _positive_or_none(value: float | int | None, name: str) -> float | None:
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ModelError(f"stop rule {name} must be a number, got {value!r}")
+    if not (math.isfinite(float(value)) and float(value) > 0):
+        raise ModelError(f"stop rule {name} must be a finite number > 0, got {value!r}")
+    return float(value)
+
+
+@dataclass(frozen=True)
+class StopRules:
+    """When a run stops.
+
+    Settle limits (all that are given must hold at once, checked after each
+    step): ``max_speed`` (largest particle speed), ``max_displacement``
+    (largest particle movement in the last step), ``relative_residual``
+    (largest out-of-balance force over the total applied load).
+
+    Bounds: ``max_time`` (simulated seconds; the last step is shortened to
+    land on it) and ``max_steps``. When neither is given, ``max_steps`` is
+    :data:`DEFAULT_MAX_STEPS`, so every run ends.
+
+    Examples
+    --------
+    >>> StopRules(max_speed=1e-3).bounds
+    (None, 100000)
+    """
+
+    max_speed: float | None = None
+    max_displacement: float | None = None
+    relative_residual: float | None = None
+    max_time: float | None = None
+    max_steps: int | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("max_speed", "max_displacement", "relative_residual", "max_time"):
+            object.__setattr__(self, name, _positive_or_none(getattr(self, name), name))
+        steps = self.max_steps
+        if steps is not None:
+            if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 1:
+                raise ModelError(f"stop rule max_steps must be an integer >= 1, got {steps!r}")
+            object.__setattr__(self, "max_steps", int(steps))
+
+    @property
+    def bounds(self) -> tuple[float | None, int | None]:
+        """(max_time, max_steps) in force: at least one is not None."""
+        if self.max_time is None and self.max_steps is None:
+            return None, DEFAULT_MAX_STEPS
+        return self.max_time, self.max_steps
+
+    @property
+    def settle_limits(self) -> dict[str, float]:
+        """The settle limits that were given, by name."""
+        return {
+            name: getattr(self, name)
+            for name in ("max_speed", "max_displacement", "relative_residual")
+            if getattr(self, name) is not None
+        }
+
+
+class Frames(NamedTuple):
+    """Recorded snapshots: ``times (k,)`` and ``positions (k, n, 3)``."""
+
+    times: np.ndarray
+    positions: np.ndarray
+
+
+class StepInfo(NamedTuple):
+    """What one step reports (all measured at the new state)."""
+
+    max_speed: float
+    max_displacement: float
+    relative_residual: float
+    kinetic_energy: float
+    substeps: int
+
+
+class Simulation(NamedTuple):
+    """What :func:`simulate` (and :meth:`funicular.session.Session.run`) return.
+
+    Attributes
+    ----------
+    state : State
+        The last (finite) state.
+    stop_reason : str
+        Why the run stopped, in words.
+    settled : bool
+        True when the settle limits of the :class:`StopRules` were met.
+    steps : int
+        Steps taken (sub-steps not counted).
+    time : float
+        Simulated time at the end (s).
+    max_speed : float
+        Largest particle speed at the end.
+    relative_residual : float
+        Largest out-of-balance force over the total applied load at the end.
+    frames : Frames or None
+        Recorded snapshots, when recording was asked for.
+    free_falling : tuple of int
+        Particles no support holds against a net load (they fall forever).
+    stopped_by : str
+        Which rule stopped the run: ``"max_speed"``, ``"max_displacement"``,
+        ``"relative_residual"`` (the settle limits that held, joined by ``+``),
+        ``"max_time"``, ``"max_steps"``, ``"non_finite"`` or ``"stopped"``
+        (a session stopped from outside).
+    kinetic_energy : float
+        Kinetic energy at the end.
+    substeps : int
+        Largest number of sub-steps an explicit integrator split a step into.
+    seconds : float
+        Wall time of the run.
+    """
+
+    state: State
+    stop_reason: str
+    settled: bool
+    steps: int
+    time: float
+    max_speed: float
+    relative_residual: float
+    frames: Frames | None
+    free_falling: tuple
+    stopped_by: str = ""
+    kinetic_energy: float = 0.0
+    substeps: int = 1
+    seconds: float = 0.0
+
+
+def dynamic_masses(masses: np.ndarray) -> np.ndarray:
+    """Inertia of each particle for dynamics: ``max(m_i, 1e-3 × mean positive mass)``.
+
+    >>> dynamic_masses(np.array([0.0, 2.0, 4.0])).tolist()
+    [0.003, 2.0, 4.0]
+    """
+    masses = np.asarray(masses, float)
+    positive = masses[masses > 0]
+    floor = _MASS_FLOOR * (float(positive.mean()) if positive.size else 1.0)
+    return np.maximum(masses, floor)
+
+
+class _NonFinite(Exception):
+    def __init__(self, particles: list[int]) -> None:
+        super().__init__(particles)
+        self.particles = particles
+
+
+class Integrator:
+    """Advances a model's state by one time step; owns the structure and factoriser.
+
+    Value changes (positions of supports, stiffness, rest lengths, masses,
+    loads, damping) go through :meth:`update` and keep the structure;
+    topology or support changes rebuild it (``structure_builds`` counts).
+
+    Parameters
+    ----------
+    model : Model
+    integrator : {"implicit", "rk4", "semi-implicit"}
+    drag : float
+        Viscous drag on every free particle (force per unit speed).
+    backend : str, optional
+        Sparse back end for ``implicit`` (see :class:`funicular.linalg.Factorizer`).
+    max_substeps : int
+        Bound on the sub-steps of an explicit step.
+    """
+
+    def __init__(
+        self,
+        model: Model,
+        integrator: str = "implicit",
+        *,
+        drag: float = 0.0,
+        backend: str | None = None,
+        max_substeps: int = 1000,
+    ) -> None:
+        self.name = check_integrator(integrator)
+        self.drag = check_drag(drag)
+        if isinstance(max_substeps, bool) or int(max_substeps) < 1:
+            raise ModelError(f"max_substeps must be an integer >= 1, got {max_substeps!r}")
+        self.max_substeps = int(max_substeps)
+        self.backend = backend
+        self.structure: Structure | None = None
+        self.structure_builds = 0
+        self._factorizer: Factorizer | None = None
+        self.update(model)
+
+    # ---------------------------------------------------------------- set-up
+    def update(self, model: Model, *, topology: bool | None = None) -> None:
+        """Take the values of ``model``; rebuild the structure only if topology/supports changed.
+
+        ``topology=None`` checks; ``False`` promises they did not change.
+        """
+        self.model = model
+        self.springs = springs_of(model)
+        self.masses = dynamic_masses(model.masses)
+        self.external = model.external_forces
+        self.free = ~model.fixed
+        self.scale = load_scale(model)
+        rebuild = (
+            self.structure is None
+            or topology is True
+            or (topology is None and not self.structure.matches(model.springs_ends, model.fixed))
+        )
+        if rebuild:
+            self.structure = build_structure(model.springs_ends, model.fixed)
+            self.structure_builds += 1
+            self._factorizer = Factorizer(self.backend)
+        self._incidence()
+
+    def _incidence(self) -> None:
+        # per particle: Σ c_s over its springs (for the stable-step bound)
+        n = self.model.n_particles
+        ends = self.springs.ends
+        self._damping_sum = np.bincount(
+            ends.ravel(), weights=np.repeat(self.springs.damping, 2), minlength=n
+        )
+
+    def set_drag(self, drag: float) -> None:
+        """Change the particle drag coefficient."""
+        self.drag = check_drag(drag)
+
+    def set_integrator(self, name: str) -> None:
+        """Switch the integrator (structure kept)."""
+        self.name = check_integrator(name)
+
+    @property
+    def factorizations(self) -> int:
+        """Sparse factorisations done since the structure was (re)built."""
+        return 0 if self._factorizer is None else self._factorizer.factorizations
+
+    # ---------------------------------------------------------------- forces
+    def _forces(self, x: np.ndarray, v: np.ndarray):
+        """Net force (n, 3) without damping/drag, total force with them, and the spring cache."""
+        springs = self.springs
+        d, lengths = springs_vectors(x, springs.ends)
+        axial, active = springs_axial_forces(lengths, springs)
+        static = (
+            particles_spring_forces(self.model.n_particles, springs.ends, d, lengths, axial)
+            + self.external
+        )
+        total = static
+        if springs.damping.any():
+            damp = springs_damping_forces(d, lengths, v, springs)
+            total = total + particles_spring_forces(
+                self.model.n_particles, springs.ends, d, lengths, damp
+            )
+        if self.drag:
+            total = total - self.drag * v
+        return static, total, (d, lengths, axial, active)
+
+    def axial_forces(self, positions: np.ndarray) -> np.ndarray:
+        """(m,) axial spring forces at ``positions`` (+ tension)."""
+        _, lengths = springs_vectors(positions, self.springs.ends)
+        return springs_axial_forces(lengths, self.springs)[0]
+
+    def _accelerations(self, x: np.ndarray, v: np.ndarray) -> np.ndarray:
+        _, total, _ = self._forces(x, v)
+        a = total / self.masses[:, None]
+        return np.where(self.free, a, 0.0)
+
+    def rate_bound(self, x: np.ndarray) -> float:
+        """ρ: an upper bound on |λ| of the linearised system at ``x`` (see module notes)."""
+        springs = self.springs
+        n = self.model.n_particles
+        if len(springs.k) == 0:
+            omega2 = 0.0
+        else:
+            _, lengths = springs_vectors(x, springs.ends)
+            axial, active = springs_axial_forces(lengths, springs)
+            geometric = np.abs(axial) / np.maximum(lengths, _TINY)
+            per_spring = np.where(active, springs.k, 0.0) + geometric
+            per_particle = np.bincount(
+                springs.ends.ravel(), weights=np.repeat(per_spring, 2), minlength=n
+            )
+            movable = self.free.any(axis=1)
+            omega2 = float(np.max(2 * per_particle[movable] / self.masses[movable], initial=0.0))
+        movable = self.free.any(axis=1)
+        gamma = float(
+            np.max((2 * self._damping_sum[movable] + self.drag) / self.masses[movable], initial=0.0)
+        )
+        return 0.5 * (gamma + math.sqrt(gamma * gamma + 4 * omega2))
+
+    # ------------------------------------------------------------------ step
+    def step(self, state: State, dt: float) -> tuple[State, StepInfo]:
+        """One step of length ``dt`` from ``state``.
+
+        Raises
+        ------
+        SolverError
+            An explicit step would need more than ``max_substeps`` sub-steps,
+            or a non-finite value appeared (the state is left as it was; the
+            message names the particles).
+        """
+        x0 = np.asarray(state.positions)
+        v0 = np.asarray(state.velocities)
+        substeps = 1
+        with np.errstate(all="ignore"):
+            if self.name == "implicit":
+                x, v = self._implicit(x0, v0, dt)
+            else:
+                limit = _RK4_LIMIT if self.name == "rk4" else _SYMPLECTIC_LIMIT
+                rho = self.rate_bound(x0)
+                h_stable = _SAFETY * limit / rho if rho > 0 else math.inf
+                substeps = max(1, math.ceil(dt / h_stable - 1e-9)) if math.isfinite(h_stable) else 1
+                if substeps > self.max_substeps:
+                    raise SolverError(
+                        f"{self.name}: the step dt = {dt:.4g} s is {dt / h_stable:.4g} times the "
+                        f"stable step {h_stable:.4g} s (≈ {limit:g}/ρ with the rate bound "
+                        f"ρ = {rho:.4g} 1/s from stiffness and mass), more than max_substeps = "
+                        f"{self.max_substeps}; use a smaller dt, softer springs or the implicit "
+                        "integrator"
+                    )
+                h = dt / substeps
+                x, v = x0, v0
+                for _ in range(substeps):
+                    if self.name == "rk4":
+                        x, v = self._rk4(x, v, h)
+                    else:
+                        x, v = self._symplectic(x, v, h)
+                    if not (np.isfinite(x).all() and np.isfinite(v).all()):
+                        break
+            bad = ~(np.isfinite(x).all(axis=1) & np.isfinite(v).all(axis=1))
+            if bad.any():
+                raise _NonFinite(np.flatnonzero(bad).tolist())
+            static, _, _ = self._forces(x, v)
+        info = self.measure(x, v, x0, static)
+        new = State.of(x, v, state.time + dt)
+        return new, info._replace(substeps=substeps)
+
+    def measure(
+        self,
+        x: np.ndarray,
+        v: np.ndarray,
+        x_before: np.ndarray | None = None,
+        static: np.ndarray | None = None,
+    ) -> StepInfo:
+        """Speeds, displacement, residual and kinetic energy of a state."""
+        movable = self.free.any(axis=1)
+        speeds = np.sqrt(np.einsum("ij,ij->i", v, v))
+        max_speed = float(speeds[movable].max(initial=0.0))
+        if x_before is None:
+            max_disp = 0.0
+        else:
+            dx = x - x_before
+            max_disp = float(np.sqrt(np.einsum("ij,ij->i", dx, dx))[movable].max(initial=0.0))
+        if static is None:
+            static = self._forces(x, v)[0]
+        residual = float(np.abs(np.where(self.free, static, 0.0)).max(initial=0.0))
+        energy = 0.5 * float(np.sum(self.masses[movable] * speeds[movable] ** 2))
+        return StepInfo(max_speed, max_disp, residual / self.scale, energy, 1)
+
+    def _implicit(self, x: np.ndarray, v: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
+        structure = self.structure
+        assert structure is not None and self._factorizer is not None
+        springs = self.springs
+        _, total, (d, lengths, axial, active) = self._forces(x, v)
+        free_dofs = structure.free_dofs
+        v_new = v.copy()
+        if structure.n_free:
+            blocks = _stiffness_blocks3(d, lengths, axial, active, springs.k)
+            if springs.damping.any():
+                u = d / np.maximum(lengths, _TINY)[:, None]
+                cblocks = springs.damping[:, None, None] * (u[:, :, None] * u[:, None, :])
+                system = h * h * blocks + h * cblocks
+            else:
+                system = h * h * blocks
+            kv = _blocks_times(blocks, springs.ends, v)
+            b = h * (total - h * kv).ravel()[free_dofs]
+            diagonal = np.repeat(self.masses, 3)[free_dofs] + h * self.drag
+            data = structure.scatter(_expand3(system), diagonal)
+            fac = self._factorizer.factor(structure.matrix(data))
+            if not fac.positive_definite:
+                raise SolverError(
+                    "implicit: the step matrix M + hC + h²K is not positive definite "
+                    "(a mass or stiffness is not finite?)"
+                )
+            dv = fac.solve(b)
+            v_new.ravel()[free_dofs] += dv
+        x_new = x + h * v_new
+        return x_new, v_new
+
+    def _rk4(self, x: np.ndarray, v: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
+        fixed_v = np.where(self.free, 0.0, v)  # supports move with their prescribed velocity
+        a1 = self._accelerations(x, v)
+        x2, v2 = x + 0.5 * h * v, v + 0.5 * h * a1
+        a2 = self._accelerations(x2, v2)
+        x3, v3 = x + 0.5 * h * v2, v + 0.5 * h * a2
+        a3 = self._accelerations(x3, v3)
+        x4, v4 = x + h * v3, v + h * a3
+        a4 = self._accelerations(x4, v4)
+        x_new = x + (h / 6) * (v + 2 * v2 + 2 * v3 + v4)
+        v_new = v + (h / 6) * (a1 + 2 * a2 + 2 * a3 + a4)
+        v_new = np.where(self.free, v_new, fixed_v)
+        return x_new, v_new
+
+    def _symplectic(self, x: np.ndarray, v: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
+        v_new = v + h * self._accelerations(x, v)
+        return x + h * v_new, v_new
+
+
+def check_integrator(name: str) -> str:
+    """Return ``name`` if it is a known integrator, else raise :class:`ModelError`."""
+    if name not in INTEGRATORS:
+        raise ModelError(
+            f"unknown integrator {name!r}; use " + ", ".join(repr(i) for i in INTEGRATORS)
+        )
+    return name
+
+
+def check_drag(drag: float) -> float:
+    """A drag coefficient must be a finite number >= 0."""
+    if isinstance(drag, bool) or not isinstance(drag, (int, float, np.integer, np.floating)):
+        raise ModelError(f"drag must be a number, got {drag!r}")
+    if not (math.isfinite(float(drag)) and drag >= 0):
+        raise ModelError(f"drag must be a finite number >= 0, got {drag!r}")
+    return float(drag)
+
+
+def check_dt(dt: float) -> float:
+    """A time step must be a finite number > 0."""
+    if isinstance(dt, bool) or not isinstance(dt, (int, float, np.integer, np.floating)):
+        raise ModelError(f"dt must be a number, got {dt!r}")
+    if not (math.isfinite(float(dt)) and dt > 0):
+        raise ModelError(f"dt must be a finite number > 0, got {dt!r}")
+    return float(dt)
+
+
+def stable_step(model: Model, integrator: str = "rk4", *, drag: float = 0.0) -> float:
+    """The largest step an explicit integrator takes without sub-stepping, at the drawn positions.
+
+    ``inf`` for ``implicit`` (unconditionally stable) or a model with nothing to move.
+
+    >>> from funicular.examples import chain
+    >>> round(stable_step(chain(4, stiffness=100.0, rest_length=2.5)), 4)
+    0.1251
+    """
+    check_integrator(integrator)
+    if integrator == "implicit":
+        return math.inf
+    stepper = Integrator(model, integrator, drag=drag)
+    rho = stepper.rate_bound(model.positions)
+    limit = _RK4_LIMIT if integrator == "rk4" else _SYMPLECTIC_LIMIT
+    return _SAFETY * limit / rho if rho > 0 else math.inf
+
+
+def _stiffness_blocks3(
+    d: np.ndarray, lengths: np.ndarray, axial: np.ndarray, active: np.ndarray, k: np.ndarray
+) -> np.ndarray:
+    """(m, 3, 3) tangent blocks with the non-negative geometric part only (``"pd"``)."""
+    safe = np.maximum(lengths, _TINY)
+    u = d / safe[:, None]
+    geometric = np.maximum(axial / safe, 0.0)
+    axial_k = np.where(active, k, 0.0)
+    block = (axial_k - geometric)[:, None, None] * (u[:, :, None] * u[:, None, :])
+    block[:, [0, 1, 2], [0, 1, 2]] += geometric[:, None]
+    return block
+
+
+def _expand3(block3: np.ndarray) -> np.ndarray:
+    m = len(block3)
+    out = np.empty((m, 2, 3, 2, 3))
+    out[:, 0, :, 0, :] = block3
+    out[:, 1, :, 1, :] = block3
+    out[:, 0, :, 1, :] = -block3
+    out[:, 1, :, 0, :] = -block3
+    return out.reshape(m, 6, 6)
+
+
+def _blocks_times(blocks: np.ndarray, ends: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """K v (n, 3) for the assembled [[B, −B], [−B, B]] blocks, over all dofs."""
+    n = len(v)
+    rel = np.einsum("sab,sb->sa", blocks, v[ends[:, 0]] - v[ends[:, 1]])  # B (v_i − v_j)
+    out = np.zeros((n, 3))
+    for axis in range(3):
+        out[:, axis] = np.bincount(ends[:, 0], weights=rel[:, axis], minlength=n) - np.bincount(
+            ends[:, 1], weights=rel[:, axis], minlength=n
+        )
+    return out
+
+
+def _non_finite_reason(step: int, t: float, particles: Sequence[int]) -> str:
+    listed = ", ".join(str(i) for i in particles[:10]) + (", …" if len(particles) > 10 else "")
+    return (
+        f"non-finite values (NaN or infinity) appeared at step {step} (t = {t:.6g} s) on "
+        f"particle{'s' if len(particles) != 1 else ''} {listed}; the step was rejected and the "
+        "state is the last finite one (the step is too large for the stiffness, or a load or "
+        "stiffness overflows)"
+    )
+
+
+class _Recorder:
+    """Keeps frames every ``every`` steps and/or at the given times."""
+
+    def __init__(self, every: int | None, times: Sequence[float] | None) -> None:
+        if every is not None and (isinstance(every, bool) or int(every) < 1):
+            raise ModelError(f"record_every must be an integer >= 1, got {every!r}")
+        self.every = None if every is None else int(every)
+        wanted = [] if times is None else [float(t) for t in times]
+        for t in wanted:
+            if not (math.isfinite(t) and t >= 0):
+                raise ModelError(f"record_times must be finite times >= 0, got {t!r}")
+        self.times = sorted(set(wanted))
+        self.enabled = self.every is not None or bool(self.times)
+        self._t: list[float] = []
+        self._x: list[np.ndarray] = []
+        self._next = 0
+
+    def next_time(self, after: float) -> float | None:
+        while self._next < len(self.times) and self.times[self._next] < after - 1e-12:
+            self._next += 1
+        return self.times[self._next] if self._next < len(self.times) else None
+
+    def offer(self, state: State, step: int, final: bool = False) -> None:
+        if not self.enabled:
+            return
+        t = state.time
+        keep = self.every is not None and (step % self.every == 0 or final)
+        while self._next < len(self.times) and abs(self.times[self._next] - t) <= 1e-9 * max(1, t):
+            keep = True
+            self._next += 1
+        if keep and not (self._t and self._t[-1] == t):
+            self._t.append(t)
+            self._x.append(np.array(state.positions))
+
+    def frames(self) -> Frames | None:
+        if not self.enabled:
+            return None
+        if not self._x:
+            return Frames(np.zeros(0), np.zeros((0, 0, 3)))
+        return Frames(np.array(self._t), np.stack(self._x))
+
+
+def run_steps(
+    stepper: Integrator,
+    state: State,
+    *,
+    dt: float,
+    stop: StopRules,
+    kinetic_damping: bool = False,
+    recorder: _Recorder | None = None,
+    progress: Callable[[State, StepInfo], None] | None = None,
+    before_step: Callable[[], None] | None = None,
+    should_stop: Callable[[], bool] | None = None,
+    get_stepper: Callable[[], tuple[Integrator, State, float]] | None = None,
+) -> Simulation:
+    """The bounded stepping loop shared by :func:`simulate` and the session."""
+    started = _time.perf_counter()
+    dt = check_dt(dt)
+    max_time, max_steps = stop.bounds
+    limits = stop.settle_limits
+    recorder = recorder or _Recorder(None, None)
+    falling, _ = unsupported_particles(stepper.model)
+    start_time = state.time
+    info = stepper.measure(np.asarray(state.positions), np.asarray(state.velocities))
+    recorder.offer(state, 0)
+    steps = 0
+    substeps = 1
+    previous_energy = info.kinetic_energy
+    reason, by = "", ""
+
+    while True:
+        if before_step is not None:
+            before_step()  # edits apply between steps
+        if get_stepper is not None:
+            stepper, state, dt = get_stepper()
+        t = state.time
+        if max_steps is not None and steps >= max_steps:
+            by, reason = "max_steps", f"step limit of {max_steps} steps reached at t = {t:.6g} s"
+            break
+        if max_time is not None and t - start_time >= max_time - 1e-9 * max(1.0, max_time):
+            by, reason = "max_time", f"time limit of {max_time:.6g} s reached after {steps} steps"
+            break
+        if should_stop is not None and should_stop():
+            by, reason = "stopped", f"stopped at t = {t:.6g} s after {steps} steps"
+            break
+        h = dt
+        if max_time is not None:
+            h = min(h, start_time + max_time - t)
+        landing = recorder.next_time(t + 1e-12) if recorder.times else None
+        if landing is not None and t < landing < t + h - 1e-12:
+            h = landing - t
+        try:
+            new, info = stepper.step(state, h)
+        except _NonFinite as exc:
+            by, reason = "non_finite", _non_finite_reason(steps + 1, t + h, exc.particles)
+            break
+        steps += 1
+        substeps = max(substeps, info.substeps)
+        if kinetic_damping:
+            if info.kinetic_energy < previous_energy:
+                # past a peak of kinetic energy: take the motion out (dynamic relaxation)
+                new = State.of(new.positions, np.where(stepper.free, 0.0, new.velocities), new.time)
+                info = info._replace(max_speed=0.0, kinetic_energy=0.0)
+                previous_energy = 0.0
+            else:
+                previous_energy = info.kinetic_energy
+        state = new
+        recorder.offer(state, steps)
+        if progress is not None:
+            progress(state, info)
+        if limits and all(getattr(info, name) <= value for name, value in limits.items()):
+            # a kinetic-damping reset zeroes the speed: also ask the displacement to be small
+            by = "+".join(limits)
+            shown = ", ".join(
+                f"{name.replace('_', ' ')} {getattr(info, name):.3g} ≤ {value:.3g}"
+                for name, value in limits.items()
+            )
+            reason = f"settled: {shown} at t = {state.time:.6g} s after {steps} steps"
+            break
+
+    if get_stepper is not None:
+        stepper, state, dt = get_stepper()
+    settled = by not in ("max_steps", "max_time", "non_finite", "stopped", "")
+    if by in ("max_steps", "max_time") and limits:
+        reason += "; never settled"
+        if falling:
+            listed = ", ".join(str(i) for i in falling[:10]) + (", …" if len(falling) > 10 else "")
+            reason += f"; free-falling (no support holds them): particles {listed}"
+    recorder.offer(state, steps, final=True)
+    final = stepper.measure(np.asarray(state.positions), np.asarray(state.velocities))
+    return Simulation(
+        state=state,
+        stop_reason=reason,
+        settled=settled,
+        steps=steps,
+        time=float(state.time),
+        max_speed=final.max_speed,
+        relative_residual=final.relative_residual,
+        frames=recorder.frames(),
+        free_falling=tuple(falling),
+        stopped_by=by,
+        kinetic_energy=final.kinetic_energy,
+        substeps=substeps,
+        seconds=_time.perf_counter() - started,
+    )
+
+
+def simulate(
+    model: Model,
+    *,
+    integrator: str = "implicit",
+    dt: float = 1 / 30,
+    drag: float = 0.0,
+    kinetic_damping: bool = False,
+    stop: StopRules | None = None,
+    record_every: int | None = None,
+    record_times: Sequence[float] | None = None,
+    state: State | None = None,
+    progress: Callable[[State, StepInfo], None] | None = None,
+    backend: str | None = None,
+    max_substeps: int = 1000,
+) -> Simulation:
+    """Integrate the motion of ``model`` from rest (or ``state``) until a stop rule holds.
+
+    Parameters
+    ----------
+    model : Model
+        Spring damping comes from ``model.springs_damping``.
+    integrator : {"implicit", "rk4", "semi-implicit"}
+    dt : float
+        Time step (s); explicit integrators sub-step it when it is above their
+        stable step (see the module notes).
+    drag : float
+        Viscous drag on every particle (force per unit speed).
+    kinetic_damping : bool
+        Reset velocities to zero whenever the kinetic energy passes a peak.
+    stop : StopRules, optional
+        Default: ``StopRules()`` (only the default step limit).
+    record_every : int, optional
+        Keep a frame every this many steps (and the first and last).
+    record_times : sequence of float, optional
+        Keep frames at exactly these times (steps are shortened to land on them).
+    state : State, optional
+        Start here (default: the drawn positions at rest, t = 0).
+    progress : callable(state, info), optional
+        Called after every step.
+    backend : str, optional
+        Sparse back end for ``implicit``.
+    max_substeps : int
+        Bound on sub-steps of one explicit step (default 1000).
+
+    Returns
+    -------
+    Simulation
+    """
+    stop = StopRules() if stop is None else stop
+    if not isinstance(stop, StopRules):
+        raise ModelError(f"stop must be a StopRules, got {type(stop).__name__}")
+    model.validate()
+    dt = check_dt(dt)
+    stepper = Integrator(model, integrator, drag=drag, backend=backend, max_substeps=max_substeps)
+    if state is None:
+        state = State.of(model.positions)
+    else:
+        state = _check_state(state, model)
+    recorder = _Recorder(record_every, record_times)
+    return run_steps(
+        stepper,
+        state,
+        dt=dt,
+        stop=stop,
+        kinetic_damping=kinetic_damping,
+        recorder=recorder,
+        progress=progress,
+    )
+
+
+def _check_state(state: State, model: Model) -> State:
+    x = np.asarray(state.positions, float)
+    v = np.asarray(state.velocities, float)
+    shape = (model.n_particles, 3)
+    if x.shape != shape or v.shape != shape:
+        raise ModelError(
+            f"state must hold positions and velocities of shape {shape}, "
+            f"got {x.shape} and {v.shape}"
+        )
+    bad = ~(np.isfinite(x).all(axis=1) & np.isfinite(v).all(axis=1))
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise ModelError(f"state: particle {i} has a non-finite position or velocity")
+    if not math.isfinite(float(state.time)):
+        raise ModelError(f"state: time must be finite, got {state.time!r}")
+    return State.of(x, v, float(state.time))
