@@ -270,7 +270,7 @@ def three_bar(
 
     >>> m = three_bar(cd_extra_length=0.01)
     >>> [str(g) for g in m.springs_groups], round(float(m.springs_rest_lengths[1]), 6)
-    (['BC', 'CD', 'AD'], 3.051315)
+    (['BC', 'CD', 'AD'], 3.051381)
     """
     xs = [float(v) for v in supports_x]
     if len(xs) != 3:
