@@ -1,0 +1,36 @@
+"""The live viewer: form finding in the browser (``funicular live``).
+
+A :class:`LiveApp` serves a :class:`~funicular.session.Session` through viser
+(install the ``live`` extra): springs coloured by force, supports you drag
+with a gizmo, clicks that select particles and springs, and global controls.
+The array work it draws with lives in :mod:`funicular.live.scene`.
+"""
+
+from .scene import (
+    COMPRESSION_COLOR,
+    SLACK_COLOR,
+    TENSION_COLOR,
+    camera_framing,
+    pick_particle,
+    pick_spring,
+    springs_colors,
+)
+
+__all__ = [
+    "LiveApp",
+    "COMPRESSION_COLOR",
+    "SLACK_COLOR",
+    "TENSION_COLOR",
+    "camera_framing",
+    "pick_particle",
+    "pick_spring",
+    "springs_colors",
+]
+
+
+def __getattr__(name: str):
+    if name == "LiveApp":  # viser is imported only when a viewer is made
+        from .app import LiveApp
+
+        return LiveApp
+    raise AttributeError(name)
