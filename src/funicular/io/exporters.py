@@ -1,0 +1,373 @@
+"""One small exporter interface over every export format.
+
+:func:`prepare` gathers what every format writes (positions, forces, states,
+reactions, rest lengths, stiffness) into an :class:`ExportData`; each format
+module provides one ``write(path, data)``; :data:`FORMATS` names them and
+:func:`export` runs one. Every writer goes through a temporary file in the
+target folder and a rename (:func:`atomic_paths`), so an error never leaves
+half a file.
+
+Forces are the model's own (:func:`funicular.analysis.springs_forces`), +
+tension. ``standing=True`` exports the inverted form: positions mirrored about
+the supports' level (:func:`funicular.analysis.standing_positions`), every force
+negated (tension becomes compression), cables become struts and struts cables.
+
+Examples
+--------
+>>> import tempfile, pathlib
+>>> from funicular import solve
+>>> from funicular.examples import chain
+>>> from funicular.io.exporters import export
+>>> model = chain(4)
+>>> result = solve(model)
+>>> folder = pathlib.Path(tempfile.mkdtemp())
+>>> [p.name for p in export("obj", folder / "chain.obj", model, result.positions)]
+['chain.obj']
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import tempfile
+from collections.abc import Callable, Iterator, Sequence
+from pathlib import Path
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from ..analysis import springs_forces, springs_states, standing_positions
+from ..assembly import particles_spring_forces, springs_vectors
+from ..errors import ModelError
+from ..model import BEHAVIORS, COMPRESSION_ONLY, TENSION_ONLY, Model
+
+__all__ = [
+    "ExportData",
+    "Format",
+    "FORMATS",
+    "prepare",
+    "export",
+    "atomic_paths",
+    "require",
+    "provenance",
+]
+
+
+class ExportData(NamedTuple):
+    """Everything an exporter writes, as flat arrays in the model's order.
+
+    ``positions (n, 3)``, ``supports (n,) bool`` (restrained on any axis),
+    ``fixed (n, 3) bool``, ``masses (n,)``, ``loads (n, 3)`` (weight plus point
+    loads), ``reactions (n, 3)``, ``ends (m, 2)``, ``forces (m,)`` (+ tension),
+    ``lengths (m,)``, ``rest_lengths (m,)`` (those that give ``forces`` at
+    ``lengths``), ``stiffness (m,)`` (effective k), ``EA (m,)`` (NaN where k
+    was given), ``behaviors (m,)`` names, ``states (m,)`` names, ``groups (m,)``,
+    ``faces``, ``units``, ``name`` and ``standing``.
+    """
+
+    model: Model
+    positions: np.ndarray
+    supports: np.ndarray
+    fixed: np.ndarray
+    masses: np.ndarray
+    loads: np.ndarray
+    reactions: np.ndarray
+    ends: np.ndarray
+    forces: np.ndarray
+    lengths: np.ndarray
+    rest_lengths: np.ndarray
+    stiffness: np.ndarray
+    EA: np.ndarray
+    behaviors: np.ndarray
+    states: np.ndarray
+    groups: np.ndarray
+    faces: list[tuple[int, ...]]
+    units: dict[str, str]
+    name: str
+    standing: bool
+
+    @property
+    def span(self) -> float:
+        """The largest extent of the positions' bounding box (1 for a single point)."""
+        if len(self.positions) == 0:
+            return 1.0
+        extent = float(np.max(np.ptp(self.positions, axis=0)))
+        return extent if extent > 0 else 1.0
+
+
+def prepare(
+    model: Model,
+    positions: np.ndarray | None = None,
+    *,
+    standing: bool = False,
+    forces: np.ndarray | None = None,
+) -> ExportData:
+    """Gather the export data of ``model`` at ``positions`` (default: its drawn positions).
+
+    Parameters
+    ----------
+    model : Model
+    positions : (n, 3) float, optional
+        The form to export, usually a result's positions.
+    standing : bool
+        Export the inverted (standing) form with negated forces.
+    forces : (m,) float, optional
+        Forces of the hanging form at ``positions`` (default: computed from the model).
+
+    Returns
+    -------
+    ExportData
+    """
+    x = np.array(model.positions if positions is None else positions, dtype=float)
+    if x.shape != (model.n_particles, 3):
+        raise ModelError(
+            f"positions must have shape ({model.n_particles}, 3) for this model, got {x.shape}"
+        )
+    if not np.isfinite(x).all():
+        raise ModelError("positions to export must be finite numbers")
+    if forces is None:
+        f = springs_forces(model, x)
+    else:
+        f = np.array(forces, dtype=float)
+        if f.shape != (model.n_springs,):
+            raise ModelError(f"forces must have shape ({model.n_springs},), got {f.shape}")
+    behaviors = np.array(model.springs_behavior, dtype=np.int8)
+    k = np.asarray(model.springs_k, float)
+    ea = np.array(model.springs_EA, dtype=float)
+    if standing:
+        x = standing_positions(model, x)
+        f = -f
+        swapped = behaviors.copy()
+        swapped[behaviors == TENSION_ONLY] = COMPRESSION_ONLY
+        swapped[behaviors == COMPRESSION_ONLY] = TENSION_ONLY
+        behaviors = swapped
+    d, lengths = springs_vectors(x, model.springs_ends)
+    rest = np.array(model.springs_rest_lengths, dtype=float)
+    if standing:
+        rest = 2.0 * lengths - rest  # k (l - L0') = -k (l - L0)
+    internal = particles_spring_forces(model.n_particles, model.springs_ends, d, lengths, f)
+    loads = model.external_forces
+    reactions = np.where(model.fixed, -(internal + loads), 0.0)
+    names = np.array([BEHAVIORS[int(b)] for b in behaviors], dtype=object)
+    return ExportData(
+        model=model,
+        positions=x,
+        supports=model.fixed.any(axis=1),
+        fixed=model.fixed.copy(),
+        masses=model.masses.copy(),
+        loads=loads,
+        reactions=reactions,
+        ends=model.springs_ends.copy(),
+        forces=f,
+        lengths=lengths,
+        rest_lengths=rest,
+        stiffness=k,
+        EA=ea,
+        behaviors=names,
+        states=springs_states(model, x, f),
+        groups=np.array(model.springs_groups, dtype=object),
+        faces=list(model.faces),
+        units=dict(model.units),
+        name=model.name,
+        standing=bool(standing),
+    )
+
+
+def provenance(data: ExportData) -> str:
+    """One line saying what the file holds and where it came from."""
+    from .. import __version__
+
+    form = "standing (inverted) form" if data.standing else "hanging form"
+    label = f"model {data.name!r}" if data.name else "unnamed model"
+    return (
+        f"funicular {__version__}: {label}, {form}, {len(data.positions)} particles, "
+        f"{len(data.ends)} springs; forces + tension"
+    )
+
+
+def unit(data: ExportData, quantity: str) -> str:
+    """The unit the model records for ``quantity`` (``length``, ``force``, ``mass``), or ''."""
+    return str(data.units.get(quantity, ""))
+
+
+def require(module: str, fmt: str, extra: str) -> Any:
+    """Import the optional library ``module`` or raise a :class:`ModelError` naming the extra."""
+    import importlib
+
+    try:
+        return importlib.import_module(module)
+    except ImportError as exc:
+        raise ModelError(
+            f"the {fmt} format needs the '{module.split('.')[0]}' library "
+            f"(pip install 'funicular[{extra}]'): {exc}"
+        ) from None
+
+
+@contextlib.contextmanager
+def atomic_paths(*paths: str | os.PathLike) -> Iterator[list[Path]]:
+    """Temporary paths beside ``paths``; renamed onto them when the block succeeds.
+
+    On an error every temporary file is removed and no target is touched.
+    """
+    targets = [Path(p) for p in paths]
+    temps: list[Path] = []
+    try:
+        for target in targets:
+            folder = target.parent if str(target.parent) else Path(".")
+            if not folder.is_dir():
+                raise ModelError(
+                    f"cannot write {str(target)!r}: folder {str(folder)!r} does not exist"
+                )
+            fd, tmp = tempfile.mkstemp(prefix=f".{target.stem}.", suffix=target.suffix, dir=folder)
+            os.close(fd)
+            temps.append(Path(tmp))
+        yield temps
+        for tmp, target in zip(temps, targets, strict=True):
+            os.replace(tmp, target)
+    finally:
+        for tmp in temps:
+            with contextlib.suppress(FileNotFoundError):
+                tmp.unlink()
+
+
+class Format(NamedTuple):
+    """An export format: its name, file suffix, what it holds and its writer.
+
+    ``write(path, data)`` writes one file (or, for CSV, a pair) and returns the
+    paths written. ``extra`` is the optional-dependency group it needs, or ''.
+    """
+
+    name: str
+    suffix: str
+    description: str
+    write: Callable[[Path, ExportData], list[Path]]
+    extra: str
+
+
+def _lazy(module: str, function: str = "write") -> Callable[[Path, ExportData], list[Path]]:
+    def write(path: Path, data: ExportData) -> list[Path]:
+        import importlib
+
+        return getattr(importlib.import_module(f"{__package__}.{module}"), function)(path, data)
+
+    write.__name__ = f"{module}_{function}"
+    return write
+
+
+FORMATS: dict[str, Format] = {
+    "dxf": Format(
+        "dxf", ".dxf", "AutoCAD DXF: LINEs on tension/compression/slack layers", _lazy("dxf"), "cad"
+    ),
+    "3dm": Format(
+        "3dm",
+        ".3dm",
+        "Rhino 3dm: lines with force user strings, support points",
+        _lazy("rhino"),
+        "cad",
+    ),
+    "obj": Format("obj", ".obj", "Wavefront OBJ: v, l (and f) records", _lazy("obj"), ""),
+    "gltf": Format(
+        "gltf",
+        ".gltf",
+        "glTF 2.0 (JSON, embedded buffer): force-coloured lines",
+        _lazy("gltf", "write_gltf"),
+        "gltf",
+    ),
+    "glb": Format(
+        "glb", ".glb", "binary glTF 2.0: force-coloured lines", _lazy("gltf", "write_glb"), "gltf"
+    ),
+    "csv": Format(
+        "csv",
+        ".csv",
+        "CSV tables: springs, and particles with reactions (a second file)",
+        _lazy("tables"),
+        "",
+    ),
+    "compas": Format(
+        "compas", ".json", "COMPAS Graph (or Mesh for faced nets) JSON", _lazy("compas_json"), ""
+    ),
+    "opensees": Format(
+        "opensees",
+        ".py",
+        "runnable openseespy script (corotational trusses)",
+        _lazy("opensees"),
+        "",
+    ),
+}
+
+
+def format_for(name: str | None, path: str | os.PathLike | None = None) -> Format:
+    """The :class:`Format` called ``name``, or the one whose suffix ``path`` has."""
+    if name:
+        key = name.lower().lstrip(".")
+        aliases = {"rhino": "3dm", "json": "compas", "py": "opensees", "openseespy": "opensees"}
+        key = aliases.get(key, key)
+        if key not in FORMATS:
+            raise ModelError(
+                f"unknown export format {name!r}; the formats are: " + ", ".join(FORMATS)
+            )
+        return FORMATS[key]
+    if path is not None:
+        suffix = Path(path).suffix.lower()
+        for fmt in FORMATS.values():
+            if fmt.suffix == suffix:
+                return fmt
+        raise ModelError(
+            f"cannot tell the export format from {str(path)!r}; give --format ("
+            + ", ".join(FORMATS)
+            + ")"
+        )
+    raise ModelError("give an export format")
+
+
+def export(
+    fmt: str,
+    path: str | os.PathLike,
+    model: Model,
+    positions: np.ndarray | None = None,
+    *,
+    standing: bool = False,
+    forces: np.ndarray | None = None,
+) -> list[Path]:
+    """Export ``model`` at ``positions`` to ``path`` in format ``fmt``; return the paths written.
+
+    Parameters
+    ----------
+    fmt : str
+        A key of :data:`FORMATS` (``dxf``, ``3dm``, ``obj``, ``gltf``, ``glb``,
+        ``csv``, ``compas``, ``opensees``).
+    path : path-like
+        The file to write (CSV also writes ``<stem>-particles.csv`` beside it).
+    model : Model
+    positions : (n, 3) float, optional
+        The form to export (default: the model's drawn positions).
+    standing : bool
+        Export the inverted (standing) form.
+    forces : (m,) float, optional
+        The hanging form's forces at ``positions`` (default: computed).
+    """
+    chosen = format_for(fmt)
+    data = prepare(model, positions, standing=standing, forces=forces)
+    return chosen.write(Path(path), data)
+
+
+def export_beside(
+    result_path: str | os.PathLike,
+    formats: Sequence[str],
+    model: Model,
+    positions: np.ndarray,
+    *,
+    standing: bool = False,
+) -> list[Path]:
+    """Export to every format in ``formats`` next to ``result_path`` (same stem, format suffix)."""
+    base = Path(result_path)
+    chosen = [format_for(f) for f in formats]
+    data = prepare(model, positions, standing=standing)
+    written: list[Path] = []
+    for fmt in chosen:
+        stem = base.with_suffix("")
+        target = stem.with_name(stem.name + ("-standing" if standing else "") + fmt.suffix)
+        if fmt.name == "compas" and target == base:
+            target = stem.with_name(stem.name + "-compas.json")
+        written += fmt.write(target, data)
+    return written
