@@ -1,0 +1,40 @@
+"""``funicular export``: a model or result file into CAD, mesh, table and FE formats."""
+
+from __future__ import annotations
+
+import argparse
+
+from ..io.exporters import FORMATS, export, format_for
+from ._common import load_target
+
+NAME = "export"
+HELP = "export a result (or model) file to DXF, 3dm, OBJ, glTF/GLB, CSV, COMPAS JSON or OpenSees"
+ORDER = 60
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("target", help="result file, model file (its drawn positions) or example name")
+    p.add_argument(
+        "-f",
+        "--format",
+        help="export format (default: from the output suffix): "
+        + ", ".join(f"{f.name} ({f.suffix})" for f in FORMATS.values()),
+    )
+    p.add_argument("-o", "--output", required=True, help="file to write")
+    p.add_argument(
+        "--standing",
+        action="store_true",
+        help="export the inverted (standing) form: mirrored vertically, forces negated",
+    )
+
+
+def run(args: argparse.Namespace) -> int:
+    fmt = format_for(args.format, args.output)
+    model, positions = load_target(args.target)
+    written = export(fmt.name, args.output, model, positions, standing=args.standing)
+    form = (
+        "standing form" if args.standing else ("result" if positions is not None else "drawn model")
+    )
+    for path in written:
+        print(f"wrote {path} ({fmt.name}, {form})")
+    return 0
