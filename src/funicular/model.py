@@ -340,6 +340,7 @@ class Model:
 
     def _fill_rest_lengths(self) -> None:
         missing = np.isnan(self.springs_rest_lengths)
+        self._rest_defaulted = missing
         if missing.any():
             ends = self.springs_ends[missing]
             n = self.n_particles
@@ -425,7 +426,10 @@ class Model:
         bad = ~(np.isfinite(rest) & (rest > 0))
         if bad.any():
             s = first(bad)
-            hint = " (its ends coincide: give rest_length)" if rest[s] == 0 else ""
+            defaulted = getattr(self, "_rest_defaulted", None)
+            from_distance = defaulted is not None and len(defaulted) == self.n_springs
+            from_distance = from_distance and bool(defaulted[s + offset])
+            hint = " (its ends coincide: give rest_length)" if from_distance else ""
             raise ModelError(
                 f"spring {s + offset}: rest length must be finite and > 0, got {rest[s]}{hint}"
             )

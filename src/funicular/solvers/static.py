@@ -354,7 +354,17 @@ def solve(
         x = out.x
         iterations = budget.iterations
         if out.status != "converged":
-            return finish(False, out.reason, unsupported=out.unsupported, roundoff=out.roundoff)
+            stable, stability = False, "not checked"
+            if out.roundoff and check_stability:  # an equilibrium to working precision
+                stable, stability, _ = _stability(problem, out.cache, factorizer)
+            return finish(
+                False,
+                out.reason,
+                stable,
+                stability,
+                unsupported=out.unsupported,
+                roundoff=out.roundoff,
+            )
         if not check_stability:
             return finish(True, "converged")
         stable, stability, direction = _stability(problem, out.cache, factorizer)
@@ -439,6 +449,7 @@ def _newton(
     extent = float(np.ptp(x, axis=0).max(initial=0.0)) + length_scale
     start = x.copy()
     n_hat = cache[2] if hint is None else np.asarray(hint, float)
+    previous = np.inf
     work_scale = float(np.abs(problem.external.ravel()[free] * x.ravel()[free]).sum())
 
     def outcome(status, reason="", roundoff=False, unsupported=()):
@@ -462,6 +473,9 @@ def _newton(
             progress(budget.iterations, rel)
         if rel <= tolerance:
             return outcome("converged", "converged")
+        if residual <= problem.noise(x, cache) and residual > 0.5 * previous:
+            return stopped("round-off reached")  # at the floor and no longer improving
+        previous = residual
         if budget.spent:
             return stopped(f"not converged within {budget.iterations} iterations")
         h_exact = problem.hessian(cache, "exact", n_hat)

@@ -1,0 +1,57 @@
+"""`funicular solve`: exit codes, summary and the result file contract."""
+
+import json
+import subprocess
+import sys
+
+from funicular.examples import chain, grid
+from funicular.io.result import read_result
+
+
+def run(*args):
+    return subprocess.run(
+        [sys.executable, "-m", "funicular", *args], capture_output=True, text=True
+    )
+
+
+def test_solve_writes_the_result_file_in_the_model_order(tmp_path):
+    model = grid(6, inset=1, stiffness=1e3)
+    model.to_file(tmp_path / "m.json")
+    proc = run("solve", str(tmp_path / "m.json"), "-o", str(tmp_path / "r.json"))
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.startswith("converged: converged")
+    assert "reactions total" in proc.stdout
+    assert proc.stderr == ""  # no progress display when piped
+    doc = json.loads((tmp_path / "r.json").read_text())
+    assert doc["format"] == "funicular-result" and doc["version"] == 1
+    assert doc["converged"] is True and isinstance(doc["iterations"], int)
+    assert doc["relative_residual"] <= 1e-9
+    assert len(doc["particles"]) == 36 and len(doc["springs"]) == 60
+    assert set(doc["particles"][0]) >= {"position", "reaction"}
+    assert set(doc["springs"][0]) >= {"force", "length", "state"}
+    assert {s["state"] for s in doc["springs"]} <= {"tension", "compression", "slack"}
+    again, positions, _ = read_result(tmp_path / "r.json")
+    assert again.to_dict() == model.to_dict()
+    assert positions.shape == (36, 3)
+
+
+def test_a_model_that_does_not_converge_exits_1_and_marks_the_result(tmp_path):
+    chain(30, stiffness=1e4).to_file(tmp_path / "m.json")
+    proc = run(
+        "solve", str(tmp_path / "m.json"), "-o", str(tmp_path / "r.json"), "--max-iterations", "2"
+    )
+    assert proc.returncode == 1
+    assert proc.stdout.startswith("NOT converged: not converged within 2 iterations")
+    assert json.loads((tmp_path / "r.json").read_text())["converged"] is False
+
+
+def test_solve_accepts_a_built_in_example_name(tmp_path):
+    proc = run("solve", "grid-25", "-o", str(tmp_path / "r.json"))
+    assert proc.returncode == 0, proc.stderr
+    assert len(json.loads((tmp_path / "r.json").read_text())["particles"]) == 676
+
+
+def test_unknown_targets_exit_2(tmp_path):
+    proc = run("solve", "no-such-example")
+    assert proc.returncode == 2
+    assert "is neither a model file nor an example" in proc.stderr
