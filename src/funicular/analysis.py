@@ -37,6 +37,7 @@ __all__ = [
     "standing_positions",
     "reference_height",
     "forces_summary",
+    "standing_model",
 ]
 
 STATES = ("tension", "compression", "slack")
@@ -157,3 +158,33 @@ def forces_summary(forces: np.ndarray) -> dict[str, float | int]:
         "max_tension": float(forces.max(initial=0.0)),
         "max_compression": float(-forces.min(initial=0.0)),
     }
+
+
+def standing_model(model: Model, positions: np.ndarray, axis: int | None = None) -> Model:
+    """The inverted model: in equilibrium at the standing form with every force negated.
+
+    Positions are :func:`standing_positions`; each spring keeps its stiffness k
+    (given explicitly, also where EA was) and gets the rest length 2 l - L, so
+    that its force k (l - L') is minus the hanging one; tension-only springs
+    become compression-only and vice versa. Loads and supports are kept.
+
+    >>> from funicular import solve
+    >>> from funicular.examples import chain
+    >>> m = chain(6)
+    >>> r = solve(m)
+    >>> up = standing_model(m, r.positions)
+    >>> bool(np.allclose(springs_forces(up, up.positions), -r.forces))
+    True
+    """
+    up = model.copy()
+    up.positions = standing_positions(model, positions, axis)
+    lengths = springs_lengths(model, positions)
+    up.springs_stiffness = model.springs_k.astype(float)
+    up.springs_EA = np.full(model.n_springs, np.nan)
+    up.springs_rest_lengths = 2.0 * lengths - model.springs_rest_lengths
+    behavior = model.springs_behavior.copy()
+    behavior[model.springs_behavior == 1] = 2
+    behavior[model.springs_behavior == 2] = 1
+    up.springs_behavior = behavior
+    up.name = f"{model.name} (standing)" if model.name else "standing form"
+    return up
