@@ -706,8 +706,10 @@ def run_steps(
             break
         steps += 1
         substeps = max(substeps, info.substeps)
+        reset = False
         if kinetic_damping:
             if info.kinetic_energy < previous_energy:
+                reset = True
                 # past a peak of kinetic energy: take the motion out (dynamic relaxation)
                 new = State.of(new.positions, np.where(stepper.free, 0.0, new.velocities), new.time)
                 info = info._replace(max_speed=0.0, kinetic_energy=0.0)
@@ -718,8 +720,8 @@ def run_steps(
         recorder.offer(state, steps)
         if progress is not None:
             progress(state, info)
-        if limits and all(getattr(info, name) <= value for name, value in limits.items()):
-            # a kinetic-damping reset zeroes the speed: also ask the displacement to be small
+        settle = limits and not reset  # a kinetic-damping reset zeroes the speed: not a sign
+        if settle and all(getattr(info, name) <= value for name, value in limits.items()):
             by = "+".join(limits)
             shown = ", ".join(
                 f"{name.replace('_', ' ')} {getattr(info, name):.3g} ≤ {value:.3g}"
