@@ -80,7 +80,7 @@ def write_frames(path: str | os.PathLike, frames: Frames, model: Model) -> None:
 
 
 def read_frames(path: str | os.PathLike) -> tuple[Frames, dict[str, Any]]:
-    """Read a frames file: the :class:`Frames` and a dict of ``springs_ends``, ``fixed``, ``name``."""
+    """Read a frames file: its :class:`Frames` and a dict of springs_ends, fixed and name."""
     try:
         with np.load(path, allow_pickle=False) as data:
             content = {key: data[key] for key in data.files}
