@@ -1,0 +1,193 @@
+"""``funicular sweep``: solve a family of variants and tabulate their metrics."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+
+from ..errors import ModelError
+from ..sweep import METRICS, best_variant, parse_setting, plan_sweep, run_sweep
+
+NAME = "sweep"
+HELP = "solve a family of variants of a model (parameter sweep) and tabulate their metrics"
+ORDER = 40
+
+_EPILOG = """\
+parameters (--vary NAME=START:STOP:COUNT or NAME=V1,V2,...):
+  any numeric parameter of a built-in example's builder (n, spacing, mass, ...), and for
+  any model: rest_length_scale[:GROUP], stiffness_scale[:GROUP], gravity (magnitude),
+  support.INDEX.x|y|z (a support's coordinate), load.INDEX (a point load's magnitude).
+
+examples:
+  funicular sweep chain-40 --vary rest_length_scale=1.0:1.3:7 --figures
+  funicular sweep grid-25 --set n=11 --vary rest_length_scale=1.0:1.1:5 --vary gravity=5:15:3
+  funicular sweep grid-25 --vary stiffness_scale=0.5:2:4 --workers 2
+  funicular sweep model.json --vary load.12=0:50:6 --scheduler tcp://127.0.0.1:8786
+
+exit status: 0 every variant converged, 1 some did not (recorded in their rows), 2 bad input,
+130 interrupted (the rows finished are kept: run again with --resume).
+"""
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.formatter_class = argparse.RawDescriptionHelpFormatter
+    p.epilog = _EPILOG
+    p.add_argument("model", help="model file (JSON) or the name of a built-in example")
+    p.add_argument(
+        "--vary",
+        action="append",
+        default=[],
+        metavar="NAME=START:STOP:COUNT",
+        help="a parameter to sweep (repeat for several)",
+    )
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="hold an example builder parameter at VALUE (repeatable)",
+    )
+    how = p.add_mutually_exclusive_group()
+    how.add_argument("--grid", action="store_true", help="every combination (default)")
+    how.add_argument("--random", type=int, metavar="N", help="N random draws within the ranges")
+    p.add_argument("--seed", type=int, default=0, help="seed of the random draws (default 0)")
+    p.add_argument("-o", "--output", help="output folder (default sweep-NAME)")
+    p.add_argument("--workers", type=int, help="local processes (or LocalCluster workers)")
+    p.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="tcp://HOST:PORT of a Dask scheduler, or 'local' to start a LocalCluster",
+    )
+    p.add_argument("--resume", action="store_true", help="continue the sweep in the folder")
+    p.add_argument("--results", action="store_true", help="write every variant's result file")
+    p.add_argument("--figures", action="store_true", help="draw the gallery and metric plots")
+    p.add_argument(
+        "--metric",
+        default="load_path",
+        choices=sorted(k for k, (kind, _) in METRICS.items() if kind == "float"),
+        help="the metric the best variant minimises (default load_path)",
+    )
+    p.add_argument(
+        "--plot",
+        action="append",
+        metavar="METRIC",
+        help="metrics to plot against the parameters (default: the --metric one and sag)",
+    )
+    p.add_argument(
+        "--chain",
+        type=int,
+        default=8,
+        help="warm-start runs of up to N neighbouring variants, one task each "
+        "(default 8; 1 solves every variant from its drawn form)",
+    )
+    p.add_argument("--format", choices=["parquet", "csv"], help="table format")
+    p.add_argument("--tolerance", type=float, default=1e-9, help="relative residual (default 1e-9)")
+    p.add_argument("--max-iterations", type=int, default=500, help="per variant (default 500)")
+
+
+class _Bar:
+    """Variants done: tqdm on a terminal when installed, a plain counter otherwise."""
+
+    def __init__(self) -> None:
+        self.enabled = sys.stderr.isatty() and not os.environ.get("FUNICULAR_QUIET")
+        self._bar = None
+        self._plain = False
+
+    def __call__(self, done: int, total: int) -> None:
+        if not self.enabled:
+            return
+        if self._bar is None and not self._plain:
+            try:
+                from tqdm import tqdm
+
+                self._bar = tqdm(total=total, initial=done, unit="variant", file=sys.stderr)
+            except ImportError:
+                self._plain = True
+        if self._bar is not None:
+            self._bar.update(done - self._bar.n)
+        else:
+            sys.stderr.write(f"\rsweep: {done}/{total} variants")
+            sys.stderr.flush()
+
+    def close(self) -> None:
+        if self._bar is not None:
+            self._bar.close()
+        elif self._plain:
+            sys.stderr.write("\n")
+
+
+def run(args: argparse.Namespace) -> int:
+    fixed = dict(parse_setting(s) for s in args.set)
+    plan = plan_sweep(
+        args.model,
+        args.vary,
+        fixed=fixed,
+        mode="random" if args.random is not None else "grid",
+        samples=args.random,
+        seed=args.seed,
+        chain=args.chain,
+        tolerance=args.tolerance,
+        max_iterations=args.max_iterations,
+    )
+    if args.workers is not None and args.workers < 1:
+        raise ModelError(f"--workers must be >= 1, got {args.workers}")
+    metrics = args.plot or [args.metric, "sag"]
+    for m in metrics:
+        if m not in METRICS or METRICS[m][0] not in ("float", "int"):
+            raise ModelError(f"--plot {m}: not a numeric metric")
+    output = Path(args.output or f"sweep-{Path(plan.target).stem}")
+    if args.scheduler:
+        where = f"Dask ({args.scheduler})"
+    elif args.workers and args.workers > 1:
+        where = f"{args.workers} local processes"
+    else:
+        where = "this process"
+    warm = f"warm-start runs of up to {plan.chain}" if plan.chain > 1 else "no warm start"
+    print(
+        f"sweep of {plan.target}: {len(plan.variants)} variants in {len(plan.tasks)} tasks "
+        f"({warm}) on {where}"
+    )
+    bar = _Bar()
+    try:
+        report = run_sweep(
+            plan,
+            output,
+            workers=args.workers,
+            scheduler=args.scheduler,
+            resume=args.resume,
+            results=args.results,
+            fmt=args.format,
+            progress=bar,
+        )
+    except KeyboardInterrupt:
+        bar.close()
+        print(
+            f"interrupted: the rows finished are kept in {output}; "
+            "run the same command with --resume to go on",
+            file=sys.stderr,
+        )
+        raise
+    bar.close()
+    rows = report.rows
+    converged = sum(1 for r in rows if r["converged"])
+    errors = sum(1 for r in rows if r["error"])
+    print(
+        f"{converged} converged, {len(rows) - converged - errors} not converged, {errors} failed "
+        f"({report.solved} solved now, {report.skipped} kept from before) in {report.seconds:.2f} s"
+    )
+    for r in report.failed[:5]:
+        print(f"  variant {r['variant']}: {r['error'] or r['reason']}")
+    best = best_variant(rows, args.metric)
+    if best is not None:
+        values = ", ".join(f"{n}={best[n]!r}" for n in plan.names)
+        print(f"best {args.metric} {best[args.metric]:.6g} at variant {best['variant']} ({values})")
+    print(f"wrote {report.table}")
+    if args.figures:
+        from ..figures_sweep import gallery, metrics_plot
+
+        g = gallery(output, output / "gallery.png", metric=args.metric)
+        m = metrics_plot(output, output / "metrics.png", metrics=metrics, best=args.metric)
+        print(f"wrote {g}\nwrote {m}")
+    return 0 if converged == len(rows) else 1
