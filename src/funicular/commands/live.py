@@ -1,0 +1,82 @@
+"""``funicular live``: form finding in the browser (a local viser server)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import threading
+import webbrowser
+from pathlib import Path
+
+from ..errors import ModelError
+from ._common import load_target
+
+NAME = "live"
+HELP = "open a model or example in the browser and watch it fall into shape while you edit it"
+ORDER = 30
+
+_LOCAL_HOSTS = ("127.0.0.1", "localhost", "::1")
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("model", help="model or result file (JSON) or the name of a built-in example")
+    p.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1)")
+    p.add_argument(
+        "--port",
+        type=int,
+        default=8080,
+        help="port (default 8080; the next free one if taken; 0: any)",
+    )
+    p.add_argument("--no-browser", action="store_true", help="do not open a browser")
+    p.add_argument(
+        "--integrator",
+        choices=["implicit", "rk4", "semi-implicit"],
+        default="implicit",
+        help="time integrator (default implicit)",
+    )
+    p.add_argument("--dt", type=float, default=1 / 30, help="time step in s (default 1/30)")
+    p.add_argument("--paused", action="store_true", help="open paused (press Play in the page)")
+
+
+def run(args: argparse.Namespace, *, ready: threading.Event | None = None) -> int:
+    from ..live import LiveApp
+
+    if not 0 <= args.port <= 65535:
+        raise ModelError(f"--port must be between 0 and 65535, got {args.port}")
+    if not args.dt > 0:
+        raise ModelError(f"--dt must be > 0, got {args.dt}")
+    model, positions = load_target(args.model)
+    source = Path(args.model) if Path(args.model).is_file() and positions is None else None
+    if args.host not in _LOCAL_HOSTS:
+        print(
+            f"funicular: warning: listening on {args.host}: anyone who can reach this machine "
+            "can open and edit the session",
+            file=sys.stderr,
+        )
+    app = LiveApp(
+        model,
+        positions=positions,
+        host=args.host,
+        port=args.port,
+        source=source,
+        integrator=args.integrator,
+        dt=args.dt,
+        start=not args.paused,
+    )
+    stop = threading.Event()
+    try:
+        print(
+            f"funicular live: {model.name or args.model} at {app.url}  (Ctrl-C stops)", flush=True
+        )
+        if not args.no_browser:
+            webbrowser.open(app.url)
+        if ready is not None:
+            ready.set()
+        while not stop.wait(0.5):
+            pass
+    except KeyboardInterrupt:
+        print("\nfunicular live: stopping", flush=True)
+    finally:
+        app.stop()
+    print("funicular live: stopped", flush=True)
+    return 0

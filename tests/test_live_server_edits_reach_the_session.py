@@ -1,0 +1,267 @@
+"""The viewer without a browser: GUI callbacks become session edits.
+
+Each test drives the same handles a browser drives (assigning a GUI value or
+pressing a button runs the callbacks the page's messages run) and checks the
+session's model and form; websocket clients stand in for browser tabs.
+"""
+
+from __future__ import annotations
+
+import json
+import threading
+import time
+
+import numpy as np
+import pytest
+
+viser = pytest.importorskip("viser", reason="the live viewer needs the 'live' extra (viser)")
+
+from websockets.exceptions import ConnectionClosed  # noqa: E402 - after the importorskip
+from websockets.sync.client import connect  # noqa: E402
+
+from funicular.examples import chain, grid  # noqa: E402
+from funicular.io.result import _from_result_document  # noqa: E402
+from funicular.live.app import LiveApp  # noqa: E402
+
+
+@pytest.fixture
+def app():
+    live = LiveApp(grid(6, inset=1), port=0, start=False)
+    yield live
+    live.stop()
+
+
+def _press(button):
+    button.value = True  # what a click in the page does
+
+
+def _wait(predicate, timeout=10.0):
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if predicate():
+            return True
+        time.sleep(0.02)
+    return False
+
+
+def test_gravity_slider_sets_the_session_gravity(app):
+    app.gravity_slider.value = 20.0
+    np.testing.assert_allclose(app.session.model.gravity, [0.0, 0.0, -20.0])
+    assert app.messages[-1] == "gravity 20"
+
+
+def test_length_scale_scales_every_rest_length_from_the_start(app):
+    start = app.session.model.springs_rest_lengths.copy()
+    app.length_slider.value = 1.5
+    app.length_slider.value = 1.2  # relative to the start, not to the last value
+    np.testing.assert_allclose(app.session.model.springs_rest_lengths, 1.2 * start)
+
+
+def test_stiffness_scale_and_damping_and_drag_reach_the_session(app):
+    k0 = app.session.model.springs_k.copy()
+    app.stiffness_number.value = 3.0
+    np.testing.assert_allclose(app.session.model.springs_k, 3.0 * k0)
+    app.drag_number.value = 0.5
+    app.damping_number.value = 2.0
+    assert app.messages[-2:] == ["drag 0.5", "damping 2"]
+
+
+def test_click_selects_then_fix_release_load_and_mass_apply_to_that_particle(app):
+    model = app.session.model
+    target = 14
+    origin = model.positions[target] + np.array([0.0, 0.0, 20.0])
+    app.click(origin, model.positions[target] - origin)
+    assert app.selected_particles == [target]
+    assert not app.fix_boxes[0].disabled and "particle **14**" in app.selection_md.content
+    app.fix_boxes[2].value = True
+    assert app.session.model.fixed[target].tolist() == [False, False, True]
+    app.fix_boxes[2].value = False
+    assert not app.session.model.fixed[target].any()
+    app.load_text.value = "1, 2, -3"
+    _press(app.load_button)
+    np.testing.assert_allclose(app.session.model.loads[target], [1, 2, -3])
+    app.mass_number.value = 4.5
+    _press(app.mass_button)
+    assert app.session.model.masses[target] == 4.5
+
+
+def test_a_spring_is_selected_edited_and_deleted(app):
+    model = app.session.model
+    s = 3
+    a, b = model.positions[model.springs_ends[s]]
+    mid = 0.5 * (a + b)
+    origin = mid + np.array([0.0, 0.0, 15.0])
+    app.click(origin, mid - origin)
+    assert app.selected_spring == s and app.selected_particles == []
+    app.rest_number.value = 0.8
+    _press(app.rest_button)
+    assert app.session.model.springs_rest_lengths[s] == pytest.approx(0.8)
+    app.k_number.value = 123.0
+    _press(app.k_button)
+    assert app.session.model.springs_k[s] == pytest.approx(123.0)
+    m = app.session.model.n_springs
+    _press(app.delete_button)
+    assert app.session.model.n_springs == m - 1 and app.selected_spring is None
+
+
+def test_two_picked_particles_are_connected_by_a_new_spring(app):
+    m = app.session.model.n_springs
+    app.select(0)
+    app.select(35, add=True)
+    assert not app.connect_button.disabled
+    _press(app.connect_button)
+    model = app.session.model
+    assert model.n_springs == m + 1
+    assert sorted(model.springs_ends[-1].tolist()) == [0, 35]
+    np.testing.assert_allclose(
+        model.springs_rest_lengths[-1], np.linalg.norm(model.positions[35] - model.positions[0])
+    )
+
+
+@pytest.mark.parametrize(
+    "action, message",
+    [
+        ("load", "the load on particle 7 must be three numbers"),
+        ("stiffness", "stiffness of spring 2"),
+        ("self_spring", "spring added between 7 and 7"),
+        ("mass", "mass of particle 7"),
+    ],
+)
+def test_bad_input_is_reported_and_changes_nothing(app, action, message):
+    before = app.session.model.to_dict()
+    version = app.session.model.n_springs
+    if action == "load":
+        app.select(7)
+        app.load_text.value = "one, two, three"
+        _press(app.load_button)
+    elif action == "stiffness":
+        app.select(None, spring=2)
+        app.k_number.value = -5.0
+        _press(app.k_button)
+    elif action == "self_spring":
+        app.select(7)
+        app.select(7, add=True)
+        _press(app.connect_button)
+    else:
+        app.select(7)
+        app.mass_number.value = -1.0
+        _press(app.mass_button)
+    assert app.messages[-1].startswith("error: ") and message in app.messages[-1]
+    assert app.message_md.content.startswith("**Not applied:**")
+    app.session.flush()
+    assert app.session.model.to_dict() == before and app.session.model.n_springs == version
+
+
+def test_pause_stops_time_and_play_resumes_it(app):
+    _press(app.play_button)  # the app was opened paused: Play
+    assert _wait(lambda: app.session.time > 0.1)
+    _press(app.play_button)  # Pause
+    assert app.play_button.label == "Play"
+    time.sleep(0.1)
+    t = app.session.time
+    time.sleep(0.3)
+    assert app.session.time == t
+    _press(app.play_button)
+    assert _wait(lambda: app.session.time > t)
+
+
+def test_reset_restores_the_start_and_the_controls(app):
+    start = app.session.model.positions.copy()
+    app.gravity_slider.value = 25.0
+    for _ in range(3):
+        _press(app.step_button)
+    assert not np.allclose(app.current_positions(), start)
+    _press(app.reset_button)
+    app.session.flush()
+    np.testing.assert_allclose(app.current_positions(), start)
+    np.testing.assert_allclose(app.session.model.gravity, [0.0, 0.0, -9.81])
+    assert app.gravity_slider.value == pytest.approx(9.81)
+
+
+def test_solve_now_reaches_static_equilibrium(app):
+    _press(app.solve_button)
+    app.session.flush()
+    assert app.status()["balance"] < 1e-6
+
+
+def test_downloads_are_a_result_file_and_a_model_file(app):
+    _press(app.step_button)
+    model, positions, doc = _from_result_document(json.loads(app.download_result()))
+    assert model.n_particles == app.session.model.n_particles
+    np.testing.assert_allclose(positions, app.current_positions())
+    assert "live session" in doc["reason"]
+    saved = json.loads(app.download_model())
+    assert saved["springs"] if "springs" in saved else saved
+
+
+def test_save_writes_the_edited_model_to_its_file(tmp_path):
+    path = tmp_path / "net.json"
+    chain(6).to_file(path)
+    from funicular.model import Model
+
+    with LiveApp(Model.from_file(path), port=0, start=False, source=path) as live:
+        live.select(3)
+        live.mass_number.value = 9.0
+        _press(live.mass_button)
+        _press(live.save_button)
+    assert Model.from_file(path).masses[3] == 9.0
+
+
+def test_the_example_dropdown_opens_another_model(app):
+    app.model_dd.value = "chain-40"
+    assert app.session.model.n_particles == 42 or app.session.model.n_springs == 41
+    assert app.messages[-1] == "opened example chain-40"
+
+
+def test_an_uploaded_model_file_opens_and_a_broken_one_is_reported(app):
+    from viser import UploadedFile
+
+    doc = json.dumps(chain(5).to_dict()).encode()
+    app.open_upload(UploadedFile("five.json", doc))
+    assert app.session.model.n_springs == 5
+    app.open_upload(UploadedFile("broken.json", b"{not json"))
+    assert "opening broken.json: not a JSON file" in app.messages[-1]
+    assert app.session.model.n_springs == 5
+
+
+def test_standing_toggle_draws_the_inverted_form(app):
+    app.session.solve_static()
+    app.session.flush()
+    app.standing_box.value = True
+    assert app.standing
+    shown = app._last_shown
+    assert shown[:, 2].max() > 0.1 and app.current_positions()[:, 2].max() < 1e-9
+
+
+def _client(port, stop, counts, key):
+    """A bare websocket client that reads (and drops) what a tab would draw."""
+    protocol = f"viser-v{viser.__version__}"
+    with connect(f"ws://127.0.0.1:{port}", subprotocols=[protocol], max_size=None) as ws:
+        while not stop.is_set():
+            try:
+                ws.recv(timeout=0.2)
+            except TimeoutError:
+                continue
+            except ConnectionClosed:
+                return
+            counts[key] = counts.get(key, 0) + 1
+
+
+def test_two_clients_at_once_and_a_disconnect_leaves_the_session_running():
+    with LiveApp(grid(8, inset=1), port=0) as live:
+        counts: dict = {}
+        stops = [threading.Event(), threading.Event()]
+        threads = [
+            threading.Thread(target=_client, args=(live.port, stops[k], counts, k), daemon=True)
+            for k in range(2)
+        ]
+        for t in threads:
+            t.start()
+        assert _wait(lambda: counts.get(0, 0) > 5 and counts.get(1, 0) > 5)
+        stops[0].set()  # the first tab goes away mid-stream
+        threads[0].join(timeout=5)
+        t, seen = live.session.time, counts[1]
+        assert _wait(lambda: live.session.time > t + 0.2 and counts[1] > seen + 5)
+        assert live.session.running
+        stops[1].set()
+        threads[1].join(timeout=5)
