@@ -605,11 +605,13 @@ def gridshell(
     return model
 
 
+#: ``chain-40`` is drawn unstressed (rest length = drawn spacing) with soft springs, as in
+#: the paper's real-time models: it sags by stretching about 30 % at the supports.
 EXAMPLES: dict[str, tuple[Callable[..., Model], str, dict[str, Any]]] = {
     "chain-40": (
         chain,
         "40 equal masses on springs between two supports, released from a straight line (Fig. 2)",
-        {"n": 41, "rest_length": 0.3, "planar": True},
+        {"n": 41, "rest_length": 10.0 / 41, "stiffness": 3000.0, "planar": True},
     ),
     "catenary-7": (
         catenary,

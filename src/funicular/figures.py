@@ -47,6 +47,7 @@ __all__ = [
     "three_bar_figure",
     "height_contour_figure",
     "planar_axes",
+    "net_corners",
 ]
 
 
@@ -553,24 +554,36 @@ def height_contour_figure(model: Model, positions: np.ndarray, *, title: str = "
     ax3 = fig.add_subplot(1, 2, 1, projection="3d")
     ax2 = fig.add_subplot(1, 2, 2)
     supports = model.fixed[:, axis]
+    # the plan is drawn over the net as drawn (flat), where hanging folds do not overlap
+    drawn_flat = float(np.ptp(model.positions[:, 2])) <= 1e-9 * float(np.ptp(model.positions))
+    plan = model.positions if drawn_flat else up
     if triangles:
         tri = Triangulation(up[:, 0], up[:, 1], np.array(triangles))
         ax3.plot_trisurf(tri, up[:, 2], cmap="viridis", linewidth=0.1, edgecolor="0.3", alpha=0.95)
-        levels = ax2.tricontourf(tri, z, levels=14, cmap="viridis")
-        ax2.tricontour(tri, z, levels=[0.0], colors="white", linewidths=1.2)
+        flat = Triangulation(plan[:, 0], plan[:, 1], np.array(triangles))
+        levels = ax2.tricontourf(flat, z, levels=14, cmap="viridis")
+        ax2.tricontour(flat, z, levels=[0.0], colors="white", linewidths=1.2)
     else:
-        levels = ax2.tricontourf(up[:, 0], up[:, 1], z, levels=14, cmap="viridis")
+        levels = ax2.tricontourf(plan[:, 0], plan[:, 1], z, levels=14, cmap="viridis")
     ax3.scatter(*up[supports].T, marker="^", s=40, color="red", depthshade=False)
     ext = np.ptp(up, axis=0)
     ax3.set_box_aspect(tuple(np.maximum(ext, 1e-3 * ext.max()) / ext.max()))
     ax3.set_title("standing form")
-    ax2.plot(*up[supports][:, :2].T, "^", color="red", ms=8, label="supports")
+    ax2.plot(*plan[supports][:, :2].T, "^", color="red", ms=8, label="supports")
+    ax2.set_xlabel("x as drawn" if drawn_flat else "x")
+    ax2.set_ylabel("y as drawn" if drawn_flat else "y")
     ax2.set_aspect("equal")
     ax2.legend(loc="upper right", fontsize=8)
     unit = model.units.get("length", "")
+    corners = net_corners(model)
     ax2.set_title(
         f"height above the supports [{unit}]; white: the supports' level\n"
-        f"corners rise to {float(z[_corner_indices(up)].max()):.3g}, crown {float(z.max()):.3g}"
+        + (
+            f"corners rise to {float(z[corners].min()):.3g} .. {float(z[corners].max()):.3g}, "
+            if corners.size
+            else ""
+        )
+        + f"highest point {float(z.max()):.3g}"
     )
     bar = fig.colorbar(levels, ax=ax2)
     bar.set_label(f"height [{unit}]")
@@ -578,8 +591,7 @@ def height_contour_figure(model: Model, positions: np.ndarray, *, title: str = "
     return fig
 
 
-def _corner_indices(positions: np.ndarray) -> np.ndarray:
-    """The particles furthest out along the four plan diagonals."""
-    xy = positions[:, :2] - positions[:, :2].mean(axis=0)
-    picks = [int(np.argmax(xy @ np.array(d))) for d in ((1, 1), (1, -1), (-1, 1), (-1, -1))]
-    return np.array(sorted(set(picks)))
+def net_corners(model: Model) -> np.ndarray:
+    """Free particles joined by exactly two springs: the corners of a grid (may be empty)."""
+    degree = np.bincount(model.springs_ends.ravel(), minlength=model.n_particles)
+    return np.flatnonzero((degree == 2) & ~model.fixed.all(axis=1))

@@ -1,0 +1,161 @@
+"""``funicular example NAME [--param value ...] -o MODEL.json``: write an example's model file.
+
+Parameters are read from the builder's signature: ``--rest-length 0.3`` (or
+``--rest_length``), with the value converted to the parameter's type
+(numbers, ``true`` / ``false``, a choice, or JSON for lists such as
+``--supports "[[0, 0], [4, 7]]"``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import types
+import typing
+from collections.abc import Sequence
+from typing import Any
+
+from ..errors import ModelError
+from ..examples import EXAMPLES, build, parameters
+
+NAME = "example"
+HELP = "write the model file of a built-in example (with any builder parameter changed)"
+ORDER = 21
+
+_TRUE = {"true", "yes", "on", "1"}
+_FALSE = {"false", "no", "off", "0"}
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("name", help="example name (see `funicular examples`)")
+    p.add_argument(
+        "params",
+        nargs=argparse.REMAINDER,
+        metavar="--param value",
+        help="builder parameters, e.g. --n 31 --stiffness 1e5; and -o MODEL.json",
+    )
+    p.add_argument("-o", "--output", help="model file to write (JSON); default: print it")
+
+
+def convert(name: str, param: str, text: str, kind: Any, default: Any) -> Any:
+    """Turn the command-line ``text`` into a value of the builder parameter's type."""
+
+    def fail(expected: str) -> ModelError:
+        return ModelError(f"example {name!r}: --{param} expects {expected}, got {text!r}")
+
+    origin = typing.get_origin(kind)
+    if origin is typing.Literal:
+        choices = typing.get_args(kind)
+        if text not in choices:
+            raise fail("one of " + ", ".join(repr(c) for c in choices))
+        return text
+    if origin in (typing.Union, types.UnionType):
+        options = [a for a in typing.get_args(kind) if a is not type(None)]
+        if text.lower() in ("none", "null") and len(options) < len(typing.get_args(kind)):
+            return None
+        kind = options[0] if len(options) == 1 else Any
+        origin = typing.get_origin(kind)
+    if kind is bool:
+        if text.lower() in _TRUE:
+            return True
+        if text.lower() in _FALSE:
+            return False
+        raise fail("true or false")
+    if kind is int:
+        try:
+            value = float(text)
+        except ValueError:
+            raise fail("an integer") from None
+        if not value.is_integer():
+            raise fail("an integer")
+        return int(value)
+    if kind is float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise fail("a number") from None
+        if not math.isfinite(value):
+            raise fail("a finite number")
+        return value
+    if kind is str:
+        return text
+    # sequences and anything else: JSON (lists of numbers, lists of pairs)
+    try:
+        value = json.loads(text)
+    except json.JSONDecodeError:
+        example = json.dumps(default) if isinstance(default, (list, tuple)) else "[1, 2]"
+        raise fail(f"a JSON list such as {example}") from None
+    if origin is not None and issubclass(origin, Sequence) and not isinstance(value, list):
+        raise fail("a JSON list")
+    return value
+
+
+def parse_params(name: str, tokens: Sequence[str]) -> dict[str, Any]:
+    """``--name value`` pairs of example ``name``'s builder parameters, converted."""
+    known = parameters(name)
+    out: dict[str, Any] = {}
+    i = 0
+    tokens = list(tokens)
+    while i < len(tokens):
+        token = tokens[i]
+        if not token.startswith("--") or len(token) <= 2:
+            raise ModelError(
+                f"example {name!r}: expected --parameter value, got {token!r}; "
+                "parameters: " + ", ".join("--" + p.replace("_", "-") for p in known)
+            )
+        key, _, inline = token[2:].partition("=")
+        param = key.replace("-", "_")
+        if param not in known:
+            raise ModelError(
+                f"example {name!r} has no parameter --{key}; its parameters are: "
+                + ", ".join("--" + p.replace("_", "-") for p in known)
+            )
+        if inline:
+            text = inline
+            i += 1
+        else:
+            if i + 1 >= len(tokens):
+                raise ModelError(f"example {name!r}: --{key} needs a value")
+            text = tokens[i + 1]
+            i += 2
+        default, kind = known[param]
+        out[param] = convert(name, key, text, kind, default)
+    return out
+
+
+def split_output(tokens: Sequence[str], options: Sequence[str]) -> tuple[dict[str, str], list]:
+    """Take the command's own options (e.g. ``-o X``) out of the parameter tokens."""
+    found: dict[str, str] = {}
+    rest: list[str] = []
+    tokens = list(tokens)
+    i = 0
+    while i < len(tokens):
+        if tokens[i] in options:
+            if i + 1 >= len(tokens):
+                raise ModelError(f"{tokens[i]} needs a value")
+            found[tokens[i]] = tokens[i + 1]
+            i += 2
+        else:
+            rest.append(tokens[i])
+            i += 1
+    return found, rest
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.name not in EXAMPLES:
+        known = ", ".join(EXAMPLES)
+        raise ModelError(f"unknown example {args.name!r}; the examples are: {known}")
+    found, tokens = split_output(args.params, ("-o", "--output"))
+    output = found.get("-o") or found.get("--output") or args.output
+    params = parse_params(args.name, tokens)
+    model = build(args.name, **params)
+    if output:
+        model.to_file(output)
+        print(
+            f"wrote {output}: {model.n_particles} particles, {model.n_springs} springs, "
+            f"{int(model.fixed.any(axis=1).sum())} supported"
+        )
+    else:
+        print(json.dumps(model.to_dict(), indent=1, allow_nan=False))
+    return 0

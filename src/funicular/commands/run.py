@@ -1,0 +1,258 @@
+"""``funicular run NAME|MODEL.json [-o DIR]``: solve, report, write results and figures.
+
+Writes into DIR (default ``NAME-run``): ``result.json`` (the hanging form),
+``standing.json`` (the inverted form: same loads, every force negated, its
+model in equilibrium there), ``form.png`` / ``form.svg`` (both forms coloured
+by axial force) and, where they apply, ``catenary``, ``three-bar``, ``shell``
+(height contours of the standing form), ``snapshots`` (the fall from the
+drawn position, when the time integrator is installed) and, with
+``--plot-convergence``, ``convergence``. For a built-in example, builder
+parameters follow the name: ``funicular run grid-25 --stiffness 100``.
+
+Exit codes as ``funicular solve``: 0 converged, 1 not converged (everything
+still written, marked ``"converged": false``), 2 bad input (nothing written).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..analysis import (
+    load_scale,
+    particles_reactions,
+    particles_residuals,
+    springs_forces,
+    springs_lengths,
+    standing_model,
+)
+from ..errors import ModelError
+from ..examples import EXAMPLES, build
+from ..io.result import write_result
+from ..model import Model
+from ..solvers.static import solve
+from ._common import Progress, format_summary, load_target
+from .example import parse_params
+
+NAME = "run"
+HELP = "solve a model or example; print the report; write result, standing form and figures"
+ORDER = 11
+
+_VALUED = {"-o": "output", "--output": "output", "--tolerance": "tolerance"}
+_VALUED |= {"--max-iterations": "max_iterations", "--backend": "backend"}
+_FLAGS = {"--plot-convergence": "plot_convergence", "--no-figures": "no_figures"}
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("target", help="model / result file (JSON) or the name of a built-in example")
+    p.add_argument(
+        "params",
+        nargs=argparse.REMAINDER,
+        metavar="--param value",
+        help="builder parameters of an example (e.g. --stiffness 100), and the options below",
+    )
+    p.add_argument("-o", "--output", help="directory to write into (default: NAME-run)")
+    p.add_argument("--tolerance", type=float, default=1e-9, help="relative residual (1e-9)")
+    p.add_argument("--max-iterations", type=int, default=500, help="iteration bound (500)")
+    p.add_argument("--backend", choices=["cholmod", "superlu"], help="sparse solver back end")
+    p.add_argument(
+        "--plot-convergence", action="store_true", help="also plot residual against iteration"
+    )
+    p.add_argument("--no-figures", action="store_true", help="write the result files only")
+
+
+def _take_options(args: argparse.Namespace) -> list[str]:
+    """Move this command's options out of the trailing tokens into ``args``."""
+    rest: list[str] = []
+    tokens = list(args.params)
+    i = 0
+    while i < len(tokens):
+        key, has_inline, inline = tokens[i].partition("=")
+        if key in _FLAGS and not has_inline:
+            setattr(args, _FLAGS[key], True)
+            i += 1
+        elif key in _VALUED:
+            if has_inline:
+                value, i = inline, i + 1
+            elif i + 1 < len(tokens):
+                value, i = tokens[i + 1], i + 2
+            else:
+                raise ModelError(f"{key} needs a value")
+            setattr(args, _VALUED[key], value)
+        else:
+            rest.append(tokens[i])
+            i += 1
+    try:
+        args.tolerance = float(args.tolerance)
+        args.max_iterations = int(args.max_iterations)
+    except ValueError as exc:
+        raise ModelError(f"bad option value: {exc}") from None
+    if not (math.isfinite(args.tolerance) and args.tolerance > 0):
+        raise ModelError(f"--tolerance must be a number > 0, got {args.tolerance}")
+    if args.max_iterations < 0:
+        raise ModelError(f"--max-iterations must be >= 0, got {args.max_iterations}")
+    if args.backend not in (None, "cholmod", "superlu"):
+        raise ModelError(f"--backend must be cholmod or superlu, got {args.backend!r}")
+    return rest
+
+
+def _load(args: argparse.Namespace, tokens: list[str]) -> tuple[Model, str]:
+    target = args.target
+    if target in EXAMPLES and not Path(target).is_file():
+        return build(target, **parse_params(target, tokens)), target
+    if tokens:
+        raise ModelError(
+            f"parameters {' '.join(tokens)!r} apply to built-in examples only, "
+            f"not to the file {target!r}"
+        )
+    model, _ = load_target(target)
+    return model, Path(target).stem
+
+
+def standing_result(model: Model, result: Any) -> tuple[Model, Any]:
+    """The standing model and its result-like record (the hanging result, inverted)."""
+    up = standing_model(model, result.positions)
+    x = up.positions
+    residuals = particles_residuals(up, x)
+    lengths = springs_lengths(up, x)
+    forces = springs_forces(up, x)
+    k = up.springs_k
+    energy = 0.5 * float(np.sum(k * (lengths - up.springs_rest_lengths) ** 2))
+    energy -= float(np.sum(np.where(up.fixed, 0.0, up.external_forces * x)))
+    residual = float(np.abs(residuals).max(initial=0.0))
+    record = result._replace(
+        positions=x,
+        forces=forces,
+        lengths=lengths,
+        reactions=particles_reactions(up, x),
+        residuals=residuals,
+        residual=residual,
+        relative_residual=residual / load_scale(up),
+        stable=False,
+        stability=(
+            "not checked: the standing form is the hanging one inverted (forces negated); "
+            "its compression members may buckle"
+        ),
+        energy=energy,
+    )
+    return up, record
+
+
+def _companion_three_bar(model: Model) -> tuple[str, Model]:
+    """The other variant of a three-bar model: with self-stress if it has none, else without."""
+    groups = [str(g) for g in model.springs_groups]
+    cd = groups.index("CD")
+    ends = model.springs_ends[cd]
+    geometric = float(np.linalg.norm(model.positions[ends[1]] - model.positions[ends[0]]))
+    extra = float(model.springs_rest_lengths[cd]) - geometric
+    other = model.copy()
+    if abs(extra) > 1e-12 * geometric:
+        other.springs_rest_lengths[cd] = geometric
+        return "no self-stress (CD at its drawn length)", other
+    # a misfit whose self-stress is of the order of the load
+    load = float(np.linalg.norm(model.external_forces.sum(axis=0))) or 1.0
+    k = float(model.springs_k[cd])
+    delta = 3.0 * load / k
+    other.springs_rest_lengths[cd] = geometric + delta
+    return f"CD {delta:.3g} {model.units.get('length', '')} too long (self-stress)", other
+
+
+def _figures(model: Model, result: Any, kind: str, out: Path, args) -> list[Path]:
+    from .. import figures
+
+    written: list[Path] = []
+    written += figures.save(figures.form_figure(model, result, title=model.name), out / "form")
+    if args.plot_convergence:
+        fig = figures.convergence_figure(result, tolerance=args.tolerance, title=model.name)
+        written += figures.save(fig, out / "convergence")
+    if kind == "catenary-7":
+        study = figures.catenary_study()
+        written += figures.save(
+            figures.catenary_figure(model, result.positions, study), out / "catenary"
+        )
+        c = figures.catenary_comparison(model, result.positions)
+        print("difference from the inextensible catenary, % of sag (total = lumping + stretch):")
+        for i, (t, d, e) in enumerate(
+            zip(c["total"], c["discretisation"], c["extension"], strict=True)
+        ):
+            print(f"  mass {i + 1}: {t:+.5f} = {d:+.5f} {e:+.5f}")
+    if kind == "three-bar" and "CD" in [str(g) for g in model.springs_groups]:
+        label, other = _companion_three_bar(model)
+        other_result = solve(other, tolerance=args.tolerance, max_iterations=args.max_iterations)
+        variants = [("as given", model, result), (label, other, other_result)]
+        written += figures.save(figures.three_bar_figure(variants), out / "three-bar")
+        for name, m, r in variants:
+            forces = figures.three_bar_forces(m, r.forces)
+            print(f"bar forces, {name}: " + ", ".join(f"{k} {v:+.5g}" for k, v in forces.items()))
+        try:
+            from .. import statics2d
+        except ImportError:
+            statics2d = None
+        if statics2d is not None and hasattr(statics2d, "force_polygon_figure"):
+            for tag, (_, m, r) in zip(("", "-variant"), variants, strict=True):
+                fig = statics2d.force_polygon_figure(m, r.positions)
+                written += figures.save(fig, out / f"force-polygon{tag}")
+    if model.faces:
+        fig = figures.height_contour_figure(model, result.positions, title=model.name)
+        written += figures.save(fig, out / "shell")
+    if kind == "chain-40":
+        written += _snapshots(model, result, out)
+    return written
+
+
+def _snapshots(model: Model, result: Any, out: Path) -> list[Path]:
+    from .. import figures
+
+    try:
+        from ..solvers.dynamics import StopRules, simulate
+    except ImportError:
+        return []
+    times, drag = [0.5, 2.0, 3.0], 1.0
+    sim = simulate(model, record_times=times, drag=drag, stop=StopRules(max_time=max(times)))
+    if sim.frames is None or len(sim.frames.times) != len(times):
+        return []
+    fig = figures.snapshots_figure(
+        model,
+        list(sim.frames.times),
+        list(sim.frames.positions),
+        equilibrium=result.positions,
+        title=f"{model.name}: released from a straight line (implicit Euler, drag {drag:g})",
+    )
+    return figures.save(fig, out / "snapshots")
+
+
+def run(args: argparse.Namespace) -> int:
+    for attr in ("plot_convergence", "no_figures"):
+        setattr(args, attr, bool(getattr(args, attr, False)))
+    tokens = _take_options(args)
+    model, stem = _load(args, tokens)
+    kind = model.name if model.name in EXAMPLES else ""
+    out = Path(args.output or f"{stem}-run")
+    if out.exists() and not out.is_dir():
+        raise ModelError(f"{out} exists and is not a directory")
+    progress = Progress("solving")
+    try:
+        result = solve(
+            model,
+            tolerance=args.tolerance,
+            max_iterations=args.max_iterations,
+            backend=args.backend,
+            progress=progress,
+        )
+    finally:
+        progress.close()
+    print(format_summary(model, result))
+    os.makedirs(out, exist_ok=True)
+    write_result(out / "result.json", model, result)
+    up, record = standing_result(model, result)
+    write_result(out / "standing.json", up, record, hanging_converged=bool(result.converged))
+    written = [out / "result.json", out / "standing.json"]
+    if not args.no_figures:
+        written += _figures(model, result, kind, out, args)
+    print(f"wrote {len(written)} files into {out}: " + ", ".join(p.name for p in written))
+    return 0 if result.converged else 1
