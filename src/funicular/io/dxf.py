@@ -129,7 +129,7 @@ def read(path: Path) -> Drawing:
     try:
         doc = ezdxf.readfile(str(path))
     except OSError as exc:
-        raise ModelError(f"cannot read the DXF file: {exc}") from None
+        raise ModelError(f"not a readable DXF file: {exc}") from None
     except ezdxf.DXFError as exc:
         raise ModelError(f"not a readable DXF file ({type(exc).__name__}: {exc})") from None
     vertices: list[tuple[float, float, float]] = []
