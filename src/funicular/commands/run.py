@@ -45,6 +45,7 @@ ORDER = 11
 
 _VALUED = {"-o": "output", "--output": "output", "--tolerance": "tolerance"}
 _VALUED |= {"--max-iterations": "max_iterations", "--backend": "backend"}
+_VALUED |= {"--export": "export"}
 _FLAGS = {"--plot-convergence": "plot_convergence", "--no-figures": "no_figures"}
 
 
@@ -64,6 +65,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--plot-convergence", action="store_true", help="also plot residual against iteration"
     )
     p.add_argument("--no-figures", action="store_true", help="write the result files only")
+    p.add_argument(
+        "--export",
+        help="comma-separated export formats written beside the results for both forms "
+        "(dxf, 3dm, obj, gltf, glb, csv, compas, opensees)",
+    )
 
 
 def _take_options(args: argparse.Namespace) -> list[str]:
@@ -226,10 +232,20 @@ def _snapshots(model: Model, result: Any, out: Path) -> list[Path]:
     return figures.save(fig, out / "snapshots")
 
 
+def _export_formats(value: str | None) -> list[str]:
+    """The formats of ``--export a,b`` (checked before anything is solved or written)."""
+    if not value:
+        return []
+    from ..io.exporters import format_for
+
+    return [format_for(name.strip()).name for name in value.split(",") if name.strip()]
+
+
 def run(args: argparse.Namespace) -> int:
     for attr in ("plot_convergence", "no_figures"):
         setattr(args, attr, bool(getattr(args, attr, False)))
     tokens = _take_options(args)
+    exports = _export_formats(getattr(args, "export", None))
     model, stem = _load(args, tokens)
     kind = model.name if model.name in EXAMPLES else ""
     out = Path(args.output or f"{stem}-run")
@@ -252,6 +268,11 @@ def run(args: argparse.Namespace) -> int:
     up, record = standing_result(model, result)
     write_result(out / "standing.json", up, record, hanging_converged=bool(result.converged))
     written = [out / "result.json", out / "standing.json"]
+    if exports:
+        from ..io.exporters import export_beside
+
+        written += export_beside(out / "result.json", exports, model, result.positions)
+        written += export_beside(out / "standing.json", exports, up, record.positions)
     if not args.no_figures:
         written += _figures(model, result, kind, out, args)
     print(f"wrote {len(written)} files into {out}: " + ", ".join(p.name for p in written))
