@@ -18,7 +18,7 @@ import numpy as np
 from .errors import ModelError
 from .sweep import best_variant, read_journal
 
-__all__ = ["gallery", "metrics_plot", "project"]
+__all__ = ["gallery", "gallery_rows", "metrics_plot", "project"]
 
 
 def _load(directory: str | os.PathLike) -> tuple[Path, dict[str, Any], list[dict[str, Any]]]:
@@ -73,6 +73,26 @@ def _label(row: dict[str, Any], names: list[str]) -> str:
     return "\n".join(f"{n} = {row[n]:.4g}" for n in names)
 
 
+def gallery_rows(
+    rows: list[dict[str, Any]], max_panels: int, best: dict[str, Any] | None = None
+) -> list[dict[str, Any]]:
+    """The rows the gallery draws: all, or ``max_panels`` evenly spaced ones with ``best``.
+
+    >>> [r["variant"] for r in gallery_rows([{"variant": k} for k in range(10)], 4)]
+    [0, 3, 6, 9]
+    """
+    if max_panels < 1:
+        raise ModelError(f"max_panels must be >= 1, got {max_panels}")
+    if len(rows) <= max_panels:
+        return list(rows)
+    picks = [int(i) for i in np.linspace(0, len(rows) - 1, max_panels).round()]
+    if best is not None and best in rows and rows.index(best) not in picks:
+        index = rows.index(best)
+        nearest = min(range(len(picks)), key=lambda i: abs(picks[i] - index))
+        picks[nearest] = index
+    return [rows[i] for i in sorted(set(picks))]
+
+
 def gallery(
     directory: str | os.PathLike,
     path: str | os.PathLike,
@@ -101,12 +121,7 @@ def gallery(
     directory, spec, rows = _load(directory)
     names = [p["name"] for p in spec["parameters"]]
     best = best_variant(rows, metric)
-    if len(rows) > max_panels:
-        picks = set(np.unique(np.linspace(0, len(rows) - 1, max_panels).round().astype(int)))
-        if best is not None:
-            picks.discard(max(picks))
-            picks.add(rows.index(best))
-        rows = [rows[i] for i in sorted(picks)]
+    rows = gallery_rows(rows, max_panels, best)
     forms = {r["variant"]: _form(directory, r["variant"]) for r in rows}
     drawn = [f for f in forms.values() if f is not None]
     view = _view(drawn) if drawn else None
@@ -197,10 +212,10 @@ def metrics_plot(
     from .model import write_text_atomic
     from .sweep import METRICS
 
-    directory, spec, rows = _load(directory)
     for m in metrics:
         if m not in METRICS or METRICS[m][0] not in ("float", "int"):
             raise ModelError(f"{m!r} is not a numeric metric of the sweep table")
+    directory, spec, rows = _load(directory)
     names = [p["name"] for p in spec["parameters"]]
     x_name, others = names[0], names[1:]
     good = [r for r in rows if r.get("converged")]

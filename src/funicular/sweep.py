@@ -1153,6 +1153,8 @@ def run_sweep(
         close = getattr(outputs_iter, "close", None)
         if close:
             close()
+        # the journal is the record: the table holds exactly its rows, even when interrupted
+        done = read_journal(journal_path)
         write_table(table_path, done.values(), spec)
     rows = [done[k] for k in sorted(done)]
     return SweepReport(
