@@ -18,7 +18,6 @@ Examples
 >>> from funicular.solvers.dynamics import Frames
 >>> m = chain(3)
 >>> f = Frames(np.array([0.0, 0.5]), np.stack([m.positions, m.positions]))
->>> buffer = io.BytesIO()
 >>> frames_bytes(f, m)[:2]
 b'PK'
 """

@@ -230,6 +230,7 @@ class Session:
         self.model_version = 0
         self.steps = 0
         self.errors: list[str] = []
+        self.log: deque[tuple[int, float, str]] = deque(maxlen=1000)  # (step, time, edit) applied
         self.last_equilibrium = None
         self.last_report: Simulation | None = None
         self._info: StepInfo = self._stepper.measure(world.positions, world.velocities)
@@ -919,6 +920,7 @@ class Session:
         time = 0.0 if edit.kind == "reset" else self._state.time
         self._state = State(world.positions, world.velocities, time)
         self.model_version += 1
+        self.log.append((self.steps, time, edit.name))
 
     def _run(self, stop: StopRules, background: bool = False) -> Simulation:
         report = run_steps(

@@ -37,10 +37,13 @@ Stable step
 The largest rate of the linearised system is bounded by block Gershgorin on
 M⁻¹K and M⁻¹C: with ``ω² = max_i (2 / M_i) Σ_{s∋i} (k_s + |N_s| / l_s)`` and
 ``γ = max_i (2 Σ_{s∋i} c_s + c_drag) / M_i`` every eigenvalue λ of the
-first-order system has ``|λ| ≤ ρ = (γ + √(γ² + 4ω²)) / 2``. RK4 is stable
-for ``h ρ ≤ 2.78`` and symplectic Euler for ``h ω ≤ 2``; a step ``dt``
-larger than ``0.9 × 2.78 / ρ`` (RK4) or ``0.9 × 2 / ρ`` (symplectic) is
-split into equal sub-steps, at most ``max_substeps`` of them, beyond which
+first-order system has ``|λ| ≤ ρ = (γ + √(γ² + 4ω²)) / 2`` (for a chain of
+equal masses ω is exact: 2√(k/m)). RK4 is stable for ``h ρ ≤ 2.78``
+(≈ 2.8/ω_max). Symplectic Euler is linearly stable up to ``h ω = 2``, but
+near that limit the nonlinear coupling of a swinging net pumps energy into
+the stiff modes, so it keeps ``h ρ ≤ 1.4``. A step ``dt`` larger than
+``0.9 × limit / ρ`` is split into equal sub-steps, at most
+``max_substeps`` of them, beyond which
 :class:`~funicular.errors.SolverError` says so (use ``implicit`` then).
 The estimate is refreshed every step (geometric stiffness changes).
 
@@ -114,7 +117,7 @@ DEFAULT_MAX_STEPS = 100_000
 _TINY = 1e-300
 _MASS_FLOOR = 1e-3
 _RK4_LIMIT = 2.78
-_SYMPLECTIC_LIMIT = 2.0
+_SYMPLECTIC_LIMIT = 1.4
 _SAFETY = 0.9
 
 
@@ -349,24 +352,32 @@ class Integrator:
         return 0 if self._factorizer is None else self._factorizer.factorizations
 
     # ---------------------------------------------------------------- forces
-    def _forces(self, x: np.ndarray, v: np.ndarray):
-        """Net force (n, 3) without damping/drag, total force with them, and the spring cache."""
+    def _forces(self, x: np.ndarray, v: np.ndarray, *, static: bool = True):
+        """Net force (n, 3) without damping and drag (None unless ``static``), the total force
+        with them, and the spring cache (vectors, lengths, axial forces, active mask)."""
         springs = self.springs
+        n = self.model.n_particles
         d, lengths = springs_vectors(x, springs.ends)
         axial, active = springs_axial_forces(lengths, springs)
-        static = (
-            particles_spring_forces(self.model.n_particles, springs.ends, d, lengths, axial)
-            + self.external
-        )
-        total = static
-        if springs.damping.any():
-            damp = springs_damping_forces(d, lengths, v, springs)
-            total = total + particles_spring_forces(
-                self.model.n_particles, springs.ends, d, lengths, damp
-            )
+        damped = springs.damping.any()
+        pull = axial + springs_damping_forces(d, lengths, v, springs) if damped else axial
+        total = particles_spring_forces(n, springs.ends, d, lengths, pull) + self.external
+        net = total
+        if damped and static:
+            net = particles_spring_forces(n, springs.ends, d, lengths, axial) + self.external
+        elif not static:
+            net = None
         if self.drag:
             total = total - self.drag * v
-        return static, total, (d, lengths, axial, active)
+        return net, total, (d, lengths, axial, active)
+
+    def _static_net(self, x: np.ndarray) -> np.ndarray:
+        """Spring forces plus loads (n, 3): the out-of-balance force of a state at rest."""
+        springs = self.springs
+        d, lengths = springs_vectors(x, springs.ends)
+        axial, _ = springs_axial_forces(lengths, springs)
+        n = self.model.n_particles
+        return particles_spring_forces(n, springs.ends, d, lengths, axial) + self.external
 
     def axial_forces(self, positions: np.ndarray) -> np.ndarray:
         """(m,) axial spring forces at ``positions`` (+ tension)."""
@@ -374,7 +385,7 @@ class Integrator:
         return springs_axial_forces(lengths, self.springs)[0]
 
     def _accelerations(self, x: np.ndarray, v: np.ndarray) -> np.ndarray:
-        _, total, _ = self._forces(x, v)
+        _, total, _ = self._forces(x, v, static=False)
         a = total / self.masses[:, None]
         return np.where(self.free, a, 0.0)
 
@@ -442,7 +453,7 @@ class Integrator:
             bad = ~(np.isfinite(x).all(axis=1) & np.isfinite(v).all(axis=1))
             if bad.any():
                 raise _NonFinite(np.flatnonzero(bad).tolist())
-            static, _, _ = self._forces(x, v)
+            static = self._static_net(x)
         info = self.measure(x, v, x0, static)
         new = State.of(x, v, state.time + dt)
         return new, info._replace(substeps=substeps)
@@ -464,7 +475,7 @@ class Integrator:
             dx = x - x_before
             max_disp = float(np.sqrt(np.einsum("ij,ij->i", dx, dx))[movable].max(initial=0.0))
         if static is None:
-            static = self._forces(x, v)[0]
+            static = self._static_net(x)
         residual = float(np.abs(np.where(self.free, static, 0.0)).max(initial=0.0))
         energy = 0.5 * float(np.sum(self.masses[movable] * speeds[movable] ** 2))
         return StepInfo(max_speed, max_disp, residual / self.scale, energy, 1)
@@ -473,7 +484,7 @@ class Integrator:
         structure = self.structure
         assert structure is not None and self._factorizer is not None
         springs = self.springs
-        _, total, (d, lengths, axial, active) = self._forces(x, v)
+        _, total, (d, lengths, axial, active) = self._forces(x, v, static=False)
         free_dofs = structure.free_dofs
         v_new = v.copy()
         if structure.n_free:
