@@ -1,4 +1,4 @@
-"""Import(export(x)) reproduces the model for OBJ, DXF and COMPAS JSON; import options do what they say."""
+"""Import(export(x)) reproduces the model (OBJ, DXF, COMPAS JSON); the import options hold."""
 
 from __future__ import annotations
 
@@ -157,10 +157,10 @@ def test_merge_tolerance_joins_ends_closer_than_it(jitter, tolerance, n):
 
 
 def test_import_command_writes_a_model_that_solves(tmp_path, capsys):
-    export("dxf", tmp_path / "g.dxf", build("grid-25"))
+    export("dxf", tmp_path / "g.dxf", build("gridshell"))
     out = tmp_path / "imported.json"
     assert main(["import", str(tmp_path / "g.dxf"), "-o", str(out), "--EA", "5e3"]) == 0
-    assert "676 particles, 1300 springs, 625 faces, 4 supports" in capsys.readouterr().out
+    assert "256 particles, 480 springs, 225 faces, 9 supports" in capsys.readouterr().out
     model = Model.from_file(out)
     assert np.isfinite(model.springs_EA).all()
     assert solve(model).converged

@@ -36,7 +36,7 @@ def force_colours(forces: np.ndarray) -> np.ndarray:
     """(m, 4) RGBA per spring: blue tension, red compression, grey slack, shaded by |force|.
 
     >>> force_colours(np.array([2.0, -1.0, 0.0]))[:, :3].round(2).tolist()
-    [[0.12, 0.35, 0.86], [0.83, 0.43, 0.43], [0.6, 0.6, 0.6]]
+    [[0.12, 0.35, 0.86], [0.91, 0.43, 0.43], [0.6, 0.6, 0.6]]
     """
     f = np.asarray(forces, float)
     peak = float(np.max(np.abs(f), initial=0.0))

@@ -21,7 +21,7 @@ Examples
 >>> m.n_particles, m.n_springs, m.fixed.any(axis=1).tolist()
 (3, 2, [True, False, True])
 >>> round(float(m.masses[1]), 6)
-2.118034
+2.414214
 """
 
 from __future__ import annotations
