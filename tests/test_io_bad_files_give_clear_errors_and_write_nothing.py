@@ -1,4 +1,4 @@
-"""Bad drawings give a clear error naming the problem and write nothing; exports never leave half a file."""
+"""Bad drawings give a clear error and write nothing; exports never leave half a file."""
 
 from __future__ import annotations
 
