@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import ipaddress
 import sys
 import threading
 import webbrowser
@@ -15,7 +16,26 @@ NAME = "live"
 HELP = "open a model or example in the browser and watch it fall into shape while you edit it"
 ORDER = 30
 
-_LOCAL_HOSTS = ("127.0.0.1", "localhost", "::1")
+
+def exposure_warning(host: str) -> str | None:
+    """The warning printed when ``host`` is reachable from other machines, else None.
+
+    >>> exposure_warning("127.0.0.1") is None, exposure_warning("localhost") is None
+    (True, True)
+    >>> "anyone who can reach this machine" in exposure_warning("0.0.0.0")
+    True
+    """
+    if host == "localhost":
+        return None
+    try:
+        if ipaddress.ip_address(host).is_loopback:
+            return None
+    except ValueError:
+        pass
+    return (
+        f"funicular: warning: listening on {host}: anyone who can reach this machine "
+        "can open and edit the session"
+    )
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -47,12 +67,9 @@ def run(args: argparse.Namespace, *, ready: threading.Event | None = None) -> in
         raise ModelError(f"--dt must be > 0, got {args.dt}")
     model, positions = load_target(args.model)
     source = Path(args.model) if Path(args.model).is_file() and positions is None else None
-    if args.host not in _LOCAL_HOSTS:
-        print(
-            f"funicular: warning: listening on {args.host}: anyone who can reach this machine "
-            "can open and edit the session",
-            file=sys.stderr,
-        )
+    warning = exposure_warning(args.host)
+    if warning:
+        print(warning, file=sys.stderr)
     app = LiveApp(
         model,
         positions=positions,
