@@ -164,3 +164,31 @@ def test_import_command_writes_a_model_that_solves(tmp_path, capsys):
     model = Model.from_file(out)
     assert np.isfinite(model.springs_EA).all()
     assert solve(model).converged
+
+
+def test_dxf_polylines_points_and_faces_drawn_by_hand(tmp_path):
+    import ezdxf
+
+    doc = ezdxf.new()
+    doc.header["$INSUNITS"] = 4  # millimetres
+    msp = doc.modelspace()
+    # a closed square at elevation 2 (LWPOLYLINE), a 3D polyline hanging from two corners
+    msp.add_lwpolyline(
+        [(0, 0), (1000, 0), (1000, 1000), (0, 1000)], close=True, dxfattribs={"elevation": 2.0}
+    )
+    msp.add_polyline3d([(0, 0, 2), (500, 0, -300), (1000, 1000, 2)])
+    msp.add_3dface([(0, 0, 2), (1000, 0, 2), (1000, 1000, 2), (1000, 1000, 2)])
+    msp.add_point((0, 0, 2), dxfattribs={"layer": "supports"})
+    msp.add_point((1000, 1000, 2), dxfattribs={"layer": "supports"})
+    msp.add_point((1000, 0, 2), dxfattribs={"layer": "notes"})  # not a support: other layer
+    doc.saveas(tmp_path / "hand.dxf")
+    m = import_model(tmp_path / "hand.dxf", line_weight=1e-3)
+    assert m.units["length"] == "mm"
+    assert (m.n_particles, m.n_springs, len(m.faces)) == (5, 6, 1)
+    assert sorted(map(tuple, m.positions[m.fixed.all(axis=1)].tolist())) == [
+        (0.0, 0.0, 2.0),
+        (1000.0, 1000.0, 2.0),
+    ]
+    assert len(m.faces[0]) == 3  # a 3DFACE whose last corners coincide is a triangle
+    total = np.linalg.norm(np.diff(m.positions[m.springs_ends], axis=1), axis=2).sum()
+    assert m.masses.sum() == pytest.approx(1e-3 * total, rel=1e-12)

@@ -166,7 +166,7 @@ def read(path: Path) -> Drawing:
                 if kind == "LWPOLYLINE"
                 else list(entity.points_in_wcs())
             )
-            if entity.closed and len(points) > 2:
+            if entity.is_closed and len(points) > 2:
                 points.append(points[0])
             if len(points) < 2:
                 raise ModelError(f"{label} has fewer than 2 vertices")
