@@ -16,10 +16,12 @@ are found by walking from space ``a`` (placed at the origin) across members
 and rays; each particle's polygon then closes to within its out-of-balance
 force, which :attr:`ForceDiagram.closure` reports.
 
-Drawing the rays: each external force is drawn on the side (along or against
-its direction) where its ray crosses no member and no other ray; a network
-that cannot be drawn so (crossing members, a force with no free side) has no
-reciprocal diagram and raises :class:`~funicular.errors.ModelError`.
+Drawing the rays: each external force leaves its particle into the outer
+space of the network, along its direction where that points outside, else
+against it (a push drawn as an arrow onto the particle); the rays reach the
+outside in the order of the network's boundary. A network with crossing
+members, several separate parts, or a force acting inside a closed space has
+no such drawing and raises :class:`~funicular.errors.ModelError`.
 
 Examples
 --------
@@ -50,7 +52,13 @@ from .determinacy import plane_axes
 from .errors import ModelError
 from .model import Model
 
-__all__ = ["ForceDiagram", "force_diagram", "space_name", "plot_statics"]
+__all__ = [
+    "ForceDiagram",
+    "force_diagram",
+    "space_name",
+    "plot_statics",
+    "force_polygon_figure",
+]
 
 
 def space_name(k: int) -> str:
@@ -149,39 +157,6 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
 
 
-def _ray_hits(p: np.ndarray, d: np.ndarray, a: np.ndarray, b: np.ndarray, eps: float) -> bool:
-    """Whether the ray p + t d (t > 0) meets any of the segments a-b (rows)."""
-    if len(a) == 0:
-        return False
-    e = b - a
-    denom = _cross(d[None], e)
-    w = a - p[None]
-    hit = np.zeros(len(a), bool)
-    ok = np.abs(denom) > eps
-    t = np.where(ok, _cross(w, e) / np.where(ok, denom, 1.0), -1.0)
-    u = np.where(ok, _cross(w, d[None]) / np.where(ok, denom, 1.0), -1.0)
-    hit |= ok & (t > eps) & (u >= -eps) & (u <= 1 + eps)
-    # parallel: collinear overlap ahead of p
-    col = ~ok & (np.abs(_cross(w, d[None])) <= eps * np.maximum(1.0, np.linalg.norm(w, axis=1)))
-    if col.any():
-        ta = np.einsum("ij,j->i", a[col] - p, d)
-        tb = np.einsum("ij,j->i", b[col] - p, d)
-        hit[col] = np.maximum(ta, tb) > eps
-    return bool(hit.any())
-
-
-def _rays_cross(p: np.ndarray, d: np.ndarray, q: np.ndarray, f: np.ndarray, eps: float) -> bool:
-    denom = _cross(d, f)
-    w = q - p
-    if abs(denom) <= eps:
-        if abs(_cross(w, d)) > eps * max(1.0, float(np.linalg.norm(w))):
-            return False  # parallel, apart
-        return float(np.dot(d, f)) > 0 or float(np.dot(w, d)) > 0  # collinear, overlapping
-    t = _cross(w, f) / denom
-    u = _cross(w, d) / denom
-    return bool(t > -eps and u > -eps)
-
-
 def force_diagram(
     model: Model,
     positions: np.ndarray | None = None,
@@ -241,94 +216,71 @@ def force_diagram(
         if others.size and _segments_cross(a[s], b[s], a[others], b[others], eps):
             o = int(others[_first_crossing(a[s], b[s], a[others], b[others], eps)])
             raise ModelError(f"members {s} and {o} cross: the form diagram is not planar")
-    # external forces and the side of their rays
+    # the member graph alone: its faces, and the outer one the external forces leave through
+    edges: list[tuple[int, int]] = [(int(i), int(j)) for i, j in ends]
+    member_angle = np.arctan2(b[:, 1] - a[:, 1], b[:, 0] - a[:, 0])
+    keys = np.empty(2 * len(edges))
+    keys[0::2] = member_angle
+    keys[1::2] = np.where(member_angle > 0, member_angle - np.pi, member_angle + np.pi)
+    _, _, _, faces0 = _trace(n, edges, keys)
+    if _components(n, edges) - int(np.sum(np.bincount(ends.ravel(), minlength=n) == 0)) > 1:
+        raise ModelError("a force diagram needs one connected network; this one has several parts")
+    area = [_signed_area(p, edges, f) for f in faces0]
+    outer = int(np.argmin(area)) if faces0 else -1
+    # external forces: the ray of each leaves its particle into the outer face
     loaded = np.flatnonzero(np.linalg.norm(external, axis=1) > 1e-14 * scale)
-    rays: list[tuple[int, np.ndarray, float]] = []  # (particle, unit ray direction, sign)
+    corner_of: dict[int, list[tuple[int, float, float]]] = {}  # particle -> outer sectors
+    walk = faces0[outer] if outer >= 0 else []
+    for k, h in enumerate(walk):
+        v = edges[h // 2][1 - h % 2]  # head of h
+        nxt = walk[(k + 1) % len(walk)]
+        start_angle = keys[nxt]  # leaving edge
+        end_angle = keys[h ^ 1]  # back along the arriving edge
+        corner_of.setdefault(v, []).append((k, start_angle, end_angle))
+    rays: list[tuple[int, np.ndarray, float, int]] = []  # (particle, direction, sign, walk pos)
     for i in loaded:
+        i = int(i)
         f = external[i] / np.linalg.norm(external[i])
-        incident = np.flatnonzero((ends == i).any(axis=1))
-        mask = np.ones(len(ends), bool)
-        mask[incident] = False
+        if i not in corner_of:
+            raise ModelError(f"particle {i} carries a force but no member: nothing to draw")
         chosen = None
         for sign in (1.0, -1.0):
-            d = sign * f
-            if _ray_hits(p[i], d, a[mask], b[mask], eps):
-                continue
-            # along an incident member?
-            along = False
-            for s in incident:
-                other = ends[s, 1] if ends[s, 0] == i else ends[s, 0]
-                v = (p[other] - p[i]) / lengths[s]
-                if abs(_cross(v, d)) <= 1e-12 and float(np.dot(v, d)) > 0:
-                    along = True
-            if along or any(_rays_cross(p[i], d, p[k], dk, eps) for k, dk, _ in rays):
-                continue
-            chosen = (int(i), d, sign)
-            break
+            phi = float(np.arctan2(sign * f[1], sign * f[0]))
+            for k, lo, hi in corner_of[i]:
+                width = (hi - lo) % (2 * np.pi) or 2 * np.pi
+                offset = (phi - lo) % (2 * np.pi)
+                if 1e-12 < offset < width - 1e-12:
+                    chosen = (i, sign * f, sign, k)
+                    break
+            if chosen:
+                break
         if chosen is None:
             raise ModelError(
-                f"the external force at particle {int(i)} cannot be drawn outside the network "
-                "(its line of action crosses a member or another force on both sides)"
+                f"the external force at particle {i} acts inside a closed space of the network: "
+                "it cannot be drawn outside, so there is no Bow's notation for it"
             )
         rays.append(chosen)
-    # vertices: particles, then one far point per ray; edges: members, rays, arcs
-    centre = p.mean(axis=0) if n else np.zeros(2)
-    far = 1e6 * size
-    ray_end = np.array([p[i] + far * d for i, d, _ in rays]).reshape(-1, 2)
-    order = np.argsort(np.arctan2(ray_end[:, 1] - centre[1], ray_end[:, 0] - centre[0]))
-    edges: list[tuple[int, int]] = [(int(i), int(j)) for i, j in ends]
-    directions: list[tuple[np.ndarray, np.ndarray]] = []
-    for i, j in ends:
-        v = p[j] - p[i]
-        directions.append((v, -v))
-    ray_edge = []
-    for r, (i, d, _) in enumerate(rays):
+    # rays leave in the outer walk's order (clockwise round the network): ccw is the reverse
+    order = np.argsort([-r[3] for r in rays], kind="stable")
+    nr = len(rays)
+    ray_edge, arc_edges = [], []
+    for r, (i, _, _, _) in enumerate(rays):
         ray_edge.append(len(edges))
         edges.append((i, n + r))
-        directions.append((d, -d))
-    arc_edges = []
-    nr = len(rays)
     for k in range(nr):
-        v, w = int(order[k]), int(order[(k + 1) % nr])
-        radial_v, radial_w = ray_end[v] - centre, ray_end[w] - centre
         arc_edges.append(len(edges))
-        edges.append((n + v, n + w))
-        directions.append(
-            (np.array([-radial_v[1], radial_v[0]]), np.array([radial_w[1], -radial_w[0]]))
-        )
+        edges.append((n + int(order[k]), n + int(order[(k + 1) % nr])))
     nv, ne = n + nr, len(edges)
-    out: list[list[int]] = [[] for _ in range(nv)]
-    angle = np.empty(2 * ne)
-    for e, ((u, v), (du, dv)) in enumerate(zip(edges, directions, strict=True)):
-        out[u].append(2 * e)
-        out[v].append(2 * e + 1)
-        angle[2 * e] = np.arctan2(du[1], du[0])
-        angle[2 * e + 1] = np.arctan2(dv[1], dv[0])
-    position = np.empty(2 * ne, np.int64)
-    for v in range(nv):
-        out[v].sort(key=lambda h: angle[h])
-        for k, h in enumerate(out[v]):
-            position[h] = k
-
-    def head(h: int) -> int:
-        u, v = edges[h // 2]
-        return v if h % 2 == 0 else u
-
-    face_of = np.full(2 * ne, -1, np.int64)
-    faces: list[list[int]] = []
-    for h0 in range(2 * ne):
-        if face_of[h0] >= 0:
-            continue
-        face, h = [], h0
-        for _ in range(2 * ne + 1):
-            face_of[h] = len(faces)
-            face.append(h)
-            v = head(h)
-            twin = h ^ 1
-            h = out[v][(position[twin] - 1) % len(out[v])]
-            if h == h0:
-                break
-        faces.append(face)
+    keys = np.concatenate([keys, np.zeros(2 * (ne - len(ends)))])
+    for r, (_, d, _, _) in enumerate(rays):
+        keys[2 * ray_edge[r]] = np.arctan2(d[1], d[0])
+        keys[2 * ray_edge[r] + 1] = 0.0  # at the ray's far end: inward first,
+    for e in arc_edges:
+        keys[2 * e] = 2.0  # then the arc to the next ray counter-clockwise,
+        keys[2 * e + 1] = 1.0  # after the arc from the previous one
+    out, position, face_of, faces = _trace(nv, edges, keys)
+    centre = p.mean(axis=0) if n else np.zeros(2)
+    rays = [(i, d, sign) for i, d, sign, _ in rays]
     components = _components(nv, edges)
     if nv - ne + len(faces) != 1 + components:
         raise ModelError(
@@ -488,6 +440,46 @@ def _first_crossing(p, q, a, b, eps) -> int:
     return int(found[0]) if found.size else -1
 
 
+def _trace(nv: int, edges: list[tuple[int, int]], keys: np.ndarray):
+    """Faces of the embedding whose rotation at each vertex sorts half-edges by ``keys``.
+
+    Half-edge 2e runs along edge e, 2e + 1 against it; each face is traced with
+    itself on the left. Returns (out, position, face_of, faces).
+    """
+    ne = len(edges)
+    out: list[list[int]] = [[] for _ in range(nv)]
+    for e, (u, v) in enumerate(edges):
+        out[u].append(2 * e)
+        out[v].append(2 * e + 1)
+    position = np.empty(2 * ne, np.int64)
+    for v in range(nv):
+        out[v].sort(key=lambda h: keys[h])
+        for k, h in enumerate(out[v]):
+            position[h] = k
+    face_of = np.full(2 * ne, -1, np.int64)
+    faces: list[list[int]] = []
+    for h0 in range(2 * ne):
+        if face_of[h0] >= 0:
+            continue
+        face, h = [], h0
+        for _ in range(2 * ne + 1):
+            face_of[h] = len(faces)
+            face.append(h)
+            u, v = edges[h // 2]
+            head = v if h % 2 == 0 else u
+            h = out[head][(position[h ^ 1] - 1) % len(out[head])]
+            if h == h0:
+                break
+        faces.append(face)
+    return out, position, face_of, faces
+
+
+def _signed_area(p: np.ndarray, edges: list[tuple[int, int]], face: list[int]) -> float:
+    tails = [edges[h // 2][h % 2] for h in face]
+    q = p[tails]
+    return 0.5 * float(np.sum(q[:, 0] * np.roll(q[:, 1], -1) - np.roll(q[:, 0], -1) * q[:, 1]))
+
+
 def _components(nv: int, edges: list[tuple[int, int]]) -> int:
     parent = list(range(nv))
 
@@ -523,13 +515,10 @@ def plot_statics(
 
     Returns the matplotlib figure; writes it to ``path`` when given.
     """
-    import matplotlib
+    from matplotlib.figure import Figure
 
-    if path is not None:
-        matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
-    fig, (ax_form, ax_force) = plt.subplots(1, 2, figsize=(11, 5.2))
+    fig = Figure(figsize=(11, 5.2))
+    ax_form, ax_force = fig.subplots(1, 2)
     d = diagram
     form = d.form
     ends_spaces = d.member_spaces
@@ -585,5 +574,21 @@ def plot_statics(
     fig.tight_layout()
     if path is not None:
         fig.savefig(path)
-        plt.close(fig)
     return fig
+
+
+def force_polygon_figure(
+    model: Model,
+    positions: np.ndarray | None = None,
+    *,
+    overlays: list[tuple[Model, np.ndarray]] | None = None,
+    title: str | None = None,
+):
+    """Form and force diagrams of ``model`` at ``positions`` as a matplotlib figure.
+
+    ``overlays``: other (model, positions) equilibria of the same network,
+    drawn dashed with primed letters (the paper's c'd').
+    """
+    diagram = force_diagram(model, positions)
+    others = [force_diagram(m, x) for m, x in (overlays or [])]
+    return plot_statics(diagram, overlays=others, title=model.name if title is None else title)
