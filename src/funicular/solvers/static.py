@@ -338,13 +338,18 @@ def solve(
             if factor >= 0.3:
                 break
             stage = _Problem(model, structure, factor)
-            out = _newton(stage, x, 1e-3, budget, factorizer, None, [], warm=warm, hint=hint)
+            # each stage to 1 % of the largest particle load (not of the total load, which
+            # for a big net would let a stage stop before it started)
+            stage_tolerance = 1e-2 * _largest_load(stage) / scale
+            out = _newton(
+                stage, x, stage_tolerance, budget, factorizer, None, [], warm=warm, hint=hint
+            )
             if out.status == "diverged":
                 break  # let the real problem report it
             x, warm, hint = out.x, True, out.cache[2]
             strain = float(np.max(np.abs(hint) / (stage.springs.k * stage.springs.rest_lengths)))
             # stiffen so that the largest strain drops to ~5 %, then 100x per stage
-            factor *= 100.0 if strain <= 0.05 else max(10.0, strain / 0.05)
+            factor *= max(100.0, strain / 0.05)
     escapes = 0
     while True:
         out = _newton(
@@ -396,18 +401,28 @@ class _Outcome(NamedTuple):
     unsupported: tuple
 
 
-def _first_stage(problem: _Problem) -> float:
-    """Stiffness factor of the first continuation stage (1 for soft models: no stages).
+def _largest_load(problem: _Problem) -> float:
+    return float(np.linalg.norm(problem.external, axis=1).max(initial=0.0))
 
-    Springs are softened until k·L over the median particle load is 30.
+
+def _first_stage(problem: _Problem) -> float:
+    """Stiffness factor of the first continuation stage (>= 0.3 means no stages).
+
+    The largest spring force is estimated as twice the total load shared by the
+    springs that meet the supports; the first stage softens the springs until that
+    force stretches them by 50 %.
     """
     springs = problem.springs
-    loads = np.linalg.norm(problem.external, axis=1)
-    loads = loads[loads > 0]
-    if len(springs.k) == 0 or loads.size == 0:
+    if len(springs.k) == 0:
         return 1.0
-    ratio = float(np.median(springs.k) * np.median(springs.rest_lengths) / np.median(loads))
-    return min(1.0, 30.0 / ratio)
+    weight = float(np.linalg.norm(problem.external, axis=1).sum())
+    if weight == 0:
+        return 1.0
+    fixed = problem.model.fixed.any(axis=1)
+    at_supports = int(np.sum(fixed[springs.ends].any(axis=1)))
+    force = 2.0 * weight / max(at_supports, 1)
+    stiffness = float(np.median(springs.k * springs.rest_lengths))
+    return min(1.0, 2.0 * force / stiffness)
 
 
 def _newton(
@@ -450,6 +465,7 @@ def _newton(
     start = x.copy()
     n_hat = cache[2] if hint is None else np.asarray(hint, float)
     previous = np.inf
+    exact_ok = True
     work_scale = float(np.abs(problem.external.ravel()[free] * x.ravel()[free]).sum())
 
     def outcome(status, reason="", roundoff=False, unsupported=()):
@@ -478,17 +494,25 @@ def _newton(
         previous = residual
         if budget.spent:
             return stopped(f"not converged within {budget.iterations} iterations")
-        h_exact = problem.hessian(cache, "exact", n_hat)
-        h_pd = None
+        # exact Hessian when it is definite (Newton); the "pd" variant otherwise. Without
+        # compression the two are the same; after a failure try "pd" first until near the end
+        compressed = bool(np.any(n_hat < 0))
+        try_exact = not compressed or exact_ok or rel < 1e-3 or budget.iterations % 4 == 0
+        h_exact = problem.hessian(cache, "exact", n_hat) if try_exact else None
+        h_pd = None if compressed else h_exact
         accepted = False
         for _attempt in range(60):
-            used = h_exact
-            fac = factorizer.factor(structure.matrix(h_exact + _diag(structure, lam)))
-            if not fac.positive_definite:
+            fac = None
+            if h_exact is not None:
+                used = h_exact
+                fac = factorizer.factor(structure.matrix(h_exact + _diag(structure, lam)))
+                exact_ok = fac.positive_definite
+            if fac is None or not fac.positive_definite:
                 if h_pd is None:
                     h_pd = problem.hessian(cache, "pd", n_hat)
-                used = h_pd
-                fac = factorizer.factor(structure.matrix(h_pd + _diag(structure, lam)))
+                if h_pd is not h_exact or fac is None:
+                    used = h_pd
+                    fac = factorizer.factor(structure.matrix(h_pd + _diag(structure, lam)))
                 if not fac.positive_definite:
                     lam = max(lam * nu, lam_floor, 1e-8 * k_scale)
                     nu *= 2
@@ -535,7 +559,7 @@ def _newton(
                 x, energy, net, cache, g = trial, t_energy, t_net, t_cache, t_g
                 accepted = True
                 break
-            lam = max(lam * nu, lam_floor, 1e-12 * f_max / length_scale)
+            lam = max(lam * nu, lam_floor, 1e-3 * f_max / length_scale)
             nu = min(nu * 2, 1e6)
         budget.iterations += 1
         if not accepted:
