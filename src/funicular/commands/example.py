@@ -154,7 +154,7 @@ def run(args: argparse.Namespace) -> int:
         model.to_file(output)
         print(
             f"wrote {output}: {model.n_particles} particles, {model.n_springs} springs, "
-            f"{int(model.fixed.any(axis=1).sum())} supported"
+            f"{int(model.fixed.all(axis=1).sum())} supports"
         )
     else:
         print(json.dumps(model.to_dict(), indent=1, allow_nan=False))

@@ -200,9 +200,13 @@ def _figures(model: Model, result: Any, kind: str, out: Path, args) -> list[Path
         except ImportError:
             statics2d = None
         if statics2d is not None and hasattr(statics2d, "force_polygon_figure"):
-            for tag, (_, m, r) in zip(("", "-variant"), variants, strict=True):
-                fig = statics2d.force_polygon_figure(m, r.positions)
-                written += figures.save(fig, out / f"force-polygon{tag}")
+            fig = statics2d.force_polygon_figure(
+                model,
+                result.positions,
+                overlays=[(other, other_result.positions)],
+                title=f"{model.name}: force polygon, dashed / primed: {label}",
+            )
+            written += figures.save(fig, out / "force-polygon")
     if model.faces:
         fig = figures.height_contour_figure(model, result.positions, title=model.name)
         written += figures.save(fig, out / "shell")
