@@ -1,0 +1,72 @@
+"""``funicular length-true MODEL``: rest lengths for a form with every spring at its design length.
+
+``--lengths drawn`` (default) keeps the lengths as drawn, ``rest`` the rest
+lengths, ``scale:F`` F times the drawn lengths. ``-o FILE`` writes the result
+file; its embedded model carries the rest lengths found.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+from ..errors import ModelError
+from ..io.result import write_result
+from ..lengthtrue import design_lengths, length_true
+from ._common import load_target
+
+NAME = "length-true"
+HELP = "find rest lengths so that every spring hangs at its design length (length-true form)"
+ORDER = 32
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("target", help="model file (JSON) or the name of a built-in example")
+    p.add_argument(
+        "--lengths", default="drawn", help="drawn (default), rest, or scale:F (F × drawn)"
+    )
+    p.add_argument("--tolerance", type=float, default=1e-9, help="relative length error (1e-9)")
+    p.add_argument("--max-iterations", type=int, default=100, help="bound on the updates (100)")
+    p.add_argument(
+        "--method", choices=["auto", "newton", "update"], default="auto", help="route (auto)"
+    )
+    p.add_argument("-o", "--output", help="result file to write (JSON)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+
+
+def run(args: argparse.Namespace) -> int:
+    model, _ = load_target(args.target)
+    lengths: object = args.lengths
+    if isinstance(lengths, str) and lengths.startswith("scale:"):
+        try:
+            factor = float(lengths[6:])
+        except ValueError:
+            raise ModelError(f"--lengths scale:F needs a number, got {lengths!r}") from None
+        lengths = factor * design_lengths(model, "drawn")
+    lt = length_true(
+        model,
+        lengths=lengths,
+        tolerance=args.tolerance,
+        max_iterations=args.max_iterations,
+        method=args.method,
+    )
+    if args.output:
+        write_result(args.output, lt.model, lt.result)
+    if args.json:
+        doc = {
+            "converged": lt.converged,
+            "length_error": lt.length_error,
+            "iterations": lt.iterations,
+            "history": list(lt.history),
+            "reason": lt.reason,
+        }
+        print(json.dumps(doc, indent=1))
+    else:
+        print(f"{'converged' if lt.converged else 'NOT converged'}: {lt.reason}")
+        print(
+            f"largest relative length error {lt.length_error:.3e} after {lt.iterations} "
+            f"rest-length update(s); history " + " ".join(f"{e:.2e}" for e in lt.history)
+        )
+        if args.output:
+            print(f"wrote {args.output}")
+    return 0 if lt.converged else 1

@@ -1,0 +1,157 @@
+"""``funicular statics MODEL|RESULT``: determinacy, force diagram, mesh pattern.
+
+For a model (or example) the equilibrium is found first; a result file is
+analysed at its positions. Prints s, m and what they mean, the mesh-pattern
+check, and for a planar network the member forces by their Bow's names.
+``--json`` prints one JSON object instead::
+
+    {"self_stress_states": s, "mechanisms": m, "determinate": bool, ...,
+     "mesh_pattern": {...}, "force_diagram": {...} | null}
+
+``--plot FILE`` draws the form and force diagrams (planar networks);
+``--lengthen MEMBER=DL`` overlays the force diagram of the same network with
+one member's rest length DL longer (a self-stress, the paper's c'd'); MEMBER
+is a spring index, a group name or a Bow's name such as ``CD``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+from ..determinacy import determinacy
+from ..errors import ModelError
+from ..model import Model
+from ..remedies import mesh_pattern
+from ..solvers.static import solve
+from ._common import load_target
+
+NAME = "statics"
+HELP = "determinacy (states of self-stress, mechanisms) and the force diagram of a model or result"
+ORDER = 30
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("target", help="model / result file (JSON) or the name of a built-in example")
+    p.add_argument(
+        "--plot", metavar="FILE", help="write the form and force diagrams (png, svg, pdf)"
+    )
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument(
+        "--lengthen",
+        metavar="MEMBER=DL",
+        help="overlay the force diagram with MEMBER's rest length DL longer (self-stress)",
+    )
+    p.add_argument(
+        "--drawn", action="store_true", help="analyse the drawn geometry instead of the equilibrium"
+    )
+
+
+def _member(model: Model, name: str, labels: list[str] | None) -> int:
+    if name.isdigit():
+        s = int(name)
+        if s >= model.n_springs:
+            raise ModelError(
+                f"--lengthen: there is no spring {s} (the model has {model.n_springs})"
+            )
+        return s
+    groups = [str(g) for g in model.springs_groups]
+    if groups.count(name) == 1:
+        return groups.index(name)
+    if labels and name.upper() in labels:
+        return labels.index(name.upper())
+    raise ModelError(f"--lengthen: no spring, single-spring group or Bow's name {name!r}")
+
+
+def run(args: argparse.Namespace) -> int:
+    model, positions = load_target(args.target)
+    solved = None
+    if args.drawn:
+        positions = model.positions
+    elif positions is None:
+        solved = solve(model)
+        positions = solved.positions
+        if not solved.converged:
+            raise ModelError(f"no equilibrium to analyse: {solved.reason}")
+    det = determinacy(model, positions)
+    pattern = mesh_pattern(model)
+    diagram = None
+    why_none = ""
+    if det.dimension == 2:
+        from ..statics2d import force_diagram
+
+        try:
+            diagram = force_diagram(model, positions)
+        except ModelError as exc:
+            why_none = str(exc)
+    else:
+        why_none = "the network is spatial: force diagrams are drawn for planar networks"
+    overlay = None
+    if args.lengthen:
+        if diagram is None:
+            raise ModelError(f"--lengthen needs a force diagram: {why_none}")
+        name, sep, value = args.lengthen.partition("=")
+        try:
+            delta = float(value)
+        except ValueError:
+            raise ModelError(
+                f"--lengthen wants MEMBER=DL with DL a number, got {args.lengthen!r}"
+            ) from None
+        if not sep:
+            raise ModelError(f"--lengthen wants MEMBER=DL, got {args.lengthen!r}")
+        s = _member(model, name.strip(), diagram.member_labels)
+        other = model.copy()
+        other.springs_rest_lengths[s] += delta
+        if not other.springs_rest_lengths[s] > 0:
+            raise ModelError(f"--lengthen leaves spring {s} no positive rest length")
+        result = solve(other, positions=positions)
+        if not result.converged:
+            raise ModelError(f"the lengthened network has no equilibrium: {result.reason}")
+        from ..statics2d import force_diagram
+
+        overlay = force_diagram(other, result.positions)
+    if args.plot:
+        if diagram is None:
+            raise ModelError(f"--plot: no force diagram: {why_none}")
+        from ..statics2d import plot_statics
+
+        plot_statics(diagram, args.plot, overlays=[overlay] if overlay else None, title=model.name)
+    if args.json:
+        doc = det.to_dict()
+        doc["mesh_pattern"] = pattern
+        doc["force_diagram"] = diagram.to_dict() if diagram is not None else None
+        if diagram is None:
+            doc["force_diagram_note"] = why_none
+        if overlay is not None:
+            doc["lengthened_force_diagram"] = overlay.to_dict()
+        print(json.dumps(doc, indent=1))
+        return 0
+    geometry = "drawn geometry" if args.drawn else "equilibrium"
+    print(
+        f"{model.name or args.target}: at the {geometry}, "
+        f"{'planar ' + ''.join('xyz'[a] for a in det.axes) if det.dimension == 2 else 'spatial'} "
+        f"network, b = {det.bars}, j = {det.joints}, c = {det.constraints}"
+    )
+    bound = "" if det.exact else " (lower bounds)"
+    print(
+        f"states of self-stress s = {det.self_stress_states}, mechanisms m = {det.mechanisms}"
+        f"{bound}; b - {det.dimension}j + c = {det.counting} = s - m"
+    )
+    print(det.note)
+    print(f"mesh pattern: {pattern['note']}")
+    if diagram is not None:
+        unit = model.units.get("force", "")
+        print(f"force diagram: closes to {diagram.closure:.3e} {unit}; members (+ tension):")
+        for label, f in list(zip(diagram.member_labels, diagram.forces, strict=True))[:40]:
+            print(f"  {label:>6} {f:+.6g}")
+        if len(diagram.member_labels) > 40:
+            print(f"  ... and {len(diagram.member_labels) - 40} more (see --json)")
+        if overlay is not None:
+            print("lengthened:")
+            for label, f in list(zip(overlay.member_labels, overlay.forces, strict=True))[:40]:
+                print(f"  {label:>6} {f:+.6g}")
+    elif why_none:
+        print(f"no force diagram: {why_none}")
+    if args.plot:
+        print(f"wrote {args.plot}")
+    return 0
