@@ -119,6 +119,8 @@ _MASS_FLOOR = 1e-3
 _RK4_LIMIT = 2.78
 _SYMPLECTIC_LIMIT = 1.4
 _SAFETY = 0.9
+_NEWTON_ITERATIONS = 10
+_EPS = float(np.finfo(float).eps)
 
 
 def _positive_or_none(value: float | int | None, name: str) -> float | None:
@@ -481,34 +483,113 @@ class Integrator:
         return StepInfo(max_speed, max_disp, residual / self.scale, energy, 1)
 
     def _implicit(self, x: np.ndarray, v: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
+        """Backward Euler as the minimum of the incremental potential, Newton from x.
+
+        h² Φ(y) = ½ |y − x − h v|²_M + h² (E(y) − f_ext · y) + ½ h |y − x|²_(C + c_drag I)
+
+        Its first Newton step from ``x`` is exactly the linearised (Baraff–Witkin)
+        step; it is kept when it lowers Φ enough (Armijo), which is the normal
+        case: one factorisation per step. Otherwise the step is halved until Φ
+        falls, and Newton goes on (at most ``_NEWTON_ITERATIONS``): large steps of
+        a violently moving net stay dissipative instead of overshooting.
+        """
         structure = self.structure
         assert structure is not None and self._factorizer is not None
         springs = self.springs
-        _, total, (d, lengths, axial, active) = self._forces(x, v, static=False)
-        free_dofs = structure.free_dofs
-        v_new = v.copy()
-        if structure.n_free:
-            blocks = _stiffness_blocks3(d, lengths, axial, active, springs.k)
-            if springs.damping.any():
-                u = d / np.maximum(lengths, _TINY)[:, None]
-                cblocks = springs.damping[:, None, None] * (u[:, :, None] * u[:, None, :])
-                system = h * h * blocks + h * cblocks
-            else:
-                system = h * h * blocks
-            kv = _blocks_times(blocks, springs.ends, v)
-            b = h * (total - h * kv).ravel()[free_dofs]
-            diagonal = np.repeat(self.masses, 3)[free_dofs] + h * self.drag
-            data = structure.scatter(_expand3(system), diagonal)
-            fac = self._factorizer.factor(structure.matrix(data))
-            if not fac.positive_definite:
-                raise SolverError(
-                    "implicit: the step matrix M + hC + h²K is not positive definite "
-                    "(a mass or stiffness is not finite?)"
+        n = self.model.n_particles
+        free = structure.free_dofs
+        y = x + np.where(self.free, 0.0, h * v)  # supports move with their prescribed velocity
+        if structure.n_free == 0:
+            return y, v.copy()
+        target = (x + h * v).ravel()[free]
+        mass = np.repeat(self.masses, 3)[free]
+        external = self.external.ravel()[free]
+        damped = bool(springs.damping.any())
+        if damped:
+            d0, l0 = springs_vectors(x, springs.ends)
+            u0 = d0 / np.maximum(l0, _TINY)[:, None]
+            ones = np.ones(len(l0))
+            cblocks = springs.damping[:, None, None] * (u0[:, :, None] * u0[:, None, :])
+
+        def evaluate(y):
+            d, lengths = springs_vectors(y, springs.ends)
+            axial, active = springs_axial_forces(lengths, springs)
+            e = lengths - springs.rest_lengths
+            yf = y.ravel()[free]
+            dy = y - x
+            dyf = dy.ravel()[free]
+            value = 0.5 * float(np.sum(mass * (yf - target) ** 2))
+            value += (
+                h
+                * h
+                * (
+                    0.5 * float(np.sum(np.where(active, springs.k * e * e, 0.0)))
+                    - float(external @ yf)
                 )
-            dv = fac.solve(b)
-            v_new.ravel()[free_dofs] += dv
-        x_new = x + h * v_new
-        return x_new, v_new
+            )
+            spring_forces = particles_spring_forces(n, springs.ends, d, lengths, axial)
+            grad = mass * (yf - target) - h * h * (spring_forces.ravel()[free] + external)
+            if self.drag:
+                value += 0.5 * h * self.drag * float(dyf @ dyf)
+                grad = grad + h * self.drag * dyf
+            if damped:
+                rel = np.einsum("ij,ij->i", u0, dy[springs.ends[:, 1]] - dy[springs.ends[:, 0]])
+                value += 0.5 * h * float(np.sum(springs.damping * rel * rel))
+                pull = particles_spring_forces(n, springs.ends, u0, ones, springs.damping * rel)
+                grad = grad - h * pull.ravel()[free]
+            return value, grad, (d, lengths, axial, active)
+
+        value, grad, cache = evaluate(y)
+        diagonal = mass + h * self.drag
+        for iteration in range(_NEWTON_ITERATIONS):
+            d, lengths, axial, active = cache
+            system = h * h * _stiffness_blocks3(d, lengths, axial, active, springs.k)
+            if damped:
+                system = system + h * cblocks
+            fac = self._factorizer.factor(
+                structure.matrix(structure.scatter(_expand3(system), diagonal))
+            )
+            if not fac.positive_definite:
+                if not (np.isfinite(system).all() and np.isfinite(diagonal).all()):
+                    raise _NonFinite(_springs_particles(springs.ends, ~np.isfinite(system)))
+                raise SolverError("implicit: the step matrix M + hC + h²K is not positive definite")
+            step = -fac.solve(grad)
+            slope = float(grad @ step)
+            alpha, accepted = 1.0, False
+            for _ in range(30):
+                trial = y.copy()
+                trial.ravel()[free] += alpha * step
+                t_value, t_grad, t_cache = evaluate(trial)
+                if alpha == 1.0 and not (np.isfinite(t_value) and np.isfinite(t_grad).all()):
+                    # the step itself overflows: report it here, do not hide it by shortening
+                    bad = ~np.isfinite(trial).all(axis=1)
+                    if not bad.any():
+                        bad = np.zeros(n, bool)
+                        g = np.zeros(3 * n)
+                        g[free] = ~np.isfinite(t_grad)
+                        bad = g.reshape(n, 3).any(axis=1)
+                        energy_bad = ~np.isfinite(t_cache[1])
+                        bad[_springs_particles(springs.ends, energy_bad)] = True
+                    if not bad.any():
+                        bad = np.abs(trial - y).max(axis=1) >= np.abs(trial - y).max()
+                    raise _NonFinite(np.flatnonzero(bad).tolist())
+                noise = 1e3 * _EPS * (abs(value) + abs(t_value))
+                if np.isfinite(t_value) and (t_value <= value + 1e-4 * alpha * slope + noise):
+                    accepted = True
+                    break
+                alpha *= 0.5
+            if not accepted:
+                break  # Φ is at its minimum to round-off
+            y, value, grad, cache = trial, t_value, t_grad, t_cache
+            if alpha == 1.0:
+                if iteration == 0:
+                    break  # the linearised (Baraff–Witkin) step lowered Φ enough: keep it
+                moved = float(np.abs(y.ravel()[free] - x.ravel()[free]).max(initial=0.0))
+                if float(np.abs(step).max(initial=0.0)) <= 1e-6 * moved:
+                    break  # Newton has converged on the backward-Euler step
+        v_new = (y - x) / h
+        v_new = np.where(self.free, v_new, v)
+        return y, v_new
 
     def _rk4(self, x: np.ndarray, v: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
         fixed_v = np.where(self.free, 0.0, v)  # supports move with their prescribed velocity
@@ -585,6 +666,12 @@ def _stiffness_blocks3(
     block = (axial_k - geometric)[:, None, None] * (u[:, :, None] * u[:, None, :])
     block[:, [0, 1, 2], [0, 1, 2]] += geometric[:, None]
     return block
+
+
+def _springs_particles(ends: np.ndarray, bad: np.ndarray) -> list[int]:
+    """Particles at the ends of the springs flagged in ``bad`` (any shape starting with m)."""
+    flagged = bad.reshape(len(ends), -1).any(axis=1)
+    return sorted(set(ends[flagged].ravel().tolist()))
 
 
 def _expand3(block3: np.ndarray) -> np.ndarray:
