@@ -21,9 +21,13 @@ their form: they move under the loads until tension stiffens every mechanism.
 
 The rank comes from a dense SVD with the tolerance σ_max · max(n_free, b) · ε
 (numpy's ``matrix_rank`` rule; ``rtol`` overrides the factor of σ_max). For
-networks with more than ``dense_limit`` free dofs (default 3000) an SVD would
-cost O(n³); there only the counting rule is evaluated, and s and m are given
-as the lower bounds max(0, ±(b - d·j + c)) with ``exact = False``.
+networks with more than ``dense_limit`` free dofs (default 1000) an SVD would
+cost O(n³). There s is counted instead as the number of eigenvalues of the
+sparse b × b matrix AᵀA below (1e-7 σ_max)², found by shift-invert Lanczos
+(up to 12 of them; m then follows from the counting rule); when all 12 are
+that small, or beyond ``sparse_limit`` free dofs, s and m are reported as
+lower bounds (max(0, ±(b - d·j + c)) for the counting rule) with
+``exact = False``. The sparse route returns the self-stress basis but no mechanism modes.
 
 Examples
 --------
@@ -58,7 +62,10 @@ __all__ = [
     "add_self_stress",
 ]
 
-DENSE_LIMIT = 3000
+DENSE_LIMIT = 1000
+SPARSE_LIMIT = 300_000
+SPARSE_STATES = 12  # the sparse route counts at most this many states of self-stress
+SPARSE_RTOL = 1e-7  # singular values below SPARSE_RTOL · σ_max count as zero there
 
 
 class Determinacy(NamedTuple):
@@ -85,7 +92,7 @@ class Determinacy(NamedTuple):
     exact : bool
         Whether s and m come from the rank (True) or only from the counting rule.
     method : str
-        ``"svd"`` or ``"counting"``.
+        ``"svd"``, ``"sparse"`` (s from the smallest eigenvalues of AᵀA) or ``"counting"``.
     tolerance : float
         Singular values at or below it count as zero.
     singular_values : (min(n_free, b),) float
@@ -93,7 +100,8 @@ class Determinacy(NamedTuple):
     self_stress : (b, s) float
         Orthonormal basis of the states of self-stress (bar forces, + tension).
     mechanism_modes : (m, n, 3) float
-        Orthonormal basis of the inextensional mechanisms as particle displacements.
+        Orthonormal basis of the inextensional mechanisms as particle displacements
+        (dense route only; empty otherwise).
     note : str
         A sentence on what the numbers mean for this network.
     """
@@ -213,6 +221,7 @@ def determinacy(
     dimension: int | None = None,
     rtol: float | None = None,
     dense_limit: int = DENSE_LIMIT,
+    sparse_limit: int = SPARSE_LIMIT,
 ) -> Determinacy:
     """Rank of the equilibrium matrix, s, m and their bases.
 
@@ -228,8 +237,11 @@ def determinacy(
     rtol : float, optional
         Singular values ≤ ``rtol`` · σ_max count as zero; default max(n_free, b) · ε.
     dense_limit : int
-        Largest number of free dofs analysed by dense SVD (default 3000);
-        beyond it only the counting rule is evaluated.
+        Largest number of free dofs analysed by dense SVD (default 1000).
+    sparse_limit : int
+        Beyond ``dense_limit`` and up to this many free dofs (default 300000),
+        s is counted by a sparse eigen-solver (see the module notes); beyond it
+        only the counting rule is evaluated.
     """
     x = model.positions if positions is None else np.asarray(positions, float)
     if x.shape != model.positions.shape:
@@ -253,31 +265,7 @@ def determinacy(
     count = b - nf
     n = model.n_particles
     if nf > dense_limit:
-        s_low, m_low = max(0, count), max(0, -count)
-        note = (
-            f"{nf} free dofs: counting rule only (b - {dim}j + c = {count}), so at least "
-            f"{s_low} state(s) of self-stress and {m_low} mechanism(s)"
-        )
-        return Determinacy(
-            dim,
-            axes,
-            b,
-            j,
-            c,
-            nf,
-            count,
-            None,
-            s_low,
-            m_low,
-            s_low == 0 and count >= 0,
-            False,
-            "counting",
-            float("nan"),
-            np.zeros(0),
-            np.zeros((b, 0)),
-            np.zeros((0, n, 3)),
-            note + _words(s_low, m_low, exact=False),
-        )
+        return _sparse_determinacy(model, x, axes, b, j, c, nf, count, sparse_limit)
     A = equilibrium_matrix(model, x, axes=axes).toarray()
     if min(A.shape) == 0:
         sv = np.zeros(0)
@@ -321,6 +309,72 @@ def determinacy(
     )
 
 
+def _sparse_determinacy(model, x, axes, b, j, c, nf, count, sparse_limit) -> Determinacy:
+    import scipy.sparse.linalg as spla
+
+    dim, n = len(axes), model.n_particles
+    empty = (np.zeros(0), np.zeros((b, 0)), np.zeros((0, n, 3)))
+    s_low, m_low = max(0, count), max(0, -count)
+    if nf <= sparse_limit and b > SPARSE_STATES + 1:
+        A = equilibrium_matrix(model, x, axes=axes)
+        gram = (A.T @ A).tocsc()
+        top = float(spla.norm(gram, 1))  # ≥ λ_max
+        shift = 1e-10 * top
+        k = SPARSE_STATES
+        try:
+            values, vectors = spla.eigsh(gram, k=k, sigma=-shift, which="LM")
+        except (RuntimeError, spla.ArpackError, spla.ArpackNoConvergence):
+            values = None
+        if values is not None:
+            lam_max = float(spla.eigsh(gram, k=1, which="LA", return_eigenvectors=False)[0])
+            tol = SPARSE_RTOL * np.sqrt(lam_max)
+            zero = int(np.sum(values < tol * tol))
+            if zero < k:
+                s_count, m_count = zero, zero - count
+                return Determinacy(
+                    dim,
+                    axes,
+                    b,
+                    j,
+                    c,
+                    nf,
+                    count,
+                    b - zero,
+                    s_count,
+                    m_count,
+                    s_count == 0,
+                    True,
+                    "sparse",
+                    float(tol),
+                    *empty,
+                    _words(s_count, m_count, exact=True).lstrip("; "),
+                )
+            s_low = max(s_low, k)
+            m_low = max(m_low, k - count)
+    note = (
+        f"{nf} free dofs: counting rule only (b - {dim}j + c = {count}), so at least "
+        f"{s_low} state(s) of self-stress and {m_low} mechanism(s)"
+    )
+    return Determinacy(
+        dim,
+        axes,
+        b,
+        j,
+        c,
+        nf,
+        count,
+        None,
+        s_low,
+        m_low,
+        False,
+        False,
+        "counting",
+        float("nan"),
+        *empty,
+        note + _words(s_low, m_low, exact=False),
+    )
+
+
 def _words(s: int, m: int, *, exact: bool) -> str:
     at_least = "" if exact else "at least "
     if s == 0 and exact:
@@ -345,8 +399,8 @@ def _words(s: int, m: int, *, exact: bool) -> str:
 def determinacy_summary(model: Model, positions: np.ndarray | None = None) -> tuple[str, str]:
     """One line on determinacy and a warning ('' when m = 0) for the command line.
 
-    Cheap for big models: beyond :data:`DENSE_LIMIT` free dofs only the counting
-    rule is used.
+    Cheap for big models: beyond :data:`DENSE_LIMIT` free dofs s is counted by a
+    sparse eigen-solver, beyond :data:`SPARSE_LIMIT` by the counting rule only.
     """
     d = determinacy(model, positions)
     plane = "".join("xyz"[a] for a in d.axes)
