@@ -40,9 +40,8 @@ def test_free_fall_is_exact_with_rk4():
 
 @pytest.mark.parametrize("integrator", INTEGRATORS)
 def test_an_overflow_is_caught_at_the_step_it_appears(integrator):
-    model = chain(4)
-    model.masses[2] = 1e-200
-    model.loads[2] = [0.0, 0.0, -1e150]
+    model = Model()  # a speck of dust under a huge load: its acceleration overflows
+    model.add_particle([0.0, 0.0, 0.0], mass=1e-200, load=[0.0, 0.0, -1e150])
     seen = []
     run = simulate(
         model,
@@ -56,8 +55,7 @@ def test_an_overflow_is_caught_at_the_step_it_appears(integrator):
     assert run.stop_reason.startswith(
         f"non-finite values (NaN or infinity) appeared at step {run.steps + 1} "
     )
-    assert "on particle" in run.stop_reason
+    assert "on particle 0;" in run.stop_reason
     assert np.isfinite(run.state.positions).all() and np.isfinite(run.state.velocities).all()
-    if integrator != "implicit":
-        assert run.steps == 0  # the explicit step overflows at once
-        assert np.array_equal(run.state.positions, model.positions)
+    assert run.steps == 0  # the first step overflows
+    assert np.array_equal(run.state.positions, model.positions)

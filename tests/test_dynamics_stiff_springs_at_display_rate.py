@@ -65,11 +65,11 @@ def test_rk4_sub_steps_instead_of_blowing_up(stiff_chain):
 
 
 def test_rk4_says_when_the_step_needs_too_many_sub_steps(stiff_chain):
-    with pytest.raises(
-        SolverError,
-        match=r"rk4: the step dt = 0\.0333 s is \d+(\.\d+)? times "
-        r"the stable step .* more than max_substeps = 10; use a smaller dt",
-    ):
+    message = (
+        r"rk4: the step dt = 0\.03333 s is \d+(\.\d+)? times the stable step \S+ s .* "
+        r"more than max_substeps = 10; use a smaller dt"
+    )
+    with pytest.raises(SolverError, match=message):
         simulate(stiff_chain, integrator="rk4", dt=DT, max_substeps=10, stop=StopRules(max_steps=1))
 
 

@@ -546,9 +546,7 @@ class Integrator:
             system = h * h * _stiffness_blocks3(d, lengths, axial, active, springs.k)
             if damped:
                 system = system + h * cblocks
-            fac = self._factorizer.factor(
-                structure.matrix(structure.scatter(_expand3(system), diagonal))
-            )
+            fac = self._factorizer.factor(structure.matrix(_scatter(structure, system, diagonal)))
             if not fac.positive_definite:
                 if not (np.isfinite(system).all() and np.isfinite(diagonal).all()):
                     raise _NonFinite(_springs_particles(springs.ends, ~np.isfinite(system)))
@@ -666,6 +664,15 @@ def _stiffness_blocks3(
     block = (axial_k - geometric)[:, None, None] * (u[:, :, None] * u[:, None, :])
     block[:, [0, 1, 2], [0, 1, 2]] += geometric[:, None]
     return block
+
+
+def _scatter(structure: Structure, blocks3: np.ndarray, diagonal: np.ndarray) -> np.ndarray:
+    """CSR data of the [[B, −B], [−B, B]] spring blocks plus a free-dof diagonal."""
+    if len(blocks3) == 0:  # no springs: only the diagonal (bincount of nothing is integer)
+        data = np.zeros(structure.nnz)
+        data[structure.diagonal_slots] += diagonal
+        return data
+    return structure.scatter(_expand3(blocks3), diagonal)
 
 
 def _springs_particles(ends: np.ndarray, bad: np.ndarray) -> list[int]:
