@@ -1044,8 +1044,11 @@ class LiveApp:
             p[axis] = 2.0 * ref - p[axis]
         try:
             self.session.move_support(int(i), tuple(p))
-        except (ModelError, ValueError) as exc:
+        except (FunicularError, ValueError) as exc:
             self._error(client, f"moving support {i}: {exc}")
+            return
+        if not self.session.running and not self.session.paused:
+            self.session.flush()  # no stepping thread: show the move now
 
     # ------------------------------------------------------------------ models and files
     def open_example(self, name: str, client: Any = None) -> None:
