@@ -837,6 +837,8 @@ class Session:
             check = edit.check or edit.apply
             try:
                 mapping = check(trial, self._state.time)
+            except FunicularError:
+                raise
             except (ValueError, TypeError, IndexError) as exc:
                 raise ModelError(f"{edit.name}: {exc}") from None
             if edit.kind == "topology":
