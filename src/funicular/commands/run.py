@@ -47,6 +47,7 @@ _VALUED = {"-o": "output", "--output": "output", "--tolerance": "tolerance"}
 _VALUED |= {"--max-iterations": "max_iterations", "--backend": "backend"}
 _VALUED |= {"--export": "export"}
 _FLAGS = {"--plot-convergence": "plot_convergence", "--no-figures": "no_figures"}
+_FLAGS |= {"--tension-only": "tension_only"}
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -65,6 +66,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--plot-convergence", action="store_true", help="also plot residual against iteration"
     )
     p.add_argument("--no-figures", action="store_true", help="write the result files only")
+    p.add_argument(
+        "--tension-only",
+        action="store_true",
+        help="every spring a cable (slack in compression); report which went slack",
+    )
     p.add_argument(
         "--export",
         help="comma-separated export formats written beside the results for both forms "
@@ -246,7 +252,7 @@ def _export_formats(value: str | None) -> list[str]:
 
 
 def run(args: argparse.Namespace) -> int:
-    for attr in ("plot_convergence", "no_figures"):
+    for attr in ("plot_convergence", "no_figures", "tension_only"):
         setattr(args, attr, bool(getattr(args, attr, False)))
     tokens = _take_options(args)
     exports = _export_formats(getattr(args, "export", None))
@@ -255,6 +261,13 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.output or f"{stem}-run")
     if out.exists() and not out.is_dir():
         raise ModelError(f"{out} exists and is not a directory")
+    if args.tension_only:
+        from ..remedies import tension_only
+
+        model = tension_only(model)
+    from ..determinacy import determinacy_summary
+
+    line, warning = determinacy_summary(model)  # of the drawn form, printed after the summary
     progress = Progress("solving")
     try:
         result = solve(
@@ -267,6 +280,11 @@ def run(args: argparse.Namespace) -> int:
     finally:
         progress.close()
     print(format_summary(model, result))
+    print(f"as drawn, {line}" + (f"\n{warning}" if warning else ""))
+    if args.tension_only:
+        slack = [int(i) for i in (result.forces == 0).nonzero()[0]]
+        shown = ", ".join(str(i) for i in slack[:30]) + (" ..." if len(slack) > 30 else "")
+        print(f"tension-only: {len(slack)} member(s) slack{': ' + shown if slack else ''}")
     os.makedirs(out, exist_ok=True)
     write_result(out / "result.json", model, result)
     up, record = standing_result(model, result)

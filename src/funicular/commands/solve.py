@@ -19,6 +19,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--tolerance", type=float, default=1e-9, help="relative residual (default 1e-9)")
     p.add_argument("--max-iterations", type=int, default=500, help="iteration bound (default 500)")
     p.add_argument("--backend", choices=["cholmod", "superlu"], help="sparse solver back end")
+    p.add_argument(
+        "--tension-only",
+        action="store_true",
+        help="every spring a cable (slack in compression); report which went slack",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -27,6 +32,13 @@ def run(args: argparse.Namespace) -> int:
         from ..errors import ModelError
 
         raise ModelError(f"--tolerance must be > 0, got {args.tolerance}")
+    if getattr(args, "tension_only", False):
+        from ..remedies import tension_only
+
+        model = tension_only(model)
+    from ..determinacy import determinacy_summary
+
+    line, warning = determinacy_summary(model)  # of the drawn form, printed after the summary
     progress = Progress("solving")
     try:
         result = solve(
@@ -39,6 +51,11 @@ def run(args: argparse.Namespace) -> int:
     finally:
         progress.close()
     print(format_summary(model, result))
+    print(f"as drawn, {line}" + (f"\n{warning}" if warning else ""))
+    if getattr(args, "tension_only", False):
+        slack = [int(i) for i in (result.forces == 0).nonzero()[0]]
+        shown = ", ".join(str(i) for i in slack[:30]) + (" ..." if len(slack) > 30 else "")
+        print(f"tension-only: {len(slack)} member(s) slack{': ' + shown if slack else ''}")
     if args.output:
         write_result(args.output, model, result)
         print(f"wrote {args.output}")
