@@ -416,7 +416,7 @@ def determinacy_summary(model: Model, positions: np.ndarray | None = None) -> tu
     warning = ""
     if d.mechanisms > 0:
         moving = ""
-        if d.exact:
+        if d.mechanism_modes.shape[0]:
             amplitude = np.linalg.norm(d.mechanism_modes, axis=2).max(axis=0)
             movers = np.flatnonzero(amplitude > 1e-8)
             shown = ", ".join(str(int(i)) for i in movers[:12])
