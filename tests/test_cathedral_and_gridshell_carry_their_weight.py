@@ -37,11 +37,18 @@ def test_gridshell_has_tension_and_compression_and_balances():
     result = solve(model)
     assert result.converged and result.stable
     f = result.forces
-    assert int((f > 0).sum()) == 471 and int((f < 0).sum()) == 9
+    assert int((f > 0).sum()) == 467 and int((f < 0).sum()) == 13
     weight = model.masses.sum() * 9.81
     assert result.reactions[:, 2].sum() == pytest.approx(weight, rel=1e-8)
 
 
-def test_gridshell_with_stiff_springs_hangs_in_pure_tension():
-    result = solve(gridshell(stiffness=50.0))
+def test_gridshell_with_softer_springs_hangs_in_pure_tension():
+    result = solve(gridshell(stiffness=1e3))
     assert result.converged and np.all(result.forces > 0)
+
+
+def test_gridshell_with_pulled_down_columns_still_has_both_signs():
+    model = gridshell(drop=4.0)
+    result = solve(model)
+    assert result.converged and result.stable
+    assert (result.forces > 0).any() and (result.forces < 0).any()

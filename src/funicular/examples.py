@@ -581,26 +581,36 @@ def gridshell(
     *,
     spacing: float = 1.0,
     mass: float = 1.0,
-    stiffness: float = 10.0,
+    stiffness: float = 1e4,
     supports: Sequence[tuple[int, int]] = GRIDSHELL_SUPPORTS,
+    drop: float = 0.0,
     gravity: float = 9.81,
 ) -> Model:
     """A regular grid supported at its corners and at irregular edge / interior points (Fig. 9).
 
     ``n`` × ``n`` particles of mass ``mass`` at ``spacing``, springs of rest
-    length ``spacing``, supported at ``supports`` (row, column). The default
-    stiffness is soft (k·a / (m g) ≈ 1, as in the paper's interactive models):
-    that is what gives the hanging form compression members as well as
-    tension ones; with stiffness 50 or more this support layout hangs in pure
-    tension.
+    length ``spacing`` and stiffness ``stiffness``, supported at ``supports``
+    (row, column). The supports inside the grid (not on its edge) can be pulled
+    ``drop`` below the others, as a designer drags them while the model hangs
+    (standing, they become columns rising above the edge supports). The net
+    is statically indeterminate: with the defaults its hanging form has 13
+    compression members among 467 in tension, in the squeezed regions around
+    the interior supports; with softer springs (stiffness 1000) the same
+    layout hangs in pure tension.
 
     >>> m = gridshell()
     >>> m.n_particles, int(m.fixed.all(axis=1).sum())
     (256, 9)
+    >>> float(gridshell(drop=4).positions[:, 2].min())
+    -4.0
     """
     model = grid(
         n, spacing=spacing, mass=mass, stiffness=stiffness, supports=supports, gravity=gravity
     )
+    n = int(n)
+    for r, c in supports:
+        if 0 < int(r) < n - 1 and 0 < int(c) < n - 1:
+            model.positions[int(r) * n + int(c), 2] = -float(drop)
     model.name = "free-form grid shell"
     return model
 

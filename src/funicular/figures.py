@@ -155,18 +155,24 @@ def draw_form(
             ax.scatter(
                 *positions[support_mask].T, marker="^", s=40, color="black", depthshade=False
             )
-        low, high = positions.min(axis=0), positions.max(axis=0)
-        centre, half = 0.5 * (low + high), 0.5 * float((high - low).max()) or 1.0
-        ax.set_xlim(centre[0] - half, centre[0] + half)
-        ax.set_ylim(centre[1] - half, centre[1] + half)
-        ax.set_zlim(centre[2] - half, centre[2] + half)
-        extent = np.maximum(high - low, 1e-3 * 2 * half)
-        ax.set_box_aspect(tuple(extent / extent.max()))
+        _equal_3d(ax, positions)
         for a, setter in enumerate((ax.set_xlabel, ax.set_ylabel, ax.set_zlabel)):
             setter(names[a])
     if title:
         ax.set_title(title)
     return lines
+
+
+def _equal_3d(ax: Any, positions: np.ndarray) -> None:
+    """Same scale on the three axes: limits from the data, box shaped like the data."""
+    low, high = positions.min(axis=0), positions.max(axis=0)
+    extent = high - low
+    extent = np.maximum(extent, 0.02 * float(extent.max() or 1.0))
+    centre = 0.5 * (low + high)
+    ax.set_xlim(centre[0] - extent[0] / 2, centre[0] + extent[0] / 2)
+    ax.set_ylim(centre[1] - extent[1] / 2, centre[1] + extent[1] / 2)
+    ax.set_zlim(centre[2] - extent[2] / 2, centre[2] + extent[2] / 2)
+    ax.set_box_aspect(tuple(extent / extent.max()))
 
 
 def _force_label(model: Model) -> str:
@@ -566,8 +572,7 @@ def height_contour_figure(model: Model, positions: np.ndarray, *, title: str = "
     else:
         levels = ax2.tricontourf(plan[:, 0], plan[:, 1], z, levels=14, cmap="viridis")
     ax3.scatter(*up[supports].T, marker="^", s=40, color="red", depthshade=False)
-    ext = np.ptp(up, axis=0)
-    ax3.set_box_aspect(tuple(np.maximum(ext, 1e-3 * ext.max()) / ext.max()))
+    _equal_3d(ax3, up)
     ax3.set_title("standing form")
     ax2.plot(*plan[supports][:, :2].T, "^", color="red", ms=8, label="supports")
     ax2.set_xlabel("x as drawn" if drawn_flat else "x")
