@@ -286,6 +286,7 @@ class LiveApp:
         self._triangles = scene.surface_triangles(model.faces)
         self._last_colors = None
         self._mesh_key = None
+        self._clouds_key = None
 
     def _publish_now(self) -> int:
         """Draw the newest state; returns the bytes sent."""
@@ -323,22 +324,20 @@ class LiveApp:
                 both = np.repeat(colors[:, None, :], 2, axis=1)
                 self.springs_handle.colors = both
                 sent += both.nbytes
-            free = shown[self._shown_free].astype(np.float32)
-            self.particles_handle.points = free
-            self.particles_handle.colors = np.tile(
-                np.array([[60, 60, 60]], np.uint8), (len(free), 1)
+            clouds = (
+                (self.particles_handle, self._shown_free, (60, 60, 60)),
+                (self.supports_handle, self._supports, (20, 20, 20)),
+                (self.partial_handle, self._partial, (230, 140, 0)),
             )
-            supports = shown[self._supports].astype(np.float32)
-            self.supports_handle.points = supports
-            self.supports_handle.colors = np.tile(
-                np.array([[20, 20, 20]], np.uint8), (len(supports), 1)
-            )
-            partial = shown[self._partial].astype(np.float32)
-            self.partial_handle.points = partial
-            self.partial_handle.colors = np.tile(
-                np.array([[230, 140, 0]], np.uint8), (len(partial), 1)
-            )
-            sent += free.nbytes + supports.nbytes + partial.nbytes
+            recolor = self._clouds_key != self._topology_key
+            self._clouds_key = self._topology_key
+            for handle, index, color in clouds:
+                points = shown[index].astype(np.float32)
+                handle.points = points
+                sent += points.nbytes
+                if recolor:  # the colours change only with the topology
+                    handle.colors = np.tile(np.array([color], np.uint8), (len(points), 1))
+                    sent += len(points) * 3
             sent += self._draw_selection(shown)
             sent += self._draw_surface(shown)
             self._last_shown = shown
