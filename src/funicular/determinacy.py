@@ -328,9 +328,11 @@ def _sparse_determinacy(model, x, axes, b, j, c, nf, count, sparse_limit) -> Det
         if values is not None:
             lam_max = float(spla.eigsh(gram, k=1, which="LA", return_eigenvectors=False)[0])
             tol = SPARSE_RTOL * np.sqrt(lam_max)
-            zero = int(np.sum(values < tol * tol))
+            small = values < tol * tol
+            zero = int(np.sum(small))
             if zero < k:
                 s_count, m_count = zero, zero - count
+                basis = np.linalg.qr(vectors[:, small])[0] if zero else np.zeros((b, 0))
                 return Determinacy(
                     dim,
                     axes,
@@ -346,7 +348,9 @@ def _sparse_determinacy(model, x, axes, b, j, c, nf, count, sparse_limit) -> Det
                     True,
                     "sparse",
                     float(tol),
-                    *empty,
+                    np.zeros(0),
+                    basis,
+                    np.zeros((0, n, 3)),
                     _words(s_count, m_count, exact=True).lstrip("; "),
                 )
             s_low = max(s_low, k)
