@@ -265,3 +265,18 @@ def test_two_clients_at_once_and_a_disconnect_leaves_the_session_running():
         assert live.session.running
         stops[1].set()
         threads[1].join(timeout=5)
+
+
+def test_export_downloads_the_current_form_in_the_chosen_format(app):
+    _press(app.solve_button)
+    app.session.flush()
+    files = app.download_export("obj")
+    ((name, data),) = files.items()
+    assert name.endswith(".obj")
+    vertices = [line for line in data.decode().splitlines() if line.startswith("v ")]
+    assert len(vertices) == app.session.model.n_particles
+    lowest = min(float(v.split()[3]) for v in vertices)
+    assert lowest == pytest.approx(app.current_positions()[:, 2].min(), abs=1e-6)
+    assert len(app.download_export("csv")) == 2  # springs and particles tables
+    assert app.download_export("no-such-format") == {}
+    assert "unknown export format 'no-such-format'" in app.messages[-1]

@@ -571,17 +571,12 @@ class LiveApp:
         self._wire_gui()
 
     def _add_export_controls(self, gui: Any) -> None:
-        """One download button per export format, when the exporters are installed."""
-        self.export_buttons = {}
-        try:
-            from ..io import exporters  # type: ignore[attr-defined]
-        except ImportError:
-            return
-        formats = getattr(exporters, "FORMATS", None) or getattr(exporters, "EXPORTERS", None) or {}
-        for name in formats:
-            button = gui.add_button(f"Download {name}")
-            button.on_click(lambda event, name=name: self.download_export(name, event.client))
-            self.export_buttons[name] = button
+        """A format dropdown and a download button for the export formats."""
+        from ..io.exporters import FORMATS
+
+        names = tuple(FORMATS)
+        self.export_dd = gui.add_dropdown("Export format", names, initial_value=names[0])
+        self.export_button = gui.add_button("Download export")
 
     def _wire_gui(self) -> None:
         def guard(fn: Callable) -> Callable:
@@ -647,6 +642,9 @@ class LiveApp:
         self.result_button.on_click(guard(lambda e: self.download_result(e.client)))
         self.model_button.on_click(guard(lambda e: self.download_model(e.client)))
         self.save_button.on_click(guard(lambda e: self.save_model(e.client)))
+        self.export_button.on_click(
+            guard(lambda e: self.download_export(self.export_dd.value, e.client))
+        )
 
     def _sync_global_widgets(self) -> None:
         self._syncing = True
@@ -1120,21 +1118,37 @@ class LiveApp:
         self._note(f"saved {self.source.name}")
         return self.source
 
-    def download_export(self, fmt: str, client: Any = None) -> bytes | None:
-        """Send the current state in export format ``fmt``."""
-        from ..io import exporters  # type: ignore[attr-defined]
+    def download_export(self, fmt: str, client: Any = None) -> dict[str, bytes]:
+        """Send the current form in export format ``fmt`` (standing when the view is).
+
+        Returns ``{file name: bytes}`` of what was sent (CSV sends two files);
+        a format whose optional dependency is missing is reported in the page.
+        """
+        import tempfile
+
+        from ..io.exporters import export, format_for
 
         try:
-            data = exporters.export_bytes(fmt, self.session.model, self.result_document())
-        except (FunicularError, AttributeError) as exc:
+            chosen = format_for(fmt)
+            with tempfile.TemporaryDirectory(prefix="funicular-live-") as folder:
+                suffix = "-standing" if self.standing else ""
+                target = Path(folder) / f"{self._file_stem()}{suffix}{chosen.suffix}"
+                paths = export(
+                    chosen.name,
+                    target,
+                    self.session.model,
+                    self.current_positions(),
+                    standing=self.standing,
+                )
+                files = {path.name: path.read_bytes() for path in paths}
+        except FunicularError as exc:
             self._error(client, f"export {fmt}: {exc}")
-            return None
-        if isinstance(data, str):
-            data = data.encode()
+            return {}
         if client is not None:
-            client.send_file_download(f"{self._file_stem()}.{fmt}", data)
-        self._note(f"{fmt} export sent")
-        return data
+            for name, data in files.items():
+                client.send_file_download(name, data)
+        self._note(f"{chosen.name} export sent: " + ", ".join(files))
+        return files
 
     # ------------------------------------------------------------------ clients
     def _frame_client(self, client: Any) -> None:
