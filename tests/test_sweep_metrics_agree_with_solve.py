@@ -53,7 +53,12 @@ def test_row_matches_funicular_solve(grid_sweep, variant):
     }
     if not row["warm_start"]:
         # solved from the drawn form like the command: the same numbers, bit for bit
-        assert {k: row[k] for k in expected} == expected
+        # (sums over many terms only to round-off: their order of summation may differ)
+        sums = ("total_length", "reaction_z", "sag")
+        exact = {k: v for k, v in expected.items() if k not in sums}
+        assert {k: row[k] for k in exact} == exact
+        for key in sums:
+            assert row[key] == pytest.approx(expected[key], rel=1e-13), key
         assert row["iterations"] == doc["iterations"]
     else:
         # from the neighbour's form: the same equilibrium, to the solver's tolerance

@@ -9,6 +9,8 @@ import signal
 
 import pytest
 
+from funicular.cli import main
+from funicular.errors import ModelError
 from funicular.sweep import plan_sweep, read_table, run_sweep
 
 distributed = pytest.importorskip(
@@ -24,7 +26,7 @@ def client():
         threads_per_worker=1,
         processes=True,
         host="127.0.0.1",
-        dashboard_address=None,
+        dashboard_address="127.0.0.1:0",
     )
     with distributed.Client(cluster) as c:
         yield c
@@ -100,3 +102,28 @@ def test_killing_a_worker_mid_sweep_loses_no_finished_row(sequential, client, tm
     lines = (tmp_path / "killed" / "rows.jsonl").read_text().splitlines()
     assert len(lines) == 12
     client.wait_for_workers(2, timeout=60)  # the nanny restarts the worker
+
+
+def test_command_sends_the_sweep_to_a_scheduler_address(sequential, client, tmp_path, capsys):
+    address = client.scheduler.address
+    assert address.startswith("tcp://127.0.0.1:")
+    out = tmp_path / "tcp"
+    args = ["sweep", "grid-25", "--set", "n=8", "--set", "inset=1", "--chain", "3"]
+    args += ["--vary", "rest_length_scale=1.0:1.15:4", "--vary", "stiffness_scale=0.5,1,2"]
+    assert main([*args, "-o", str(out), "--scheduler", address]) == 0
+    assert f"on Dask ({address})" in capsys.readouterr().out
+    assert (out / "table.parquet").read_bytes() == sequential.table.read_bytes()
+
+
+def test_command_starts_a_local_cluster_of_its_own(tmp_path, capsys):
+    out = tmp_path / "local"
+    args = ["sweep", "chain-40", "--set", "n=6", "--vary", "gravity=5,10", "-o", str(out)]
+    assert main([*args, "--scheduler", "local", "--workers", "1"]) == 0
+    reference = run_sweep(plan_sweep("chain-40", ["gravity=5,10"], fixed={"n": 6}), tmp_path / "r")
+    assert (out / "table.parquet").read_bytes() == reference.table.read_bytes()
+
+
+def test_a_scheduler_that_is_no_address_is_refused(tmp_path):
+    with pytest.raises(ModelError, match="--scheduler 'cluster7': give tcp://HOST:PORT or 'local'"):
+        run_sweep(grid_plan(), tmp_path / "s", scheduler="cluster7")
+    assert not (tmp_path / "s").exists()

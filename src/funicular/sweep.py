@@ -29,6 +29,8 @@ the previous one's form (or from the drawn form when that did not converge,
 the topology differs, or the warm solve fails, which is then redone cold).
 Random sweeps solve each variant from its drawn form. ``chain=1`` turns warm
 starts off.
+Every task runs BLAS and OpenMP on one thread (through threadpoolctl, as
+Dask's workers do anyway), so no rounding depends on the runner either.
 
 Output folder::
 
@@ -679,6 +681,26 @@ def solve_task(
     ``results``). A variant that fails is recorded in its row (``error``), and
     the next one starts from its drawn form.
     """
+    with _one_thread():
+        return _solve_task(plan, task, forms, results)
+
+
+def _one_thread():
+    """BLAS and OpenMP on one thread, as on Dask's workers: the same rounding on every runner.
+
+    A sweep runs in parallel across variants, not inside one; without threadpoolctl
+    the libraries keep their own settings.
+    """
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:
+        import contextlib
+
+        return contextlib.nullcontext()
+    return threadpool_limits(limits=1)
+
+
+def _solve_task(plan: SweepPlan, task: Sequence[int], forms: bool, results: bool) -> list:
     from .io.result import result_document
     from .solvers.static import solve
     from .structure import build_structure
@@ -905,12 +927,8 @@ def _run_pool(plan, tasks, forms, results, workers: int) -> Iterator[list[dict[s
 
 
 def _run_dask(plan, tasks, forms, results, scheduler: str, workers: int | None):
-    try:
-        from distributed import Client, LocalCluster, as_completed
-    except ImportError:
-        raise ModelError(
-            "--scheduler needs dask.distributed: pip install 'funicular[sweep]'"
-        ) from None
+    from distributed import Client, LocalCluster, as_completed
+
     cluster = None
     if scheduler == "local":
         cluster = LocalCluster(
@@ -918,12 +936,10 @@ def _run_dask(plan, tasks, forms, results, scheduler: str, workers: int | None):
             threads_per_worker=1,
             processes=True,
             host="127.0.0.1",
-            dashboard_address=None,
+            dashboard_address="127.0.0.1:0",
         )
         client = Client(cluster)
     elif isinstance(scheduler, str):
-        if "://" not in scheduler:
-            raise ModelError(f"--scheduler {scheduler!r}: give tcp://HOST:PORT or 'local'")
         try:
             client = Client(scheduler, timeout="10s")
         except (OSError, TimeoutError) as exc:
@@ -963,6 +979,18 @@ def _run_dask(plan, tasks, forms, results, scheduler: str, workers: int | None):
             client.close()
         if cluster is not None:
             cluster.close()
+
+
+def _check_scheduler(scheduler: Any) -> None:
+    """Refuse a scheduler that cannot work before anything is written."""
+    if isinstance(scheduler, str) and scheduler != "local" and "://" not in scheduler:
+        raise ModelError(f"--scheduler {scheduler!r}: give tcp://HOST:PORT or 'local'")
+    try:
+        import distributed  # noqa: F401
+    except ImportError:
+        raise ModelError(
+            "--scheduler needs dask.distributed: pip install 'funicular[sweep]'"
+        ) from None
 
 
 # --------------------------------------------------------------------- sweep
@@ -1084,6 +1112,8 @@ def run_sweep(
         )
     if workers is not None and int(workers) < 1:
         raise ModelError(f"workers must be >= 1, got {workers!r}")
+    if scheduler is not None:
+        _check_scheduler(scheduler)
     spec = plan.spec()
     spec_path, journal_path = directory / "sweep.json", directory / "rows.jsonl"
     if spec_path.exists():
