@@ -105,7 +105,7 @@ def test_sparse_route_agrees_with_the_svd():
     model = grid(12, inset=2)
     r = solve(model)
     for x in (model.positions, r.positions):
-        dense = determinacy(model, x)
+        dense = determinacy(model, x, dense_limit=10_000)
         sparse = determinacy(model, x, dense_limit=0)
         assert dense.method == "svd" and sparse.method == "sparse"
         assert (sparse.self_stress_states, sparse.mechanisms, sparse.exact) == (

@@ -21,7 +21,7 @@ their form: they move under the loads until tension stiffens every mechanism.
 
 The rank comes from a dense SVD with the tolerance σ_max · max(n_free, b) · ε
 (numpy's ``matrix_rank`` rule; ``rtol`` overrides the factor of σ_max). For
-networks with more than ``dense_limit`` free dofs (default 1000) an SVD would
+networks with more than ``dense_limit`` free dofs (default 400) an SVD would
 cost O(n³). There s is counted instead as the number of eigenvalues of the
 sparse b × b matrix AᵀA below (1e-7 σ_max)², found by shift-invert Lanczos
 (up to 12 of them; m then follows from the counting rule); when all 12 are
@@ -62,7 +62,7 @@ __all__ = [
     "add_self_stress",
 ]
 
-DENSE_LIMIT = 1000
+DENSE_LIMIT = 400
 SPARSE_LIMIT = 300_000
 SPARSE_STATES = 12  # the sparse route counts at most this many states of self-stress
 SPARSE_RTOL = 1e-7  # singular values below SPARSE_RTOL · σ_max count as zero there
@@ -237,7 +237,7 @@ def determinacy(
     rtol : float, optional
         Singular values ≤ ``rtol`` · σ_max count as zero; default max(n_free, b) · ε.
     dense_limit : int
-        Largest number of free dofs analysed by dense SVD (default 1000).
+        Largest number of free dofs analysed by dense SVD (default 400).
     sparse_limit : int
         Beyond ``dense_limit`` and up to this many free dofs (default 300000),
         s is counted by a sparse eigen-solver (see the module notes); beyond it
