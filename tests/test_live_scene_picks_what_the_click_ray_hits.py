@@ -19,7 +19,7 @@ from funicular.solvers.static import solve
 
 
 def test_tension_compression_and_slack_get_distinct_colours():
-    colors = scene.springs_colors(np.array([5.0, -5.0, 0.0, 0.5, -0.5]))
+    colors = scene.springs_colors(np.array([5.0, -5.0, 0.0, 0.5, -0.5]), scale=5.0)
     assert tuple(colors[0]) == scene.TENSION_COLOR
     assert tuple(colors[1]) == scene.COMPRESSION_COLOR
     assert tuple(colors[2]) == scene.SLACK_COLOR
@@ -41,6 +41,7 @@ def test_hanging_chain_is_all_tension_and_standing_display_flips_it():
     forces = springs_forces(model, r.positions)
     assert (forces > 0).all()
     hanging = scene.springs_colors(forces)
+    assert (hanging == np.array(scene.TENSION_COLOR, np.uint8)).all(axis=1).any()  # the peak
     standing = scene.springs_colors(-forces)
     assert (hanging[:, 0] > hanging[:, 2]).all() and (standing[:, 2] > standing[:, 0]).all()
     shown = scene.display_positions(model, r.positions, standing=True)
@@ -107,7 +108,7 @@ def test_camera_framing_looks_at_the_middle_from_far_enough():
     eye, target = scene.camera_framing(positions)
     np.testing.assert_allclose(target, [5.0, 5.0, 0.0])
     radius = np.linalg.norm(np.ptp(positions, axis=0)) / 2
-    assert np.linalg.norm(eye - target) > 2 * radius
+    assert np.linalg.norm(eye - target) > 1.5 * radius
 
 
 def test_quads_become_two_triangles_each():

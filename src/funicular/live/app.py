@@ -325,7 +325,7 @@ class LiveApp:
                 self.springs_handle.colors = both
                 sent += both.nbytes
             clouds = (
-                (self.particles_handle, self._shown_free, (60, 60, 60)),
+                (self.particles_handle, self._shown_free, (110, 110, 110)),
                 (self.supports_handle, self._supports, (20, 20, 20)),
                 (self.partial_handle, self._partial, (230, 140, 0)),
             )
@@ -692,7 +692,7 @@ class LiveApp:
             self._syncing = False
         lines = []
         if picks:
-            p = model.positions[picks[-1]]
+            p = self.current_positions()[picks[-1]]
             axes = (
                 "".join(a for a, f in zip(_AXES, model.fixed[picks[-1]], strict=True) if f)
                 or "free"
@@ -721,8 +721,8 @@ class LiveApp:
         if not size > 0:
             extent = np.ptp(model.positions, axis=0) if model.n_particles else np.ones(3)
             size = max(float(np.linalg.norm(extent)) / 50.0, 1e-3)
-        self.particles_handle.point_size = 0.2 * size
-        self.supports_handle.point_size = 0.6 * size
+        self.particles_handle.point_size = 0.12 * size
+        self.supports_handle.point_size = 0.45 * size
         self.partial_handle.point_size = 0.5 * size
         self.selection_handle.point_size = 0.7 * size
         self.gizmo.scale = max(2.0 * size, 1e-3)
@@ -732,7 +732,7 @@ class LiveApp:
         empty_seg = np.zeros((0, 2, 3), np.float32)
         empty_pts = np.zeros((0, 3), np.float32)
         self.springs_handle = sc.add_line_segments(
-            f"{_ROOT}/springs", empty_seg, (170, 170, 170), thickness=2.0, thickness_units="screen"
+            f"{_ROOT}/springs", empty_seg, (170, 170, 170), thickness=3.0, thickness_units="screen"
         )
         self.particles_handle = sc.add_point_cloud(
             f"{_ROOT}/particles",

@@ -52,7 +52,8 @@ def springs_colors(forces: np.ndarray, scale: float | None = None) -> np.ndarray
 
     The shade goes from pale to full colour as ``|force| / scale`` goes from 0
     to 1 (power 0.4, so that small forces stay visible); ``scale`` defaults
-    to the largest ``|force|``.
+    to twice the upper quartile of ``|force|`` (at most the largest), so that
+    a few peak forces at the supports do not wash out the rest.
     """
     f = np.asarray(forces, dtype=float)
     out = np.empty((len(f), 3), dtype=np.uint8)
@@ -60,7 +61,8 @@ def springs_colors(forces: np.ndarray, scale: float | None = None) -> np.ndarray
     if len(f) == 0:
         return out
     if scale is None:
-        scale = float(np.abs(f).max())
+        scale = min(2.0 * float(np.percentile(np.abs(f), 75)), float(np.abs(f).max()))
+        scale = scale if scale > 0 else float(np.abs(f).max())
     if not scale > 0:
         return out
     t = np.clip(np.abs(f) / scale, 0.0, 1.0)[:, None] ** 0.4
@@ -169,7 +171,7 @@ def camera_framing(positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     center = 0.5 * (lo + hi)
     radius = max(float(np.linalg.norm(hi - lo)) / 2.0, 1e-3)
     direction = np.array([0.55, -1.0, 0.6])
-    eye = center + direction / np.linalg.norm(direction) * radius * 2.4
+    eye = center + direction / np.linalg.norm(direction) * radius * 1.9
     return eye, center
 
 
