@@ -280,3 +280,24 @@ def test_export_downloads_the_current_form_in_the_chosen_format(app):
     assert len(app.download_export("csv")) == 2  # springs and particles tables
     assert app.download_export("no-such-format") == {}
     assert "unknown export format 'no-such-format'" in app.messages[-1]
+
+
+def test_dragging_the_gizmo_moves_the_support_and_the_net_follows(app):
+    from types import SimpleNamespace
+
+    model = app.session.model
+    support = int(np.flatnonzero(model.fixed.all(axis=1))[0])
+    app.select(support)
+    assert app.gizmo.visible
+    np.testing.assert_allclose(app.gizmo.position, app.current_positions()[support])
+    neighbours = np.unique(model.springs_ends[(model.springs_ends == support).any(axis=1)])
+    neighbours = neighbours[neighbours != support]
+    before = app.current_positions()[neighbours, 2].copy()
+    target = app.current_positions()[support] + np.array([0.0, 0.0, 2.0])
+    for phase in ("start", "update", "end"):
+        app.gizmo.position = tuple(target)
+        app._on_gizmo(SimpleNamespace(phase=phase, client=None, target=app.gizmo))
+    np.testing.assert_allclose(app.current_positions()[support], target)
+    for _ in range(5):
+        _press(app.step_button)
+    assert (app.current_positions()[neighbours, 2] > before + 0.1).all()
