@@ -51,11 +51,6 @@ def test_cd_too_long_is_compressed_and_raises_the_tension_in_bc_and_ad():
     assert forces["BC"] > plain["BC"] and forces["AD"] > plain["AD"]
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="core solver: with no load the Newton iteration stalls at residual 1.4e-6 "
-    "(reported to the solver's owner)",
-)
 def test_without_load_the_misfit_leaves_a_pure_self_stress_state():
     model = build("three-bar", load=0.0, cd_extra_length=0.001)
     result = solve(model)

@@ -99,10 +99,18 @@ def particles_reactions(model: Model, positions: np.ndarray) -> np.ndarray:
 def load_scale(model: Model) -> float:
     """The total applied load Σ |m_i g + P_i| that residuals are measured against.
 
-    Falls back to 1 for a model with no load at all (pure self-stress).
+    A model with no load at all (a pure state of self-stress) is measured against
+    its largest spring force in the drawn position instead, and against 1 when that
+    is zero too (nothing to balance).
     """
     w = float(np.sum(np.linalg.norm(model.external_forces, axis=1)))
-    return w if w > 0 else 1.0
+    if w > 0:
+        return w
+    if model.n_springs:
+        largest = float(np.abs(springs_forces(model, model.positions)).max())
+        if largest > 0:
+            return largest
+    return 1.0
 
 
 def reactions_balance(model: Model, positions: np.ndarray) -> float:

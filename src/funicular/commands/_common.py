@@ -19,7 +19,7 @@ __all__ = ["load_target", "Progress", "format_summary"]
 
 def load_target(target: str) -> tuple[Model, np.ndarray | None]:
     """An example name or a model / result file: (model, positions of a result or None)."""
-    if target in EXAMPLES and not Path(target).exists():
+    if target in EXAMPLES and not Path(target).is_file():
         return build(target), None
     if not Path(target).exists() and not target.endswith(".json"):
         known = ", ".join(sorted(EXAMPLES))

@@ -206,16 +206,20 @@ class _Problem:
         return self.structure.scatter(blocks)
 
     def noise(self, x: np.ndarray, cache: tuple) -> float:
-        """Round-off floor of the out-of-balance force on the worst dof."""
+        """Round-off floor of the out-of-balance force on the worst dof.
+
+        A coordinate is stored to about ε·|x|, so a length carries an error of that
+        size and a force k (l − L) one of k·ε·|x|; the springs meeting at a particle
+        add theirs like independent errors (root of the sum of squares).
+        """
         d, lengths, forces, active = cache
         ends = self.springs.ends
-        scale = np.linalg.norm(x[ends[:, 0]], axis=1) + np.linalg.norm(x[ends[:, 1]], axis=1)
-        per_spring = (
-            4 * _EPS * (np.abs(forces) + np.where(active, self.springs.k, 0.0) * (scale + lengths))
-        )
-        per_particle = np.bincount(ends.ravel(), weights=np.repeat(per_spring, 2), minlength=self.n)
-        per_particle += 4 * _EPS * np.linalg.norm(self.external, axis=1)
-        return float(per_particle.max(initial=0.0))
+        size = np.maximum(np.abs(x[ends[:, 0]]).max(axis=1), np.abs(x[ends[:, 1]]).max(axis=1))
+        size = np.maximum(size, lengths)
+        per_spring = _EPS * (np.abs(forces) + np.where(active, self.springs.k, 0.0) * size)
+        squares = np.bincount(ends.ravel(), weights=np.repeat(per_spring**2, 2), minlength=self.n)
+        squares += (_EPS * np.linalg.norm(self.external, axis=1)) ** 2
+        return float(np.sqrt(squares.max(initial=0.0)))
 
 
 def solve(
@@ -494,6 +498,8 @@ def _newton(
         previous = residual
         if budget.spent:
             return stopped(f"not converged within {budget.iterations} iterations")
+        # round-off of the energy: each spring's ½k e² is off by about |N|·ε·|x|
+        energy_floor = 10 * _EPS * float(np.sum(np.abs(cache[2]) * (np.abs(x).max() + cache[1])))
         # exact Hessian when it is definite (Newton); the "pd" variant otherwise. Without
         # compression the two are the same; after a failure try "pd" first until near the end
         compressed = bool(np.any(n_hat < 0))
@@ -528,7 +534,7 @@ def _newton(
             t_g = -t_net.ravel()[free]
             predicted = -float(g @ step + 0.5 * step @ (structure.matrix(used) @ step))
             actual = energy - t_energy
-            noise = 1e3 * _EPS * (abs(energy) + abs(t_energy) + work_scale)
+            noise = 1e3 * _EPS * (abs(energy) + abs(t_energy) + work_scale) + energy_floor
             t_residual = float(np.abs(t_g).max(initial=0.0))
             good = actual > 0 and predicted > 0
             if not good and abs(actual) <= noise and t_residual < residual:
