@@ -151,3 +151,24 @@ def test_self_stress_needs_one_amplitude_per_state_and_positive_rest_lengths():
         add_self_stress(model, r.positions, [1.0, 2.0])
     with pytest.raises(ModelError, match="rest length"):
         add_self_stress(model, r.positions, [1e9])
+
+
+def test_bases_are_drawn(tmp_path):
+    from funicular.determinacy import plot_states
+
+    m = planar(
+        [(0, 0), (1, 0), (1, 1), (0, 1)],
+        [[0, 1], [1, 2], [2, 3], [3, 0], [0, 2], [1, 3]],
+        [PIN, ROLLER, PLANE, PLANE],
+    )
+    fig = plot_states(m, None, determinacy(m), tmp_path / "states.png")
+    assert [ax.get_title() for ax in fig.axes] == ["self-stress 1"]
+    assert (tmp_path / "states.png").read_bytes().startswith(b"\x89PNG")
+    linkage = planar(
+        [(0, 0), (3, 0), (2.5, 2), (0.5, 1.5)], [[0, 3], [3, 2], [2, 1]], [PIN, PIN, PLANE, PLANE]
+    )
+    fig = plot_states(linkage, None, determinacy(linkage))
+    assert [ax.get_title() for ax in fig.axes] == ["mechanism 1"]
+    rigid = planar([(0, 0), (2, 0), (1, 1.5)], [[0, 2], [1, 2]], [PIN, PIN, PLANE])
+    with pytest.raises(ModelError, match="nothing to draw"):
+        plot_states(rigid, None, determinacy(rigid))

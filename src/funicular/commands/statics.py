@@ -8,7 +8,8 @@ check, and for a planar network the member forces by their Bow's names.
     {"self_stress_states": s, "mechanisms": m, "determinate": bool, ...,
      "mesh_pattern": {...}, "force_diagram": {...} | null}
 
-``--plot FILE`` draws the form and force diagrams (planar networks);
+``--plot FILE`` draws the form and force diagrams (planar networks),
+``--states FILE`` the states of self-stress and the mechanisms;
 ``--lengthen MEMBER=DL`` overlays the force diagram of the same network with
 one member's rest length DL longer (a self-stress, the paper's c'd'); MEMBER
 is a spring index, a group name or a Bow's name such as ``CD``.
@@ -42,6 +43,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         metavar="MEMBER=DL",
         help="overlay the force diagram with MEMBER's rest length DL longer (self-stress)",
     )
+    p.add_argument("--states", metavar="FILE", help="draw the states of self-stress and mechanisms")
     p.add_argument(
         "--drawn", action="store_true", help="analyse the drawn geometry instead of the equilibrium"
     )
@@ -116,6 +118,12 @@ def run(args: argparse.Namespace) -> int:
         from ..statics2d import plot_statics
 
         plot_statics(diagram, args.plot, overlays=[overlay] if overlay else None, title=model.name)
+    if args.states:
+        from ..determinacy import plot_states
+
+        if not (len(det.self_stress.T) or len(det.mechanism_modes)):
+            raise ModelError("--states: no basis to draw (none, or too big a network for bases)")
+        plot_states(model, positions, det, args.states)
     if args.json:
         doc = det.to_dict()
         doc["mesh_pattern"] = pattern
@@ -152,6 +160,7 @@ def run(args: argparse.Namespace) -> int:
                 print(f"  {label:>6} {f:+.6g}")
     elif why_none:
         print(f"no force diagram: {why_none}")
-    if args.plot:
-        print(f"wrote {args.plot}")
+    for path in (args.plot, args.states):
+        if path:
+            print(f"wrote {path}")
     return 0
