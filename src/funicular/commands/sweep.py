@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import time
 from pathlib import Path
 
 from ..errors import ModelError
@@ -87,35 +88,55 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--max-iterations", type=int, default=500, help="per variant (default 500)")
 
 
-class _Bar:
-    """Variants done: tqdm on a terminal when installed, a plain counter otherwise."""
+class ProgressBar:
+    """Variants done, as a bar on a terminal (stderr); silent when piped or FUNICULAR_QUIET.
 
-    def __init__(self) -> None:
-        self.enabled = sys.stderr.isatty() and not os.environ.get("FUNICULAR_QUIET")
-        self._bar = None
-        self._plain = False
+    >>> import io
+    >>> out = io.StringIO()
+    >>> bar = ProgressBar(stream=out, enabled=True, width=10)
+    >>> bar(5, 10)
+    >>> "[#####.....]    5/10 variants" in out.getvalue()
+    True
+    """
+
+    def __init__(self, stream=None, enabled: bool | None = None, width: int = 30) -> None:
+        self.stream = stream or sys.stderr
+        if enabled is None:
+            enabled = self.stream.isatty() and not os.environ.get("FUNICULAR_QUIET")
+        self.enabled = enabled
+        self.width = width
+        self._start: tuple[float, int] | None = None
+        self._last = -1.0
+        self._shown = False
 
     def __call__(self, done: int, total: int) -> None:
         if not self.enabled:
             return
-        if self._bar is None and not self._plain:
-            try:
-                from tqdm import tqdm
-
-                self._bar = tqdm(total=total, initial=done, unit="variant", file=sys.stderr)
-            except ImportError:
-                self._plain = True
-        if self._bar is not None:
-            self._bar.update(done - self._bar.n)
-        else:
-            sys.stderr.write(f"\rsweep: {done}/{total} variants")
-            sys.stderr.flush()
+        now = time.monotonic()
+        if self._start is None:
+            self._start = (now, done)
+        if done < total and now - self._last < 0.1:
+            return
+        self._last = now
+        filled = int(self.width * done / total) if total else self.width
+        bar = "#" * filled + "." * (self.width - filled)
+        started, first = self._start
+        rate = (done - first) / (now - started) if now > started else 0.0
+        eta = f"  {rate:.2f}/s  ETA {_clock((total - done) / rate)}" if rate > 0 else ""
+        digits = len(str(total))
+        self.stream.write(f"\rsweep [{bar}] {done:{digits + 2}d}/{total} variants{eta}   ")
+        self.stream.flush()
+        self._shown = True
 
     def close(self) -> None:
-        if self._bar is not None:
-            self._bar.close()
-        elif self._plain:
-            sys.stderr.write("\n")
+        if self.enabled and self._shown:
+            self.stream.write("\n")
+            self.stream.flush()
+
+
+def _clock(seconds: float) -> str:
+    seconds = int(round(seconds))
+    return f"{seconds // 3600}:{seconds // 60 % 60:02d}:{seconds % 60:02d}"
 
 
 def run(args: argparse.Namespace) -> int:
@@ -149,7 +170,7 @@ def run(args: argparse.Namespace) -> int:
         f"sweep of {plan.target}: {len(plan.variants)} variants in {len(plan.tasks)} tasks "
         f"({warm}) on {where}"
     )
-    bar = _Bar()
+    bar = ProgressBar()
     try:
         report = run_sweep(
             plan,
