@@ -120,6 +120,8 @@ _RK4_LIMIT = 2.78
 _SYMPLECTIC_LIMIT = 1.4
 _SAFETY = 0.9
 _NEWTON_ITERATIONS = 10
+_PCG_ITERATIONS = 6
+_PCG_TOLERANCE = 1e-4  # inexact Newton: far below backward Euler's own O(h) error
 _EPS = float(np.finfo(float).eps)
 
 
@@ -330,7 +332,11 @@ class Integrator:
             self.structure = build_structure(model.springs_ends, model.fixed)
             self.structure_builds += 1
             self._factorizer = Factorizer(self.backend)
+            self._assembly = _BlockAssembly(self.structure, model.springs_ends)
+            self._preconditioner = None
+            self._pcg_wait, self._pcg_backoff = 0, 1
         self._incidence()
+        self.pcg_iterations = 0
 
     def _incidence(self) -> None:
         # per particle: Σ c_s over its springs (for the stable-step bound)
@@ -546,12 +552,9 @@ class Integrator:
             system = h * h * _stiffness_blocks3(d, lengths, axial, active, springs.k)
             if damped:
                 system = system + h * cblocks
-            fac = self._factorizer.factor(structure.matrix(_scatter(structure, system, diagonal)))
-            if not fac.positive_definite:
-                if not (np.isfinite(system).all() and np.isfinite(diagonal).all()):
-                    raise _NonFinite(_springs_particles(springs.ends, ~np.isfinite(system)))
-                raise SolverError("implicit: the step matrix M + hC + h²K is not positive definite")
-            step = -fac.solve(grad)
+            if not (np.isfinite(system).all() and np.isfinite(grad).all()):
+                raise _NonFinite(_springs_particles(springs.ends, ~np.isfinite(system)))
+            step = -self._solve(structure.matrix(self._assembly.data(system, diagonal)), grad)
             slope = float(grad @ step)
             alpha, accepted = 1.0, False
             for _ in range(30):
@@ -588,6 +591,33 @@ class Integrator:
         v_new = (y - x) / h
         v_new = np.where(self.free, v_new, v)
         return y, v_new
+
+    def _solve(self, A, b: np.ndarray) -> np.ndarray:
+        """Solve the step system A x = b.
+
+        Conjugate gradients preconditioned by the last factorisation first (the step
+        matrix changes little from one step to the next once a net moves slowly); a
+        fresh factorisation when that does not reach a relative residual of
+        ``_PCG_TOLERANCE`` in ``_PCG_ITERATIONS``: an inexact Newton step, whose
+        error is far below the O(h) error of backward Euler itself and which the
+        line search on Φ still guards. After a miss the next tries wait 1, 2, 4, … (at most 32)
+        solves, so a fast-changing system costs little more than factorising each time.
+        """
+        if self._preconditioner is not None and self._pcg_wait <= 0:
+            x, iterations = _pcg(A, b, self._preconditioner.solve, _PCG_TOLERANCE, _PCG_ITERATIONS)
+            self.pcg_iterations += iterations
+            if x is not None:
+                self._pcg_backoff = 1
+                return x
+            self._pcg_wait = self._pcg_backoff
+            self._pcg_backoff = min(2 * self._pcg_backoff, 32)
+        self._pcg_wait -= 1
+        assert self._factorizer is not None
+        fac = self._factorizer.factor(A)
+        if not fac.positive_definite:
+            raise SolverError("implicit: the step matrix M + hC + h²K is not positive definite")
+        self._preconditioner = fac
+        return fac.solve(b)
 
     def _rk4(self, x: np.ndarray, v: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
         fixed_v = np.where(self.free, 0.0, v)  # supports move with their prescribed velocity
@@ -666,13 +696,85 @@ def _stiffness_blocks3(
     return block
 
 
-def _scatter(structure: Structure, blocks3: np.ndarray, diagonal: np.ndarray) -> np.ndarray:
-    """CSR data of the [[B, −B], [−B, B]] spring blocks plus a free-dof diagonal."""
-    if len(blocks3) == 0:  # no springs: only the diagonal (bincount of nothing is integer)
-        data = np.zeros(structure.nnz)
-        data[structure.diagonal_slots] += diagonal
-        return data
-    return structure.scatter(_expand3(blocks3), diagonal)
+class _BlockAssembly:
+    """Scatter of the [[B, −B], [−B, B]] spring blocks (m, 3, 3) into a structure's CSR data.
+
+    The same sum as :meth:`Structure.scatter` of the expanded (m, 6, 6) blocks, done in
+    pieces: each off-diagonal 3×3 block belongs to exactly one spring (a model has no
+    duplicate springs), so it is assigned; the particles' own blocks are summed per
+    particle with 2 × 9 bincounts over the springs.
+    """
+
+    def __init__(self, structure: Structure, ends: np.ndarray) -> None:
+        self.structure = structure
+        self.n = structure.n_particles
+        m = len(ends)
+        self.ends = np.asarray(ends, np.int64).reshape(m, 2)
+        slots = structure.spring_slots.reshape(m, 6, 6)
+        ij = slots[:, :3, 3:].reshape(m, 9)
+        ji = slots[:, 3:, :3].reshape(m, 9)
+        off = np.concatenate([ij, ji], axis=1)  # (m, 18)
+        self.off_keep = off >= 0
+        self.off_slots = off[self.off_keep]
+        # each particle's own 3×3 block: its slots, found from any spring at it
+        particle = np.full((self.n, 9), -1, np.int64)
+        particle[self.ends[:, 1]] = slots[:, 3:, 3:].reshape(m, 9)
+        particle[self.ends[:, 0]] = slots[:, :3, :3].reshape(m, 9)
+        self.own = np.flatnonzero((particle >= 0).ravel())
+        self.own_slots = particle.ravel()[self.own]
+
+    def data(self, blocks3: np.ndarray, diagonal: np.ndarray) -> np.ndarray:
+        """CSR data of the blocks plus ``diagonal`` (nf,) on the free unknowns."""
+        structure = self.structure
+        out = np.zeros(structure.nnz)
+        m = len(blocks3)
+        if m:
+            flat = blocks3.reshape(m, 9)
+            transposed = blocks3.transpose(0, 2, 1).reshape(m, 9)
+            out[self.off_slots] = -np.concatenate([flat, transposed], axis=1)[self.off_keep]
+            own = np.empty((self.n, 9))
+            for c in range(9):
+                column = flat[:, c]
+                own[:, c] = np.bincount(self.ends[:, 0], column, self.n) + np.bincount(
+                    self.ends[:, 1], column, self.n
+                )
+            out[self.own_slots] += own.ravel()[self.own]
+        out[structure.diagonal_slots] += diagonal
+        return out
+
+
+def _pcg(A, b: np.ndarray, precondition, tolerance: float, max_iterations: int):
+    """Preconditioned conjugate gradients from the preconditioned right-hand side.
+
+    Returns (x, iterations), or (None, iterations) when ``tolerance`` (relative residual)
+    was not reached within ``max_iterations``.
+    """
+    norm_b = float(np.linalg.norm(b))
+    if norm_b == 0.0:
+        return np.zeros_like(b), 0
+    x = precondition(b)
+    r = b - A @ x
+    goal = tolerance * norm_b
+    if float(np.linalg.norm(r)) <= goal:
+        return x, 0
+    z = precondition(r)
+    p = z.copy()
+    rz = float(r @ z)
+    for k in range(1, max_iterations + 1):
+        q = A @ p
+        curvature = float(p @ q)
+        if not curvature > 0:
+            return None, k
+        alpha = rz / curvature
+        x += alpha * p
+        r -= alpha * q
+        if float(np.linalg.norm(r)) <= goal:
+            return x, k
+        z = precondition(r)
+        rz_new = float(r @ z)
+        p = z + (rz_new / rz) * p
+        rz = rz_new
+    return None, max_iterations
 
 
 def _springs_particles(ends: np.ndarray, bad: np.ndarray) -> list[int]:
