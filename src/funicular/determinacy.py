@@ -23,11 +23,12 @@ The rank comes from a dense SVD with the tolerance σ_max · max(n_free, b) · �
 (numpy's ``matrix_rank`` rule; ``rtol`` overrides the factor of σ_max). For
 networks with more than ``dense_limit`` free dofs (default 400) an SVD would
 cost O(n³). There s is counted instead as the number of eigenvalues of the
-sparse b × b matrix AᵀA below (1e-7 σ_max)², found by shift-invert Lanczos
-(up to 12 of them; m then follows from the counting rule); when all 12 are
-that small, or beyond ``sparse_limit`` free dofs, s and m are reported as
-lower bounds (max(0, ±(b - d·j + c)) for the counting rule) with
-``exact = False``. The sparse route returns the self-stress basis but no mechanism modes.
+sparse b × b matrix AᵀA below (1e-7 σ)² (σ² ≥ σ_max², the Gershgorin bound),
+found by shift-invert Lanczos, up to 12 of them; m then follows from the
+counting rule. When all 12 are that small, or beyond ``sparse_limit`` free
+dofs, s and m are reported as lower bounds (max(0, ±(b - d·j + c)) for the
+counting rule) with ``exact = False``. The sparse route returns the
+self-stress basis but no mechanism modes.
 
 Examples
 --------
@@ -65,6 +66,7 @@ __all__ = [
 
 DENSE_LIMIT = 400
 SPARSE_LIMIT = 300_000
+SUMMARY_SPARSE_LIMIT = 30_000  # the command-line summary stays within a few seconds
 SPARSE_STATES = 12  # the sparse route counts at most this many states of self-stress
 SPARSE_RTOL = 1e-7  # singular values below SPARSE_RTOL · σ_max count as zero there
 
@@ -327,8 +329,7 @@ def _sparse_determinacy(model, x, axes, b, j, c, nf, count, sparse_limit) -> Det
         except (RuntimeError, spla.ArpackError, spla.ArpackNoConvergence):
             values = None
         if values is not None:
-            lam_max = float(spla.eigsh(gram, k=1, which="LA", return_eigenvectors=False)[0])
-            tol = SPARSE_RTOL * np.sqrt(lam_max)
+            tol = SPARSE_RTOL * np.sqrt(top)  # Gershgorin bound on σ_max²: no extra solve
             small = values < tol * tol
             zero = int(np.sum(small))
             if zero < k:
@@ -405,9 +406,10 @@ def determinacy_summary(model: Model, positions: np.ndarray | None = None) -> tu
     """One line on determinacy and a warning ('' when m = 0) for the command line.
 
     Cheap for big models: beyond :data:`DENSE_LIMIT` free dofs s is counted by a
-    sparse eigen-solver, beyond :data:`SPARSE_LIMIT` by the counting rule only.
+    sparse eigen-solver, beyond :data:`SUMMARY_SPARSE_LIMIT` (about 10⁴
+    particles) by the counting rule only.
     """
-    d = determinacy(model, positions)
+    d = determinacy(model, positions, sparse_limit=SUMMARY_SPARSE_LIMIT)
     plane = "".join("xyz"[a] for a in d.axes)
     kind = "determinate" if d.determinate else "indeterminate"
     if not d.exact:
@@ -418,6 +420,8 @@ def determinacy_summary(model: Model, positions: np.ndarray | None = None) -> tu
         f"s = {d.self_stress_states}{'' if d.exact else '+'}, "
         f"m = {d.mechanisms}{'' if d.exact else '+'})"
     )
+    if not d.exact:
+        line += f"; {d.free_dofs} free dofs: bounds only, `funicular statics` ranks A sparsely"
     warning = ""
     if d.mechanisms > 0:
         moving = ""
