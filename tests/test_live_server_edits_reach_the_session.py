@@ -301,3 +301,25 @@ def test_dragging_the_gizmo_moves_the_support_and_the_net_follows(app):
     for _ in range(5):
         _press(app.step_button)
     assert (app.current_positions()[neighbours, 2] > before + 0.1).all()
+
+
+def test_gizmo_updates_the_session_has_not_caught_up_with_are_coalesced(app):
+    from types import SimpleNamespace
+
+    model = app.session.model
+    support = int(np.flatnonzero(model.fixed.all(axis=1))[0])
+    home = app.current_positions()[support].copy()
+    app.select(support)
+    app.session.move_support(support, tuple(home))  # an edit still queued: the session is busy
+    assert app.session.pending == 1
+    for dz in (0.5, 1.0, 1.5):
+        app.gizmo.position = tuple(home + [0.0, 0.0, dz])
+        app._on_gizmo(SimpleNamespace(phase="update", client=None, target=app.gizmo))
+    assert app.session.pending == 1  # the three updates wait as one
+    app.session.flush()
+    app._send_gizmo_target()
+    np.testing.assert_allclose(app.current_positions()[support], home + [0.0, 0.0, 1.5])
+    app.session.move_support(support, tuple(home))
+    app.gizmo.position = tuple(home + [0.0, 0.0, 3.0])
+    app._on_gizmo(SimpleNamespace(phase="end", client=None, target=app.gizmo))
+    np.testing.assert_allclose(app.current_positions()[support], home + [0.0, 0.0, 3.0])

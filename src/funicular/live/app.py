@@ -129,6 +129,7 @@ class LiveApp:
         self.selected_spring: int | None = None
         self.standing = False
         self._dragging = False
+        self._gizmo_target: tuple | None = None
         self._last_colors: np.ndarray | None = None
         self._last_status = 0.0
         self._rate_clock: tuple[float, int] | None = None
@@ -244,12 +245,14 @@ class LiveApp:
         last = 0.0
         while not self._stopping.is_set():
             if not self._new_frame.wait(timeout=0.25):
+                self._send_gizmo_target()
                 self._maybe_status(force=False)
                 continue
             self._new_frame.clear()
             if self._stopping.is_set():
                 break
             try:
+                self._send_gizmo_target()
                 sent = self._publish_now()
             except Exception as exc:  # noqa: BLE001 - keep the viewer alive, say why
                 self._note(f"display error: {type(exc).__name__}: {exc}")
@@ -1021,14 +1024,30 @@ class LiveApp:
         self.click(event.ray_origin, event.ray_direction, add=True)
 
     def _on_gizmo(self, event: Any) -> None:
+        """A gizmo drag moves the selected support.
+
+        Updates the session has not caught up with are coalesced (a slow step
+        must not queue a backlog of moves, nor fill the undo history with
+        them): the newest waits until the queue drains. The end of a drag
+        always applies at once.
+        """
         phase = getattr(event, "phase", "update")
         self._dragging = phase != "end"
         picks = self.selected_particles
         if not picks:
             return
-        self.move_support(
-            picks[-1], np.asarray(self.gizmo.position, dtype=float), client=event.client
-        )
+        target = (picks[-1], np.asarray(self.gizmo.position, dtype=float), event.client)
+        if phase != "end" and self.session.pending > 0:
+            self._gizmo_target = target  # sent by the publisher once the queue drains
+            return
+        self._gizmo_target = None
+        self.move_support(*target)
+
+    def _send_gizmo_target(self) -> None:
+        target = self._gizmo_target
+        if target is not None and self.session.pending == 0:
+            self._gizmo_target = None
+            self.move_support(*target)
 
     def move_support(self, i: int, shown_position: Sequence[float], client: Any = None) -> None:
         """Move support ``i`` to where the gizmo shows it (mirrored back when standing)."""
