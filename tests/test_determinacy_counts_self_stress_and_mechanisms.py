@@ -2,6 +2,8 @@
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from funicular import Model, ModelError, solve
 from funicular.analysis import load_scale, particles_residuals, springs_forces
@@ -172,3 +174,30 @@ def test_bases_are_drawn(tmp_path):
     rigid = planar([(0, 0), (2, 0), (1, 1.5)], [[0, 2], [1, 2]], [PIN, PIN, PLANE])
     with pytest.raises(ModelError, match="nothing to draw"):
         plot_states(rigid, None, determinacy(rigid))
+
+
+@settings(max_examples=30, deadline=None)
+@given(
+    seed=st.integers(0, 2**31 - 1),
+    n=st.integers(3, 9),
+    density=st.floats(0.2, 0.9),
+    spatial=st.booleans(),
+)
+def test_rank_obeys_maxwells_rule_on_random_frameworks(seed, n, density, spatial):
+    rng = np.random.default_rng(seed)
+    x = rng.normal(size=(n, 3))
+    if not spatial:
+        x[:, 1] = 0.0
+    pairs = [(i, j) for i in range(n) for j in range(i + 1, n) if rng.random() < density]
+    if not pairs:
+        return
+    fixed = rng.random((n, 3)) < 0.25
+    m = Model(positions=x, springs_ends=pairs, springs_stiffness=[1.0] * len(pairs), fixed=fixed)
+    d = determinacy(m)
+    dim = 3 if spatial else 2
+    assert d.dimension == dim
+    assert d.self_stress_states - d.mechanisms == d.counting
+    assert d.counting == len(pairs) - dim * n + int(fixed[:, list(d.axes)].sum())
+    assert d.rank <= min(len(pairs), d.free_dofs)
+    check_bases(m, x, d)
+    assert d.determinate == (d.self_stress_states == 0)

@@ -65,3 +65,14 @@ def test_remedy_length_true_and_buckling_commands(tmp_path, capsys):
     assert json.loads(capsys.readouterr().out)["flagged"] == []
     assert main(["buckling", "three-bar", "--section", "*=steel"]) == 2
     assert "needs EI, or E and a shape" in capsys.readouterr().err
+
+
+def test_statics_of_a_result_file_analyses_its_positions(tmp_path, capsys):
+    out = tmp_path / "tb.json"
+    assert main(["solve", "three-bar", "-o", str(out)]) == 0
+    capsys.readouterr()
+    assert main(["statics", str(out), "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["self_stress_states"] == 1 and doc["force_diagram"]["closure"] < 1e-6
+    assert main(["statics", str(out), "--lengthen", "EF=1"]) == 2
+    assert "no spring, single-spring group or Bow's name 'EF'" in capsys.readouterr().err

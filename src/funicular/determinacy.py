@@ -397,7 +397,7 @@ def _words(s: int, m: int, *, exact: bool) -> str:
     else:
         kinematics = (
             f"{at_least}{m} inextensional mechanism(s): the form moves under load until "
-            "tension stiffens them, and parts held by no bar in some direction fall"
+            "tension stiffens them"
         )
     return "; " + "; ".join(p for p in (statics, kinematics) if p)
 
@@ -435,6 +435,13 @@ def determinacy_summary(model: Model, positions: np.ndarray | None = None) -> tu
             f"warning: {d.mechanisms}{'' if d.exact else '+'} inextensional mechanism(s) at this "
             f"geometry: the form will move (fall) until the springs' tension holds it{moving}"
         )
+        from .solvers.static import unsupported_particles
+
+        falling, _ = unsupported_particles(model)
+        if falling:
+            shown = ", ".join(str(int(i)) for i in falling[:12])
+            more = f" and {len(falling) - 12} more" if len(falling) > 12 else ""
+            warning += f"; nothing holds particles {shown}{more}: they fall for ever"
     return line, warning
 
 
