@@ -127,3 +127,29 @@ def test_a_scheduler_that_is_no_address_is_refused(tmp_path):
     with pytest.raises(ModelError, match="--scheduler 'cluster7': give tcp://HOST:PORT or 'local'"):
         run_sweep(grid_plan(), tmp_path / "s", scheduler="cluster7")
     assert not (tmp_path / "s").exists()
+
+
+def test_a_pool_worker_killed_mid_sweep_is_replaced_and_no_row_is_lost(sequential, tmp_path):
+    psutil = pytest.importorskip("psutil", reason="psutil finds the pool's processes")
+    plan = plan_sweep(
+        "grid-25",
+        ["rest_length_scale=1.0:1.15:4", "stiffness_scale=0.5,1,2"],
+        fixed={"n": 8, "inset": 1},
+        chain=3,
+    )
+    killed = []
+
+    def kill_a_pool_worker(outputs):
+        if killed:
+            return
+        me = psutil.Process()
+        # the pool's workers are forked by its fork server, a child of this process
+        workers = [p for p in me.children(recursive=True) if p.ppid() != me.pid]
+        if workers:
+            workers[0].kill()
+            killed.append(workers[0].pid)
+
+    report = run_sweep(plan, tmp_path / "pool", workers=2, on_task=kill_a_pool_worker)
+    assert killed
+    assert_same_table(report, sequential)
+    assert len((tmp_path / "pool" / "rows.jsonl").read_text().splitlines()) == 12

@@ -63,6 +63,7 @@ import itertools
 import json
 import math
 import os
+import pickle
 import time
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
@@ -324,7 +325,10 @@ class SweepPlan:
     fixed : dict
         Builder parameters held fixed (``--set``).
     base : dict
-        The base model's file document (the example built with ``fixed``).
+        The base model's file document; empty for an example, which every
+        process builds itself (so tasks stay small).
+    model_sha1 : str
+        Fingerprint of the base model's document (compared on resume).
     parameters : tuple of Parameter
     variants : tuple of tuple
         One tuple of values (in the order of ``parameters``) per variant.
@@ -342,6 +346,7 @@ class SweepPlan:
     example: str | None
     fixed: dict
     base: dict
+    model_sha1: str
     parameters: tuple
     variants: tuple
     tasks: tuple
@@ -375,14 +380,13 @@ class SweepPlan:
 
     def spec(self) -> dict[str, Any]:
         """What defines the sweep's rows (written to ``sweep.json``, compared on resume)."""
-        base = json.dumps(self.base, sort_keys=True, allow_nan=True).encode()
         return {
             "format": "funicular-sweep",
             "version": 1,
             "target": self.target,
             "example": self.example,
             "fixed": dict(self.fixed),
-            "model_sha1": hashlib.sha1(base).hexdigest(),
+            "model_sha1": self.model_sha1,
             "parameters": [
                 {
                     "name": p.name,
@@ -405,7 +409,12 @@ class SweepPlan:
     def base_model(self) -> Model:
         """The base model (cached per process)."""
         if "base" not in self._cache:
-            self._cache["base"] = Model.from_dict(self.base)
+            if self.example is not None:
+                from .examples import build
+
+                self._cache["base"] = build(self.example, **self.fixed)
+            else:
+                self._cache["base"] = Model.from_dict(self.base)
         return self._cache["base"]
 
 
@@ -557,7 +566,8 @@ def plan_sweep(
         target=label,
         example=example,
         fixed=fixed,
-        base=model.to_dict(),
+        base={} if example is not None else model.to_dict(),
+        model_sha1=_fingerprint(model),
         parameters=tuple(parameters),
         variants=variants,
         tasks=tuple(tasks),
@@ -567,6 +577,11 @@ def plan_sweep(
         tolerance=float(tolerance),
         max_iterations=int(max_iterations),
     )
+
+
+def _fingerprint(model: Model) -> str:
+    text = json.dumps(model.to_dict(), sort_keys=True, allow_nan=True)
+    return hashlib.sha1(text.encode()).hexdigest()
 
 
 # ------------------------------------------------------------------ variants
@@ -898,7 +913,11 @@ def _pool_task(task: tuple, forms: bool, results: bool) -> list[dict[str, Any]]:
     return solve_task(_WORKER_PLAN, task, forms=forms, results=results)
 
 
-def _run_pool(plan, tasks, forms, results, workers: int) -> Iterator[list[dict[str, Any]]]:
+def _run_pool(
+    plan, tasks, forms, results, workers: int, restarts: int = 2
+) -> Iterator[list[dict[str, Any]]]:
+    """Tasks on a local process pool; a pool whose worker died is restarted (``restarts`` times)
+    and the tasks it had not finished are submitted again."""
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor, as_completed
     from concurrent.futures.process import BrokenProcessPool
@@ -909,21 +928,35 @@ def _run_pool(plan, tasks, forms, results, workers: int) -> Iterator[list[dict[s
         context.set_forkserver_preload(["funicular.sweep", "funicular.solvers.static"])
     else:
         context = multiprocessing.get_context("spawn")
-    pool = ProcessPoolExecutor(
-        max_workers=workers, mp_context=context, initializer=_pool_init, initargs=(plan,)
+    remaining = list(tasks)
+    for _ in range(restarts + 1):
+        pool = ProcessPoolExecutor(
+            max_workers=workers, mp_context=context, initializer=_pool_init, initargs=(plan,)
+        )
+        broken = False
+        try:
+            futures = {pool.submit(_pool_task, task, forms, results): task for task in remaining}
+            for future in as_completed(futures):
+                try:
+                    outputs = future.result()
+                except BrokenProcessPool:
+                    broken = True
+                    break
+                remaining.remove(futures[future])
+                yield outputs
+            if broken:  # keep what finished before the pool broke
+                for future, task in futures.items():
+                    if task in remaining and future.done() and future.exception() is None:
+                        remaining.remove(task)
+                        yield future.result()
+        finally:
+            pool.shutdown(wait=True, cancel_futures=True)
+        if not broken:
+            return
+    raise SolverError(
+        f"worker processes died {restarts + 1} times; the rows finished so far are kept: "
+        "run the sweep again with --resume"
     )
-    try:
-        futures = [pool.submit(_pool_task, task, forms, results) for task in tasks]
-        for future in as_completed(futures):
-            try:
-                yield future.result()
-            except BrokenProcessPool:
-                raise SolverError(
-                    "a worker process died; the rows finished so far are kept: "
-                    "run the sweep again with --resume"
-                ) from None
-    finally:
-        pool.shutdown(wait=True, cancel_futures=True)
 
 
 def _run_dask(plan, tasks, forms, results, scheduler: str, workers: int | None):
@@ -948,10 +981,14 @@ def _run_dask(plan, tasks, forms, results, scheduler: str, workers: int | None):
         client = scheduler  # an existing distributed.Client
     try:
         token = hashlib.sha1(json.dumps(plan.spec(), sort_keys=True).encode()).hexdigest()[:10]
+        shipped: Any = plan
+        if len(pickle.dumps(plan)) > 1_000_000:
+            # a big model goes to every worker once, not inside every task
+            shipped = client.scatter(plan, broadcast=True, hash=False)
         futures = [
             client.submit(
                 solve_task,
-                plan,
+                shipped,
                 task,
                 forms=forms,
                 results=results,
