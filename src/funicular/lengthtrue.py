@@ -178,6 +178,7 @@ def _inextensible_newton(
 
     x, q = x0.copy(), q0.copy()
     r, g = residual(x, q)
+    merits: list[float] = []
     for it in range(max_iterations + 1):
         if (
             np.max(np.abs(g) / target, initial=0.0) <= tolerance
@@ -220,6 +221,9 @@ def _inextensible_newton(
         dx[free] = step[:nf]
         dq = step[nf:]
         phi, t = merit(r, g), 1.0
+        merits.append(phi)
+        if len(merits) > 4 and phi > 0.5 * merits[-4]:
+            return x, q, it, "Newton stagnated (a nearly singular system)"
         for _ in range(40):
             x_new, q_new = x + t * dx, q + t * dq
             r_new, g_new = residual(x_new, q_new)
