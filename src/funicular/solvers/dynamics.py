@@ -120,8 +120,9 @@ _RK4_LIMIT = 2.78
 _SYMPLECTIC_LIMIT = 1.4
 _SAFETY = 0.9
 _NEWTON_ITERATIONS = 10
-_PCG_ITERATIONS = 6
-_PCG_TOLERANCE = 1e-4  # inexact Newton: far below backward Euler's own O(h) error
+_PCG_ITERATIONS = 8
+_PCG_BUDGET = 16
+_PCG_TOLERANCE = 1e-3  # inexact Newton: far below backward Euler's own O(h) error
 _EPS = float(np.finfo(float).eps)
 
 
@@ -334,7 +335,7 @@ class Integrator:
             self._factorizer = Factorizer(self.backend)
             self._assembly = _BlockAssembly(self.structure, model.springs_ends)
             self._preconditioner = None
-            self._pcg_wait, self._pcg_backoff = 0, 1
+            self._pcg_spent = 0
         self._incidence()
         self.pcg_iterations = 0
 
@@ -596,27 +597,27 @@ class Integrator:
         """Solve the step system A x = b.
 
         Conjugate gradients preconditioned by the last factorisation first (the step
-        matrix changes little from one step to the next once a net moves slowly); a
-        fresh factorisation when that does not reach a relative residual of
-        ``_PCG_TOLERANCE`` in ``_PCG_ITERATIONS``: an inexact Newton step, whose
-        error is far below the O(h) error of backward Euler itself and which the
-        line search on Φ still guards. After a miss the next tries wait 1, 2, 4, … (at most 32)
-        solves, so a fast-changing system costs little more than factorising each time.
+        matrix changes little from one step to the next); a fresh factorisation when
+        that does not reach a relative residual of ``_PCG_TOLERANCE`` within
+        ``_PCG_ITERATIONS``, or once the iterations since the last factorisation
+        add up to ``_PCG_BUDGET`` (about what a factorisation of a 10⁴-particle net
+        costs in triangular solves: the rent-or-buy rule). This is an inexact
+        Newton step: its error is far below the O(h) error of backward Euler
+        itself, and the line search on Φ still guards it. The rule counts
+        iterations, not seconds, so a run is reproducible.
         """
-        if self._preconditioner is not None and self._pcg_wait <= 0:
+        if self._preconditioner is not None and self._pcg_spent < _PCG_BUDGET:
             x, iterations = _pcg(A, b, self._preconditioner.solve, _PCG_TOLERANCE, _PCG_ITERATIONS)
             self.pcg_iterations += iterations
+            self._pcg_spent += iterations
             if x is not None:
-                self._pcg_backoff = 1
                 return x
-            self._pcg_wait = self._pcg_backoff
-            self._pcg_backoff = min(2 * self._pcg_backoff, 32)
-        self._pcg_wait -= 1
         assert self._factorizer is not None
         fac = self._factorizer.factor(A)
         if not fac.positive_definite:
             raise SolverError("implicit: the step matrix M + hC + h²K is not positive definite")
         self._preconditioner = fac
+        self._pcg_spent = 0
         return fac.solve(b)
 
     def _rk4(self, x: np.ndarray, v: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:

@@ -1,0 +1,121 @@
+"""Steps per second of the implicit integrator with a live session running (grid nets).
+
+Run:  python benchmarks/bench_dynamics.py [--sizes 1000 10000 100000] [--steps 40 20 5]
+
+For each size a square grid hung at four nodes (the paper's Fig. 7 family) runs in a
+session's background thread at dt = 1/30 s, as fast as it can (not paced to the clock),
+from its flat drawn state: the first steps (structure, symbolic analysis) are a warm-up,
+then the steady steps are timed. Each size is run twice: with the BLAS thread pools as
+they are, and limited to one thread (``threadpoolctl``, when installed), because two
+OpenBLAS pools (NumPy's and CHOLMOD's) spinning on a small, shared machine can cost an
+order of magnitude.
+
+Printed per size: steps/s, the time of one step, factorisations and conjugate-gradient
+iterations per step, and the particles that run in real time at 30 steps/s relative to
+the paper's "about 1,000 particles in real time" (2005).
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import math
+import os
+import platform
+import time
+
+from funicular.examples import grid
+from funicular.linalg import default_backend
+from funicular.session import Session
+from funicular.solvers.dynamics import StopRules
+
+PAPER_PARTICLES = 1000
+REALTIME_RATE = 30.0
+
+
+def blas_limit(threads: int | None):
+    """A context limiting the BLAS/OpenMP pools to ``threads`` (None: leave them)."""
+    if threads is None:
+        return contextlib.nullcontext()
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:
+        return None
+    return threadpool_limits(limits=threads)
+
+
+def measure(particles: int, steps: int, threads: int | None) -> dict | None:
+    n = max(2, round(math.sqrt(particles)))
+    model = grid(n, inset=max(1, n // 6))
+    limit = blas_limit(threads)
+    if limit is None:
+        return None
+    with limit:
+        started = time.perf_counter()
+        session = Session(model, dt=1 / 30, drag=1.0)
+        session.step(2)  # warm-up: structure, symbolic analysis, first factorisation
+        ready = time.perf_counter() - started
+        stepper = session._stepper
+        f0, c0 = stepper.factorizations, stepper.pcg_iterations
+        t0 = time.perf_counter()
+        session.start(StopRules(max_steps=steps), realtime=False)
+        session.wait()
+        seconds = time.perf_counter() - t0
+        report = session.last_report
+    assert report is not None and report.steps == steps, report
+    rate = steps / seconds
+    return {
+        "particles": model.n_particles,
+        "springs": model.n_springs,
+        "setup_s": ready,
+        "steps_per_s": rate,
+        "ms_per_step": 1e3 * seconds / steps,
+        "factorizations_per_step": (stepper.factorizations - f0) / steps,
+        "pcg_per_step": (stepper.pcg_iterations - c0) / steps,
+        "realtime_ratio": model.n_particles * rate / REALTIME_RATE / PAPER_PARTICLES,
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--sizes", type=int, nargs="+", default=[1000, 10000, 100000])
+    parser.add_argument("--steps", type=int, nargs="+", default=[60, 20, 5])
+    args = parser.parse_args()
+    steps = (args.steps + args.steps[-1:] * len(args.sizes))[: len(args.sizes)]
+    print(f"machine: {platform.platform()}, {platform.processor() or platform.machine()}")
+    print(
+        f"CPUs: {os.cpu_count()}, load average {os.getloadavg()[0]:.2f}, "
+        f"python {platform.python_version()}, sparse back end: {default_backend()}"
+    )
+    print("implicit Euler, dt = 1/30 s, session background thread, grid hung at 4 nodes")
+    header = (
+        f"{'particles':>9} {'springs':>8} {'BLAS':>7} {'setup s':>8} {'steps/s':>8} "
+        f"{'ms/step':>8} {'fact/step':>9} {'cg/step':>7} {'x paper':>8} {'1 thr vs pool':>13}"
+    )
+    print(header)
+    for size, count in zip(args.sizes, steps, strict=True):
+        rows = {}
+        for threads in (None, 1):
+            row = measure(size, count, threads)
+            if row is None:
+                print(f"{size:>9} (threadpoolctl not installed: no single-thread run)")
+                continue
+            rows[threads] = row
+            ratio, blas = "", "pool" if threads is None else "1"
+            if threads == 1 and None in rows:
+                ratio = f"{row['steps_per_s'] / rows[None]['steps_per_s']:.2f}x"
+            print(
+                f"{row['particles']:>9} {row['springs']:>8} {blas:>7} "
+                f"{row['setup_s']:>8.2f} {row['steps_per_s']:>8.2f} {row['ms_per_step']:>8.1f} "
+                f"{row['factorizations_per_step']:>9.2f} {row['pcg_per_step']:>7.2f} "
+                f"{row['realtime_ratio']:>8.2f} {ratio:>13}",
+                flush=True,
+            )
+    print(
+        "x paper: particles that run in real time (30 steps/s) at this rate, "
+        f"over the paper's {PAPER_PARTICLES}"
+    )
+
+
+if __name__ == "__main__":
+    main()
