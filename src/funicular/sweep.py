@@ -28,9 +28,16 @@ each task is solved in order inside one process, every variant starting from
 the previous one's form (or from the drawn form when that did not converge,
 the topology differs, or the warm solve fails, which is then redone cold).
 Random sweeps solve each variant from its drawn form. ``chain=1`` turns warm
-starts off.
-Every task runs BLAS and OpenMP on one thread (through threadpoolctl, as
-Dask's workers do anyway), so no rounding depends on the runner either.
+starts off. Every task runs BLAS and OpenMP on one thread (through
+threadpoolctl, as Dask's workers do anyway), so no rounding depends on the
+runner either.
+
+Runners: this process; a local process pool (``workers``; a pool whose worker
+dies is restarted and the unfinished tasks rerun); a Dask cluster
+(``scheduler``: ``"local"`` starts a ``LocalCluster`` on the loopback
+interface, ``tcp://HOST:PORT`` connects to a running scheduler; Dask reruns the
+task of a worker that dies). Rows reach the journal as tasks finish, in any
+order; the table is sorted by variant.
 
 Output folder::
 

@@ -67,6 +67,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--metric",
         default="load_path",
+        metavar="METRIC",
         choices=sorted(k for k, (kind, _) in METRICS.items() if kind == "float"),
         help="the metric the best variant minimises (default load_path)",
     )
