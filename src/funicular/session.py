@@ -185,6 +185,32 @@ class Session:
         Threshold of ``Frame.settled`` (default 1e-6).
     undo_depth : int
         Edits kept for :meth:`undo` (default 100).
+
+    Attributes
+    ----------
+    model_version : int
+        Edits applied so far.
+    steps : int
+        Steps taken so far (sub-steps not counted).
+    log : deque of (step, time, edit name)
+        The last 1000 applied edits, in the order they applied.
+    errors : list of str
+        What went wrong without raising: a frame callback that failed, a run
+        stopped by a non-finite value, a background run that raised.
+    last_report : Simulation or None
+        The report of the last :meth:`run`, :meth:`step` or background run.
+    last_equilibrium : Equilibrium or None
+        The result of the last :meth:`solve_static`.
+
+    Notes
+    -----
+    Supports move with the velocity the state gives their restrained axes
+    (zero for still supports, the drag speed during :meth:`drag_support`).
+    :meth:`undo` restores the model before the last edit; particles that
+    stay keep their current motion, removed ones come back where they were,
+    supports go back to where they were (after :meth:`reset` and
+    :meth:`solve_static` the whole state before them comes back). Time is
+    never rewound except by :meth:`reset`.
     """
 
     def __init__(
