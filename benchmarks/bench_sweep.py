@@ -54,7 +54,8 @@ def main() -> None:
     n = len(p.variants)
     print(
         f"machine: {platform.platform()}, {platform.processor() or platform.machine()}, "
-        f"{os.cpu_count()} CPUs, Python {platform.python_version()}"
+        f"{os.cpu_count()} CPUs, Python {platform.python_version()}, "
+        f"load average {os.getloadavg()[0]:.1f} at start"
     )
     print(
         f"sweep: grid-25 (676 particles, 1300 springs), {n} variants in {len(p.tasks)} tasks "
@@ -110,6 +111,7 @@ def main() -> None:
         eff = f"{speedup / workers:10.0%}" if "cold" not in label else f"{'':10s}"
         print(f"{label:36s} {seconds:8.2f} {n / seconds:11.2f} {speedup:8.2f}x {eff}  {digest}")
     print(f"LocalCluster start-up (not in its time): {startup:.2f} s")
+    print(f"load average at the end: {os.getloadavg()[0]:.1f} (other work skews ratios)")
     digests = {d for label, _, _, d in runs if "cold" not in label}
     print("tables identical across runners:", "yes" if len(digests) == 1 else "NO")
     reference = runs[1][2].rows

@@ -101,3 +101,12 @@ def test_ctrl_c_on_the_command_keeps_rows_and_resume_completes_it(tmp_path):
     assert f"{len(kept)} kept from before" in done.stdout
     assert (out / "table.csv").read_bytes() == (reference / "table.csv").read_bytes()
     assert json.loads((out / "sweep.json").read_text())["variants"] == 20
+
+
+def test_without_pyarrow_the_table_is_csv_and_reads_back_the_same(tmp_path, monkeypatch):
+    monkeypatch.setitem(sys.modules, "pyarrow.parquet", None)  # import now fails
+    report = run_sweep(small_plan(), tmp_path / "s")
+    assert report.table.name == "table.csv"
+    assert read_table(report.table) == report.rows
+    with pytest.raises(ModelError, match="a Parquet table needs pyarrow"):
+        run_sweep(small_plan(), tmp_path / "t", fmt="parquet")
