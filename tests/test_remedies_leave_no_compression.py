@@ -88,3 +88,15 @@ def test_mesh_pattern_flags_particles_with_more_than_three_springs():
     degree = np.bincount(grid.springs_ends.ravel(), minlength=grid.n_particles)
     free = ~grid.fixed.all(axis=1)
     assert flagged == np.flatnonzero(free & (degree == 4)).tolist()
+
+
+def test_members_whose_removal_finds_no_equilibrium_are_put_back():
+    model = build("gridshell")
+    first = solve(model)
+    compressed = np.flatnonzero(first.forces < 0).tolist()
+    # no iterations allowed after the first solve: no removal can find its equilibrium
+    remedy = remove_compression(model, before=first, max_iterations=0)
+    assert remedy.needed == compressed and remedy.changed == []
+    assert remedy.history[0]["restored"] == compressed
+    assert remedy.model.n_springs == model.n_springs
+    assert "needed against a mechanism" in remedy.reason

@@ -184,6 +184,8 @@ def remove_compression(
     leave particles that nothing holds (along some axis with a load), the
     members touching those particles are kept as *needed* and the rest are
     removed; if nothing at all can be removed, the remedy stops and says so.
+    When the form left after a removal finds no equilibrium, that round's
+    members are put back, marked *needed*, and the rounds go on without them.
 
     Parameters
     ----------
@@ -239,22 +241,24 @@ def remove_compression(
                 break
             trial = _subset(current, keep)
         gone = original[~keep].tolist()
-        removed.extend(int(s) for s in gone)
-        original = original[keep]
-        current = trial
         rounds += 1
-        result = _solve(current, result.positions, options)
+        attempt = _solve(trial, result.positions, options)
         history.append(
             {
                 "round": rounds,
                 "removed": [int(s) for s in gone],
-                "compression": int(np.sum(np.asarray(result.forces) < 0)),
-                "converged": bool(result.converged),
+                "compression": int(np.sum(np.asarray(attempt.forces) < 0)),
+                "converged": bool(attempt.converged),
             }
         )
-        if not result.converged:
-            reason = f"the equilibrium did not converge after removing members: {result.reason}"
-            break
+        if not attempt.converged:
+            # the removal left a form with no equilibrium: keep these members, go on without
+            needed.update(int(s) for s in gone)
+            history[-1]["restored"] = [int(s) for s in gone]
+            continue
+        removed.extend(int(s) for s in gone)
+        original = original[keep]
+        current, result = trial, attempt
     b, a = form_report(model, first), form_report(current, result)
     return Remedy(
         current,
