@@ -6,7 +6,8 @@ For each size a square grid hung at four nodes (the paper's Fig. 7 family) runs 
 session's background thread at dt = 1/30 s, as fast as it can (not paced to the clock),
 from its flat drawn state: the first steps (structure, symbolic analysis) are a warm-up,
 then the steady steps are timed. Each size is run twice: with the BLAS thread pools as
-they are, and limited to one thread (``threadpoolctl``, when installed), because two
+they are (``blas_threads=None``) and limited to one thread during the steps (the
+default, ``blas_threads=1``, through ``threadpoolctl`` when installed), because two
 OpenBLAS pools (NumPy's and CHOLMOD's) spinning on a small, shared machine can cost an
 order of magnitude.
 
@@ -18,7 +19,6 @@ the paper's "about 1,000 particles in real time" (2005).
 from __future__ import annotations
 
 import argparse
-import contextlib
 import math
 import os
 import platform
@@ -33,35 +33,30 @@ PAPER_PARTICLES = 1000
 REALTIME_RATE = 30.0
 
 
-def blas_limit(threads: int | None):
-    """A context limiting the BLAS/OpenMP pools to ``threads`` (None: leave them)."""
-    if threads is None:
-        return contextlib.nullcontext()
+def have_threadpoolctl() -> bool:
     try:
-        from threadpoolctl import threadpool_limits
+        import threadpoolctl  # noqa: F401
     except ImportError:
-        return None
-    return threadpool_limits(limits=threads)
+        return False
+    return True
 
 
 def measure(particles: int, steps: int, threads: int | None) -> dict | None:
     n = max(2, round(math.sqrt(particles)))
     model = grid(n, inset=max(1, n // 6))
-    limit = blas_limit(threads)
-    if limit is None:
+    if threads is not None and not have_threadpoolctl():
         return None
-    with limit:
-        started = time.perf_counter()
-        session = Session(model, dt=1 / 30, drag=1.0)
-        session.step(2)  # warm-up: structure, symbolic analysis, first factorisation
-        ready = time.perf_counter() - started
-        stepper = session._stepper
-        f0, c0 = stepper.factorizations, stepper.pcg_iterations
-        t0 = time.perf_counter()
-        session.start(StopRules(max_steps=steps), realtime=False)
-        session.wait()
-        seconds = time.perf_counter() - t0
-        report = session.last_report
+    started = time.perf_counter()
+    session = Session(model, dt=1 / 30, drag=1.0, blas_threads=threads)
+    session.step(2)  # warm-up: structure, symbolic analysis, first factorisation
+    ready = time.perf_counter() - started
+    stepper = session._stepper
+    f0, c0 = stepper.factorizations, stepper.pcg_iterations
+    t0 = time.perf_counter()
+    session.start(StopRules(max_steps=steps), realtime=False)
+    session.wait()
+    seconds = time.perf_counter() - t0
+    report = session.last_report
     assert report is not None and report.steps == steps, report
     rate = steps / seconds
     return {

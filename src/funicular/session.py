@@ -181,6 +181,9 @@ class Session:
         Reset velocities at peaks of kinetic energy.
     backend : str, optional
         Sparse back end for ``implicit``.
+    blas_threads : int or None
+        BLAS threads during implicit steps (default 1; see
+        :class:`~funicular.solvers.dynamics.Integrator`).
     settle_tolerance : float
         Threshold of ``Frame.settled`` (default 1e-6).
     undo_depth : int
@@ -222,6 +225,7 @@ class Session:
         drag: float = 0.0,
         kinetic_damping: bool = False,
         backend: str | None = None,
+        blas_threads: int | None = 1,
         settle_tolerance: float = 1e-6,
         undo_depth: int = 100,
     ) -> None:
@@ -238,7 +242,13 @@ class Session:
             drag=check_drag(drag),
         )
         self._world = world
-        self._stepper = Integrator(world.model, world.integrator, drag=world.drag, backend=backend)
+        self._stepper = Integrator(
+            world.model,
+            world.integrator,
+            drag=world.drag,
+            backend=backend,
+            blas_threads=blas_threads,
+        )
         self._state = State(world.positions, world.velocities, 0.0)
         self.kinetic_damping = bool(kinetic_damping)
         self.settle_tolerance = float(settle_tolerance)

@@ -74,6 +74,7 @@ Examples
 
 from __future__ import annotations
 
+import contextlib
 import math
 import time as _time
 from collections.abc import Callable, Sequence
@@ -290,6 +291,12 @@ class Integrator:
         Sparse back end for ``implicit`` (see :class:`funicular.linalg.Factorizer`).
     max_substeps : int
         Bound on the sub-steps of an explicit step.
+    blas_threads : int or None
+        During an implicit step, limit the BLAS / OpenMP thread pools to this
+        many threads (default 1) when ``threadpoolctl`` is installed; None leaves
+        them. NumPy's and CHOLMOD's OpenBLAS pools spinning against each other
+        on a small, shared machine made steps ten times slower
+        (``benchmarks/bench_dynamics.py`` measures both).
     """
 
     def __init__(
@@ -300,12 +307,16 @@ class Integrator:
         drag: float = 0.0,
         backend: str | None = None,
         max_substeps: int = 1000,
+        blas_threads: int | None = 1,
     ) -> None:
         self.name = check_integrator(integrator)
         self.drag = check_drag(drag)
         if isinstance(max_substeps, bool) or int(max_substeps) < 1:
             raise ModelError(f"max_substeps must be an integer >= 1, got {max_substeps!r}")
         self.max_substeps = int(max_substeps)
+        if blas_threads is not None and (isinstance(blas_threads, bool) or int(blas_threads) < 1):
+            raise ModelError(f"blas_threads must be an integer >= 1 or None, got {blas_threads!r}")
+        self.blas_threads = None if blas_threads is None else int(blas_threads)
         self.backend = backend
         self.structure: Structure | None = None
         self.structure_builds = 0
@@ -436,7 +447,8 @@ class Integrator:
         substeps = 1
         with np.errstate(all="ignore"):
             if self.name == "implicit":
-                x, v = self._implicit(x0, v0, dt)
+                with _blas_limit(self.blas_threads):
+                    x, v = self._implicit(x0, v0, dt)
             else:
                 limit = _RK4_LIMIT if self.name == "rk4" else _SYMPLECTIC_LIMIT
                 rho = self.rate_bound(x0)
@@ -637,6 +649,24 @@ class Integrator:
     def _symplectic(self, x: np.ndarray, v: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
         v_new = v + h * self._accelerations(x, v)
         return x + h * v_new, v_new
+
+
+_CONTROLLER: list = []
+
+
+def _blas_limit(threads: int | None):
+    """A context limiting the BLAS/OpenMP pools (a no-op without threadpoolctl or threads)."""
+    if threads is None:
+        return contextlib.nullcontext()
+    if not _CONTROLLER:
+        try:
+            from threadpoolctl import ThreadpoolController
+
+            _CONTROLLER.append(ThreadpoolController())
+        except Exception:  # not installed, or it cannot inspect this process
+            _CONTROLLER.append(None)
+    controller = _CONTROLLER[0]
+    return contextlib.nullcontext() if controller is None else controller.limit(limits=threads)
 
 
 def check_integrator(name: str) -> str:
@@ -979,6 +1009,7 @@ def simulate(
     progress: Callable[[State, StepInfo], None] | None = None,
     backend: str | None = None,
     max_substeps: int = 1000,
+    blas_threads: int | None = 1,
 ) -> Simulation:
     """Integrate the motion of ``model`` from rest (or ``state``) until a stop rule holds.
 
@@ -1008,6 +1039,8 @@ def simulate(
         Sparse back end for ``implicit``.
     max_substeps : int
         Bound on sub-steps of one explicit step (default 1000).
+    blas_threads : int or None
+        BLAS threads during implicit steps (see :class:`Integrator`).
 
     Returns
     -------
@@ -1018,7 +1051,14 @@ def simulate(
         raise ModelError(f"stop must be a StopRules, got {type(stop).__name__}")
     model.validate()
     dt = check_dt(dt)
-    stepper = Integrator(model, integrator, drag=drag, backend=backend, max_substeps=max_substeps)
+    stepper = Integrator(
+        model,
+        integrator,
+        drag=drag,
+        backend=backend,
+        max_substeps=max_substeps,
+        blas_threads=blas_threads,
+    )
     if state is None:
         state = State.of(model.positions)
     else:
