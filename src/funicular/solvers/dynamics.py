@@ -474,7 +474,7 @@ class Integrator:
             bad = ~(np.isfinite(x).all(axis=1) & np.isfinite(v).all(axis=1))
             if bad.any():
                 raise _NonFinite(np.flatnonzero(bad).tolist())
-            static = self._static_net(x)
+            static = self._static if self.name == "implicit" else self._static_net(x)
         info = self.measure(x, v, x0, static)
         new = State.of(x, v, state.time + dt)
         return new, info._replace(substeps=substeps)
@@ -519,6 +519,7 @@ class Integrator:
         free = structure.free_dofs
         y = x + np.where(self.free, 0.0, h * v)  # supports move with their prescribed velocity
         if structure.n_free == 0:
+            self._static = self._static_net(y)
             return y, v.copy()
         target = (x + h * v).ravel()[free]
         mass = np.repeat(self.masses, 3)[free]
@@ -556,12 +557,12 @@ class Integrator:
                 value += 0.5 * h * float(np.sum(springs.damping * rel * rel))
                 pull = particles_spring_forces(n, springs.ends, u0, ones, springs.damping * rel)
                 grad = grad - h * pull.ravel()[free]
-            return value, grad, (d, lengths, axial, active)
+            return value, grad, (d, lengths, axial, active, spring_forces)
 
         value, grad, cache = evaluate(y)
         diagonal = mass + h * self.drag
         for iteration in range(_NEWTON_ITERATIONS):
-            d, lengths, axial, active = cache
+            d, lengths, axial, active, _ = cache
             system = h * h * _stiffness_blocks3(d, lengths, axial, active, springs.k)
             if damped:
                 system = system + h * cblocks
@@ -603,6 +604,7 @@ class Integrator:
                     break  # Newton has converged on the backward-Euler step
         v_new = (y - x) / h
         v_new = np.where(self.free, v_new, v)
+        self._static = cache[4] + self.external  # the out-of-balance force at y, for measure()
         return y, v_new
 
     def _solve(self, A, b: np.ndarray) -> np.ndarray:
@@ -732,9 +734,13 @@ class _BlockAssembly:
 
     The same sum as :meth:`Structure.scatter` of the expanded (m, 6, 6) blocks, done in
     pieces: each off-diagonal 3×3 block belongs to exactly one spring (a model has no
-    duplicate springs), so it is assigned; the particles' own blocks are summed per
-    particle with 2 × 9 bincounts over the springs.
+    duplicate springs), so it is assigned (−B in both, B being symmetric); the
+    particles' own blocks are summed per particle, 6 distinct entries each, with
+    2 × 6 bincounts over the springs.
     """
+
+    _UNIQUE = (0, 1, 2, 4, 5, 8)  # entries 00 01 02 11 12 22 of a symmetric 3×3 block
+    _SPREAD = (0, 1, 2, 1, 3, 4, 2, 4, 5)  # back to the 9 entries
 
     def __init__(self, structure: Structure, ends: np.ndarray) -> None:
         self.structure = structure
@@ -742,11 +748,11 @@ class _BlockAssembly:
         m = len(ends)
         self.ends = np.asarray(ends, np.int64).reshape(m, 2)
         slots = structure.spring_slots.reshape(m, 6, 6)
-        ij = slots[:, :3, 3:].reshape(m, 9)
-        ji = slots[:, 3:, :3].reshape(m, 9)
-        off = np.concatenate([ij, ji], axis=1)  # (m, 18)
-        self.off_keep = off >= 0
-        self.off_slots = off[self.off_keep]
+        self.off = []
+        for block in (slots[:, :3, 3:], slots[:, 3:, :3]):
+            flat = block.reshape(-1)
+            source = np.flatnonzero(flat >= 0)
+            self.off.append((flat[source], None if len(source) == flat.size else source))
         # each particle's own 3×3 block: its slots, found from any spring at it
         particle = np.full((self.n, 9), -1, np.int64)
         particle[self.ends[:, 1]] = slots[:, 3:, 3:].reshape(m, 9)
@@ -755,21 +761,22 @@ class _BlockAssembly:
         self.own_slots = particle.ravel()[self.own]
 
     def data(self, blocks3: np.ndarray, diagonal: np.ndarray) -> np.ndarray:
-        """CSR data of the blocks plus ``diagonal`` (nf,) on the free unknowns."""
+        """CSR data of the (symmetric) blocks plus ``diagonal`` (nf,) on the free unknowns."""
         structure = self.structure
         out = np.zeros(structure.nnz)
         m = len(blocks3)
         if m:
             flat = blocks3.reshape(m, 9)
-            transposed = blocks3.transpose(0, 2, 1).reshape(m, 9)
-            out[self.off_slots] = -np.concatenate([flat, transposed], axis=1)[self.off_keep]
-            own = np.empty((self.n, 9))
-            for c in range(9):
-                column = flat[:, c]
-                own[:, c] = np.bincount(self.ends[:, 0], column, self.n) + np.bincount(
+            negative = -flat.reshape(-1)
+            for slots, source in self.off:
+                out[slots] = negative if source is None else negative[source]
+            unique = np.empty((self.n, 6))
+            for c, entry in enumerate(self._UNIQUE):
+                column = flat[:, entry]
+                unique[:, c] = np.bincount(self.ends[:, 0], column, self.n) + np.bincount(
                     self.ends[:, 1], column, self.n
                 )
-            out[self.own_slots] += own.ravel()[self.own]
+            out[self.own_slots] += unique[:, self._SPREAD].reshape(-1)[self.own]
         out[structure.diagonal_slots] += diagonal
         return out
 
