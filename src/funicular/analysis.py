@@ -164,7 +164,7 @@ def forces_summary(forces: np.ndarray) -> dict[str, float | int]:
         "compression": int(np.sum(forces < 0)),
         "slack": int(np.sum(forces == 0)),
         "max_tension": float(forces.max(initial=0.0)),
-        "max_compression": float(-forces.min(initial=0.0)),
+        "max_compression": max(0.0, float(-forces.min(initial=0.0))),
     }
 
 

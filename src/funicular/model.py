@@ -264,7 +264,7 @@ class Model:
         EA: float | None = None,
         rest_length: float | None = None,
         damping: float = 0.0,
-        behavior: str = "elastic",
+        behavior: str | int = "elastic",
         group: str = "",
     ) -> int:
         """Append a spring from particle ``i`` to ``j`` and return its index.
@@ -277,6 +277,10 @@ class Model:
         if (stiffness is None) == (EA is None):
             which = "neither" if stiffness is None else "both"
             raise ModelError(f"spring {s}: give exactly one of 'stiffness' and 'EA', got {which}")
+        if isinstance(behavior, (int, np.integer)) and not isinstance(behavior, bool):
+            if not 0 <= int(behavior) < len(BEHAVIORS):
+                raise ModelError(f"spring {s}: unknown behavior code {behavior!r}")
+            behavior = BEHAVIORS[int(behavior)]
         if behavior not in BEHAVIORS:
             raise ModelError(
                 f"spring {s}: unknown behavior {behavior!r}; expected one of "

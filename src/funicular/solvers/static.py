@@ -335,8 +335,12 @@ def solve(
         return finish(True, "converged", True, "no free degrees of freedom")
 
     budget = _Budget(max_iterations)
-    warm, hint = False, None
-    if continuation and positions is None:
+    # a start already near equilibrium (a found form read back, a re-solve) is refined
+    # directly, Newton first; a drawn start far from it goes through the stages
+    _, net0, _ = problem.evaluate(x)
+    start_residual = float(np.abs(net0.ravel()[structure.free_dofs]).max(initial=0.0))
+    warm, hint = start_residual <= 1e-2 * _largest_load(problem), None
+    if continuation and positions is None and not warm:
         factor = _first_stage(problem)
         for _stage in range(12):
             if factor >= 0.3:
