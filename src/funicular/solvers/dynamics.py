@@ -349,6 +349,7 @@ class Integrator:
             self._pcg_spent = 0
         self._incidence()
         self.pcg_iterations = 0
+        self._falling: list[int] | None = None
 
     def _incidence(self) -> None:
         # per particle: Σ c_s over its springs (for the stable-step bound)
@@ -357,6 +358,14 @@ class Integrator:
         self._damping_sum = np.bincount(
             ends.ravel(), weights=np.repeat(self.springs.damping, 2), minlength=n
         )
+
+    @property
+    def free_falling(self) -> list[int]:
+        """Particles that no support holds against a net load (computed once per model)."""
+        if self._falling is None:
+            with np.errstate(over="ignore"):
+                self._falling = unsupported_particles(self.model)[0]
+        return self._falling
 
     def set_drag(self, drag: float) -> None:
         """Change the particle drag coefficient."""
@@ -914,7 +923,6 @@ def run_steps(
     max_time, max_steps = stop.bounds
     limits = stop.settle_limits
     recorder = recorder or _Recorder(None, None)
-    falling, _ = unsupported_particles(stepper.model)
     start_time = state.time
     info = stepper.measure(np.asarray(state.positions), np.asarray(state.velocities))
     recorder.offer(state, 0)
@@ -977,6 +985,7 @@ def run_steps(
 
     if get_stepper is not None:
         stepper, state, dt = get_stepper()
+    falling = stepper.free_falling
     settled = by not in ("max_steps", "max_time", "non_finite", "stopped", "")
     if by in ("max_steps", "max_time") and limits:
         reason += "; never settled"
