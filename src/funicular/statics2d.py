@@ -506,8 +506,8 @@ def plot_statics(
 ):
     """Draw the form diagram beside its force diagram (the paper's Fig. 4).
 
-    Tension members are blue, compression members red (solid in the form,
-    thick in the force diagram); external forces are grey arrows. Each
+    Tension members are red, compression members blue, as in every figure
+    (solid in the form, thick in the force diagram); external forces are grey arrows. Each
     diagram in ``overlays`` (the same network in another equilibrium, e.g. with
     a self-stress) is drawn dashed over the force diagram, its points that
     moved labelled with primes (c', d'). With ``utilisation`` (b,) members
@@ -522,7 +522,7 @@ def plot_statics(
     d = diagram
     form = d.form
     ends_spaces = d.member_spaces
-    colours = np.where(d.forces > 0, "tab:blue", np.where(d.forces < 0, "tab:red", "0.6"))
+    colours = np.where(d.forces > 0, "tab:red", np.where(d.forces < 0, "tab:blue", "0.6"))
     if utilisation is not None:
         colours = np.where(np.asarray(utilisation) > 1.0, "tab:orange", colours)
     # form diagram: members and their Bow's labels via the spaces' letters
@@ -561,14 +561,14 @@ def plot_statics(
     for o in overlays or []:
         ospan = float(np.ptp(pts, axis=0).max()) or 1.0
         for s, (lft, rgt) in enumerate(o.member_spaces):
-            c = "tab:blue" if o.forces[s] > 0 else "tab:red" if o.forces[s] < 0 else "0.6"
+            c = "tab:red" if o.forces[s] > 0 else "tab:blue" if o.forces[s] < 0 else "0.6"
             ax_force.plot(*o.points[[lft, rgt]].T, color=c, lw=1.2, ls="--")
         for k, name in enumerate(o.spaces):
             if k < len(pts) and np.linalg.norm(o.points[k] - pts[k]) <= 1e-6 * ospan:
                 continue
             ax_force.text(*o.points[k], " " + name.lower() + "'", fontsize=11, va="top")
     ax_force.set_aspect("equal")
-    ax_force.set_title("force diagram (blue tension, red compression)")
+    ax_force.set_title("force diagram (red tension, blue compression)")
     if title:
         fig.suptitle(title)
     fig.tight_layout()

@@ -3,7 +3,7 @@
 One node (rotated so the model's z-up becomes glTF's y-up) holding one mesh:
 
 - a ``LINES`` primitive, two vertices per spring, each spring coloured by its
-  force (``COLOR_0``: blue tension, red compression, grey slack; stronger
+  force (``COLOR_0``: red tension, blue compression, grey slack; stronger
   colour for a larger share of the largest force) and carrying the force
   itself in the application attribute ``_FORCE``;
 - a ``POINTS`` primitive at the supports;
@@ -27,16 +27,18 @@ __all__ = ["write_gltf", "write_glb", "force_colours", "Z_UP_TO_Y_UP"]
 
 # quaternion (x, y, z, w): -90 degrees about x turns +z up into +y up
 Z_UP_TO_Y_UP = [-math.sqrt(0.5), 0.0, 0.0, math.sqrt(0.5)]
-_TENSION = np.array([0.12, 0.35, 0.86])
-_COMPRESSION = np.array([0.86, 0.16, 0.16])
+_TENSION = np.array([0.86, 0.16, 0.16])
+_COMPRESSION = np.array([0.12, 0.35, 0.86])
 _SLACK = np.array([0.6, 0.6, 0.6])
 
 
 def force_colours(forces: np.ndarray) -> np.ndarray:
-    """(m, 4) RGBA per spring: blue tension, red compression, grey slack, shaded by |force|.
+    """(m, 4) RGBA per spring: red tension, blue compression, grey slack, shaded by |force|.
+
+    The same convention as every figure and the live viewer.
 
     >>> force_colours(np.array([2.0, -1.0, 0.0]))[:, :3].round(2).tolist()
-    [[0.12, 0.35, 0.86], [0.91, 0.43, 0.43], [0.6, 0.6, 0.6]]
+    [[0.86, 0.16, 0.16], [0.41, 0.56, 0.91], [0.6, 0.6, 0.6]]
     """
     f = np.asarray(forces, float)
     peak = float(np.max(np.abs(f), initial=0.0))
