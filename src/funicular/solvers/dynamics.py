@@ -946,17 +946,21 @@ def run_steps(
         if should_stop is not None and should_stop():
             by, reason = "stopped", f"stopped at t = {t:.6g} s after {steps} steps"
             break
-        h = dt
-        if max_time is not None:
-            h = min(h, start_time + max_time - t)
-        landing = recorder.next_time(t + 1e-12) if recorder.times else None
-        if landing is not None and t < landing < t + h - 1e-12:
-            h = landing - t
+        # the step ends at t + dt, or exactly on a record time or the time limit within it
+        target = t + dt
+        slack = 1e-9 * max(1.0, abs(target))
+        landing = recorder.next_time(t + slack) if recorder.times else None
+        if landing is not None and landing <= target + slack:
+            target = landing
+        if max_time is not None and start_time + max_time <= target + slack:
+            target = min(target, start_time + max_time)
+        h = target - t
         try:
             new, info = stepper.step(state, h)
         except _NonFinite as exc:
-            by, reason = "non_finite", _non_finite_reason(steps + 1, t + h, exc.particles)
+            by, reason = "non_finite", _non_finite_reason(steps + 1, target, exc.particles)
             break
+        new = new._replace(time=target)
         steps += 1
         substeps = max(substeps, info.substeps)
         reset = False
