@@ -67,6 +67,7 @@ def test_a_folder_holding_a_sweep_is_not_overwritten_nor_resumed_with_other_argu
         run_sweep(small_plan(), tmp_path / "other", fmt="csv")
 
 
+@pytest.mark.slow
 def test_ctrl_c_on_the_command_keeps_rows_and_resume_completes_it(tmp_path):
     args = ["grid-25", "--set", "n=12", "--set", "inset=2", "--vary", "rest_length_scale=1:1.3:20"]
     args += ["--chain", "1", "--format", "csv"]
