@@ -381,24 +381,16 @@ class Integrator:
         return 0 if self._factorizer is None else self._factorizer.factorizations
 
     # ---------------------------------------------------------------- forces
-    def _forces(self, x: np.ndarray, v: np.ndarray, *, static: bool = True):
-        """Net force (n, 3) without damping and drag (None unless ``static``), the total force
-        with them, and the spring cache (vectors, lengths, axial forces, active mask)."""
+    def _total_forces(self, x: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """All forces on the particles (n, 3): springs with their damping, drag and loads."""
         springs = self.springs
-        n = self.model.n_particles
         d, lengths = springs_vectors(x, springs.ends)
-        axial, active = springs_axial_forces(lengths, springs)
-        damped = springs.damping.any()
-        pull = axial + springs_damping_forces(d, lengths, v, springs) if damped else axial
-        total = particles_spring_forces(n, springs.ends, d, lengths, pull) + self.external
-        net = total
-        if damped and static:
-            net = particles_spring_forces(n, springs.ends, d, lengths, axial) + self.external
-        elif not static:
-            net = None
-        if self.drag:
-            total = total - self.drag * v
-        return net, total, (d, lengths, axial, active)
+        axial, _ = springs_axial_forces(lengths, springs)
+        if springs.damping.any():  # along the spring, like extra tension: one pass for both
+            axial = axial + springs_damping_forces(d, lengths, v, springs)
+        n = self.model.n_particles
+        total = particles_spring_forces(n, springs.ends, d, lengths, axial) + self.external
+        return total - self.drag * v if self.drag else total
 
     def _static_net(self, x: np.ndarray) -> np.ndarray:
         """Spring forces plus loads (n, 3): the out-of-balance force of a state at rest."""
@@ -414,7 +406,7 @@ class Integrator:
         return springs_axial_forces(lengths, self.springs)[0]
 
     def _accelerations(self, x: np.ndarray, v: np.ndarray) -> np.ndarray:
-        _, total, _ = self._forces(x, v, static=False)
+        total = self._total_forces(x, v)
         a = total / self.masses[:, None]
         return np.where(self.free, a, 0.0)
 
@@ -828,28 +820,6 @@ def _springs_particles(ends: np.ndarray, bad: np.ndarray) -> list[int]:
     """Particles at the ends of the springs flagged in ``bad`` (any shape starting with m)."""
     flagged = bad.reshape(len(ends), -1).any(axis=1)
     return sorted(set(ends[flagged].ravel().tolist()))
-
-
-def _expand3(block3: np.ndarray) -> np.ndarray:
-    m = len(block3)
-    out = np.empty((m, 2, 3, 2, 3))
-    out[:, 0, :, 0, :] = block3
-    out[:, 1, :, 1, :] = block3
-    out[:, 0, :, 1, :] = -block3
-    out[:, 1, :, 0, :] = -block3
-    return out.reshape(m, 6, 6)
-
-
-def _blocks_times(blocks: np.ndarray, ends: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """K v (n, 3) for the assembled [[B, −B], [−B, B]] blocks, over all dofs."""
-    n = len(v)
-    rel = np.einsum("sab,sb->sa", blocks, v[ends[:, 0]] - v[ends[:, 1]])  # B (v_i − v_j)
-    out = np.zeros((n, 3))
-    for axis in range(3):
-        out[:, axis] = np.bincount(ends[:, 0], weights=rel[:, axis], minlength=n) - np.bincount(
-            ends[:, 1], weights=rel[:, axis], minlength=n
-        )
-    return out
 
 
 def _non_finite_reason(step: int, t: float, particles: Sequence[int]) -> str:

@@ -1,0 +1,77 @@
+"""The implicit step is the linearised backward-Euler (Baraff–Witkin) step, and its matrix is
+assembled exactly as the core's scatter assembles the static solver's."""
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from funicular import State
+from funicular.assembly import (
+    particles_spring_forces,
+    springs_axial_forces,
+    springs_damping_forces,
+    springs_of,
+    springs_stiffness_blocks,
+    springs_vectors,
+)
+from funicular.examples import grid
+from funicular.solvers.dynamics import Integrator, _BlockAssembly
+from funicular.structure import build_structure
+
+
+@settings(max_examples=20, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(0, 8))
+def test_block_assembly_equals_the_core_scatter(seed, fixed_axis_particle):
+    model = grid(4, inset=1)
+    model.fixed[fixed_axis_particle] = [True, False, True]  # partial supports too
+    model.add_particle([9.0, 9.0, 9.0])  # one with no spring
+    structure = build_structure(model.springs_ends, model.fixed)
+    rng = np.random.default_rng(seed)
+    b = rng.normal(size=(model.n_springs, 3, 3))
+    b = b + b.transpose(0, 2, 1)
+    diagonal = rng.normal(size=structure.n_free)
+    expanded = np.block([[b, -b], [-b, b]])
+    reference = structure.scatter(expanded, diagonal)
+    ours = _BlockAssembly(structure, model.springs_ends).data(b, diagonal)
+    np.testing.assert_allclose(ours, reference, rtol=0, atol=1e-12)
+
+
+def test_one_step_equals_the_dense_baraff_witkin_step():
+    model = grid(4, inset=1)
+    model.springs_damping[:] = 3.0
+    rng = np.random.default_rng(7)
+    x = model.positions + 0.05 * rng.normal(size=model.positions.shape)
+    x[model.fixed] = model.positions[model.fixed]
+    v = np.where(model.fixed, 0.0, 0.3 * rng.normal(size=x.shape))
+    h, drag = 0.01, 0.5
+    stepper = Integrator(model, "implicit", drag=drag)
+    new, _ = stepper.step(State.of(x, v), h)
+
+    # dense reference: (M + h C + h² K) Δv = h (f − h K v) on the free dofs
+    springs = springs_of(model)
+    d, lengths = springs_vectors(x, springs.ends)
+    axial, active = springs_axial_forces(lengths, springs)
+    n = model.n_particles
+    pull = axial + springs_damping_forces(d, lengths, v, springs)
+    f = particles_spring_forces(n, springs.ends, d, lengths, pull) + model.external_forces
+    f -= drag * v
+    blocks = springs_stiffness_blocks(d, lengths, axial, active, springs, treatment="pd")
+    u = d / lengths[:, None]
+    c3 = springs.damping[:, None, None] * u[:, :, None] * u[:, None, :]
+    dense_k = np.zeros((3 * n, 3 * n))
+    dense_c = np.zeros((3 * n, 3 * n))
+    for s, (i, j) in enumerate(springs.ends):
+        idx = np.r_[3 * i : 3 * i + 3, 3 * j : 3 * j + 3]
+        dense_k[np.ix_(idx, idx)] += blocks[s]
+        dense_c[np.ix_(idx, idx)] += np.block([[c3[s], -c3[s]], [-c3[s], c3[s]]])
+    dense_c += drag * np.eye(3 * n)
+    free = np.flatnonzero(~model.fixed.ravel())
+    m = np.repeat(model.masses, 3)
+    a = np.diag(m) + h * dense_c + h * h * dense_k
+    rhs = h * (f.ravel() - h * dense_k @ v.ravel())
+    dv = np.linalg.solve(a[np.ix_(free, free)], rhs[free])
+    v_ref = v.ravel().copy()
+    v_ref[free] += dv
+    x_ref = x.ravel() + h * v_ref
+    np.testing.assert_allclose(new.positions.ravel(), x_ref, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(new.velocities.ravel(), v_ref, rtol=0, atol=1e-9)
