@@ -26,6 +26,21 @@ def test_range_gives_count_evenly_spaced_values_with_exact_ends():
     assert values == (0.9, 0.95, 1.0, 1.05, 1.1) and not listed
 
 
+@settings(max_examples=60, deadline=None)
+@given(
+    start=st.floats(-1e6, 1e6, allow_nan=False),
+    stop=st.floats(-1e6, 1e6, allow_nan=False),
+    count=st.integers(2, 50),
+)
+def test_range_values_are_even_steps_from_start_exactly_to_stop(start, stop, count):
+    _, values, _ = parse_vary(f"p={start!r}:{stop!r}:{count}")
+    assert len(values) == count and values[0] == start and values[-1] == stop
+    expected = np.linspace(start, stop, count)
+    np.testing.assert_allclose(values, expected, rtol=1e-12, atol=1e-12 * abs(stop - start))
+    steps = np.diff(values)
+    assert np.all(steps >= 0) or np.all(steps <= 0)
+
+
 @pytest.mark.parametrize(
     "text, message",
     [

@@ -74,6 +74,7 @@ import pickle
 import time
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
+from decimal import Decimal
 from pathlib import Path
 from typing import Any
 
@@ -219,9 +220,11 @@ def parse_vary(text: str) -> tuple[str, tuple[float, ...], bool]:
             raise ModelError(f"{what}: COUNT must be >= 1, got {count}")
         if count == 1 and start != stop:
             raise ModelError(f"{what}: COUNT 1 needs START == STOP (or list one value)")
-        values = np.linspace(start, stop, count)
-        # round away the last-digit noise of linspace so 0.9:1.1:3 gives 1.0 exactly
-        values = tuple(float(f"{v:.12g}") for v in values)
+        # the evenly spaced decimal values, each rounded once to the nearest float, so
+        # that 0.9:1.1:3 gives 1.0 and the ends are exactly START and STOP
+        first, last = Decimal(parts[0].strip()), Decimal(parts[1].strip())
+        step = (last - first) / (count - 1) if count > 1 else Decimal(0)
+        values = tuple(float(first + step * i) for i in range(count - 1)) + (stop,)
         return name, values, False
     values = tuple(_number(p, what) for p in spec.split(","))
     return name, values, True
