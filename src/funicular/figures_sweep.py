@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import textwrap
 from pathlib import Path
 from typing import Any
 
@@ -147,11 +148,11 @@ def gallery(
             ax.text(
                 0.5,
                 0.5,
-                "failed:\n" + (row.get("error") or row.get("reason") or "not solved")[:60],
+                "failed:\n"
+                + textwrap.fill((row.get("error") or row.get("reason") or "not solved")[:120], 30),
                 ha="center",
                 va="center",
                 fontsize=6,
-                wrap=True,
                 transform=ax.transAxes,
             )
         else:
