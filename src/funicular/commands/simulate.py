@@ -206,7 +206,8 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(summary))
     else:
-        print(f"{'settled' if result.settled else 'NOT settled'}: {result.stop_reason}")
+        # a settled reason says so itself ("settled: max speed ...")
+        print(result.stop_reason if result.settled else f"NOT settled: {result.stop_reason}")
         print(
             f"t = {result.time:.6g} s, {result.steps} steps of {args.dt:.4g} s "
             f"[{args.integrator}], max speed {result.max_speed:.3e}, "
