@@ -14,7 +14,7 @@ from ..examples import EXAMPLES, build
 from ..io.result import load_model_or_result
 from ..model import Model
 
-__all__ = ["load_target", "Progress", "format_summary"]
+__all__ = ["load_target", "Progress", "format_summary", "solve_and_report"]
 
 
 def load_target(target: str) -> tuple[Model, np.ndarray | None]:
@@ -81,3 +81,41 @@ def format_summary(model: Model, result) -> str:
         + "]",
     ]
     return "\n".join(lines)
+
+
+def solve_and_report(model: Model, args):
+    """Solve ``model`` with the command's options, print the report; return (model, result).
+
+    Shared by ``solve`` and ``run``: ``--tension-only`` turns every spring into a
+    cable first (and the report names those that went slack); the determinacy of
+    the drawn network is printed after the summary.
+    """
+    from ..determinacy import determinacy_summary
+    from ..solvers.static import solve
+
+    if args.tolerance <= 0:
+        raise ModelError(f"--tolerance must be > 0, got {args.tolerance}")
+    tension_only = bool(getattr(args, "tension_only", False))
+    if tension_only:
+        from ..remedies import tension_only as make_cables
+
+        model = make_cables(model)
+    line, warning = determinacy_summary(model)
+    progress = Progress("solving")
+    try:
+        result = solve(
+            model,
+            tolerance=args.tolerance,
+            max_iterations=args.max_iterations,
+            backend=args.backend,
+            progress=progress,
+        )
+    finally:
+        progress.close()
+    print(format_summary(model, result))
+    print(f"as drawn, {line}" + (f"\n{warning}" if warning else ""))
+    if tension_only:
+        slack = [int(i) for i in (result.forces == 0).nonzero()[0]]
+        shown = ", ".join(str(i) for i in slack[:30]) + (" ..." if len(slack) > 30 else "")
+        print(f"tension-only: {len(slack)} member(s) slack{': ' + shown if slack else ''}")
+    return model, result

@@ -36,7 +36,7 @@ from ..examples import EXAMPLES, build
 from ..io.result import write_result
 from ..model import Model
 from ..solvers.static import solve
-from ._common import Progress, format_summary, load_target
+from ._common import load_target, solve_and_report
 from .example import parse_params
 
 NAME = "run"
@@ -261,30 +261,7 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.output or f"{stem}-run")
     if out.exists() and not out.is_dir():
         raise ModelError(f"{out} exists and is not a directory")
-    if args.tension_only:
-        from ..remedies import tension_only
-
-        model = tension_only(model)
-    from ..determinacy import determinacy_summary
-
-    line, warning = determinacy_summary(model)  # of the drawn form, printed after the summary
-    progress = Progress("solving")
-    try:
-        result = solve(
-            model,
-            tolerance=args.tolerance,
-            max_iterations=args.max_iterations,
-            backend=args.backend,
-            progress=progress,
-        )
-    finally:
-        progress.close()
-    print(format_summary(model, result))
-    print(f"as drawn, {line}" + (f"\n{warning}" if warning else ""))
-    if args.tension_only:
-        slack = [int(i) for i in (result.forces == 0).nonzero()[0]]
-        shown = ", ".join(str(i) for i in slack[:30]) + (" ..." if len(slack) > 30 else "")
-        print(f"tension-only: {len(slack)} member(s) slack{': ' + shown if slack else ''}")
+    model, result = solve_and_report(model, args)
     os.makedirs(out, exist_ok=True)
     write_result(out / "result.json", model, result)
     up, record = standing_result(model, result)
