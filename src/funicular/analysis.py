@@ -103,7 +103,9 @@ def load_scale(model: Model) -> float:
     its largest spring force in the drawn position instead, and against 1 when that
     is zero too (nothing to balance).
     """
-    w = float(np.sum(np.linalg.norm(model.external_forces, axis=1)))
+    forces = model.external_forces
+    peak = float(np.abs(forces).max(initial=0.0))
+    w = peak * float(np.sum(np.linalg.norm(forces / peak, axis=1))) if peak > 0 else 0.0
     if w > 0:
         return w
     if model.n_springs:

@@ -96,13 +96,22 @@ class Factorizer:
         self.backend = backend
         self._symbolic: Any = None
         self._mode = "supernodal"
-        self._pattern: tuple[int, int] | None = None
+        self._pattern: tuple[np.ndarray, np.ndarray] | None = None
         self.factorizations = 0
 
     def _same_pattern(self, A: sp.spmatrix) -> bool:
-        key = (A.shape[0], A.nnz)
-        if self._pattern != key:
-            self._pattern = key
+        """True when ``A`` has the sparsity pattern the symbolic analysis was made for."""
+        A.sort_indices()
+        pattern = self._pattern
+        same = (
+            pattern is not None
+            and pattern[0].shape == A.indptr.shape
+            and pattern[1].shape == A.indices.shape
+            and np.array_equal(pattern[0], A.indptr)
+            and np.array_equal(pattern[1], A.indices)
+        )
+        if not same:
+            self._pattern = (A.indptr.copy(), A.indices.copy())
             self._symbolic = None
             return False
         return self._symbolic is not None

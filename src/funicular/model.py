@@ -23,11 +23,12 @@ Two supports and one hanging mass:
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
 import tempfile
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -43,6 +44,9 @@ __all__ = [
     "DEFAULT_UNITS",
     "Model",
     "write_json_atomic",
+    "write_text_atomic",
+    "atomic_output",
+    "atomic_paths",
 ]
 
 BEHAVIORS = ("elastic", "tension_only", "compression_only")
@@ -52,6 +56,8 @@ DEFAULT_GRAVITY = (0.0, 0.0, -9.81)
 MODEL_FORMAT, MODEL_VERSION = "funicular-model", 1
 
 _AXES = {"x": 0, "y": 1, "z": 2}
+_UMASK = os.umask(0)  # read once (setting it is process-wide), then put back
+os.umask(_UMASK)
 
 
 def write_json_atomic(path: str | os.PathLike, document: Any, *, indent: int | None = 1) -> None:
@@ -64,20 +70,62 @@ def write_json_atomic(path: str | os.PathLike, document: Any, *, indent: int | N
 
 def write_text_atomic(path: str | os.PathLike, text: str | bytes) -> None:
     """Write ``text`` (str or bytes) to ``path`` atomically (temporary file + rename)."""
-    path = Path(path)
-    directory = path.parent if str(path.parent) else Path(".")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=directory)
+    with atomic_output(path) as tmp:
+        if isinstance(text, bytes):
+            Path(tmp).write_bytes(text)
+        else:
+            Path(tmp).write_text(text, encoding="utf-8")
+
+
+@contextlib.contextmanager
+def atomic_output(path: str | os.PathLike, suffix: str | None = None) -> Iterator[str]:
+    """A temporary path beside ``path`` that becomes ``path`` when the block succeeds.
+
+    On any error the temporary file is removed and ``path`` is left as it was,
+    so a failure never leaves half a file behind.
+
+    >>> import os, tempfile
+    >>> target = os.path.join(tempfile.mkdtemp(), "out.txt")
+    >>> with atomic_output(target) as tmp:
+    ...     _ = open(tmp, "w").write("done")
+    >>> open(target).read()
+    'done'
+    """
+    with atomic_paths(path, suffixes=None if suffix is None else [suffix]) as temps:
+        yield str(temps[0])
+
+
+@contextlib.contextmanager
+def atomic_paths(
+    *paths: str | os.PathLike, suffixes: Sequence[str] | None = None
+) -> Iterator[list[Path]]:
+    """Temporary paths beside ``paths``; renamed onto them when the block succeeds.
+
+    On an error every temporary file is removed and no target is touched. A
+    temporary file keeps its target's suffix (writers that look at it still work)
+    unless ``suffixes`` says otherwise, and gets a normal file's permissions.
+    """
+    targets = [Path(p) for p in paths]
+    temps: list[Path] = []
     try:
-        mode = "wb" if isinstance(text, bytes) else "w"
-        with os.fdopen(fd, mode, **({} if mode == "wb" else {"encoding": "utf-8"})) as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
+        for n, target in enumerate(targets):
+            folder = target.parent if str(target.parent) else Path(".")
+            if not folder.is_dir():
+                raise ModelError(
+                    f"cannot write {str(target)!r}: folder {str(folder)!r} does not exist"
+                )
+            suffix = target.suffix if suffixes is None else suffixes[n]
+            fd, tmp = tempfile.mkstemp(prefix=f".{target.stem}.", suffix=suffix, dir=folder)
+            os.close(fd)
+            temps.append(Path(tmp))
+        yield temps
+        for tmp, target in zip(temps, targets, strict=True):
+            os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes it private
+            os.replace(tmp, target)
+    finally:
+        for tmp in temps:
+            with contextlib.suppress(FileNotFoundError):
+                tmp.unlink()
 
 
 def _axes_mask(axes: bool | str | Sequence[bool] | None, what: str) -> np.ndarray:

@@ -151,6 +151,7 @@ class _Edit(NamedTuple):
     kind: str  # "value" | "topology" | "undo" | "reset"
     apply: Callable[[_World, float], np.ndarray | None]  # returns old index of each new particle
     check: Callable[[_World, float], np.ndarray | None] | None = None  # shadow version
+    merge: Any = None  # consecutive edits with the same key share one undo step (a drag)
 
 
 class _Snapshot(NamedTuple):
@@ -213,7 +214,9 @@ class Session:
     stay keep their current motion, removed ones come back where they were,
     supports go back to where they were (after :meth:`reset` and
     :meth:`solve_static` the whole state before them comes back). Time is
-    never rewound except by :meth:`reset`.
+    never rewound except by :meth:`reset`. Consecutive :meth:`move_support`
+    calls on the same support (the moves of one drag) are one undo step, so a
+    long drag neither floods the history nor needs many undos.
     """
 
     def __init__(
@@ -254,9 +257,11 @@ class Session:
         self.settle_tolerance = float(settle_tolerance)
         self.undo_depth = int(undo_depth)
         self._undo: list[_Snapshot] = []
+        self._merge_open: Any = None  # merge key of the edit that made the top undo snapshot
         # validation mirror: the world once every queued edit has applied
         self._shadow = world.copy()
         self._shadow_undo: list[_Snapshot] = []
+        self._shadow_merge_open: Any = None
         self._queue: deque[_Edit] = deque()
         self._edit_lock = threading.Lock()  # guards the queue and the shadow
         self._in_flight = False  # an edit is popped from the queue and being applied
@@ -476,7 +481,8 @@ class Session:
             )
             w.motions.pop(i_, None)
 
-        self._submit(_Edit("move_support", "value", apply))
+        # the moves of one drag (the same support, one after another) are one undo step
+        self._submit(_Edit("move_support", "value", apply, merge=("move_support", int(i))))
 
     def drag_support(self, i: int, target: Sequence[float], duration: float) -> None:
         """Move support ``i`` to ``target`` at constant speed over ``duration`` seconds."""
@@ -793,6 +799,7 @@ class Session:
                 raise ModelError("nothing to undo")
             snapshot = self._shadow_undo.pop()
             self._shadow = _undone(self._shadow, snapshot)
+            self._shadow_merge_open = None
             self._queue.append(_Edit("undo", "undo", _no_change))
         self._notify()
 
@@ -880,8 +887,10 @@ class Session:
             if edit.kind == "topology":
                 trial.model.validate()
             whole = edit.name in _WHOLE
-            self._shadow_undo.append(_Snapshot(self._shadow, mapping, whole))
-            del self._shadow_undo[: -self.undo_depth]
+            if edit.merge is None or edit.merge != self._shadow_merge_open:
+                self._shadow_undo.append(_Snapshot(self._shadow, mapping, whole))
+                del self._shadow_undo[: -self.undo_depth]
+            self._shadow_merge_open = edit.merge
             self._shadow = trial
             self._queue.append(edit)
             value = result(trial) if result is not None else None
@@ -892,6 +901,7 @@ class Session:
         # nothing pending: the shadow is the current world (caller holds _edit_lock)
         self._shadow = self._world.copy()
         self._shadow_undo = list(self._undo)
+        self._shadow_merge_open = self._merge_open
 
     def _notify(self) -> None:
         with self._wake:
@@ -939,6 +949,7 @@ class Session:
             snapshot = self._undo.pop()
             world = _undone(old, snapshot)
             topology = None
+            self._merge_open = None
         else:
             world = old.copy()
             try:
@@ -946,8 +957,10 @@ class Session:
             except FunicularError as exc:  # checked on the shadow; report, never crash the loop
                 self.errors.append(f"{edit.name}: {exc}")
                 return
-            self._undo.append(_Snapshot(old, mapping, edit.name in _WHOLE))
-            del self._undo[: -self.undo_depth]
+            if edit.merge is None or edit.merge != self._merge_open:
+                self._undo.append(_Snapshot(old, mapping, edit.name in _WHOLE))
+                del self._undo[: -self.undo_depth]
+            self._merge_open = edit.merge
             topology = {"topology": True, "value": False}.get(edit.kind)
         self._world = world
         # one structure update per batch of edits: True wins, then None (check), then False

@@ -71,7 +71,7 @@ class Structure:
         slots = self.spring_slots.ravel()
         values = blocks.reshape(-1)
         keep = slots >= 0
-        data = np.bincount(slots[keep], weights=values[keep], minlength=self.nnz)
+        data = np.bincount(slots[keep], weights=values[keep], minlength=self.nnz).astype(float)
         if diagonal is not None:
             data[self.diagonal_slots] += diagonal
         return data

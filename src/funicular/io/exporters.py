@@ -27,10 +27,8 @@ Examples
 
 from __future__ import annotations
 
-import contextlib
 import os
-import tempfile
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, NamedTuple
 
@@ -39,7 +37,7 @@ import numpy as np
 from ..analysis import springs_forces, springs_states, standing_positions
 from ..assembly import particles_spring_forces, springs_vectors
 from ..errors import ModelError
-from ..model import BEHAVIORS, COMPRESSION_ONLY, TENSION_ONLY, Model
+from ..model import BEHAVIORS, COMPRESSION_ONLY, TENSION_ONLY, Model, atomic_paths
 
 __all__ = [
     "ExportData",
@@ -201,33 +199,6 @@ def require(module: str, fmt: str, extra: str) -> Any:
             f"the {fmt} format needs the '{module.split('.')[0]}' library "
             f"(pip install 'funicular[{extra}]'): {exc}"
         ) from None
-
-
-@contextlib.contextmanager
-def atomic_paths(*paths: str | os.PathLike) -> Iterator[list[Path]]:
-    """Temporary paths beside ``paths``; renamed onto them when the block succeeds.
-
-    On an error every temporary file is removed and no target is touched.
-    """
-    targets = [Path(p) for p in paths]
-    temps: list[Path] = []
-    try:
-        for target in targets:
-            folder = target.parent if str(target.parent) else Path(".")
-            if not folder.is_dir():
-                raise ModelError(
-                    f"cannot write {str(target)!r}: folder {str(folder)!r} does not exist"
-                )
-            fd, tmp = tempfile.mkstemp(prefix=f".{target.stem}.", suffix=target.suffix, dir=folder)
-            os.close(fd)
-            temps.append(Path(tmp))
-        yield temps
-        for tmp, target in zip(temps, targets, strict=True):
-            os.replace(tmp, target)
-    finally:
-        for tmp in temps:
-            with contextlib.suppress(FileNotFoundError):
-                tmp.unlink()
 
 
 class Format(NamedTuple):
