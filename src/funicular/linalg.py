@@ -26,6 +26,7 @@ Examples
 
 from __future__ import annotations
 
+import contextlib
 import warnings
 from typing import Any
 
@@ -35,7 +36,13 @@ import scipy.sparse.linalg as spla
 
 from .errors import SolverError
 
-__all__ = ["Factorizer", "Factorization", "available_backends", "default_backend"]
+__all__ = [
+    "Factorizer",
+    "Factorization",
+    "available_backends",
+    "blas_limit",
+    "default_backend",
+]
 
 try:  # pragma: no cover - depends on the machine
     from sksparse import cholmod as _cholmod
@@ -44,6 +51,29 @@ except Exception:  # ImportError, or a broken shared library
 
 
 _SUPERNODAL_FROM = 20000
+
+
+_CONTROLLER: list = []
+
+
+def blas_limit(threads: int | None):
+    """A context limiting the BLAS/OpenMP thread pools (a no-op without threadpoolctl).
+
+    NumPy's bundled OpenBLAS and the system one that CHOLMOD links keep a pool
+    each; on a small machine the two fight over the cores and sparse
+    factorisations get several times slower, so the solvers run with one.
+    """
+    if threads is None:
+        return contextlib.nullcontext()
+    if not _CONTROLLER:
+        try:
+            from threadpoolctl import ThreadpoolController
+
+            _CONTROLLER.append(ThreadpoolController())
+        except Exception:  # not installed, or it cannot inspect this process
+            _CONTROLLER.append(None)
+    controller = _CONTROLLER[0]
+    return contextlib.nullcontext() if controller is None else controller.limit(limits=threads)
 
 
 def available_backends() -> list[str]:

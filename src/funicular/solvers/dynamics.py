@@ -74,7 +74,6 @@ Examples
 
 from __future__ import annotations
 
-import contextlib
 import math
 import time as _time
 from collections.abc import Callable, Sequence
@@ -92,7 +91,7 @@ from ..assembly import (
     springs_vectors,
 )
 from ..errors import ModelError, SolverError
-from ..linalg import Factorizer
+from ..linalg import Factorizer, blas_limit
 from ..model import Model
 from ..state import State
 from ..structure import Structure, build_structure
@@ -448,7 +447,7 @@ class Integrator:
         substeps = 1
         with np.errstate(all="ignore"):
             if self.name == "implicit":
-                with _blas_limit(self.blas_threads):
+                with blas_limit(self.blas_threads):
                     x, v = self._implicit(x0, v0, dt)
             else:
                 limit = _RK4_LIMIT if self.name == "rk4" else _SYMPLECTIC_LIMIT
@@ -652,24 +651,6 @@ class Integrator:
     def _symplectic(self, x: np.ndarray, v: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
         v_new = v + h * self._accelerations(x, v)
         return x + h * v_new, v_new
-
-
-_CONTROLLER: list = []
-
-
-def _blas_limit(threads: int | None):
-    """A context limiting the BLAS/OpenMP pools (a no-op without threadpoolctl or threads)."""
-    if threads is None:
-        return contextlib.nullcontext()
-    if not _CONTROLLER:
-        try:
-            from threadpoolctl import ThreadpoolController
-
-            _CONTROLLER.append(ThreadpoolController())
-        except Exception:  # not installed, or it cannot inspect this process
-            _CONTROLLER.append(None)
-    controller = _CONTROLLER[0]
-    return contextlib.nullcontext() if controller is None else controller.limit(limits=threads)
 
 
 def check_integrator(name: str) -> str:

@@ -54,7 +54,7 @@ from ..assembly import (
     springs_stiffness_blocks,
     springs_vectors,
 )
-from ..linalg import Factorizer
+from ..linalg import Factorizer, blas_limit
 from ..model import Model
 from ..structure import Structure, build_structure
 
@@ -233,6 +233,7 @@ def solve(
     progress: Callable[[int, float], None] | None = None,
     check_stability: bool = True,
     continuation: bool = True,
+    blas_threads: int | None = 1,
 ) -> Equilibrium:
     """Find the static equilibrium (the hanging form) of ``model``.
 
@@ -262,6 +263,9 @@ def solve(
         spring by c is the same as multiplying every load by 1/c, so this is
         load stepping in reverse; the last stage is the model itself, solved to
         ``tolerance``.
+    blas_threads : int or None
+        Threads for the BLAS pools during the solve (default 1: on a small machine
+        NumPy's and CHOLMOD's pools fight over the cores); None leaves them alone.
 
     Returns
     -------
@@ -283,6 +287,32 @@ def solve(
     >>> r.converged, r.stable, r.relative_residual < 1e-9
     (True, True, True)
     """
+    with blas_limit(blas_threads):
+        return _solve(
+            model,
+            tolerance=tolerance,
+            max_iterations=max_iterations,
+            positions=positions,
+            structure=structure,
+            backend=backend,
+            progress=progress,
+            check_stability=check_stability,
+            continuation=continuation,
+        )
+
+
+def _solve(
+    model: Model,
+    *,
+    tolerance: float,
+    max_iterations: int,
+    positions: np.ndarray | None,
+    structure: Structure | None,
+    backend: str | None,
+    progress: Callable[[int, float], None] | None,
+    check_stability: bool,
+    continuation: bool,
+) -> Equilibrium:
     started = time.perf_counter()
     if not (isinstance(tolerance, (int, float)) and tolerance > 0 and math.isfinite(tolerance)):
         raise ValueError(f"tolerance must be a positive number, got {tolerance!r}")
