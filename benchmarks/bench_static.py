@@ -1,6 +1,6 @@
 """Static equilibrium benchmark: the hanging square grid from its flat start.
 
-    python benchmarks/bench_static.py            # 26×26 at k = 1e2, 1e4, 1e6, then 10⁴ and 10⁵ particles
+    python benchmarks/bench_static.py          # 26×26 at k = 1e2, 1e4, 1e6; 10⁴ and 10⁵ particles
     python benchmarks/bench_static.py --quick    # 26×26 only
 
 A 26×26-particle grid (unit spacing, unit masses, g = 9.81, every rest length 1,
@@ -120,9 +120,18 @@ def main() -> None:
         r = funicular.solve(model)
         seconds = time.perf_counter() - start
         peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1e6
-        print(json.dumps({"seconds": seconds, "peak_gb": peak, "converged": r.converged,
-                          "iterations": r.iterations, "factorizations": r.factorizations,
-                          "relative_residual": r.relative_residual}))
+        print(
+            json.dumps(
+                {
+                    "seconds": seconds,
+                    "peak_gb": peak,
+                    "converged": r.converged,
+                    "iterations": r.iterations,
+                    "factorizations": r.factorizations,
+                    "relative_residual": r.relative_residual,
+                }
+            )
+        )
         return
 
     print(f"machine: {machine()}")
