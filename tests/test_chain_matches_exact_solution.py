@@ -16,7 +16,7 @@ G = 9.81
 def test_chain_matches_discrete_exact_solution(n, k, rise):
     span, a, mass = 10.0, 1.3 * 10.0 / n, 1.5
     model = chain(n, rest_length=a, span=span, rise=rise, mass=mass, stiffness=k)
-    result = solve(model, tolerance=1e-12)
+    result = solve(model, tolerance=1e-14)
     assert result.converged or result.roundoff_limited, result.reason
     nodes, H, _ = discrete_elastic_chain(n, a, k, mass * G, span, rise)
     error = np.abs(result.positions[:, [0, 2]] - nodes).max() / span

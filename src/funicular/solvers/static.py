@@ -571,6 +571,7 @@ def _newton(
             noise = 1e3 * _EPS * (abs(energy) + abs(t_energy) + work_scale) + energy_floor
             t_residual = float(np.abs(t_g).max(initial=0.0))
             good = actual > 0 and predicted > 0
+            backtracked = 0.0
             if not good and abs(actual) <= noise and t_residual < residual:
                 good, actual = True, predicted  # below energy round-off: judge by the residual
             if not good and predicted > 0:
@@ -583,17 +584,18 @@ def _newton(
                     t_energy, t_net, t_cache = problem.evaluate(trial)
                     if energy - t_energy >= 1e-4 * alpha * slope:
                         t_g = -t_net.ravel()[free]
-                        good, step = True, alpha * step
-                        actual = predicted = 1.0
-                        lam = (
-                            lam * 4 + lam_floor
-                        )  # the model was too optimistic: damp more next time
+                        good, step, backtracked = True, alpha * step, alpha
                         break
             if good and np.isfinite(t_energy):
-                rho = actual / predicted if predicted > 0 else 1.0
-                lam *= max(0.1, 1 - (2 * rho - 1) ** 3)
-                if lam < lam_floor:
-                    lam = 0.0
+                if backtracked:
+                    # the quadratic model was too optimistic by about 1/alpha: damp that
+                    # much more next time (not less, as the ratio rule would for alpha = 1)
+                    lam = max(lam / backtracked, lam_floor)
+                else:
+                    rho = actual / predicted if predicted > 0 else 1.0
+                    lam *= max(0.1, 1 - (2 * rho - 1) ** 3)
+                    if lam < lam_floor:
+                        lam = 0.0
                 nu = 2.0
                 n_hat = _linearised_forces(problem, x, cache, step, free)
                 x, energy, net, cache, g = trial, t_energy, t_net, t_cache, t_g
