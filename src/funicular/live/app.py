@@ -92,7 +92,7 @@ class LiveApp:
         host: str = "127.0.0.1",
         port: int = 8080,
         source: str | Path | None = None,
-        rate: float = 30.0,
+        rate: float = 60.0,
         byte_rate: float = 60e6,
         max_springs: int = 60_000,
         max_points: int = 60_000,
