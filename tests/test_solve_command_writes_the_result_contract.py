@@ -19,7 +19,10 @@ def test_solve_writes_the_result_file_in_the_model_order(tmp_path):
     model.to_file(tmp_path / "m.json")
     proc = run("solve", str(tmp_path / "m.json"), "-o", str(tmp_path / "r.json"))
     assert proc.returncode == 0, proc.stderr
-    assert proc.stdout.startswith("converged: converged")
+    first, second = proc.stdout.splitlines()[:2]
+    assert first.startswith("as drawn, network: indeterminate (spatial; b = 60, j = 36")
+    assert second.startswith("warning:") and "inextensional mechanism" in second
+    assert "\nconverged: converged\n" in proc.stdout
     assert "reactions total" in proc.stdout
     assert proc.stderr == ""  # no progress display when piped
     doc = json.loads((tmp_path / "r.json").read_text())
@@ -41,7 +44,7 @@ def test_a_model_that_does_not_converge_exits_1_and_marks_the_result(tmp_path):
         "solve", str(tmp_path / "m.json"), "-o", str(tmp_path / "r.json"), "--max-iterations", "2"
     )
     assert proc.returncode == 1
-    assert proc.stdout.startswith("NOT converged: not converged within 2 iterations")
+    assert "\nNOT converged: not converged within 2 iterations\n" in proc.stdout
     assert json.loads((tmp_path / "r.json").read_text())["converged"] is False
 
 

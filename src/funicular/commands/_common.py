@@ -88,7 +88,8 @@ def solve_and_report(model: Model, args):
 
     Shared by ``solve`` and ``run``: ``--tension-only`` turns every spring into a
     cable first (and the report names those that went slack); the determinacy of
-    the drawn network is printed after the summary.
+    the drawn network (states of self-stress, mechanisms, what will move) is
+    printed before solving, the summary after.
     """
     from ..determinacy import determinacy_summary
     from ..solvers.static import solve
@@ -101,6 +102,8 @@ def solve_and_report(model: Model, args):
 
         model = make_cables(model)
     line, warning = determinacy_summary(model)
+    # before solving: what the network is, and what will move (fall) until tension holds it
+    print(f"as drawn, {line}" + (f"\n{warning}" if warning else ""), flush=True)
     progress = Progress("solving")
     try:
         result = solve(
@@ -113,7 +116,6 @@ def solve_and_report(model: Model, args):
     finally:
         progress.close()
     print(format_summary(model, result))
-    print(f"as drawn, {line}" + (f"\n{warning}" if warning else ""))
     if tension_only:
         slack = [int(i) for i in (result.forces == 0).nonzero()[0]]
         shown = ", ".join(str(i) for i in slack[:30]) + (" ..." if len(slack) > 30 else "")
