@@ -7,13 +7,11 @@ import json
 import os
 import sys
 import time
-from typing import NamedTuple
 
 import numpy as np
 
-from ..analysis import particles_reactions, springs_forces, springs_lengths
 from ..errors import ModelError
-from ..io.result import write_result
+from ..io.result import StateResult, state_result, write_result
 from ..model import Model
 from ..solvers.dynamics import INTEGRATORS, Simulation, StepInfo, StopRules, simulate
 from ..state import State
@@ -53,20 +51,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--mp4", metavar="FILE", help="render an MP4 (needs ffmpeg)")
     p.add_argument("-o", "--output", help="result file to write (JSON, as `funicular solve`)")
     p.add_argument("--json", action="store_true", help="print a JSON summary only")
-
-
-class _Result(NamedTuple):
-    positions: np.ndarray
-    forces: np.ndarray
-    lengths: np.ndarray
-    reactions: np.ndarray
-    converged: bool
-    iterations: int
-    residual: float
-    relative_residual: float
-    reason: str
-    stable: bool
-    stability: str
 
 
 class _Progress:
@@ -122,29 +106,16 @@ def _check(args: argparse.Namespace) -> None:
             )
 
 
-def result_of(model: Model, run: Simulation) -> _Result:
+def result_of(model: Model, run: Simulation) -> StateResult:
     """A result-like record of the final state (for :func:`funicular.io.result.write_result`)."""
-    x = np.asarray(run.state.positions)
-    residual = run.relative_residual * _scale(model)
-    return _Result(
-        positions=x,
-        forces=springs_forces(model, x),
-        lengths=springs_lengths(model, x),
-        reactions=particles_reactions(model, x),
-        converged=bool(run.settled),
-        iterations=int(run.steps),
-        residual=float(residual),
-        relative_residual=float(run.relative_residual),
+    return state_result(
+        model,
+        run.state.positions,
+        converged=run.settled,
+        iterations=run.steps,
         reason=run.stop_reason,
-        stable=False,
         stability="not checked (time integration; run `funicular solve` on the result)",
     )
-
-
-def _scale(model: Model) -> float:
-    from ..analysis import load_scale
-
-    return load_scale(model)
 
 
 def run(args: argparse.Namespace) -> int:

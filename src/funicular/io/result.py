@@ -18,11 +18,18 @@ Particles and springs are in the model's order.
 from __future__ import annotations
 
 import os
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
-from ..analysis import springs_states
+from ..analysis import (
+    load_scale,
+    particles_reactions,
+    particles_residuals,
+    springs_forces,
+    springs_lengths,
+    springs_states,
+)
 from ..errors import ModelError
 from ..model import Model, read_json, write_json_atomic
 
@@ -35,6 +42,52 @@ __all__ = [
 ]
 
 RESULT_FORMAT, RESULT_VERSION = "funicular-result", 1
+
+
+class StateResult(NamedTuple):
+    """A result of any state (a time step, a live form), in the shape a result file needs."""
+
+    positions: np.ndarray
+    forces: np.ndarray
+    lengths: np.ndarray
+    reactions: np.ndarray
+    converged: bool
+    iterations: int
+    residual: float
+    relative_residual: float
+    reason: str
+    stable: bool = False
+    stability: str = "not checked"
+
+
+def state_result(
+    model: Model,
+    positions: np.ndarray,
+    *,
+    converged: bool,
+    iterations: int,
+    reason: str,
+    stability: str = "not checked",
+) -> StateResult:
+    """Forces, lengths, reactions and residuals of ``model`` at ``positions``, computed afresh.
+
+    ``converged`` says whether the state counts as settled; ``iterations`` is the
+    steps or iterations that led to it.
+    """
+    p = np.asarray(positions, dtype=float)
+    residual = float(np.abs(particles_residuals(model, p)).max(initial=0.0))
+    return StateResult(
+        positions=p,
+        forces=springs_forces(model, p),
+        lengths=springs_lengths(model, p),
+        reactions=particles_reactions(model, p),
+        converged=bool(converged),
+        iterations=int(iterations),
+        residual=residual,
+        relative_residual=residual / load_scale(model),
+        reason=reason,
+        stability=stability,
+    )
 
 
 def result_document(model: Model, result: Any, **extra: Any) -> dict[str, Any]:

@@ -18,11 +18,11 @@ Examples
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
 
 import numpy as np
 
-from ..analysis import particles_reactions, springs_lengths, standing_positions
+from ..analysis import standing_positions
+from ..io.result import StateResult, state_result
 from ..model import Model
 
 __all__ = [
@@ -36,7 +36,6 @@ __all__ = [
     "pick_particle",
     "pick_spring",
     "camera_framing",
-    "LiveResult",
     "live_result",
     "surface_triangles",
 ]
@@ -175,39 +174,16 @@ def camera_framing(positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return eye, center
 
 
-class LiveResult(NamedTuple):
-    """The live state in the shape :func:`funicular.io.result.result_document` reads."""
-
-    positions: np.ndarray
-    forces: np.ndarray
-    lengths: np.ndarray
-    reactions: np.ndarray
-    converged: bool
-    iterations: int
-    residual: float
-    relative_residual: float
-    reason: str
-
-
 def live_result(
     model: Model, positions: np.ndarray, *, settled: bool, steps: int, time: float
-) -> LiveResult:
+) -> StateResult:
     """A result of the current live form, with forces and reactions computed afresh."""
-    from ..analysis import load_scale, particles_residuals, springs_forces
-
-    p = np.asarray(positions, dtype=float)
-    residuals = particles_residuals(model, p)
-    residual = float(np.abs(residuals).max(initial=0.0))
     state = "settled" if settled else "still moving"
-    return LiveResult(
-        positions=p,
-        forces=springs_forces(model, p),
-        lengths=springs_lengths(model, p),
-        reactions=particles_reactions(model, p),
-        converged=bool(settled),
-        iterations=int(steps),
-        residual=residual,
-        relative_residual=residual / load_scale(model),
+    return state_result(
+        model,
+        positions,
+        converged=settled,
+        iterations=steps,
         reason=f"live session at t = {time:.6g} s after {steps} steps ({state})",
     )
 
