@@ -180,7 +180,7 @@ def test_csv_tables_carry_units_forces_and_reactions(net, tmp_path):
         rows = list(csv.reader(fh))
     assert rows[0] == [
         "index", "i", "j", "length [m]", "rest_length [m]", "force [kN]", "state",
-        "stiffness [kN/m]", "behavior",
+        "stiffness [kN/m]", "behavior", "buckling_utilisation",
     ]  # fmt: skip
     body = rows[1:]
     assert len(body) == model.n_springs

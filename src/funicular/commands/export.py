@@ -26,12 +26,33 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         action="store_true",
         help="export the inverted (standing) form: mirrored vertically, forces negated",
     )
+    p.add_argument(
+        "--section",
+        action="append",
+        metavar="GROUP=SPEC",
+        help="check the standing form's compression members for buckling with these sections "
+        "(as for `funicular buckling`; repeatable) and flag those over 1 in the export",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
     fmt = format_for(args.format, args.output)
     model, positions = load_target(args.target)
-    written = export(fmt.name, args.output, model, positions, standing=args.standing)
+    utilisation = None
+    if args.section:
+        from ..buckling import buckling, parse_section
+
+        sections = dict(parse_section(text) for text in args.section)
+        form = model.positions if positions is None else positions
+        report = buckling(model, form, sections, standing=True)
+        utilisation = report.utilisation
+        print(
+            f"buckling: {len(report.flagged)} member(s) over utilisation 1"
+            + (f": {', '.join(str(s) for s in report.flagged[:20])}" if report.flagged else "")
+        )
+    written = export(
+        fmt.name, args.output, model, positions, standing=args.standing, utilisation=utilisation
+    )
     form = (
         "standing form" if args.standing else ("result" if positions is not None else "drawn model")
     )

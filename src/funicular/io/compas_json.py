@@ -72,6 +72,8 @@ def document(data: ExportData) -> dict[str, Any]:
             attrs["EA"] = float(data.EA[s])
         attrs["behavior"] = str(data.behaviors[s])
         attrs["state"] = str(data.states[s])
+        if np.isfinite(data.utilisation[s]):
+            attrs["buckling_utilisation"] = float(data.utilisation[s])
         if data.groups[s]:
             attrs["group"] = str(data.groups[s])
         edges.append((i, j, attrs))

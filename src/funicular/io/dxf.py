@@ -1,8 +1,9 @@
 """AutoCAD DXF through ezdxf (the ``cad`` extra).
 
 Written (DXF R2010): every spring a LINE on layer ``tension``, ``compression``
-or ``slack``, carrying extended data (application ``FUNICULAR``): index,
-force, length, rest length, stiffness or EA, behaviour, group. Supports are
+or ``slack`` (or ``buckling`` when its buckling utilisation, if checked, is
+over 1), carrying extended data (application ``FUNICULAR``): index, force,
+length, rest length, stiffness or EA, behaviour, buckling utilisation, group. Supports are
 POINTs on layer ``supports`` with their reaction and restrained axes; a faced
 net adds 3DFACEs on layer ``faces`` (faces of more than 4 corners as fan
 triangles). ``$INSUNITS`` follows the model's length unit.
@@ -22,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ModelError
-from .exporters import ExportData, atomic_paths, provenance, require
+from .exporters import ExportData, atomic_paths, buckled, provenance, require
 from .importers import Drawing
 
 __all__ = ["write", "read", "INSUNITS", "APPID"]
@@ -33,7 +34,8 @@ INSUNITS = {
     "": 0, "in": 1, "ft": 2, "mi": 3, "mm": 4, "cm": 5, "m": 6, "km": 7,
     "yd": 10, "dm": 14,
 }  # fmt: skip
-_LAYERS = {"tension": 5, "compression": 1, "slack": 8, "supports": 3, "faces": 9}
+# ACI colours: tension red, compression blue (as every figure), buckling magenta
+_LAYERS = {"tension": 1, "compression": 5, "slack": 8, "buckling": 6, "supports": 3, "faces": 9}
 
 
 def _pairs(items: list[tuple[str, Any]]) -> list[tuple[int, Any]]:
@@ -62,8 +64,10 @@ def write(path: Path, data: ExportData) -> list[Path]:
     msp = doc.modelspace()
     msp.add_text(provenance(data)[:250], dxfattribs={"layer": "0", "height": 0.01 * data.span})
     x = data.positions
+    over = buckled(data)
     for s, (i, j) in enumerate(data.ends.tolist()):
-        line = msp.add_line(tuple(x[i]), tuple(x[j]), dxfattribs={"layer": str(data.states[s])})
+        layer = "buckling" if over[s] else str(data.states[s])
+        line = msp.add_line(tuple(x[i]), tuple(x[j]), dxfattribs={"layer": layer})
         items: list[tuple[str, Any]] = [
             ("index", s),
             ("force", data.forces[s]),
@@ -75,6 +79,8 @@ def write(path: Path, data: ExportData) -> list[Path]:
         else:
             items.append(("EA", data.EA[s]))
         items.append(("behavior", str(data.behaviors[s])))
+        if np.isfinite(data.utilisation[s]):
+            items.append(("buckling_utilisation", data.utilisation[s]))
         if data.groups[s]:
             items.append(("group", str(data.groups[s])))
         line.set_xdata(APPID, _pairs(items))

@@ -45,6 +45,7 @@ __all__ = [
     "FORMATS",
     "prepare",
     "export",
+    "buckled",
     "atomic_paths",
     "require",
     "provenance",
@@ -60,7 +61,11 @@ class ExportData(NamedTuple):
     ``lengths (m,)``, ``rest_lengths (m,)`` (those that give ``forces`` at
     ``lengths``), ``stiffness (m,)`` (effective k), ``EA (m,)`` (NaN where k
     was given), ``behaviors (m,)`` names, ``states (m,)`` names, ``groups (m,)``,
-    ``faces``, ``units``, ``name`` and ``standing``.
+    ``faces``, ``units``, ``name``, ``standing`` and ``utilisation (m,)``: the
+    buckling utilisation N / N_Euler of the standing form's compression members
+    (:mod:`funicular.buckling`), NaN where not checked; members over 1 are
+    flagged (a ``buckling`` layer in DXF and 3dm, a column in CSV, an attribute
+    in COMPAS JSON, purple in glTF).
     """
 
     model: Model
@@ -83,6 +88,7 @@ class ExportData(NamedTuple):
     units: dict[str, str]
     name: str
     standing: bool
+    utilisation: np.ndarray | None = None
 
     @property
     def span(self) -> float:
@@ -99,6 +105,7 @@ def prepare(
     *,
     standing: bool = False,
     forces: np.ndarray | None = None,
+    utilisation: np.ndarray | None = None,
 ) -> ExportData:
     """Gather the export data of ``model`` at ``positions`` (default: its drawn positions).
 
@@ -111,6 +118,9 @@ def prepare(
         Export the inverted (standing) form with negated forces.
     forces : (m,) float, optional
         Forces of the hanging form at ``positions`` (default: computed from the model).
+    utilisation : (m,) float, optional
+        Buckling utilisation per spring (NaN where not checked), e.g.
+        ``funicular.buckling.buckling(...).utilisation``.
 
     Returns
     -------
@@ -168,7 +178,23 @@ def prepare(
         units=dict(model.units),
         name=model.name,
         standing=bool(standing),
+        utilisation=_utilisation(utilisation, model.n_springs),
     )
+
+
+def _utilisation(values: np.ndarray | None, m: int) -> np.ndarray:
+    if values is None:
+        return np.full(m, np.nan)
+    u = np.array(values, dtype=float)
+    if u.shape != (m,):
+        raise ModelError(f"utilisation must have shape ({m},), got {u.shape}")
+    return u
+
+
+def buckled(data: ExportData) -> np.ndarray:
+    """(m,) bool: springs whose buckling utilisation is over 1."""
+    u = data.utilisation if data.utilisation is not None else np.full(len(data.ends), np.nan)
+    return np.nan_to_num(u, nan=0.0) > 1.0
 
 
 def provenance(data: ExportData) -> str:
@@ -299,6 +325,7 @@ def export(
     *,
     standing: bool = False,
     forces: np.ndarray | None = None,
+    utilisation: np.ndarray | None = None,
 ) -> list[Path]:
     """Export ``model`` at ``positions`` to ``path`` in format ``fmt``; return the paths written.
 
@@ -316,9 +343,11 @@ def export(
         Export the inverted (standing) form.
     forces : (m,) float, optional
         The hanging form's forces at ``positions`` (default: computed).
+    utilisation : (m,) float, optional
+        Buckling utilisation per spring, flagged where over 1 (see :class:`ExportData`).
     """
     chosen = format_for(fmt)
-    data = prepare(model, positions, standing=standing, forces=forces)
+    data = prepare(model, positions, standing=standing, forces=forces, utilisation=utilisation)
     return chosen.write(Path(path), data)
 
 

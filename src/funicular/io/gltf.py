@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .exporters import ExportData, atomic_paths, provenance, require
+from .exporters import ExportData, atomic_paths, buckled, provenance, require
 
 __all__ = ["write_gltf", "write_glb", "force_colours", "Z_UP_TO_Y_UP"]
 
@@ -30,6 +30,7 @@ Z_UP_TO_Y_UP = [-math.sqrt(0.5), 0.0, 0.0, math.sqrt(0.5)]
 _TENSION = np.array([0.86, 0.16, 0.16])
 _COMPRESSION = np.array([0.12, 0.35, 0.86])
 _SLACK = np.array([0.6, 0.6, 0.6])
+_BUCKLING = np.array([0.55, 0.0, 0.65, 1.0])  # members whose buckling utilisation is over 1
 
 
 def force_colours(forces: np.ndarray) -> np.ndarray:
@@ -80,7 +81,9 @@ def _document(data: ExportData):
     if len(data.ends):
         ends = data.ends
         line_points = x[ends.ravel()].astype(np.float32)
-        colours = np.repeat(force_colours(data.forces), 2, axis=0).astype(np.float32)
+        spring_colours = force_colours(data.forces)
+        spring_colours[buckled(data)] = _BUCKLING
+        colours = np.repeat(spring_colours, 2, axis=0).astype(np.float32)
         forces = np.repeat(data.forces, 2).astype(np.float32)
         attrs = g.Attributes(
             POSITION=add(line_points, g.VEC3, g.FLOAT, g.ARRAY_BUFFER, bounds=True),

@@ -14,14 +14,15 @@ from pathlib import Path
 
 import numpy as np
 
-from .exporters import ExportData, atomic_paths, provenance, require
+from .exporters import ExportData, atomic_paths, buckled, provenance, require
 
 __all__ = ["write", "LAYERS", "UNIT_SYSTEMS"]
 
-LAYERS = {
-    "tension": (30, 90, 220, 255),
-    "compression": (220, 40, 40, 255),
+LAYERS = {  # tension red, compression blue (as every figure), buckling purple
+    "tension": (220, 40, 40, 255),
+    "compression": (30, 90, 220, 255),
     "slack": (150, 150, 150, 255),
+    "buckling": (140, 0, 165, 255),
     "supports": (20, 150, 20, 255),
     "faces": (200, 200, 200, 255),
 }
@@ -41,13 +42,14 @@ def write(path: Path, data: ExportData) -> list[Path]:
     f.ApplicationDetails = provenance(data)
     layer = {name: f.Layers.AddLayer(name, color) for name, color in LAYERS.items()}
     x = data.positions
+    over = buckled(data)
 
     def point(i: int):
         return r.Point3d(*x[i].tolist())
 
     for s, (i, j) in enumerate(data.ends.tolist()):
         attrs = r.ObjectAttributes()
-        attrs.LayerIndex = layer[str(data.states[s])]
+        attrs.LayerIndex = layer["buckling" if over[s] else str(data.states[s])]
         attrs.Name = f"spring {s}"
         strings = {
             "index": str(s),
@@ -60,6 +62,8 @@ def write(path: Path, data: ExportData) -> list[Path]:
             "behavior": str(data.behaviors[s]),
             "state": str(data.states[s]),
         }
+        if np.isfinite(data.utilisation[s]):
+            strings["buckling_utilisation"] = repr(float(data.utilisation[s]))
         for key, value in strings.items():
             attrs.SetUserString(key, value)
         f.Objects.AddCurve(r.LineCurve(point(i), point(j)), attrs)

@@ -13,6 +13,8 @@ from __future__ import annotations
 import csv
 from pathlib import Path
 
+import numpy as np
+
 from .exporters import ExportData, atomic_paths, unit
 
 __all__ = ["write", "particles_path", "SPRING_COLUMNS", "PARTICLE_COLUMNS"]
@@ -27,6 +29,7 @@ SPRING_COLUMNS = (
     "state",
     "stiffness",
     "behavior",
+    "buckling_utilisation",
 )
 PARTICLE_COLUMNS = (
     "index", "x", "y", "z", "fixed_x", "fixed_y", "fixed_z", "mass",
@@ -38,6 +41,11 @@ def particles_path(path: Path) -> Path:
     """Where the particles table of the springs table ``path`` goes."""
     path = Path(path)
     return path.with_name(f"{path.stem}-particles{path.suffix or '.csv'}")
+
+
+def _optional(value: float) -> str:
+    """A number, or an empty cell where it was not computed (NaN)."""
+    return repr(float(value)) if np.isfinite(value) else ""
 
 
 def _label(name: str, units: str) -> str:
@@ -74,6 +82,7 @@ def write(path: Path, data: ExportData) -> list[Path]:
                         data.states[s],
                         repr(float(data.stiffness[s])),
                         data.behaviors[s],
+                        _optional(data.utilisation[s]),
                     ]
                 )  # fmt: skip
         with open(tmp_particles, "w", newline="", encoding="utf-8") as fh:
