@@ -25,5 +25,6 @@ if [ ${#missing[@]} -gt 0 ]; then
 fi
 
 python3 -m pip install -q --disable-pip-version-check -e ".[all,fast,test]"
-# pytest exits 5 when it collects no test: with `set -e` that fails the run, as it must
-python3 -m pytest "$@"
+# pytest exits 5 when it collects no test: with `set -e` that fails the run, as it must;
+# everything optional is installed above, so a skipped test fails the run too (tests/conftest.py)
+FUNICULAR_NO_SKIPS=1 python3 -m pytest -ra "$@"
