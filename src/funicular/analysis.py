@@ -35,6 +35,8 @@ __all__ = [
     "load_scale",
     "load_path",
     "standing_positions",
+    "standing_loads",
+    "vertical_axis",
     "reference_height",
     "forces_summary",
     "standing_model",
@@ -149,14 +151,41 @@ def standing_positions(model: Model, positions: np.ndarray, axis: int | None = N
 
     ``z -> 2 z_ref - z``, with z the axis of the largest gravity component
     (default). Under the same downward loads every tension of the hanging form
-    becomes the same compression of the standing one (Hooke's inversion).
+    becomes the same compression of the standing one (Hooke's inversion). Loads
+    across that axis do not invert so: the standing form is in equilibrium with
+    their horizontal parts reversed (see :func:`standing_loads`).
     """
-    if axis is None:
-        axis = int(np.argmax(np.abs(model.gravity))) if np.any(model.gravity) else 2
+    axis = vertical_axis(model) if axis is None else axis
     z_ref = reference_height(model, positions, axis)
     out = np.array(positions, dtype=float, copy=True)
     out[:, axis] = 2.0 * z_ref - out[:, axis]
     return out
+
+
+def vertical_axis(model: Model) -> int:
+    """The axis of the largest gravity component (z when there is no gravity)."""
+    return int(np.argmax(np.abs(model.gravity))) if np.any(model.gravity) else 2
+
+
+def standing_loads(model: Model, axis: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Gravity (3,) and point loads (n, 3) under which the standing form is in equilibrium.
+
+    Mirroring the hanging form vertically and negating every member force keeps
+    each node in balance only if the loads' vertical parts stay and their
+    horizontal parts are reversed: a chain pulled to the right stands as an arch
+    pushed to the left. For loads along gravity (the usual case) nothing changes.
+
+    >>> from funicular.examples import chain
+    >>> m = chain(4)
+    >>> m.load(2, [1.0, 0.0, -2.0])
+    >>> g, p = standing_loads(m)
+    >>> g.tolist(), p[2].tolist()
+    ([0.0, 0.0, -9.81], [-1.0, 0.0, -2.0])
+    """
+    axis = vertical_axis(model) if axis is None else axis
+    flip = -np.ones(3)
+    flip[axis] = 1.0
+    return model.gravity * flip + 0.0, model.loads * flip + 0.0
 
 
 def forces_summary(forces: np.ndarray) -> dict[str, float | int]:
@@ -176,7 +205,8 @@ def standing_model(model: Model, positions: np.ndarray, axis: int | None = None)
     Positions are :func:`standing_positions`; each spring keeps its stiffness k
     (given explicitly, also where EA was) and gets the rest length 2 l - L, so
     that its force k (l - L') is minus the hanging one; tension-only springs
-    become compression-only and vice versa. Loads and supports are kept.
+    become compression-only and vice versa. Supports are kept; loads are
+    :func:`standing_loads` (the same, but for horizontal parts, which reverse).
 
     >>> from funicular import solve
     >>> from funicular.examples import chain
@@ -196,5 +226,6 @@ def standing_model(model: Model, positions: np.ndarray, axis: int | None = None)
     behavior[model.springs_behavior == 1] = 2
     behavior[model.springs_behavior == 2] = 1
     up.springs_behavior = behavior
+    up.gravity, up.loads = standing_loads(model, axis)
     up.name = f"{model.name} (standing)" if model.name else "standing form"
     return up

@@ -34,7 +34,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from ..analysis import springs_forces, springs_states, standing_positions
+from ..analysis import springs_forces, springs_states, standing_loads, standing_positions
 from ..assembly import particles_spring_forces, springs_vectors
 from ..errors import ModelError
 from ..model import BEHAVIORS, COMPRESSION_ONLY, TENSION_ONLY, Model, atomic_paths
@@ -155,6 +155,9 @@ def prepare(
         rest = 2.0 * lengths - rest  # k (l - L0') = -k (l - L0)
     internal = particles_spring_forces(model.n_particles, model.springs_ends, d, lengths, f)
     loads = model.external_forces
+    if standing:  # horizontal loads reverse with the inversion (analysis.standing_loads)
+        gravity, point = standing_loads(model)
+        loads = model.masses[:, None] * gravity[None, :] + point
     reactions = np.where(model.fixed, -(internal + loads), 0.0)
     names = np.array([BEHAVIORS[int(b)] for b in behaviors], dtype=object)
     return ExportData(
