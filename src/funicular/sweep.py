@@ -482,16 +482,10 @@ def plan_sweep(
     if isinstance(target, Model):
         label, model = target.name or "model", target.copy()
     else:
-        label = str(target)
-        if label in EXAMPLES and not Path(label).exists():
-            example = label
-        elif not Path(label).exists():
-            known = ", ".join(sorted(EXAMPLES))
-            raise ModelError(f"{label!r} is neither a model file nor an example ({known})")
-        else:
-            from .io.result import load_model_or_result
+        from .io.result import load_target
 
-            model = load_model_or_result(label)[0]
+        label = str(target)
+        model, _, example = load_target(label)
     builder_params = _builder_parameters(example) if example else {}
     if fixed and example is None:
         raise ModelError("--set changes an example's builder parameter; the target is a model file")

@@ -5,13 +5,11 @@ from __future__ import annotations
 import os
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
 from ..errors import ModelError
-from ..examples import EXAMPLES, build
-from ..io.result import load_model_or_result
+from ..io.result import load_target as open_target
 from ..model import Model
 
 __all__ = ["load_target", "Progress", "format_summary", "solve_and_report"]
@@ -19,12 +17,7 @@ __all__ = ["load_target", "Progress", "format_summary", "solve_and_report"]
 
 def load_target(target: str) -> tuple[Model, np.ndarray | None]:
     """An example name or a model / result file: (model, positions of a result or None)."""
-    if target in EXAMPLES and not Path(target).is_file():
-        return build(target), None
-    if not Path(target).exists() and not target.endswith(".json"):
-        known = ", ".join(sorted(EXAMPLES))
-        raise ModelError(f"{target!r} is neither a model file nor an example ({known})")
-    model, positions, _ = load_model_or_result(target)
+    model, positions, _ = open_target(target)
     return model, positions
 
 

@@ -18,6 +18,7 @@ Particles and springs are in the model's order.
 from __future__ import annotations
 
 import os
+from pathlib import Path
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -39,6 +40,7 @@ __all__ = [
     "write_result",
     "read_result",
     "load_model_or_result",
+    "load_target",
 ]
 
 RESULT_FORMAT, RESULT_VERSION = "funicular-result", 1
@@ -186,3 +188,26 @@ def load_model_or_result(
         return Model.from_dict(doc), None, None
     except ModelError as exc:
         raise ModelError(f"{path}: {exc}") from None
+
+
+def load_target(target: str | os.PathLike) -> tuple[Model, np.ndarray | None, str | None]:
+    """An example name, a model file or a result file: (model, result positions, example).
+
+    A built-in example's name (when no file of that name exists) builds it with its
+    defaults; a result file gives its model and its positions; a model file gives
+    positions ``None``. ``example`` is the example's name, or ``None`` for a file.
+
+    >>> model, positions, example = load_target("three-bar")
+    >>> model.n_springs, positions, example
+    (3, None, 'three-bar')
+    """
+    from ..examples import EXAMPLES, build
+
+    label = str(target)
+    if label in EXAMPLES and not Path(label).is_file():
+        return build(label), None, label
+    if not Path(label).exists() and not label.endswith(".json"):
+        known = ", ".join(sorted(EXAMPLES))
+        raise ModelError(f"{label!r} is neither a model file nor an example ({known})")
+    model, positions, _ = load_model_or_result(label)
+    return model, positions, None
