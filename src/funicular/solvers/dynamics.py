@@ -122,7 +122,7 @@ _SAFETY = 0.9
 _NEWTON_ITERATIONS = 10
 _PCG_ITERATIONS = 8
 _PCG_BUDGET = 16
-_PCG_TOLERANCE = 1e-3  # inexact Newton: far below backward Euler's own O(h) error
+_PCG_TOLERANCE = 5e-2  # inexact Newton forcing term (see Stepper._solve)
 _EPS = float(np.finfo(float).eps)
 
 
@@ -616,9 +616,17 @@ class Integrator:
         ``_PCG_ITERATIONS``, or once the iterations since the last factorisation
         add up to ``_PCG_BUDGET`` (about what a factorisation of a 10⁴-particle net
         costs in triangular solves: the rent-or-buy rule). This is an inexact
-        Newton step: its error is far below the O(h) error of backward Euler
-        itself, and the line search on Φ still guards it. The rule counts
-        iterations, not seconds, so a run is reproducible.
+        Newton step with forcing term 0.05: the linear system is solved to 5 % of
+        its right-hand side, which is usually the stale factorisation's solve
+        itself (no conjugate-gradient iteration at all). The step is then
+        backward Euler's to within 5 % of its correction — of the order of backward
+        Euler's own O(h) error at display-rate steps — the line search on Φ still
+        keeps every step dissipative, and a settled form is the exact equilibrium
+        (the out-of-balance force is evaluated exactly). Measured on a falling 40×40
+        grid at dt = 1/30 s after 2 s: backward Euler is 1.3 % of the span away from
+        a 1/240 s reference with a 1e-3 forcing term and 2.2 % with 0.05, while 0.05
+        makes a 10⁴-particle step about 1.8× faster. The rule counts iterations, not
+        seconds, so a run is reproducible.
         """
         if self._preconditioner is not None and self._pcg_spent < _PCG_BUDGET:
             x, iterations = _pcg(A, b, self._preconditioner.solve, _PCG_TOLERANCE, _PCG_ITERATIONS)
