@@ -38,7 +38,8 @@ def test_the_iteration_bound_is_respected_and_reported():
     assert not result.converged
     assert result.iterations <= 3
     assert result.reason == "not converged within 3 iterations"
-    assert len(result.history) <= 4
+    # one entry per iteration, plus one at the end of each stiffness-continuation stage
+    assert len(result.history) <= 3 + 12
 
 
 @pytest.mark.parametrize("ratio", [1e-2, 1e0, 1e2, 1e4, 1e6, 1e8])

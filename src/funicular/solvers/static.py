@@ -86,7 +86,10 @@ class Equilibrium(NamedTuple):
     relative_residual : float
         ``residual`` / total applied load.
     history : tuple of float
-        Relative residual at the start of each iteration, and at the end.
+        Relative residual at the start of each iteration, and at the end of each
+        stage. With stiffness continuation the first stages are the softened
+        model's residuals; the jump where a stage hands over to a stiffer one is
+        the stiffer springs feeling the stretch of the softer ones.
     reason : str
         Why the iteration stopped, in words.
     stable : bool
@@ -380,7 +383,15 @@ def _solve(
             # for a big net would let a stage stop before it started)
             stage_tolerance = 1e-2 * _largest_load(stage) / scale
             out = _newton(
-                stage, x, stage_tolerance, budget, factorizer, None, [], warm=warm, hint=hint
+                stage,
+                x,
+                stage_tolerance,
+                budget,
+                factorizer,
+                progress,
+                history,
+                warm=warm,
+                hint=hint,
             )
             if out.status == "diverged":
                 break  # let the real problem report it
