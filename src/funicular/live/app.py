@@ -737,42 +737,22 @@ class LiveApp:
         self.springs_handle = sc.add_line_segments(
             f"{_ROOT}/springs", empty_seg, (170, 170, 170), thickness=3.0, thickness_units="screen"
         )
-        self.particles_handle = sc.add_point_cloud(
-            f"{_ROOT}/particles",
-            empty_pts,
-            (60, 60, 60),
-            point_size=5.0,
-            point_shape="circle",
-            precision="float32",
-            point_shading="flat",
-        )
-        self.supports_handle = sc.add_point_cloud(
-            f"{_ROOT}/supports",
-            empty_pts,
-            (20, 20, 20),
-            point_size=14.0,
-            point_shape="square",
-            precision="float32",
-            point_shading="flat",
-        )
-        self.partial_handle = sc.add_point_cloud(
-            f"{_ROOT}/partial_supports",
-            empty_pts,
-            (230, 140, 0),
-            point_size=12.0,
-            point_shape="diamond",
-            precision="float32",
-            point_shading="flat",
-        )
-        self.selection_handle = sc.add_point_cloud(
-            f"{_ROOT}/selection",
-            empty_pts,
-            (255, 200, 0),
-            point_size=18.0,
-            point_shape="circle",
-            precision="float32",
-            point_shading="flat",
-        )
+
+        def points(name: str, colour: tuple[int, int, int], size: float, shape: str):
+            return sc.add_point_cloud(
+                f"{_ROOT}/{name}",
+                empty_pts,
+                colour,
+                point_size=size,
+                point_shape=shape,
+                precision="float32",
+                point_shading="flat",
+            )
+
+        self.particles_handle = points("particles", (60, 60, 60), 5.0, "circle")
+        self.supports_handle = points("supports", (20, 20, 20), 14.0, "square")
+        self.partial_handle = points("partial_supports", (230, 140, 0), 12.0, "diamond")
+        self.selection_handle = points("selection", (255, 200, 0), 18.0, "circle")
         self.selected_spring_handle = sc.add_line_segments(
             f"{_ROOT}/selected_spring",
             np.zeros((1, 2, 3), np.float32),

@@ -260,9 +260,12 @@ def solve(
     check_stability : bool
         Factorise the exact Hessian at the answer and escape saddles (default True).
     continuation : bool
-        For stiff springs (k·L over the typical particle load above 10³), first
-        find the form with softer springs and stiffen them in stages of 100×,
-        each stage starting from the last form (default True). Softening every
+        For stiff springs, first find the form with softer ones — soft enough
+        that an estimate of the largest spring force (twice the total load over
+        the springs meeting the supports) stretches them by 50 % — then stiffen:
+        the next stage brings the largest strain down to about 5 %, each later
+        one stiffens 100×, each starting from the last form (default True).
+        Skipped when the start is already near equilibrium. Softening every
         spring by c is the same as multiplying every load by 1/c, so this is
         load stepping in reverse; the last stage is the model itself, solved to
         ``tolerance``.
