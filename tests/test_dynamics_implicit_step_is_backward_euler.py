@@ -15,7 +15,7 @@ from funicular.assembly import (
     springs_vectors,
 )
 from funicular.examples import grid
-from funicular.solvers.dynamics import Integrator, _BlockAssembly
+from funicular.solvers.dynamics import Integrator, _BlockAssembly, _SpringsAt, _StepMatrix
 from funicular.structure import build_structure
 
 
@@ -75,3 +75,42 @@ def test_one_step_equals_the_dense_baraff_witkin_step():
     x_ref = x.ravel() + h * v_ref
     np.testing.assert_allclose(new.positions.ravel(), x_ref, rtol=0, atol=1e-12)
     np.testing.assert_allclose(new.velocities.ravel(), v_ref, rtol=0, atol=1e-9)
+
+
+@settings(max_examples=20, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.booleans())
+def test_matrix_free_products_equal_the_assembled_matrix(seed, damped):
+    model = grid(5, inset=1)
+    model.fixed[7] = [False, True, False]  # a partial support too
+    rng = np.random.default_rng(seed)
+    x = model.positions + 0.2 * rng.normal(size=model.positions.shape)
+    stepper = Integrator(model, "implicit", drag=0.7)
+    springs = springs_of(model)
+    at = _SpringsAt.of(stepper._incidence, springs, x)
+    d, lengths = springs_vectors(x, springs.ends)
+    axial, _ = springs_axial_forces(lengths, springs)
+    reference = particles_spring_forces(model.n_particles, springs.ends, d, lengths, axial)
+    np.testing.assert_allclose(at.forces, reference, rtol=0, atol=1e-13 * np.abs(reference).max())
+
+    structure = stepper.structure
+    h = 0.05
+    diagonal = rng.uniform(1.0, 2.0, size=structure.n_free)
+    u0 = at.vectors / at.lengths if damped else None
+    damping = h * rng.uniform(0.0, 3.0, size=model.n_springs) if damped else None
+    system = _StepMatrix(at, springs.k, h, diagonal, u0, damping, stepper._incidence)
+    matrix = structure.matrix(stepper._assembly.data(*system.blocks())).toarray()
+    p = rng.normal(size=structure.n_free)
+    product = matrix @ p
+    np.testing.assert_allclose(system @ p, product, rtol=0, atol=1e-13 * np.abs(product).max())
+
+
+def test_a_value_edit_is_not_answered_from_the_last_evaluation():
+    model = grid(4, inset=1)
+    stepper = Integrator(model, "implicit", drag=0.5)
+    state, _ = stepper.step(State.of(model.positions), 0.05)
+    stiffer = model.copy()
+    stiffer.springs_stiffness = 3.0 * model.springs_stiffness
+    stepper.update(stiffer)
+    ours = stepper.measure(state.positions, state.velocities)
+    fresh = Integrator(stiffer, "implicit", drag=0.5).measure(state.positions, state.velocities)
+    assert ours == fresh

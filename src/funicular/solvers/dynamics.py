@@ -21,9 +21,12 @@ Integrators
     with K = −∂f/∂x the tangent stiffness (the ``"pd"`` treatment of
     :func:`funicular.assembly.springs_stiffness_blocks`, which keeps the
     system positive definite) and C the damping matrix (spring damping plus
-    drag). One sparse Cholesky per step on the same
-    :class:`~funicular.structure.Structure` and scatter as the static solver;
-    stable for stiff springs at a display-rate step; it damps (numerically)
+    drag). The system is solved by conjugate gradients preconditioned with a
+    sparse Cholesky factorisation of an earlier step's matrix (on the same
+    :class:`~funicular.structure.Structure` and scatter as the static solver),
+    refactorised when it no longer serves; products with the matrix come
+    straight from the springs, so it is assembled only for a factorisation.
+    Stable for stiff springs at a display-rate step; it damps (numerically)
     what it cannot resolve.
 ``rk4``
     Classical explicit Runge–Kutta, as in the Processing particle-spring
@@ -81,6 +84,7 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
+import scipy.sparse as sp
 
 from ..analysis import load_scale
 from ..assembly import (
@@ -344,19 +348,24 @@ class Integrator:
             self.structure_builds += 1
             self._factorizer = Factorizer(self.backend)
             self._assembly = _BlockAssembly(self.structure, model.springs_ends)
+            self._incidence = _Incidence(self.structure, model.springs_ends)
             self._preconditioner = None
             self._pcg_spent = 0
-        self._incidence()
+        free_dofs = self._free_dofs = self.structure.free_dofs
+        self._fixed_dofs = np.flatnonzero(model.fixed.ravel())
+        self._mass_free = np.repeat(self.masses, 3)[free_dofs]
+        self._external_free = self.external.ravel()[free_dofs]
+        self._movable = np.flatnonzero(self.free.any(axis=1))
+        self._movable_masses = self.masses[self._movable]
+        # per particle: Σ c_s over its springs (for the stable-step bound)
+        self._damping_sum = np.bincount(
+            model.springs_ends.ravel(),
+            weights=np.repeat(self.springs.damping, 2),
+            minlength=model.n_particles,
+        )
+        self._springs_at: _SpringsAt | None = None  # the last evaluation, valid for this model
         self.pcg_iterations = 0
         self._falling: list[int] | None = None
-
-    def _incidence(self) -> None:
-        # per particle: Σ c_s over its springs (for the stable-step bound)
-        n = self.model.n_particles
-        ends = self.springs.ends
-        self._damping_sum = np.bincount(
-            ends.ravel(), weights=np.repeat(self.springs.damping, 2), minlength=n
-        )
 
     @property
     def free_falling(self) -> list[int]:
@@ -391,18 +400,23 @@ class Integrator:
         total = particles_spring_forces(n, springs.ends, d, lengths, axial) + self.external
         return total - self.drag * v if self.drag else total
 
+    def _springs(self, positions: np.ndarray) -> _SpringsAt:
+        """The springs at ``positions``: the last step's evaluation when it was made there."""
+        last = self._springs_at
+        if last is not None and (
+            (last.positions is positions and not positions.flags.writeable)
+            or np.array_equal(last.positions, positions)
+        ):
+            return last
+        return _SpringsAt.of(self._incidence, self.springs, positions)
+
     def _static_net(self, x: np.ndarray) -> np.ndarray:
-        """Spring forces plus loads (n, 3): the out-of-balance force of a state at rest."""
-        springs = self.springs
-        d, lengths = springs_vectors(x, springs.ends)
-        axial, _ = springs_axial_forces(lengths, springs)
-        n = self.model.n_particles
-        return particles_spring_forces(n, springs.ends, d, lengths, axial) + self.external
+        """Spring forces plus loads on the free unknowns (nf,): the out-of-balance force at rest."""
+        return self._springs(x).forces.reshape(-1)[self._free_dofs] + self._external_free
 
     def axial_forces(self, positions: np.ndarray) -> np.ndarray:
         """(m,) axial spring forces at ``positions`` (+ tension)."""
-        _, lengths = springs_vectors(positions, self.springs.ends)
-        return springs_axial_forces(lengths, self.springs)[0]
+        return self._springs(positions).axial.copy()
 
     def _accelerations(self, x: np.ndarray, v: np.ndarray) -> np.ndarray:
         total = self._total_forces(x, v)
@@ -471,13 +485,14 @@ class Integrator:
                         x, v = self._symplectic(x, v, h)
                     if not (np.isfinite(x).all() and np.isfinite(v).all()):
                         break
-            bad = ~(np.isfinite(x).all(axis=1) & np.isfinite(v).all(axis=1))
-            if bad.any():
+            if not (np.isfinite(x).all() and np.isfinite(v).all()):
+                bad = ~(np.isfinite(x).all(axis=1) & np.isfinite(v).all(axis=1))
                 raise _NonFinite(np.flatnonzero(bad).tolist())
             static = self._static if self.name == "implicit" else self._static_net(x)
         info = self.measure(x, v, x0, static)
-        new = State.of(x, v, state.time + dt)
-        return new, info._replace(substeps=substeps)
+        x.setflags(write=False)  # both are new arrays of this step: the state keeps them
+        v.setflags(write=False)
+        return State(x, v, float(state.time + dt)), info._replace(substeps=substeps)
 
     def measure(
         self,
@@ -486,19 +501,22 @@ class Integrator:
         x_before: np.ndarray | None = None,
         static: np.ndarray | None = None,
     ) -> StepInfo:
-        """Speeds, displacement, residual and kinetic energy of a state."""
-        movable = self.free.any(axis=1)
-        speeds = np.sqrt(np.einsum("ij,ij->i", v, v))
-        max_speed = float(speeds[movable].max(initial=0.0))
+        """Speeds, displacement, residual and kinetic energy of a state.
+
+        ``static`` is the out-of-balance force on the free unknowns (nf,) when known.
+        """
+        movable = self._movable  # per-particle values are taken from these (not rows of (n, 3))
+        squares = np.einsum("ij,ij->i", v, v)[movable]
+        max_speed = math.sqrt(float(squares.max(initial=0.0)))
         if x_before is None:
             max_disp = 0.0
         else:
             dx = x - x_before
-            max_disp = float(np.sqrt(np.einsum("ij,ij->i", dx, dx))[movable].max(initial=0.0))
+            max_disp = math.sqrt(float(np.einsum("ij,ij->i", dx, dx)[movable].max(initial=0.0)))
         if static is None:
             static = self._static_net(x)
-        residual = float(np.abs(np.where(self.free, static, 0.0)).max(initial=0.0))
-        energy = 0.5 * float(np.sum(self.masses[movable] * speeds[movable] ** 2))
+        residual = float(np.abs(static).max(initial=0.0))
+        energy = 0.5 * float(self._movable_masses @ squares)
         return StepInfo(max_speed, max_disp, residual / self.scale, energy, 1)
 
     def _implicit(self, x: np.ndarray, v: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
@@ -508,83 +526,77 @@ class Integrator:
 
         Its first Newton step from ``x`` is exactly the linearised (Baraff–Witkin)
         step; it is kept when it lowers Φ enough (Armijo), which is the normal
-        case: one factorisation per step. Otherwise the step is halved until Φ
-        falls, and Newton goes on (at most ``_NEWTON_ITERATIONS``): large steps of
+        case: one linear solve and one evaluation of the springs per step (the
+        evaluation at the accepted point is where the next step starts, and gives
+        :meth:`measure` its out-of-balance force). Otherwise the step is halved until
+        Φ falls, and Newton goes on (at most ``_NEWTON_ITERATIONS``): large steps of
         a violently moving net stay dissipative instead of overshooting.
         """
         structure = self.structure
         assert structure is not None and self._factorizer is not None
         springs = self.springs
+        incidence = self._incidence
         n = self.model.n_particles
-        free = structure.free_dofs
-        y = x + np.where(self.free, 0.0, h * v)  # supports move with their prescribed velocity
-        if structure.n_free == 0:
-            self._static = self._static_net(y)
-            return y, v.copy()
-        target = (x + h * v).ravel()[free]
-        mass = np.repeat(self.masses, 3)[free]
-        external = self.external.ravel()[free]
-        damped = bool(springs.damping.any())
-        if damped:
-            d0, l0 = springs_vectors(x, springs.ends)
-            u0 = d0 / np.maximum(l0, _TINY)[:, None]
-            ones = np.ones(len(l0))
-            cblocks = springs.damping[:, None, None] * (u0[:, :, None] * u0[:, None, :])
+        free, fixed = self._free_dofs, self._fixed_dofs
+        y = x
+        support_motion = h * v.reshape(-1)[fixed]
+        if support_motion.any():  # supports move with their prescribed velocity
+            y = x.copy()
+            y.reshape(-1)[fixed] += support_motion
+        xf = x.reshape(-1)[free]
+        target = xf + h * v.reshape(-1)[free]
+        mass = self._mass_free
+        external = self._external_free
+        drag = self.drag
+        damping, u0 = None, None
+        if springs.damping.any():
+            start = self._springs(x)
+            u0 = start.vectors / np.maximum(start.lengths, _TINY)
+            damping = h * springs.damping
 
-        def evaluate(y):
-            d, lengths = springs_vectors(y, springs.ends)
-            axial, active = springs_axial_forces(lengths, springs)
-            e = lengths - springs.rest_lengths
-            yf = y.ravel()[free]
-            dy = y - x
-            dyf = dy.ravel()[free]
-            value = 0.5 * float(np.sum(mass * (yf - target) ** 2))
-            value += (
-                h
-                * h
-                * (
-                    0.5 * float(np.sum(np.where(active, springs.k * e * e, 0.0)))
-                    - float(external @ yf)
-                )
-            )
-            spring_forces = particles_spring_forces(n, springs.ends, d, lengths, axial)
-            grad = mass * (yf - target) - h * h * (spring_forces.ravel()[free] + external)
-            if self.drag:
-                value += 0.5 * h * self.drag * float(dyf @ dyf)
-                grad = grad + h * self.drag * dyf
-            if damped:
-                rel = np.einsum("ij,ij->i", u0, dy[springs.ends[:, 1]] - dy[springs.ends[:, 0]])
-                value += 0.5 * h * float(np.sum(springs.damping * rel * rel))
-                pull = particles_spring_forces(n, springs.ends, u0, ones, springs.damping * rel)
-                grad = grad - h * pull.ravel()[free]
-            return value, grad, (d, lengths, axial, active, spring_forces)
+        def objective(at: _SpringsAt, yf: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
+            """Φ (times h²), its gradient and the out-of-balance force at rest, at ``at``."""
+            ahead = yf - target
+            inertia = mass * ahead
+            value = 0.5 * float(inertia @ ahead) + h * h * (at.energy - float(external @ yf))
+            static = at.forces.reshape(-1)[free] + external
+            grad = inertia - (h * h) * static
+            if drag:
+                dyf = yf - xf
+                value += 0.5 * h * drag * float(dyf @ dyf)
+                grad += (h * drag) * dyf
+            if damping is not None:
+                rel = np.einsum("ij,ij->j", u0, incidence.vectors(at.positions - x))
+                value += 0.5 * float(damping @ (rel * rel))
+                grad += incidence.sums(damping * rel * u0)
+            return value, grad, static
 
-        value, grad, cache = evaluate(y)
-        diagonal = mass + h * self.drag
-        for iteration in range(_NEWTON_ITERATIONS):
-            d, lengths, axial, active, _ = cache
-            system = h * h * _stiffness_blocks3(d, lengths, axial, active, springs.k)
-            if damped:
-                system = system + h * cblocks
-            if not (np.isfinite(system).all() and np.isfinite(grad).all()):
-                raise _NonFinite(_springs_particles(springs.ends, ~np.isfinite(system)))
-            step = -self._solve(structure.matrix(self._assembly.data(system, diagonal)), grad)
+        yf = xf if y is x else y.reshape(-1)[free]
+        at = self._springs(y)
+        value, grad, static = objective(at, yf)
+        diagonal = mass + h * drag
+        iterations = _NEWTON_ITERATIONS if structure.n_free else 0  # else nothing moves freely
+        for iteration in range(iterations):
+            system = _StepMatrix(at, springs.k, h, diagonal, u0, damping, incidence)
+            if not (system.finite() and np.isfinite(grad).all()):
+                raise _NonFinite(_springs_particles(springs.ends, system.non_finite()))
+            step = -self._solve(system, grad)
             slope = float(grad @ step)
             alpha, accepted = 1.0, False
             for _ in range(30):
+                t_yf = yf + alpha * step
                 trial = y.copy()
-                trial.ravel()[free] += alpha * step
-                t_value, t_grad, t_cache = evaluate(trial)
+                trial.reshape(-1)[free] = t_yf
+                t_at = _SpringsAt.of(incidence, springs, trial)
+                t_value, t_grad, t_static = objective(t_at, t_yf)
                 if alpha == 1.0 and not (np.isfinite(t_value) and np.isfinite(t_grad).all()):
                     # the step itself overflows: report it here, do not hide it by shortening
                     bad = ~np.isfinite(trial).all(axis=1)
                     if not bad.any():
-                        bad = np.zeros(n, bool)
                         g = np.zeros(3 * n)
                         g[free] = ~np.isfinite(t_grad)
                         bad = g.reshape(n, 3).any(axis=1)
-                        energy_bad = ~np.isfinite(t_cache[1])
-                        bad[_springs_particles(springs.ends, energy_bad)] = True
+                        bad[_springs_particles(springs.ends, ~np.isfinite(t_at.lengths))] = True
                     if not bad.any():
                         bad = np.abs(trial - y).max(axis=1) >= np.abs(trial - y).max()
                     raise _NonFinite(np.flatnonzero(bad).tolist())
@@ -595,19 +607,22 @@ class Integrator:
                 alpha *= 0.5
             if not accepted:
                 break  # Φ is at its minimum to round-off
-            y, value, grad, cache = trial, t_value, t_grad, t_cache
+            y, yf, value, grad, static, at = trial, t_yf, t_value, t_grad, t_static, t_at
             if alpha == 1.0:
                 if iteration == 0:
                     break  # the linearised (Baraff–Witkin) step lowered Φ enough: keep it
-                moved = float(np.abs(y.ravel()[free] - x.ravel()[free]).max(initial=0.0))
+                moved = float(np.abs(yf - xf).max(initial=0.0))
                 if float(np.abs(step).max(initial=0.0)) <= 1e-6 * moved:
                     break  # Newton has converged on the backward-Euler step
+        if y is x:
+            y = x.copy()  # the new state owns its arrays
         v_new = (y - x) / h
-        v_new = np.where(self.free, v_new, v)
-        self._static = cache[4] + self.external  # the out-of-balance force at y, for measure()
+        v_new.reshape(-1)[fixed] = v.reshape(-1)[fixed]
+        self._springs_at = at  # the next step starts here unless the state is changed
+        self._static = static  # the out-of-balance force at y, for measure()
         return y, v_new
 
-    def _solve(self, A, b: np.ndarray) -> np.ndarray:
+    def _solve(self, A: _StepMatrix, b: np.ndarray) -> np.ndarray:
         """Solve the step system A x = b.
 
         Conjugate gradients preconditioned by the last factorisation first (the step
@@ -634,8 +649,8 @@ class Integrator:
             self._pcg_spent += iterations
             if x is not None:
                 return x
-        assert self._factorizer is not None
-        fac = self._factorizer.factor(A)
+        assert self._factorizer is not None and self.structure is not None
+        fac = self._factorizer.factor(self.structure.matrix(self._assembly.data(*A.blocks())))
         if not fac.positive_definite:
             raise SolverError("implicit: the step matrix M + hC + h²K is not positive definite")
         self._preconditioner = fac
@@ -706,17 +721,128 @@ def stable_step(model: Model, integrator: str = "rk4", *, drag: float = 0.0) -> 
     return _SAFETY * limit / rho if rho > 0 else math.inf
 
 
-def _stiffness_blocks3(
-    d: np.ndarray, lengths: np.ndarray, axial: np.ndarray, active: np.ndarray, k: np.ndarray
-) -> np.ndarray:
-    """(m, 3, 3) tangent blocks with the non-negative geometric part only (``"pd"``)."""
-    safe = np.maximum(lengths, _TINY)
-    u = d / safe[:, None]
-    geometric = np.maximum(axial / safe, 0.0)
-    axial_k = np.where(active, k, 0.0)
-    block = (axial_k - geometric)[:, None, None] * (u[:, :, None] * u[:, None, :])
-    block[:, [0, 1, 2], [0, 1, 2]] += geometric[:, None]
-    return block
+class _Incidence:
+    """Which particles each spring joins, as sparse ±1 matrices: gathers and scatters.
+
+    ``G`` maps the flat positions (3n,) to the spring vectors x_j − x_i, one row per
+    axis (3, m), so that per-spring arithmetic runs over contiguous rows; ``G_free`` is
+    its restriction to the free unknowns (nf,). Their transposes sum per-spring vectors
+    onto the particles: one sparse product in place of six ``bincount`` calls.
+    """
+
+    def __init__(self, structure: Structure, ends: np.ndarray) -> None:
+        m = len(ends)
+        self.m = m
+        ends = np.asarray(ends, np.int64).reshape(m, 2)
+        axis = np.arange(3)[:, None, None]
+        rows = np.broadcast_to(axis * m + np.arange(m)[None, :, None], (3, m, 2))
+        columns = 3 * ends[None, :, :] + axis
+        signs = np.broadcast_to(np.array([-1.0, 1.0]), (3, m, 2))
+        shape = (3 * m, 3 * structure.n_particles)
+        gather = sp.csr_matrix((signs.ravel(), (rows.ravel(), columns.ravel())), shape=shape)
+        self._gather = gather
+        self._scatter = gather.T.tocsr()
+        self._gather_free = gather[:, structure.free_dofs].tocsr()
+        self._scatter_free = self._gather_free.T.tocsr()
+
+    def vectors(self, x: np.ndarray) -> np.ndarray:
+        """Spring vectors (3, m) of particle positions (or displacements) ``x`` (n, 3)."""
+        return (self._gather @ x.reshape(-1)).reshape(3, self.m)
+
+    def forces(self, pull: np.ndarray) -> np.ndarray:
+        """(n, 3) sums of per-spring pulls (3, m), each pulling its first end along +pull."""
+        return -(self._scatter @ pull.reshape(-1)).reshape(-1, 3)
+
+    def differences(self, p: np.ndarray) -> np.ndarray:
+        """p_j − p_i (3, m) of values ``p`` (nf,) on the free unknowns (fixed ones zero)."""
+        return (self._gather_free @ p).reshape(3, self.m)
+
+    def sums(self, w: np.ndarray) -> np.ndarray:
+        """Gᵀ w on the free unknowns (nf,): + w on each spring's second end, − w on its first."""
+        return self._scatter_free @ w.reshape(-1)
+
+
+class _SpringsAt(NamedTuple):
+    """The springs at one set of positions: what a step, its tangent and the residual need."""
+
+    positions: np.ndarray  # (n, 3)
+    vectors: np.ndarray  # (3, m) x_j − x_i
+    lengths: np.ndarray  # (m,)
+    axial: np.ndarray  # (m,) + tension
+    active: np.ndarray  # (m,) the springs that carry force
+    energy: float  # Σ ½ k e² over them
+    forces: np.ndarray  # (n, 3) spring forces on the particles
+
+    @classmethod
+    def of(cls, incidence: _Incidence, springs, positions: np.ndarray) -> _SpringsAt:
+        d = incidence.vectors(positions)
+        lengths = np.sqrt(np.einsum("ij,ij->j", d, d))
+        axial, active = springs_axial_forces(lengths, springs)
+        energy = 0.5 * float(axial @ (lengths - springs.rest_lengths))
+        forces = incidence.forces(axial / np.maximum(lengths, _TINY) * d)
+        return cls(positions, d, lengths, axial, active, energy, forces)
+
+
+class _StepMatrix:
+    """The step matrix M + h C + h² K of one Newton iterate, held per spring.
+
+    Spring s adds the block B = a u uᵀ + g I + c u₀ u₀ᵀ as [[B, −B], [−B, B]] on its
+    ends: a = h² (k − g'), g = h² g' with g' = max(N / l, 0) (the ``"pd"`` tangent of
+    :func:`funicular.assembly.springs_stiffness_blocks`), c = h c_s along the spring's
+    direction u₀ at the start of the step. A product needs no matrix (B δ = a (u · δ) u
+    + g δ + c (u₀ · δ) u₀ with δ = p_j − p_i); :meth:`blocks` gives what the CSR
+    assembly of a factorisation needs.
+    """
+
+    def __init__(
+        self,
+        at: _SpringsAt,
+        k: np.ndarray,
+        h: float,
+        diagonal: np.ndarray,
+        u0: np.ndarray | None,
+        damping: np.ndarray | None,
+        incidence: _Incidence,
+    ) -> None:
+        lengths = np.maximum(at.lengths, _TINY)
+        geometric = np.maximum(at.axial / lengths, 0.0)
+        self.u = at.vectors / lengths
+        self.along = h * h * (np.where(at.active, k, 0.0) - geometric)
+        self.across = h * h * geometric
+        self.diagonal = diagonal
+        self.u0, self.damping = u0, damping
+        self._incidence = incidence
+
+    def finite(self) -> bool:
+        """True when every block is finite (three sums: one non-finite term makes them so)."""
+        total = float(np.sum(self.along)) + float(np.sum(self.across)) + float(np.sum(self.u))
+        if self.damping is not None:
+            total += float(np.sum(self.damping))
+        return math.isfinite(total) or not self.non_finite().any()
+
+    def non_finite(self) -> np.ndarray:
+        """(m,) the springs whose block is not finite."""
+        bad = ~(np.isfinite(self.along) & np.isfinite(self.across) & np.isfinite(self.u).all(0))
+        if self.damping is not None:
+            bad |= ~np.isfinite(self.damping)
+        return bad
+
+    def __matmul__(self, p: np.ndarray) -> np.ndarray:
+        delta = self._incidence.differences(p)
+        w = (self.along * np.einsum("ij,ij->j", self.u, delta)) * self.u + self.across * delta
+        if self.damping is not None:
+            w += (self.damping * np.einsum("ij,ij->j", self.u0, delta)) * self.u0
+        return self.diagonal * p + self._incidence.sums(w)
+
+    def blocks(self) -> tuple[np.ndarray, np.ndarray]:
+        """The (m, 3, 3) blocks B and the diagonal (nf,), for :meth:`_BlockAssembly.data`."""
+        u = self.u.T
+        blocks = self.along[:, None, None] * (u[:, :, None] * u[:, None, :])
+        blocks[:, [0, 1, 2], [0, 1, 2]] += self.across[:, None]
+        if self.damping is not None:
+            u0 = self.u0.T
+            blocks += self.damping[:, None, None] * (u0[:, :, None] * u0[:, None, :])
+        return blocks, self.diagonal
 
 
 class _BlockAssembly:
