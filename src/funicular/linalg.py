@@ -56,12 +56,15 @@ _SUPERNODAL_FROM = 20000
 _CONTROLLER: list = []
 
 
-def blas_limit(threads: int | None):
+def blas_limit(threads: int | None, factor_threads: int | None = None):
     """A context limiting the BLAS/OpenMP thread pools (a no-op without threadpoolctl).
 
-    NumPy's bundled OpenBLAS and the system one that CHOLMOD links keep a pool
-    each; on a small machine the two fight over the cores and sparse
-    factorisations get several times slower, so the solvers run with one.
+    NumPy's and SciPy's bundled OpenBLAS and the system one that CHOLMOD links
+    keep a pool each; on a small machine two spinning pools fight over the cores
+    and sparse factorisations get several times slower. ``threads`` limits the
+    pools of Python wheels (NumPy, SciPy); ``factor_threads`` the system pools the
+    sparse back end links (None: as ``threads``). With NumPy held to one thread,
+    CHOLMOD's supernodal factorisation runs on every core without a fight.
     """
     if threads is None:
         return contextlib.nullcontext()
@@ -73,7 +76,20 @@ def blas_limit(threads: int | None):
         except Exception:  # not installed, or it cannot inspect this process
             _CONTROLLER.append(None)
     controller = _CONTROLLER[0]
-    return contextlib.nullcontext() if controller is None else controller.limit(limits=threads)
+    if controller is None:
+        return contextlib.nullcontext()
+    factor_threads = threads if factor_threads is None else factor_threads
+    if factor_threads == threads:
+        return controller.limit(limits=threads)
+    wheels, system = [], []
+    for pool in controller.lib_controllers:
+        path = str(pool.filepath)
+        (wheels if "site-packages" in path or "dist-packages" in path else system).append(path)
+    stack = contextlib.ExitStack()
+    for paths, limit in ((wheels, threads), (system, factor_threads)):
+        if paths:
+            stack.enter_context(controller.select(filepath=paths).limit(limits=limit))
+    return stack
 
 
 def available_backends() -> list[str]:
@@ -161,7 +177,7 @@ class Factorizer:
         if not self._same_pattern(A):
             # simplicial LDLᵀ is faster below ~2·10⁴ unknowns, supernodal LLᵀ above
             self._mode = "simplicial" if A.shape[0] < _SUPERNODAL_FROM else "supernodal"
-            self._symbolic = _cholmod.analyze(A, mode=self._mode)
+            self._symbolic = _analyze(A, self._mode)
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
@@ -188,6 +204,24 @@ class Factorizer:
         Ap = sp.csc_matrix(A)[perm][:, perm]
         lu = _superlu(sp.csc_matrix(Ap), "NATURAL")
         return _superlu_result(lu, perm)
+
+
+def _analyze(A: sp.csc_matrix, mode: str) -> Any:
+    """CHOLMOD's symbolic analysis: nested dissection (METIS) for supernodal factors.
+
+    On the 3·10⁵-unknown stiffness matrix of a 10⁵-particle grid METIS leaves 26·10⁶
+    entries in L against AMD's 32·10⁶, and each numerical factorisation is 1.2–1.4×
+    faster (measured side by side on a 2-core machine), for about one more second of
+    analysis per topology. CHOLMOD built without METIS falls back to its default
+    ordering.
+    """
+    assert _cholmod is not None
+    if mode == "supernodal":
+        try:
+            return _cholmod.analyze(A, mode=mode, ordering_method="metis")
+        except _cholmod.CholmodError:
+            pass
+    return _cholmod.analyze(A, mode=mode)
 
 
 def _superlu(A: sp.csc_matrix, permc: str) -> Any:

@@ -36,6 +36,7 @@ goes on, so the answer is never a saddle it could see.
 from __future__ import annotations
 
 import math
+import os
 import time
 from collections.abc import Callable
 from typing import NamedTuple
@@ -237,6 +238,7 @@ def solve(
     check_stability: bool = True,
     continuation: bool = True,
     blas_threads: int | None = 1,
+    factor_threads: int | None = None,
 ) -> Equilibrium:
     """Find the static equilibrium (the hanging form) of ``model``.
 
@@ -270,8 +272,12 @@ def solve(
         load stepping in reverse; the last stage is the model itself, solved to
         ``tolerance``.
     blas_threads : int or None
-        Threads for the BLAS pools during the solve (default 1: on a small machine
-        NumPy's and CHOLMOD's pools fight over the cores); None leaves them alone.
+        Threads for NumPy's and SciPy's BLAS pools during the solve (default 1: on a
+        small machine their pools and CHOLMOD's fight over the cores); None leaves
+        every pool alone.
+    factor_threads : int or None
+        Threads for the BLAS that the sparse factorisation links (default: every
+        core; with NumPy held to one thread nothing competes with it).
 
     Returns
     -------
@@ -293,7 +299,8 @@ def solve(
     >>> r.converged, r.stable, r.relative_residual < 1e-9
     (True, True, True)
     """
-    with blas_limit(blas_threads):
+    cores = factor_threads if factor_threads is not None else (os.cpu_count() or 1)
+    with blas_limit(blas_threads, cores):
         return _solve(
             model,
             tolerance=tolerance,
