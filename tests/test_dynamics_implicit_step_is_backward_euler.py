@@ -1,5 +1,6 @@
-"""The implicit step is the linearised backward-Euler (Baraff–Witkin) step, and its matrix is
-assembled exactly as the core's scatter assembles the static solver's."""
+"""The implicit step is the linearised backward-Euler (Baraff–Witkin) step, its matrix is
+assembled exactly as the core's scatter assembles the static solver's, and its products
+without a matrix, and its conjugate gradients with a recycled direction, solve that system."""
 
 import numpy as np
 from hypothesis import given, settings
@@ -15,7 +16,13 @@ from funicular.assembly import (
     springs_vectors,
 )
 from funicular.examples import grid
-from funicular.solvers.dynamics import Integrator, _BlockAssembly, _SpringsAt, _StepMatrix
+from funicular.solvers.dynamics import (
+    Integrator,
+    _BlockAssembly,
+    _pcg,
+    _SpringsAt,
+    _StepMatrix,
+)
 from funicular.structure import build_structure
 
 
@@ -114,3 +121,27 @@ def test_a_value_edit_is_not_answered_from_the_last_evaluation():
     ours = stepper.measure(state.positions, state.velocities)
     fresh = Integrator(stiffer, "implicit", drag=0.5).measure(state.positions, state.velocities)
     assert ours == fresh
+
+
+@settings(max_examples=20, deadline=None)
+@given(st.integers(0, 2**32 - 1))
+def test_pcg_corrects_along_the_recycled_direction_before_iterating(seed):
+    rng = np.random.default_rng(seed)
+    q = rng.normal(size=(30, 30))
+    a = q @ q.T + 30 * np.eye(30)
+    stale = a + 0.5 * np.diag(rng.uniform(0, 30, size=30))  # the preconditioner's matrix
+    b = rng.normal(size=30)
+
+    def precondition(r):
+        return np.linalg.solve(stale, r)
+
+    exact = np.linalg.solve(a, b)
+    plain, plain_iterations, _ = _pcg(a, b, precondition, 1e-6, 30)
+    error = exact - precondition(b)
+    recycled, iterations, correction = _pcg(a, b, precondition, 1e-6, 30, error)
+    assert iterations == 0 < plain_iterations  # the one Galerkin step along it is exact
+    np.testing.assert_allclose(recycled, exact, rtol=1e-6, atol=1e-9)
+    np.testing.assert_allclose(correction, error, rtol=1e-6, atol=1e-9)
+    unhelpful, _, _ = _pcg(a, b, precondition, 1e-6, 30, rng.normal(size=30))
+    np.testing.assert_allclose(unhelpful, exact, atol=1e-5 * np.abs(exact).max())
+    np.testing.assert_allclose(plain, exact, atol=1e-5 * np.abs(exact).max())

@@ -351,6 +351,7 @@ class Integrator:
             self._incidence = _Incidence(self.structure, model.springs_ends)
             self._preconditioner = None
             self._pcg_spent = 0
+            self._recycled: np.ndarray | None = None  # where the preconditioner errs (see _pcg)
         free_dofs = self._free_dofs = self.structure.free_dofs
         self._fixed_dofs = np.flatnonzero(model.fixed.ravel())
         self._mass_free = np.repeat(self.masses, 3)[free_dofs]
@@ -625,29 +626,41 @@ class Integrator:
     def _solve(self, A: _StepMatrix, b: np.ndarray) -> np.ndarray:
         """Solve the step system A x = b.
 
-        Conjugate gradients preconditioned by the last factorisation first (the step
-        matrix changes little from one step to the next); a fresh factorisation when
-        that does not reach a relative residual of ``_PCG_TOLERANCE`` within
-        ``_PCG_ITERATIONS``, or once the iterations since the last factorisation
-        add up to ``_PCG_BUDGET`` (about what a factorisation of a 10⁴-particle net
-        costs in triangular solves: the rent-or-buy rule). This is an inexact
-        Newton step with forcing term 0.05: the linear system is solved to 5 % of
-        its right-hand side, which is usually the stale factorisation's solve
-        itself (no conjugate-gradient iteration at all). The step is then
-        backward Euler's to within 5 % of its correction — of the order of backward
-        Euler's own O(h) error at display-rate steps — the line search on Φ still
-        keeps every step dissipative, and a settled form is the exact equilibrium
-        (the out-of-balance force is evaluated exactly). Measured on a falling 40×40
-        grid at dt = 1/30 s after 2 s: backward Euler is 1.3 % of the span away from
-        a 1/240 s reference with a 1e-3 forcing term and 2.2 % with 0.05, while 0.05
-        makes a 10⁴-particle step about 1.8× faster. The rule counts iterations, not
-        seconds, so a run is reproducible.
+        Conjugate gradients preconditioned by the last factorisation first (the step matrix
+        changes little from one step to the next); a fresh factorisation when that does not
+        reach a relative residual of ``_PCG_TOLERANCE`` within ``_PCG_ITERATIONS``, or once
+        the iterations since the last factorisation add up to ``_PCG_BUDGET`` (about what a
+        factorisation of a 10⁴-particle net costs in triangular solves: the rent-or-buy
+        rule). This is an inexact Newton step with forcing term 0.05: the linear system is
+        solved to 5 % of its right-hand side, which is usually the stale factorisation's
+        solve itself (no conjugate-gradient iteration at all). When it is not, the start is
+        first corrected along the last correction made with this factorisation (see
+        :func:`_pcg`): the factorisation errs in much the same direction from one step to
+        the next, and that one product with the matrix often takes the place of an
+        iteration's triangular solve (over 150 steps of a falling 10⁴-particle net: 102
+        iterations and 5 factorisations instead of 120 and 7). The step is then backward
+        Euler's to within 5 % of its correction — of the order of backward Euler's own O(h)
+        error at display-rate steps — the line search on Φ still keeps every step
+        dissipative, and a settled form is the exact equilibrium (the out-of-balance force
+        is evaluated exactly). Measured on a falling 40×40 grid at dt = 1/30 s after 2 s:
+        backward Euler is 1.3 % of the span away from a 1/240 s reference with a 1e-3
+        forcing term and 2.1 % with 0.05, while 0.05 makes a 10⁴-particle step about 2×
+        faster. The rule counts iterations, not seconds, so a run is reproducible.
         """
         if self._preconditioner is not None and self._pcg_spent < _PCG_BUDGET:
-            x, iterations = _pcg(A, b, self._preconditioner.solve, _PCG_TOLERANCE, _PCG_ITERATIONS)
+            x, iterations, correction = _pcg(
+                A,
+                b,
+                self._preconditioner.solve,
+                _PCG_TOLERANCE,
+                _PCG_ITERATIONS,
+                self._recycled,
+            )
             self.pcg_iterations += iterations
             self._pcg_spent += iterations
             if x is not None:
+                if correction is not None:
+                    self._recycled = correction
                 return x
         assert self._factorizer is not None and self.structure is not None
         fac = self._factorizer.factor(self.structure.matrix(self._assembly.data(*A.blocks())))
@@ -655,6 +668,7 @@ class Integrator:
             raise SolverError("implicit: the step matrix M + hC + h²K is not positive definite")
         self._preconditioner = fac
         self._pcg_spent = 0
+        self._recycled = None
         return fac.solve(b)
 
     def _rk4(self, x: np.ndarray, v: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
@@ -897,20 +911,45 @@ class _BlockAssembly:
         return out
 
 
-def _pcg(A, b: np.ndarray, precondition, tolerance: float, max_iterations: int):
+def _pcg(
+    A,
+    b: np.ndarray,
+    precondition,
+    tolerance: float,
+    max_iterations: int,
+    direction: np.ndarray | None = None,
+):
     """Preconditioned conjugate gradients from the preconditioned right-hand side.
 
-    Returns (x, iterations), or (None, iterations) when ``tolerance`` (relative residual)
-    was not reached within ``max_iterations``.
+    ``direction``, when given, is one where the preconditioner is known to err (the
+    correction of the last system solved with it): the start is first corrected along it
+    by one Galerkin step, which costs a product with ``A`` and no preconditioner solve (a
+    recycled Krylov vector), and kept when it lowers the residual.
+
+    Returns (x, iterations, correction) with ``correction = x − precondition(b)`` (None
+    when x is ``precondition(b)`` itself), or (None, iterations, None) when ``tolerance``
+    (relative residual) was not reached within ``max_iterations``.
     """
     norm_b = float(np.linalg.norm(b))
     if norm_b == 0.0:
-        return np.zeros_like(b), 0
-    x = precondition(b)
-    r = b - A @ x
+        return np.zeros_like(b), 0, None
+    start = precondition(b)
+    r = b - A @ start
     goal = tolerance * norm_b
-    if float(np.linalg.norm(r)) <= goal:
-        return x, 0
+    residual = float(np.linalg.norm(r))
+    x = start
+    if residual > goal and direction is not None:
+        q = A @ direction
+        curvature = float(direction @ q)
+        if curvature > 0:
+            gamma = float(direction @ r) / curvature
+            r_along = r - gamma * q
+            residual_along = float(np.linalg.norm(r_along))
+            if residual_along < residual:
+                x, r, residual = start + gamma * direction, r_along, residual_along
+    if residual <= goal:
+        return x, 0, None if x is start else x - start
+    x = x.copy()
     z = precondition(r)
     p = z.copy()
     rz = float(r @ z)
@@ -918,17 +957,17 @@ def _pcg(A, b: np.ndarray, precondition, tolerance: float, max_iterations: int):
         q = A @ p
         curvature = float(p @ q)
         if not curvature > 0:
-            return None, k
+            return None, k, None
         alpha = rz / curvature
         x += alpha * p
         r -= alpha * q
         if float(np.linalg.norm(r)) <= goal:
-            return x, k
+            return x, k, x - start
         z = precondition(r)
         rz_new = float(r @ z)
         p = z + (rz_new / rz) * p
         rz = rz_new
-    return None, max_iterations
+    return None, max_iterations, None
 
 
 def _springs_particles(ends: np.ndarray, bad: np.ndarray) -> list[int]:
