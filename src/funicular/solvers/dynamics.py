@@ -460,10 +460,11 @@ class Integrator:
         x0 = np.asarray(state.positions)
         v0 = np.asarray(state.velocities)
         substeps = 1
-        with np.errstate(all="ignore"):
-            if self.name == "implicit":
-                with blas_limit(self.blas_threads):
-                    x, v = self._implicit(x0, v0, dt)
+        implicit = self.name == "implicit"
+        # measure() inside too: its dot products are BLAS calls, which fighting pools slow
+        with np.errstate(all="ignore"), blas_limit(self.blas_threads if implicit else None):
+            if implicit:
+                x, v = self._implicit(x0, v0, dt)
             else:
                 limit = _RK4_LIMIT if self.name == "rk4" else _SYMPLECTIC_LIMIT
                 rho = self.rate_bound(x0)
@@ -489,8 +490,8 @@ class Integrator:
             if not (np.isfinite(x).all() and np.isfinite(v).all()):
                 bad = ~(np.isfinite(x).all(axis=1) & np.isfinite(v).all(axis=1))
                 raise _NonFinite(np.flatnonzero(bad).tolist())
-            static = self._static if self.name == "implicit" else self._static_net(x)
-        info = self.measure(x, v, x0, static)
+            static = self._static if implicit else self._static_net(x)
+            info = self.measure(x, v, x0, static)
         x.setflags(write=False)  # both are new arrays of this step: the state keeps them
         v.setflags(write=False)
         return State(x, v, float(state.time + dt)), info._replace(substeps=substeps)
