@@ -167,8 +167,9 @@ class Factorizer:
         self.factorizations += 1
         if A.shape[0] == 0:
             return Factorization(lambda b: np.zeros(0), True)
+        A = _as_csc(A)
         if self.backend == "cholmod":
-            return self._factor_cholmod(sp.csc_matrix(A))
+            return self._factor_cholmod(A)
         return self._factor_superlu(A)
 
     # ------------------------------------------------------------ cholmod
@@ -193,17 +194,24 @@ class Factorizer:
         return Factorization(factor.solve_A, True)
 
     # ------------------------------------------------------------ superlu
-    def _factor_superlu(self, A: sp.spmatrix) -> Factorization:
+    def _factor_superlu(self, A: sp.csc_matrix) -> Factorization:
         if not self._same_pattern(A):
-            lu = _superlu(sp.csc_matrix(A), "MMD_AT_PLUS_A")
+            lu = _superlu(A, "MMD_AT_PLUS_A")
             if lu is not None:
                 # SuperLU's perm_c is such that A[order][:, order] is the matrix it factorised
                 self._symbolic = np.argsort(lu.perm_c)
             return _superlu_result(lu, None)
         perm = self._symbolic
-        Ap = sp.csc_matrix(A)[perm][:, perm]
+        Ap = A[perm][:, perm]
         lu = _superlu(sp.csc_matrix(Ap), "NATURAL")
         return _superlu_result(lu, perm)
+
+
+def _as_csc(A: sp.spmatrix) -> sp.csc_matrix:
+    """``A`` in CSC form; a symmetric CSR matrix is its own transpose, so its arrays are reused."""
+    if sp.isspmatrix_csr(A) or isinstance(A, sp.csr_array):
+        return sp.csc_matrix((A.data, A.indices, A.indptr), shape=A.shape)
+    return sp.csc_matrix(A)
 
 
 def _analyze(A: sp.csc_matrix, mode: str) -> Any:
