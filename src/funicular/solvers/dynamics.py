@@ -365,6 +365,7 @@ class Integrator:
             minlength=model.n_particles,
         )
         self._springs_at: _SpringsAt | None = None  # the last evaluation, valid for this model
+        self._static: np.ndarray | None = None  # its out-of-balance force (nf,)
         self.pcg_iterations = 0
         self._falling: list[int] | None = None
 
@@ -556,14 +557,20 @@ class Integrator:
             u0 = start.vectors / np.maximum(start.lengths, _TINY)
             damping = h * springs.damping
 
-        def objective(at: _SpringsAt, yf: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
-            """Φ (times h²), its gradient and the out-of-balance force at rest, at ``at``."""
+        def objective(
+            at: _SpringsAt, yf: np.ndarray, static: np.ndarray | None = None
+        ) -> tuple[float, np.ndarray, np.ndarray]:
+            """Φ (times h²), its gradient and the out-of-balance force at rest, at ``at``.
+
+            ``static``: that force when known; ``yf is xf`` at the start (no drag term).
+            """
             ahead = yf - target
             inertia = mass * ahead
             value = 0.5 * float(inertia @ ahead) + h * h * (at.energy - float(external @ yf))
-            static = at.forces.reshape(-1)[free] + external
+            if static is None:
+                static = at.forces.reshape(-1)[free] + external
             grad = inertia - (h * h) * static
-            if drag:
+            if drag and yf is not xf:
                 dyf = yf - xf
                 value += 0.5 * h * drag * float(dyf @ dyf)
                 grad += (h * drag) * dyf
@@ -573,9 +580,9 @@ class Integrator:
                 grad += incidence.sums(damping * rel * u0)
             return value, grad, static
 
-        yf = xf if y is x else y.reshape(-1)[free]
+        yf = xf  # y moves from x on the supports only
         at = self._springs(y)
-        value, grad, static = objective(at, yf)
+        value, grad, static = objective(at, yf, self._static if at is self._springs_at else None)
         diagonal = mass + h * drag
         iterations = _NEWTON_ITERATIONS if structure.n_free else 0  # else nothing moves freely
         for iteration in range(iterations):
