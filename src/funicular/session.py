@@ -1069,9 +1069,7 @@ class Session:
     def _make_frame(self) -> Frame:
         state, info = self._state, self._info
         model = self._world.model
-        extent = (
-            float(np.ptp(state.positions, axis=0).max(initial=0.0)) if len(state.positions) else 0
-        )
+        extent = _extent(state.positions)
         tol = self.settle_tolerance
         frame = Frame(
             state=state,
@@ -1111,6 +1109,16 @@ class Session:
 
 
 # ---------------------------------------------------------------- helpers
+def _extent(positions: np.ndarray) -> float:
+    """Largest side of the bounding box of ``positions`` (n, 3); 0 for none.
+
+    Column by column: a reduction over the rows of an (n, 3) array is ten times slower.
+    """
+    if not len(positions):
+        return 0.0
+    return max(float(positions[:, k].max() - positions[:, k].min()) for k in range(3))
+
+
 def _frozen(array: np.ndarray) -> np.ndarray:
     out = np.array(array, dtype=float)
     out.setflags(write=False)
