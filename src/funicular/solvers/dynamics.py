@@ -763,7 +763,7 @@ class _Incidence:
         shape = (3 * m, 3 * structure.n_particles)
         gather = sp.csr_matrix((signs.ravel(), (rows.ravel(), columns.ravel())), shape=shape)
         self._gather = gather
-        self._scatter = gather.T.tocsr()
+        self._pulls = (-gather).T.tocsr()  # −Gᵀ: a spring pulls its first end along +pull
         self._gather_free = gather[:, structure.free_dofs].tocsr()
         self._scatter_free = self._gather_free.T.tocsr()
 
@@ -773,7 +773,7 @@ class _Incidence:
 
     def forces(self, pull: np.ndarray) -> np.ndarray:
         """(n, 3) sums of per-spring pulls (3, m), each pulling its first end along +pull."""
-        return -(self._scatter @ pull.reshape(-1)).reshape(-1, 3)
+        return (self._pulls @ pull.reshape(-1)).reshape(-1, 3)
 
     def differences(self, p: np.ndarray) -> np.ndarray:
         """p_j − p_i (3, m) of values ``p`` (nf,) on the free unknowns (fixed ones zero)."""
@@ -851,10 +851,19 @@ class _StepMatrix:
 
     def __matmul__(self, p: np.ndarray) -> np.ndarray:
         delta = self._incidence.differences(p)
-        w = (self.along * np.einsum("ij,ij->j", self.u, delta)) * self.u + self.across * delta
+        along = np.einsum("ij,ij->j", self.u, delta)
+        along *= self.along
         if self.damping is not None:
-            w += (self.damping * np.einsum("ij,ij->j", self.u0, delta)) * self.u0
-        return self.diagonal * p + self._incidence.sums(w)
+            damped = np.einsum("ij,ij->j", self.u0, delta)
+            damped *= self.damping
+        w = delta  # B δ in place of δ (one pass less over the springs' arrays)
+        w *= self.across
+        w += along * self.u
+        if self.damping is not None:
+            w += damped * self.u0
+        out = self._incidence.sums(w)
+        out += self.diagonal * p
+        return out
 
     def blocks(self) -> tuple[np.ndarray, np.ndarray]:
         """The (m, 3, 3) blocks B and the diagonal (nf,), for :meth:`_BlockAssembly.data`."""
