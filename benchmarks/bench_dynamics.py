@@ -1,6 +1,7 @@
 """Steps per second of the implicit integrator with a live session running (grid nets).
 
 Run:  python benchmarks/bench_dynamics.py [--sizes 1000 10000 100000] [--steps 40 20 5]
+      [--repeat 3]
 
 For each size a square grid hung at four nodes (the paper's Fig. 7 family) runs in a
 session's background thread at dt = 1/30 s, as fast as it can (not paced to the clock),
@@ -13,7 +14,8 @@ order of magnitude.
 
 Printed per size: steps/s, the time of one step, factorisations and conjugate-gradient
 iterations per step, and the particles that run in real time at 30 steps/s relative to
-the paper's "about 1,000 particles in real time" (2005).
+the paper's "about 1,000 particles in real time" (2005). With ``--repeat`` each row is
+the median run of that many (by steps/s): on a shared machine single runs scatter.
 """
 
 from __future__ import annotations
@@ -41,7 +43,15 @@ def have_threadpoolctl() -> bool:
     return True
 
 
-def measure(particles: int, steps: int, threads: int | None) -> dict | None:
+def measure(particles: int, steps: int, threads: int | None, repeat: int = 1) -> dict | None:
+    """The median (by steps/s) of ``repeat`` runs of :func:`run`."""
+    rows = [run(particles, steps, threads) for _ in range(max(1, repeat))]
+    if rows[0] is None:
+        return None
+    return sorted(rows, key=lambda row: row["steps_per_s"])[len(rows) // 2]
+
+
+def run(particles: int, steps: int, threads: int | None) -> dict | None:
     n = max(2, round(math.sqrt(particles)))
     model = grid(n, inset=max(1, n // 6))
     if threads is not None and not have_threadpoolctl():
@@ -75,6 +85,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sizes", type=int, nargs="+", default=[1000, 10000, 100000])
     parser.add_argument("--steps", type=int, nargs="+", default=[60, 20, 5])
+    parser.add_argument("--repeat", type=int, default=1, help="runs per row (the median)")
     args = parser.parse_args()
     steps = (args.steps + args.steps[-1:] * len(args.sizes))[: len(args.sizes)]
     print(f"machine: {platform.platform()}, {platform.processor() or platform.machine()}")
@@ -91,7 +102,7 @@ def main() -> None:
     for size, count in zip(args.sizes, steps, strict=True):
         rows = {}
         for threads in (None, 1):
-            row = measure(size, count, threads)
+            row = measure(size, count, threads, args.repeat)
             if row is None:
                 print(f"{size:>9} (threadpoolctl not installed: no single-thread run)")
                 continue
