@@ -18,12 +18,11 @@ from funicular.assembly import (
 from funicular.examples import grid
 from funicular.solvers.dynamics import (
     Integrator,
-    _BlockAssembly,
     _pcg,
     _SpringsAt,
     _StepMatrix,
 )
-from funicular.structure import build_structure
+from funicular.structure import BlockScatter, build_structure
 
 
 @settings(max_examples=20, deadline=None)
@@ -39,7 +38,7 @@ def test_block_assembly_equals_the_core_scatter(seed, fixed_axis_particle):
     diagonal = rng.normal(size=structure.n_free)
     expanded = np.block([[b, -b], [-b, b]])
     reference = structure.scatter(expanded, diagonal)
-    ours = _BlockAssembly(structure, model.springs_ends).data(b, diagonal)
+    ours = BlockScatter(structure).data(b, diagonal)
     np.testing.assert_allclose(ours, reference, rtol=0, atol=1e-12)
 
 

@@ -34,6 +34,7 @@ __all__ = [
     "springs_energy",
     "particles_spring_forces",
     "springs_stiffness_blocks",
+    "springs_tangent_blocks3",
     "springs_damping_blocks",
     "springs_damping_forces",
 ]
@@ -112,7 +113,7 @@ def _expand(block3: np.ndarray) -> np.ndarray:
     return out
 
 
-def springs_stiffness_blocks(
+def springs_tangent_blocks3(
     vectors: np.ndarray,
     lengths: np.ndarray,
     forces: np.ndarray,
@@ -121,22 +122,30 @@ def springs_stiffness_blocks(
     *,
     treatment: str = "exact",
 ) -> np.ndarray:
-    """Element tangent stiffness blocks (m, 6, 6).
+    """The 3×3 parts K (m, 3, 3) of the element tangent stiffness [[K, −K], [−K, K]].
 
     ``treatment="exact"`` is the true Hessian; ``"pd"`` keeps only the
     non-negative part of the geometric stiffness (positive semi-definite).
     """
     safe = np.maximum(lengths, _TINY)
     u = vectors / safe[:, None]
-    uu = u[:, :, None] * u[:, None, :]
     geometric = forces / safe
     if treatment == "pd":
         geometric = np.maximum(geometric, 0.0)
     elif treatment != "exact":
         raise ValueError(f"unknown stiffness treatment {treatment!r}")
     axial = np.where(active, springs.k, 0.0)
-    block = (axial - geometric)[:, None, None] * uu + geometric[:, None, None] * np.eye(3)[None]
-    return _expand(block)
+    block = (axial - geometric)[:, None, None] * (u[:, :, None] * u[:, None, :])
+    block[:, [0, 1, 2], [0, 1, 2]] += geometric[:, None]
+    return block
+
+
+def springs_stiffness_blocks(vectors, lengths, forces, active, springs, **options) -> np.ndarray:
+    """Element tangent stiffness blocks (m, 6, 6): :func:`springs_tangent_blocks3` expanded.
+
+    Takes the same arguments (``treatment`` included) and returns [[K, −K], [−K, K]].
+    """
+    return _expand(springs_tangent_blocks3(vectors, lengths, forces, active, springs, **options))
 
 
 def springs_damping_forces(

@@ -98,7 +98,7 @@ from ..errors import ModelError, SolverError
 from ..linalg import Factorizer, blas_limit
 from ..model import Model
 from ..state import State
-from ..structure import Structure, build_structure
+from ..structure import BlockScatter, Structure, build_structure
 from .static import unsupported_particles
 
 __all__ = [
@@ -347,7 +347,7 @@ class Integrator:
             self.structure = build_structure(model.springs_ends, model.fixed)
             self.structure_builds += 1
             self._factorizer = Factorizer(self.backend)
-            self._assembly = _BlockAssembly(self.structure, model.springs_ends)
+            self._assembly = BlockScatter(self.structure)
             self._incidence = _Incidence(self.structure, model.springs_ends)
             self._preconditioner = None
             self._pcg_spent = 0
@@ -866,7 +866,7 @@ class _StepMatrix:
         return out
 
     def blocks(self) -> tuple[np.ndarray, np.ndarray]:
-        """The (m, 3, 3) blocks B and the diagonal (nf,), for :meth:`_BlockAssembly.data`."""
+        """The (m, 3, 3) blocks B and the diagonal (nf,), for ``BlockScatter.data``."""
         u = self.u.T
         blocks = self.along[:, None, None] * (u[:, :, None] * u[:, None, :])
         blocks[:, [0, 1, 2], [0, 1, 2]] += self.across[:, None]
@@ -874,58 +874,6 @@ class _StepMatrix:
             u0 = self.u0.T
             blocks += self.damping[:, None, None] * (u0[:, :, None] * u0[:, None, :])
         return blocks, self.diagonal
-
-
-class _BlockAssembly:
-    """Scatter of the [[B, −B], [−B, B]] spring blocks (m, 3, 3) into a structure's CSR data.
-
-    The same sum as :meth:`Structure.scatter` of the expanded (m, 6, 6) blocks, done in
-    pieces: each off-diagonal 3×3 block belongs to exactly one spring (a model has no
-    duplicate springs), so it is assigned (−B in both, B being symmetric); the
-    particles' own blocks are summed per particle, 6 distinct entries each, with
-    2 × 6 bincounts over the springs.
-    """
-
-    _UNIQUE = (0, 1, 2, 4, 5, 8)  # entries 00 01 02 11 12 22 of a symmetric 3×3 block
-    _SPREAD = (0, 1, 2, 1, 3, 4, 2, 4, 5)  # back to the 9 entries
-
-    def __init__(self, structure: Structure, ends: np.ndarray) -> None:
-        self.structure = structure
-        self.n = structure.n_particles
-        m = len(ends)
-        self.ends = np.asarray(ends, np.int64).reshape(m, 2)
-        slots = structure.spring_slots.reshape(m, 6, 6)
-        self.off = []
-        for block in (slots[:, :3, 3:], slots[:, 3:, :3]):
-            flat = block.reshape(-1)
-            source = np.flatnonzero(flat >= 0)
-            self.off.append((flat[source], None if len(source) == flat.size else source))
-        # each particle's own 3×3 block: its slots, found from any spring at it
-        particle = np.full((self.n, 9), -1, np.int64)
-        particle[self.ends[:, 1]] = slots[:, 3:, 3:].reshape(m, 9)
-        particle[self.ends[:, 0]] = slots[:, :3, :3].reshape(m, 9)
-        self.own = np.flatnonzero((particle >= 0).ravel())
-        self.own_slots = particle.ravel()[self.own]
-
-    def data(self, blocks3: np.ndarray, diagonal: np.ndarray) -> np.ndarray:
-        """CSR data of the (symmetric) blocks plus ``diagonal`` (nf,) on the free unknowns."""
-        structure = self.structure
-        out = np.zeros(structure.nnz)
-        m = len(blocks3)
-        if m:
-            flat = blocks3.reshape(m, 9)
-            negative = -flat.reshape(-1)
-            for slots, source in self.off:
-                out[slots] = negative if source is None else negative[source]
-            unique = np.empty((self.n, 6))
-            for c, entry in enumerate(self._UNIQUE):
-                column = flat[:, entry]
-                unique[:, c] = np.bincount(self.ends[:, 0], column, self.n) + np.bincount(
-                    self.ends[:, 1], column, self.n
-                )
-            out[self.own_slots] += unique[:, self._SPREAD].reshape(-1)[self.own]
-        out[structure.diagonal_slots] += diagonal
-        return out
 
 
 def _pcg(

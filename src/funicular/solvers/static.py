@@ -52,12 +52,12 @@ from ..assembly import (
     particles_spring_forces,
     springs_axial_forces,
     springs_of,
-    springs_stiffness_blocks,
+    springs_tangent_blocks3,
     springs_vectors,
 )
 from ..linalg import Factorizer, blas_limit
 from ..model import Model
-from ..structure import Structure, build_structure
+from ..structure import BlockScatter, Structure, build_structure
 
 __all__ = ["Equilibrium", "solve", "unsupported_particles"]
 
@@ -180,9 +180,16 @@ def unsupported_particles(model: Model) -> tuple[list[int], str]:
 class _Problem:
     """Energy, gradient and Hessian of one model over its free dofs."""
 
-    def __init__(self, model: Model, structure: Structure, stiffness_factor: float = 1.0) -> None:
+    def __init__(
+        self,
+        model: Model,
+        structure: Structure,
+        stiffness_factor: float = 1.0,
+        scatter: BlockScatter | None = None,
+    ) -> None:
         self.model = model
         self.structure = structure
+        self.scatter = BlockScatter(structure) if scatter is None else scatter
         springs = springs_of(model)
         if stiffness_factor != 1.0:
             springs = springs._replace(k=springs.k * stiffness_factor)
@@ -204,10 +211,10 @@ class _Problem:
         """Tangent stiffness data; ``forces`` replaces N in the geometric stiffness if given."""
         d, lengths, actual, active = cache
         forces = actual if forces is None else forces
-        blocks = springs_stiffness_blocks(
+        blocks = springs_tangent_blocks3(
             d, lengths, forces, active, self.springs, treatment=treatment
         )
-        return self.structure.scatter(blocks)
+        return self.scatter.data(blocks)
 
     def noise(self, x: np.ndarray, cache: tuple) -> float:
         """Round-off floor of the out-of-balance force on the worst dof.
@@ -388,7 +395,7 @@ def _solve(
         for _stage in range(12):
             if factor >= 0.3:
                 break
-            stage = _Problem(model, structure, factor)
+            stage = _Problem(model, structure, factor, problem.scatter)
             # each stage to 1 % of the largest particle load (not of the total load, which
             # for a big net would let a stage stop before it started)
             stage_tolerance = 1e-2 * _largest_load(stage) / scale
