@@ -569,9 +569,11 @@ def _newton(
         h_exact = problem.hessian(cache, "exact", n_hat) if try_exact else None
         h_pd = None if compressed else h_exact
         accepted = False
-        for _attempt in range(60):
+        for attempt in range(60):
             fac = None
-            if h_exact is not None:
+            # once the exact Hessian has failed in this iteration, the retries at larger
+            # damping use the "pd" one: a second failure would cost a factorisation each
+            if h_exact is not None and (attempt == 0 or exact_ok):
                 used = h_exact
                 fac = factorizer.factor(structure.matrix(h_exact + _diag(structure, lam)))
                 exact_ok = fac.positive_definite
