@@ -1,16 +1,21 @@
 """Steps per second of the implicit integrator with a live session running (grid nets).
 
-Run:  python benchmarks/bench_dynamics.py [--sizes 1000 10000 100000] [--steps 40 20 5]
+Run:  python benchmarks/bench_dynamics.py [--sizes 1000 10000 100000] [--steps 150]
       [--repeat 3]
 
 For each size a square grid hung at four nodes (the paper's Fig. 7 family) runs in a
 session's background thread at dt = 1/30 s, as fast as it can (not paced to the clock),
 from its flat drawn state: the first steps (structure, symbolic analysis) are a warm-up,
-then the steady steps are timed. Each size is run twice: with the BLAS thread pools as
-they are (``blas_threads=None``) and limited to one thread during the steps (the
-default, ``blas_threads=1``, through ``threadpoolctl`` when installed), because two
-OpenBLAS pools (NumPy's and CHOLMOD's) spinning on a small, shared machine can cost an
-order of magnitude.
+then the next steps are timed — by default 150 steps, the first 5 s of simulated time
+at every size, so that the timed window holds several refactorisations of the step
+matrix (one every 30–40 steps) and their cost is in the rate (a window of a few steps
+between two refactorisations would show the rate of the solves alone). The rate
+depends on the window: the violent first second of the fall costs more conjugate-
+gradient iterations per step than the settling that follows. Each
+size is run twice: with the BLAS thread pools as they are (``blas_threads=None``) and
+limited to one thread during the steps (the default, ``blas_threads=1``, through
+``threadpoolctl`` when installed), because two OpenBLAS pools (NumPy's and CHOLMOD's)
+spinning on a small, shared machine can cost an order of magnitude.
 
 Printed per size: steps/s, the time of one step, factorisations and conjugate-gradient
 iterations per step, and the particles that run in real time at 30 steps/s relative to
@@ -84,7 +89,7 @@ def run(particles: int, steps: int, threads: int | None) -> dict | None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sizes", type=int, nargs="+", default=[1000, 10000, 100000])
-    parser.add_argument("--steps", type=int, nargs="+", default=[60, 20, 5])
+    parser.add_argument("--steps", type=int, nargs="+", default=[150])
     parser.add_argument("--repeat", type=int, default=1, help="runs per row (the median)")
     args = parser.parse_args()
     steps = (args.steps + args.steps[-1:] * len(args.sizes))[: len(args.sizes)]
