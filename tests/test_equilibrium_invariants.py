@@ -5,7 +5,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from funicular import Model, solve
-from funicular.analysis import particles_reactions, reactions_balance
+from funicular.analysis import load_scale, particles_reactions, reactions_balance
 from funicular.examples import chain, grid
 
 
@@ -82,9 +82,18 @@ def test_reactions_balance_loads_for_any_masses_and_point_loads(masses, loads):
     model.masses[1:-1] = masses[: n - 1]
     for i, p in enumerate(loads[: n - 1]):
         model.load(i + 1, [p, 0.0, -abs(p)])
-    result = solve(model)
+    # Σ reactions + Σ loads = Σ out-of-balance forces, exactly (the springs' forces cancel):
+    # reactions balance the loads to the solver's tolerance summed over the free dofs, so
+    # solve to round-off
+    result = solve(model, tolerance=1e-12)
     assert result.converged or result.roundoff_limited, result.reason
-    assert reactions_balance(model, result.positions) < 1e-9
+    total = result.reactions.sum(axis=0) + model.external_forces.sum(axis=0)
+    # a force k (l − L) carries an error of about k·ε·|x|: loads below that are round-off
+    roundoff = 1e3 * np.finfo(float).eps * 1e4 * np.abs(result.positions).max()
+    scale = load_scale(model)
+    assert np.abs(total - result.residuals.sum(axis=0)).max() < 1e-12 * scale + roundoff
+    if result.converged:
+        assert reactions_balance(model, result.positions) < 1e-10
 
 
 def test_supports_restrained_on_one_axis_only_react_on_that_axis():
