@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import scipy.sparse as sp
+import threadpoolctl
 
 from funicular.assembly import (
     springs_axial_forces,
@@ -71,8 +72,7 @@ def test_an_indefinite_system_is_reported_not_factorised(big, backend):
         fac.solve(np.ones(big.shape[0]))
 
 
-def pools():
-    threadpoolctl = pytest.importorskip("threadpoolctl")
+def pools():  # threadpoolctl is a core dependency
     return [(p["filepath"], p["num_threads"]) for p in threadpoolctl.threadpool_info()]
 
 

@@ -209,7 +209,7 @@ class Factorizer:
 
 def _as_csc(A: sp.spmatrix) -> sp.csc_matrix:
     """``A`` in CSC form; a symmetric CSR matrix is its own transpose, so its arrays are reused."""
-    if sp.isspmatrix_csr(A) or isinstance(A, sp.csr_array):
+    if A.format == "csr":
         return sp.csc_matrix((A.data, A.indices, A.indptr), shape=A.shape)
     return sp.csc_matrix(A)
 
@@ -218,9 +218,10 @@ def _analyze(A: sp.csc_matrix, mode: str) -> Any:
     """CHOLMOD's symbolic analysis: nested dissection (METIS) for supernodal factors.
 
     On the 3·10⁵-unknown stiffness matrix of a 10⁵-particle grid METIS leaves 26·10⁶
-    entries in L against AMD's 32·10⁶, and each numerical factorisation is 1.2–1.4×
-    faster (measured side by side on a 2-core machine), for about one more second of
-    analysis per topology. CHOLMOD built without METIS falls back to its default
+    entries in L against AMD's 32·10⁶, for about one more second of analysis per
+    topology; with CHOLMOD's BLAS on both cores of a 2-core machine a factorisation took
+    1.78 s against AMD's 2.36 s (on one thread both about 2.9 s), in one run of
+    ``benchmarks/bench_linalg.py``. CHOLMOD built without METIS falls back to its default
     ordering.
     """
     assert _cholmod is not None

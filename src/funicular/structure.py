@@ -97,8 +97,9 @@ class BlockScatter:
     pieces: each off-diagonal 3×3 block belongs to exactly one spring (a model has no
     duplicate springs), so it is assigned (−B in both, B being symmetric); the
     particles' own blocks are summed per particle, 6 distinct entries each, with
-    2 × 6 bincounts over the springs: 1.4–2× faster than expanding to 6×6 and
-    scattering all 36 entries of every spring (10⁵-particle grid).
+    2 × 6 bincounts over the springs: about 1.5× faster than expanding to 6×6 and
+    scattering all 36 entries of every spring (``benchmarks/bench_linalg.py``, 10⁵
+    particles).
 
     >>> import numpy as np
     >>> fixed = np.array([[1, 1, 1], [0, 0, 0], [0, 0, 0]], bool)

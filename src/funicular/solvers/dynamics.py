@@ -302,8 +302,8 @@ class Integrator:
         on a small, shared machine made steps ten times slower
         (``benchmarks/bench_dynamics.py`` measures both). A refactorisation of the
         step matrix, the one call that is dense work, lets the pool the sparse
-        factorisation links use every core (NumPy's stays limited): at 10⁵
-        particles that makes the steps about 5 % faster.
+        factorisation links use every core (NumPy's stays limited): a 10⁵-particle
+        factorisation is then 1.6× faster (``benchmarks/bench_linalg.py``).
     """
 
     def __init__(

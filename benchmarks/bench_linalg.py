@@ -1,0 +1,101 @@
+"""Assembly and factorisation of one large stiffness matrix, the choices side by side.
+
+    python benchmarks/bench_linalg.py            # a 317×317 grid: 10⁵ particles, 3·10⁵ unknowns
+    python benchmarks/bench_linalg.py --side 100
+
+On the tangent stiffness of a rumpled square grid (the static solver's matrix) it times,
+in one run so that the ratios mean something on a shared machine:
+
+* the assembly: the 6×6 element blocks scattered entry by entry
+  (``Structure.scatter``) against the 3×3 blocks of ``BlockScatter`` (best of five);
+* CHOLMOD's numerical factorisation after an AMD and after a METIS (nested-dissection)
+  symbolic analysis, with the BLAS pools at one thread and with the factorisation's pool
+  on every core while NumPy's stays at one (median of three), and the entries in L.
+
+Needs the CHOLMOD back end (``pip install '.[fast]'``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import time
+from functools import partial
+
+import numpy as np
+import scipy.sparse as sp
+from bench_static import machine
+
+from funicular.assembly import (
+    springs_axial_forces,
+    springs_of,
+    springs_stiffness_blocks,
+    springs_tangent_blocks3,
+    springs_vectors,
+)
+from funicular.examples import grid
+from funicular.linalg import available_backends, blas_limit
+from funicular.structure import BlockScatter, build_structure
+
+
+def timed(fn, repeat):
+    times = []
+    for _ in range(repeat):
+        start = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - start)
+    return times
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--side", type=int, default=317, help="particles per side of the grid")
+    args = parser.parse_args()
+    if "cholmod" not in available_backends():
+        raise SystemExit("this benchmark needs CHOLMOD: pip install '.[fast]'")
+    from sksparse import cholmod
+
+    print(f"machine: {machine()}, load average {os.getloadavg()[0]:.2f}")
+    model = grid(args.side)
+    x = model.positions + np.random.default_rng(0).normal(scale=0.2, size=model.positions.shape)
+    springs = springs_of(model)
+    d, lengths = springs_vectors(x, springs.ends)
+    forces, active = springs_axial_forces(lengths, springs)
+    structure = build_structure(model.springs_ends, model.fixed)
+    scatter = BlockScatter(structure)
+    print(f"{model.n_particles} particles, {structure.n_free} unknowns, {structure.nnz} entries")
+
+    def six():
+        return structure.scatter(springs_stiffness_blocks(d, lengths, forces, active, springs))
+
+    def three():
+        return scatter.data(springs_tangent_blocks3(d, lengths, forces, active, springs))
+
+    assert np.allclose(six(), three(), rtol=1e-12, atol=1e-9)
+    old, new = min(timed(six, 5)), min(timed(three, 5))
+    print(f"assembly: 6x6 scatter {old:.3f} s, 3x3 BlockScatter {new:.3f} s ({old / new:.2f}x)")
+
+    blocks = springs_stiffness_blocks(d, lengths, forces, active, springs, treatment="pd")
+    A = sp.csc_matrix(structure.matrix(structure.scatter(blocks, np.ones(structure.n_free))))
+    cores = os.cpu_count() or 1
+    rows = {}
+    for ordering in ("amd", "metis"):
+        with blas_limit(1):
+            symbolic = cholmod.analyze(A, mode="supernodal", ordering_method=ordering)
+            entries = symbolic.cholesky(A).L().nnz
+        for factor_threads in (1, cores):
+            with blas_limit(1, factor_threads):
+                seconds = statistics.median(timed(partial(symbolic.cholesky, A), 3))
+            rows[ordering, factor_threads] = seconds
+            print(
+                f"factorisation: {ordering:>5} ordering, {factor_threads} thread(s) for "
+                f"CHOLMOD's BLAS: {seconds:.2f} s, {entries / 1e6:.1f}M entries in L"
+            )
+    base = rows["amd", 1]
+    for key, seconds in rows.items():
+        print(f"  {key[0]}, {key[1]} thread(s): {base / seconds:.2f}x the AMD, 1-thread speed")
+
+
+if __name__ == "__main__":
+    main()
