@@ -10,9 +10,11 @@ in one run so that the ratios mean something on a shared machine:
   (``Structure.scatter``) against the 3×3 blocks of ``BlockScatter`` (best of five);
 * CHOLMOD's numerical factorisation after an AMD and after a METIS (nested-dissection)
   symbolic analysis, with the BLAS pools at one thread and with the factorisation's pool
-  on every core while NumPy's stays at one (median of three), and the entries in L.
+  on every core while NumPy's stays at one (median of three), and the entries in L;
+* PARDISO (MKL) through funicular's ``Factorizer`` — the gather of the upper triangle
+  included — on one thread and on every core, and one solve with each back end.
 
-Needs the CHOLMOD back end (``pip install '.[fast]'``).
+Needs both fast back ends (``pip install '.[fast]'``).
 """
 
 from __future__ import annotations
@@ -35,7 +37,7 @@ from funicular.assembly import (
     springs_vectors,
 )
 from funicular.examples import grid
-from funicular.linalg import available_backends, blas_limit
+from funicular.linalg import Factorizer, available_backends, blas_limit
 from funicular.structure import BlockScatter, build_structure
 
 
@@ -52,8 +54,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--side", type=int, default=317, help="particles per side of the grid")
     args = parser.parse_args()
-    if "cholmod" not in available_backends():
-        raise SystemExit("this benchmark needs CHOLMOD: pip install '.[fast]'")
+    if not {"cholmod", "pardiso"} <= set(available_backends()):
+        raise SystemExit("this benchmark needs CHOLMOD and PARDISO: pip install '.[fast]'")
     from sksparse import cholmod
 
     print(f"machine: {machine()}, load average {os.getloadavg()[0]:.2f}")
@@ -92,9 +94,32 @@ def main() -> None:
                 f"factorisation: {ordering:>5} ordering, {factor_threads} thread(s) for "
                 f"CHOLMOD's BLAS: {seconds:.2f} s, {entries / 1e6:.1f}M entries in L"
             )
+    b = np.random.default_rng(1).normal(size=A.shape[0])
+    solves = {}
+    with blas_limit(1, cores):
+        factor = cholmod.analyze(A, mode="supernodal", ordering_method="metis").cholesky(A)
+        solves["cholmod"] = statistics.median(timed(partial(factor.solve_A, b), 5))
+    for factor_threads in (1, cores):
+        with blas_limit(1, factor_threads):  # PARDISO keeps the count it was analysed with
+            factorizer = Factorizer("pardiso")
+            factorizer.factor(A)  # the symbolic analysis
+            seconds = statistics.median(timed(partial(factorizer.factor, A), 3))
+            fac = factorizer.factor(A)
+            residual = np.linalg.norm(A @ fac.solve(b) - b) / np.linalg.norm(b)
+            if factor_threads == cores:
+                solves["pardiso"] = statistics.median(timed(partial(fac.solve, b), 5))
+        rows["pardiso", factor_threads] = seconds
+        print(
+            f"factorisation: PARDISO, {factor_threads} thread(s): {seconds:.2f} s "
+            f"(solve residual {residual:.1e})"
+        )
     base = rows["amd", 1]
     for key, seconds in rows.items():
         print(f"  {key[0]}, {key[1]} thread(s): {base / seconds:.2f}x the AMD, 1-thread speed")
+    print(
+        f"one solve on {cores} threads: CHOLMOD (METIS) {solves['cholmod']:.3f} s, "
+        f"PARDISO {solves['pardiso']:.3f} s ({solves['cholmod'] / solves['pardiso']:.2f}x)"
+    )
 
 
 if __name__ == "__main__":

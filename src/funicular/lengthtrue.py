@@ -302,7 +302,10 @@ def length_true(
     while True:
         error = float(np.max(np.abs(result.lengths - target) / target, initial=0.0))
         history.append(error)
-        if not result.converged:
+        # each equilibrium is asked for tolerance / 100, which for a small, stiff model can lie
+        # below the round-off floor of its forces: at that floor it is exact to working precision
+        settled = result.converged or result.roundoff_limited
+        if not settled:
             reason = f"the equilibrium did not converge: {result.reason}"
             break
         if error <= tolerance:
@@ -345,7 +348,7 @@ def length_true(
         current.springs_rest_lengths = rest
         iterations += 1
         result = solve(current, positions=result.positions, tolerance=solve_tol, **options)
-    converged = bool(result.converged and history[-1] <= tolerance)
+    converged = bool((result.converged or result.roundoff_limited) and history[-1] <= tolerance)
     return LengthTrue(
         current, result, target, history[-1], converged, iterations, tuple(history), note + reason
     )

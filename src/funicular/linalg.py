@@ -2,6 +2,14 @@
 
 Back ends, best first:
 
+``pardiso``
+    Intel MKL's PARDISO through its C interface (the ``mkl`` wheel: ``pip install
+    funicular[pardiso]``, part of ``[fast]`` and ``[all]``): parallel supernodal
+    Cholesky after a nested-
+    dissection ordering, symbolic analysis once per sparsity pattern. On the
+    3·10⁵-unknown stiffness matrix of a 10⁵-particle grid (2-core Xeon with
+    AVX-512) it factorises in 0.26 s and solves in 0.027 s, where CHOLMOD takes
+    0.84 s and 0.054 s, both on the two cores (``benchmarks/bench_linalg.py``).
 ``cholmod``
     SuiteSparse CHOLMOD through scikit-sparse (``pip install funicular[fast]``,
     needs Debian's ``libsuitesparse-dev``): supernodal Cholesky, symbolic
@@ -11,7 +19,7 @@ Back ends, best first:
     pivoting (an LDLᵀ in disguise), with the fill-reducing ordering of the first
     factorisation reused for every later one of the same pattern.
 
-Both report whether the matrix is positive definite: that is what the static
+All report whether the matrix is positive definite: that is what the static
 solver's stability check and its choice of Hessian rest on.
 
 Examples
@@ -27,7 +35,15 @@ Examples
 from __future__ import annotations
 
 import contextlib
+import ctypes
+import glob
+import os
+import site
+import sys
+import threading
 import warnings
+import weakref
+from ctypes.util import find_library
 from typing import Any
 
 import numpy as np
@@ -51,6 +67,47 @@ except Exception:  # ImportError, or a broken shared library
 
 
 _SUPERNODAL_FROM = 20000
+
+
+def _load_pardiso() -> Any:
+    """MKL's ``pardiso`` entry point from the ``mkl`` wheel's (or the system's) libmkl_rt."""
+    candidates = []
+    for base in (sys.prefix, site.USER_BASE):
+        candidates += sorted(glob.glob(os.path.join(base, "lib", "libmkl_rt.so*")), key=len)
+    found = find_library("mkl_rt")
+    if found:
+        candidates.append(found)
+    for path in candidates:
+        try:
+            library = ctypes.CDLL(path)
+            function = library.pardiso
+            set_local = library.MKL_Set_Num_Threads_Local
+            get_max = library.MKL_Get_Max_Threads
+        except (OSError, AttributeError):
+            continue
+        # pardiso(pt, maxfct, mnum, mtype, phase, n, a, ia, ja, perm, nrhs, iparm, msglvl,
+        # b, x, error): the 32-bit integer interface
+        pointer, int32 = ctypes.c_void_p, ctypes.POINTER(ctypes.c_int32)
+        function.argtypes = (
+            [pointer]
+            + [int32] * 5
+            + [pointer] * 4
+            + [int32, pointer, int32, pointer, pointer, int32]
+        )
+        function.restype = None
+        # PARDISO crashes when MKL's thread count changes between the phases of one
+        # instance (a thread pool limit around the solves but not the factorisation):
+        # each instance pins its count with MKL's thread-local setting
+        set_local.argtypes, set_local.restype = [ctypes.c_int], ctypes.c_int
+        get_max.argtypes, get_max.restype = [], ctypes.c_int
+        return function, set_local, get_max
+    return None, None, None
+
+
+try:  # pragma: no cover - depends on the machine
+    _pardiso, _mkl_set_local_threads, _mkl_max_threads = _load_pardiso()
+except Exception:
+    _pardiso = _mkl_set_local_threads = _mkl_max_threads = None
 
 
 _CONTROLLER: list = []
@@ -94,7 +151,8 @@ def blas_limit(threads: int | None, factor_threads: int | None = None):
 
 def available_backends() -> list[str]:
     """Names of the back ends that work on this machine, best first."""
-    return (["cholmod"] if _cholmod is not None else []) + ["superlu"]
+    names = ["pardiso"] if _pardiso is not None else []
+    return names + (["cholmod"] if _cholmod is not None else []) + ["superlu"]
 
 
 def default_backend() -> str:
@@ -126,19 +184,23 @@ class Factorizer:
 
     Parameters
     ----------
-    backend : {"cholmod", "superlu"}, optional
+    backend : {"pardiso", "cholmod", "superlu"}, optional
         Default: the best available.
     """
 
     def __init__(self, backend: str | None = None) -> None:
         backend = backend or default_backend()
-        if backend not in ("cholmod", "superlu"):
-            raise SolverError(f"unknown linear solver back end {backend!r}; use cholmod or superlu")
-        if backend not in available_backends():
+        if backend not in BACKENDS:
             raise SolverError(
-                "the cholmod back end needs scikit-sparse: pip install 'funicular[fast]' "
-                "(with Debian's libsuitesparse-dev)"
+                f"unknown linear solver back end {backend!r}; use one of {', '.join(BACKENDS)}"
             )
+        if backend not in available_backends():
+            needs = {
+                "pardiso": "the mkl wheel: pip install 'funicular[fast]' (or mkl)",
+                "cholmod": "scikit-sparse: pip install 'funicular[fast]' "
+                "(with Debian's libsuitesparse-dev)",
+            }
+            raise SolverError(f"the {backend} back end needs {needs[backend]}")
         self.backend = backend
         self._symbolic: Any = None
         self._mode = "supernodal"
@@ -168,9 +230,28 @@ class Factorizer:
         if A.shape[0] == 0:
             return Factorization(lambda b: np.zeros(0), True)
         A = _as_csc(A)
+        if self.backend == "pardiso":
+            return self._factor_pardiso(A)
         if self.backend == "cholmod":
             return self._factor_cholmod(A)
         return self._factor_superlu(A)
+
+    # ------------------------------------------------------------ pardiso
+    def _factor_pardiso(self, A: sp.csc_matrix) -> Factorization:
+        if not self._same_pattern(A):
+            self._symbolic = _PardisoHandle(A)
+        handle: _PardisoHandle = self._symbolic
+        upper = handle.upper(A.data)
+        if not np.all(np.isfinite(upper)):
+            return Factorization(None, False)
+        generation = handle.factor(upper)
+        if generation is None:
+            return Factorization(None, False)
+
+        def solve(b: np.ndarray) -> np.ndarray:
+            return handle.solve(b, generation, upper)
+
+        return Factorization(solve, True)
 
     # ------------------------------------------------------------ cholmod
     def _factor_cholmod(self, A: sp.csc_matrix) -> Factorization:
@@ -207,6 +288,162 @@ class Factorizer:
         return _superlu_result(lu, perm)
 
 
+BACKENDS = ("pardiso", "cholmod", "superlu")
+
+# PARDISO's error codes (MKL reference, "pardiso"), for messages
+_PARDISO_ERRORS = {
+    -1: "input inconsistent",
+    -2: "not enough memory",
+    -3: "reordering problem",
+    -5: "unclassified internal error",
+    -6: "reordering failed",
+    -7: "diagonal matrix is singular",
+    -8: "32-bit integer overflow",
+    -9: "not enough memory for out-of-core",
+    -10: "error opening out-of-core files",
+    -11: "read/write error with out-of-core files",
+    -12: "wrong pardiso_64 call",
+    -13: "interrupted by the mkl_progress function",
+    -15: "internal error in the iterative refinement with the Schur complement",
+}
+
+
+class _PardisoHandle:
+    """One PARDISO instance for one sparsity pattern: analysis once, then factor and solve.
+
+    PARDISO works on the upper triangle in CSR form with every diagonal entry stored;
+    a symmetric matrix's CSC arrays read as CSR describe the same matrix, so the upper
+    triangle is a fixed gather from ``A.data`` (a missing diagonal entry gathers a zero).
+    The instance holds one numerical factorisation at a time. A :class:`Factorization`
+    remembers which one it is; solving with an older one factorises its matrix again
+    first (correct, and never needed by the solvers, which solve with the latest).
+    """
+
+    def __init__(self, A: sp.csc_matrix) -> None:
+        self._lock = threading.Lock()  # one call into the instance at a time
+        n = A.shape[0]
+        indptr, indices = A.indptr, A.indices
+        rows = np.repeat(np.arange(n), np.diff(indptr))
+        keep = indices >= rows
+        source = np.flatnonzero(keep)
+        r, c = rows[keep], indices[keep]
+        has_diagonal = np.zeros(n, bool)
+        has_diagonal[r[r == c]] = True
+        missing = np.flatnonzero(~has_diagonal)
+        if missing.size:  # a structural zero on the diagonal: gathered from a zero
+            r = np.concatenate([r, missing])
+            c = np.concatenate([c, missing])
+            source = np.concatenate([source, np.full(missing.size, len(A.data))])
+        order = np.lexsort((c, r))
+        self.n = n
+        self.source = source[order]
+        self.pad = bool(missing.size)
+        self.ia = np.zeros(n + 1, np.int32)
+        self.ia[1:] = np.cumsum(np.bincount(r, minlength=n))
+        self.ja = np.ascontiguousarray(c[order], dtype=np.int32)
+        self.pt = np.zeros(64, np.int64)  # PARDISO's internal memory pointers
+        self.iparm = np.zeros(64, np.int32)
+        iparm = self.iparm  # 1-based numbers in MKL's documentation, 0-based here
+        iparm[0] = 1  # use the values below, not the defaults
+        iparm[1] = 2  # nested-dissection ordering (METIS)
+        iparm[7] = 0  # iterative refinement only after perturbed pivots (none for SPD)
+        iparm[9] = 8  # pivot perturbation 1e-8 (unused by the SPD Cholesky)
+        iparm[34] = 1  # zero-based indices
+        self.generation = 0
+        self.current = 0  # generation of the factorisation held now (0: none)
+        self.threads = max(1, int(_mkl_max_threads()))  # as MKL's pool is limited now
+        self._call(11, np.ones(len(self.ja)))
+        weakref.finalize(self, _pardiso_release, self.pt, self.iparm, self.n, self.threads)
+
+    def upper(self, data: np.ndarray) -> np.ndarray:
+        if self.pad:
+            data = np.append(data, 0.0)
+        return np.ascontiguousarray(data[self.source], dtype=float)
+
+    def _call(self, phase: int, values: np.ndarray, b=None, x=None, nrhs: int = 1) -> int:
+        error = ctypes.c_int32(0)
+        one = ctypes.c_int32(1)
+        previous = _mkl_set_local_threads(self.threads)
+        try:
+            _pardiso(
+                self.pt.ctypes.data,
+                ctypes.byref(one),
+                ctypes.byref(one),
+                ctypes.byref(ctypes.c_int32(2)),  # real symmetric positive definite
+                ctypes.byref(ctypes.c_int32(phase)),
+                ctypes.byref(ctypes.c_int32(self.n)),
+                values.ctypes.data,
+                self.ia.ctypes.data,
+                self.ja.ctypes.data,
+                None,
+                ctypes.byref(ctypes.c_int32(nrhs)),
+                self.iparm.ctypes.data,
+                ctypes.byref(ctypes.c_int32(0)),
+                None if b is None else b.ctypes.data,
+                None if x is None else x.ctypes.data,
+                ctypes.byref(error),
+            )
+        finally:
+            _mkl_set_local_threads(previous)
+        if error.value not in (0, -4):
+            words = _PARDISO_ERRORS.get(error.value, "unknown error")
+            raise SolverError(f"PARDISO phase {phase} failed: error {error.value} ({words})")
+        return error.value
+
+    def factor(self, upper: np.ndarray) -> int | None:
+        """Numerical factorisation; its generation, or None when not positive definite."""
+        with self._lock:
+            self.generation += 1
+            self.current = 0
+            if self._call(22, upper) == -4:  # a zero or negative pivot
+                return None
+            self.current = self.generation
+            return self.generation
+
+    def solve(self, b: np.ndarray, generation: int, upper: np.ndarray) -> np.ndarray:
+        b = np.asarray(b, dtype=float)
+        rhs = np.asfortranarray(b.reshape(self.n, -1))
+        x = np.zeros_like(rhs, order="F")
+        with self._lock:
+            if self.current != generation:  # an older factorisation: make it again
+                self.current = 0
+                if self._call(22, upper) == -4:
+                    raise SolverError("the matrix is not positive definite")
+                self.current = generation
+            self._call(33, upper, rhs, x, rhs.shape[1])
+        return x.reshape(b.shape)
+
+
+def _pardiso_release(pt: np.ndarray, iparm: np.ndarray, n: int, threads: int) -> None:
+    """Free a PARDISO instance's memory (phase -1)."""
+    if _pardiso is None or not pt.any():
+        return
+    error = ctypes.c_int32(0)
+    one = ctypes.c_int32(1)
+    dummy = np.zeros(1)
+    index = np.zeros(1, np.int32)
+    previous = _mkl_set_local_threads(threads)
+    _pardiso(
+        pt.ctypes.data,
+        ctypes.byref(one),
+        ctypes.byref(one),
+        ctypes.byref(ctypes.c_int32(2)),
+        ctypes.byref(ctypes.c_int32(-1)),
+        ctypes.byref(ctypes.c_int32(n)),
+        dummy.ctypes.data,
+        index.ctypes.data,
+        index.ctypes.data,
+        None,
+        ctypes.byref(one),
+        iparm.ctypes.data,
+        ctypes.byref(ctypes.c_int32(0)),
+        None,
+        None,
+        ctypes.byref(error),
+    )
+    _mkl_set_local_threads(previous)
+
+
 def _as_csc(A: sp.spmatrix) -> sp.csc_matrix:
     """``A`` in CSC form; a symmetric CSR matrix is its own transpose, so its arrays are reused."""
     if A.format == "csr":
@@ -219,8 +456,8 @@ def _analyze(A: sp.csc_matrix, mode: str) -> Any:
 
     On the 3·10⁵-unknown stiffness matrix of a 10⁵-particle grid METIS leaves 26·10⁶
     entries in L against AMD's 32·10⁶, for about one more second of analysis per
-    topology; with CHOLMOD's BLAS on both cores of a 2-core machine a factorisation took
-    1.78 s against AMD's 2.36 s (on one thread both about 2.9 s), in one run of
+    topology; a factorisation took 1.92 s against AMD's 2.20 s on one thread, and 0.84 s
+    against 1.04 s with CHOLMOD's BLAS on both cores of a 2-core machine, in one run of
     ``benchmarks/bench_linalg.py``. CHOLMOD built without METIS falls back to its default
     ordering.
     """

@@ -34,6 +34,7 @@ from ..analysis import (
 from ..errors import ModelError
 from ..examples import EXAMPLES, build
 from ..io.result import write_result
+from ..linalg import BACKENDS
 from ..model import Model
 from ..solvers.static import solve
 from ._common import load_target, solve_and_report
@@ -61,7 +62,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("-o", "--output", help="directory to write into (default: NAME-run)")
     p.add_argument("--tolerance", type=float, default=1e-9, help="relative residual (1e-9)")
     p.add_argument("--max-iterations", type=int, default=500, help="iteration bound (500)")
-    p.add_argument("--backend", choices=["cholmod", "superlu"], help="sparse solver back end")
+    p.add_argument("--backend", choices=BACKENDS, help="sparse solver back end")
     p.add_argument(
         "--plot-convergence", action="store_true", help="also plot residual against iteration"
     )
@@ -108,8 +109,8 @@ def _take_options(args: argparse.Namespace) -> list[str]:
         raise ModelError(f"--tolerance must be a number > 0, got {args.tolerance}")
     if args.max_iterations < 0:
         raise ModelError(f"--max-iterations must be >= 0, got {args.max_iterations}")
-    if args.backend not in (None, "cholmod", "superlu"):
-        raise ModelError(f"--backend must be cholmod or superlu, got {args.backend!r}")
+    if args.backend not in (None, *BACKENDS):
+        raise ModelError(f"--backend must be one of {', '.join(BACKENDS)}, got {args.backend!r}")
     return rest
 
 

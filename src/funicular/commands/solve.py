@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 
 from ..io.result import write_result
+from ..linalg import BACKENDS
 from ._common import load_target, solve_and_report
 
 NAME = "solve"
@@ -17,7 +18,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("-o", "--output", help="result file to write (JSON)")
     p.add_argument("--tolerance", type=float, default=1e-9, help="relative residual (default 1e-9)")
     p.add_argument("--max-iterations", type=int, default=500, help="iteration bound (default 500)")
-    p.add_argument("--backend", choices=["cholmod", "superlu"], help="sparse solver back end")
+    p.add_argument("--backend", choices=BACKENDS, help="sparse solver back end")
     p.add_argument(
         "--tension-only",
         action="store_true",

@@ -303,7 +303,10 @@ class Integrator:
         (``benchmarks/bench_dynamics.py`` measures both). A refactorisation of the
         step matrix, the one call that is dense work, lets the pool the sparse
         factorisation links use every core (NumPy's stays limited): a 10⁵-particle
-        factorisation is then 1.6× faster (``benchmarks/bench_linalg.py``).
+        factorisation is then 2.6× faster with CHOLMOD, 1.7× with PARDISO
+        (``benchmarks/bench_linalg.py``). PARDISO keeps the thread count it was
+        analysed with for its solves too (MKL's own setting, not the pool limit):
+        the step's triangular solves run on every core as well.
     """
 
     def __init__(

@@ -262,7 +262,7 @@ def solve(
         Start (default: the model's drawn positions).
     structure : Structure, optional
         Reuse a structure built for this topology.
-    backend : {"cholmod", "superlu"}, optional
+    backend : {"pardiso", "cholmod", "superlu"}, optional
         Linear solver back end (default: the best available).
     progress : callable(iteration, relative_residual), optional
         Called once per iteration.
