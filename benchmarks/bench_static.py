@@ -7,7 +7,8 @@ A 26×26-particle grid (unit spacing, unit masses, g = 9.81, every rest length 1
 supports four squares in from each corner) solved to relative residual 1e-9:
 the solve time inside the process (best of three) and the whole
 ``funicular solve`` process beside it; then the same topology at about 10⁴ and
-10⁵ particles, each in a child process so that its peak memory is its own. When
+10⁵ particles, each in a child process so that its peak memory is its own, with the
+two best sparse back ends installed side by side (PARDISO and CHOLMOD). When
 compas_dr is installed its dynamic relaxation runs on the same 26×26 model
 (springs as EA = k·L bars with the same rest lengths) for a side-by-side ratio.
 Targets on a 2-core machine: 26×26 under 0.2 s at every k; 10⁵ particles under
@@ -31,7 +32,7 @@ import numpy as np
 import funicular
 from funicular.analysis import load_scale, particles_residuals
 from funicular.examples import grid
-from funicular.linalg import default_backend
+from funicular.linalg import available_backends, default_backend
 
 
 def machine() -> str:
@@ -111,13 +112,13 @@ def compas_dr_side_by_side(model, ours_seconds: float) -> str:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="the 26×26 grid only")
-    parser.add_argument("--child", nargs=2, metavar=("N", "K"), help=argparse.SUPPRESS)
+    parser.add_argument("--child", nargs=3, metavar=("N", "K", "B"), help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.child:
-        n, k = int(args.child[0]), float(args.child[1])
+        n, k, backend = int(args.child[0]), float(args.child[1]), args.child[2]
         model = grid(n, stiffness=k)
         start = time.perf_counter()
-        r = funicular.solve(model)
+        r = funicular.solve(model, backend=backend)
         seconds = time.perf_counter() - start
         peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1e6
         print(
@@ -150,20 +151,33 @@ def main() -> None:
     print(compas_dr_side_by_side(grid(26, stiffness=1e4), timings[1e4]))
     if args.quick:
         return
-    print("same topology, larger (k = 1e4), each in its own process")
+    backends = [b for b in available_backends() if b != "superlu"][:2] or ["superlu"]
+    print(
+        "same topology, larger (k = 1e4), each in its own process, with "
+        + (" and ".join(backends) + " side by side" if len(backends) > 1 else backends[0])
+    )
     for n in (100, 317):
-        proc = subprocess.run(
-            [sys.executable, __file__, "--child", str(n), "1e4"], capture_output=True, text=True
-        )
-        if proc.returncode != 0:
-            print(f"{n * n:>8} particles: failed\n{proc.stderr}")
-            continue
-        out = json.loads(proc.stdout.strip().splitlines()[-1])
-        print(
-            f"{n * n:>8} particles: {out['seconds']:8.2f} s, peak {out['peak_gb']:.2f} GB, "
-            f"{out['iterations']} iterations, {out['factorizations']} factorisations, "
-            f"residual {out['relative_residual']:.1e}, converged {out['converged']}"
-        )
+        seconds = {}
+        for backend in backends:
+            proc = subprocess.run(
+                [sys.executable, __file__, "--child", str(n), "1e4", backend],
+                capture_output=True,
+                text=True,
+            )
+            if proc.returncode != 0:
+                print(f"{n * n:>8} particles, {backend}: failed\n{proc.stderr}")
+                continue
+            out = json.loads(proc.stdout.strip().splitlines()[-1])
+            seconds[backend] = out["seconds"]
+            print(
+                f"{n * n:>8} particles, {backend:>8}: {out['seconds']:8.2f} s, "
+                f"peak {out['peak_gb']:.2f} GB, {out['iterations']} iterations, "
+                f"{out['factorizations']} factorisations, "
+                f"residual {out['relative_residual']:.1e}, converged {out['converged']}"
+            )
+        if len(seconds) == 2:
+            first, second = backends
+            print(f"{'':>8}   {first} {seconds[second] / seconds[first]:.2f}x faster than {second}")
 
 
 if __name__ == "__main__":

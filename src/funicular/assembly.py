@@ -135,8 +135,9 @@ def springs_tangent_blocks3(
     elif treatment != "exact":
         raise ValueError(f"unknown stiffness treatment {treatment!r}")
     axial = np.where(active, springs.k, 0.0)
-    block = (axial - geometric)[:, None, None] * (u[:, :, None] * u[:, None, :])
-    block[:, [0, 1, 2], [0, 1, 2]] += geometric[:, None]
+    scaled = (axial - geometric)[:, None] * u
+    block = scaled[:, :, None] * u[:, None, :]
+    block.reshape(-1, 9)[:, ::4] += geometric[:, None]  # the diagonal entries 0, 4, 8
     return block
 
 

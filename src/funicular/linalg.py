@@ -204,13 +204,17 @@ class Factorizer:
         self.backend = backend
         self._symbolic: Any = None
         self._mode = "supernodal"
-        self._pattern: tuple[np.ndarray, np.ndarray] | None = None
+        self._pattern: tuple[np.ndarray, np.ndarray] | None = None  # read-only or copies
         self.factorizations = 0
 
     def _same_pattern(self, A: sp.spmatrix) -> bool:
         """True when ``A`` has the sparsity pattern the symbolic analysis was made for."""
-        A.sort_indices()
         pattern = self._pattern
+        if pattern is not None and _same_frozen(A.indptr, pattern[0]) and _same_frozen(
+            A.indices, pattern[1]
+        ):  # the same read-only arrays (a Structure's): the same, sorted pattern
+            return self._symbolic is not None
+        A.sort_indices()
         same = (
             pattern is not None
             and pattern[0].shape == A.indptr.shape
@@ -219,7 +223,8 @@ class Factorizer:
             and np.array_equal(pattern[1], A.indices)
         )
         if not same:
-            self._pattern = (A.indptr.copy(), A.indices.copy())
+            frozen = not (A.indptr.flags.writeable or A.indices.flags.writeable)
+            self._pattern = (A.indptr, A.indices) if frozen else (A.indptr.copy(), A.indices.copy())
             self._symbolic = None
             return False
         return self._symbolic is not None
@@ -442,6 +447,21 @@ def _pardiso_release(pt: np.ndarray, iparm: np.ndarray, n: int, threads: int) ->
         ctypes.byref(error),
     )
     _mkl_set_local_threads(previous)
+
+
+def _same_frozen(a: np.ndarray, kept: np.ndarray) -> bool:
+    """True when ``a`` is (a view of) the read-only array ``kept``: same memory, same contents.
+
+    ``kept`` is held by the factoriser, so its memory cannot be reused by another array.
+    """
+    return (
+        not kept.flags.writeable
+        and not a.flags.writeable
+        and a.ctypes.data == kept.ctypes.data
+        and a.shape == kept.shape
+        and a.dtype == kept.dtype
+        and a.strides == kept.strides
+    )
 
 
 def _as_csc(A: sp.spmatrix) -> sp.csc_matrix:

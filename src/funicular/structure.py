@@ -96,8 +96,8 @@ class BlockScatter:
     The same sum as :meth:`Structure.scatter` of the expanded (m, 6, 6) blocks, done in
     pieces: each off-diagonal 3×3 block belongs to exactly one spring (a model has no
     duplicate springs), so it is assigned (−B in both, B being symmetric); the
-    particles' own blocks are summed per particle, 6 distinct entries each, with
-    2 × 6 bincounts over the springs: about 1.5× faster than expanding to 6×6 and
+    particles' own blocks are summed per particle, 6 distinct entries each, by one
+    product with the particle–spring incidence: about 1.5× faster than expanding to 6×6 and
     scattering all 36 entries of every spring (``benchmarks/bench_linalg.py``, 10⁵
     particles).
 
@@ -130,6 +130,10 @@ class BlockScatter:
         particle[self.ends[:, 0]] = slots[:, :3, :3].reshape(m, 9)
         self.own = np.flatnonzero((particle >= 0).ravel())
         self.own_slots = particle.ravel()[self.own]
+        # particle × spring incidence (1 at both ends): sums over the springs at each particle
+        self.incidence = sp.csr_matrix(
+            (np.ones(2 * m), (self.ends.T.ravel(), np.tile(np.arange(m), 2))), shape=(self.n, m)
+        )
 
     def data(self, blocks3: np.ndarray, diagonal: np.ndarray | None = None) -> np.ndarray:
         """CSR data of the symmetric blocks (m, 3, 3), plus ``diagonal`` (nf,) if given."""
@@ -141,12 +145,7 @@ class BlockScatter:
             negative = -flat.reshape(-1)
             for slots, source in self.off:
                 out[slots] = negative if source is None else negative[source]
-            unique = np.empty((self.n, 6))
-            for c, entry in enumerate(self._UNIQUE):
-                column = flat[:, entry]
-                unique[:, c] = np.bincount(self.ends[:, 0], column, self.n) + np.bincount(
-                    self.ends[:, 1], column, self.n
-                )
+            unique = self.incidence @ flat[:, self._UNIQUE]
             out[self.own_slots] += unique[:, self._SPREAD].reshape(-1)[self.own]
         if diagonal is not None:
             out[structure.diagonal_slots] += diagonal
@@ -180,26 +179,62 @@ def build_structure(springs_ends: np.ndarray, fixed: np.ndarray) -> Structure:
     dof_index[free_dofs] = np.arange(len(free_dofs))
     nf = len(free_dofs)
 
-    # dofs of each spring: (m, 6) = i_x, i_y, i_z, j_x, j_y, j_z
-    dofs = (3 * ends[:, :, None] + np.arange(3)[None, None, :]).reshape(m, 6)
-    local = dof_index[dofs]  # (m, 6), -1 where fixed
-    rows = np.repeat(local, 6, axis=1)  # (m, 36) row of entry (a, b) is local[a]
-    cols = np.tile(local, (1, 6))  # column is local[b]
-    valid = (rows >= 0) & (cols >= 0)
-    diag = np.arange(nf, dtype=np.int64)
-    all_rows = np.concatenate([rows[valid], diag])
-    all_cols = np.concatenate([cols[valid], diag])
-    keys = all_rows * max(nf, 1) + all_cols
-    unique, inverse = np.unique(keys, return_inverse=True)
-    u_rows = unique // max(nf, 1)
-    u_cols = unique % max(nf, 1)
+    # The pattern is built per particle pair (3×3 blocks), then expanded to dofs: every
+    # free row of particle I holds the free columns of I's neighbours J (I included) in
+    # increasing order, so the three rows of one particle share one column list.
+    n_free_of = free.sum(axis=1)  # free axes per particle
+    rank = np.cumsum(free, axis=1) - 1  # rank of each free axis among its particle's
+    pairs_i = np.concatenate([ends[:, 0], ends[:, 1], np.arange(n)])
+    pairs_j = np.concatenate([ends[:, 1], ends[:, 0], np.arange(n)])
+    block_keys = np.unique(pairs_i * max(n, 1) + pairs_j)  # sorted by (I, J)
+    block_i, block_j = block_keys // max(n, 1), block_keys % max(n, 1)
+    width = n_free_of[block_j]  # columns each block contributes to a row of I
+    row_width = np.bincount(block_i, weights=width, minlength=n).astype(np.int64)
+    offset = np.cumsum(width) - width  # start of each block in the column list of I
+    segment = np.zeros(n + 1, np.int64)
+    segment[1:] = np.cumsum(row_width)
+    offset -= segment[block_i]  # ... relative to the start of I's list
+    # the column list of every particle, concatenated: free dofs of each J in block order
+    column_dofs = (3 * block_j[:, None] + np.arange(3)[None, :]).ravel()
+    column_dofs = column_dofs[free[block_j].ravel()]
+    columns = dof_index[column_dofs]
+    # rows: free dof r of particle I has row_width[I] entries, the list of I
+    row_particle = free_dofs // 3
+    row_length = row_width[row_particle]
     indptr = np.zeros(nf + 1, np.int64)
-    np.add.at(indptr, u_rows + 1, 1)
-    indptr = np.cumsum(indptr)
-    slots = np.full((m, 36), -1, np.int64)
-    n_valid = int(valid.sum())
-    slots[valid] = inverse[:n_valid]
-    diagonal_slots = inverse[n_valid:]
+    indptr[1:] = np.cumsum(row_length)
+    nnz = int(indptr[-1])
+    entry_row = np.repeat(np.arange(nf), row_length)
+    within = np.arange(nnz) - indptr[entry_row]
+    u_cols = columns[segment[row_particle][entry_row] + within]
+
+    def block_of(row_particles, col_particles):
+        return np.searchsorted(block_keys, row_particles * max(n, 1) + col_particles)
+
+    # each spring's 6×6 block, rows and columns i_x, i_y, i_z, j_x, j_y, j_z, as
+    # (spring, row end, row axis, column end, column axis): the slot is the row's start,
+    # plus the particle block's offset in it, plus the column axis's rank in its particle
+    row = dof_index[3 * ends[:, :, None] + np.arange(3)]  # (m, 2, 3)
+    blocks = block_of(ends[:, :, None], ends[:, None, :])  # (m, 2, 2)
+    slots = (
+        indptr[np.maximum(row, 0)][:, :, :, None, None]
+        + offset[blocks][:, :, None, :, None]
+        + rank[ends][:, None, None, :, :]
+    )
+    valid = (row >= 0)[:, :, :, None, None] & free[ends][:, None, None, :, :]
+    slots = np.where(valid, slots, -1).reshape(m, 36)
+    axis = free_dofs % 3
+    diagonal_slots = (
+        indptr[:-1] + offset[block_of(row_particle, row_particle)] + rank[row_particle, axis]
+    )
+    # SciPy keeps 32-bit indices when they fit: store them so, read-only, so that every
+    # matrix of this pattern shares them (no copy per matrix, and the factorisation sees
+    # the very same pattern arrays again)
+    index_dtype = np.int32 if max(nnz, nf) < np.iinfo(np.int32).max else np.int64
+    indptr = indptr.astype(index_dtype)
+    indices = u_cols.astype(index_dtype)
+    indptr.setflags(write=False)
+    indices.setflags(write=False)
     return Structure(
         n_particles=n,
         n_springs=m,
@@ -207,8 +242,8 @@ def build_structure(springs_ends: np.ndarray, fixed: np.ndarray) -> Structure:
         dof_index=dof_index,
         free_dofs=free_dofs,
         indptr=indptr,
-        indices=u_cols.astype(np.int64),
-        spring_slots=slots,
+        indices=indices,
+        spring_slots=slots.astype(np.int64),
         diagonal_slots=diagonal_slots.astype(np.int64),
         key=(ends.copy(),),
     )

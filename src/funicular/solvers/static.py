@@ -555,7 +555,7 @@ def _newton(
             progress(budget.iterations, rel)
         if rel <= tolerance:
             return outcome("converged", "converged")
-        if residual <= problem.noise(x, cache) and residual > 0.5 * previous:
+        if residual > 0.5 * previous and residual <= problem.noise(x, cache):
             return stopped("round-off reached")  # at the floor and no longer improving
         previous = residual
         if budget.spent:
@@ -575,14 +575,14 @@ def _newton(
             # damping use the "pd" one: a second failure would cost a factorisation each
             if h_exact is not None and (attempt == 0 or exact_ok):
                 used = h_exact
-                fac = factorizer.factor(structure.matrix(h_exact + _diag(structure, lam)))
+                fac = factorizer.factor(structure.matrix(_shifted(structure, h_exact, lam)))
                 exact_ok = fac.positive_definite
             if fac is None or not fac.positive_definite:
                 if h_pd is None:
                     h_pd = problem.hessian(cache, "pd", n_hat)
                 if h_pd is not h_exact or fac is None:
                     used = h_pd
-                    fac = factorizer.factor(structure.matrix(h_pd + _diag(structure, lam)))
+                    fac = factorizer.factor(structure.matrix(_shifted(structure, h_pd, lam)))
                 if not fac.positive_definite:
                     lam = max(lam * nu, lam_floor, 1e-8 * k_scale)
                     nu *= 2
@@ -659,10 +659,11 @@ def _linearised_forces(
     return springs_axial_forces(lengths + dl, problem.springs)[0]
 
 
-def _diag(structure: Structure, lam: float) -> np.ndarray:
-    data = np.zeros(structure.nnz)
-    data[structure.diagonal_slots] = lam
-    return data
+def _shifted(structure: Structure, data: np.ndarray, lam: float) -> np.ndarray:
+    """CSR data of H + λ I from that of H."""
+    out = data.copy()
+    out[structure.diagonal_slots] += lam
+    return out
 
 
 def _stability(problem: _Problem, cache: tuple, factorizer: Factorizer):
