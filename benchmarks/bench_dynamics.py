@@ -1,7 +1,7 @@
 """Steps per second of the implicit integrator with a live session running (grid nets).
 
 Run:  python benchmarks/bench_dynamics.py [--sizes 1000 10000 100000] [--steps 150]
-      [--repeat 3]
+      [--repeat 3] [--backends pardiso cholmod]
 
 For each size a square grid hung at four nodes (the paper's Fig. 7 family) runs in a
 session's background thread at dt = 1/30 s, as fast as it can (not paced to the clock),
@@ -20,7 +20,9 @@ spinning on a small, shared machine can cost an order of magnitude.
 Printed per size: steps/s, the time of one step, factorisations and conjugate-gradient
 iterations per step, and the particles that run in real time at 30 steps/s relative to
 the paper's "about 1,000 particles in real time" (2005). With ``--repeat`` each row is
-the median run of that many (by steps/s): on a shared machine single runs scatter.
+the median run of that many (by steps/s): on a shared machine single runs scatter. With
+``--backends`` the further sparse back ends run beside the first (default BLAS limit),
+and the ratio column says how much faster the first one is.
 """
 
 from __future__ import annotations
@@ -32,7 +34,7 @@ import platform
 import time
 
 from funicular.examples import grid
-from funicular.linalg import default_backend
+from funicular.linalg import available_backends, default_backend
 from funicular.session import Session
 from funicular.solvers.dynamics import StopRules
 
@@ -48,21 +50,23 @@ def have_threadpoolctl() -> bool:
     return True
 
 
-def measure(particles: int, steps: int, threads: int | None, repeat: int = 1) -> dict | None:
+def measure(
+    particles: int, steps: int, threads: int | None, repeat: int = 1, backend: str | None = None
+) -> dict | None:
     """The median (by steps/s) of ``repeat`` runs of :func:`run`."""
-    rows = [run(particles, steps, threads) for _ in range(max(1, repeat))]
+    rows = [run(particles, steps, threads, backend) for _ in range(max(1, repeat))]
     if rows[0] is None:
         return None
     return sorted(rows, key=lambda row: row["steps_per_s"])[len(rows) // 2]
 
 
-def run(particles: int, steps: int, threads: int | None) -> dict | None:
+def run(particles: int, steps: int, threads: int | None, backend: str | None = None) -> dict | None:
     n = max(2, round(math.sqrt(particles)))
     model = grid(n, inset=max(1, n // 6))
     if threads is not None and not have_threadpoolctl():
         return None
     started = time.perf_counter()
-    session = Session(model, dt=1 / 30, drag=1.0, blas_threads=threads)
+    session = Session(model, dt=1 / 30, drag=1.0, blas_threads=threads, backend=backend)
     session.step(2)  # warm-up: structure, symbolic analysis, first factorisation
     ready = time.perf_counter() - started
     stepper = session._stepper
@@ -91,35 +95,47 @@ def main() -> None:
     parser.add_argument("--sizes", type=int, nargs="+", default=[1000, 10000, 100000])
     parser.add_argument("--steps", type=int, nargs="+", default=[150])
     parser.add_argument("--repeat", type=int, default=1, help="runs per row (the median)")
+    parser.add_argument(
+        "--backends",
+        nargs="+",
+        choices=available_backends(),
+        default=[default_backend()],
+        help="sparse back ends; the others run with the default BLAS limit beside the first",
+    )
     args = parser.parse_args()
     steps = (args.steps + args.steps[-1:] * len(args.sizes))[: len(args.sizes)]
     print(f"machine: {platform.platform()}, {platform.processor() or platform.machine()}")
     print(
         f"CPUs: {os.cpu_count()}, load average {os.getloadavg()[0]:.2f}, "
-        f"python {platform.python_version()}, sparse back end: {default_backend()}"
+        f"python {platform.python_version()}, sparse back ends: {', '.join(args.backends)}"
     )
     print("implicit Euler, dt = 1/30 s, session background thread, grid hung at 4 nodes")
     header = (
-        f"{'particles':>9} {'springs':>8} {'BLAS':>7} {'setup s':>8} {'steps/s':>8} "
-        f"{'ms/step':>8} {'fact/step':>9} {'cg/step':>7} {'x paper':>8} {'1 thr vs pool':>13}"
+        f"{'particles':>9} {'springs':>8} {'back end':>8} {'BLAS':>5} {'setup s':>8} "
+        f"{'steps/s':>8} {'ms/step':>8} {'fact/step':>9} {'cg/step':>7} {'x paper':>8} "
+        f"{'ratio':>22}"
     )
     print(header)
+    first = args.backends[0]
     for size, count in zip(args.sizes, steps, strict=True):
         rows = {}
-        for threads in (None, 1):
-            row = measure(size, count, threads, args.repeat)
+        runs = [(first, None), (first, 1)] + [(b, 1) for b in args.backends[1:]]
+        for backend, threads in runs:
+            row = measure(size, count, threads, args.repeat, backend)
             if row is None:
                 print(f"{size:>9} (threadpoolctl not installed: no single-thread run)")
                 continue
-            rows[threads] = row
+            rows[backend, threads] = row
             ratio, blas = "", "pool" if threads is None else "1"
-            if threads == 1 and None in rows:
-                ratio = f"{row['steps_per_s'] / rows[None]['steps_per_s']:.2f}x"
+            if backend == first and threads == 1 and (first, None) in rows:
+                ratio = f"{row['steps_per_s'] / rows[first, None]['steps_per_s']:.2f}x of pool"
+            elif backend != first and (first, 1) in rows:
+                ratio = f"{rows[first, 1]['steps_per_s'] / row['steps_per_s']:.2f}x for {first}"
             print(
-                f"{row['particles']:>9} {row['springs']:>8} {blas:>7} "
+                f"{row['particles']:>9} {row['springs']:>8} {backend:>8} {blas:>5} "
                 f"{row['setup_s']:>8.2f} {row['steps_per_s']:>8.2f} {row['ms_per_step']:>8.1f} "
                 f"{row['factorizations_per_step']:>9.2f} {row['pcg_per_step']:>7.2f} "
-                f"{row['realtime_ratio']:>8.2f} {ratio:>13}",
+                f"{row['realtime_ratio']:>8.2f} {ratio:>22}",
                 flush=True,
             )
     print(

@@ -210,8 +210,10 @@ class Factorizer:
     def _same_pattern(self, A: sp.spmatrix) -> bool:
         """True when ``A`` has the sparsity pattern the symbolic analysis was made for."""
         pattern = self._pattern
-        if pattern is not None and _same_frozen(A.indptr, pattern[0]) and _same_frozen(
-            A.indices, pattern[1]
+        if (
+            pattern is not None
+            and _same_frozen(A.indptr, pattern[0])
+            and _same_frozen(A.indices, pattern[1])
         ):  # the same read-only arrays (a Structure's): the same, sorted pattern
             return self._symbolic is not None
         A.sort_indices()

@@ -185,6 +185,10 @@ class Session:
     blas_threads : int or None
         BLAS threads during implicit steps (default 1; see
         :class:`~funicular.solvers.dynamics.Integrator`).
+    factor_threads : int or None
+        Threads of the sparse factorisation and of PARDISO's solves (default: every
+        core; 1 when the session shares the machine with busy threads, as the live
+        viewer does).
     settle_tolerance : float
         Threshold of ``Frame.settled`` (default 1e-6).
     undo_depth : int
@@ -229,6 +233,7 @@ class Session:
         kinetic_damping: bool = False,
         backend: str | None = None,
         blas_threads: int | None = 1,
+        factor_threads: int | None = None,
         settle_tolerance: float = 1e-6,
         undo_depth: int = 100,
     ) -> None:
@@ -251,6 +256,7 @@ class Session:
             drag=world.drag,
             backend=backend,
             blas_threads=blas_threads,
+            factor_threads=factor_threads,
         )
         self._state = State(world.positions, world.velocities, 0.0)
         self.kinetic_damping = bool(kinetic_damping)

@@ -110,8 +110,15 @@ class LiveApp:
         self.max_springs = int(max_springs)
         self.max_points = int(max_points)
         self.source = Path(source) if source is not None else None
+        # the session shares the cores with this server and the browser: a parallel sparse
+        # solve would wait on a descheduled thread, so the step runs on one (see
+        # Integrator's factor_threads)
         self._session_options = dict(
-            integrator=integrator, dt=dt, drag=drag, kinetic_damping=kinetic_damping
+            integrator=integrator,
+            dt=dt,
+            drag=drag,
+            kinetic_damping=kinetic_damping,
+            factor_threads=1,
         )
         self._autostart = bool(start)
         self._lock = threading.RLock()

@@ -306,7 +306,13 @@ class Integrator:
         factorisation is then 2.6× faster with CHOLMOD, 1.7× with PARDISO
         (``benchmarks/bench_linalg.py``). PARDISO keeps the thread count it was
         analysed with for its solves too (MKL's own setting, not the pool limit):
-        the step's triangular solves run on every core as well.
+        the step's triangular solves run on those threads as well.
+    factor_threads : int or None
+        Threads for the sparse factorisation's pool (and PARDISO's solves) while
+        ``blas_threads`` holds NumPy's (default None: every core). On a machine shared
+        with other busy threads — the live viewer's server and its browser — use 1: a
+        parallel solve then waits on a descheduled thread (10⁴ particles with the viewer
+        on two cores: 7 steps/s with two PARDISO threads, 24 with CHOLMOD's serial solves).
     """
 
     def __init__(
@@ -318,15 +324,15 @@ class Integrator:
         backend: str | None = None,
         max_substeps: int = 1000,
         blas_threads: int | None = 1,
+        factor_threads: int | None = None,
     ) -> None:
         self.name = check_integrator(integrator)
         self.drag = check_drag(drag)
         if isinstance(max_substeps, bool) or int(max_substeps) < 1:
             raise ModelError(f"max_substeps must be an integer >= 1, got {max_substeps!r}")
         self.max_substeps = int(max_substeps)
-        if blas_threads is not None and (isinstance(blas_threads, bool) or int(blas_threads) < 1):
-            raise ModelError(f"blas_threads must be an integer >= 1 or None, got {blas_threads!r}")
-        self.blas_threads = None if blas_threads is None else int(blas_threads)
+        self.blas_threads = _threads(blas_threads, "blas_threads")
+        self.factor_threads = _threads(factor_threads, "factor_threads")
         self.backend = backend
         self.structure: Structure | None = None
         self.structure_builds = 0
@@ -679,7 +685,7 @@ class Integrator:
                 return x
         assert self._factorizer is not None and self.structure is not None
         matrix = self.structure.matrix(self._assembly.data(*A.blocks()))
-        cores = None if self.blas_threads is None else (os.cpu_count() or 1)
+        cores = self.factor_threads or os.cpu_count() or 1
         with blas_limit(self.blas_threads, cores):
             fac = self._factorizer.factor(matrix)
         if not fac.positive_definite:
@@ -706,6 +712,12 @@ class Integrator:
     def _symplectic(self, x: np.ndarray, v: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
         v_new = v + h * self._accelerations(x, v)
         return x + h * v_new, v_new
+
+
+def _threads(value: int | None, name: str) -> int | None:
+    if value is not None and (isinstance(value, bool) or int(value) < 1):
+        raise ModelError(f"{name} must be an integer >= 1 or None, got {value!r}")
+    return None if value is None else int(value)
 
 
 def check_integrator(name: str) -> str:
@@ -1129,6 +1141,7 @@ def simulate(
     backend: str | None = None,
     max_substeps: int = 1000,
     blas_threads: int | None = 1,
+    factor_threads: int | None = None,
 ) -> Simulation:
     """Integrate the motion of ``model`` from rest (or ``state``) until a stop rule holds.
 
@@ -1158,8 +1171,8 @@ def simulate(
         Sparse back end for ``implicit``.
     max_substeps : int
         Bound on sub-steps of one explicit step (default 1000).
-    blas_threads : int or None
-        BLAS threads during implicit steps (see :class:`Integrator`).
+    blas_threads, factor_threads : int or None
+        BLAS threads during implicit steps, and the factorisation's (see :class:`Integrator`).
 
     Returns
     -------
@@ -1177,6 +1190,7 @@ def simulate(
         backend=backend,
         max_substeps=max_substeps,
         blas_threads=blas_threads,
+        factor_threads=factor_threads,
     )
     if state is None:
         state = State.of(model.positions)
