@@ -73,6 +73,15 @@ def test_process_pool_gives_the_sequential_table_to_the_last_bit(sequential, tmp
     assert_same_table(report, sequential)
 
 
+def test_a_net_big_enough_for_parallel_factorisation_gives_the_same_table(client, tmp_path):
+    # at the paper's 26×26 size a sparse back end would factorise on every core in this
+    # process and on one in Dask's workers, and PARDISO's rounding follows its thread count
+    plan = plan_sweep("grid-25", ["rest_length_scale=1.0,1.1", "stiffness_scale=1,2"], chain=2)
+    here = run_sweep(plan, tmp_path / "here")
+    assert all(r["converged"] for r in here.rows)
+    assert_same_table(run_sweep(plan, tmp_path / "dask", scheduler=client), here)
+
+
 def test_killing_a_worker_mid_sweep_loses_no_finished_row(sequential, client, tmp_path):
     plan = plan_sweep(
         "grid-25",

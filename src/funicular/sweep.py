@@ -746,7 +746,13 @@ def _solve_task(plan: SweepPlan, task: Sequence[int], forms: bool, results: bool
                     start = np.where(model.fixed, model.positions, pr.positions)
             if structure is None or not structure.matches(model.springs_ends, model.fixed):
                 structure = build_structure(model.springs_ends, model.fixed)
-            kwargs = {"tolerance": plan.tolerance, "max_iterations": plan.max_iterations}
+            # one thread for the factorisation as well: solve() would otherwise give the
+            # sparse back end every core (and PARDISO's rounding depends on its thread count)
+            kwargs = {
+                "tolerance": plan.tolerance,
+                "max_iterations": plan.max_iterations,
+                "factor_threads": 1,
+            }
             result = solve(model, positions=start, structure=structure, **kwargs)
             warm = start is not None
             if warm and not result.converged:
