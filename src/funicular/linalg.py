@@ -196,7 +196,7 @@ class Factorizer:
             )
         if backend not in available_backends():
             needs = {
-                "pardiso": "the mkl wheel: pip install 'funicular[fast]' (or mkl)",
+                "pardiso": "the mkl wheel: pip install 'funicular[pardiso]'",
                 "cholmod": "scikit-sparse: pip install 'funicular[fast]' "
                 "(with Debian's libsuitesparse-dev)",
             }

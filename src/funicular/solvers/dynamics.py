@@ -302,8 +302,8 @@ class Integrator:
         on a small, shared machine made steps ten times slower
         (``benchmarks/bench_dynamics.py`` measures both). A refactorisation of the
         step matrix, the one call that is dense work, lets the pool the sparse
-        factorisation links use every core (NumPy's stays limited): a 10⁵-particle
-        factorisation is then 2.6× faster with CHOLMOD, 1.7× with PARDISO
+        factorisation links use ``factor_threads`` (NumPy's stays limited): a 10⁵-particle
+        factorisation is then about 1.65× faster with CHOLMOD and with PARDISO alike
         (``benchmarks/bench_linalg.py``). PARDISO keeps the thread count it was
         analysed with for its solves too (MKL's own setting, not the pool limit):
         the step's triangular solves run on those threads as well.
@@ -312,7 +312,8 @@ class Integrator:
         ``blas_threads`` holds NumPy's (default None: every core). On a machine shared
         with other busy threads — the live viewer's server and its browser — use 1: a
         parallel solve then waits on a descheduled thread (10⁴ particles with the viewer
-        on two cores: 7 steps/s with two PARDISO threads, 24 with CHOLMOD's serial solves).
+        on two cores: 7 steps/s with two PARDISO threads, 28 with one, 24 with CHOLMOD,
+        whose solves are serial anyway).
     """
 
     def __init__(
