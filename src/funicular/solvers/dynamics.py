@@ -126,7 +126,11 @@ _SYMPLECTIC_LIMIT = 1.4
 _SAFETY = 0.9
 _NEWTON_ITERATIONS = 10
 _PCG_ITERATIONS = 8
-_PCG_BUDGET = 16
+# conjugate-gradient iterations a factorisation may serve before the next, per back end:
+# about what one factorisation costs in triangular solves (PARDISO factorises ~3.6x faster
+# than CHOLMOD for the same solves; bench_dynamics at 10⁴ / 10⁵ particles with PARDISO:
+# 103 / 9.0 steps/s with 16, 119 / 10.0 with 8, 115 / 9.5 with 4)
+_PCG_BUDGETS = {"pardiso": 8, "cholmod": 16, "superlu": 16}
 _PCG_TOLERANCE = 5e-2  # inexact Newton forcing term (see Stepper._solve)
 _EPS = float(np.finfo(float).eps)
 
@@ -651,25 +655,28 @@ class Integrator:
         Conjugate gradients preconditioned by the last factorisation first (the step matrix
         changes little from one step to the next); a fresh factorisation when that does not
         reach a relative residual of ``_PCG_TOLERANCE`` within ``_PCG_ITERATIONS``, or once
-        the iterations since the last factorisation add up to ``_PCG_BUDGET`` (about what a
-        factorisation of a 10⁴-particle net costs in triangular solves: the rent-or-buy
-        rule). This is an inexact Newton step with forcing term 0.05: the linear system is
-        solved to 5 % of its right-hand side, which is usually the stale factorisation's
-        solve itself (no conjugate-gradient iteration at all). When it is not, the start is
-        first corrected along the last correction made with this factorisation (see
-        :func:`_pcg`): the factorisation errs in much the same direction from one step to
-        the next, and that one product with the matrix often takes the place of an
-        iteration's triangular solve (over 150 steps of a falling 10⁴-particle net: 102
-        iterations and 5 factorisations instead of 120 and 7). The step is then backward
-        Euler's to within 5 % of its correction — of the order of backward Euler's own O(h)
-        error at display-rate steps — the line search on Φ still keeps every step
+        the iterations since the last factorisation add up to the back end's budget in
+        ``_PCG_BUDGETS`` (about what one of its factorisations costs in triangular solves:
+        the rent-or-buy rule). This is an inexact Newton step with forcing term 0.05: the
+        linear system is solved to 5 % of its right-hand side, which is usually the stale
+        factorisation's solve itself (no conjugate-gradient iteration at all). When it is
+        not, the start is first corrected along the last correction made with this
+        factorisation (see :func:`_pcg`): the factorisation errs in much the same direction
+        from one step to the next, and that one product with the matrix often takes the
+        place of an iteration's triangular solve (over 150 steps of a falling 10⁴-particle
+        net: 102 iterations and 5 factorisations instead of 120 and 7). The step is then
+        backward Euler's to within 5 % of its correction — of the order of backward Euler's
+        own O(h) error at display-rate steps — the line search on Φ still keeps every step
         dissipative, and a settled form is the exact equilibrium (the out-of-balance force
         is evaluated exactly). Measured on a falling 40×40 grid at dt = 1/30 s after 2 s:
         backward Euler is 1.3 % of the span away from a 1/240 s reference with a 1e-3
         forcing term and 2.1 % with 0.05, while 0.05 makes a 10⁴-particle step about 2×
-        faster. The rule counts iterations, not seconds, so a run is reproducible.
+        faster. The rule counts iterations, not seconds, so a run is reproducible (on one
+        back end).
         """
-        if self._preconditioner is not None and self._pcg_spent < _PCG_BUDGET:
+        assert self._factorizer is not None
+        budget = _PCG_BUDGETS[self._factorizer.backend]
+        if self._preconditioner is not None and self._pcg_spent < budget:
             x, iterations, correction = _pcg(
                 A,
                 b,
