@@ -77,7 +77,7 @@ def test_an_indefinite_system_is_reported_not_factorised(big, backend):
 
 def test_pardiso_is_the_default_back_end_when_installed():
     if "pardiso" not in available_backends():
-        pytest.skip("PARDISO needs the mkl wheel: pip install '.[fast]'")
+        pytest.skip("PARDISO needs the mkl wheel: pip install '.[pardiso]'")
     assert available_backends()[0] == "pardiso"
     assert Factorizer().backend == "pardiso"
 

@@ -348,7 +348,7 @@ def length_true(
         current.springs_rest_lengths = rest
         iterations += 1
         result = solve(current, positions=result.positions, tolerance=solve_tol, **options)
-    converged = bool((result.converged or result.roundoff_limited) and history[-1] <= tolerance)
+    converged = bool(settled and history[-1] <= tolerance)
     return LengthTrue(
         current, result, target, history[-1], converged, iterations, tuple(history), note + reason
     )

@@ -5,11 +5,10 @@ Back ends, best first:
 ``pardiso``
     Intel MKL's PARDISO through its C interface (the ``mkl`` wheel: ``pip install
     funicular[pardiso]``, part of ``[fast]`` and ``[all]``): parallel supernodal
-    Cholesky after a nested-
-    dissection ordering, symbolic analysis once per sparsity pattern. On the
-    3·10⁵-unknown stiffness matrix of a 10⁵-particle grid (2-core Xeon with
-    AVX-512) it factorises in 0.26 s and solves in 0.027 s, where CHOLMOD takes
-    0.84 s and 0.054 s, both on the two cores (``benchmarks/bench_linalg.py``).
+    Cholesky after a nested-dissection ordering, symbolic analysis once per sparsity
+    pattern. On the 3·10⁵-unknown stiffness matrix of a 10⁵-particle grid (2-core Xeon
+    with AVX-512) it factorises in 0.27 s and solves in 0.026 s, where CHOLMOD takes
+    0.98 s and 0.053 s, both on the two cores (``benchmarks/bench_linalg.py``).
 ``cholmod``
     SuiteSparse CHOLMOD through scikit-sparse (``pip install funicular[fast]``,
     needs Debian's ``libsuitesparse-dev``): supernodal Cholesky, symbolic
@@ -368,34 +367,13 @@ class _PardisoHandle:
         return np.ascontiguousarray(data[self.source], dtype=float)
 
     def _call(self, phase: int, values: np.ndarray, b=None, x=None, nrhs: int = 1) -> int:
-        error = ctypes.c_int32(0)
-        one = ctypes.c_int32(1)
-        previous = _mkl_set_local_threads(self.threads)
-        try:
-            _pardiso(
-                self.pt.ctypes.data,
-                ctypes.byref(one),
-                ctypes.byref(one),
-                ctypes.byref(ctypes.c_int32(2)),  # real symmetric positive definite
-                ctypes.byref(ctypes.c_int32(phase)),
-                ctypes.byref(ctypes.c_int32(self.n)),
-                values.ctypes.data,
-                self.ia.ctypes.data,
-                self.ja.ctypes.data,
-                None,
-                ctypes.byref(ctypes.c_int32(nrhs)),
-                self.iparm.ctypes.data,
-                ctypes.byref(ctypes.c_int32(0)),
-                None if b is None else b.ctypes.data,
-                None if x is None else x.ctypes.data,
-                ctypes.byref(error),
-            )
-        finally:
-            _mkl_set_local_threads(previous)
-        if error.value not in (0, -4):
-            words = _PARDISO_ERRORS.get(error.value, "unknown error")
-            raise SolverError(f"PARDISO phase {phase} failed: error {error.value} ({words})")
-        return error.value
+        error = _pardiso_phase(
+            self.pt, self.iparm, self.n, self.threads, phase, values, self.ia, self.ja, b, x, nrhs
+        )
+        if error not in (0, -4):
+            words = _PARDISO_ERRORS.get(error, "unknown error")
+            raise SolverError(f"PARDISO phase {phase} failed: error {error} ({words})")
+        return error
 
     def factor(self, upper: np.ndarray) -> int | None:
         """Numerical factorisation; its generation, or None when not positive definite."""
@@ -421,34 +399,41 @@ class _PardisoHandle:
         return x.reshape(b.shape)
 
 
+def _pardiso_phase(pt, iparm, n, threads, phase, values, ia, ja, b=None, x=None, nrhs=1) -> int:
+    """One call of ``pardiso`` (real SPD matrix) on MKL's ``threads``; its error code."""
+    error = ctypes.c_int32(0)
+    one = ctypes.c_int32(1)
+    previous = _mkl_set_local_threads(threads)
+    try:
+        _pardiso(
+            pt.ctypes.data,
+            ctypes.byref(one),
+            ctypes.byref(one),
+            ctypes.byref(ctypes.c_int32(2)),  # real symmetric positive definite
+            ctypes.byref(ctypes.c_int32(phase)),
+            ctypes.byref(ctypes.c_int32(n)),
+            values.ctypes.data,
+            ia.ctypes.data,
+            ja.ctypes.data,
+            None,
+            ctypes.byref(ctypes.c_int32(nrhs)),
+            iparm.ctypes.data,
+            ctypes.byref(ctypes.c_int32(0)),
+            None if b is None else b.ctypes.data,
+            None if x is None else x.ctypes.data,
+            ctypes.byref(error),
+        )
+    finally:
+        _mkl_set_local_threads(previous)
+    return error.value
+
+
 def _pardiso_release(pt: np.ndarray, iparm: np.ndarray, n: int, threads: int) -> None:
     """Free a PARDISO instance's memory (phase -1)."""
     if _pardiso is None or not pt.any():
         return
-    error = ctypes.c_int32(0)
-    one = ctypes.c_int32(1)
-    dummy = np.zeros(1)
     index = np.zeros(1, np.int32)
-    previous = _mkl_set_local_threads(threads)
-    _pardiso(
-        pt.ctypes.data,
-        ctypes.byref(one),
-        ctypes.byref(one),
-        ctypes.byref(ctypes.c_int32(2)),
-        ctypes.byref(ctypes.c_int32(-1)),
-        ctypes.byref(ctypes.c_int32(n)),
-        dummy.ctypes.data,
-        index.ctypes.data,
-        index.ctypes.data,
-        None,
-        ctypes.byref(one),
-        iparm.ctypes.data,
-        ctypes.byref(ctypes.c_int32(0)),
-        None,
-        None,
-        ctypes.byref(error),
-    )
-    _mkl_set_local_threads(previous)
+    _pardiso_phase(pt, iparm, n, threads, -1, np.zeros(1), index, index)
 
 
 def _same_frozen(a: np.ndarray, kept: np.ndarray) -> bool:
@@ -478,7 +463,7 @@ def _analyze(A: sp.csc_matrix, mode: str) -> Any:
 
     On the 3·10⁵-unknown stiffness matrix of a 10⁵-particle grid METIS leaves 26·10⁶
     entries in L against AMD's 32·10⁶, for about one more second of analysis per
-    topology; a factorisation took 1.92 s against AMD's 2.20 s on one thread, and 0.84 s
+    topology; a factorisation took 1.62 s against AMD's 1.95 s on one thread, and 0.98 s
     against 1.04 s with CHOLMOD's BLAS on both cores of a 2-core machine, in one run of
     ``benchmarks/bench_linalg.py``. CHOLMOD built without METIS falls back to its default
     ordering.

@@ -97,7 +97,7 @@ class BlockScatter:
     pieces: each off-diagonal 3×3 block belongs to exactly one spring (a model has no
     duplicate springs), so it is assigned (−B in both, B being symmetric); the
     particles' own blocks are summed per particle, 6 distinct entries each, by one
-    product with the particle–spring incidence: about 1.5× faster than expanding to 6×6 and
+    product with the particle–spring incidence: about 2× faster than expanding to 6×6 and
     scattering all 36 entries of every spring (``benchmarks/bench_linalg.py``, 10⁵
     particles).
 
@@ -184,10 +184,11 @@ def build_structure(springs_ends: np.ndarray, fixed: np.ndarray) -> Structure:
     # increasing order, so the three rows of one particle share one column list.
     n_free_of = free.sum(axis=1)  # free axes per particle
     rank = np.cumsum(free, axis=1) - 1  # rank of each free axis among its particle's
+    base = max(n, 1)  # key of the particle pair (I, J): I * base + J
     pairs_i = np.concatenate([ends[:, 0], ends[:, 1], np.arange(n)])
     pairs_j = np.concatenate([ends[:, 1], ends[:, 0], np.arange(n)])
-    block_keys = np.unique(pairs_i * max(n, 1) + pairs_j)  # sorted by (I, J)
-    block_i, block_j = block_keys // max(n, 1), block_keys % max(n, 1)
+    block_keys = np.unique(pairs_i * base + pairs_j)  # sorted by (I, J)
+    block_i, block_j = block_keys // base, block_keys % base
     width = n_free_of[block_j]  # columns each block contributes to a row of I
     row_width = np.bincount(block_i, weights=width, minlength=n).astype(np.int64)
     offset = np.cumsum(width) - width  # start of each block in the column list of I
@@ -209,7 +210,7 @@ def build_structure(springs_ends: np.ndarray, fixed: np.ndarray) -> Structure:
     u_cols = columns[segment[row_particle][entry_row] + within]
 
     def block_of(row_particles, col_particles):
-        return np.searchsorted(block_keys, row_particles * max(n, 1) + col_particles)
+        return np.searchsorted(block_keys, row_particles * base + col_particles)
 
     # each spring's 6×6 block, rows and columns i_x, i_y, i_z, j_x, j_y, j_z, as
     # (spring, row end, row axis, column end, column axis): the slot is the row's start,
