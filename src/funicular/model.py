@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import contextlib
 import json
-import math
 import os
 import tempfile
 from collections.abc import Iterable, Iterator, Sequence
@@ -34,6 +33,15 @@ from typing import Any
 
 import numpy as np
 
+from ._validate import BEHAVIORS
+from ._validate import axes_mask as _axes_mask
+from ._validate import behaviors as _behaviors
+from ._validate import block as _block
+from ._validate import column as _column
+from ._validate import index as _index_value
+from ._validate import is_number as _is_number
+from ._validate import number as _number_value
+from ._validate import vec3 as _vec3_value
 from .errors import ModelError
 
 __all__ = [
@@ -49,13 +57,11 @@ __all__ = [
     "atomic_paths",
 ]
 
-BEHAVIORS = ("elastic", "tension_only", "compression_only")
 ELASTIC, TENSION_ONLY, COMPRESSION_ONLY = 0, 1, 2
 DEFAULT_UNITS = {"length": "m", "force": "kN", "mass": "t"}
 DEFAULT_GRAVITY = (0.0, 0.0, -9.81)
 MODEL_FORMAT, MODEL_VERSION = "funicular-model", 1
 
-_AXES = {"x": 0, "y": 1, "z": 2}
 _UMASK = os.umask(0)  # read once (setting it is process-wide), then put back
 os.umask(_UMASK)
 
@@ -126,23 +132,6 @@ def atomic_paths(
         for tmp in temps:
             with contextlib.suppress(FileNotFoundError):
                 tmp.unlink()
-
-
-def _axes_mask(axes: bool | str | Sequence[bool] | None, what: str) -> np.ndarray:
-    """Turn ``True`` / ``"xz"`` / ``[True, False, True]`` into a (3,) bool mask."""
-    if axes is None or isinstance(axes, (bool, np.bool_)):
-        return np.full(3, bool(axes))
-    if isinstance(axes, str):
-        mask = np.zeros(3, bool)
-        for ch in axes.lower():
-            if ch not in _AXES:
-                raise ModelError(f"{what}: unknown axis {ch!r} in {axes!r}; use x, y and z")
-            mask[_AXES[ch]] = True
-        return mask
-    values = list(axes)
-    if len(values) != 3 or not all(isinstance(v, (bool, np.bool_)) for v in values):
-        raise ModelError(f"{what}: 'fixed' must be true/false or 3 booleans, got {axes!r}")
-    return np.array(values, bool)
 
 
 class Model:
@@ -591,86 +580,6 @@ def read_json(path: str | os.PathLike, what: str) -> Any:
 
 def _reject_constant(name: str) -> Any:
     raise ValueError(f"{name} is not a number")
-
-
-# ------------------------------------------------------------------ helpers
-def _column(values: Any, n: int, default: float, dtype: type, what: str) -> np.ndarray:
-    if values is None:
-        return np.full(n, default, dtype=dtype)
-    arr = np.array(values, dtype=dtype)
-    if arr.ndim == 0:
-        arr = np.full(n, arr.item(), dtype=dtype)
-    if arr.shape != (n,):
-        raise ModelError(f"{what} must have shape ({n},), got {arr.shape}")
-    return arr
-
-
-def _block(values: Any, n: int, dtype: type, what: str) -> np.ndarray:
-    if values is None:
-        return np.zeros((n, 3), dtype=dtype)
-    arr = np.array(values, dtype=dtype)
-    if arr.shape != (n, 3):
-        raise ModelError(f"{what} must have shape ({n}, 3), got {arr.shape}")
-    return arr
-
-
-def _behaviors(values: Any, m: int) -> np.ndarray:
-    if values is None:
-        return np.zeros(m, np.int8)
-    out = np.empty(m, np.int8)
-    values = list(values)
-    if len(values) != m:
-        raise ModelError(f"springs_behavior must have length {m}")
-    for s, v in enumerate(values):
-        if isinstance(v, str):
-            if v not in BEHAVIORS:
-                raise ModelError(
-                    f"spring {s}: unknown behavior {v!r}; expected one of "
-                    + ", ".join(repr(b) for b in BEHAVIORS)
-                )
-            out[s] = BEHAVIORS.index(v)
-        else:
-            if int(v) not in (0, 1, 2):
-                raise ModelError(f"spring {s}: unknown behavior code {v!r}")
-            out[s] = int(v)
-    return out
-
-
-def _is_number(value: Any) -> bool:
-    return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(
-        value, (bool, np.bool_)
-    )
-
-
-def _number_value(value: Any, what: str) -> float:
-    if not _is_number(value):
-        raise ModelError(f"{what} must be a number, got {value!r}")
-    try:
-        x = float(value)
-    except OverflowError:
-        raise ModelError(f"{what} must be a finite number, got {value!r}") from None
-    if not math.isfinite(x):
-        raise ModelError(f"{what} must be a finite number, got {value!r}")
-    return x
-
-
-def _vec3_value(value: Any, what: str) -> np.ndarray:
-    if isinstance(value, np.ndarray):
-        value = value.tolist()
-    if not isinstance(value, (list, tuple)) or len(value) != 3:
-        raise ModelError(f"{what} must be 3 finite numbers, got {value!r}")
-    try:
-        return np.array([_number_value(v, what) for v in value], float)
-    except ModelError:
-        raise ModelError(f"{what} must be 3 finite numbers, got {value!r}") from None
-
-
-def _index_value(value: Any, what: str) -> int:
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
-        if isinstance(value, float) and value.is_integer():
-            return int(value)
-        raise ModelError(f"{what} must be an integer index, got {value!r}")
-    return int(value)
 
 
 def _model_from_document(doc: Any) -> Model:

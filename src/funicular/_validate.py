@@ -1,0 +1,130 @@
+"""Validation of the values a user gives: numbers, vectors, indices, axes, behaviours.
+
+One module that every boundary (model files, the builder API, session edits,
+sweep plans, buckling and example parameters) uses, so that the same bad value
+gets the same message wherever it enters. Each function returns the value in
+its canonical form or raises :class:`~funicular.errors.ModelError` naming
+``what``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from .errors import ModelError
+
+__all__ = [
+    "AXES",
+    "BEHAVIORS",
+    "axes_mask",
+    "behaviors",
+    "block",
+    "column",
+    "index",
+    "is_number",
+    "number",
+    "vec3",
+]
+
+BEHAVIORS = ("elastic", "tension_only", "compression_only")
+AXES = {"x": 0, "y": 1, "z": 2}
+
+
+def axes_mask(axes: bool | str | Sequence[bool] | None, what: str) -> np.ndarray:
+    """Turn ``True`` / ``"xz"`` / ``[True, False, True]`` into a (3,) bool mask."""
+    if axes is None or isinstance(axes, (bool, np.bool_)):
+        return np.full(3, bool(axes))
+    if isinstance(axes, str):
+        mask = np.zeros(3, bool)
+        for ch in axes.lower():
+            if ch not in AXES:
+                raise ModelError(f"{what}: unknown axis {ch!r} in {axes!r}; use x, y and z")
+            mask[AXES[ch]] = True
+        return mask
+    values = list(axes)
+    if len(values) != 3 or not all(isinstance(v, (bool, np.bool_)) for v in values):
+        raise ModelError(f"{what}: 'fixed' must be true/false or 3 booleans, got {axes!r}")
+    return np.array(values, bool)
+
+
+def column(values: Any, n: int, default: float, dtype: type, what: str) -> np.ndarray:
+    if values is None:
+        return np.full(n, default, dtype=dtype)
+    arr = np.array(values, dtype=dtype)
+    if arr.ndim == 0:
+        arr = np.full(n, arr.item(), dtype=dtype)
+    if arr.shape != (n,):
+        raise ModelError(f"{what} must have shape ({n},), got {arr.shape}")
+    return arr
+
+
+def block(values: Any, n: int, dtype: type, what: str) -> np.ndarray:
+    if values is None:
+        return np.zeros((n, 3), dtype=dtype)
+    arr = np.array(values, dtype=dtype)
+    if arr.shape != (n, 3):
+        raise ModelError(f"{what} must have shape ({n}, 3), got {arr.shape}")
+    return arr
+
+
+def behaviors(values: Any, m: int) -> np.ndarray:
+    if values is None:
+        return np.zeros(m, np.int8)
+    out = np.empty(m, np.int8)
+    values = list(values)
+    if len(values) != m:
+        raise ModelError(f"springs_behavior must have length {m}")
+    for s, v in enumerate(values):
+        if isinstance(v, str):
+            if v not in BEHAVIORS:
+                raise ModelError(
+                    f"spring {s}: unknown behavior {v!r}; expected one of "
+                    + ", ".join(repr(b) for b in BEHAVIORS)
+                )
+            out[s] = BEHAVIORS.index(v)
+        else:
+            if int(v) not in (0, 1, 2):
+                raise ModelError(f"spring {s}: unknown behavior code {v!r}")
+            out[s] = int(v)
+    return out
+
+
+def is_number(value: Any) -> bool:
+    return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(
+        value, (bool, np.bool_)
+    )
+
+
+def number(value: Any, what: str) -> float:
+    if not is_number(value):
+        raise ModelError(f"{what} must be a number, got {value!r}")
+    try:
+        x = float(value)
+    except OverflowError:
+        raise ModelError(f"{what} must be a finite number, got {value!r}") from None
+    if not math.isfinite(x):
+        raise ModelError(f"{what} must be a finite number, got {value!r}")
+    return x
+
+
+def vec3(value: Any, what: str) -> np.ndarray:
+    if isinstance(value, np.ndarray):
+        value = value.tolist()
+    if not isinstance(value, (list, tuple)) or len(value) != 3:
+        raise ModelError(f"{what} must be 3 finite numbers, got {value!r}")
+    try:
+        return np.array([number(v, what) for v in value], float)
+    except ModelError:
+        raise ModelError(f"{what} must be 3 finite numbers, got {value!r}") from None
+
+
+def index(value: Any, what: str) -> int:
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+        if isinstance(value, float) and value.is_integer():
+            return int(value)
+        raise ModelError(f"{what} must be an integer index, got {value!r}")
+    return int(value)
