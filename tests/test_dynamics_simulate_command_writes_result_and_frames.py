@@ -89,9 +89,9 @@ def test_record_and_gif_of_a_short_run(tmp_path, capsys):
         (["--dt", "0"], "--dt must be a finite number > 0, got 0.0"),
         (["--until-still", "-1"], "--until-still must be a finite number > 0, got -1.0"),
         (["--drag", "nan"], "--drag must be a finite number >= 0, got nan"),
-        (["--record", "x.json"], "--record writes a .npz file, got 'x.json'"),
-        (["--gif", "x.png"], "--gif writes a .gif file, got 'x.png'"),
-        (["--max-steps", "0"], "--max-steps must be >= 1, got 0"),
+        (["--record", "x.json"], "--record must end in .npz, got 'x.json'"),
+        (["--gif", "x.png"], "--gif must end in .gif, got 'x.png'"),
+        (["--max-steps", "0"], "--max-steps must be a whole number >= 1, got 0"),
     ],
 )
 def test_bad_options_exit_2_and_write_nothing(tmp_path, capsys, args, message):

@@ -59,7 +59,7 @@ def test_example_writes_the_model_with_converted_parameters(tmp_path, capsys):
         (["example", "grid-25", "--supports", "[[0,"], "--supports expects a JSON list"),
         (["example", "grid-25", "--inset"], "--inset needs a value"),
         (["example", "nope"], "unknown example 'nope'; the examples are: chain-40"),
-        (["run", "three-bar", "--tolerance", "-1"], "--tolerance must be a number > 0"),
+        (["run", "three-bar", "--tolerance", "-1"], "--tolerance must be a finite number > 0"),
     ],
 )
 def test_bad_parameters_exit_2_naming_the_problem(tmp_path, monkeypatch, capsys, argv, message):

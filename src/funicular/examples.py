@@ -54,9 +54,26 @@ def _positive(value: float, what: str) -> float:
     return value
 
 
-def _count(value: int, low: int, what: str) -> int:
-    if isinstance(value, bool) or int(value) != value or int(value) < low:
+#: The largest model a builder makes: every count that sizes a model is bounded so
+#: that the particles stay below this (a typing slip such as ``n=1e9`` is refused
+#: with a message instead of exhausting the memory).
+MAX_PARTICLES = 1_000_000
+
+
+def _count(value: int, low: int, what: str, high: int = MAX_PARTICLES) -> int:
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, (int, float, np.integer, np.floating))
+        or not math.isfinite(value)
+        or int(value) != value
+        or int(value) < low
+    ):
         raise ModelError(f"{what} must be an integer >= {low}, got {value!r}")
+    if int(value) > high:
+        raise ModelError(
+            f"{what} must be at most {high} (models are bounded to about "
+            f"{MAX_PARTICLES:,} particles), got {value!r}"
+        )
     return int(value)
 
 
@@ -222,7 +239,7 @@ def chains(
     [2, 3]
     """
     span, drop, slack = _positive(span, "span"), _positive(drop, "drop"), float(slack)
-    segments = _count(segments, 1, "segments")
+    segments = _count(segments, 1, "segments", MAX_PARTICLES // 5)
     if not slack > 0:
         raise ModelError(f"slack must be > 0, got {slack!r}")
     net = _Net()
@@ -350,7 +367,7 @@ def cone_dome(
     if shape not in ("dome", "cone"):
         raise ModelError(f"shape must be 'dome' or 'cone', got {shape!r}")
     radius, rise = _positive(radius, "radius"), _positive(rise, "rise")
-    rings, radials = _count(rings, 2, "rings"), _count(radials, 3, "radials")
+    rings, radials = _count(rings, 2, "rings", 1000), _count(radials, 3, "radials", 1000)
     density, stiffness = _positive(density, "density"), _positive(stiffness, "stiffness")
     g = float(gravity)
     r = radius * np.arange(rings + 1) / rings
@@ -449,7 +466,7 @@ def grid(
     >>> m.n_particles, m.n_springs, int(m.fixed.all(axis=1).sum())
     (25, 40, 4)
     """
-    n = _count(n, 2, "a grid's particles per side n")
+    n = _count(n, 2, "a grid's particles per side n", 1000)
     ij = np.stack(np.meshgrid(np.arange(n), np.arange(n), indexing="ij"), axis=-1).reshape(-1, 2)
     positions = np.zeros((n * n, 3))
     positions[:, :2] = ij * float(spacing)
@@ -528,8 +545,8 @@ def cathedral(
     >>> m.n_particles, m.n_springs
     (85, 80)
     """
-    bays = _count(bays, 1, "bays")
-    segments = _count(segments, 2, "segments")
+    bays = _count(bays, 1, "bays", 1000)
+    segments = _count(segments, 2, "segments", 1000)
     if segments % 2:
         raise ModelError(
             f"segments must be even (each arch needs a crown particle), got {segments}"

@@ -1,10 +1,30 @@
-"""Helpers shared by the sub-commands."""
+"""Helpers shared by the sub-commands: option types, planned outputs, reports.
+
+Option types are argparse ``type=`` callables that turn a command-line string
+into a checked value or raise :class:`argparse.ArgumentTypeError` with a
+message that reads after the flag (``--dt must be a finite number > 0, got
+0.0``). :class:`Outputs` is how every command writes files: each output path
+is checked before any work, and the files are written together at the end
+(into a hidden folder beside their targets, then renamed into place), so a
+command that fails or is interrupted leaves nothing behind.
+
+One rule for output folders, in :func:`check_output_path`: a command writes
+into folders that exist; it never creates missing parents (``run -o DIR``
+creates ``DIR`` itself, but only inside an existing folder).
+"""
 
 from __future__ import annotations
 
+import argparse
+import contextlib
+import math
 import os
+import shutil
 import sys
+import tempfile
 import time
+from collections.abc import Callable, Iterator, Sequence
+from pathlib import Path
 
 import numpy as np
 
@@ -12,13 +32,288 @@ from ..errors import ModelError
 from ..io.result import load_target as open_target
 from ..model import Model
 
-__all__ = ["load_target", "Progress", "format_summary", "solve_and_report"]
+__all__ = [
+    "load_target",
+    "Progress",
+    "format_summary",
+    "solve_and_report",
+    "add_solver_options",
+    "positive_float",
+    "nonnegative_float",
+    "positive_int",
+    "output_file",
+    "output_folder",
+    "check_output_path",
+    "option_value",
+    "option_message",
+    "Outputs",
+]
+
+#: The suffixes matplotlib figures are written with by the commands.
+FIGURE_SUFFIXES = (".png", ".svg", ".pdf")
+
+
+# ---------------------------------------------------------------- option types
+
+
+def _number(text: str) -> float:
+    try:
+        return float(text)
+    except (TypeError, ValueError):
+        raise argparse.ArgumentTypeError(f"must be a number, got {text!r}") from None
+
+
+def positive_float(text: str) -> float:
+    """A finite number > 0 (tolerances, time steps, limits).
+
+    >>> positive_float("1e-9")
+    1e-09
+    """
+    value = _number(text)
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {value}")
+    return value
+
+
+def nonnegative_float(text: str) -> float:
+    """A finite number >= 0 (damping, drag)."""
+    value = _number(text)
+    if not (math.isfinite(value) and value >= 0):
+        raise argparse.ArgumentTypeError(f"must be a finite number >= 0, got {value}")
+    return value
+
+
+def positive_int(text: str) -> int:
+    """A whole number >= 1 (iteration and step bounds); ``1e3`` is accepted as 1000.
+
+    >>> positive_int("1e3")
+    1000
+    """
+    value = _number(text)
+    if not (math.isfinite(value) and value.is_integer() and value >= 1):
+        raise argparse.ArgumentTypeError(f"must be a whole number >= 1, got {text}")
+    return int(value)
+
+
+def check_output_path(
+    path: str | os.PathLike, *, suffixes: Sequence[str] | None = None, folder: bool = False
+) -> Path:
+    """Check that ``path`` can be written, before any work; return it as a Path.
+
+    A file path must not be empty nor name a folder, must end in one of
+    ``suffixes`` (when given) and lie in an existing folder. With ``folder``
+    the path is a folder to write into: it must not be a file, and its parent
+    must exist (the folder itself is created by :class:`Outputs`). Missing
+    parent folders are never created: a typing error in a path should fail,
+    not scatter folders. Raises :class:`argparse.ArgumentTypeError` with a
+    message that reads after the option's name.
+    """
+    text = os.fspath(path)
+    if not text.strip():
+        raise argparse.ArgumentTypeError("must name a file, got an empty string")
+    target = Path(text)
+    if folder:
+        if target.exists() and not target.is_dir():
+            raise argparse.ArgumentTypeError(f"must be a folder, but {text!r} is a file")
+    else:
+        if target.is_dir() or text.endswith(("/", os.sep)):
+            raise argparse.ArgumentTypeError(f"must name a file, but {text!r} is a folder")
+        if suffixes and target.suffix.lower() not in suffixes:
+            raise argparse.ArgumentTypeError(f"must end in {_or(suffixes)}, got {text!r}")
+    parent = target.parent
+    if not parent.is_dir():
+        raise argparse.ArgumentTypeError(
+            f"must be in an existing folder, but {str(parent)!r} does not exist "
+            f"(for {text!r}; funicular does not create folders)"
+        )
+    if not os.access(parent, os.W_OK):
+        raise argparse.ArgumentTypeError(f"must be in a writable folder, got {text!r}")
+    return target
+
+
+def _or(suffixes: Sequence[str]) -> str:
+    items = list(suffixes)
+    return items[0] if len(items) == 1 else ", ".join(items[:-1]) + " or " + items[-1]
+
+
+def output_file(*suffixes: str) -> Callable[[str], Path]:
+    """An option type for a file to write, ending in one of ``suffixes`` (any when none).
+
+    >>> output_file(".json")("")
+    Traceback (most recent call last):
+    argparse.ArgumentTypeError: must name a file, got an empty string
+    """
+    allowed = tuple(s.lower() for s in suffixes) or None
+
+    def checked(text: str) -> Path:
+        return check_output_path(text, suffixes=allowed)
+
+    checked.__name__ = "output file"
+    return checked
+
+
+def output_folder(text: str) -> Path:
+    """An option type for a folder to write into (created if its parent exists)."""
+    return check_output_path(text, folder=True)
+
+
+def option_message(exc: argparse.ArgumentError) -> str:
+    """``--dt must be a finite number > 0, got 0.0``: an option error, worded after its flag.
+
+    The option types above word their messages to follow the flag (``must
+    ...``); argparse's own messages (an unknown choice, a missing value) follow
+    a colon.
+    """
+    name, message = exc.argument_name, exc.message
+    if not name:
+        return message
+    return f"{name} {message}" if message.startswith("must ") else f"{name}: {message}"
+
+
+def option_value(flag: str, text: str, kind: Callable[[str], object]) -> object:
+    """``kind(text)`` for options parsed by hand, with the error as :class:`ModelError`."""
+    try:
+        return kind(text)
+    except argparse.ArgumentTypeError as exc:
+        raise ModelError(f"{flag} {exc}") from None
+
+
+# ---------------------------------------------------------------- planned outputs
+
+
+class Outputs:
+    """The files one command writes: checked before any work, written together at the end.
+
+    Plan every output first (:meth:`file`, :meth:`folder`: a path that cannot
+    be written is a :class:`ModelError` naming the option, before anything is
+    computed); then, once the work is done, write them inside
+    :meth:`writing`, which hands out the staged path of each target. Staged
+    files live in a hidden folder beside their target and are renamed into
+    place (after an fsync) only when the block ends without error; on any
+    error or interruption the staged files are removed and no target is
+    touched. All or nothing, so that a failed ``--gif`` never leaves the
+    ``-o`` result behind.
+
+    Examples
+    --------
+    >>> import json, tempfile
+    >>> folder = Path(tempfile.mkdtemp())
+    >>> outputs = Outputs()
+    >>> target = outputs.file(folder / "r.json", "-o", suffixes=(".json",))
+    >>> with outputs.writing() as staged:
+    ...     _ = staged(target).write_text("{}")
+    >>> [p.name for p in outputs.written], sorted(p.name for p in folder.iterdir())
+    (['r.json'], ['r.json'])
+    """
+
+    def __init__(self) -> None:
+        self._planned: dict[Path, tuple[str, bool]] = {}  # resolved -> (flag, is folder)
+        self._targets: dict[Path, Path] = {}  # resolved -> as given
+        self.written: list[Path] = []
+
+    def file(
+        self, path: str | os.PathLike | None, flag: str, *, suffixes: Sequence[str] | None = None
+    ) -> Path | None:
+        """Plan the file ``path`` given by option ``flag``; None passes through."""
+        return self._plan(path, flag, suffixes=suffixes, folder=False)
+
+    def folder(self, path: str | os.PathLike | None, flag: str) -> Path | None:
+        """Plan the folder ``path`` to write files into (made at the end if missing)."""
+        return self._plan(path, flag, suffixes=None, folder=True)
+
+    def _plan(self, path, flag, *, suffixes, folder) -> Path | None:
+        if path is None:
+            return None
+        try:
+            target = check_output_path(
+                path, suffixes=tuple(s.lower() for s in suffixes or ()) or None, folder=folder
+            )
+        except argparse.ArgumentTypeError as exc:
+            raise ModelError(f"{flag} {exc}") from None
+        key = target.resolve()
+        if key in self._planned:
+            other = self._planned[key][0]
+            raise ModelError(f"{other} and {flag} name the same file {os.fspath(path)!r}")
+        self._planned[key] = (flag, folder)
+        self._targets[key] = target
+        return target
+
+    @contextlib.contextmanager
+    def writing(self) -> Iterator[Callable[[Path], Path]]:
+        """A block whose ``staged(target)`` paths become the targets when it succeeds."""
+        stages: dict[Path, Path] = {}  # resolved target or parent -> hidden staging folder
+
+        def staged(target: Path) -> Path:
+            key = Path(target).resolve()
+            if key not in self._planned:
+                raise ModelError(f"{os.fspath(target)!r} was not planned as an output")
+            if self._planned[key][1]:  # a folder: stage its files together
+                if key not in stages:
+                    inside = key if key.is_dir() else key.parent
+                    stages[key] = Path(tempfile.mkdtemp(prefix=f".{key.name}.", dir=inside))
+                return stages[key]
+            if key.parent not in stages:
+                stages[key.parent] = Path(tempfile.mkdtemp(prefix=".funicular-", dir=key.parent))
+            return stages[key.parent] / key.name
+
+        try:
+            yield staged
+            self.written = self._commit(stages)
+        finally:
+            for folder in stages.values():
+                shutil.rmtree(folder, ignore_errors=True)
+
+    def _commit(self, stages: dict[Path, Path]) -> list[Path]:
+        """Rename every staged file onto its target (folders: every file inside)."""
+        moves: list[tuple[Path, Path]] = []
+        for key, (_, folder) in self._planned.items():
+            target = self._targets[key]
+            if folder and key in stages:
+                moves += [(f, target / f.name) for f in sorted(stages[key].iterdir())]
+            elif not folder and key.parent in stages:
+                source = stages[key.parent] / key.name
+                if source.exists():
+                    moves.append((source, target))
+        for source, _ in moves:
+            _fsync(source)
+        for key, (_, folder) in self._planned.items():
+            if folder and key in stages and not key.exists():
+                os.mkdir(self._targets[key])  # its parent exists: checked when planned
+        for source, target in moves:
+            os.replace(source, target)
+        return [target for _, target in moves]
+
+
+def _fsync(path: Path) -> None:
+    with open(path, "rb") as handle:
+        os.fsync(handle.fileno())
+
+
+# ---------------------------------------------------------------- models and reports
 
 
 def load_target(target: str) -> tuple[Model, np.ndarray | None]:
     """An example name or a model / result file: (model, positions of a result or None)."""
     model, positions, _ = open_target(target)
     return model, positions
+
+
+def add_solver_options(p: argparse.ArgumentParser) -> None:
+    """``--tolerance``, ``--max-iterations``, ``--backend``, ``--tension-only`` (solve, run)."""
+    from ..linalg import BACKENDS
+
+    p.add_argument(
+        "--tolerance", type=positive_float, default=1e-9, help="relative residual (default 1e-9)"
+    )
+    p.add_argument(
+        "--max-iterations", type=positive_int, default=500, help="iteration bound (default 500)"
+    )
+    p.add_argument("--backend", choices=BACKENDS, help="sparse solver back end")
+    p.add_argument(
+        "--tension-only",
+        action="store_true",
+        help="every spring a cable (slack in compression); report which went slack",
+    )
 
 
 class Progress:
@@ -82,13 +377,12 @@ def solve_and_report(model: Model, args):
     Shared by ``solve`` and ``run``: ``--tension-only`` turns every spring into a
     cable first (and the report names those that went slack); the determinacy of
     the drawn network (states of self-stress, mechanisms, what will move) is
-    printed before solving, the summary after.
+    printed before solving, the summary after. The options were checked by
+    their types (:func:`add_solver_options`).
     """
     from ..determinacy import determinacy_summary
     from ..solvers.static import solve
 
-    if args.tolerance <= 0:
-        raise ModelError(f"--tolerance must be > 0, got {args.tolerance}")
     tension_only = bool(getattr(args, "tension_only", False))
     if tension_only:
         from ..remedies import tension_only as make_cables

@@ -15,7 +15,7 @@ import json
 from ..buckling import buckling, buckling_colors, parse_section
 from ..errors import ModelError
 from ..solvers.static import solve
-from ._common import load_target
+from ._common import FIGURE_SUFFIXES, Outputs, load_target, output_file
 
 NAME = "buckling"
 HELP = "Euler loads and utilisation of the compression members of the standing form"
@@ -28,11 +28,54 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--section", action="append", required=True, metavar="GROUP=SPEC", help="repeatable"
     )
     p.add_argument("--hanging", action="store_true", help="check the hanging form as it is")
-    p.add_argument("--plot", metavar="FILE", help="draw the form coloured by utilisation")
+    p.add_argument(
+        "--plot",
+        type=output_file(*FIGURE_SUFFIXES),
+        metavar="FILE",
+        help="draw the form coloured by utilisation (png, svg, pdf)",
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
 
+def _figure(model, positions, report, hanging: bool):
+    """The form (hanging, or standing) with every spring coloured by its utilisation."""
+    from matplotlib.figure import Figure
+
+    from ..analysis import standing_positions
+
+    x = positions if hanging else standing_positions(model, positions)
+    fig = Figure(figsize=(8, 6))
+    ax = fig.add_subplot(projection="3d")
+    colours = buckling_colors(report)
+    for s, (i, j) in enumerate(model.springs_ends):
+        ax.plot(*x[[i, j]].T, color=colours[s], lw=1.5)
+    ax.set_title(f"{model.name}: buckling utilisation (purple > 1)")
+    return fig
+
+
+def _print_report(model, report, doc: dict) -> None:
+    unit = model.units.get("force", "")
+    members = doc["compression_members"]
+    print(
+        f"{len(members)} compression member(s) in the {report.form} form; "
+        f"largest utilisation {doc['max_utilisation']:.4g}"
+    )
+    for r in sorted(members, key=lambda r: -r["utilisation"])[:20]:
+        flag = "  BUCKLES" if r["utilisation"] > 1 else ""
+        print(
+            f"  spring {r['spring']:>5}: N {r['force']:+.5g} {unit}, "
+            f"P_cr {r['euler_load']:.5g} {unit}, utilisation {r['utilisation']:.4g}{flag}"
+        )
+    if report.flagged:
+        print(
+            f"{len(report.flagged)} member(s) over 1.0: "
+            + ", ".join(str(s) for s in report.flagged[:30])
+        )
+
+
 def run(args: argparse.Namespace) -> int:
+    outputs = Outputs()
+    target = outputs.file(args.plot, "--plot", suffixes=FIGURE_SUFFIXES)
     model, positions = load_target(args.target)
     sections = dict(parse_section(text) for text in args.section)
     if positions is None:
@@ -41,41 +84,15 @@ def run(args: argparse.Namespace) -> int:
             raise ModelError(f"no equilibrium to check: {result.reason}")
         positions = result.positions
     report = buckling(model, positions, sections, standing=not args.hanging)
-    if args.plot:
-        from matplotlib.figure import Figure
-
-        from ..analysis import standing_positions
-
-        x = positions if args.hanging else standing_positions(model, positions)
-        fig = Figure(figsize=(8, 6))
-        ax = fig.add_subplot(projection="3d")
-        colours = buckling_colors(report)
-        for s, (i, j) in enumerate(model.springs_ends):
-            ax.plot(*x[[i, j]].T, color=colours[s], lw=1.5)
-        ax.set_title(f"{model.name}: buckling utilisation (purple > 1)")
-        fig.savefig(args.plot)
+    if target is not None:
+        fig = _figure(model, positions, report, args.hanging)
+        with outputs.writing() as staged:
+            fig.savefig(staged(target))
     doc = report.to_dict()
     if args.json:
         print(json.dumps(doc, indent=1))
     else:
-        unit = model.units.get("force", "")
-        members = doc["compression_members"]
-        print(
-            f"{len(members)} compression member(s) in the {report.form} form; "
-            f"largest utilisation {doc['max_utilisation']:.4g}"
-        )
-        worst = sorted(members, key=lambda r: -r["utilisation"])[:20]
-        for r in worst:
-            flag = "  BUCKLES" if r["utilisation"] > 1 else ""
-            print(
-                f"  spring {r['spring']:>5}: N {r['force']:+.5g} {unit}, "
-                f"P_cr {r['euler_load']:.5g} {unit}, utilisation {r['utilisation']:.4g}{flag}"
-            )
-        if report.flagged:
-            print(
-                f"{len(report.flagged)} member(s) over 1.0: "
-                + ", ".join(str(s) for s in report.flagged[:30])
-            )
-        if args.plot:
-            print(f"wrote {args.plot}")
+        _print_report(model, report, doc)
+        for path in outputs.written:
+            print(f"wrote {path}")
     return 1 if report.flagged else 0

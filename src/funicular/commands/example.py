@@ -3,7 +3,9 @@
 Parameters are read from the builder's signature: ``--rest-length 0.3`` (or
 ``--rest_length``), with the value converted to the parameter's type
 (numbers, ``true`` / ``false``, a choice, or JSON for lists such as
-``--supports "[[0, 0], [4, 7]]"``).
+``--supports "[[0, 0], [4, 7]]"``). ``funicular example NAME --help`` lists
+them with their defaults. Counts that size a model are bounded (see
+:data:`funicular.examples.MAX_PARTICLES`).
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ from typing import Any
 
 from ..errors import ModelError
 from ..examples import EXAMPLES, build, parameters
+from ._common import Outputs, output_file
 
 NAME = "example"
 HELP = "write the model file of a built-in example (with any builder parameter changed)"
@@ -35,7 +38,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         metavar="--param value",
         help="builder parameters, e.g. --n 31 --stiffness 1e5; and -o MODEL.json",
     )
-    p.add_argument("-o", "--output", help="model file to write (JSON); default: print it")
+    p.add_argument(
+        "-o",
+        "--output",
+        type=output_file(".json"),
+        help="model file to write (JSON); default: print it",
+    )
 
 
 def convert(name: str, param: str, text: str, kind: Any, default: Any) -> Any:
@@ -125,13 +133,17 @@ def parse_params(name: str, tokens: Sequence[str]) -> dict[str, Any]:
 
 
 def split_output(tokens: Sequence[str], options: Sequence[str]) -> tuple[dict[str, str], list]:
-    """Take the command's own options (e.g. ``-o X``) out of the parameter tokens."""
+    """Take the command's own options (``-o X``, ``--output=X``) out of the parameter tokens."""
     found: dict[str, str] = {}
     rest: list[str] = []
     tokens = list(tokens)
     i = 0
     while i < len(tokens):
-        if tokens[i] in options:
+        key, has_inline, inline = tokens[i].partition("=")
+        if key in options and has_inline:
+            found[key] = inline
+            i += 1
+        elif tokens[i] in options:
             if i + 1 >= len(tokens):
                 raise ModelError(f"{tokens[i]} needs a value")
             found[tokens[i]] = tokens[i + 1]
@@ -142,20 +154,47 @@ def split_output(tokens: Sequence[str], options: Sequence[str]) -> tuple[dict[st
     return found, rest
 
 
-def run(args: argparse.Namespace) -> int:
-    if args.name not in EXAMPLES:
+def wants_help(tokens: Sequence[str]) -> bool:
+    """Whether ``-h`` / ``--help`` is among the tokens after an example's name."""
+    return any(token in ("-h", "--help") for token in tokens)
+
+
+def example_help(name: str) -> str:
+    """The example's description and its parameters with their defaults, for ``--help``."""
+    known = parameters(name)
+    width = max((len(p) for p in known), default=0) + 2
+    lines = [f"{name}: {EXAMPLES[name][1]}", "parameters (default):"]
+    for param, (default, _) in known.items():
+        flag = "--" + param.replace("_", "-")
+        lines.append(f"  {flag:<{width + 2}} {default!r}")
+    return "\n".join(lines)
+
+
+def known_example(name: str) -> str:
+    """``name`` when it is a built-in example, else an error listing them."""
+    if name not in EXAMPLES:
         known = ", ".join(EXAMPLES)
-        raise ModelError(f"unknown example {args.name!r}; the examples are: {known}")
+        raise ModelError(f"unknown example {name!r}; the examples are: {known}")
+    return name
+
+
+def run(args: argparse.Namespace) -> int:
+    name = known_example(args.name)
     found, tokens = split_output(args.params, ("-o", "--output"))
-    output = found.get("-o") or found.get("--output") or args.output
-    params = parse_params(args.name, tokens)
-    model = build(args.name, **params)
-    if output:
-        model.to_file(output)
-        print(
-            f"wrote {output}: {model.n_particles} particles, {model.n_springs} springs, "
-            f"{int(model.fixed.all(axis=1).sum())} supports"
-        )
-    else:
+    if wants_help(tokens):
+        print(example_help(name))
+        return 0
+    output = found.get("-o", found.get("--output", args.output))
+    outputs = Outputs()
+    target = outputs.file(output, "-o", suffixes=(".json",))
+    model = build(name, **parse_params(name, tokens))
+    if target is None:
         print(json.dumps(model.to_dict(), indent=1, allow_nan=False))
+        return 0
+    with outputs.writing() as staged:
+        model.to_file(staged(target))
+    print(
+        f"wrote {target}: {model.n_particles} particles, {model.n_springs} springs, "
+        f"{int(model.fixed.all(axis=1).sum())} supports"
+    )
     return 0

@@ -9,11 +9,12 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 
 from ..errors import ModelError
 from ..io.result import write_result
 from ..lengthtrue import design_lengths, length_true
-from ._common import load_target
+from ._common import Outputs, load_target, output_file, positive_float, positive_int
 
 NAME = "length-true"
 HELP = "find rest lengths so that every spring hangs at its design length (length-true form)"
@@ -25,33 +26,54 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--lengths", default="drawn", help="drawn (default), rest, or scale:F (F × drawn)"
     )
-    p.add_argument("--tolerance", type=float, default=1e-9, help="relative length error (1e-9)")
-    p.add_argument("--max-iterations", type=int, default=100, help="bound on the updates (100)")
+    p.add_argument(
+        "--tolerance", type=positive_float, default=1e-9, help="relative length error (1e-9)"
+    )
+    p.add_argument(
+        "--max-iterations", type=positive_int, default=100, help="bound on the updates (100)"
+    )
     p.add_argument(
         "--method", choices=["auto", "newton", "update"], default="auto", help="route (auto)"
     )
-    p.add_argument("-o", "--output", help="result file to write (JSON)")
+    p.add_argument("-o", "--output", type=output_file(".json"), help="result file to write (JSON)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
 
+def _lengths(model, text: str) -> object:
+    """``drawn`` / ``rest`` as they are; ``scale:F`` as F times the drawn lengths."""
+    if not text.startswith("scale:"):
+        return text
+    try:
+        factor = float(text[6:])
+    except ValueError:
+        raise ModelError(f"--lengths scale:F needs a number, got {text!r}") from None
+    if not (math.isfinite(factor) and factor > 0):
+        raise ModelError(f"--lengths scale:F needs a finite number > 0, got {text!r}")
+    return factor * design_lengths(model, "drawn")
+
+
+def _print_report(lt) -> None:
+    print(f"{'converged' if lt.converged else 'NOT converged'}: {lt.reason}")
+    print(
+        f"largest relative length error {lt.length_error:.3e} after {lt.iterations} "
+        f"rest-length update(s); history " + " ".join(f"{e:.2e}" for e in lt.history)
+    )
+
+
 def run(args: argparse.Namespace) -> int:
+    outputs = Outputs()
+    target = outputs.file(args.output, "-o", suffixes=(".json",))
     model, _ = load_target(args.target)
-    lengths: object = args.lengths
-    if isinstance(lengths, str) and lengths.startswith("scale:"):
-        try:
-            factor = float(lengths[6:])
-        except ValueError:
-            raise ModelError(f"--lengths scale:F needs a number, got {lengths!r}") from None
-        lengths = factor * design_lengths(model, "drawn")
     lt = length_true(
         model,
-        lengths=lengths,
+        lengths=_lengths(model, args.lengths),
         tolerance=args.tolerance,
         max_iterations=args.max_iterations,
         method=args.method,
     )
-    if args.output:
-        write_result(args.output, lt.model, lt.result)
+    if target is not None:
+        with outputs.writing() as staged:
+            write_result(staged(target), lt.model, lt.result)
     if args.json:
         doc = {
             "converged": lt.converged,
@@ -62,11 +84,7 @@ def run(args: argparse.Namespace) -> int:
         }
         print(json.dumps(doc, indent=1))
     else:
-        print(f"{'converged' if lt.converged else 'NOT converged'}: {lt.reason}")
-        print(
-            f"largest relative length error {lt.length_error:.3e} after {lt.iterations} "
-            f"rest-length update(s); history " + " ".join(f"{e:.2e}" for e in lt.history)
-        )
-        if args.output:
-            print(f"wrote {args.output}")
+        _print_report(lt)
+        for path in outputs.written:
+            print(f"wrote {path}")
     return 0 if lt.converged else 1

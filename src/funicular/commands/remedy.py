@@ -14,7 +14,7 @@ import json
 
 from ..io.result import write_result
 from ..remedies import mesh_pattern, remove_compression, solve_tension_only, subdivide_compression
-from ._common import load_target
+from ._common import Outputs, load_target, output_file, positive_int
 
 NAME = "remedy"
 HELP = "make a hanging form tension-only: cables, removal or subdivision of compression members"
@@ -32,8 +32,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--subdivide", action="store_true", help="subdivide compression members one by one"
     )
     how.add_argument("--mesh", action="store_true", help="only the mesh-pattern check")
-    p.add_argument("--max-rounds", type=int, default=50, help="bound on the re-solves (50)")
-    p.add_argument("-o", "--output", help="result file of the remedied form (JSON)")
+    p.add_argument(
+        "--max-rounds", type=positive_int, default=50, help="bound on the re-solves (50)"
+    )
+    p.add_argument(
+        "-o", "--output", type=output_file(".json"), help="result file of the remedied form (JSON)"
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
 
@@ -45,47 +49,58 @@ def _line(name: str, r: dict) -> str:
     )
 
 
+def _remedy(model, args: argparse.Namespace):
+    """The remedy the options ask for, and the word for what it did to members."""
+    if args.tension_only:
+        return solve_tension_only(model), "slack"
+    if args.remove_compression:
+        return remove_compression(model, max_rounds=args.max_rounds), "removed"
+    return subdivide_compression(model, max_rounds=args.max_rounds), "subdivided"
+
+
+def _document(remedy, what: str, pattern: dict) -> dict:
+    return {
+        "remedy": what,
+        "before": remedy.before,
+        "after": remedy.after,
+        what: remedy.changed,
+        "needed": remedy.needed,
+        "rounds": remedy.rounds,
+        "converged": remedy.converged,
+        "reason": remedy.reason,
+        "history": remedy.history,
+        "mesh_pattern": pattern,
+    }
+
+
+def _print_report(remedy, what: str, pattern: dict) -> None:
+    print(_line("before", remedy.before))
+    print(_line("after", remedy.after))
+    shown = ", ".join(str(s) for s in remedy.changed[:30])
+    more = f" and {len(remedy.changed) - 30} more" if len(remedy.changed) > 30 else ""
+    print(f"{what}: {shown or 'none'}{more}")
+    if remedy.needed:
+        print("needed against a mechanism: " + ", ".join(str(s) for s in remedy.needed))
+    print(remedy.reason)
+    print(f"mesh pattern: {pattern['note']}")
+
+
 def run(args: argparse.Namespace) -> int:
+    outputs = Outputs()
+    target = outputs.file(args.output, "-o", suffixes=(".json",))
     model, _ = load_target(args.target)
     pattern = mesh_pattern(model)
     if args.mesh:
         print(json.dumps(pattern, indent=1) if args.json else f"mesh pattern: {pattern['note']}")
         return 0
-    if args.tension_only:
-        remedy = solve_tension_only(model)
-        what = "slack"
-    elif args.remove_compression:
-        remedy = remove_compression(model, max_rounds=args.max_rounds)
-        what = "removed"
-    else:
-        remedy = subdivide_compression(model, max_rounds=args.max_rounds)
-        what = "subdivided"
-    if args.output:
-        write_result(args.output, remedy.model, remedy.result)
+    remedy, what = _remedy(model, args)
+    if target is not None:
+        with outputs.writing() as staged:
+            write_result(staged(target), remedy.model, remedy.result)
     if args.json:
-        doc = {
-            "remedy": what,
-            "before": remedy.before,
-            "after": remedy.after,
-            what: remedy.changed,
-            "needed": remedy.needed,
-            "rounds": remedy.rounds,
-            "converged": remedy.converged,
-            "reason": remedy.reason,
-            "history": remedy.history,
-            "mesh_pattern": pattern,
-        }
-        print(json.dumps(doc, indent=1))
+        print(json.dumps(_document(remedy, what, pattern), indent=1))
     else:
-        print(_line("before", remedy.before))
-        print(_line("after", remedy.after))
-        shown = ", ".join(str(s) for s in remedy.changed[:30])
-        more = f" and {len(remedy.changed) - 30} more" if len(remedy.changed) > 30 else ""
-        print(f"{what}: {shown or 'none'}{more}")
-        if remedy.needed:
-            print("needed against a mechanism: " + ", ".join(str(s) for s in remedy.needed))
-        print(remedy.reason)
-        print(f"mesh pattern: {pattern['note']}")
-        if args.output:
-            print(f"wrote {args.output}")
+        _print_report(remedy, what, pattern)
+        for path in outputs.written:
+            print(f"wrote {path}")
     return 0 if remedy.converged else 1

@@ -16,8 +16,6 @@ still written, marked ``"converged": false``), 2 bad input (nothing written).
 from __future__ import annotations
 
 import argparse
-import math
-import os
 from pathlib import Path
 from typing import Any
 
@@ -34,21 +32,38 @@ from ..analysis import (
 from ..errors import ModelError
 from ..examples import EXAMPLES, build
 from ..io.result import write_result
-from ..linalg import BACKENDS
 from ..model import Model
 from ..solvers.static import solve
-from ._common import load_target, solve_and_report
-from .example import parse_params
+from ._common import (
+    Outputs,
+    add_solver_options,
+    load_target,
+    option_message,
+    output_folder,
+    solve_and_report,
+)
+from .example import example_help, parse_params, wants_help
 
 NAME = "run"
 HELP = "solve a model or example; print the report; write result, standing form and figures"
 ORDER = 11
 
-_VALUED = {"-o": "output", "--output": "output", "--tolerance": "tolerance"}
-_VALUED |= {"--max-iterations": "max_iterations", "--backend": "backend"}
-_VALUED |= {"--export": "export"}
-_FLAGS = {"--plot-convergence": "plot_convergence", "--no-figures": "no_figures"}
-_FLAGS |= {"--tension-only": "tension_only"}
+
+def _add_options(p: argparse.ArgumentParser) -> None:
+    """The options of ``run`` itself (they may also follow an example's parameters)."""
+    p.add_argument(
+        "-o", "--output", type=output_folder, help="directory to write into (default: NAME-run)"
+    )
+    add_solver_options(p)
+    p.add_argument(
+        "--plot-convergence", action="store_true", help="also plot residual against iteration"
+    )
+    p.add_argument("--no-figures", action="store_true", help="write the result files only")
+    p.add_argument(
+        "--export",
+        help="comma-separated export formats written beside the results for both forms "
+        "(dxf, 3dm, obj, gltf, glb, csv, compas, opensees)",
+    )
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -59,58 +74,19 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         metavar="--param value",
         help="builder parameters of an example (e.g. --stiffness 100), and the options below",
     )
-    p.add_argument("-o", "--output", help="directory to write into (default: NAME-run)")
-    p.add_argument("--tolerance", type=float, default=1e-9, help="relative residual (1e-9)")
-    p.add_argument("--max-iterations", type=int, default=500, help="iteration bound (500)")
-    p.add_argument("--backend", choices=BACKENDS, help="sparse solver back end")
-    p.add_argument(
-        "--plot-convergence", action="store_true", help="also plot residual against iteration"
-    )
-    p.add_argument("--no-figures", action="store_true", help="write the result files only")
-    p.add_argument(
-        "--tension-only",
-        action="store_true",
-        help="every spring a cable (slack in compression); report which went slack",
-    )
-    p.add_argument(
-        "--export",
-        help="comma-separated export formats written beside the results for both forms "
-        "(dxf, 3dm, obj, gltf, glb, csv, compas, opensees)",
-    )
+    _add_options(p)
 
 
 def _take_options(args: argparse.Namespace) -> list[str]:
-    """Move this command's options out of the trailing tokens into ``args``."""
-    rest: list[str] = []
-    tokens = list(args.params)
-    i = 0
-    while i < len(tokens):
-        key, has_inline, inline = tokens[i].partition("=")
-        if key in _FLAGS and not has_inline:
-            setattr(args, _FLAGS[key], True)
-            i += 1
-        elif key in _VALUED:
-            if has_inline:
-                value, i = inline, i + 1
-            elif i + 1 < len(tokens):
-                value, i = tokens[i + 1], i + 2
-            else:
-                raise ModelError(f"{key} needs a value")
-            setattr(args, _VALUED[key], value)
-        else:
-            rest.append(tokens[i])
-            i += 1
+    """Parse this command's options out of the trailing tokens into ``args``; the rest."""
+    parser = argparse.ArgumentParser(
+        prog="funicular run", add_help=False, allow_abbrev=False, exit_on_error=False
+    )
+    _add_options(parser)
     try:
-        args.tolerance = float(args.tolerance)
-        args.max_iterations = int(args.max_iterations)
-    except ValueError as exc:
-        raise ModelError(f"bad option value: {exc}") from None
-    if not (math.isfinite(args.tolerance) and args.tolerance > 0):
-        raise ModelError(f"--tolerance must be a number > 0, got {args.tolerance}")
-    if args.max_iterations < 0:
-        raise ModelError(f"--max-iterations must be >= 0, got {args.max_iterations}")
-    if args.backend not in (None, *BACKENDS):
-        raise ModelError(f"--backend must be one of {', '.join(BACKENDS)}, got {args.backend!r}")
+        _, rest = parser.parse_known_args(list(args.params), namespace=args)
+    except argparse.ArgumentError as exc:
+        raise ModelError(option_message(exc)) from None
     return rest
 
 
@@ -175,45 +151,55 @@ def _companion_three_bar(model: Model) -> tuple[str, Model]:
     return f"CD {delta:.3g} {model.units.get('length', '')} too long (self-stress)", other
 
 
-def _figures(model: Model, result: Any, kind: str, out: Path, args) -> list[Path]:
+def _catenary_figures(model: Model, result: Any, out: Path) -> list[Path]:
+    """The hanging chain against the catenary, and the difference printed mass by mass."""
     from .. import figures
 
-    written: list[Path] = []
-    written += figures.save(figures.form_figure(model, result, title=model.name), out / "form")
+    study = figures.catenary_study()
+    written = figures.save(
+        figures.catenary_figure(model, result.positions, study), out / "catenary"
+    )
+    c = figures.catenary_comparison(model, result.positions)
+    print("difference from the inextensible catenary, % of sag (total = lumping + stretch):")
+    for i, (t, d, e) in enumerate(
+        zip(c["total"], c["discretisation"], c["extension"], strict=True)
+    ):
+        print(f"  mass {i + 1}: {t:+.5f} = {d:+.5f} {e:+.5f}")
+    return written
+
+
+def _three_bar_figures(model: Model, result: Any, out: Path, args) -> list[Path]:
+    """The three bars as given and with / without self-stress, and their force polygons."""
+    from .. import figures, statics2d
+
+    label, other = _companion_three_bar(model)
+    other_result = solve(other, tolerance=args.tolerance, max_iterations=args.max_iterations)
+    variants = [("as given", model, result), (label, other, other_result)]
+    written = figures.save(figures.three_bar_figure(variants), out / "three-bar")
+    for name, m, r in variants:
+        forces = figures.three_bar_forces(m, r.forces)
+        print(f"bar forces, {name}: " + ", ".join(f"{k} {v:+.5g}" for k, v in forces.items()))
+    fig = statics2d.force_polygon_figure(
+        model,
+        result.positions,
+        overlays=[(other, other_result.positions)],
+        title=f"{model.name}: force polygon, dashed / primed: {label}",
+    )
+    return written + figures.save(fig, out / "force-polygon")
+
+
+def _figures(model: Model, result: Any, kind: str, out: Path, args) -> list[Path]:
+    """Every figure that applies to this model, written into ``out``."""
+    from .. import figures
+
+    written = figures.save(figures.form_figure(model, result, title=model.name), out / "form")
     if args.plot_convergence:
         fig = figures.convergence_figure(result, tolerance=args.tolerance, title=model.name)
         written += figures.save(fig, out / "convergence")
     if kind == "catenary-7":
-        study = figures.catenary_study()
-        written += figures.save(
-            figures.catenary_figure(model, result.positions, study), out / "catenary"
-        )
-        c = figures.catenary_comparison(model, result.positions)
-        print("difference from the inextensible catenary, % of sag (total = lumping + stretch):")
-        for i, (t, d, e) in enumerate(
-            zip(c["total"], c["discretisation"], c["extension"], strict=True)
-        ):
-            print(f"  mass {i + 1}: {t:+.5f} = {d:+.5f} {e:+.5f}")
+        written += _catenary_figures(model, result, out)
     if kind == "three-bar" and "CD" in [str(g) for g in model.springs_groups]:
-        label, other = _companion_three_bar(model)
-        other_result = solve(other, tolerance=args.tolerance, max_iterations=args.max_iterations)
-        variants = [("as given", model, result), (label, other, other_result)]
-        written += figures.save(figures.three_bar_figure(variants), out / "three-bar")
-        for name, m, r in variants:
-            forces = figures.three_bar_forces(m, r.forces)
-            print(f"bar forces, {name}: " + ", ".join(f"{k} {v:+.5g}" for k, v in forces.items()))
-        try:
-            from .. import statics2d
-        except ImportError:
-            statics2d = None
-        if statics2d is not None and hasattr(statics2d, "force_polygon_figure"):
-            fig = statics2d.force_polygon_figure(
-                model,
-                result.positions,
-                overlays=[(other, other_result.positions)],
-                title=f"{model.name}: force polygon, dashed / primed: {label}",
-            )
-            written += figures.save(fig, out / "force-polygon")
+        written += _three_bar_figures(model, result, out, args)
     if model.faces:
         fig = figures.height_contour_figure(model, result.positions, title=model.name)
         written += figures.save(fig, out / "shell")
@@ -252,18 +238,8 @@ def _export_formats(value: str | None) -> list[str]:
     return [format_for(name.strip()).name for name in value.split(",") if name.strip()]
 
 
-def run(args: argparse.Namespace) -> int:
-    for attr in ("plot_convergence", "no_figures", "tension_only"):
-        setattr(args, attr, bool(getattr(args, attr, False)))
-    tokens = _take_options(args)
-    exports = _export_formats(getattr(args, "export", None))
-    model, stem = _load(args, tokens)
-    kind = model.name if model.name in EXAMPLES else ""
-    out = Path(args.output or f"{stem}-run")
-    if out.exists() and not out.is_dir():
-        raise ModelError(f"{out} exists and is not a directory")
-    model, result = solve_and_report(model, args)
-    os.makedirs(out, exist_ok=True)
+def _write(out: Path, model: Model, result: Any, kind: str, args, exports: list[str]) -> list:
+    """Write the results, the standing form, the exports and the figures into ``out``."""
     write_result(out / "result.json", model, result)
     up, record = standing_result(model, result)
     write_result(out / "standing.json", up, record, hanging_converged=bool(result.converged))
@@ -275,5 +251,23 @@ def run(args: argparse.Namespace) -> int:
         written += export_beside(out / "standing.json", exports, up, record.positions)
     if not args.no_figures:
         written += _figures(model, result, kind, out, args)
+    return written
+
+
+def run(args: argparse.Namespace) -> int:
+    tokens = _take_options(args)
+    if wants_help(tokens):
+        if args.target in EXAMPLES:
+            print(example_help(args.target))
+        print("run's own options: funicular run --help")
+        return 0
+    exports = _export_formats(args.export)
+    model, stem = _load(args, tokens)
+    kind = model.name if model.name in EXAMPLES else ""
+    outputs = Outputs()
+    out = outputs.folder(args.output or f"{stem}-run", "-o")
+    model, result = solve_and_report(model, args)
+    with outputs.writing() as staged:
+        written = _write(staged(out), model, result, kind, args, exports)
     print(f"wrote {len(written)} files into {out}: " + ", ".join(p.name for p in written))
     return 0 if result.converged else 1

@@ -1,4 +1,13 @@
-"""``funicular simulate``: watch a model settle (time integration), write the final state."""
+"""``funicular simulate``: watch a model settle (time integration), write the final state.
+
+A run is *settled* when the stop rules held (every particle slower than
+``--until-still``, and the other limits given) **and** the form is in
+equilibrium: its relative residual is at most ``--until-residual``, or
+:data:`EQUILIBRIUM` when that is not given. Speed alone is not enough: with a
+tiny step or very stiff springs the particles barely move in one step while
+the forces are far from balanced; the report then says "stopped moving but
+not in equilibrium" and the command exits 1.
+"""
 
 from __future__ import annotations
 
@@ -7,49 +16,88 @@ import json
 import os
 import sys
 import time
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from ..errors import ModelError
 from ..io.result import StateResult, state_result, write_result
 from ..model import Model
-from ..solvers.dynamics import INTEGRATORS, Simulation, StepInfo, StopRules, simulate
+from ..solvers.dynamics import DEFAULT_MAX_STEPS, INTEGRATORS, Simulation, StepInfo, StopRules
+from ..solvers.dynamics import simulate as integrate
 from ..state import State
-from ._common import load_target
+from ._common import (
+    Outputs,
+    load_target,
+    nonnegative_float,
+    output_file,
+    positive_float,
+    positive_int,
+)
 
 NAME = "simulate"
 HELP = "integrate the motion of a model (or built-in example) until it settles; write the result"
 ORDER = 20
 
+#: The relative residual a still form must reach to count as settled, unless
+#: ``--until-residual`` says otherwise.
+EQUILIBRIUM = 1e-3
+
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("model", help="model or result file (JSON) or the name of a built-in example")
     p.add_argument("--integrator", choices=INTEGRATORS, default="implicit", help="default implicit")
-    p.add_argument("--dt", type=float, default=1 / 30, help="time step in s (default 1/30)")
+    p.add_argument(
+        "--dt", type=positive_float, default=1 / 30, help="time step in s (default 1/30)"
+    )
     p.add_argument(
         "--until-still",
-        type=float,
+        type=positive_float,
         default=1e-4,
         metavar="V",
         help="stop once every particle is slower than V (default 1e-4 length units/s)",
     )
     p.add_argument(
-        "--until-residual", type=float, metavar="R", help="also ask the relative residual <= R"
+        "--until-residual",
+        type=positive_float,
+        metavar="R",
+        help=f"also ask the relative residual <= R (settled needs <= {EQUILIBRIUM:g} otherwise)",
     )
-    p.add_argument("--max-time", type=float, default=60.0, help="time limit in s (default 60)")
-    p.add_argument("--max-steps", type=int, help="step limit")
-    p.add_argument("--damping", type=float, help="set every spring's damping coefficient to C")
-    p.add_argument("--drag", type=float, default=0.0, help="viscous drag per particle (default 0)")
+    p.add_argument(
+        "--max-time", type=positive_float, default=60.0, help="time limit in s (default 60)"
+    )
+    p.add_argument(
+        "--max-steps",
+        type=positive_int,
+        default=DEFAULT_MAX_STEPS,
+        help=f"step limit (default {DEFAULT_MAX_STEPS})",
+    )
+    p.add_argument(
+        "--damping", type=nonnegative_float, help="set every spring's damping coefficient to C"
+    )
+    p.add_argument(
+        "--drag", type=nonnegative_float, default=0.0, help="viscous drag per particle (default 0)"
+    )
     p.add_argument(
         "--kinetic-damping", action="store_true", help="reset velocities at kinetic-energy peaks"
     )
-    p.add_argument("--record", metavar="FILE.npz", help="write the recorded frames")
+    p.add_argument("--record", type=output_file(".npz"), help="write the recorded frames (.npz)")
     p.add_argument(
-        "--record-every", type=int, default=1, metavar="N", help="record every N steps (default 1)"
+        "--record-every",
+        type=positive_int,
+        default=1,
+        metavar="N",
+        help="record every N steps (default 1)",
     )
-    p.add_argument("--gif", metavar="FILE", help="render an animated GIF of the motion")
-    p.add_argument("--mp4", metavar="FILE", help="render an MP4 (needs ffmpeg)")
-    p.add_argument("-o", "--output", help="result file to write (JSON, as `funicular solve`)")
+    p.add_argument("--gif", type=output_file(".gif"), help="render an animated GIF of the motion")
+    p.add_argument("--mp4", type=output_file(".mp4"), help="render an MP4 (needs ffmpeg)")
+    p.add_argument(
+        "-o",
+        "--output",
+        type=output_file(".json"),
+        help="result file to write (JSON, as `funicular solve`)",
+    )
     p.add_argument("--json", action="store_true", help="print a JSON summary only")
 
 
@@ -77,63 +125,61 @@ class _Progress:
             sys.stderr.flush()
 
 
-def _check(args: argparse.Namespace) -> None:
-    positive = {"--dt": args.dt, "--until-still": args.until_still, "--max-time": args.max_time}
-    if args.until_residual is not None:
-        positive["--until-residual"] = args.until_residual
-    for flag, value in positive.items():
-        if not (np.isfinite(value) and value > 0):
-            raise ModelError(f"{flag} must be a finite number > 0, got {value}")
-    for flag, value in (("--damping", args.damping), ("--drag", args.drag)):
-        if value is not None and not (np.isfinite(value) and value >= 0):
-            raise ModelError(f"{flag} must be a finite number >= 0, got {value}")
-    if args.max_steps is not None and args.max_steps < 1:
-        raise ModelError(f"--max-steps must be >= 1, got {args.max_steps}")
-    if args.record_every < 1:
-        raise ModelError(f"--record-every must be >= 1, got {args.record_every}")
-    if args.record and not args.record.endswith(".npz"):
-        raise ModelError(f"--record writes a .npz file, got {args.record!r}")
-    if args.gif and not args.gif.lower().endswith(".gif"):
-        raise ModelError(f"--gif writes a .gif file, got {args.gif!r}")
+def _plan(args: argparse.Namespace) -> tuple[Outputs, dict[str, Path | None]]:
+    """Check every output before any work: the files, and that ffmpeg is there for --mp4."""
+    outputs = Outputs()
+    paths = {
+        "output": outputs.file(args.output, "-o", suffixes=(".json",)),
+        "record": outputs.file(args.record, "--record", suffixes=(".npz",)),
+        "gif": outputs.file(args.gif, "--gif", suffixes=(".gif",)),
+        "mp4": outputs.file(args.mp4, "--mp4", suffixes=(".mp4",)),
+    }
     if args.mp4:
         from ..animation import mp4_available
 
-        if not args.mp4.lower().endswith(".mp4"):
-            raise ModelError(f"--mp4 writes a .mp4 file, got {args.mp4!r}")
         if not mp4_available():
             raise ModelError(
                 "--mp4 needs the ffmpeg program (Debian: apt-get install ffmpeg); use --gif"
             )
+    return outputs, paths
 
 
-def result_of(model: Model, run: Simulation) -> StateResult:
-    """A result-like record of the final state (for :func:`funicular.io.result.write_result`)."""
+def in_equilibrium(run: Simulation, args: argparse.Namespace) -> bool:
+    """Whether the final state balances its loads to the residual settling asks for."""
+    limit = args.until_residual if args.until_residual is not None else EQUILIBRIUM
+    return bool(np.isfinite(run.relative_residual) and run.relative_residual <= limit)
+
+
+def result_of(
+    model: Model, run: Simulation, settled: bool | None = None, reason: str | None = None
+) -> StateResult:
+    """A result-like record of the final state (for :func:`funicular.io.result.write_result`).
+
+    ``settled`` and ``reason`` (default: the run's own) are what the record
+    calls converged and why.
+    """
     return state_result(
         model,
         run.state.positions,
-        converged=run.settled,
+        converged=run.settled if settled is None else settled,
         iterations=run.steps,
-        reason=run.stop_reason,
+        reason=run.stop_reason if reason is None else reason,
         stability="not checked (time integration; run `funicular solve` on the result)",
     )
 
 
-def run(args: argparse.Namespace) -> int:
-    _check(args)
-    model, positions = load_target(args.model)
-    if args.damping is not None:
-        model.springs_damping = np.full(model.n_springs, float(args.damping))
+def _integrate(model: Model, positions, args: argparse.Namespace) -> Simulation:
+    """The run itself, with the command's stop rules and a progress line on a terminal."""
     stop = StopRules(
         max_speed=args.until_still,
         relative_residual=args.until_residual,
         max_time=args.max_time,
         max_steps=args.max_steps,
     )
-    state = None if positions is None else State.of(positions)
     recording = bool(args.record or args.gif or args.mp4)
     progress = _Progress(not args.json)
     try:
-        result = simulate(
+        return integrate(
             model,
             integrator=args.integrator,
             dt=args.dt,
@@ -141,49 +187,87 @@ def run(args: argparse.Namespace) -> int:
             kinetic_damping=args.kinetic_damping,
             stop=stop,
             record_every=args.record_every if recording else None,
-            state=state,
+            state=None if positions is None else State.of(positions),
             progress=progress,
         )
     finally:
         progress.close()
-    summary = {
-        "stop_reason": result.stop_reason,
-        "stopped_by": result.stopped_by,
-        "settled": result.settled,
-        "time": result.time,
-        "steps": result.steps,
-        "max_speed": result.max_speed,
-        "relative_residual": result.relative_residual,
-        "kinetic_energy": result.kinetic_energy,
-        "free_falling": list(result.free_falling),
+
+
+def _summary(run: Simulation, args: argparse.Namespace) -> dict[str, Any]:
+    balanced = in_equilibrium(run, args)
+    return {
+        "stop_reason": run.stop_reason,
+        "stopped_by": run.stopped_by,
+        "headline": headline(run, args),
+        "settled": bool(run.settled and balanced),
+        "still": run.settled,
+        "in_equilibrium": balanced,
+        "time": run.time,
+        "steps": run.steps,
+        "max_speed": run.max_speed,
+        "relative_residual": run.relative_residual,
+        "kinetic_energy": run.kinetic_energy,
+        "free_falling": list(run.free_falling),
         "integrator": args.integrator,
         "dt": args.dt,
     }
-    written = []
-    if args.output:
-        write_result(args.output, model, result_of(model, result), dynamics=summary)
-        written.append(args.output)
-    if args.record and result.frames is not None:
-        from ..animation import write_frames
 
-        write_frames(args.record, result.frames, model)
-        written.append(args.record)
-    for target in (args.gif, args.mp4):
-        if target and result.frames is not None:
-            from ..animation import render_animation
 
-            render_animation(target, model, result.frames)
-            written.append(target)
+def _write(outputs: Outputs, paths: dict, model: Model, run: Simulation, summary: dict) -> None:
+    """Write every planned output together (all or nothing)."""
+    with outputs.writing() as staged:
+        if paths["output"] is not None:
+            record = result_of(model, run, summary["settled"], summary["headline"])
+            write_result(staged(paths["output"]), model, record, dynamics=summary)
+        if run.frames is None:
+            return
+        if paths["record"] is not None:
+            from ..animation import write_frames
+
+            write_frames(staged(paths["record"]), run.frames, model)
+        for key in ("gif", "mp4"):
+            if paths[key] is not None:
+                from ..animation import render_animation
+
+                render_animation(staged(paths[key]), model, run.frames)
+
+
+def headline(run: Simulation, args: argparse.Namespace) -> str:
+    """How the run ended, in one line: settled, stopped moving only, or not settled."""
+    if not run.settled:
+        return f"NOT settled: {run.stop_reason}"
+    if in_equilibrium(run, args):
+        return run.stop_reason  # a settled reason says so itself ("settled: max speed ...")
+    limit = args.until_residual if args.until_residual is not None else EQUILIBRIUM
+    return (
+        f"stopped moving but not in equilibrium (relative residual "
+        f"{run.relative_residual:.3e} > {limit:g}): {run.stop_reason.removeprefix('settled: ')}"
+    )
+
+
+def _report(run: Simulation, args: argparse.Namespace, written: list) -> None:
+    print(headline(run, args))
+    print(
+        f"t = {run.time:.6g} s, {run.steps} steps of {args.dt:.4g} s "
+        f"[{args.integrator}], max speed {run.max_speed:.3e}, "
+        f"relative residual {run.relative_residual:.3e}, time {run.seconds:.3f} s"
+    )
+    for path in written:
+        print(f"wrote {path}")
+
+
+def run(args: argparse.Namespace) -> int:
+    outputs, paths = _plan(args)
+    model, positions = load_target(args.model)
+    if args.damping is not None:
+        model.springs_damping = np.full(model.n_springs, float(args.damping))
+    result = _integrate(model, positions, args)
+    summary = _summary(result, args)
+    settled = summary["settled"]
+    _write(outputs, paths, model, result, summary)
     if args.json:
         print(json.dumps(summary))
     else:
-        # a settled reason says so itself ("settled: max speed ...")
-        print(result.stop_reason if result.settled else f"NOT settled: {result.stop_reason}")
-        print(
-            f"t = {result.time:.6g} s, {result.steps} steps of {args.dt:.4g} s "
-            f"[{args.integrator}], max speed {result.max_speed:.3e}, "
-            f"relative residual {result.relative_residual:.3e}, time {result.seconds:.3f} s"
-        )
-        for path in written:
-            print(f"wrote {path}")
-    return 0 if result.settled else 1
+        _report(result, args, outputs.written)
+    return 0 if settled else 1
