@@ -262,6 +262,12 @@ def run(args: argparse.Namespace) -> int:
     model, positions = load_target(args.model)
     if args.damping is not None:
         model.springs_damping = np.full(model.n_springs, float(args.damping))
+    if not args.json:
+        print(
+            f"simulating {model.name or args.model}: {model.n_particles} particles, "
+            f"{model.n_springs} springs [{args.integrator}, dt {args.dt:.4g} s]",
+            flush=True,
+        )
     result = _integrate(model, positions, args)
     summary = _summary(result, args)
     settled = summary["settled"]
