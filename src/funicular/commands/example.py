@@ -46,17 +46,59 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
 
 
-def convert(name: str, param: str, text: str, kind: Any, default: Any) -> Any:
-    """Turn the command-line ``text`` into a value of the builder parameter's type."""
+class _Expected(Exception):
+    """A value did not convert: what was expected, in words."""
 
-    def fail(expected: str) -> ModelError:
-        return ModelError(f"example {name!r}: --{param} expects {expected}, got {text!r}")
 
+def _to_bool(text: str) -> bool:
+    if text.lower() in _TRUE:
+        return True
+    if text.lower() in _FALSE:
+        return False
+    raise _Expected("true or false")
+
+
+def _to_int(text: str) -> int:
+    try:
+        value = float(text)
+    except ValueError:
+        raise _Expected("an integer") from None
+    if not value.is_integer():
+        raise _Expected("an integer")
+    return int(value)
+
+
+def _to_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise _Expected("a number") from None
+    if not math.isfinite(value):
+        raise _Expected("a finite number")
+    return value
+
+
+def _to_json(text: str, origin: Any, default: Any) -> Any:
+    """Sequences and anything else: JSON (lists of numbers, lists of pairs)."""
+    try:
+        value = json.loads(text)
+    except json.JSONDecodeError:
+        example = json.dumps(default) if isinstance(default, (list, tuple)) else "[1, 2]"
+        raise _Expected(f"a JSON list such as {example}") from None
+    if origin is not None and issubclass(origin, Sequence) and not isinstance(value, list):
+        raise _Expected("a JSON list")
+    return value
+
+
+_SCALARS = {bool: _to_bool, int: _to_int, float: _to_float, str: str}
+
+
+def _convert(text: str, kind: Any, default: Any) -> Any:
     origin = typing.get_origin(kind)
     if origin is typing.Literal:
         choices = typing.get_args(kind)
         if text not in choices:
-            raise fail("one of " + ", ".join(repr(c) for c in choices))
+            raise _Expected("one of " + ", ".join(repr(c) for c in choices))
         return text
     if origin in (typing.Union, types.UnionType):
         options = [a for a in typing.get_args(kind) if a is not type(None)]
@@ -64,39 +106,17 @@ def convert(name: str, param: str, text: str, kind: Any, default: Any) -> Any:
             return None
         kind = options[0] if len(options) == 1 else Any
         origin = typing.get_origin(kind)
-    if kind is bool:
-        if text.lower() in _TRUE:
-            return True
-        if text.lower() in _FALSE:
-            return False
-        raise fail("true or false")
-    if kind is int:
-        try:
-            value = float(text)
-        except ValueError:
-            raise fail("an integer") from None
-        if not value.is_integer():
-            raise fail("an integer")
-        return int(value)
-    if kind is float:
-        try:
-            value = float(text)
-        except ValueError:
-            raise fail("a number") from None
-        if not math.isfinite(value):
-            raise fail("a finite number")
-        return value
-    if kind is str:
-        return text
-    # sequences and anything else: JSON (lists of numbers, lists of pairs)
+    if kind in _SCALARS:
+        return _SCALARS[kind](text)
+    return _to_json(text, origin, default)
+
+
+def convert(name: str, param: str, text: str, kind: Any, default: Any) -> Any:
+    """Turn the command-line ``text`` into a value of the builder parameter's type."""
     try:
-        value = json.loads(text)
-    except json.JSONDecodeError:
-        example = json.dumps(default) if isinstance(default, (list, tuple)) else "[1, 2]"
-        raise fail(f"a JSON list such as {example}") from None
-    if origin is not None and issubclass(origin, Sequence) and not isinstance(value, list):
-        raise fail("a JSON list")
-    return value
+        return _convert(text, kind, default)
+    except _Expected as exc:
+        raise ModelError(f"example {name!r}: --{param} expects {exc}, got {text!r}") from None
 
 
 def parse_params(name: str, tokens: Sequence[str]) -> dict[str, Any]:
