@@ -18,16 +18,41 @@ from .state import State
 
 __version__ = "0.1.0"
 
+# Names whose modules a plain ``import funicular`` need not load: resolved on first use.
+_LAZY = {
+    "Session": "funicular.session",
+    "StopRules": "funicular.solvers.dynamics",
+    "simulate": "funicular.solvers.dynamics",
+}
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        import importlib
+
+        value = getattr(importlib.import_module(_LAZY[name]), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'funicular' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY))
+
+
 __all__ = [
     "BEHAVIORS",
     "Equilibrium",
     "FunicularError",
     "Model",
     "ModelError",
+    "Session",
     "SolverError",
     "State",
+    "StopRules",
     "analysis",
     "examples",
+    "simulate",
     "solve",
     "__version__",
 ]
