@@ -108,7 +108,8 @@ MISSING = "must be in an existing folder, but 'missing' does not exist"
         (["example", "grid-25", "-o", "m.txt"], "-o must end in .json, got 'm.txt'"),
         (
             ["example", "grid-25", "--n", "1e9"],
-            f"a grid's particles per side n must be at most 1000 (models are bounded to about {MAX_PARTICLES:,} particles), got 1000000000",
+            f"a grid's particles per side n must be at most 1000 (models are bounded to about "
+            f"{MAX_PARTICLES:,} particles), got 1000000000",
         ),
         (
             ["example", "chain-40", "--n", "1e7"],
@@ -122,7 +123,11 @@ MISSING = "must be in an existing folder, but 'missing' does not exist"
         ),
         (
             ["run", "grid-25", "--n", "4", "-o", ""],
-            "-o/--output must name a file, got an empty string",
+            "-o/--output must name a folder, got an empty string",
+        ),
+        (
+            ["solve", "three-bar", "-o", "model.json/r.json"],
+            "-o/--output must be in an existing folder, but 'model.json' is a file",
         ),
         (
             ["run", "three-bar", "-o", "missing/deep"],
@@ -134,21 +139,20 @@ def test_bad_option_exits_2_with_one_line_and_writes_nothing(
     tmp_path, monkeypatch, capsys, argv, message
 ):
     monkeypatch.chdir(tmp_path)
+    (tmp_path / "model.json").write_text("{}")
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert err.startswith(f"funicular: error: {message}"), err
     assert err.count("\n") == 1
-    assert list(tmp_path.iterdir()) == []
+    assert [p.name for p in tmp_path.iterdir()] == ["model.json"]
 
 
 def test_a_file_in_the_way_of_run_s_folder_is_refused(tmp_path, capsys):
     (tmp_path / "out").write_text("mine")
     assert main(["run", "three-bar", "-o", str(tmp_path / "out")]) == 2
     err = capsys.readouterr().err
-    assert (
-        err
-        == f"funicular: error: -o/--output must be a folder, but {str(tmp_path / 'out')!r} is a file\n"
-    )
+    path = str(tmp_path / "out")
+    assert err == f"funicular: error: -o/--output must be a folder, but {path!r} is a file\n"
     assert (tmp_path / "out").read_text() == "mine"
 
 

@@ -110,7 +110,8 @@ def check_output_path(
     """
     text = os.fspath(path)
     if not text.strip():
-        raise argparse.ArgumentTypeError("must name a file, got an empty string")
+        kind = "folder" if folder else "file"
+        raise argparse.ArgumentTypeError(f"must name a {kind}, got an empty string")
     target = Path(text)
     if folder:
         if target.exists() and not target.is_dir():
@@ -122,8 +123,9 @@ def check_output_path(
             raise argparse.ArgumentTypeError(f"must end in {_or(suffixes)}, got {text!r}")
     parent = target.parent
     if not parent.is_dir():
+        why = "is a file" if parent.exists() else "does not exist"
         raise argparse.ArgumentTypeError(
-            f"must be in an existing folder, but {str(parent)!r} does not exist "
+            f"must be in an existing folder, but {str(parent)!r} {why} "
             f"(for {text!r}; funicular does not create folders)"
         )
     if not os.access(parent, os.W_OK):
