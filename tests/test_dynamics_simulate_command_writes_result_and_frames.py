@@ -52,7 +52,11 @@ def test_a_model_that_never_settles_exits_1(tmp_path, capsys):
     code = main(["simulate", str(tmp_path / "loose.json"), "--max-time", "0.5"])
     out, _ = capsys.readouterr()
     assert code == 1
-    assert out.startswith("NOT settled: time limit of 0.5 s reached after 15 steps; never settled")
+    start, report = out.split("\n", 1)  # what runs first, then how it ended
+    assert start == "simulating chain of 3 springs: 5 particles, 3 springs [implicit, dt 0.03333 s]"
+    assert report.startswith(
+        "NOT settled: time limit of 0.5 s reached after 15 steps; never settled"
+    )
     assert "free-falling (no support holds them): particles 4" in out
 
 
