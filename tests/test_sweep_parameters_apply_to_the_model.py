@@ -61,7 +61,7 @@ def test_malformed_vary_is_refused_with_the_reason(text, message):
 @pytest.mark.parametrize(
     "vary, message",
     [
-        ("colour=1:2:3", "--vary colour: unknown parameter 'colour'"),
+        ("colour=1:2:3", "vary colour: unknown parameter 'colour'"),
         ("rest_length_scale:ribs=1:2:3", "the model has no spring group 'ribs' (groups: a, b)"),
         ("support.2.z=0:1:2", "particle 2 is not supported along z (supported along z: 0, 4)"),
         ("support.9.z=0:1:2", "particle 9 does not exist (the model has 5)"),
@@ -80,13 +80,13 @@ def test_builder_parameters_come_from_the_signature_and_keep_their_type():
     assert plan.variants == ((4,), (6,))
     assert all(isinstance(v[0], int) for v in plan.variants)
     assert variant_model(plan, 1).n_particles == 36
-    with pytest.raises(ModelError, match="--vary n: must be a whole number, got 4.5"):
+    with pytest.raises(ModelError, match="vary n: must be a whole number, got 4.5"):
         plan_sweep("grid-25", ["n=4.5,6"])
-    with pytest.raises(ModelError, match="--set colour: grid-25 has no numeric parameter 'colour'"):
+    with pytest.raises(ModelError, match="fixed colour: grid-25 has no numeric parameter 'colour'"):
         plan_sweep("grid-25", ["n=4,6"], fixed={"colour": 1.0})
-    with pytest.raises(ModelError, match="--vary n: the parameter is also fixed with --set"):
+    with pytest.raises(ModelError, match="vary n: the parameter is also given in fixed"):
         plan_sweep("grid-25", ["n=4,6"], fixed={"n": 5, "inset": 1})
-    with pytest.raises(ModelError, match="--vary gravity: the parameter is given twice"):
+    with pytest.raises(ModelError, match="vary gravity: the parameter is given twice"):
         plan_sweep("grid-25", ["gravity=1,2", "gravity=3,4"])
 
 

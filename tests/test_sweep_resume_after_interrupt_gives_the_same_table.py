@@ -56,7 +56,7 @@ def test_a_finished_sweep_resumed_solves_nothing(tmp_path):
 def test_a_folder_holding_a_sweep_is_not_overwritten_nor_resumed_with_other_arguments(tmp_path):
     run_sweep(small_plan(), tmp_path / "s", fmt="csv")
     before = (tmp_path / "s" / "rows.jsonl").read_bytes()
-    with pytest.raises(ModelError, match="already holds a sweep; pass --resume to continue it"):
+    with pytest.raises(ModelError, match="already holds a sweep; pass resume=True to continue it"):
         run_sweep(small_plan(), tmp_path / "s", fmt="csv")
     with pytest.raises(ModelError, match=r"holds a different sweep \(chain was 8, now 3\)"):
         run_sweep(small_plan(chain=3), tmp_path / "s", fmt="csv", resume=True)

@@ -133,7 +133,7 @@ def test_command_starts_a_local_cluster_of_its_own(tmp_path, capsys):
 
 
 def test_a_scheduler_that_is_no_address_is_refused(tmp_path):
-    with pytest.raises(ModelError, match="--scheduler 'cluster7': give tcp://HOST:PORT or 'local'"):
+    with pytest.raises(ModelError, match="scheduler 'cluster7': give tcp://HOST:PORT or 'local'"):
         run_sweep(grid_plan(), tmp_path / "s", scheduler="cluster7")
     assert not (tmp_path / "s").exists()
 

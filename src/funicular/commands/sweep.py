@@ -3,13 +3,27 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
+import re
+import signal
 import sys
+import threading
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
-from ..errors import ModelError
-from ..sweep import METRICS, best_variant, parse_setting, plan_sweep, run_sweep
+from ..errors import FunicularError, ModelError
+from ..sweep import (
+    MAX_PARTICLES,
+    MAX_SPRINGS,
+    MAX_VARIANTS,
+    METRICS,
+    best_variant,
+    parse_setting,
+    plan_sweep,
+    run_sweep,
+)
 
 NAME = "sweep"
 HELP = "solve a family of variants of a model (parameter sweep) and tabulate their metrics"
@@ -87,6 +101,59 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--format", choices=["parquet", "csv"], help="table format")
     p.add_argument("--tolerance", type=float, default=1e-9, help="relative residual (default 1e-9)")
     p.add_argument("--max-iterations", type=int, default=500, help="per variant (default 500)")
+    p.add_argument(
+        "--max-variants",
+        type=int,
+        default=MAX_VARIANTS,
+        metavar="N",
+        help=f"refuse a sweep of more variants (default {MAX_VARIANTS})",
+    )
+    p.add_argument(
+        "--max-particles",
+        type=int,
+        default=MAX_PARTICLES,
+        metavar="N",
+        help="refuse a variant of more particles, estimated before building "
+        f"(default {MAX_PARTICLES})",
+    )
+    p.add_argument(
+        "--max-springs",
+        type=int,
+        default=MAX_SPRINGS,
+        metavar="N",
+        help=f"refuse a variant of more springs, estimated before building (default {MAX_SPRINGS})",
+    )
+
+
+#: The sweep library's parameter names and the options of this command that set them.
+OPTIONS = {
+    "vary": "--vary",
+    "fixed": "--set",
+    "samples": "--random",
+    "chain": "--chain",
+    "tolerance": "--tolerance",
+    "max_iterations": "--max-iterations",
+    "max_variants": "--max-variants",
+    "max_particles": "--max-particles",
+    "max_springs": "--max-springs",
+    "workers": "--workers",
+    "scheduler": "--scheduler",
+    "fmt": "--format",
+}
+# a parameter name that starts a message, or follows "(", "in " or "pass "
+_NAMED = re.compile(r"(^|\(|\bin |\bpass )(" + "|".join(OPTIONS) + r")\b(?![=\w])")
+
+
+def as_options(message: str) -> str:
+    """A sweep library message with its parameter names written as this command's options.
+
+    >>> as_options("vary n: the parameter is also given in fixed")
+    '--vary n: the parameter is also given in --set'
+    >>> as_options("s already holds a sweep; pass resume=True to continue it")
+    's already holds a sweep; pass --resume to continue it'
+    """
+    message = _NAMED.sub(lambda m: m.group(1) + OPTIONS[m.group(2)], message)
+    return message.replace("resume=True", "--resume")
 
 
 class ProgressBar:
@@ -140,7 +207,35 @@ def _clock(seconds: float) -> str:
     return f"{seconds // 3600}:{seconds // 60 % 60:02d}:{seconds % 60:02d}"
 
 
+@contextlib.contextmanager
+def _terminate_interrupts() -> Iterator[None]:
+    """SIGTERM ends the sweep as Ctrl-C does: workers stopped, journal kept, exit 130.
+
+    Only the main thread can take signals; elsewhere this does nothing.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def interrupt(signum, frame):
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
 def run(args: argparse.Namespace) -> int:
+    try:
+        with _terminate_interrupts():
+            return _run(args)
+    except FunicularError as exc:
+        raise type(exc)(as_options(str(exc))) from None
+
+
+def _run(args: argparse.Namespace) -> int:
     fixed = dict(parse_setting(s) for s in args.set)
     plan = plan_sweep(
         args.model,
@@ -152,6 +247,9 @@ def run(args: argparse.Namespace) -> int:
         chain=args.chain,
         tolerance=args.tolerance,
         max_iterations=args.max_iterations,
+        max_variants=args.max_variants,
+        max_particles=args.max_particles,
+        max_springs=args.max_springs,
     )
     if args.workers is not None and args.workers < 1:
         raise ModelError(f"--workers must be >= 1, got {args.workers}")

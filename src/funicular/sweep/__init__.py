@@ -65,21 +65,15 @@ Examples
 from __future__ import annotations
 
 from .metrics import METRICS, variant_metrics
-from .plan import (
-    MAX_VARIANTS,
-    MODEL_PARAMETERS,
-    Parameter,
-    SweepPlan,
-    parse_setting,
-    parse_vary,
-    plan_sweep,
-    variant_model,
-)
+from .parameters import MAX_VARIANTS, MODEL_PARAMETERS, Parameter, parse_setting, parse_vary
+from .plan import MAX_PARTICLES, MAX_SPRINGS, SweepPlan, plan_sweep, variant_model
 from .run import SweepReport, run_sweep
 from .runners import solve_task
 from .table import best_variant, read_journal, read_table, table_format, write_table
 
 __all__ = [
+    "MAX_PARTICLES",
+    "MAX_SPRINGS",
     "MAX_VARIANTS",
     "METRICS",
     "MODEL_PARAMETERS",

@@ -3,218 +3,43 @@
 from __future__ import annotations
 
 import hashlib
-import inspect
 import itertools
 import json
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from decimal import Decimal
 from typing import Any
 
 import numpy as np
 
+from .. import _validate
 from ..errors import FunicularError, ModelError
-from ..examples import EXAMPLES
 from ..model import Model
+from .parameters import (
+    MAX_VARIANTS,
+    MODEL_PARAMETERS,
+    SCALES,
+    Parameter,
+    builder_parameters,
+    convert,
+    is_model_level,
+    model_parameter,
+    parse_vary,
+)
 
 __all__ = [
-    "MAX_VARIANTS",
-    "MODEL_PARAMETERS",
-    "Parameter",
+    "MAX_PARTICLES",
+    "MAX_SPRINGS",
     "SweepPlan",
-    "parse_setting",
-    "parse_vary",
+    "estimate_size",
     "plan_sweep",
     "variant_model",
 ]
 
-#: Model-level parameters (any model), as written on the command line.
-MODEL_PARAMETERS = (
-    "rest_length_scale[:GROUP]",
-    "stiffness_scale[:GROUP]",
-    "gravity",
-    "support.INDEX.x|y|z",
-    "load.INDEX",
-)
-
-MAX_VARIANTS = 100_000
-_AXES = {"x": 0, "y": 1, "z": 2}
-_SCALES = ("rest_length_scale", "stiffness_scale")
-
-
-# --------------------------------------------------------------- parameters
-@dataclass(frozen=True)
-class Parameter:
-    """One swept parameter.
-
-    Attributes
-    ----------
-    name : str
-        As written: ``n``, ``rest_length_scale:ribs``, ``support.3.z``, ``load.7``.
-    kind : str
-        ``builder``, ``rest_length_scale``, ``stiffness_scale``, ``gravity``,
-        ``support`` or ``load``.
-    values : tuple
-        The grid values (``START:STOP:COUNT`` spaced evenly, or the listed ones).
-    low, high : float
-        The range random draws come from.
-    integer : bool
-        Values are integers (a builder parameter whose default is an int).
-    listed : bool
-        The values were listed (``a,b,c``): random draws pick among them.
-    group, index, axis
-        The spring group, particle index and axis the parameter refers to.
-    """
-
-    name: str
-    kind: str
-    values: tuple
-    low: float
-    high: float
-    integer: bool = False
-    listed: bool = False
-    group: str | None = None
-    index: int | None = None
-    axis: int | None = None
-
-
-def _number(text: str, what: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise ModelError(f"{what}: {text!r} is not a number") from None
-    if not math.isfinite(value):
-        raise ModelError(f"{what}: {text!r} is not a finite number")
-    return value
-
-
-def parse_vary(text: str) -> tuple[str, tuple[float, ...], bool]:
-    """Split ``NAME=START:STOP:COUNT`` (or ``NAME=V1,V2,...``) into its parts.
-
-    Returns the name, the values and whether they were listed.
-
-    >>> parse_vary("rest_length_scale=0.9:1.1:3")
-    ('rest_length_scale', (0.9, 1.0, 1.1), False)
-    >>> parse_vary("n=5,9")
-    ('n', (5.0, 9.0), True)
-    """
-    name, sep, spec = text.partition("=")
-    name = name.strip()
-    what = f"--vary {text!r}"
-    if not sep or not name or not spec.strip():
-        raise ModelError(f"{what}: write NAME=START:STOP:COUNT or NAME=V1,V2,...")
-    spec = spec.strip()
-    if ":" in spec:
-        parts = spec.split(":")
-        if len(parts) != 3:
-            raise ModelError(f"{what}: a range is START:STOP:COUNT (three parts)")
-        start, stop = _number(parts[0], what), _number(parts[1], what)
-        try:
-            count = int(parts[2])
-        except ValueError:
-            raise ModelError(f"{what}: COUNT {parts[2]!r} is not a whole number") from None
-        if count < 1:
-            raise ModelError(f"{what}: COUNT must be >= 1, got {count}")
-        if count == 1 and start != stop:
-            raise ModelError(f"{what}: COUNT 1 needs START == STOP (or list one value)")
-        # the evenly spaced decimal values, each rounded once to the nearest float, so
-        # that 0.9:1.1:3 gives 1.0 and the ends are exactly START and STOP
-        first, last = Decimal(parts[0].strip()), Decimal(parts[1].strip())
-        step = (last - first) / (count - 1) if count > 1 else Decimal(0)
-        values = tuple(float(first + step * i) for i in range(count - 1)) + (stop,)
-        return name, values, False
-    values = tuple(_number(p, what) for p in spec.split(","))
-    return name, values, True
-
-
-def parse_setting(text: str) -> tuple[str, float]:
-    """Split ``NAME=VALUE`` (a fixed builder parameter).
-
-    >>> parse_setting("n=9")
-    ('n', 9.0)
-    """
-    name, sep, value = text.partition("=")
-    if not sep or not name.strip():
-        raise ModelError(f"--set {text!r}: write NAME=VALUE")
-    return name.strip(), _number(value.strip(), f"--set {text!r}")
-
-
-def _builder_parameters(example: str) -> dict[str, type]:
-    """The numeric keyword parameters of an example's builder: name -> int or float."""
-    builder, _, defaults = EXAMPLES[example]
-    found: dict[str, type] = {}
-    for p in inspect.signature(builder).parameters.values():
-        if p.kind not in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY):
-            continue
-        default = defaults.get(p.name, p.default)
-        if isinstance(default, bool):
-            continue
-        if isinstance(default, int):
-            found[p.name] = int
-        elif isinstance(default, float):
-            found[p.name] = float
-    return found
-
-
-def _convert(value: float, kind: type, what: str) -> int | float:
-    if kind is int:
-        if value != round(value):
-            raise ModelError(f"{what}: must be a whole number, got {value!r}")
-        return int(round(value))
-    return float(value)
-
-
-def _model_parameter(name: str, model: Model, what: str) -> dict[str, Any]:
-    """Resolve a model-level parameter name against ``model``; {} if it is not one."""
-    head, _, group = name.partition(":")
-    if head in _SCALES:
-        if group:
-            groups = sorted({str(g) for g in model.springs_groups} - {""})
-            if group not in groups:
-                listed = ", ".join(groups) if groups else "none"
-                raise ModelError(
-                    f"{what}: the model has no spring group {group!r} (groups: {listed})"
-                )
-        return {"kind": head, "group": group or None}
-    if group:
-        return {}
-    if name == "gravity":
-        return {"kind": "gravity"}
-    parts = name.split(".")
-    if parts[0] == "support" and len(parts) == 3:
-        index = _particle(parts[1], model, what)
-        if parts[2] not in _AXES:
-            raise ModelError(f"{what}: the axis must be x, y or z, got {parts[2]!r}")
-        axis = _AXES[parts[2]]
-        if not model.fixed[index, axis]:
-            supports = np.flatnonzero(model.fixed[:, axis])
-            listed = ", ".join(str(i) for i in supports[:12]) + (
-                " ..." if len(supports) > 12 else ""
-            )
-            raise ModelError(
-                f"{what}: particle {index} is not supported along {parts[2]} "
-                f"(supported along {parts[2]}: {listed or 'none'})"
-            )
-        return {"kind": "support", "index": index, "axis": axis}
-    if parts[0] == "load" and len(parts) == 2:
-        return {"kind": "load", "index": _particle(parts[1], model, what)}
-    if parts[0] in ("support", "load"):
-        form = "support.INDEX.x|y|z" if parts[0] == "support" else "load.INDEX"
-        raise ModelError(f"{what}: write {form}")
-    return {}
-
-
-def _particle(text: str, model: Model, what: str) -> int:
-    try:
-        index = int(text)
-    except ValueError:
-        raise ModelError(f"{what}: particle index {text!r} is not a whole number") from None
-    if not 0 <= index < model.n_particles:
-        raise ModelError(
-            f"{what}: particle {index} does not exist (the model has {model.n_particles})"
-        )
-    return index
+#: The default bounds of one variant (``plan_sweep``'s ``max_particles`` and
+#: ``max_springs``): a sweep is refused before it starts when one would exceed them.
+MAX_PARTICLES = 1_000_000
+MAX_SPRINGS = 4_000_000
 
 
 # --------------------------------------------------------------------- plan
@@ -231,7 +56,7 @@ class SweepPlan:
     example : str or None
         The example name, when the base is a built-in example.
     fixed : dict
-        Builder parameters held fixed (``--set``).
+        Builder parameters held fixed (``fixed``).
     base : dict
         The base model's file document; empty for an example, which every
         process builds itself (so tasks stay small).
@@ -337,8 +162,16 @@ def plan_sweep(
     chain: int = 8,
     tolerance: float = 1e-9,
     max_iterations: int = 500,
+    max_variants: int = MAX_VARIANTS,
+    max_particles: int = MAX_PARTICLES,
+    max_springs: int = MAX_SPRINGS,
 ) -> SweepPlan:
     """Check the swept parameters against the model and lay out variants and tasks.
+
+    The plan is made in named steps, each refusing what it cannot use before
+    the next one spends anything: the options, the base, the fixed builder
+    parameters, the swept parameters, the size of the largest variant, the
+    variants and the tasks.
 
     Parameters
     ----------
@@ -359,126 +192,303 @@ def plan_sweep(
         (grid mode; 1 turns warm starts off).
     tolerance, max_iterations
         Passed to :func:`funicular.solve` for every variant.
+    max_variants : int
+        The most variants the sweep may have (grid combinations or samples).
+    max_particles, max_springs : int
+        The most particles and springs one variant may have. When builder
+        parameters grow the model, the largest variant's size is estimated from
+        the builder at its defaults and at doubled values, before any variant
+        is built.
 
     Raises
     ------
     ModelError
-        Naming the offending parameter or setting.
+        Naming the offending parameter (by this function's parameter names:
+        ``vary``, ``fixed``, ``max_variants``, ...).
     """
-    if mode not in ("grid", "random"):
-        raise ModelError(f"mode must be 'grid' or 'random', got {mode!r}")
-    if not vary:
-        raise ModelError("give at least one parameter to vary (NAME=START:STOP:COUNT)")
-    if int(chain) < 1:
-        raise ModelError(f"chain must be >= 1, got {chain!r}")
-    if not (tolerance > 0 and math.isfinite(tolerance)):
-        raise ModelError(f"tolerance must be > 0, got {tolerance!r}")
-    if int(max_iterations) < 1:
-        raise ModelError(f"max_iterations must be >= 1, got {max_iterations!r}")
-    fixed = dict(fixed or {})
-    example = None
-    if isinstance(target, Model):
-        label, model = target.name or "model", target.copy()
-    else:
-        from ..io.result import load_target
-
-        label = str(target)
-        model, _, example = load_target(label)
-    builder_params = _builder_parameters(example) if example else {}
-    if fixed and example is None:
-        raise ModelError("--set changes an example's builder parameter; the target is a model file")
-    for name, value in list(fixed.items()):
-        if name not in builder_params:
-            known = ", ".join(sorted(builder_params)) or "none"
-            raise ModelError(
-                f"--set {name}: {example} has no numeric parameter {name!r} (it has: {known})"
-            )
-        fixed[name] = _convert(value, builder_params[name], f"--set {name}")
+    limits = _limits(max_variants, max_particles, max_springs)
+    _check_options(mode, vary, samples, seed, chain, tolerance, max_iterations, limits)
+    label, example, model = _open_base(target)
+    builder_params = builder_parameters(example) if example else {}
+    fixed = _fixed_settings(fixed or {}, example, builder_params)
+    parsed = _parse_swept(vary, limits["max_variants"])
+    builder_swept = _builder_swept(parsed, fixed, example, builder_params)
     if example is not None:
+        _check_size(example, {**fixed, **builder_swept}, limits)
         from ..examples import build
 
         model = build(example, **fixed)
-
-    parameters = []
-    for text in vary:
-        name, values, listed = parse_vary(text)
-        what = f"--vary {name}"
-        if name in [p.name for p in parameters]:
-            raise ModelError(f"{what}: the parameter is given twice")
-        resolved = _model_parameter(name, model, what)
-        integer = False
-        if not resolved:
-            if name in builder_params:
-                if name in fixed:
-                    raise ModelError(f"{what}: the parameter is also fixed with --set")
-                resolved = {"kind": "builder"}
-                integer = builder_params[name] is int
-                values = tuple(_convert(v, builder_params[name], what) for v in values)
-            else:
-                known = ", ".join(MODEL_PARAMETERS)
-                if example:
-                    known = ", ".join(sorted(builder_params)) + "; and for any model: " + known
-                raise ModelError(f"{what}: unknown parameter {name!r}; the parameters are: {known}")
-        parameters.append(
-            Parameter(
-                name=name,
-                values=tuple(values),
-                low=float(min(values)),
-                high=float(max(values)),
-                integer=integer,
-                listed=listed,
-                **resolved,
-            )
-        )
-
-    if mode == "grid":
-        if samples is not None:
-            raise ModelError("samples are for random sweeps; a grid sweep takes every combination")
-        total = math.prod(len(p.values) for p in parameters)
-        if total > MAX_VARIANTS:
-            raise ModelError(f"the grid has {total} variants; at most {MAX_VARIANTS} per sweep")
-        variants = tuple(itertools.product(*(p.values for p in parameters)))
-        last = len(parameters[-1].values)
-        tasks = []
-        for start in range(0, total, last):
-            for a in range(start, start + last, int(chain)):
-                tasks.append(tuple(range(a, min(a + int(chain), start + last))))
-        chain_used = int(chain)
     else:
-        if samples is None or int(samples) < 1:
-            raise ModelError(f"a random sweep needs samples >= 1, got {samples!r}")
-        if int(samples) > MAX_VARIANTS:
-            raise ModelError(f"{samples} samples; at most {MAX_VARIANTS} per sweep")
-        if seed is None:
-            raise ModelError("a random sweep needs a seed, so that it can be resumed and repeated")
-        rng = np.random.default_rng(int(seed))
-        columns = []
-        for p in parameters:
-            if p.listed:
-                column = [p.values[int(i)] for i in rng.integers(0, len(p.values), int(samples))]
-            elif p.integer:
-                column = [int(v) for v in rng.integers(int(p.low), int(p.high) + 1, int(samples))]
-            else:
-                column = [float(v) for v in rng.uniform(p.low, p.high, int(samples))]
-            columns.append(column)
-        variants = tuple(zip(*columns, strict=True))
-        tasks = [(k,) for k in range(len(variants))]
-        chain_used = 1
+        _check_base_size(model, limits)
+    parameters = tuple(_parameter(item, model, example, builder_params) for item in parsed)
+    if mode == "grid":
+        variants, tasks, chain_used = _grid(parameters, int(chain), limits["max_variants"])
+    else:
+        variants, tasks, chain_used = _random(parameters, int(samples), int(seed))
     return SweepPlan(
         target=label,
         example=example,
         fixed=fixed,
         base={} if example is not None else model.to_dict(),
         model_sha1=_fingerprint(model),
-        parameters=tuple(parameters),
+        parameters=parameters,
         variants=variants,
-        tasks=tuple(tasks),
+        tasks=tasks,
         mode=mode,
-        seed=int(seed) if (mode == "random" and seed is not None) else None,
+        seed=int(seed) if mode == "random" else None,
         chain=chain_used,
         tolerance=float(tolerance),
         max_iterations=int(max_iterations),
     )
+
+
+def _positive_count(value: Any, what: str) -> int:
+    if not _validate.is_number(value) or value != int(value) or value < 1:
+        raise ModelError(f"{what} must be a whole number >= 1, got {value!r}")
+    return int(value)
+
+
+def _limits(max_variants: Any, max_particles: Any, max_springs: Any) -> dict[str, int]:
+    return {
+        "max_variants": _positive_count(max_variants, "max_variants"),
+        "max_particles": _positive_count(max_particles, "max_particles"),
+        "max_springs": _positive_count(max_springs, "max_springs"),
+    }
+
+
+def _check_options(mode, vary, samples, seed, chain, tolerance, max_iterations, limits) -> None:
+    """Refuse options that make no sweep, before the base is read."""
+    if mode not in ("grid", "random"):
+        raise ModelError(f"mode must be 'grid' or 'random', got {mode!r}")
+    if not vary:
+        raise ModelError("give at least one parameter in vary (NAME=START:STOP:COUNT)")
+    _positive_count(chain, "chain")
+    _positive_count(max_iterations, "max_iterations")
+    if not (_validate.is_number(tolerance) and math.isfinite(tolerance) and tolerance > 0):
+        raise ModelError(f"tolerance must be > 0, got {tolerance!r}")
+    if mode == "grid":
+        if samples is not None:
+            raise ModelError("samples are for random sweeps; a grid sweep takes every combination")
+        return
+    if samples is None or not _validate.is_number(samples) or int(samples) < 1:
+        raise ModelError(f"a random sweep needs samples >= 1, got {samples!r}")
+    if int(samples) > limits["max_variants"]:
+        raise ModelError(
+            f"samples {int(samples)}: more than the {limits['max_variants']} variants a sweep "
+            "may have (max_variants)"
+        )
+    if seed is None:
+        raise ModelError("a random sweep needs a seed, so that it can be resumed and repeated")
+
+
+def _open_base(target: str | Model) -> tuple[str, str | None, Model]:
+    """The label, the example name (or None) and the base model as first read."""
+    if isinstance(target, Model):
+        return target.name or "model", None, target.copy()
+    from ..io.result import load_target
+
+    model, _, example = load_target(str(target))
+    return str(target), example, model
+
+
+def _fixed_settings(
+    fixed: dict[str, float], example: str | None, builder_params: dict[str, type]
+) -> dict[str, int | float]:
+    """The fixed builder parameters, each checked against the builder and typed like it."""
+    if fixed and example is None:
+        raise ModelError("fixed holds an example's builder parameters; the target is a model file")
+    out = {}
+    for name, value in fixed.items():
+        if name not in builder_params:
+            known = ", ".join(sorted(builder_params)) or "none"
+            raise ModelError(
+                f"fixed {name}: {example} has no numeric parameter {name!r} (it has: {known})"
+            )
+        out[name] = convert(_validate.number(value, f"fixed {name}"), builder_params[name],
+                             f"fixed {name}")  # fmt: skip
+    return out
+
+
+def _parse_swept(vary: Sequence[str], max_values: int) -> list[tuple[str, tuple, bool]]:
+    parsed: list[tuple[str, tuple, bool]] = []
+    for text in vary:
+        name, values, listed = parse_vary(text, max_values)
+        if name in [p[0] for p in parsed]:
+            raise ModelError(f"vary {name}: the parameter is given twice")
+        parsed.append((name, values, listed))
+    return parsed
+
+
+def _builder_swept(
+    parsed: list[tuple[str, tuple, bool]],
+    fixed: dict[str, int | float],
+    example: str | None,
+    builder_params: dict[str, type],
+) -> dict[str, int | float]:
+    """The largest value of every swept builder parameter (for the size estimate)."""
+    largest: dict[str, int | float] = {}
+    for name, values, _ in parsed:
+        if is_model_level(name) or name not in builder_params:
+            continue
+        if name in fixed:
+            raise ModelError(f"vary {name}: the parameter is also given in fixed")
+        typed = [convert(v, builder_params[name], f"vary {name}") for v in values]
+        largest[name] = max(typed)
+    return largest
+
+
+def _model_size(model: Model) -> tuple[int, int]:
+    return model.n_particles, model.n_springs
+
+
+def _size_laws(example: str, names: Sequence[str]) -> tuple[tuple[int, int], dict]:
+    """The example's size at its defaults and how it grows with each integer parameter.
+
+    Returns ``(particles, springs)`` at the defaults and, per parameter, the
+    coefficients of the polynomial (of degree two at most, through the sizes
+    built at the default, twice and three times the default) that gives the
+    number of particles and of springs as the parameter alone changes: the
+    builders' counts are such polynomials (``n + 1``, ``n * n``, ``2 n (n - 1)``).
+    """
+    from ..examples import build, parameters
+
+    base = _model_size(build(example))
+    laws = {}
+    for name in names:
+        default = parameters(example)[name][0]
+        if not isinstance(default, int) or isinstance(default, bool) or default < 1:
+            continue
+        points = [(default, base)]
+        for probe in (2 * default, 3 * default):
+            try:
+                points.append((probe, _model_size(build(example, **{name: probe}))))
+            except FunicularError:
+                break
+        x = np.array([p for p, _ in points], float)
+        laws[name] = [
+            np.polyfit(x, [size[k] for _, size in points], len(points) - 1) for k in range(2)
+        ]
+    return base, laws
+
+
+def estimate_size(example: str, builder_values: dict[str, int | float]) -> tuple[float, float]:
+    """The particles and springs of ``example`` built with ``builder_values``, without building it.
+
+    The estimate is the builder's size at its defaults times, for every
+    integer parameter, the growth its polynomial law (:func:`_size_laws`)
+    gives; it is exact for counts that are products of such polynomials, one
+    per parameter (a grid's ``n * n``, a dome's rings times radials). Float
+    parameters are taken not to change the counts.
+
+    >>> [round(v) for v in estimate_size("grid-25", {"n": 100})]
+    [10000, 19800]
+    """
+    integers = {
+        k: v for k, v in builder_values.items() if isinstance(v, int) and not isinstance(v, bool)
+    }
+    base, laws = _size_laws(example, list(integers))
+    estimate = [float(base[0]), float(base[1])]
+    for name, value in integers.items():
+        for k in range(2):
+            if name in laws and base[k] > 0:
+                estimate[k] *= max(0.0, float(np.polyval(laws[name][k], value))) / base[k]
+    return estimate[0], estimate[1]
+
+
+def _check_size(example: str, builder_values: dict[str, int | float], limits: dict) -> None:
+    """Refuse a sweep whose largest variant would exceed ``max_particles`` or ``max_springs``.
+
+    The counts grow with each parameter, so the largest value of each gives
+    the largest variant; it is estimated (:func:`estimate_size`) so that a value
+    such as ``n=100000000`` is refused before any model of that size is built.
+    """
+    if not any(isinstance(v, int) for v in builder_values.values()):
+        return
+    estimate = estimate_size(example, builder_values)
+    integers = {k: v for k, v in builder_values.items() if isinstance(v, int)}
+    given = ", ".join(f"{k}={v!r}" for k, v in integers.items())
+    for k, (what, limit) in enumerate((("particles", "max_particles"), ("springs", "max_springs"))):
+        if estimate[k] > limits[limit]:
+            raise ModelError(
+                f"the largest variant ({given}) would have about {estimate[k]:.3g} {what}, "
+                f"more than the {limits[limit]} one variant may have ({limit})"
+            )
+
+
+def _check_base_size(model: Model, limits: dict) -> None:
+    for what, count, limit in (
+        ("particles", model.n_particles, "max_particles"),
+        ("springs", model.n_springs, "max_springs"),
+    ):
+        if count > limits[limit]:
+            raise ModelError(
+                f"the model has {count} {what}, more than the {limits[limit]} one variant "
+                f"may have ({limit})"
+            )
+
+
+def _parameter(
+    item: tuple[str, tuple, bool],
+    model: Model,
+    example: str | None,
+    builder_params: dict[str, type],
+) -> Parameter:
+    """One swept parameter resolved against the base model (or the example's builder)."""
+    name, values, listed = item
+    what = f"vary {name}"
+    resolved = model_parameter(name, model, what)
+    integer = False
+    if not resolved:
+        if name not in builder_params:
+            known = ", ".join(MODEL_PARAMETERS)
+            if example:
+                known = ", ".join(sorted(builder_params)) + "; and for any model: " + known
+            raise ModelError(f"{what}: unknown parameter {name!r}; the parameters are: {known}")
+        resolved = {"kind": "builder"}
+        integer = builder_params[name] is int
+        values = tuple(convert(v, builder_params[name], what) for v in values)
+    return Parameter(
+        name=name,
+        values=tuple(values),
+        low=float(min(values)),
+        high=float(max(values)),
+        integer=integer,
+        listed=listed,
+        **resolved,
+    )
+
+
+def _grid(parameters: Sequence[Parameter], chain: int, max_variants: int):
+    """Every combination (the last parameter fastest), cut into warm-start runs of ``chain``."""
+    total = math.prod(len(p.values) for p in parameters)
+    if total > max_variants:
+        raise ModelError(
+            f"the grid has {total} variants, more than the {max_variants} a sweep may have "
+            "(max_variants)"
+        )
+    variants = tuple(itertools.product(*(p.values for p in parameters)))
+    last = len(parameters[-1].values)
+    tasks = []
+    for start in range(0, total, last):
+        for a in range(start, start + last, chain):
+            tasks.append(tuple(range(a, min(a + chain, start + last))))
+    return variants, tuple(tasks), chain
+
+
+def _random(parameters: Sequence[Parameter], samples: int, seed: int):
+    """``samples`` draws with ``seed``: among listed values, or uniform in the range."""
+    rng = np.random.default_rng(seed)
+    columns = []
+    for p in parameters:
+        if p.listed:
+            column = [p.values[int(i)] for i in rng.integers(0, len(p.values), samples)]
+        elif p.integer:
+            column = [int(v) for v in rng.integers(int(p.low), int(p.high) + 1, samples)]
+        else:
+            column = [float(v) for v in rng.uniform(p.low, p.high, samples)]
+        columns.append(column)
+    variants = tuple(zip(*columns, strict=True))
+    return variants, tuple((k,) for k in range(len(variants))), 1
 
 
 def _fingerprint(model: Model) -> str:
@@ -517,7 +527,7 @@ def variant_model(plan: SweepPlan, variant: int) -> Model:
     down = _direction(model.gravity, np.array([0.0, 0.0, -1.0]))
     for p, v in zip(plan.parameters, values, strict=True):
         what = f"{p.name}={v!r}"
-        if p.kind in _SCALES:
+        if p.kind in SCALES:
             if not v > 0:
                 raise ModelError(f"{what}: a scale must be > 0")
             mask = slice(None) if p.group is None else (model.springs_groups == p.group)
@@ -529,10 +539,10 @@ def variant_model(plan: SweepPlan, variant: int) -> Model:
         elif p.kind == "gravity":
             model.gravity = float(v) * down
         elif p.kind == "support":
-            resolved = _model_parameter(p.name, model, what)
+            resolved = model_parameter(p.name, model, what)
             model.positions[resolved["index"], resolved["axis"]] = float(v)
         elif p.kind == "load":
-            index = _model_parameter(p.name, model, what)["index"]
+            index = model_parameter(p.name, model, what)["index"]
             model.loads[index] = float(v) * _direction(model.loads[index], down)
     model.validate()
     described = ", ".join(f"{k}={v!r}" for k, v in zip(plan.names, values, strict=True))

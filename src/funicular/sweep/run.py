@@ -15,7 +15,7 @@ import numpy as np
 from ..errors import ModelError
 from ..model import write_json_atomic, write_text_atomic
 from .plan import SweepPlan
-from .runners import _check_scheduler, _run_dask, _run_pool, _run_sequential
+from .runners import make_runner
 from .table import _json_line, read_journal, table_format, write_table
 
 __all__ = ["SweepReport", "run_sweep"]
@@ -63,7 +63,9 @@ def _write_form(path: Path, form: dict[str, np.ndarray]) -> None:
     write_text_atomic(path, buffer.getvalue())
 
 
-def _check_spec(old: dict[str, Any], new: dict[str, Any], directory: Path) -> None:
+def _check_spec(old: Any, new: dict[str, Any], directory: Path) -> None:
+    if not isinstance(old, dict):
+        raise ModelError(f"{directory / 'sweep.json'}: not a sweep description (a JSON object)")
     for key in new:
         if old.get(key) != new[key]:
             raise ModelError(
@@ -85,14 +87,22 @@ def run_sweep(
     progress: Callable[[int, int], None] | None = None,
     on_task: Callable[[list[dict[str, Any]]], None] | None = None,
     table_interval: float = 2.0,
+    connect_timeout: float = 10.0,
 ) -> SweepReport:
-    """Solve every variant of ``plan`` and write the output folder (see the module doc).
+    """Solve every variant of ``plan`` and write the output folder (see :mod:`funicular.sweep`).
+
+    The steps: check the options and the folder (and, on resume, read its
+    journal), open the runner (start the pool or the cluster, connect to the
+    scheduler), and only then create the folder; then journal every task as
+    it finishes and keep the table up to date; at the end, or when
+    interrupted, close the runner and write the table of every journalled row.
+    A run refused in the first two steps writes nothing.
 
     Parameters
     ----------
     plan : SweepPlan
     directory : path
-        The output folder (created).
+        The output folder. It is created; its parent must exist.
     workers : int, optional
         Local processes (a process pool); with ``scheduler="local"`` the number
         of LocalCluster workers. None or 1: solve in this process.
@@ -115,103 +125,158 @@ def run_sweep(
     table_interval : float
         Rewrite the table at most this often (seconds) during the sweep; it is
         always written at the end, also when interrupted.
+    connect_timeout : float
+        Seconds to wait for a scheduler given by address.
 
     Returns
     -------
     SweepReport
+
+    Raises
+    ------
+    ModelError
+        Bad options, a folder that holds something else or a different sweep,
+        a journal that is not this sweep's; nothing is written then.
+    SolverError
+        The runner cannot start (an unreachable scheduler: nothing is written)
+        or failed beyond its retries (the finished rows are kept).
     """
     started = time.perf_counter()
     directory = Path(directory)
+    fmt = _table_format(fmt)
+    spec = plan.spec()
+    done = _check_folder(directory, spec, plan, resume)
+    kept = len(done)
+    pending = [t for t in plan.tasks if not all(v in done for v in t)]
+    runner = make_runner(plan, forms=forms, results=results, workers=workers,
+                         scheduler=scheduler, pending=len(pending),
+                         connect_timeout=connect_timeout)  # fmt: skip
+    runner.open()
+    folder = _Folder(directory, spec, fmt)
+    interrupted = True
+    try:
+        folder.create(done, forms=forms, results=results)
+        solved = folder.record(
+            runner.run(pending), done, len(plan.variants), progress, on_task, table_interval
+        )
+        interrupted = False
+    finally:
+        runner.close(interrupted=interrupted)
+        done = folder.finish()
+    return SweepReport(
+        directory=directory,
+        table=folder.table,
+        rows=[done[k] for k in sorted(done)],
+        solved=solved,
+        skipped=kept,
+        seconds=time.perf_counter() - started,
+        runner=runner.name,
+    )
+
+
+def _table_format(fmt: str | None) -> str:
     fmt = fmt or table_format()
     if fmt not in ("parquet", "csv"):
-        raise ModelError(f"table format must be 'parquet' or 'csv', got {fmt!r}")
+        raise ModelError(f"fmt must be 'parquet' or 'csv', got {fmt!r}")
     if fmt == "parquet" and table_format() != "parquet":
         raise ModelError(
             "a Parquet table needs pyarrow: pip install 'funicular[sweep]', or use csv"
         )
-    if workers is not None and int(workers) < 1:
-        raise ModelError(f"workers must be >= 1, got {workers!r}")
-    if scheduler is not None:
-        _check_scheduler(scheduler)
-    spec = plan.spec()
-    spec_path, journal_path = directory / "sweep.json", directory / "rows.jsonl"
-    if spec_path.exists():
-        if not resume:
-            raise ModelError(
-                f"{directory} already holds a sweep; pass --resume to continue it, "
-                "or choose another output folder"
-            )
-        try:
-            old = json.loads(spec_path.read_text(encoding="utf-8"))
-        except (OSError, json.JSONDecodeError) as exc:
-            raise ModelError(f"{spec_path}: cannot read it ({exc})") from None
-        _check_spec(old, spec, directory)
-    elif directory.exists() and any(directory.iterdir()):
-        raise ModelError(f"{directory} exists and is not a sweep folder; choose another one")
-    directory.mkdir(parents=True, exist_ok=True)
-    write_json_atomic(spec_path, spec)
-    done = read_journal(journal_path) if resume else {}
-    done = {k: v for k, v in done.items() if 0 <= k < len(plan.variants)}
-    # rewrite the journal without a torn line, so appends start on a clean line
-    write_text_atomic(journal_path, "".join(_json_line(done[k]) for k in sorted(done)))
-    pending = [t for t in plan.tasks if not all(v in done for v in t)]
-    skipped = len(done)
-    if forms:
-        (directory / "forms").mkdir(exist_ok=True)
-    if results:
-        (directory / "results").mkdir(exist_ok=True)
-    table_path = directory / f"table.{fmt}"
+    return fmt
 
-    if scheduler is not None:
-        runner_name = "dask " + (scheduler if isinstance(scheduler, str) else "client")
-        outputs_iter = _run_dask(plan, pending, forms, results, scheduler, workers)
-    elif workers and int(workers) > 1 and len(pending) > 1:
-        runner_name = f"{int(workers)} local processes"
-        outputs_iter = _run_pool(plan, pending, forms, results, int(workers))
-    else:
-        runner_name = "this process"
-        outputs_iter = _run_sequential(plan, pending, forms, results)
 
-    solved = 0
-    last_table = time.monotonic()
-    fd = os.open(journal_path, os.O_WRONLY | os.O_APPEND)
+def _check_folder(
+    directory: Path, spec: dict[str, Any], plan: SweepPlan, resume: bool
+) -> dict[int, dict[str, Any]]:
+    """Refuse a folder the sweep cannot use; return the rows a resumed sweep keeps."""
+    if not directory.parent.is_dir():
+        raise ModelError(
+            f"{directory}: the folder {directory.parent} does not exist; create it first"
+        )
+    spec_path = directory / "sweep.json"
+    if directory.exists() and not directory.is_dir():
+        raise ModelError(f"{directory} exists and is not a folder; choose another output folder")
+    if not spec_path.exists():
+        if directory.exists() and any(directory.iterdir()):
+            raise ModelError(f"{directory} exists and is not a sweep folder; choose another one")
+        return {}
+    if not resume:
+        raise ModelError(
+            f"{directory} already holds a sweep; pass resume=True to continue it, "
+            "or choose another output folder"
+        )
     try:
+        old = json.loads(spec_path.read_text(encoding="utf-8"))
+    except (OSError, ValueError, RecursionError) as exc:
+        raise ModelError(f"{spec_path}: cannot read it ({exc})") from None
+    _check_spec(old, spec, directory)
+    return read_journal(directory / "rows.jsonl", spec, plan.variants)
+
+
+class _Folder:
+    """The output folder of one run: journal, forms, results and table."""
+
+    def __init__(self, directory: Path, spec: dict[str, Any], fmt: str) -> None:
+        self.directory = directory
+        self.spec = spec
+        self.journal = directory / "rows.jsonl"
+        self.table = directory / f"table.{fmt}"
+        self._fd: int | None = None
+
+    def create(self, done: dict[int, dict[str, Any]], *, forms: bool, results: bool) -> None:
+        """The folder, its description, the journal of the rows kept (no torn line)."""
+        self.directory.mkdir(exist_ok=True)
+        write_json_atomic(self.directory / "sweep.json", self.spec)
+        write_text_atomic(self.journal, "".join(_json_line(done[k]) for k in sorted(done)))
+        if forms:
+            (self.directory / "forms").mkdir(exist_ok=True)
+        if results:
+            (self.directory / "results").mkdir(exist_ok=True)
+        self._fd = os.open(self.journal, os.O_WRONLY | os.O_APPEND)
+
+    def record(self, outputs_iter, done, total, progress, on_task, table_interval) -> int:
+        """Journal every task's rows as it finishes; return how many variants were solved."""
+        solved = 0
+        last_table = time.monotonic()
         if progress:
-            progress(len(done), len(plan.variants))
-        for outputs in outputs_iter:
-            for out in outputs:
-                name = f"variant-{out['variant']:05d}"
-                if "form" in out:
-                    _write_form(directory / "forms" / f"{name}.npz", out["form"])
-                if "result" in out:
-                    write_json_atomic(directory / "results" / f"{name}.json", out["result"])
-            os.write(fd, "".join(_json_line(out["row"]) for out in outputs).encode("utf-8"))
-            os.fsync(fd)
-            for out in outputs:
-                done[out["variant"]] = out["row"]
-            solved += len(outputs)
-            if progress:
-                progress(len(done), len(plan.variants))
-            if on_task:
-                on_task(outputs)
-            if time.monotonic() - last_table >= table_interval:
-                write_table(table_path, done.values(), spec)
-                last_table = time.monotonic()
-    finally:
-        os.close(fd)
-        close = getattr(outputs_iter, "close", None)
-        if close:
-            close()
-        # the journal is the record: the table holds exactly its rows, even when interrupted
-        done = read_journal(journal_path)
-        write_table(table_path, done.values(), spec)
-    rows = [done[k] for k in sorted(done)]
-    return SweepReport(
-        directory=directory,
-        table=table_path,
-        rows=rows,
-        solved=solved,
-        skipped=skipped,
-        seconds=time.perf_counter() - started,
-        runner=runner_name,
-    )
+            progress(len(done), total)
+        try:
+            for outputs in outputs_iter:
+                self._write_task(outputs)
+                for out in outputs:
+                    done[out["variant"]] = out["row"]
+                solved += len(outputs)
+                if progress:
+                    progress(len(done), total)
+                if on_task:
+                    on_task(outputs)
+                if time.monotonic() - last_table >= table_interval:
+                    write_table(self.table, done.values(), self.spec)
+                    last_table = time.monotonic()
+        finally:
+            close = getattr(outputs_iter, "close", None)
+            if close:
+                close()
+        return solved
+
+    def _write_task(self, outputs: list[dict[str, Any]]) -> None:
+        for out in outputs:
+            name = f"variant-{out['variant']:05d}"
+            if "form" in out:
+                _write_form(self.directory / "forms" / f"{name}.npz", out["form"])
+            if "result" in out:
+                write_json_atomic(self.directory / "results" / f"{name}.json", out["result"])
+        # one write per task, so an interruption keeps whole tasks (or tears the last line)
+        os.write(self._fd, "".join(_json_line(out["row"]) for out in outputs).encode("utf-8"))
+        os.fsync(self._fd)
+
+    def finish(self) -> dict[int, dict[str, Any]]:
+        """Close the journal and write the table of exactly its rows (also when interrupted)."""
+        if self._fd is not None:
+            os.close(self._fd)
+            self._fd = None
+        if not self.journal.exists():
+            return {}
+        done = read_journal(self.journal, self.spec)
+        write_table(self.table, done.values(), self.spec)
+        return done

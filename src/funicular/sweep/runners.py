@@ -2,21 +2,26 @@
 
 from __future__ import annotations
 
+import ctypes
 import hashlib
 import json
 import os
 import pickle
+import signal
+import sys
+import threading
 import time
 from collections.abc import Iterator, Sequence
 from typing import Any
 
 import numpy as np
 
+from .. import _validate
 from ..errors import FunicularError, ModelError, SolverError
 from .metrics import empty_row, variant_metrics
 from .plan import SweepPlan, variant_model
 
-__all__ = ["solve_task"]
+__all__ = ["DaskRunner", "PoolRunner", "Runner", "die_with", "make_runner", "solve_task"]
 
 
 def solve_task(
@@ -114,47 +119,148 @@ def _words(exc: BaseException) -> str:
 
 
 # ------------------------------------------------------------------ runners
-def _run_sequential(plan, tasks, forms, results) -> Iterator[list[dict[str, Any]]]:
-    for task in tasks:
-        yield solve_task(plan, task, forms=forms, results=results)
+class Runner:
+    """Solves a sweep's tasks somewhere; opened before any output is written.
+
+    A runner is used as ``open()`` (start or connect what it needs, so that a
+    runner that cannot work is refused while nothing is on disk yet), then
+    ``run(tasks)`` (yields each task's outputs as it finishes, in any order),
+    then ``close(interrupted)`` (stops what it started; when interrupted, at
+    once, without waiting for the tasks in flight).
+    """
+
+    name = "this process"
+
+    def __init__(self, plan: SweepPlan, *, forms: bool, results: bool) -> None:
+        self.plan = plan
+        self.forms = forms
+        self.results = results
+
+    def open(self) -> None:
+        """Start or connect what the runner needs."""
+
+    def run(self, tasks: Sequence[tuple]) -> Iterator[list[dict[str, Any]]]:
+        """Each task's outputs (see :func:`solve_task`), as the tasks finish."""
+        for task in tasks:
+            yield solve_task(self.plan, task, forms=self.forms, results=self.results)
+
+    def close(self, interrupted: bool = False) -> None:
+        """Stop what :meth:`open` started."""
 
 
+# the plan of a pool worker, set once by its initializer (tasks then carry only indices)
 _WORKER_PLAN: SweepPlan | None = None
 
 
-def _pool_init(plan: SweepPlan) -> None:
+def _pool_init(plan: SweepPlan, sweep_pid: int) -> None:
     global _WORKER_PLAN
     _WORKER_PLAN = plan
+    die_with(sweep_pid)
 
 
 def _pool_task(task: tuple, forms: bool, results: bool) -> list[dict[str, Any]]:
-    assert _WORKER_PLAN is not None
+    if _WORKER_PLAN is None:
+        raise SolverError("a sweep pool worker was started without its plan")
     return solve_task(_WORKER_PLAN, task, forms=forms, results=results)
 
 
-def _run_pool(
-    plan, tasks, forms, results, workers: int, restarts: int = 2
-) -> Iterator[list[dict[str, Any]]]:
-    """Tasks on a local process pool; a pool whose worker died is restarted (``restarts`` times)
-    and the tasks it had not finished are submitted again."""
-    import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor, as_completed
-    from concurrent.futures.process import BrokenProcessPool
+def die_with(pid: int, interval: float = 0.2) -> threading.Thread:
+    """End this process when process ``pid`` ends, however it ends (SIGKILL included).
 
-    # workers fork from a server that has the solver imported (spawn where fork is missing)
-    if "forkserver" in multiprocessing.get_all_start_methods():
-        context = multiprocessing.get_context("forkserver")
-        context.set_forkserver_preload(["funicular.sweep", "funicular.solvers.static"])
-    else:
-        context = multiprocessing.get_context("spawn")
-    remaining = list(tasks)
-    for _ in range(restarts + 1):
-        pool = ProcessPoolExecutor(
-            max_workers=workers, mp_context=context, initializer=_pool_init, initargs=(plan,)
-        )
-        broken = False
+    A pool worker waits on its task queue forever once the sweep that fed it
+    is gone, so it must watch for that itself: on Linux the kernel sends it
+    SIGKILL when its parent dies (``prctl(PR_SET_PDEATHSIG)``; the parent of a
+    fork-server worker is the fork server), and everywhere a daemon thread
+    checks every ``interval`` seconds that ``pid`` (the sweep's process) is
+    still alive and ends the process when it is not. Returns the thread.
+    """
+    if sys.platform.startswith("linux"):
         try:
-            futures = {pool.submit(_pool_task, task, forms, results): task for task in remaining}
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.prctl(_PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0)
+        except (OSError, AttributeError):  # no libc to call: the thread below still watches
+            pass
+    thread = threading.Thread(
+        target=_watch, args=(pid, interval), name="funicular-sweep-lifeline", daemon=True
+    )
+    thread.start()
+    return thread
+
+
+_PR_SET_PDEATHSIG = 1
+
+
+def process_alive(pid: int) -> bool:
+    """Whether process ``pid`` exists and has not ended (a zombie has ended)."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # it exists, under another user
+        return True
+    try:
+        with open(f"/proc/{pid}/stat", "rb") as fh:
+            stat = fh.read()
+    except OSError:  # no /proc here: the signal test is all there is
+        return True
+    return stat[stat.rindex(b")") + 2 :][:1] not in (b"Z", b"X")
+
+
+def _watch(pid: int, interval: float) -> None:
+    # bounded by the life of the watched process; ends this one when that ends
+    while process_alive(pid):
+        time.sleep(interval)
+    os._exit(1)
+
+
+class PoolRunner(Runner):
+    """Tasks on a local process pool whose workers end with the sweep's process.
+
+    A pool whose worker died is started again (``restarts`` times) and the
+    tasks it had not finished are submitted again.
+    """
+
+    def __init__(self, plan: SweepPlan, *, forms: bool, results: bool, workers: int,
+                 restarts: int = 2) -> None:  # fmt: skip
+        super().__init__(plan, forms=forms, results=results)
+        self.workers = int(workers)
+        self.restarts = int(restarts)
+        self.name = f"{self.workers} local processes"
+        self._pool = None
+        self._context = None
+
+    def open(self) -> None:
+        import multiprocessing
+
+        # workers fork from a server that has the solver imported (spawn where fork is missing)
+        if "forkserver" in multiprocessing.get_all_start_methods():
+            self._context = multiprocessing.get_context("forkserver")
+            self._context.set_forkserver_preload(["funicular.sweep", "funicular.solvers.static"])
+        else:
+            self._context = multiprocessing.get_context("spawn")
+
+    def _start_pool(self):
+        from concurrent.futures import ProcessPoolExecutor
+
+        self._pool = ProcessPoolExecutor(
+            max_workers=self.workers,
+            mp_context=self._context,
+            initializer=_pool_init,
+            initargs=(self.plan, os.getpid()),
+        )
+        return self._pool
+
+    def run(self, tasks: Sequence[tuple]) -> Iterator[list[dict[str, Any]]]:
+        from concurrent.futures import as_completed
+        from concurrent.futures.process import BrokenProcessPool
+
+        remaining = list(tasks)
+        for _ in range(self.restarts + 1):
+            pool = self._start_pool()
+            futures = {
+                pool.submit(_pool_task, task, self.forms, self.results): task for task in remaining
+            }
+            broken = False
             for future in as_completed(futures):
                 try:
                     outputs = future.result()
@@ -168,37 +274,74 @@ def _run_pool(
                     if task in remaining and future.done() and future.exception() is None:
                         remaining.remove(task)
                         yield future.result()
-        finally:
-            pool.shutdown(wait=True, cancel_futures=True)
-        if not broken:
-            return
-    raise SolverError(
-        f"worker processes died {restarts + 1} times; the rows finished so far are kept: "
-        "run the sweep again with --resume"
-    )
-
-
-def _run_dask(plan, tasks, forms, results, scheduler: str, workers: int | None):
-    from distributed import Client, LocalCluster, as_completed
-
-    cluster = None
-    if scheduler == "local":
-        cluster = LocalCluster(
-            n_workers=workers or os.cpu_count() or 1,
-            threads_per_worker=1,
-            processes=True,
-            host="127.0.0.1",
-            dashboard_address="127.0.0.1:0",
+            self._stop_pool(interrupted=broken)
+            if not broken:
+                return
+        raise SolverError(
+            f"worker processes died {self.restarts + 1} times; the rows finished so far are "
+            "kept: run the sweep again with resume=True"
         )
-        client = Client(cluster)
-    elif isinstance(scheduler, str):
-        try:
-            client = Client(scheduler, timeout="10s")
-        except (OSError, TimeoutError) as exc:
-            raise SolverError(f"could not reach the Dask scheduler at {scheduler}: {exc}") from None
-    else:
-        client = scheduler  # an existing distributed.Client
-    try:
+
+    def _stop_pool(self, interrupted: bool) -> None:
+        pool, self._pool = self._pool, None
+        if pool is None:
+            return
+        if interrupted:  # do not wait for the tasks in flight: end the workers now
+            for process in list((getattr(pool, "_processes", None) or {}).values()):
+                if process.is_alive():
+                    process.kill()
+        pool.shutdown(wait=True, cancel_futures=True)
+
+    def close(self, interrupted: bool = False) -> None:
+        self._stop_pool(interrupted)
+
+
+class DaskRunner(Runner):
+    """Tasks on a Dask cluster: a ``LocalCluster`` of its own, a scheduler's address, or a client.
+
+    ``open`` starts the cluster or connects to the scheduler (within
+    ``connect_timeout`` seconds), so that an unreachable scheduler is refused
+    before anything is written. Dask reruns the task of a worker that dies.
+    """
+
+    def __init__(self, plan: SweepPlan, *, forms: bool, results: bool, scheduler: Any,
+                 workers: int | None = None, connect_timeout: float = 10.0) -> None:  # fmt: skip
+        super().__init__(plan, forms=forms, results=results)
+        check_scheduler(scheduler)
+        self.scheduler = scheduler
+        self.workers = workers
+        self.connect_timeout = float(connect_timeout)
+        self.name = "dask " + (scheduler if isinstance(scheduler, str) else "client")
+        self._client = None
+        self._cluster = None
+
+    def open(self) -> None:
+        from distributed import Client, LocalCluster
+
+        if self.scheduler == "local":
+            self._cluster = LocalCluster(
+                n_workers=self.workers or os.cpu_count() or 1,
+                threads_per_worker=1,
+                processes=True,
+                host="127.0.0.1",
+                dashboard_address="127.0.0.1:0",
+            )
+            self._client = Client(self._cluster)
+        elif isinstance(self.scheduler, str):
+            try:
+                self._client = Client(self.scheduler, timeout=f"{self.connect_timeout}s")
+            except (OSError, TimeoutError) as exc:
+                raise SolverError(
+                    f"could not reach the Dask scheduler at {self.scheduler}: {exc}"
+                ) from None
+        else:
+            self._client = self.scheduler  # an existing distributed.Client
+
+    def run(self, tasks: Sequence[tuple]) -> Iterator[list[dict[str, Any]]]:
+        from distributed import as_completed
+
+        client = self._client
+        plan = self.plan
         token = hashlib.sha1(json.dumps(plan.spec(), sort_keys=True).encode()).hexdigest()[:10]
         shipped: Any = plan
         if len(pickle.dumps(plan)) > 1_000_000:
@@ -209,8 +352,8 @@ def _run_dask(plan, tasks, forms, results, scheduler: str, workers: int | None):
                 solve_task,
                 shipped,
                 task,
-                forms=forms,
-                results=results,
+                forms=self.forms,
+                results=self.results,
                 key=f"funicular-sweep-{token}-{task[0]}-{time.monotonic_ns()}",
                 pure=False,
                 retries=2,
@@ -224,26 +367,51 @@ def _run_dask(plan, tasks, forms, results, scheduler: str, workers: int | None):
                 except Exception as exc:
                     raise SolverError(
                         f"a task failed on the Dask cluster ({_words(exc)}); the rows finished "
-                        "so far are kept: run the sweep again with --resume"
+                        "so far are kept: run the sweep again with resume=True"
                     ) from None
                 yield outputs
         finally:
             for future in futures:
                 future.cancel()
-    finally:
-        if client is not scheduler:
+
+    def close(self, interrupted: bool = False) -> None:
+        client, self._client = self._client, None
+        cluster, self._cluster = self._cluster, None
+        if client is not None and client is not self.scheduler:
             client.close()
         if cluster is not None:
             cluster.close()
 
 
-def _check_scheduler(scheduler: Any) -> None:
+def check_scheduler(scheduler: Any) -> None:
     """Refuse a scheduler that cannot work before anything is written."""
     if isinstance(scheduler, str) and scheduler != "local" and "://" not in scheduler:
-        raise ModelError(f"--scheduler {scheduler!r}: give tcp://HOST:PORT or 'local'")
+        raise ModelError(f"scheduler {scheduler!r}: give tcp://HOST:PORT or 'local'")
     try:
         import distributed  # noqa: F401
     except ImportError:
         raise ModelError(
-            "--scheduler needs dask.distributed: pip install 'funicular[sweep]'"
+            "scheduler needs dask.distributed: pip install 'funicular[sweep]'"
         ) from None
+
+
+def make_runner(
+    plan: SweepPlan,
+    *,
+    forms: bool,
+    results: bool,
+    workers: int | None,
+    scheduler: Any,
+    pending: int,
+    connect_timeout: float = 10.0,
+) -> Runner:
+    """The runner the options ask for: Dask with ``scheduler``, a pool with ``workers`` > 1
+    (and more than one task ``pending``), else this process."""
+    if workers is not None and (not _validate.is_number(workers) or int(workers) < 1):
+        raise ModelError(f"workers must be >= 1, got {workers!r}")
+    if scheduler is not None:
+        return DaskRunner(plan, forms=forms, results=results, scheduler=scheduler,
+                          workers=workers, connect_timeout=connect_timeout)  # fmt: skip
+    if workers and int(workers) > 1 and pending > 1:
+        return PoolRunner(plan, forms=forms, results=results, workers=int(workers))
+    return Runner(plan, forms=forms, results=results)

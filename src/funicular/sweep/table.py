@@ -5,10 +5,11 @@ from __future__ import annotations
 import json
 import math
 import os
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
+from ..errors import ModelError
 from ..model import write_text_atomic
 from .metrics import METRICS
 
@@ -102,23 +103,108 @@ def read_table(path: str | os.PathLike) -> list[dict[str, Any]]:
     return rows
 
 
-def read_journal(path: str | os.PathLike) -> dict[int, dict[str, Any]]:
-    """The rows of a journal, by variant; a torn last line (an interrupted write) is dropped."""
+def read_journal(
+    path: str | os.PathLike,
+    spec: dict[str, Any] | None = None,
+    variants: Sequence[Sequence[Any]] | None = None,
+) -> dict[int, dict[str, Any]]:
+    """The rows of a journal, by variant (a later line of a variant replaces an earlier one).
+
+    A torn last line (a write cut short) is dropped: that is what an
+    interruption leaves. Anything else that is not a row this sweep wrote is
+    refused: a line that is not a JSON object with an integer ``variant``, and,
+    with ``spec`` (the sweep's ``sweep.json``), a row whose columns or types
+    differ from the table's or whose variant is out of range; with
+    ``variants`` (the plan's values), a row whose parameter values are not its
+    variant's.
+
+    Raises
+    ------
+    ModelError
+        Naming the journal's line and what is wrong with it.
+    """
     rows: dict[int, dict[str, Any]] = {}
     path = Path(path)
     if not path.exists():
         return rows
-    with open(path, encoding="utf-8") as fh:
-        for line in fh:
-            if not line.endswith("\n"):
-                break
-            try:
-                row = json.loads(line)
-            except json.JSONDecodeError:
-                continue
-            if isinstance(row, dict) and isinstance(row.get("variant"), int):
-                rows[row["variant"]] = row
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise ModelError(f"{path}: cannot read it ({exc.strerror or exc})") from None
+    lines = data.split(b"\n")
+    columns = dict(_columns(spec)) if spec is not None else None
+    for number, line in enumerate(lines[:-1], start=1):  # lines[-1]: empty or torn
+        row = _journal_row(line, f"{path} line {number}")
+        if columns is not None:
+            _check_row(row, columns, spec, variants, f"{path} line {number}")
+        rows[row["variant"]] = row
     return rows
+
+
+def _journal_row(line: bytes, where: str) -> dict[str, Any]:
+    try:
+        row = json.loads(line.decode("utf-8"))
+    except (ValueError, RecursionError) as exc:  # bad UTF-8 or JSON, a number too long
+        raise ModelError(f"{where}: not a row of a sweep journal ({_reason(exc)})") from None
+    if not isinstance(row, dict):
+        raise ModelError(f"{where}: not a row of a sweep journal (a JSON object is expected)")
+    variant = row.get("variant")
+    if isinstance(variant, bool) or not isinstance(variant, int):
+        raise ModelError(f"{where}: the row has no integer 'variant'")
+    return row
+
+
+def _reason(exc: Exception) -> str:
+    if isinstance(exc, UnicodeDecodeError):
+        return "not UTF-8 text"
+    if isinstance(exc, RecursionError):
+        return "nested too deeply"
+    return str(exc)
+
+
+_TYPES: dict[str, tuple[type, ...]] = {
+    "int": (int,),
+    "float": (float, int),
+    "bool": (bool,),
+    "str": (str,),
+}
+
+
+def _check_row(
+    row: dict[str, Any],
+    columns: dict[str, str],
+    spec: dict[str, Any],
+    variants: Sequence[Sequence[Any]] | None,
+    where: str,
+) -> None:
+    """Refuse a row that the table of ``spec`` cannot hold, or that is not its variant's."""
+    variant = row["variant"]
+    total = spec.get("variants")
+    if isinstance(total, int) and not 0 <= variant < total:
+        raise ModelError(f"{where}: variant {variant} is not one of the sweep's 0 to {total - 1}")
+    extra = sorted(set(row) - set(columns))
+    missing = [name for name in columns if name not in row]
+    if extra or missing:
+        what = f"unknown column {extra[0]!r}" if extra else f"no column {missing[0]!r}"
+        raise ModelError(f"{where}: variant {variant} has {what}")
+    nullable = {"int", "float"}
+    for name, kind in columns.items():
+        value = row[name]
+        if value is None and kind in nullable and name != "variant":
+            continue
+        wrong = isinstance(value, bool) and kind != "bool" or not isinstance(value, _TYPES[kind])
+        if not wrong and isinstance(value, int) and not isinstance(value, bool):
+            wrong = not -(2**63) <= value < 2**63  # a table column holds 64-bit integers
+        if wrong:
+            raise ModelError(f"{where}: variant {variant}: {name} is {value!r}, not a {kind}")
+    if variants is not None and 0 <= variant < len(variants):
+        names = [p["name"] for p in spec["parameters"]]
+        for name, expected in zip(names, variants[variant], strict=True):
+            if row[name] != expected:
+                raise ModelError(
+                    f"{where}: variant {variant} has {name}={row[name]!r}, "
+                    f"the sweep's variant {variant} has {name}={expected!r}"
+                )
 
 
 def best_variant(
