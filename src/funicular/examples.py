@@ -28,6 +28,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from . import _validate
 from .errors import ModelError
 from .model import Model
 
@@ -48,14 +49,22 @@ __all__ = [
 
 
 def _positive(value: float, what: str) -> float:
-    value = float(value)
-    if not (math.isfinite(value) and value > 0):
+    """``value`` as a float, refused unless it is a finite number > 0 (see :mod:`._validate`)."""
+    try:
+        number = _validate.number(value, what)
+    except ModelError:  # not a number, or not finite: one message for all
+        number = math.nan
+    if not number > 0:
         raise ModelError(f"{what} must be a finite number > 0, got {value!r}")
-    return value
+    return number
 
 
 def _count(value: int, low: int, what: str) -> int:
-    if isinstance(value, bool) or int(value) != value or int(value) < low:
+    """``value`` as an int, refused unless it is a whole number >= ``low``."""
+    whole = _validate.is_number(value) and (
+        isinstance(value, (int, np.integer)) or float(value).is_integer()
+    )
+    if not whole or int(value) < low:
         raise ModelError(f"{what} must be an integer >= {low}, got {value!r}")
     return int(value)
 

@@ -36,6 +36,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from .. import _validate
 from ..errors import ModelError
 from ..model import Model
 
@@ -92,9 +93,13 @@ def second_moment(shape: str, *, d: float = 0.0, t: float = 0.0, b: float = 0.0,
 
 
 def _positive(value: float, what: str) -> float:
-    if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+    try:
+        number = _validate.number(value, what)
+    except ModelError:  # not a number, or not finite: one message for all
+        number = math.nan
+    if not number > 0:
         raise ModelError(f"section {what} must be a positive number, got {value!r}")
-    return float(value)
+    return number
 
 
 @dataclass(frozen=True)

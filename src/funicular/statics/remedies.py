@@ -33,11 +33,12 @@ Examples
 
 from __future__ import annotations
 
-from typing import Any, NamedTuple
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
-from ..analysis import forces_summary
+from ..analysis import forces_summary, vertical_axis
 from ..errors import ModelError
 from ..model import BEHAVIORS, TENSION_ONLY, Model
 from ..solvers.static import solve, unsupported_particles
@@ -53,8 +54,9 @@ __all__ = [
 ]
 
 
-class Remedy(NamedTuple):
-    """What a remedy returns.
+@dataclass(frozen=True, kw_only=True)
+class Remedy:
+    """What a remedy returns (built with keywords: ten fields are too many to pass by place).
 
     Attributes
     ----------
@@ -96,7 +98,7 @@ def form_report(model: Model, result: Any) -> dict[str, Any]:
     ``height`` is the lowest particle's level along gravity relative to the
     supports' mean level (negative below them): the sag of a hanging form.
     """
-    axis = int(np.argmax(np.abs(model.gravity))) if np.any(model.gravity) else 2
+    axis = vertical_axis(model)
     up = -np.sign(model.gravity[axis]) if model.gravity[axis] else 1.0
     z = result.positions[:, axis] * up
     supports = model.fixed.any(axis=1)
@@ -146,16 +148,17 @@ def solve_tension_only(model: Model, *, before: Any = None, **options: Any) -> R
     b, a = form_report(model, first), form_report(cables, result)
     went_slack = [int(s) for s in slack]
     return Remedy(
-        cables,
-        result,
-        b,
-        a,
-        went_slack,
-        [],
-        1,
-        bool(result.converged),
-        f"{len(went_slack)} member(s) slack as cables; height change {_height_change(b, a):+.6g}",
-        [{"round": 1, "slack": went_slack, "compression": a["compression"]}],
+        model=cables,
+        result=result,
+        before=b,
+        after=a,
+        changed=went_slack,
+        needed=[],
+        rounds=1,
+        converged=bool(result.converged),
+        reason=f"{len(went_slack)} member(s) slack as cables; "
+        f"height change {_height_change(b, a):+.6g}",
+        history=[{"round": 1, "slack": went_slack, "compression": a["compression"]}],
     )
 
 
@@ -261,16 +264,17 @@ def remove_compression(
         current, result = trial, attempt
     b, a = form_report(model, first), form_report(current, result)
     return Remedy(
-        current,
-        result,
-        b,
-        a,
-        sorted(removed),
-        sorted(needed),
-        rounds,
-        bool(result.converged),
-        f"{reason}; {len(removed)} member(s) removed; height change {_height_change(b, a):+.6g}",
-        history,
+        model=current,
+        result=result,
+        before=b,
+        after=a,
+        changed=sorted(removed),
+        needed=sorted(needed),
+        rounds=rounds,
+        converged=bool(result.converged),
+        reason=f"{reason}; {len(removed)} member(s) removed; "
+        f"height change {_height_change(b, a):+.6g}",
+        history=history,
     )
 
 
@@ -380,17 +384,17 @@ def subdivide_compression(
     b, a = form_report(model, first), form_report(current, result)
     unique = sorted(set(changed))
     return Remedy(
-        current,
-        result,
-        b,
-        a,
-        unique,
-        [],
-        rounds,
-        bool(result.converged),
-        f"{reason}; {rounds} subdivision(s) of {len(unique)} member(s); "
+        model=current,
+        result=result,
+        before=b,
+        after=a,
+        changed=unique,
+        needed=[],
+        rounds=rounds,
+        converged=bool(result.converged),
+        reason=f"{reason}; {rounds} subdivision(s) of {len(unique)} member(s); "
         f"height change {_height_change(b, a):+.6g}",
-        history,
+        history=history,
     )
 
 

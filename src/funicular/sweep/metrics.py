@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from ..analysis import load_path, reference_height
+from ..analysis import load_path, reference_height, vertical_axis
 from ..model import Model
 
 __all__ = ["METRICS", "variant_metrics", "empty_row"]
@@ -47,7 +47,7 @@ def variant_metrics(model: Model, result: Any) -> dict[str, Any]:
     lengths = np.asarray(result.lengths, float)
     reactions = np.asarray(result.reactions, float)
     g = model.gravity
-    axis = int(np.argmax(np.abs(g))) if np.any(g) else 2
+    axis = vertical_axis(model)
     up = -1.0 if (np.any(g) and g[axis] > 0) else 1.0
     heights = up * x[:, axis]
     ref = up * reference_height(model, x, axis)
