@@ -21,8 +21,8 @@ import platform
 import time
 
 from funicular import solve
-from funicular.determinacy import determinacy
 from funicular.examples import grid
+from funicular.statics.determinacy import determinacy
 
 
 def timed(fn):

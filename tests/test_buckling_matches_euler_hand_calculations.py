@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from funicular import ModelError, solve
-from funicular.buckling import (
+from funicular.examples import three_bar
+from funicular.statics.buckling import (
     Section,
     buckling,
     buckling_colors,
@@ -14,7 +15,6 @@ from funicular.buckling import (
     parse_section,
     second_moment,
 )
-from funicular.examples import three_bar
 
 
 def test_euler_loads_by_hand():

@@ -9,7 +9,7 @@ import pytest
 
 from funicular import solve
 from funicular.examples import build
-from funicular.figures import catenary_comparison, catenary_study
+from funicular.statics.catenary import catenary_comparison, catenary_study
 from oracles import discrete_elastic_chain
 
 

@@ -7,13 +7,13 @@ from hypothesis import strategies as st
 
 from funicular import Model, ModelError, solve
 from funicular.analysis import load_scale, particles_residuals, springs_forces
-from funicular.determinacy import (
+from funicular.examples import build, grid, three_bar
+from funicular.statics.determinacy import (
     add_self_stress,
     determinacy,
     determinacy_summary,
     equilibrium_matrix,
 )
-from funicular.examples import build, grid, three_bar
 
 PIN, ROLLER, PLANE = [True, True, True], [False, True, True], [False, True, False]
 
@@ -156,7 +156,7 @@ def test_self_stress_needs_one_amplitude_per_state_and_positive_rest_lengths():
 
 
 def test_bases_are_drawn(tmp_path):
-    from funicular.determinacy import plot_states
+    from funicular.plots.statics import plot_states
 
     m = planar(
         [(0, 0), (1, 0), (1, 1), (0, 1)],

@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 from funicular import solve
-from funicular.animation import read_frames
 from funicular.cli import main
 from funicular.examples import chain
 from funicular.io.result import read_result
+from funicular.plots.animation import read_frames
 
 
 def test_simulate_settles_and_writes_the_result_like_solve(tmp_path, capsys):

@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 
 import funicular
-from funicular.buckling import buckling, parse_section
 from funicular.examples import grid
 from funicular.io.exporters import export
 from funicular.io.result import write_result
+from funicular.statics.buckling import buckling, parse_section
 
 ezdxf = pytest.importorskip("ezdxf", reason="the DXF reader is the cad extra (ezdxf)")
 rhino3dm = pytest.importorskip("rhino3dm", reason="the 3dm reader is the cad extra (rhino3dm)")

@@ -6,7 +6,7 @@ from scipy.optimize import brentq
 
 from funicular import ModelError, solve
 from funicular.examples import build, catenary
-from funicular.lengthtrue import design_lengths, length_true
+from funicular.statics.lengthtrue import design_lengths, length_true
 
 
 def inextensible_sag(length, span):

@@ -1,11 +1,13 @@
 """The paper's remedies for compression: cables, removal, subdivision, mesh pattern."""
 
 import numpy as np
+import pytest
 
 from funicular import Model, solve
 from funicular.examples import build
 from funicular.model import TENSION_ONLY
-from funicular.remedies import (
+from funicular.statics.remedies import (
+    Remedy,
     mesh_pattern,
     remove_compression,
     solve_tension_only,
@@ -100,3 +102,14 @@ def test_members_whose_removal_finds_no_equilibrium_are_put_back():
     assert remedy.history[0]["restored"] == compressed
     assert remedy.model.n_springs == model.n_springs
     assert "needed against a mechanism" in remedy.reason
+
+
+def test_a_remedy_is_built_with_keywords_only():
+    model = build("three-bar", cd_extra_length=0.01)
+    remedy = solve_tension_only(model)
+    fields = ["model", "result", "before", "after", "changed", "needed", "rounds", "converged"]
+    fields += ["reason", "history"]
+    with pytest.raises(TypeError, match="takes 1 positional argument but 11 were given"):
+        Remedy(*(getattr(remedy, f) for f in fields))
+    again = Remedy(**{f: getattr(remedy, f) for f in fields})
+    assert again == remedy and vars(again).keys() == set(fields)

@@ -8,7 +8,8 @@ from hypothesis import strategies as st
 from funicular import Model, ModelError, solve
 from funicular.analysis import particles_reactions
 from funicular.examples import build, three_bar
-from funicular.statics2d import force_diagram, plot_statics, space_name
+from funicular.plots.statics import plot_statics
+from funicular.statics.graphic import force_diagram, space_name
 
 
 def _check_diagram(model, positions, fd, rel=1e-9):

@@ -7,7 +7,7 @@ from matplotlib.image import imread
 from funicular.cli import main
 from funicular.errors import ModelError
 from funicular.examples import chain
-from funicular.figures_sweep import gallery, gallery_rows, metrics_plot
+from funicular.plots.sweep import gallery, gallery_rows, metrics_plot
 from funicular.sweep import best_variant, plan_sweep, run_sweep
 
 

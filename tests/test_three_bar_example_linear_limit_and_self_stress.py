@@ -6,7 +6,7 @@ import numpy as np
 
 from funicular import solve
 from funicular.examples import build
-from funicular.figures import three_bar_forces
+from funicular.plots.figures import three_bar_forces
 
 
 def _linear_forces(model):

@@ -13,7 +13,7 @@ Examples
 --------
 >>> from funicular import solve
 >>> from funicular.examples import build
->>> from funicular.figures import form_figure
+>>> from funicular.plots.figures import form_figure
 >>> model = build("three-bar")
 >>> fig = form_figure(model, solve(model))
 >>> len(fig.axes)  # hanging, standing, colour bar

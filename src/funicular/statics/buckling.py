@@ -23,7 +23,7 @@ Examples
 --------
 A 2 m strut with EI = 100 (kN m²) buckles at π² · 100 / 4 ≈ 246.7 kN:
 
->>> from funicular.buckling import Section, euler_load
+>>> from funicular.statics.buckling import Section, euler_load
 >>> round(euler_load(Section(EI=100.0), 2.0), 3)
 246.74
 """

@@ -36,7 +36,7 @@ A triangle pinned at one corner and on a roller at another is just rigid:
 
 >>> import numpy as np
 >>> from funicular import Model
->>> from funicular.determinacy import determinacy
+>>> from funicular.statics.determinacy import determinacy
 >>> m = Model(positions=[[0, 0, 0], [2, 0, 0], [1, 0, 1]], springs_ends=[[0, 1], [1, 2], [2, 0]],
 ...           springs_stiffness=[1.0] * 3, fixed=[[1, 1, 1], [0, 1, 1], [0, 1, 0]])
 >>> d = determinacy(m)
@@ -62,7 +62,6 @@ __all__ = [
     "determinacy",
     "determinacy_summary",
     "add_self_stress",
-    "plot_states",
 ]
 
 DENSE_LIMIT = 400
@@ -542,62 +541,11 @@ def add_self_stress(
     return out, new
 
 
-def plot_states(
-    model: Model,
-    positions: np.ndarray | None,
-    result: Determinacy,
-    path: Any = None,
-    *,
-    count: int = 3,
-):
-    """Draw up to ``count`` states of self-stress and mechanisms of ``result``.
+def __getattr__(name: str) -> Any:
+    # the drawing moved to funicular.plots.statics (views import statics, not the reverse);
+    # its old name here stays for one release
+    if name == "plot_states":
+        from ..plots import statics as views
 
-    Self-stress: members blue in tension, red in compression, line width by
-    |t|. Mechanisms: the displacement of each particle as an arrow. Planar
-    networks are drawn in their plane, spatial ones in 3D. Returns the
-    matplotlib figure; writes it to ``path`` when given.
-    """
-    from matplotlib.figure import Figure
-
-    x = model.positions if positions is None else np.asarray(positions, float)
-    states = [("self-stress", k) for k in range(min(count, result.self_stress.shape[1]))]
-    states += [("mechanism", k) for k in range(min(count, len(result.mechanism_modes)))]
-    if not states:
-        raise ModelError("nothing to draw: no state of self-stress and no mechanism mode")
-    axes = list(result.axes)
-    spatial = len(axes) == 3
-    fig = Figure(figsize=(4.2 * len(states), 4.2))
-    size = float(np.ptp(x, axis=0).max()) or 1.0
-    for panel, (kind, k) in enumerate(states, start=1):
-        ax = fig.add_subplot(1, len(states), panel, **({"projection": "3d"} if spatial else {}))
-        if kind == "self-stress":
-            t = result.self_stress[:, k]
-            big = float(np.abs(t).max()) or 1.0
-            for s, (i, j) in enumerate(model.springs_ends):
-                colour = "tab:blue" if t[s] > 0 else "tab:red" if t[s] < 0 else "0.8"
-                width = 0.5 + 3.0 * abs(t[s]) / big
-                ax.plot(*x[[i, j]][:, axes].T, color=colour, lw=width)
-        else:
-            for i, j in model.springs_ends:
-                ax.plot(*x[[i, j]][:, axes].T, color="0.6", lw=0.8)
-            d = result.mechanism_modes[k][:, axes]
-            scale = 0.15 * size / (float(np.abs(d).max()) or 1.0)
-            base = x[:, axes]
-            if spatial:
-                ax.quiver(*base.T, *(scale * d).T, color="tab:green")
-            else:
-                ax.quiver(
-                    *base.T,
-                    *(scale * d).T,
-                    color="tab:green",
-                    angles="xy",
-                    scale_units="xy",
-                    scale=1.0,
-                )
-        if not spatial:
-            ax.set_aspect("equal")
-        ax.set_title(f"{kind} {k + 1}")
-    fig.tight_layout()
-    if path is not None:
-        fig.savefig(path)
-    return fig
+        return views.plot_states
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -28,7 +28,7 @@ Examples
 One mass hung from two supports by two springs (a "V"):
 
 >>> from funicular import Model, solve
->>> from funicular.statics2d import force_diagram
+>>> from funicular.statics.graphic import force_diagram
 >>> m = Model(positions=[[-1, 0, 1], [0, 0, 0], [1, 0, 1]], masses=[0, 1, 0],
 ...           fixed=[[1, 1, 1], [0, 1, 0], [1, 1, 1]], springs_ends=[[0, 1], [1, 2]],
 ...           springs_stiffness=[1e6, 1e6], gravity=(0, 0, -2))
@@ -56,8 +56,6 @@ __all__ = [
     "ForceDiagram",
     "force_diagram",
     "space_name",
-    "plot_statics",
-    "force_polygon_figure",
 ]
 
 
@@ -167,6 +165,12 @@ def force_diagram(
 ) -> ForceDiagram:
     """The reciprocal force diagram of a planar network in equilibrium.
 
+    Made in named steps, each refusing what it cannot draw: the form in its
+    plane, no crossing members, the faces of the member graph, a ray per
+    external force into the outer face, the graph closed by the rays, the
+    spaces lettered in Bow's notation, the points of the force diagram, and
+    the diagram itself (see the module notes).
+
     Parameters
     ----------
     model : Model
@@ -186,6 +190,25 @@ def force_diagram(
     ModelError
         When the network is not planar or cannot be drawn without crossings.
     """
+    d = _plane_form(model, positions, forces, reactions)
+    _refuse_crossings(d)
+    _member_faces(d)
+    _external_rays(d)
+    _close_with_rays(d)
+    _letter_spaces(d, first_space_at)
+    _place_points(d)
+    return _diagram(d)
+
+
+class _Drawing:
+    """What the steps of :func:`force_diagram` find, each step adding its part."""
+
+    def __init__(self, **values: Any) -> None:
+        self.__dict__.update(values)
+
+
+def _plane_form(model, positions, forces, reactions) -> _Drawing:
+    """The form in its coordinate plane, the forces on it and the scales of the drawing."""
     x = model.positions if positions is None else np.asarray(positions, float)
     axes = plane_axes(x)
     if len(axes) != 2:
@@ -206,31 +229,47 @@ def force_diagram(
     if np.any(lengths <= eps):
         s = int(np.flatnonzero(lengths <= eps)[0])
         raise ModelError(f"member {s} has zero length in the plane: no direction to draw")
-    # crossing members make the form non-planar
-    a, b = p[ends[:, 0]], p[ends[:, 1]]
+    return _Drawing(axes=axes, n=n, ends=ends, p=p, t=t, external=external, size=size, eps=eps,
+                    scale=scale, lengths=lengths, fixed=model.fixed)  # fmt: skip
+
+
+def _refuse_crossings(d: _Drawing) -> None:
+    """Crossing members make the form non-planar: refuse the first pair."""
+    ends = d.ends
+    a, b = d.p[ends[:, 0]], d.p[ends[:, 1]]
     for s in range(len(ends)):
         others = np.flatnonzero(
             np.all(ends != ends[s, 0], axis=1) & np.all(ends != ends[s, 1], axis=1)
         )
         others = others[others > s]
-        if others.size and _segments_cross(a[s], b[s], a[others], b[others], eps):
-            o = int(others[_first_crossing(a[s], b[s], a[others], b[others], eps)])
+        if others.size and _segments_cross(a[s], b[s], a[others], b[others], d.eps):
+            o = int(others[_first_crossing(a[s], b[s], a[others], b[others], d.eps)])
             raise ModelError(f"members {s} and {o} cross: the form diagram is not planar")
-    # the member graph alone: its faces, and the outer one the external forces leave through
-    edges: list[tuple[int, int]] = [(int(i), int(j)) for i, j in ends]
+
+
+def _member_faces(d: _Drawing) -> None:
+    """The member graph alone: its faces, and the outer one the external forces leave through."""
+    n, ends, p = d.n, d.ends, d.p
+    a, b = p[ends[:, 0]], p[ends[:, 1]]
+    d.edges = [(int(i), int(j)) for i, j in ends]
     member_angle = np.arctan2(b[:, 1] - a[:, 1], b[:, 0] - a[:, 0])
-    keys = np.empty(2 * len(edges))
+    keys = np.empty(2 * len(d.edges))
     keys[0::2] = member_angle
     keys[1::2] = np.where(member_angle > 0, member_angle - np.pi, member_angle + np.pi)
-    _, _, _, faces0 = _trace(n, edges, keys)
-    if _components(n, edges) - int(np.sum(np.bincount(ends.ravel(), minlength=n) == 0)) > 1:
+    d.keys = keys
+    _, _, _, d.faces0 = _trace(n, d.edges, keys)
+    if _components(n, d.edges) - int(np.sum(np.bincount(ends.ravel(), minlength=n) == 0)) > 1:
         raise ModelError("a force diagram needs one connected network; this one has several parts")
-    area = [_signed_area(p, edges, f) for f in faces0]
-    outer = int(np.argmin(area)) if faces0 else -1
-    # external forces: the ray of each leaves its particle into the outer face
-    loaded = np.flatnonzero(np.linalg.norm(external, axis=1) > 1e-14 * scale)
+    area = [_signed_area(p, d.edges, f) for f in d.faces0]
+    d.outer = int(np.argmin(area)) if d.faces0 else -1
+
+
+def _external_rays(d: _Drawing) -> None:
+    """A ray per external force, leaving its particle into the outer face."""
+    edges, keys, external = d.edges, d.keys, d.external
+    loaded = np.flatnonzero(np.linalg.norm(external, axis=1) > 1e-14 * d.scale)
     corner_of: dict[int, list[tuple[int, float, float]]] = {}  # particle -> outer sectors
-    walk = faces0[outer] if outer >= 0 else []
+    walk = d.faces0[d.outer] if d.outer >= 0 else []
     for k, h in enumerate(walk):
         v = edges[h // 2][1 - h % 2]  # head of h
         nxt = walk[(k + 1) % len(walk)]
@@ -260,6 +299,12 @@ def force_diagram(
                 "it cannot be drawn outside, so there is no Bow's notation for it"
             )
         rays.append(chosen)
+    d.rays = rays
+
+
+def _close_with_rays(d: _Drawing) -> None:
+    """The graph of members, rays and the arcs between the rays' ends, and its faces."""
+    n, ends, edges, rays = d.n, d.ends, d.edges, d.rays
     # rays leave in the outer walk's order (clockwise round the network): ccw is the reverse
     order = np.argsort([-r[3] for r in rays], kind="stable")
     nr = len(rays)
@@ -271,35 +316,36 @@ def force_diagram(
         arc_edges.append(len(edges))
         edges.append((n + int(order[k]), n + int(order[(k + 1) % nr])))
     nv, ne = n + nr, len(edges)
-    keys = np.concatenate([keys, np.zeros(2 * (ne - len(ends)))])
-    for r, (_, d, _, _) in enumerate(rays):
-        keys[2 * ray_edge[r]] = np.arctan2(d[1], d[0])
+    keys = np.concatenate([d.keys, np.zeros(2 * (ne - len(ends)))])
+    for r, (_, direction, _, _) in enumerate(rays):
+        keys[2 * ray_edge[r]] = np.arctan2(direction[1], direction[0])
         keys[2 * ray_edge[r] + 1] = 0.0  # at the ray's far end: inward first,
     for e in arc_edges:
         keys[2 * e] = 2.0  # then the arc to the next ray counter-clockwise,
         keys[2 * e + 1] = 1.0  # after the arc from the previous one
-    out, position, face_of, faces = _trace(nv, edges, keys)
-    centre = p.mean(axis=0) if n else np.zeros(2)
-    rays = [(i, d, sign) for i, d, sign, _ in rays]
-    components = _components(nv, edges)
-    if nv - ne + len(faces) != 1 + components:
+    d.out, _, d.face_of, d.faces = _trace(nv, edges, keys)
+    d.rays = [(i, direction, sign) for i, direction, sign, _ in rays]
+    if nv - ne + len(d.faces) != 1 + _components(nv, edges):
         raise ModelError(
             "the form diagram with its external forces is not planar: no reciprocal force diagram"
         )
     arc_set = set(arc_edges)
-    outside = (
-        {f for f, hs in enumerate(faces) if hs and all(h // 2 in arc_set and h % 2 for h in hs)}
+    d.outside = (
+        {f for f, hs in enumerate(d.faces) if hs and all(h // 2 in arc_set and h % 2 for h in hs)}
         if nr
         else set()
     )
-    # letter the spaces: external ones clockwise from the first load, then the enclosed ones
+    d.order, d.nr, d.ray_edge, d.arc_edges = order, nr, ray_edge, arc_edges
+
+
+def _letter_spaces(d: _Drawing, first_space_at: int | None) -> None:
+    """Letter the spaces: the external ones clockwise from the first load, then the enclosed."""
+    rays, order, nr, faces, face_of = d.rays, d.order, d.nr, d.faces, d.face_of
     external_face = {}  # ray-order position k -> face between order[k] and order[k+1]
-    for k, e in enumerate(arc_edges):
+    for k, e in enumerate(d.arc_edges):
         external_face[k] = int(face_of[2 * e])
     if first_space_at is None:
-        free_loaded = [
-            r for r, (i, _, _) in enumerate(rays) if not model.fixed[i, list(axes)].any()
-        ]
+        free_loaded = [r for r, (i, _, _) in enumerate(rays) if not d.fixed[i, list(d.axes)].any()]
         first_ray = free_loaded[0] if free_loaded else 0
     else:
         matches = [r for r, (i, _, _) in enumerate(rays) if i == int(first_space_at)]
@@ -313,36 +359,42 @@ def force_diagram(
             f = external_face[(k0 - step) % nr]
             if f not in letter_of:
                 letter_of[f] = len(letter_of)
-    inner = [f for f in range(len(faces)) if f not in letter_of and f not in outside]
+    d.inner = [f for f in range(len(faces)) if f not in letter_of and f not in d.outside]
+    centre = d.p.mean(axis=0) if d.n else np.zeros(2)
 
     def centroid(f: int) -> tuple[float, float]:
-        vs = [edges[h // 2][h % 2] for h in faces[f]]
-        c = p[[v for v in vs if v < n]].mean(axis=0) if any(v < n for v in vs) else centre
-        return (round(float(c[0]) / size, 9), -round(float(c[1]) / size, 9))
+        vs = [d.edges[h // 2][h % 2] for h in faces[f]]
+        c = d.p[[v for v in vs if v < d.n]].mean(axis=0) if any(v < d.n for v in vs) else centre
+        return (round(float(c[0]) / d.size, 9), -round(float(c[1]) / d.size, 9))
 
-    for f in sorted(inner, key=centroid):
+    for f in sorted(d.inner, key=centroid):
         letter_of[f] = len(letter_of)
-    nspace = len(letter_of)
-    space_index = np.full(len(faces), -1, np.int64)
+    d.nspace = len(letter_of)
+    d.space_index = np.full(len(faces), -1, np.int64)
     for f, k in letter_of.items():
-        space_index[f] = k
-    # walk the dual: crossing a real-tailed half-edge h clockwise at its tail
-    jumps: list[list[tuple[int, np.ndarray]]] = [[] for _ in range(nspace)]
+        d.space_index[f] = k
+
+
+def _place_points(d: _Drawing) -> None:
+    """The force diagram's points: walk the dual, each crossing adding its force vector."""
+    space_index, face_of = d.space_index, d.face_of
+    # crossing a real-tailed half-edge h clockwise at its tail
+    jumps: list[list[tuple[int, np.ndarray]]] = [[] for _ in range(d.nspace)]
 
     def constraint(h: int, vector: np.ndarray) -> None:
         left, right = int(space_index[face_of[h]]), int(space_index[face_of[h ^ 1]])
         jumps[left].append((right, vector))
         jumps[right].append((left, -vector))
 
-    member_vectors = []
-    for s, (i, j) in enumerate(ends):
-        u = (p[j] - p[i]) / lengths[s]
-        member_vectors.append(t[s] * u)
-        constraint(2 * s, t[s] * u)
-    for r, (i, _, _) in enumerate(rays):
-        constraint(2 * ray_edge[r], external[i])
-    points = np.full((nspace, 2), np.nan)
-    for start in range(nspace):
+    d.member_vectors = []
+    for s, (i, j) in enumerate(d.ends):
+        u = (d.p[j] - d.p[i]) / d.lengths[s]
+        d.member_vectors.append(d.t[s] * u)
+        constraint(2 * s, d.t[s] * u)
+    for r, (i, _, _) in enumerate(d.rays):
+        constraint(2 * d.ray_edge[r], d.external[i])
+    points = np.full((d.nspace, 2), np.nan)
+    for start in range(d.nspace):  # one breadth-first walk per part of the dual
         if not np.isnan(points[start, 0]):
             continue
         points[start] = 0.0 if start == 0 else points[~np.isnan(points[:, 0])].mean(axis=0)
@@ -353,52 +405,56 @@ def force_diagram(
                 if np.isnan(points[other, 0]):
                     points[other] = points[k] + vec
                     queue.append(other)
+    d.points = points
+
+
+def _diagram(d: _Drawing) -> ForceDiagram:
+    """The labels, the polygons, the closure and the anchors: the finished diagram."""
+    ends, space_index, face_of, points, rays = d.ends, d.space_index, d.face_of, d.points, d.rays
     member_spaces = np.array(
         [[space_index[face_of[2 * s]], space_index[face_of[2 * s + 1]]] for s in range(len(ends))],
         np.int64,
     ).reshape(-1, 2)
-    names = [space_name(k) for k in range(nspace)]
+    names = [space_name(k) for k in range(d.nspace)]
     mismatch = 0.0
     for s in range(len(ends)):
         lft, rgt = member_spaces[s]
         mismatch = max(
-            mismatch, float(np.linalg.norm(points[rgt] - points[lft] - member_vectors[s]))
+            mismatch, float(np.linalg.norm(points[rgt] - points[lft] - d.member_vectors[s]))
         )
     externals = []
     for r, (i, _, sign) in enumerate(rays):
-        lft, rgt = space_index[face_of[2 * ray_edge[r]]], space_index[face_of[2 * ray_edge[r] + 1]]
-        mismatch = max(mismatch, float(np.linalg.norm(points[rgt] - points[lft] - external[i])))
+        lft = space_index[face_of[2 * d.ray_edge[r]]]
+        rgt = space_index[face_of[2 * d.ray_edge[r] + 1]]
+        mismatch = max(mismatch, float(np.linalg.norm(points[rgt] - points[lft] - d.external[i])))
         externals.append(
             {
                 "particle": i,
-                "force": external[i].copy(),
+                "force": d.external[i].copy(),
                 "direction": sign,
                 "spaces": (int(lft), int(rgt)),
                 "label": "".join(sorted((names[lft], names[rgt]), key=_bow_key)),
             }
         )
-    polygons = []
-    for v in range(n):
-        ring = [int(space_index[face_of[h]]) for h in reversed(out[v])]
-        polygons.append(ring)
-    ray_length = 0.25 * size
-    anchors = np.zeros((nspace, 2))
-    for k, e in enumerate(arc_edges):
-        v, w = int(order[k]), int(order[(k + 1) % nr])
-        tips = [p[rays[r][0]] + 1.4 * ray_length * rays[r][1] for r in (v, w)]
+    polygons = [[int(space_index[face_of[h]]) for h in reversed(d.out[v])] for v in range(d.n)]
+    ray_length = 0.25 * d.size
+    anchors = np.zeros((d.nspace, 2))
+    for k, e in enumerate(d.arc_edges):
+        v, w = int(d.order[k]), int(d.order[(k + 1) % d.nr])
+        tips = [d.p[rays[r][0]] + 1.4 * ray_length * rays[r][1] for r in (v, w)]
         anchors[space_index[face_of[2 * e]]] = 0.5 * (tips[0] + tips[1])
-    for f in inner:
-        vs = [edges[h // 2][h % 2] for h in faces[f]]
-        anchors[space_index[f]] = p[[v for v in vs if v < n]].mean(axis=0)
+    for f in d.inner:
+        vs = [d.edges[h // 2][h % 2] for h in d.faces[f]]
+        anchors[space_index[f]] = d.p[[v for v in vs if v < d.n]].mean(axis=0)
     labels = ["".join(sorted((names[a_], names[b_]), key=_bow_key)) for a_, b_ in member_spaces]
     return ForceDiagram(
-        axes=axes,
-        form=p,
+        axes=d.axes,
+        form=d.p,
         spaces=names,
         points=points,
         member_spaces=member_spaces,
         member_labels=labels,
-        forces=t.copy(),
+        forces=d.t.copy(),
         segment_lengths=np.linalg.norm(
             points[member_spaces[:, 1]] - points[member_spaces[:, 0]], axis=1
         )
@@ -496,99 +552,11 @@ def _components(nv: int, edges: list[tuple[int, int]]) -> int:
     return len({root(v) for v in range(nv)})
 
 
-def plot_statics(
-    diagram: ForceDiagram,
-    path: Any = None,
-    *,
-    overlays: list[ForceDiagram] | None = None,
-    utilisation: np.ndarray | None = None,
-    title: str = "",
-):
-    """Draw the form diagram beside its force diagram (the paper's Fig. 4).
+def __getattr__(name: str) -> Any:
+    # the drawings moved to funicular.plots.statics (views import statics, not the reverse);
+    # their old names here stay for one release
+    if name in ("plot_statics", "force_polygon_figure"):
+        from ..plots import statics as views
 
-    Tension members are red, compression members blue, as in every figure
-    (solid in the form, thick in the force diagram); external forces are grey arrows. Each
-    diagram in ``overlays`` (the same network in another equilibrium, e.g. with
-    a self-stress) is drawn dashed over the force diagram, its points that
-    moved labelled with primes (c', d'). With ``utilisation`` (b,) members
-    with a buckling utilisation above 1 are drawn in orange.
-
-    Returns the matplotlib figure; writes it to ``path`` when given.
-    """
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(11, 5.2))
-    ax_form, ax_force = fig.subplots(1, 2)
-    d = diagram
-    form = d.form
-    ends_spaces = d.member_spaces
-    colours = np.where(d.forces > 0, "tab:red", np.where(d.forces < 0, "tab:blue", "0.6"))
-    if utilisation is not None:
-        colours = np.where(np.asarray(utilisation) > 1.0, "tab:orange", colours)
-    # form diagram: members and their Bow's labels via the spaces' letters
-    for s, (i, j) in enumerate(d.members):
-        ax_form.plot(*form[[i, j]].T, color=colours[s], lw=2)
-    ax_form.plot(*form.T, "o", color="k", ms=3)
-    for e in d.externals:
-        i, f = e["particle"], e["force"]
-        u = f / np.linalg.norm(f) * d.ray_length
-        if e["direction"] > 0:
-            start, delta = form[i], u
-        else:
-            start, delta = form[i] - u, u
-        ax_form.plot(*np.array([start, start + delta]).T, alpha=0.0)
-        ax_form.annotate(
-            "",
-            xy=start + delta,
-            xytext=start,
-            arrowprops={"arrowstyle": "->", "color": "0.4", "lw": 1.2},
-        )
-    ax_form.plot(*d.anchors.T, alpha=0.0)
-    for name, anchor in zip(d.spaces, d.anchors, strict=True):
-        ax_form.text(*anchor, name, ha="center", va="center", fontsize=11, weight="bold")
-    ax_form.set_aspect("equal")
-    ax_form.set_title("form diagram")
-    # force diagram
-    pts = d.points
-    for s, (lft, rgt) in enumerate(ends_spaces):
-        ax_force.plot(*pts[[lft, rgt]].T, color=colours[s], lw=2.5)
-    for e in d.externals:
-        lft, rgt = e["spaces"]
-        ax_force.plot(*pts[[lft, rgt]].T, color="0.4", lw=1.2)
-    for k, name in enumerate(d.spaces):
-        ax_force.text(*pts[k], " " + name.lower(), fontsize=11, va="bottom")
-    ax_force.plot(*pts.T, ".", color="k", ms=3)
-    for o in overlays or []:
-        ospan = float(np.ptp(pts, axis=0).max()) or 1.0
-        for s, (lft, rgt) in enumerate(o.member_spaces):
-            c = "tab:red" if o.forces[s] > 0 else "tab:blue" if o.forces[s] < 0 else "0.6"
-            ax_force.plot(*o.points[[lft, rgt]].T, color=c, lw=1.2, ls="--")
-        for k, name in enumerate(o.spaces):
-            if k < len(pts) and np.linalg.norm(o.points[k] - pts[k]) <= 1e-6 * ospan:
-                continue
-            ax_force.text(*o.points[k], " " + name.lower() + "'", fontsize=11, va="top")
-    ax_force.set_aspect("equal")
-    ax_force.set_title("force diagram (red tension, blue compression)")
-    if title:
-        fig.suptitle(title)
-    fig.tight_layout()
-    if path is not None:
-        fig.savefig(path)
-    return fig
-
-
-def force_polygon_figure(
-    model: Model,
-    positions: np.ndarray | None = None,
-    *,
-    overlays: list[tuple[Model, np.ndarray]] | None = None,
-    title: str | None = None,
-):
-    """Form and force diagrams of ``model`` at ``positions`` as a matplotlib figure.
-
-    ``overlays``: other (model, positions) equilibria of the same network,
-    drawn dashed with primed letters (the paper's c'd').
-    """
-    diagram = force_diagram(model, positions)
-    others = [force_diagram(m, x) for m, x in (overlays or [])]
-    return plot_statics(diagram, overlays=others, title=model.name if title is None else title)
+        return getattr(views, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

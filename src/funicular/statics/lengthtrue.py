@@ -23,7 +23,7 @@ most ``tolerance`` (default 1e-9), or after ``max_iterations`` updates.
 Examples
 --------
 >>> from funicular.examples import catenary
->>> from funicular.lengthtrue import length_true
+>>> from funicular.statics.lengthtrue import length_true
 >>> model = catenary(7)
 >>> lt = length_true(model, lengths="rest")
 >>> lt.converged, bool(lt.length_error <= 1e-9)

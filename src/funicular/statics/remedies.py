@@ -25,7 +25,7 @@ members, the largest forces and the height of the form.
 Examples
 --------
 >>> from funicular.examples import chain
->>> from funicular.remedies import solve_tension_only
+>>> from funicular.statics.remedies import solve_tension_only
 >>> r = solve_tension_only(chain(6, rest_length=2.0))
 >>> r.after["compression"], r.converged
 (0, True)
