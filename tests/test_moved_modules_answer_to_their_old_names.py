@@ -1,8 +1,7 @@
 """The statics and plots modules moved into packages; their old names still import them.
 
 For one release ``funicular.figures``, ``funicular.determinacy`` and the rest
-are the moved modules themselves (not copies): the same objects, the same
-functions, and a patch made through one name is seen through the other.
+give every name of the moved module: the same objects, not copies.
 """
 
 import importlib
@@ -22,8 +21,14 @@ MOVED = {
 
 
 @pytest.mark.parametrize("old, new", sorted(MOVED.items()))
-def test_the_old_name_is_the_new_module(old, new):
-    assert importlib.import_module(old) is importlib.import_module(new)
+def test_the_old_name_gives_the_new_modules_objects(old, new):
+    moved, kept = importlib.import_module(new), importlib.import_module(old)
+    names = [n for n in vars(moved) if not n.startswith("__")]
+    assert names and set(kept.__all__) == set(moved.__all__)
+    for name in names:
+        assert getattr(kept, name) is getattr(moved, name), name
+    with pytest.raises(AttributeError):
+        kept.no_such_name  # noqa: B018
 
 
 def test_names_that_moved_on_again_are_still_found_at_the_old_place():

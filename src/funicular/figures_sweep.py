@@ -1,11 +1,15 @@
 """Moved to :mod:`funicular.plots.sweep`; this import path keeps working for one release.
 
-The old name is the new module itself (not a copy), so every name, private ones
-included, and every patch made through either name is shared.
+Every name of the new module is found here too: the public ones are the same
+objects, any other is looked up there when asked for.
 """
 
-import sys
+from typing import Any
 
 from .plots import sweep as _moved
+from .plots.sweep import *  # noqa: F403
+from .plots.sweep import __all__  # noqa: F401
 
-sys.modules[__name__] = _moved
+
+def __getattr__(name: str) -> Any:
+    return getattr(_moved, name)
