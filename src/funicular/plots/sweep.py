@@ -7,7 +7,6 @@ only when a figure is drawn, and through its object API (no pyplot state).
 
 from __future__ import annotations
 
-import json
 import math
 import os
 import textwrap
@@ -17,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ModelError
-from ..sweep import best_variant, read_journal
+from ..sweep.table import best_variant, read_journal, read_spec
 
 __all__ = ["gallery", "gallery_rows", "metrics_plot", "project"]
 
@@ -27,8 +26,8 @@ def _load(directory: str | os.PathLike) -> tuple[Path, dict[str, Any], list[dict
     spec_path = directory / "sweep.json"
     if not spec_path.exists():
         raise ModelError(f"{directory} is not a sweep folder (no sweep.json)")
-    spec = json.loads(spec_path.read_text(encoding="utf-8"))
-    rows = [r for _, r in sorted(read_journal(directory / "rows.jsonl").items())]
+    spec = read_spec(spec_path)
+    rows = [r for _, r in sorted(read_journal(directory / "rows.jsonl", spec).items())]
     if not rows:
         raise ModelError(f"{directory} holds no finished variant yet")
     names = [p["name"] for p in spec["parameters"]]

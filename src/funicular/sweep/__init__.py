@@ -69,7 +69,7 @@ from .parameters import MAX_VARIANTS, MODEL_PARAMETERS, Parameter, parse_setting
 from .plan import MAX_PARTICLES, MAX_SPRINGS, SweepPlan, plan_sweep, variant_model
 from .run import SweepReport, run_sweep
 from .runners import solve_task
-from .table import best_variant, read_journal, read_table, table_format, write_table
+from .table import best_variant, read_journal, read_spec, read_table, table_format, write_table
 
 __all__ = [
     "MAX_PARTICLES",
@@ -85,6 +85,7 @@ __all__ = [
     "parse_vary",
     "plan_sweep",
     "read_journal",
+    "read_spec",
     "read_table",
     "run_sweep",
     "solve_task",

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import os
 import time
 from collections.abc import Callable
@@ -16,7 +15,7 @@ from ..errors import ModelError
 from ..model import write_json_atomic, write_text_atomic
 from .plan import SweepPlan
 from .runners import make_runner
-from .table import _json_line, read_journal, table_format, write_table
+from .table import _json_line, read_journal, read_spec, table_format, write_table
 
 __all__ = ["SweepReport", "run_sweep"]
 
@@ -205,11 +204,7 @@ def _check_folder(
             f"{directory} already holds a sweep; pass resume=True to continue it, "
             "or choose another output folder"
         )
-    try:
-        old = json.loads(spec_path.read_text(encoding="utf-8"))
-    except (OSError, ValueError, RecursionError) as exc:
-        raise ModelError(f"{spec_path}: cannot read it ({exc})") from None
-    _check_spec(old, spec, directory)
+    _check_spec(read_spec(spec_path), spec, directory)
     return read_journal(directory / "rows.jsonl", spec, plan.variants)
 
 

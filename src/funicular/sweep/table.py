@@ -13,7 +13,14 @@ from ..errors import ModelError
 from ..model import write_text_atomic
 from .metrics import METRICS
 
-__all__ = ["best_variant", "read_journal", "read_table", "table_format", "write_table"]
+__all__ = [
+    "best_variant",
+    "read_journal",
+    "read_spec",
+    "read_table",
+    "table_format",
+    "write_table",
+]
 
 
 # -------------------------------------------------------------------- table
@@ -101,6 +108,35 @@ def read_table(path: str | os.PathLike) -> list[dict[str, Any]]:
                 row[name] = int(text) if text.lstrip("-").isdigit() else float(text)
         rows.append(row)
     return rows
+
+
+def read_spec(path: str | os.PathLike) -> dict[str, Any]:
+    """A sweep's description (``sweep.json``), refused unless it describes a table.
+
+    Raises
+    ------
+    ModelError
+        Naming the file, when it cannot be read or is not a sweep's description.
+    """
+    path = Path(path)
+    try:
+        spec = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError, RecursionError) as exc:
+        raise ModelError(f"{path}: cannot read it ({exc})") from None
+    parameters = spec.get("parameters") if isinstance(spec, dict) else None
+    good = (
+        isinstance(parameters, list)
+        and isinstance(spec.get("variants"), int)
+        and all(
+            isinstance(p, dict)
+            and isinstance(p.get("name"), str)
+            and isinstance(p.get("integer"), bool)
+            for p in parameters
+        )
+    )
+    if not good:
+        raise ModelError(f"{path}: not the description of a sweep")
+    return spec
 
 
 def read_journal(
