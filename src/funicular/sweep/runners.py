@@ -287,9 +287,18 @@ class PoolRunner(Runner):
         if pool is None:
             return
         if interrupted:  # do not wait for the tasks in flight: end the workers now
-            for process in list((getattr(pool, "_processes", None) or {}).values()):
+            processes = list((getattr(pool, "_processes", None) or {}).values())
+            for process in processes:
                 if process.is_alive():
                     process.kill()
+            for process in processes:
+                process.join(timeout=10)
+            # a worker killed while it sent a result leaves the pool's reader waiting for the
+            # rest of the message; closing this process's end of the result pipe ends the wait
+            # (the reader sees the end of the pipe and the pool shuts down as broken)
+            writer = getattr(getattr(pool, "_result_queue", None), "_writer", None)
+            if writer is not None:
+                writer.close()
         pool.shutdown(wait=True, cancel_futures=True)
 
     def close(self, interrupted: bool = False) -> None:
