@@ -1,0 +1,54 @@
+"""Every integrator gives the trajectory recorded before the integrators became one class each.
+
+``data/dynamics_trajectories_30_steps.npz`` holds positions and velocities after 30 steps of
+a damped 5×5 net (tension-only springs, axial dampers, drag, a support moving with its
+prescribed velocity, random start velocities), computed by the single ``Integrator`` class
+that chose its scheme with ``if`` inside ``step``. The split must change no number beyond
+round-off.
+"""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from funicular import State
+from funicular.examples import grid
+from funicular.solvers.dynamics import Integrator
+
+RECORDED = np.load(Path(__file__).parent / "data" / "dynamics_trajectories_30_steps.npz")
+STEPS = {"implicit": 1 / 30, "rk4": 1 / 15, "semi-implicit": 1 / 30}
+
+
+def net():
+    model = grid(5, inset=1, stiffness=200.0)
+    model.springs_damping[::3] = 1.5
+    model.springs_behavior[::4] = 1  # tension-only
+    return model
+
+
+def start(model):
+    rng = np.random.default_rng(3)
+    v = np.where(model.fixed, 0.0, 0.2 * rng.normal(size=model.positions.shape))
+    v[model.fixed.all(axis=1).nonzero()[0][0]] = [0.05, 0.0, 0.02]  # one support moves
+    return State.of(model.positions, v)
+
+
+def run(integrator):
+    state = start(integrator.model)
+    for _ in range(30):
+        state, _ = integrator.step(state, STEPS[integrator.name])
+    return state
+
+
+@pytest.mark.parametrize("name", sorted(STEPS))
+def test_thirty_steps_equal_the_recorded_trajectory(name):
+    state = run(Integrator(net(), name, drag=0.3))
+    scale = np.abs(RECORDED[f"{name}_positions"]).max()
+    np.testing.assert_allclose(
+        state.positions, RECORDED[f"{name}_positions"], rtol=0, atol=1e-12 * scale
+    )
+    speed = np.abs(RECORDED[f"{name}_velocities"]).max()
+    np.testing.assert_allclose(
+        state.velocities, RECORDED[f"{name}_velocities"], rtol=0, atol=1e-12 * speed
+    )
