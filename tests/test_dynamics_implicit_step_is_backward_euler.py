@@ -8,6 +8,7 @@ from hypothesis import strategies as st
 
 from funicular import State
 from funicular.assembly import (
+    SpringsAt,
     particles_spring_forces,
     springs_axial_forces,
     springs_damping_forces,
@@ -16,12 +17,8 @@ from funicular.assembly import (
     springs_vectors,
 )
 from funicular.examples import grid
-from funicular.solvers.dynamics import (
-    Integrator,
-    _pcg,
-    _SpringsAt,
-    _StepMatrix,
-)
+from funicular.solvers.dynamics import Integrator
+from funicular.solvers.dynamics.step_system import StepMatrix, pcg
 from funicular.structure import BlockScatter, build_structure
 
 
@@ -50,8 +47,8 @@ def test_one_step_equals_the_dense_baraff_witkin_step():
     x[model.fixed] = model.positions[model.fixed]
     v = np.where(model.fixed, 0.0, 0.3 * rng.normal(size=x.shape))
     h, drag = 0.01, 0.5
-    stepper = Integrator(model, "implicit", drag=drag)
-    new, _ = stepper.step(State.of(x, v), h)
+    integrator = Integrator(model, "implicit", drag=drag)
+    new, _ = integrator.step(State.of(x, v), h)
 
     # dense reference: (M + h C + h² K) Δv = h (f − h K v) on the free dofs
     springs = springs_of(model)
@@ -90,21 +87,21 @@ def test_matrix_free_products_equal_the_assembled_matrix(seed, damped):
     model.fixed[7] = [False, True, False]  # a partial support too
     rng = np.random.default_rng(seed)
     x = model.positions + 0.2 * rng.normal(size=model.positions.shape)
-    stepper = Integrator(model, "implicit", drag=0.7)
+    integrator = Integrator(model, "implicit", drag=0.7)
     springs = springs_of(model)
-    at = _SpringsAt.of(stepper._incidence, springs, x)
+    at = SpringsAt.of(integrator.system.incidence, springs, x)
     d, lengths = springs_vectors(x, springs.ends)
     axial, _ = springs_axial_forces(lengths, springs)
     reference = particles_spring_forces(model.n_particles, springs.ends, d, lengths, axial)
     np.testing.assert_allclose(at.forces, reference, rtol=0, atol=1e-13 * np.abs(reference).max())
 
-    structure = stepper.structure
+    structure = integrator.structure
     h = 0.05
     diagonal = rng.uniform(1.0, 2.0, size=structure.n_free)
     u0 = at.vectors / at.lengths if damped else None
     damping = h * rng.uniform(0.0, 3.0, size=model.n_springs) if damped else None
-    system = _StepMatrix(at, springs.k, h, diagonal, u0, damping, stepper._incidence)
-    matrix = structure.matrix(stepper._assembly.data(*system.blocks())).toarray()
+    system = StepMatrix(at, springs.k, h, diagonal, u0, damping, integrator.system.incidence)
+    matrix = integrator.solver.matrix(system).toarray()
     p = rng.normal(size=structure.n_free)
     product = matrix @ p
     np.testing.assert_allclose(system @ p, product, rtol=0, atol=1e-13 * np.abs(product).max())
@@ -112,12 +109,12 @@ def test_matrix_free_products_equal_the_assembled_matrix(seed, damped):
 
 def test_a_value_edit_is_not_answered_from_the_last_evaluation():
     model = grid(4, inset=1)
-    stepper = Integrator(model, "implicit", drag=0.5)
-    state, _ = stepper.step(State.of(model.positions), 0.05)
+    integrator = Integrator(model, "implicit", drag=0.5)
+    state, _ = integrator.step(State.of(model.positions), 0.05)
     stiffer = model.copy()
     stiffer.springs_stiffness = 3.0 * model.springs_stiffness
-    stepper.update(stiffer)
-    ours = stepper.measure(state.positions, state.velocities)
+    integrator.update(stiffer)
+    ours = integrator.measure(state.positions, state.velocities)
     fresh = Integrator(stiffer, "implicit", drag=0.5).measure(state.positions, state.velocities)
     assert ours == fresh
 
@@ -135,12 +132,12 @@ def test_pcg_corrects_along_the_recycled_direction_before_iterating(seed):
         return np.linalg.solve(stale, r)
 
     exact = np.linalg.solve(a, b)
-    plain, plain_iterations, _ = _pcg(a, b, precondition, 1e-6, 30)
+    plain, plain_iterations, _ = pcg(a, b, precondition, 1e-6, 30)
     error = exact - precondition(b)
-    recycled, iterations, correction = _pcg(a, b, precondition, 1e-6, 30, error)
+    recycled, iterations, correction = pcg(a, b, precondition, 1e-6, 30, error)
     assert iterations == 0 < plain_iterations  # the one Galerkin step along it is exact
     np.testing.assert_allclose(recycled, exact, rtol=1e-6, atol=1e-9)
     np.testing.assert_allclose(correction, error, rtol=1e-6, atol=1e-9)
-    unhelpful, _, _ = _pcg(a, b, precondition, 1e-6, 30, rng.normal(size=30))
+    unhelpful, _, _ = pcg(a, b, precondition, 1e-6, 30, rng.normal(size=30))
     np.testing.assert_allclose(unhelpful, exact, atol=1e-5 * np.abs(exact).max())
     np.testing.assert_allclose(plain, exact, atol=1e-5 * np.abs(exact).max())

@@ -23,6 +23,7 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
+import scipy.sparse as sp
 
 from .model import COMPRESSION_ONLY, TENSION_ONLY, Model
 
@@ -37,6 +38,9 @@ __all__ = [
     "springs_tangent_blocks3",
     "springs_damping_blocks",
     "springs_damping_forces",
+    "Incidence",
+    "SpringsAt",
+    "particles_moving_spring_forces",
 ]
 
 _TINY = 1e-300
@@ -170,3 +174,93 @@ def springs_damping_blocks(
     safe = np.maximum(lengths, _TINY)
     u = vectors / safe[:, None]
     return _expand(springs.damping[:, None, None] * (u[:, :, None] * u[:, None, :]))
+
+
+class Incidence:
+    """Which particles each spring joins, as sparse ±1 matrices: gathers and scatters.
+
+    ``G`` maps the flat positions (3n,) to the spring vectors x_j − x_i, one row per
+    axis (3, m), so that per-spring arithmetic runs over contiguous rows; ``G_free`` is
+    its restriction to the free unknowns ``free_dofs`` (nf,). Their transposes sum
+    per-spring vectors onto the particles: one sparse product in place of six
+    ``bincount`` calls, and the one gather every integrator's forces go through.
+
+    Parameters
+    ----------
+    ends : (m, 2) int
+        The springs' end particles.
+    n_particles : int
+    free_dofs : (nf,) int
+        The flat indices 3 i + axis of the free unknowns.
+    """
+
+    def __init__(self, ends: np.ndarray, n_particles: int, free_dofs: np.ndarray) -> None:
+        m = len(ends)
+        self.m = m
+        ends = np.asarray(ends, np.int64).reshape(m, 2)
+        axis = np.arange(3)[:, None, None]
+        rows = np.broadcast_to(axis * m + np.arange(m)[None, :, None], (3, m, 2))
+        columns = 3 * ends[None, :, :] + axis
+        signs = np.broadcast_to(np.array([-1.0, 1.0]), (3, m, 2))
+        shape = (3 * m, 3 * n_particles)
+        gather = sp.csr_matrix((signs.ravel(), (rows.ravel(), columns.ravel())), shape=shape)
+        self._gather = gather
+        self._pulls = (-gather).T.tocsr()  # −Gᵀ: a spring pulls its first end along +pull
+        self._gather_free = gather[:, free_dofs].tocsr()
+        self._scatter_free = self._gather_free.T.tocsr()
+
+    def vectors(self, x: np.ndarray) -> np.ndarray:
+        """Spring vectors (3, m) of particle positions (or velocities) ``x`` (n, 3)."""
+        return (self._gather @ x.reshape(-1)).reshape(3, self.m)
+
+    def forces(self, pull: np.ndarray) -> np.ndarray:
+        """(n, 3) sums of per-spring pulls (3, m), each pulling its first end along +pull."""
+        return (self._pulls @ pull.reshape(-1)).reshape(-1, 3)
+
+    def differences(self, p: np.ndarray) -> np.ndarray:
+        """p_j − p_i (3, m) of values ``p`` (nf,) on the free unknowns (fixed ones zero)."""
+        return (self._gather_free @ p).reshape(3, self.m)
+
+    def sums(self, w: np.ndarray) -> np.ndarray:
+        """Gᵀ w on the free unknowns (nf,): + w on each spring's second end, − w on its first."""
+        return self._scatter_free @ w.reshape(-1)
+
+
+class SpringsAt(NamedTuple):
+    """The springs at one set of positions: what a step, its tangent and the residual need."""
+
+    positions: np.ndarray  # (n, 3)
+    vectors: np.ndarray  # (3, m) x_j − x_i
+    lengths: np.ndarray  # (m,)
+    axial: np.ndarray  # (m,) + tension
+    active: np.ndarray  # (m,) the springs that carry force
+    energy: float  # Σ ½ k e² over them
+    forces: np.ndarray  # (n, 3) spring forces on the particles
+
+    @classmethod
+    def of(cls, incidence: Incidence, springs: Springs, positions: np.ndarray) -> SpringsAt:
+        """Evaluate the springs at ``positions`` (n, 3)."""
+        d = incidence.vectors(positions)
+        lengths = np.sqrt(np.einsum("ij,ij->j", d, d))
+        axial, active = springs_axial_forces(lengths, springs)
+        energy = 0.5 * float(axial @ (lengths - springs.rest_lengths))
+        forces = incidence.forces(axial / np.maximum(lengths, _TINY) * d)
+        return cls(positions, d, lengths, axial, active, energy, forces)
+
+
+def particles_moving_spring_forces(
+    incidence: Incidence, springs: Springs, positions: np.ndarray, velocities: np.ndarray
+) -> np.ndarray:
+    """Spring forces with their axial damping on each particle (n, 3), at ``positions``.
+
+    The damping force c (u · (v_j − v_i)) acts along the spring like extra tension, so
+    springs and dampers share one scatter (:meth:`Incidence.forces`).
+    """
+    d = incidence.vectors(positions)
+    lengths = np.sqrt(np.einsum("ij,ij->j", d, d))
+    axial, _ = springs_axial_forces(lengths, springs)
+    safe = np.maximum(lengths, _TINY)
+    if springs.damping.any():
+        relative = np.einsum("ij,ij->j", d / safe, incidence.vectors(velocities))
+        axial = axial + springs.damping * relative
+    return incidence.forces(axial / safe * d)

@@ -56,6 +56,7 @@ __all__ = [
     "Factorization",
     "available_backends",
     "blas_limit",
+    "check_backend",
     "default_backend",
 ]
 
@@ -159,6 +160,29 @@ def default_backend() -> str:
     return available_backends()[0]
 
 
+def check_backend(backend: str | None) -> str:
+    """The back end called ``backend`` (None: the best available) if it works here.
+
+    Raises
+    ------
+    SolverError
+        ``backend`` is unknown, or its library is not installed (the message says how).
+    """
+    backend = backend or default_backend()
+    if backend not in BACKENDS:
+        raise SolverError(
+            f"unknown linear solver back end {backend!r}; use one of {', '.join(BACKENDS)}"
+        )
+    if backend not in available_backends():
+        needs = {
+            "pardiso": "the mkl wheel: pip install 'funicular[pardiso]'",
+            "cholmod": "scikit-sparse: pip install 'funicular[fast]' "
+            "(with Debian's libsuitesparse-dev)",
+        }
+        raise SolverError(f"the {backend} back end needs {needs[backend]}")
+    return backend
+
+
 class Factorization:
     """A factorised matrix: ``solve(b)`` and whether the matrix was positive definite.
 
@@ -188,19 +212,7 @@ class Factorizer:
     """
 
     def __init__(self, backend: str | None = None) -> None:
-        backend = backend or default_backend()
-        if backend not in BACKENDS:
-            raise SolverError(
-                f"unknown linear solver back end {backend!r}; use one of {', '.join(BACKENDS)}"
-            )
-        if backend not in available_backends():
-            needs = {
-                "pardiso": "the mkl wheel: pip install 'funicular[pardiso]'",
-                "cholmod": "scikit-sparse: pip install 'funicular[fast]' "
-                "(with Debian's libsuitesparse-dev)",
-            }
-            raise SolverError(f"the {backend} back end needs {needs[backend]}")
-        self.backend = backend
+        self.backend = check_backend(backend)
         self._symbolic: Any = None
         self._mode = "supernodal"
         self._pattern: tuple[np.ndarray, np.ndarray] | None = None  # read-only or copies

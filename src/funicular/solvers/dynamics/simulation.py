@@ -1,0 +1,511 @@
+"""Runs of many steps: the stop rules, the recorder, the bounded loop and :func:`simulate`.
+
+Every run is bounded (a time or a step limit). A run settles when every settle limit of
+its :class:`StopRules` holds after a step *and* the state is in equilibrium (its
+relative residual is small): a net momentarily still at the turning point of a swing,
+or crawling under heavy damping, has not settled. A run that ends on its limit says why
+it did not settle: still but out of balance, free-falling particles, or nothing that
+damps its swinging. A step that produces a non-finite value is rejected and the run
+stops at once, naming the step and the particles: the state never holds a NaN.
+"""
+
+from __future__ import annotations
+
+import math
+import time as _time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from ... import _validate
+from ...errors import ModelError
+from ...model import Model
+from ...state import State
+from .schemes import make_integrator
+from .system import NonFinite, StepInfo, check_count, check_dt
+
+__all__ = [
+    "DEFAULT_MAX_STEPS",
+    "EQUILIBRIUM_RESIDUAL",
+    "StopRules",
+    "Frames",
+    "Simulation",
+    "Recorder",
+    "run_steps",
+    "simulate",
+    "check_state",
+]
+
+DEFAULT_MAX_STEPS = 100_000
+"""Step limit applied when a :class:`StopRules` gives neither a time nor a step limit."""
+EQUILIBRIUM_RESIDUAL = 1e-3
+"""Relative residual below which a still state counts as in equilibrium (by default)."""
+
+_SETTLE_LIMITS = ("max_speed", "max_displacement", "relative_residual")
+
+
+def _positive_or_none(value: float | int | None, name: str) -> float | None:
+    if value is None:
+        return None
+    if not _validate.is_number(value):
+        raise ModelError(f"stop rule {name} must be a number, got {value!r}")
+    if not (math.isfinite(float(value)) and float(value) > 0):
+        raise ModelError(f"stop rule {name} must be a finite number > 0, got {value!r}")
+    return float(value)
+
+
+@dataclass(frozen=True)
+class StopRules:
+    """When a run stops.
+
+    Settle limits (all that are given must hold at once, checked after each
+    step): ``max_speed`` (largest particle speed), ``max_displacement``
+    (largest particle movement in the last step), ``relative_residual``
+    (largest out-of-balance force over the total applied load).
+
+    ``equilibrium_residual`` (default :data:`EQUILIBRIUM_RESIDUAL`): when
+    ``relative_residual`` is not given, the relative residual a state must
+    also be below to settle on speed or displacement, so that "settled" means
+    in equilibrium; None settles on motion alone.
+
+    Bounds: ``max_time`` (simulated seconds; the last step is shortened to
+    land on it) and ``max_steps``. When neither is given, ``max_steps`` is
+    :data:`DEFAULT_MAX_STEPS`, so every run ends.
+
+    Examples
+    --------
+    >>> StopRules(max_speed=1e-3).bounds
+    (None, 100000)
+    """
+
+    max_speed: float | None = None
+    max_displacement: float | None = None
+    relative_residual: float | None = None
+    max_time: float | None = None
+    max_steps: int | None = None
+    equilibrium_residual: float | None = EQUILIBRIUM_RESIDUAL
+
+    def __post_init__(self) -> None:
+        for name in _SETTLE_LIMITS + ("max_time", "equilibrium_residual"):
+            object.__setattr__(self, name, _positive_or_none(getattr(self, name), name))
+        steps = self.max_steps
+        if steps is not None:
+            if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 1:
+                raise ModelError(f"stop rule max_steps must be an integer >= 1, got {steps!r}")
+            object.__setattr__(self, "max_steps", int(steps))
+
+    @property
+    def bounds(self) -> tuple[float | None, int | None]:
+        """(max_time, max_steps) in force: at least one is not None."""
+        if self.max_time is None and self.max_steps is None:
+            return None, DEFAULT_MAX_STEPS
+        return self.max_time, self.max_steps
+
+    @property
+    def settle_limits(self) -> dict[str, float]:
+        """The settle limits that were given, by name."""
+        return {
+            name: getattr(self, name) for name in _SETTLE_LIMITS if getattr(self, name) is not None
+        }
+
+    def out_of_balance(self, info: StepInfo) -> bool:
+        """True when ``info``'s state meets the motion limits but is not in equilibrium."""
+        return (
+            self.relative_residual is None
+            and self.equilibrium_residual is not None
+            and not info.relative_residual <= self.equilibrium_residual
+        )
+
+
+class Frames(NamedTuple):
+    """Recorded snapshots: ``times (k,)`` and ``positions (k, n, 3)``."""
+
+    times: np.ndarray
+    positions: np.ndarray
+
+
+class Simulation(NamedTuple):
+    """What :func:`simulate` (and :meth:`funicular.session.Session.run`) return.
+
+    Attributes
+    ----------
+    state : State
+        The last (finite) state.
+    stop_reason : str
+        Why the run stopped, in words.
+    settled : bool
+        True when the settle limits of the :class:`StopRules` were met in equilibrium.
+    steps : int
+        Steps taken (sub-steps not counted).
+    time : float
+        Simulated time at the end (s).
+    max_speed : float
+        Largest particle speed at the end.
+    relative_residual : float
+        Largest out-of-balance force over the total applied load at the end.
+    frames : Frames or None
+        Recorded snapshots, when recording was asked for.
+    free_falling : tuple of int
+        Particles no support holds against a net load (they fall forever).
+    stopped_by : str
+        Which rule stopped the run: ``"max_speed"``, ``"max_displacement"``,
+        ``"relative_residual"`` (the settle limits that held, joined by ``+``),
+        ``"max_time"``, ``"max_steps"``, ``"non_finite"`` or ``"stopped"``
+        (a session stopped from outside).
+    kinetic_energy : float
+        Kinetic energy at the end.
+    substeps : int
+        Largest number of sub-steps an explicit integrator split a step into.
+    seconds : float
+        Wall time of the run.
+    """
+
+    state: State
+    stop_reason: str
+    settled: bool
+    steps: int
+    time: float
+    max_speed: float
+    relative_residual: float
+    frames: Frames | None
+    free_falling: tuple
+    stopped_by: str = ""
+    kinetic_energy: float = 0.0
+    substeps: int = 1
+    seconds: float = 0.0
+
+
+class Recorder:
+    """Keeps frames every ``every`` steps and/or at the given times."""
+
+    def __init__(self, every: int | None, times: Sequence[float] | None) -> None:
+        self.every = None if every is None else check_count(every, "record_every")
+        wanted = [] if times is None else list(times)
+        for t in wanted:
+            if not (_validate.is_number(t) and math.isfinite(float(t)) and t >= 0):
+                raise ModelError(f"record_times must be finite times >= 0, got {t!r}")
+        self.times = sorted({float(t) for t in wanted})
+        self.enabled = self.every is not None or bool(self.times)
+        self._t: list[float] = []
+        self._x: list[np.ndarray] = []
+        self._next = 0
+
+    def next_time(self, after: float) -> float | None:
+        """The first record time at or after ``after`` (None when none is left)."""
+        while self._next < len(self.times) and self.times[self._next] < after - 1e-12:
+            self._next += 1
+        return self.times[self._next] if self._next < len(self.times) else None
+
+    def offer(self, state: State, step: int, final: bool = False) -> None:
+        """Keep ``state`` if it falls on the recording rule (or is the ``final`` one)."""
+        if not self.enabled:
+            return
+        t = state.time
+        keep = self.every is not None and (step % self.every == 0 or final)
+        while self._next < len(self.times) and abs(self.times[self._next] - t) <= 1e-9 * max(1, t):
+            keep = True
+            self._next += 1
+        if keep and not (self._t and self._t[-1] == t):
+            self._t.append(t)
+            self._x.append(np.array(state.positions))
+
+    def frames(self) -> Frames | None:
+        """The frames kept (None when recording was not asked for)."""
+        if not self.enabled:
+            return None
+        if not self._x:
+            return Frames(np.zeros(0), np.zeros((0, 0, 3)))
+        return Frames(np.array(self._t), np.stack(self._x))
+
+
+def _listed(items: Sequence[int]) -> str:
+    return ", ".join(str(i) for i in items[:10]) + (", …" if len(items) > 10 else "")
+
+
+def _non_finite_reason(step: int, t: float, particles: Sequence[int]) -> str:
+    return (
+        f"non-finite values (NaN or infinity) appeared at step {step} (t = {t:.6g} s) on "
+        f"particle{'s' if len(particles) != 1 else ''} {_listed(particles)}; the step was "
+        "rejected and the state is the last finite one (the step is too large for the "
+        "stiffness, or a load or stiffness overflows)"
+    )
+
+
+def _shown(info: StepInfo, limits: dict[str, float]) -> str:
+    return ", ".join(
+        f"{name.replace('_', ' ')} {getattr(info, name):.3g} ≤ {value:.3g}"
+        for name, value in limits.items()
+    )
+
+
+def _undamped_reason(integrator: Any, kinetic_damping: bool) -> str:
+    """Why an explicit run cannot settle for want of damping ('' when something damps it)."""
+    if getattr(integrator, "damps_numerically", True) or kinetic_damping:
+        return ""
+    drag, dampers = integrator.system.damping_sources()
+    if drag:
+        return ""
+    if dampers:
+        return (
+            f"; the only damping is along the springs (axial dampers), which leaves the "
+            f"swinging modes undamped under the {integrator.name} integrator: add drag or "
+            "kinetic damping"
+        )
+    return (
+        f"; nothing damps the motion (no drag, no kinetic damping, no spring damping) and "
+        f"the {integrator.name} integrator does not damp it either: add drag or kinetic damping"
+    )
+
+
+def run_steps(
+    integrator: Any,
+    state: State,
+    *,
+    dt: float,
+    stop: StopRules,
+    kinetic_damping: bool = False,
+    recorder: Recorder | None = None,
+    progress: Callable[[State, StepInfo], None] | None = None,
+    before_step: Callable[[], None] | None = None,
+    should_stop: Callable[[], bool] | None = None,
+    get_integrator: Callable[[], tuple[Any, State, float]] | None = None,
+    get_stepper: Callable[[], tuple[Any, State, float]] | None = None,
+) -> Simulation:
+    """The bounded stepping loop shared by :func:`simulate` and the session.
+
+    ``integrator`` is a :class:`~funicular.solvers.dynamics.base.TimeIntegrator` (or the
+    compatibility :class:`~funicular.solvers.dynamics.Integrator`). ``before_step`` runs
+    before every step (edits apply there); ``get_integrator`` then returns the integrator,
+    state and dt to go on with (``get_stepper`` is its old name, kept for one release);
+    ``should_stop`` stops the run from outside.
+    """
+    started = _time.perf_counter()
+    dt = check_dt(dt)
+    get_integrator = get_integrator or get_stepper
+    max_time, max_steps = stop.bounds
+    limits = stop.settle_limits
+    recorder = recorder or Recorder(None, None)
+    start_time = state.time
+    info = integrator.measure(np.asarray(state.positions), np.asarray(state.velocities))
+    recorder.offer(state, 0)
+    steps = 0
+    substeps = 1
+    previous_energy = info.kinetic_energy
+    reason, by = "", ""
+    still: StepInfo | None = None  # the last step, when it met the limits out of balance
+
+    while True:
+        if before_step is not None:
+            before_step()  # edits apply between steps
+        if get_integrator is not None:
+            integrator, state, dt = get_integrator()
+        t = state.time
+        if max_steps is not None and steps >= max_steps:
+            by, reason = "max_steps", f"step limit of {max_steps} steps reached at t = {t:.6g} s"
+            break
+        if max_time is not None and t - start_time >= max_time - 1e-9 * max(1.0, max_time):
+            by, reason = "max_time", f"time limit of {max_time:.6g} s reached after {steps} steps"
+            break
+        if should_stop is not None and should_stop():
+            by, reason = "stopped", f"stopped at t = {t:.6g} s after {steps} steps"
+            break
+        # the step ends at t + dt, or exactly on a record time or the time limit within it
+        target = t + dt
+        slack = 1e-9 * max(1.0, abs(target))
+        landing = recorder.next_time(t + slack) if recorder.times else None
+        if landing is not None and landing <= target + slack:
+            target = landing
+        if max_time is not None and start_time + max_time <= target + slack:
+            target = min(target, start_time + max_time)
+        try:
+            new, info = integrator.step(state, target - t)
+        except NonFinite as exc:
+            by, reason = "non_finite", _non_finite_reason(steps + 1, target, exc.particles)
+            break
+        new = new._replace(time=target)
+        steps += 1
+        substeps = max(substeps, info.substeps)
+        reset = False
+        if kinetic_damping:
+            if info.kinetic_energy < previous_energy:
+                reset = True
+                # past a peak of kinetic energy: take the motion out (dynamic relaxation)
+                velocities = np.where(integrator.free, 0.0, new.velocities)
+                new = State.of(new.positions, velocities, new.time)
+                info = info._replace(max_speed=0.0, kinetic_energy=0.0)
+                previous_energy = 0.0
+            else:
+                previous_energy = info.kinetic_energy
+        state = new
+        recorder.offer(state, steps)
+        if progress is not None:
+            progress(state, info)
+        still = None
+        settle = limits and not reset  # a kinetic-damping reset zeroes the speed: not a sign
+        if settle and all(getattr(info, name) <= value for name, value in limits.items()):
+            if stop.out_of_balance(info):
+                still = info  # a turning point, or a crawl: not an equilibrium, go on
+                continue
+            by = "+".join(limits)
+            shown = _shown(info, limits)
+            if stop.relative_residual is None and stop.equilibrium_residual is not None:
+                shown += f", relative residual {info.relative_residual:.3g}"
+            reason = f"settled: {shown} at t = {state.time:.6g} s after {steps} steps"
+            break
+
+    if get_integrator is not None:
+        integrator, state, dt = get_integrator()
+    falling = integrator.free_falling
+    settled = by not in ("max_steps", "max_time", "non_finite", "stopped", "")
+    if by in ("max_steps", "max_time") and limits:
+        if still is not None:
+            reason += (
+                f"; stopped moving but not in equilibrium: relative residual "
+                f"{still.relative_residual:.3g} > {stop.equilibrium_residual:.3g} "
+                f"({_shown(still, limits)})"
+            )
+        else:
+            reason += "; never settled"
+            if falling:
+                reason += f"; free-falling (no support holds them): particles {_listed(falling)}"
+            else:
+                reason += _undamped_reason(integrator, kinetic_damping)
+    recorder.offer(state, steps, final=True)
+    final = integrator.measure(np.asarray(state.positions), np.asarray(state.velocities))
+    return Simulation(
+        state=state,
+        stop_reason=reason,
+        settled=settled,
+        steps=steps,
+        time=float(state.time),
+        max_speed=final.max_speed,
+        relative_residual=final.relative_residual,
+        frames=recorder.frames(),
+        free_falling=tuple(falling),
+        stopped_by=by,
+        kinetic_energy=final.kinetic_energy,
+        substeps=substeps,
+        seconds=_time.perf_counter() - started,
+    )
+
+
+def simulate(
+    model: Model,
+    *,
+    integrator: str = "implicit",
+    dt: float = 1 / 30,
+    drag: float = 0.0,
+    kinetic_damping: bool = False,
+    stop: StopRules | None = None,
+    record_every: int | None = None,
+    record_times: Sequence[float] | None = None,
+    state: State | None = None,
+    progress: Callable[[State, StepInfo], None] | None = None,
+    backend: str | None = None,
+    max_substeps: int = 1000,
+    blas_threads: int | None = 1,
+    factor_threads: int | None = None,
+) -> Simulation:
+    """Integrate the motion of ``model`` from rest (or ``state``) until a stop rule holds.
+
+    Parameters
+    ----------
+    model : Model
+        Spring damping comes from ``model.springs_damping``.
+    integrator : {"implicit", "rk4", "semi-implicit"}
+        One of :data:`~funicular.solvers.dynamics.INTEGRATORS`.
+    dt : float
+        Time step (s); explicit integrators sub-step it when it is above their
+        stable step (see :func:`~funicular.solvers.dynamics.stable_step`).
+    drag : float
+        Viscous drag on every particle (force per unit speed).
+    kinetic_damping : bool
+        Reset velocities to zero whenever the kinetic energy passes a peak.
+    stop : StopRules, optional
+        Default: ``StopRules()`` (only the default step limit).
+    record_every : int, optional
+        Keep a frame every this many steps (and the first and last).
+    record_times : sequence of float, optional
+        Keep frames at exactly these times (steps are shortened to land on them).
+    state : State, optional
+        Start here (default: the drawn positions at rest, t = 0).
+    progress : callable(state, info), optional
+        Called after every step.
+    backend : str, optional
+        Sparse back end for ``implicit``.
+    max_substeps : int
+        Bound on sub-steps of one explicit step (default 1000).
+    blas_threads, factor_threads : int or None
+        BLAS threads during implicit steps, and the factorisation's (see
+        :class:`~funicular.solvers.dynamics.ImplicitEulerIntegrator`).
+
+    Returns
+    -------
+    Simulation
+
+    Raises
+    ------
+    ModelError
+        A parameter is out of range (the message names it), or the model is invalid.
+
+    Examples
+    --------
+    >>> from funicular.examples import chain
+    >>> run = simulate(chain(6), drag=2.0, stop=StopRules(max_speed=1e-4, max_time=60))
+    >>> run.settled, run.stopped_by
+    (True, 'max_speed')
+    """
+    stop = StopRules() if stop is None else stop
+    if not isinstance(stop, StopRules):
+        raise ModelError(f"stop must be a StopRules, got {type(stop).__name__}")
+    if not isinstance(kinetic_damping, (bool, np.bool_)):
+        raise ModelError(f"kinetic_damping must be true or false, got {kinetic_damping!r}")
+    if progress is not None and not callable(progress):
+        raise ModelError(f"progress must be callable, got {type(progress).__name__}")
+    if not isinstance(model, Model):
+        raise ModelError(f"model must be a Model, got {type(model).__name__}")
+    model.validate()
+    dt = check_dt(dt)
+    recorder = Recorder(record_every, record_times)
+    scheme = make_integrator(
+        model,
+        integrator,
+        drag=drag,
+        backend=backend,
+        max_substeps=max_substeps,
+        blas_threads=blas_threads,
+        factor_threads=factor_threads,
+    )
+    state = State.of(model.positions) if state is None else check_state(state, model)
+    return run_steps(
+        scheme,
+        state,
+        dt=dt,
+        stop=stop,
+        kinetic_damping=bool(kinetic_damping),
+        recorder=recorder,
+        progress=progress,
+    )
+
+
+def check_state(state: State, model: Model) -> State:
+    """``state`` as a read-only State of ``model``'s shape, or :class:`ModelError`."""
+    if not isinstance(state, State):
+        raise ModelError(f"state must be a State, got {type(state).__name__}")
+    x = np.asarray(state.positions, float)
+    v = np.asarray(state.velocities, float)
+    shape = (model.n_particles, 3)
+    if x.shape != shape or v.shape != shape:
+        raise ModelError(
+            f"state must hold positions and velocities of shape {shape}, "
+            f"got {x.shape} and {v.shape}"
+        )
+    bad = ~(np.isfinite(x).all(axis=1) & np.isfinite(v).all(axis=1))
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise ModelError(f"state: particle {i} has a non-finite position or velocity")
+    if not _validate.is_number(state.time) or not math.isfinite(float(state.time)):
+        raise ModelError(f"state: time must be finite, got {state.time!r}")
+    return State.of(x, v, float(state.time))

@@ -1,0 +1,281 @@
+"""The model prepared for time integration: what every integrator reads and measures.
+
+A :class:`MotionSystem` holds the flat arrays of the equations of motion on the free
+degrees of freedom (springs, inertia, loads, drag), the
+:class:`~funicular.structure.Structure` of the model's topology and the spring
+:class:`~funicular.assembly.Incidence` every force goes through. Integrators share one
+system, so a switch of scheme keeps the structure; value edits go through
+:meth:`MotionSystem.update` and keep it too.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from ... import _validate
+from ...analysis import load_scale
+from ...assembly import (
+    Incidence,
+    SpringsAt,
+    particles_moving_spring_forces,
+    springs_axial_forces,
+    springs_of,
+    springs_vectors,
+)
+from ...errors import ModelError
+from ...model import Model
+from ...structure import Structure, build_structure
+from ..static import unsupported_particles
+
+__all__ = [
+    "MotionSystem",
+    "StepInfo",
+    "NonFinite",
+    "dynamic_masses",
+    "check_drag",
+    "check_dt",
+    "check_count",
+    "check_threads",
+]
+
+_TINY = 1e-300
+_MASS_FLOOR = 1e-3
+
+
+class StepInfo(NamedTuple):
+    """What one step reports (all measured at the new state)."""
+
+    max_speed: float
+    max_displacement: float
+    relative_residual: float
+    kinetic_energy: float
+    substeps: int
+
+
+class NonFinite(Exception):
+    """A step produced a NaN or an infinity on ``particles``; the step is rejected."""
+
+    def __init__(self, particles: list[int]) -> None:
+        super().__init__(particles)
+        self.particles = particles
+
+
+def dynamic_masses(masses: np.ndarray) -> np.ndarray:
+    """Inertia of each particle for dynamics: ``max(m_i, 1e-3 × mean positive mass)``.
+
+    A massless free particle would accelerate without bound; gravity still acts on the
+    true mass, so the equilibrium the motion settles to is unchanged.
+
+    >>> dynamic_masses(np.array([0.0, 2.0, 4.0])).tolist()
+    [0.003, 2.0, 4.0]
+    """
+    masses = np.asarray(masses, float)
+    positive = masses[masses > 0]
+    floor = _MASS_FLOOR * (float(positive.mean()) if positive.size else 1.0)
+    return np.maximum(masses, floor)
+
+
+def check_drag(drag: float) -> float:
+    """A drag coefficient must be a finite number >= 0."""
+    value = _validate.number(drag, "drag")
+    if value < 0:
+        raise ModelError(f"drag must be a finite number >= 0, got {drag!r}")
+    return value
+
+
+def check_dt(dt: float) -> float:
+    """A time step must be a finite number > 0."""
+    value = _validate.number(dt, "dt")
+    if value <= 0:
+        raise ModelError(f"dt must be a finite number > 0, got {dt!r}")
+    return value
+
+
+def check_count(value: int, name: str) -> int:
+    """An integer >= 1 (``max_substeps``, ``record_every``), else :class:`ModelError`."""
+    if (
+        isinstance(value, (bool, np.bool_))
+        or not isinstance(value, (int, np.integer))
+        or int(value) < 1
+    ):
+        raise ModelError(f"{name} must be an integer >= 1, got {value!r}")
+    return int(value)
+
+
+def check_threads(value: int | None, name: str) -> int | None:
+    """A thread count: an integer >= 1, or None (leave the pools as they are)."""
+    if value is None:
+        return None
+    if (
+        isinstance(value, (bool, np.bool_))
+        or not isinstance(value, (int, np.integer))
+        or int(value) < 1
+    ):
+        raise ModelError(f"{name} must be an integer >= 1 or None, got {value!r}")
+    return int(value)
+
+
+class MotionSystem:
+    """The equations of motion of one model on its free degrees of freedom.
+
+    ``M a = f_springs(x) + f_damping(x, v) − c_drag v + m g + P``, with the inertia of
+    :func:`dynamic_masses`. Built once per model; :meth:`update` takes new values and
+    rebuilds the structure only when the topology or the supports changed
+    (``structure_builds`` counts the builds).
+
+    Parameters
+    ----------
+    model : Model
+    drag : float
+        Viscous drag on every free particle (force per unit speed).
+    """
+
+    def __init__(self, model: Model, *, drag: float = 0.0) -> None:
+        self.drag = check_drag(drag)
+        self.structure: Structure | None = None
+        self.structure_builds = 0
+        self.update(model)
+
+    # ---------------------------------------------------------------- set-up
+    def update(self, model: Model, *, topology: bool | None = None) -> None:
+        """Take the values of ``model``; rebuild the structure only if topology/supports changed.
+
+        ``topology=None`` checks; ``False`` promises they did not change.
+        """
+        self.model = model
+        self.springs = springs_of(model)
+        self.masses = dynamic_masses(model.masses)
+        self.external = model.external_forces
+        self.free = ~model.fixed
+        self.scale = load_scale(model)
+        rebuild = (
+            self.structure is None
+            or topology is True
+            or (topology is None and not self.structure.matches(model.springs_ends, model.fixed))
+        )
+        if rebuild:
+            self.structure = build_structure(model.springs_ends, model.fixed)
+            self.structure_builds += 1
+            self.incidence = Incidence(
+                model.springs_ends, self.structure.n_particles, self.structure.free_dofs
+            )
+        structure = self.structure
+        assert structure is not None
+        free_dofs = self.free_dofs = structure.free_dofs
+        self.fixed_dofs = np.flatnonzero(model.fixed.ravel())
+        self.mass_free = np.repeat(self.masses, 3)[free_dofs]
+        self.external_free = self.external.ravel()[free_dofs]
+        self.movable = np.flatnonzero(self.free.any(axis=1))
+        self._movable_masses = self.masses[self.movable]
+        # per particle: Σ c_s over its springs (for the stable-step bound)
+        self._damping_sum = np.bincount(
+            model.springs_ends.ravel(),
+            weights=np.repeat(self.springs.damping, 2),
+            minlength=model.n_particles,
+        )
+        self.last: SpringsAt | None = None  # the last evaluation, valid for this model
+        self.last_static: np.ndarray | None = None  # its out-of-balance force (nf,)
+        self._falling: list[int] | None = None
+
+    def set_drag(self, drag: float) -> None:
+        """Change the particle drag coefficient."""
+        self.drag = check_drag(drag)
+
+    @property
+    def free_falling(self) -> list[int]:
+        """Particles that no support holds against a net load (computed once per model)."""
+        if self._falling is None:
+            with np.errstate(over="ignore"):
+                self._falling = unsupported_particles(self.model)[0]
+        return self._falling
+
+    # ---------------------------------------------------------------- forces
+    def springs_at(self, positions: np.ndarray) -> SpringsAt:
+        """The springs at ``positions``: the last step's evaluation when it was made there."""
+        last = self.last
+        if last is not None and (
+            (last.positions is positions and not positions.flags.writeable)
+            or np.array_equal(last.positions, positions)
+        ):
+            return last
+        return SpringsAt.of(self.incidence, self.springs, positions)
+
+    def remember(self, at: SpringsAt, static: np.ndarray) -> None:
+        """Keep the evaluation a step ended on (and its out-of-balance force) for the next."""
+        self.last = at
+        self.last_static = static
+
+    def static_net(self, x: np.ndarray) -> np.ndarray:
+        """Spring forces plus loads on the free unknowns (nf,): the out-of-balance force at rest."""
+        return self.springs_at(x).forces.reshape(-1)[self.free_dofs] + self.external_free
+
+    def axial_forces(self, positions: np.ndarray) -> np.ndarray:
+        """(m,) axial spring forces at ``positions`` (+ tension)."""
+        return self.springs_at(positions).axial.copy()
+
+    def accelerations(self, x: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """(n, 3) accelerations of the free unknowns (zero on supported axes) at (x, v)."""
+        total = particles_moving_spring_forces(self.incidence, self.springs, x, v) + self.external
+        if self.drag:
+            total = total - self.drag * v
+        a = total / self.masses[:, None]
+        return np.where(self.free, a, 0.0)
+
+    def rate_bound(self, x: np.ndarray) -> float:
+        """ρ: an upper bound on |λ| of the linearised first-order system at ``x``.
+
+        Block Gershgorin on M⁻¹K and M⁻¹C: ``ω² = max_i (2 / M_i) Σ_{s∋i} (k_s + |N_s| /
+        l_s)``, ``γ = max_i (2 Σ_{s∋i} c_s + c_drag) / M_i`` and ``ρ = (γ + √(γ² + 4ω²)) /
+        2`` (for a chain of equal masses ω is exact: 2√(k/m)).
+        """
+        springs = self.springs
+        n = self.model.n_particles
+        movable = self.movable
+        if len(springs.k) == 0:
+            omega2 = 0.0
+        else:
+            _, lengths = springs_vectors(x, springs.ends)
+            axial, active = springs_axial_forces(lengths, springs)
+            geometric = np.abs(axial) / np.maximum(lengths, _TINY)
+            per_spring = np.where(active, springs.k, 0.0) + geometric
+            per_particle = np.bincount(
+                springs.ends.ravel(), weights=np.repeat(per_spring, 2), minlength=n
+            )
+            omega2 = float(np.max(2 * per_particle[movable] / self.masses[movable], initial=0.0))
+        gamma = float(
+            np.max((2 * self._damping_sum[movable] + self.drag) / self.masses[movable], initial=0.0)
+        )
+        return 0.5 * (gamma + math.sqrt(gamma * gamma + 4 * omega2))
+
+    # --------------------------------------------------------------- measure
+    def measure(
+        self,
+        x: np.ndarray,
+        v: np.ndarray,
+        x_before: np.ndarray | None = None,
+        static: np.ndarray | None = None,
+    ) -> StepInfo:
+        """Speeds, displacement, residual and kinetic energy of a state.
+
+        ``static`` is the out-of-balance force on the free unknowns (nf,) when known.
+        """
+        movable = self.movable  # per-particle values are taken from these (not rows of (n, 3))
+        squares = np.einsum("ij,ij->i", v, v)[movable]
+        max_speed = math.sqrt(float(squares.max(initial=0.0)))
+        if x_before is None:
+            max_disp = 0.0
+        else:
+            dx = x - x_before
+            max_disp = math.sqrt(float(np.einsum("ij,ij->i", dx, dx)[movable].max(initial=0.0)))
+        if static is None:
+            static = self.static_net(x)
+        residual = float(np.abs(static).max(initial=0.0))
+        energy = 0.5 * float(self._movable_masses @ squares)
+        return StepInfo(max_speed, max_disp, residual / self.scale, energy, 1)
+
+    def damping_sources(self) -> tuple[bool, bool]:
+        """(drag, spring dampers): which physical damping this system has."""
+        return self.drag > 0, bool(self.springs.damping.any())
