@@ -14,7 +14,16 @@ import pytest
 
 from funicular import State
 from funicular.examples import grid
-from funicular.solvers.dynamics import Integrator
+from funicular.solvers.dynamics import (
+    INTEGRATOR_CLASSES,
+    INTEGRATORS,
+    ImplicitEulerIntegrator,
+    Integrator,
+    RK4Integrator,
+    SemiImplicitEulerIntegrator,
+    integrator_class,
+    make_integrator,
+)
 
 RECORDED = np.load(Path(__file__).parent / "data" / "dynamics_trajectories_30_steps.npz")
 STEPS = {"implicit": 1 / 30, "rk4": 1 / 15, "semi-implicit": 1 / 30}
@@ -52,3 +61,42 @@ def test_thirty_steps_equal_the_recorded_trajectory(name):
     np.testing.assert_allclose(
         state.velocities, RECORDED[f"{name}_velocities"], rtol=0, atol=1e-12 * speed
     )
+
+
+@pytest.mark.parametrize("name", sorted(STEPS))
+def test_the_class_the_factory_builds_gives_the_same_trajectory(name):
+    integrator = make_integrator(net(), name, drag=0.3)
+    assert type(integrator) is INTEGRATOR_CLASSES[name] and integrator.name == name
+    state = run(integrator)
+    np.testing.assert_allclose(
+        state.positions,
+        RECORDED[f"{name}_positions"],
+        rtol=0,
+        atol=1e-12 * np.abs(RECORDED[f"{name}_positions"]).max(),
+    )
+
+
+def test_the_names_are_the_classes_and_the_default_comes_first():
+    assert INTEGRATORS == ("implicit", "rk4", "semi-implicit")
+    assert INTEGRATOR_CLASSES == {
+        "implicit": ImplicitEulerIntegrator,
+        "rk4": RK4Integrator,
+        "semi-implicit": SemiImplicitEulerIntegrator,
+    }
+    assert all(integrator_class(name).name == name for name in INTEGRATORS)
+
+
+def test_switching_schemes_keeps_the_structure_and_the_numbers():
+    # implicit for 10 steps, rk4 for 10, implicit again: as three fresh integrators
+    # handed the state on, with one structure built
+    switching = Integrator(net(), "implicit", drag=0.3)
+    state = start(switching.model)
+    fresh = {name: make_integrator(net(), name, drag=0.3) for name in ("implicit", "rk4")}
+    reference = state
+    for name in ("implicit", "rk4", "implicit"):
+        switching.set_integrator(name)
+        for _ in range(10):
+            state, _ = switching.step(state, STEPS[name])
+            reference, _ = fresh[name].step(reference, STEPS[name])
+    assert switching.structure_builds == 1
+    np.testing.assert_allclose(state.positions, reference.positions, rtol=0, atol=1e-12)

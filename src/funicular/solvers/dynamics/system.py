@@ -74,7 +74,11 @@ def dynamic_masses(masses: np.ndarray) -> np.ndarray:
     """
     masses = np.asarray(masses, float)
     positive = masses[masses > 0]
-    floor = _MASS_FLOOR * (float(positive.mean()) if positive.size else 1.0)
+    if positive.size:
+        peak = float(positive.max())  # the mean of scaled masses cannot overflow
+        floor = _MASS_FLOOR * float(np.mean(positive / peak)) * peak
+    else:
+        floor = _MASS_FLOOR
     return np.maximum(masses, floor)
 
 
@@ -148,9 +152,22 @@ class MotionSystem:
         self.model = model
         self.springs = springs_of(model)
         self.masses = dynamic_masses(model.masses)
-        self.external = model.external_forces
         self.free = ~model.fixed
-        self.scale = load_scale(model)
+        with np.errstate(over="ignore", invalid="ignore"):
+            self.external = model.external_forces
+        bad = ~np.isfinite(self.external).all(axis=1)
+        if bad.any():
+            raise ModelError(
+                f"particle {int(np.argmax(bad))}: its load (mass × gravity plus point load) "
+                "overflows to infinity; choose smaller units"
+            )
+        with np.errstate(over="ignore", invalid="ignore"):
+            self.scale = load_scale(model)
+        if not math.isfinite(self.scale):
+            raise ModelError(
+                "the total applied load overflows to infinity (masses × gravity plus point "
+                "loads); choose smaller units"
+            )
         rebuild = (
             self.structure is None
             or topology is True

@@ -1,0 +1,94 @@
+"""Every parameter of a run or an integrator is checked at once, and the message names it."""
+
+import re
+
+import numpy as np
+import pytest
+
+from funicular import ModelError, SolverError, State
+from funicular.examples import chain
+from funicular.solvers.dynamics import (
+    Integrator,
+    MotionSystem,
+    StopRules,
+    make_integrator,
+    simulate,
+)
+
+
+@pytest.mark.parametrize(
+    ("options", "message"),
+    [
+        ({"dt": 0}, "dt must be a finite number > 0, got 0"),
+        ({"dt": -0.1}, "dt must be a finite number > 0, got -0.1"),
+        ({"dt": float("nan")}, "dt must be a finite number, got nan"),
+        ({"dt": "1/30"}, "dt must be a number, got '1/30'"),
+        ({"drag": -1.0}, "drag must be a finite number >= 0, got -1.0"),
+        ({"drag": float("inf")}, "drag must be a finite number, got inf"),
+        (
+            {"integrator": "euler"},
+            "unknown integrator 'euler'; use 'implicit', 'rk4', 'semi-implicit'",
+        ),
+        ({"max_substeps": 0}, "max_substeps must be an integer >= 1, got 0"),
+        ({"max_substeps": 2.5}, "max_substeps must be an integer >= 1, got 2.5"),
+        ({"record_every": 0}, "record_every must be an integer >= 1, got 0"),
+        ({"record_every": True}, "record_every must be an integer >= 1, got True"),
+        ({"record_times": [0.1, -1.0]}, "record_times must be finite times >= 0, got -1.0"),
+        ({"record_times": ["x"]}, "record_times must be finite times >= 0, got 'x'"),
+        ({"kinetic_damping": "yes"}, "kinetic_damping must be true or false, got 'yes'"),
+        ({"progress": 3}, "progress must be callable, got int"),
+        ({"stop": {"max_time": 1}}, "stop must be a StopRules, got dict"),
+        ({"state": (np.zeros((7, 3)),) * 2}, "state must be a State, got tuple"),
+        ({"blas_threads": 0}, "blas_threads must be an integer >= 1 or None, got 0"),
+        ({"factor_threads": 1.5}, "factor_threads must be an integer >= 1 or None, got 1.5"),
+    ],
+)
+def test_simulate_refuses_a_bad_parameter_by_name(options, message):
+    with pytest.raises(ModelError, match=f"^{re.escape(message)}$"):
+        simulate(chain(6), **options)
+
+
+def test_an_unknown_back_end_is_refused_for_every_scheme():
+    for name in ("implicit", "rk4"):
+        with pytest.raises(SolverError, match="^unknown linear solver back end 'mumps'; use one"):
+            make_integrator(chain(4), name, backend="mumps")
+
+
+@pytest.mark.parametrize(
+    ("rules", "message"),
+    [
+        ({"max_time": 0}, "stop rule max_time must be a finite number > 0, got 0"),
+        ({"max_speed": "fast"}, "stop rule max_speed must be a number, got 'fast'"),
+        (
+            {"equilibrium_residual": -1},
+            "stop rule equilibrium_residual must be a finite number > 0",
+        ),
+        ({"max_steps": 0}, "stop rule max_steps must be an integer >= 1, got 0"),
+    ],
+)
+def test_stop_rules_refuse_a_bad_limit_by_name(rules, message):
+    with pytest.raises(ModelError, match=f"^{re.escape(message)}"):
+        StopRules(**rules)
+
+
+def test_a_step_refuses_a_bad_dt_and_leaves_nothing_changed():
+    integrator = Integrator(chain(4), "rk4")
+    state = State.of(integrator.model.positions)
+    for dt in (0.0, -1.0, float("inf")):
+        with pytest.raises(ModelError, match="^dt must be a finite number"):
+            integrator.step(state, dt)
+    assert integrator.step(state, 0.01)[0].time == pytest.approx(0.01)
+
+
+@pytest.mark.parametrize(
+    ("changes", "message"),
+    [
+        ({"gravity": 1e308}, "the total applied load overflows to infinity"),
+        ({"mass": 1e308}, "particle 1: its load (mass × gravity plus point load) overflows"),
+    ],
+)
+def test_loads_that_overflow_are_refused_before_any_step(changes, message):
+    with pytest.raises(ModelError, match=f"^{re.escape(message)}"):
+        MotionSystem(chain(6, **changes))
+    with pytest.raises(ModelError, match=f"^{re.escape(message)}"):
+        simulate(chain(6, **changes))
