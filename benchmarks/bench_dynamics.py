@@ -50,6 +50,15 @@ def have_threadpoolctl() -> bool:
     return True
 
 
+def session_integrator(session: Session):
+    """The integrator a session steps with (for its factorisation and CG counters)."""
+    for attribute in ("integrator", "_integrator", "_stepper"):  # newest name first
+        found = getattr(session, attribute, None)
+        if found is not None and hasattr(found, "factorizations"):
+            return found
+    raise AttributeError("this Session does not expose its integrator")
+
+
 def measure(
     particles: int, steps: int, threads: int | None, repeat: int = 1, backend: str | None = None
 ) -> dict | None:
@@ -69,8 +78,8 @@ def run(particles: int, steps: int, threads: int | None, backend: str | None = N
     session = Session(model, dt=1 / 30, drag=1.0, blas_threads=threads, backend=backend)
     session.step(2)  # warm-up: structure, symbolic analysis, first factorisation
     ready = time.perf_counter() - started
-    stepper = session._stepper
-    f0, c0 = stepper.factorizations, stepper.pcg_iterations
+    integrator = session_integrator(session)
+    f0, c0 = integrator.factorizations, integrator.pcg_iterations
     t0 = time.perf_counter()
     session.start(StopRules(max_steps=steps), realtime=False)
     session.wait()
@@ -84,8 +93,8 @@ def run(particles: int, steps: int, threads: int | None, backend: str | None = N
         "setup_s": ready,
         "steps_per_s": rate,
         "ms_per_step": 1e3 * seconds / steps,
-        "factorizations_per_step": (stepper.factorizations - f0) / steps,
-        "pcg_per_step": (stepper.pcg_iterations - c0) / steps,
+        "factorizations_per_step": (integrator.factorizations - f0) / steps,
+        "pcg_per_step": (integrator.pcg_iterations - c0) / steps,
         "realtime_ratio": model.n_particles * rate / REALTIME_RATE / PAPER_PARTICLES,
     }
 

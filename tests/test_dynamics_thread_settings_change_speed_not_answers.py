@@ -36,9 +36,19 @@ def test_the_fall_is_the_same_with_every_thread_setting(backend):
         np.testing.assert_allclose(run.state.positions, first, rtol=0, atol=1e-9 * span)
 
 
+def session_integrator(session):
+    """The integrator a session steps with, under its current or its earlier name."""
+    for attribute in ("integrator", "_integrator", "_stepper"):
+        found = getattr(session, attribute, None)
+        if found is not None and hasattr(found, "blas_threads"):
+            return found
+    raise AttributeError("this Session does not expose its integrator")
+
+
 def test_a_session_passes_its_thread_settings_to_the_step():
     session = Session(grid(8, inset=1), blas_threads=1, factor_threads=1)
-    assert (session._stepper.blas_threads, session._stepper.factor_threads) == (1, 1)
+    integrator = session_integrator(session)
+    assert (integrator.blas_threads, integrator.factor_threads) == (1, 1)
     session.step(3)
     assert session.time == pytest.approx(3 / 30)
 
