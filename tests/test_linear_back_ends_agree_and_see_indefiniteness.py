@@ -22,7 +22,8 @@ from funicular.assembly import (
 )
 from funicular.errors import SolverError
 from funicular.examples import grid
-from funicular.linalg import _SUPERNODAL_FROM, Factorizer, available_backends, blas_limit
+from funicular.linalg import Factorizer, available_backends, blas_limit
+from funicular.linalg.cholmod import SUPERNODAL_FROM
 from funicular.structure import build_structure
 
 
@@ -43,7 +44,7 @@ def grid_stiffness(n: int, shift: float, treatment: str) -> sp.csr_matrix:
 @pytest.fixture(scope="module")
 def big():
     A = grid_stiffness(84, 1.0, "pd")  # positive definite
-    assert A.shape[0] >= _SUPERNODAL_FROM  # CHOLMOD runs supernodal on it
+    assert A.shape[0] >= SUPERNODAL_FROM  # CHOLMOD runs supernodal on it
     return A
 
 

@@ -1,0 +1,69 @@
+"""SuiteSparse CHOLMOD through scikit-sparse (``pip install funicular[fast]``).
+
+Needs Debian's ``libsuitesparse-dev``. Supernodal Cholesky after a nested-dissection
+ordering for large matrices, simplicial LDLᵀ (whose pivots give the inertia) for small
+ones; the symbolic analysis is done once per sparsity pattern.
+"""
+
+from __future__ import annotations
+
+import warnings
+from typing import Any, NamedTuple
+
+import numpy as np
+import scipy.sparse as sp
+
+from .factorization import Factorization
+
+__all__ = ["AVAILABLE", "SUPERNODAL_FROM", "factor"]
+
+try:  # pragma: no cover - depends on the machine
+    from sksparse import cholmod as _cholmod
+except Exception:  # ImportError, or a broken shared library
+    _cholmod = None
+
+AVAILABLE = _cholmod is not None
+SUPERNODAL_FROM = 20000
+"""Unknowns from which the supernodal factorisation is used (simplicial below)."""
+
+
+class _Symbolic(NamedTuple):
+    analysis: Any
+    mode: str
+
+
+def factor(symbolic: _Symbolic | None, A: sp.csc_matrix) -> tuple[_Symbolic, Factorization]:
+    """Factorise ``A``; ``symbolic`` is this pattern's analysis (None: analyse it first)."""
+    assert _cholmod is not None
+    if symbolic is None:
+        mode = "simplicial" if A.shape[0] < SUPERNODAL_FROM else "supernodal"
+        symbolic = _Symbolic(_analyze(A, mode), mode)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            result = symbolic.analysis.cholesky(A)
+    except _cholmod.CholmodNotPositiveDefiniteError:
+        return symbolic, Factorization(None, False)
+    if symbolic.mode == "simplicial":
+        # LDLᵀ without pivoting: the signs of D are the inertia (Sylvester)
+        pivots = result.D()
+        negative = int(np.sum(~(pivots > 0)))
+        if negative:
+            return symbolic, Factorization(None, False, negative)
+    return symbolic, Factorization(result.solve_A, True)
+
+
+def _analyze(A: sp.csc_matrix, mode: str) -> Any:
+    """CHOLMOD's symbolic analysis: nested dissection (METIS) for supernodal factors.
+
+    METIS leaves less fill than CHOLMOD's default (AMD) on the nets' grid-like
+    patterns, for a longer analysis done once per topology (``benchmarks/bench_linalg.py``
+    compares the two); CHOLMOD built without METIS falls back to its default ordering.
+    """
+    assert _cholmod is not None
+    if mode == "supernodal":
+        try:
+            return _cholmod.analyze(A, mode=mode, ordering_method="metis")
+        except _cholmod.CholmodError:
+            pass
+    return _cholmod.analyze(A, mode=mode)
