@@ -97,9 +97,9 @@ class BlockScatter:
     pieces: each off-diagonal 3×3 block belongs to exactly one spring (a model has no
     duplicate springs), so it is assigned (−B in both, B being symmetric); the
     particles' own blocks are summed per particle, 6 distinct entries each, by one
-    product with the particle–spring incidence: about 2× faster than expanding to 6×6 and
-    scattering all 36 entries of every spring (``benchmarks/bench_linalg.py``, 10⁵
-    particles).
+    product with the particle–spring incidence. That touches each distinct entry once
+    instead of expanding every spring to 6×6 and scattering all 36 entries
+    (``benchmarks/bench_linalg.py`` times both).
 
     >>> import numpy as np
     >>> fixed = np.array([[1, 1, 1], [0, 0, 0], [0, 0, 0]], bool)
