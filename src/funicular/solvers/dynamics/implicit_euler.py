@@ -106,79 +106,31 @@ class ImplicitEulerIntegrator(TimeIntegrator):
 
     def _advance(self, x: np.ndarray, v: np.ndarray, h: float):
         system = self.system
-        solver = self.solver
-        springs = system.springs
-        incidence = system.incidence
-        n = system.model.n_particles
-        free, fixed = system.free_dofs, system.fixed_dofs
+        springs, incidence = system.springs, system.incidence
+        fixed = system.fixed_dofs
         y = x
         support_motion = h * v.reshape(-1)[fixed]
         if support_motion.any():  # supports move with their prescribed velocity
             y = x.copy()
             y.reshape(-1)[fixed] += support_motion
-        xf = x.reshape(-1)[free]
-        target = xf + h * v.reshape(-1)[free]
-        mass = system.mass_free
-        external = system.external_free
-        drag = system.drag
-        damping, u0 = None, None
-        if springs.damping.any():
-            start = system.springs_at(x)
-            u0 = start.vectors / np.maximum(start.lengths, _TINY)
-            damping = h * springs.damping
-
-        def objective(
-            at: SpringsAt, yf: np.ndarray, static: np.ndarray | None = None
-        ) -> tuple[float, np.ndarray, np.ndarray]:
-            """Φ (times h²), its gradient and the out-of-balance force at rest, at ``at``.
-
-            ``static``: that force when known; ``yf is xf`` at the start (no drag term).
-            """
-            ahead = yf - target
-            inertia = mass * ahead
-            value = 0.5 * float(inertia @ ahead) + h * h * (at.energy - float(external @ yf))
-            if static is None:
-                static = at.forces.reshape(-1)[free] + external
-            grad = inertia - (h * h) * static
-            if drag and yf is not xf:
-                dyf = yf - xf
-                value += 0.5 * h * drag * float(dyf @ dyf)
-                grad += (h * drag) * dyf
-            if damping is not None:
-                rel = np.einsum("ij,ij->j", u0, incidence.vectors(at.positions - x))
-                value += 0.5 * float(damping @ (rel * rel))
-                grad += incidence.sums(damping * rel * u0)
-            return value, grad, static
-
+        potential = _IncrementalPotential(system, x, v, h)
+        xf = potential.xf
         yf = xf  # y moves from x on the supports only
         at = system.springs_at(y)
-        value, grad, static = objective(at, yf, system.last_static if at is system.last else None)
-        diagonal = mass + h * drag
+        value, grad, static = potential(at, yf, system.last_static if at is system.last else None)
+        diagonal = system.mass_free + h * system.drag
         iterations = _NEWTON_ITERATIONS if system.structure.n_free else 0  # else nothing moves
         for iteration in range(iterations):
-            matrix = StepMatrix(at, springs.k, h, diagonal, u0, damping, incidence)
+            matrix = StepMatrix(
+                at, springs.k, h, diagonal, potential.u0, potential.damping, incidence
+            )
             if not (matrix.finite() and np.isfinite(grad).all()):
                 raise NonFinite(_springs_particles(springs.ends, matrix.non_finite()))
-            step = -solver.solve(matrix, grad)
-            slope = float(grad @ step)
-            alpha, accepted = 1.0, False
-            for _ in range(30):
-                t_yf = yf + alpha * step
-                trial = y.copy()
-                trial.reshape(-1)[free] = t_yf
-                t_at = SpringsAt.of(incidence, springs, trial)
-                t_value, t_grad, t_static = objective(t_at, t_yf)
-                if alpha == 1.0 and not (np.isfinite(t_value) and np.isfinite(t_grad).all()):
-                    # the step itself overflows: report it here, do not hide it by shortening
-                    raise NonFinite(_overflowing(trial, y, t_grad, t_at, free, springs.ends, n))
-                noise = 1e3 * _EPS * (abs(value) + abs(t_value))
-                if np.isfinite(t_value) and (t_value <= value + 1e-4 * alpha * slope + noise):
-                    accepted = True
-                    break
-                alpha *= 0.5
-            if not accepted:
+            step = -self.solver.solve(matrix, grad)
+            found = _line_search(potential, y, yf, value, grad, step)
+            if found is None:
                 break  # Φ is at its minimum to round-off
-            y, yf, value, grad, static, at = trial, t_yf, t_value, t_grad, t_static, t_at
+            alpha, (y, yf, value, grad, static, at) = found
             if alpha == 1.0:
                 if iteration == 0:
                     break  # the linearised (Baraff–Witkin) step lowered Φ enough: keep it
@@ -191,6 +143,74 @@ class ImplicitEulerIntegrator(TimeIntegrator):
         v_new.reshape(-1)[fixed] = v.reshape(-1)[fixed]
         system.remember(at, static)  # the next step starts here unless the state is changed
         return y, v_new, 1, static
+
+
+class _IncrementalPotential:
+    """Φ (times h²) of one step from (x, v), its gradient and the out-of-balance force."""
+
+    def __init__(self, system: MotionSystem, x: np.ndarray, v: np.ndarray, h: float) -> None:
+        self.system, self.x, self.h = system, x, h
+        free = system.free_dofs
+        self.xf = x.reshape(-1)[free]
+        self.target = self.xf + h * v.reshape(-1)[free]
+        springs = system.springs
+        self.damping: np.ndarray | None = None
+        self.u0: np.ndarray | None = None
+        if springs.damping.any():
+            start = system.springs_at(x)
+            self.u0 = start.vectors / np.maximum(start.lengths, _TINY)
+            self.damping = h * springs.damping
+
+    def __call__(
+        self, at: SpringsAt, yf: np.ndarray, static: np.ndarray | None = None
+    ) -> tuple[float, np.ndarray, np.ndarray]:
+        """Φ, its gradient and the out-of-balance force at rest, at ``at``.
+
+        ``static``: that force when known; ``yf is xf`` at the start (no drag term).
+        """
+        system, h = self.system, self.h
+        external = system.external_free
+        ahead = yf - self.target
+        inertia = system.mass_free * ahead
+        value = 0.5 * float(inertia @ ahead) + h * h * (at.energy - float(external @ yf))
+        if static is None:
+            static = at.forces.reshape(-1)[system.free_dofs] + external
+        grad = inertia - (h * h) * static
+        drag = system.drag
+        if drag and yf is not self.xf:
+            dyf = yf - self.xf
+            value += 0.5 * h * drag * float(dyf @ dyf)
+            grad += (h * drag) * dyf
+        if self.damping is not None:
+            incidence = system.incidence
+            rel = np.einsum("ij,ij->j", self.u0, incidence.vectors(at.positions - self.x))
+            value += 0.5 * float(self.damping @ (rel * rel))
+            grad += incidence.sums(self.damping * rel * self.u0)
+        return value, grad, static
+
+
+def _line_search(potential, y, yf, value, grad, step):
+    """Halve the Newton step until Φ falls enough (Armijo): (alpha, the new iterate), or
+    None when no step lowers Φ beyond round-off. A full step that overflows is reported
+    (:class:`NonFinite`), not hidden by shortening."""
+    system = potential.system
+    free = system.free_dofs
+    slope = float(grad @ step)
+    alpha = 1.0
+    for _ in range(30):
+        t_yf = yf + alpha * step
+        trial = y.copy()
+        trial.reshape(-1)[free] = t_yf
+        t_at = SpringsAt.of(system.incidence, system.springs, trial)
+        t_value, t_grad, t_static = potential(t_at, t_yf)
+        if alpha == 1.0 and not (np.isfinite(t_value) and np.isfinite(t_grad).all()):
+            n = system.model.n_particles
+            raise NonFinite(_overflowing(trial, y, t_grad, t_at, free, system.springs.ends, n))
+        noise = 1e3 * _EPS * (abs(value) + abs(t_value))
+        if np.isfinite(t_value) and (t_value <= value + 1e-4 * alpha * slope + noise):
+            return alpha, (trial, t_yf, t_value, t_grad, t_static, t_at)
+        alpha *= 0.5
+    return None
 
 
 def _overflowing(trial, y, t_grad, t_at, free, ends, n) -> list[int]:

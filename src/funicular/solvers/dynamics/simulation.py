@@ -284,7 +284,6 @@ def run_steps(
     started = _time.perf_counter()
     dt = check_dt(dt)
     get_integrator = get_integrator or get_stepper
-    max_time, max_steps = stop.bounds
     limits = stop.settle_limits
     recorder = recorder or Recorder(None, None)
     start_time = state.time
@@ -293,7 +292,6 @@ def run_steps(
     steps = 0
     substeps = 1
     previous_energy = info.kinetic_energy
-    reason, by = "", ""
     still: StepInfo | None = None  # the last step, when it met the limits out of balance
 
     while True:
@@ -301,83 +299,45 @@ def run_steps(
             before_step()  # edits apply between steps
         if get_integrator is not None:
             integrator, state, dt = get_integrator()
-        t = state.time
-        if max_steps is not None and steps >= max_steps:
-            by, reason = "max_steps", f"step limit of {max_steps} steps reached at t = {t:.6g} s"
+        by, reason = _bound_reached(stop, state.time, start_time, steps, should_stop)
+        if by:
             break
-        if max_time is not None and t - start_time >= max_time - 1e-9 * max(1.0, max_time):
-            by, reason = "max_time", f"time limit of {max_time:.6g} s reached after {steps} steps"
-            break
-        if should_stop is not None and should_stop():
-            by, reason = "stopped", f"stopped at t = {t:.6g} s after {steps} steps"
-            break
-        # the step ends at t + dt, or exactly on a record time or the time limit within it
-        target = t + dt
-        slack = 1e-9 * max(1.0, abs(target))
-        landing = recorder.next_time(t + slack) if recorder.times else None
-        if landing is not None and landing <= target + slack:
-            target = landing
-        if max_time is not None and start_time + max_time <= target + slack:
-            target = min(target, start_time + max_time)
+        target = _step_end(state.time, dt, recorder, stop, start_time)
         try:
-            new, info = integrator.step(state, target - t)
+            new, info = integrator.step(state, target - state.time)
         except NonFinite as exc:
             by, reason = "non_finite", _non_finite_reason(steps + 1, target, exc.particles)
             break
         new = new._replace(time=target)
         steps += 1
         substeps = max(substeps, info.substeps)
-        reset = False
-        if kinetic_damping:
-            if info.kinetic_energy < previous_energy:
-                reset = True
-                # past a peak of kinetic energy: take the motion out (dynamic relaxation)
-                velocities = np.where(integrator.free, 0.0, new.velocities)
-                new = State.of(new.positions, velocities, new.time)
-                info = info._replace(max_speed=0.0, kinetic_energy=0.0)
-                previous_energy = 0.0
-            else:
-                previous_energy = info.kinetic_energy
+        reset = kinetic_damping and info.kinetic_energy < previous_energy
+        if reset:  # past a peak of kinetic energy: take the motion out (dynamic relaxation)
+            new = State.of(new.positions, np.where(integrator.free, 0.0, new.velocities), target)
+            info = info._replace(max_speed=0.0, kinetic_energy=0.0)
+        previous_energy = info.kinetic_energy
         state = new
         recorder.offer(state, steps)
         if progress is not None:
             progress(state, info)
-        still = None
-        settle = limits and not reset  # a kinetic-damping reset zeroes the speed: not a sign
-        if settle and all(getattr(info, name) <= value for name, value in limits.items()):
-            if stop.out_of_balance(info):
-                still = info  # a turning point, or a crawl: not an equilibrium, go on
-                continue
-            by = "+".join(limits)
-            shown = _shown(info, limits)
-            if stop.relative_residual is None and stop.equilibrium_residual is not None:
-                shown += f", relative residual {info.relative_residual:.3g}"
-            reason = f"settled: {shown} at t = {state.time:.6g} s after {steps} steps"
+        # a kinetic-damping reset zeroes the speed: not a sign of rest
+        held = bool(limits) and not reset and _limits_hold(info, limits)
+        still = info if held and stop.out_of_balance(info) else None
+        if held and still is None:
+            by, reason = "+".join(limits), _settled_reason(info, stop, state.time, steps)
             break
 
     if get_integrator is not None:
         integrator, state, dt = get_integrator()
     falling = integrator.free_falling
-    settled = by not in ("max_steps", "max_time", "non_finite", "stopped", "")
     if by in ("max_steps", "max_time") and limits:
-        if still is not None:
-            reason += (
-                f"; stopped moving but not in equilibrium: relative residual "
-                f"{still.relative_residual:.3g} > {stop.equilibrium_residual:.3g} "
-                f"({_shown(still, limits)})"
-            )
-        else:
-            reason += "; never settled"
-            if falling:
-                reason += f"; free-falling (no support holds them): particles {_listed(falling)}"
-            else:
-                reason += _undamped_reason(integrator, kinetic_damping)
+        reason += _unsettled_reason(stop, still, falling, integrator, kinetic_damping)
     recorder.offer(state, steps, final=True)
     final = integrator.measure(np.asarray(state.positions), np.asarray(state.velocities))
     return Simulation(
         state=state,
         stop_reason=reason,
-        settled=settled,
+        settled=by not in ("max_steps", "max_time", "non_finite", "stopped"),
         steps=steps,
         time=float(state.time),
         max_speed=final.max_speed,
@@ -389,6 +349,64 @@ def run_steps(
         substeps=substeps,
         seconds=_time.perf_counter() - started,
     )
+
+
+def _bound_reached(
+    stop: StopRules, t: float, start: float, steps: int, should_stop: Callable[[], bool] | None
+) -> tuple[str, str]:
+    """(rule, reason) when a bound ends the run before the next step, else ("", "")."""
+    max_time, max_steps = stop.bounds
+    if max_steps is not None and steps >= max_steps:
+        return "max_steps", f"step limit of {max_steps} steps reached at t = {t:.6g} s"
+    if max_time is not None and t - start >= max_time - 1e-9 * max(1.0, max_time):
+        return "max_time", f"time limit of {max_time:.6g} s reached after {steps} steps"
+    if should_stop is not None and should_stop():
+        return "stopped", f"stopped at t = {t:.6g} s after {steps} steps"
+    return "", ""
+
+
+def _step_end(t: float, dt: float, recorder: Recorder, stop: StopRules, start: float) -> float:
+    """Where the next step ends: t + dt, or exactly on a record time or the time limit."""
+    target = t + dt
+    slack = 1e-9 * max(1.0, abs(target))
+    landing = recorder.next_time(t + slack) if recorder.times else None
+    if landing is not None and landing <= target + slack:
+        target = landing
+    max_time = stop.bounds[0]
+    if max_time is not None and start + max_time <= target + slack:
+        target = min(target, start + max_time)
+    return target
+
+
+def _limits_hold(info: StepInfo, limits: dict[str, float]) -> bool:
+    return all(getattr(info, name) <= value for name, value in limits.items())
+
+
+def _settled_reason(info: StepInfo, stop: StopRules, t: float, steps: int) -> str:
+    shown = _shown(info, stop.settle_limits)
+    if stop.relative_residual is None and stop.equilibrium_residual is not None:
+        shown += f", relative residual {info.relative_residual:.3g}"
+    return f"settled: {shown} at t = {t:.6g} s after {steps} steps"
+
+
+def _unsettled_reason(
+    stop: StopRules,
+    still: StepInfo | None,
+    falling: Sequence[int],
+    integrator: Any,
+    kinetic_damping: bool,
+) -> str:
+    """What a run that ended on its bound adds to its reason: why it did not settle."""
+    if still is not None:
+        return (
+            f"; stopped moving but not in equilibrium: relative residual "
+            f"{still.relative_residual:.3g} > {stop.equilibrium_residual:.3g} "
+            f"({_shown(still, stop.settle_limits)})"
+        )
+    if falling:
+        listed = _listed(falling)
+        return f"; never settled; free-falling (no support holds them): particles {listed}"
+    return "; never settled" + _undamped_reason(integrator, kinetic_damping)
 
 
 def simulate(
