@@ -17,7 +17,7 @@ from funicular.assembly import (
     springs_vectors,
 )
 from funicular.examples import grid
-from funicular.solvers.dynamics import Integrator
+from funicular.solvers.dynamics import ImplicitEulerIntegrator
 from funicular.solvers.dynamics.step_system import StepMatrix, pcg
 from funicular.structure import BlockScatter, build_structure
 
@@ -47,7 +47,7 @@ def test_one_step_equals_the_dense_baraff_witkin_step():
     x[model.fixed] = model.positions[model.fixed]
     v = np.where(model.fixed, 0.0, 0.3 * rng.normal(size=x.shape))
     h, drag = 0.01, 0.5
-    integrator = Integrator(model, "implicit", drag=drag)
+    integrator = ImplicitEulerIntegrator(model, drag=drag)
     new, _ = integrator.step(State.of(x, v), h)
 
     # dense reference: (M + h C + h² K) Δv = h (f − h K v) on the free dofs
@@ -87,7 +87,7 @@ def test_matrix_free_products_equal_the_assembled_matrix(seed, damped):
     model.fixed[7] = [False, True, False]  # a partial support too
     rng = np.random.default_rng(seed)
     x = model.positions + 0.2 * rng.normal(size=model.positions.shape)
-    integrator = Integrator(model, "implicit", drag=0.7)
+    integrator = ImplicitEulerIntegrator(model, drag=0.7)
     springs = springs_of(model)
     at = SpringsAt.of(integrator.system.incidence, springs, x)
     d, lengths = springs_vectors(x, springs.ends)
@@ -109,13 +109,13 @@ def test_matrix_free_products_equal_the_assembled_matrix(seed, damped):
 
 def test_a_value_edit_is_not_answered_from_the_last_evaluation():
     model = grid(4, inset=1)
-    integrator = Integrator(model, "implicit", drag=0.5)
+    integrator = ImplicitEulerIntegrator(model, drag=0.5)
     state, _ = integrator.step(State.of(model.positions), 0.05)
     stiffer = model.copy()
     stiffer.springs_stiffness = 3.0 * model.springs_stiffness
     integrator.update(stiffer)
     ours = integrator.measure(state.positions, state.velocities)
-    fresh = Integrator(stiffer, "implicit", drag=0.5).measure(state.positions, state.velocities)
+    fresh = ImplicitEulerIntegrator(stiffer, drag=0.5).measure(state.positions, state.velocities)
     assert ours == fresh
 
 

@@ -12,7 +12,7 @@ from funicular import ModelError
 from funicular.examples import grid
 from funicular.linalg import available_backends
 from funicular.session import Session
-from funicular.solvers.dynamics import Integrator, StopRules, simulate
+from funicular.solvers.dynamics import ImplicitEulerIntegrator, Integrator, StopRules, simulate
 
 SETTINGS = [
     dict(blas_threads=None),
@@ -58,3 +58,5 @@ def test_a_session_passes_its_thread_settings_to_the_step():
 def test_bad_thread_counts_are_refused_by_name(name, value):
     with pytest.raises(ModelError, match=f"^{name} must be an integer >= 1 or None, got {value}$"):
         Integrator(grid(4, inset=1), **{name: value})
+    with pytest.raises(ModelError, match=f"^{name} must be an integer >= 1 or None, got {value}$"):
+        ImplicitEulerIntegrator(grid(4, inset=1), **{name: value})
