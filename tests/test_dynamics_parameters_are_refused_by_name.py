@@ -4,6 +4,8 @@ import re
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from funicular import ModelError, SolverError, State
 from funicular.examples import chain
@@ -35,6 +37,8 @@ from funicular.solvers.dynamics import (
         ({"record_every": True}, "record_every must be an integer >= 1, got True"),
         ({"record_times": [0.1, -1.0]}, "record_times must be finite times >= 0, got -1.0"),
         ({"record_times": ["x"]}, "record_times must be finite times >= 0, got 'x'"),
+        ({"record_times": False}, "record_times must be a sequence of times, got False"),
+        ({"record_times": "0.5"}, "record_times must be a sequence of times, got '0.5'"),
         ({"kinetic_damping": "yes"}, "kinetic_damping must be true or false, got 'yes'"),
         ({"progress": 3}, "progress must be callable, got int"),
         ({"stop": {"max_time": 1}}, "stop must be a StopRules, got dict"),
@@ -92,3 +96,30 @@ def test_loads_that_overflow_are_refused_before_any_step(changes, message):
         MotionSystem(chain(6, **changes))
     with pytest.raises(ModelError, match=f"^{re.escape(message)}"):
         simulate(chain(6, **changes))
+
+
+ANYTHING = st.one_of(
+    st.none(),
+    st.booleans(),
+    st.integers(-3, 3),
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.text(max_size=3),
+    st.lists(st.floats(-1, 1), max_size=2),
+)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    st.sampled_from(
+        ["dt", "drag", "max_substeps", "record_every", "record_times", "kinetic_damping"]
+        + ["blas_threads", "factor_threads", "integrator", "backend"]
+    ),
+    ANYTHING,
+)
+def test_any_value_of_any_parameter_runs_or_is_refused_by_name(name, value):
+    try:
+        run = simulate(chain(3), stop=StopRules(max_steps=3), **{name: value})
+    except (ModelError, SolverError) as exc:
+        assert name.split("_")[0] in str(exc) or "back end" in str(exc), str(exc)
+    else:
+        assert run.steps >= 1 and np.isfinite(run.state.positions).all()

@@ -182,7 +182,15 @@ class Recorder:
 
     def __init__(self, every: int | None, times: Sequence[float] | None) -> None:
         self.every = None if every is None else check_count(every, "record_every")
-        wanted = [] if times is None else list(times)
+        if times is not None and (
+            isinstance(times, (str, bytes)) or not isinstance(times, (Sequence, np.ndarray))
+        ):
+            raise ModelError(f"record_times must be a sequence of times, got {times!r}")
+        wanted = (
+            []
+            if times is None
+            else list(np.ravel(times) if isinstance(times, np.ndarray) else times)
+        )
         for t in wanted:
             if not (_validate.is_number(t) and math.isfinite(float(t)) and t >= 0):
                 raise ModelError(f"record_times must be finite times >= 0, got {t!r}")
