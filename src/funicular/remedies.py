@@ -39,7 +39,7 @@ import numpy as np
 
 from .analysis import forces_summary
 from .errors import ModelError
-from .model import BEHAVIORS, TENSION_ONLY, Model
+from .model import TENSION_ONLY, Model
 from .solvers.static import solve, unsupported_particles
 
 __all__ = [
@@ -161,18 +161,7 @@ def solve_tension_only(model: Model, *, before: Any = None, **options: Any) -> R
 
 def _subset(model: Model, keep: np.ndarray) -> Model:
     """A copy of ``model`` with only the springs where ``keep`` is True."""
-    out = model.copy()
-    for name in (
-        "springs_stiffness",
-        "springs_EA",
-        "springs_rest_lengths",
-        "springs_damping",
-        "springs_behavior",
-        "springs_groups",
-    ):
-        setattr(out, name, getattr(model, name)[keep].copy())
-    out.springs_ends = model.springs_ends[keep].copy()
-    return out
+    return model.select_springs(keep)
 
 
 def remove_compression(
@@ -275,34 +264,17 @@ def remove_compression(
 
 
 def _subdivide(model: Model, s: int, offset: float, mass_fraction: float) -> Model:
-    """Split spring ``s`` at its middle: a new particle and two half springs."""
-    out = model.copy()
+    """Split spring ``s`` in two (:meth:`Model.subdivided`), the joint moved along gravity."""
     i, j = (int(v) for v in model.springs_ends[s])
     x = model.positions
     mid = 0.5 * (x[i] + x[j])
     g = model.gravity
     gn = float(np.linalg.norm(g))
-    length = float(np.linalg.norm(x[j] - x[i]))
     if gn > 0:
-        mid = mid + offset * length * g / gn
+        mid = mid + offset * float(np.linalg.norm(x[j] - x[i])) * g / gn
     masses = model.masses[model.masses > 0]
     mass = mass_fraction * (float(masses.mean()) if masses.size else 1.0)
-    new = out.add_particle(mid, mass=mass)
-    rest = model.springs_rest_lengths[s]
-    half = 0.5 * rest
-    k = model.springs_stiffness[s]
-    ea = model.springs_EA[s]
-    kw: dict[str, Any] = {"EA": float(ea)} if np.isfinite(ea) else {"stiffness": 2.0 * float(k)}
-    beh = BEHAVIORS[int(model.springs_behavior[s])]
-    grp = model.springs_groups[s]
-    damping = float(model.springs_damping[s])
-    # the first half replaces spring s, the second is appended
-    out.springs_ends[s] = (i, new)
-    out.springs_rest_lengths[s] = half
-    if not np.isfinite(ea):
-        out.springs_stiffness[s] = 2.0 * float(k)
-    out.add_spring(new, j, rest_length=float(half), damping=damping, behavior=beh, group=grp, **kw)
-    return out
+    return model.subdivided(s, 2, mass=mass, points=mid[None])
 
 
 def subdivide_compression(
