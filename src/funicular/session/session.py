@@ -47,9 +47,9 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from .errors import FunicularError, ModelError
-from .model import BEHAVIORS, Model, _axes_mask, _index_value, _number_value, _vec3_value
-from .solvers.dynamics import (
+from ..errors import FunicularError, ModelError
+from ..model import BEHAVIORS, Model, _axes_mask, _index_value, _number_value, _vec3_value
+from ..solvers.dynamics import (
     Integrator,
     Simulation,
     StepInfo,
@@ -59,7 +59,7 @@ from .solvers.dynamics import (
     check_integrator,
     run_steps,
 )
-from .state import State
+from ..state import State
 
 __all__ = ["Session", "Frame", "Subscription"]
 
@@ -816,7 +816,7 @@ class Session:
         ``last_equilibrium``; the velocities become zero. Options go to
         :func:`funicular.solve`.
         """
-        from .solvers.static import solve
+        from ..solvers.static import solve
 
         def apply(w: _World, t: float) -> None:
             result = solve(w.model, positions=np.array(w.positions), **options)
