@@ -14,7 +14,7 @@ def test_consecutive_moves_of_one_support_undo_together():
     for step in range(1, 21):
         session.move_support(support, start + [0.0, 0.0, 0.05 * step])
     session.flush()
-    assert len(session._undo) == 1
+    assert session.undo_steps == 1
     np.testing.assert_allclose(session.model.positions[support], start + [0, 0, 1.0])
     session.undo()
     session.flush()
@@ -30,7 +30,7 @@ def test_moves_of_two_supports_or_after_an_undo_stay_separate_steps():
     session.move_support(b, pb + [0, 0, 1.0])
     session.move_support(a, pa + [0, 0, 2.0])
     session.flush()
-    assert len(session._undo) == 3
+    assert session.undo_steps == 3
     session.undo()
     session.flush()
     np.testing.assert_allclose(session.model.positions[a], pa + [0, 0, 1.0])

@@ -75,6 +75,23 @@ BAD = [
     (lambda s: s.fix(2, "w"), "particle 2: unknown axis 'w' in 'w'; use x, y and z"),
     (lambda s: s.remove_particle(25), "particle 25 does not exist (the model has 25 particles)"),
     (lambda s: s.undo(), "nothing to undo"),
+    (lambda s: s.redo(), "nothing to redo"),
+    (
+        lambda s: s.solve_static(foo=1),
+        "solve_static: unknown option 'foo'; use 'backend', 'blas_threads', 'check_stability', "
+        "'continuation', 'factor_threads', 'max_iterations', 'progress', 'tolerance'",
+    ),
+    (lambda s: s.fix([3, 25]), "particle 25 does not exist (the model has 25 particles)"),
+    (
+        lambda s: s.set_mass([3, 4], -1.0),
+        "particles 3, 4: mass must be a finite number >= 0, got -1.0",
+    ),
+    (lambda s: s.set_group([1, 40], "ribs"), "spring 40 does not exist (the model has 40 springs)"),
+    (lambda s: s.set_group([1], 7), "group must be a string, got 7"),
+    (
+        lambda s: s.subdivide_spring(3, n=1),
+        "spring 3: subdivide into an integer n >= 2 pieces, got 1",
+    ),
 ]
 
 

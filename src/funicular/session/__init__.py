@@ -1,5 +1,17 @@
-"""The live session: edit a model while it moves (see :class:`Session`)."""
+"""The live session: edit a model while it moves (see :class:`Session`).
 
-from .session import Frame, Session, Subscription
+- :mod:`~funicular.session.edits`: the edits, pure operations on a model and its state
+  (:mod:`~funicular.session.items` finds the items they name);
+- :mod:`~funicular.session.editing`: the session's edit methods, which check what they are given;
+- :mod:`~funicular.session.history`: undo, redo, and :func:`replay` of applied edits;
+- :mod:`~funicular.session.queue`: the bounded queue of edits and its validation mirror;
+- :mod:`~funicular.session.runner`: the background thread's flags and real-time pacing;
+- :mod:`~funicular.session.frames`: the frames subscribers receive;
+- :mod:`~funicular.session.session`: the public :class:`Session`.
+"""
 
-__all__ = ["Frame", "Session", "Subscription"]
+from .frames import Frame, Subscription
+from .history import replay
+from .session import Session
+
+__all__ = ["Frame", "Session", "Subscription", "replay"]
