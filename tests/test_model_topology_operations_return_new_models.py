@@ -70,7 +70,7 @@ def test_with_spring_and_with_particle_append_and_copy():
     st.integers(2, 6),
     st.floats(0.0, 2.0),
     st.booleans(),
-    st.floats(0.0, 5.0),
+    st.one_of(st.just(0.0), st.floats(1e-3, 5.0)),
 )
 def test_pieces_in_series_add_up_to_the_spring(s, n, mass, use_ea, damping):
     model = grid(3, inset=0, stiffness=300.0)

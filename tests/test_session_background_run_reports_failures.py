@@ -31,3 +31,20 @@ def test_rk4_too_stiff_for_its_step_stops_with_the_reason():
     s.set_integrator("implicit")
     s.step(3)  # the session goes on with a stable integrator
     assert s.steps == 3 and s.integrator == "implicit"
+
+
+def test_a_static_solve_the_solver_refuses_is_reported_and_the_run_goes_on():
+    s = Session(chain(4), dt=0.01)
+    s.start(realtime=False)
+    try:
+        s.solve_static(tolerance=float("nan"))
+        s.flush()
+        steps = s.steps
+        deadline = 0
+        while s.steps == steps and deadline < 10_000:
+            deadline += 1
+            s.flush(timeout=0.01)
+        assert s.running and s.steps > steps
+    finally:
+        s.stop()
+    assert s.errors == ["solve_static: ValueError: tolerance must be a positive number, got nan"]

@@ -49,3 +49,14 @@ def test_stop_has_a_default_timeout():
     import inspect
 
     assert inspect.signature(Session.stop).parameters["timeout"].default == 10.0
+
+
+def test_a_frame_callback_may_stop_the_session_it_belongs_to():
+    session = Session(grid(4, inset=1), dt=0.01)
+    session.subscribe(lambda frame: frame.step >= 3 and session.stop(), rate=1e6)
+    session.start(realtime=False)
+    assert session.wait(10)
+    assert session.last_report.stopped_by == "stopped"
+    session.set_mass(5, 2.0)
+    session.step(1)  # a session stopped from inside steps and edits again
+    assert session.model.masses[5] == 2.0

@@ -45,7 +45,8 @@ class Frame(NamedTuple):
     model_version : int
         Number of edits applied so far.
     model : Model
-        The model ``state`` belongs to (read-only).
+        The model ``state`` belongs to (read-only; a session always gives it,
+        a frame built by hand may leave it None).
     """
 
     state: State
@@ -57,7 +58,7 @@ class Frame(NamedTuple):
     forces: np.ndarray
     settled: bool
     model_version: int
-    model: Model
+    model: Model | None = None
 
 
 class Moment(NamedTuple):

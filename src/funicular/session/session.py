@@ -318,6 +318,7 @@ class Session(Editing):
         Waits up to ``timeout`` seconds for the step in progress to end.
         """
         self._runner.paused = True
+        self._runner.notify()
         self._runner.wait_idle(timeout)
 
     def resume(self) -> None:
@@ -335,6 +336,8 @@ class Session(Editing):
         """
         runner = self._runner
         runner.request_stop()
+        if runner.here:  # from a frame callback: the thread ends after this step
+            return self.last_report
         if not runner.join(timeout):
             raise FunicularError(
                 f"the session's thread did not stop within {timeout:g} s "
@@ -399,7 +402,8 @@ class Session(Editing):
         """Apply up to ``batch`` queued edits in order (caller holds the lock); True if any."""
         applied = 0
         self._topology = False
-        while applied < self.batch and not self._runner.stop_requested:
+        runner = self._runner
+        while applied < self.batch and not (runner.stop_requested and runner.here):
             edit = self._queue.take()
             if edit is None:
                 break
@@ -422,10 +426,14 @@ class Session(Editing):
         t = self._state.time
         try:
             world, change = apply_edit(self._world, self._history, edit, t)
+        except E.Interrupted as exc:
+            self.errors.append(str(exc))
+            return
         except FunicularError as exc:  # checked on the shadow; report, never crash the loop
-            self.errors.append(
-                str(exc) if isinstance(exc, E.Interrupted) else f"{edit.name}: {exc}"
-            )
+            self.errors.append(f"{edit.name}: {exc}")
+            return
+        except Exception as exc:  # e.g. a solver option the solver refused: report it too
+            self.errors.append(f"{edit.name}: {type(exc).__name__}: {exc}")
             return
         self._world = world
         if isinstance(change.record, E.SolveStatic):
@@ -494,6 +502,7 @@ class Session(Editing):
             self.errors.append(f"the background run stopped: {type(exc).__name__}: {exc}")
         finally:
             self._runner.paused = False
+            self._runner.stop_requested = False  # the thread is done: the flag is spent
             self._lock.release()
 
     def _before_background_step(self) -> None:
