@@ -1,4 +1,5 @@
-"""Hypothesis: any sequence of edits, good or bad, leaves a valid model and a matching state."""
+"""Hypothesis: any sequence of edits, good or bad, leaves a valid model and a matching state,
+and replaying the edits that applied gives the same model."""
 
 import numpy as np
 from hypothesis import HealthCheck, given, settings
@@ -20,6 +21,9 @@ edit = st.one_of(
     st.tuples(st.just("move_support"), index, st.floats(-1, 1)),
     st.tuples(st.just("set_rest_lengths"), st.floats(0.5, 1.5), st.one_of(st.none(), index)),
     st.tuples(st.just("undo")),
+    st.tuples(st.just("redo")),
+    st.tuples(st.just("set_load"), index, st.floats(-2, 0)),
+    st.tuples(st.just("drag_support"), index, st.floats(-1, 1)),
     st.tuples(st.just("step"), st.integers(0, 2)),
 )
 
@@ -39,6 +43,10 @@ def apply(session, op):
     if name == "set_rest_lengths":
         springs = None if args[1] is None else [args[1]]
         return session.set_rest_lengths(scale=args[0], springs=springs)
+    if name == "set_load":
+        return session.set_load(args[0], [0.0, 0.0, args[1]])
+    if name == "drag_support":
+        return session.drag_support(args[0], [1.0, 1.0, args[1]], 0.03)
     if name == "step":
         return session.step(args[0])
     return getattr(session, name)(*args)
@@ -66,7 +74,7 @@ def check(session):
 @settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.lists(edit, min_size=1, max_size=25))
 def test_random_edit_sequences_never_corrupt_the_model(ops):
-    session = Session(grid(4, inset=1, stiffness=500.0), dt=0.02, drag=1.0)
+    session = Session(grid(4, inset=1, stiffness=500.0), dt=0.02, drag=1.0, journal=True)
     for op in ops:
         version, pending = session.model_version, session.pending
         try:
@@ -80,3 +88,5 @@ def test_random_edit_sequences_never_corrupt_the_model(ops):
     check(session)
     session.step(2)
     check(session)
+    # the applied edits, replayed on the initial model without stepping, give the same model
+    assert session.replay().to_dict() == session.model.to_dict()
