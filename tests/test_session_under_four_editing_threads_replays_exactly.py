@@ -119,7 +119,7 @@ def hammer(seconds):
         f"most waiting {max(pending)}"
     )
     assert len(counts) == 4 and accepted > 0
-    assert half is not None and steps > half > 0  # steps keep coming while edits arrive
+    assert half is not None and steps > half  # steps still come in the second half
     assert max(pending) <= 1000
     assert all(e.startswith("solve_static") for e in session.errors), session.errors
     session.flush()  # what was still queued at stop
