@@ -39,6 +39,19 @@ class TimeIntegrator:
     drag : float, optional
         Viscous drag on every free particle (force per unit speed); with a shared
         system, None keeps its drag.
+
+    Examples
+    --------
+    >>> from funicular.examples import chain
+    >>> from funicular.solvers.dynamics import make_integrator
+    >>> from funicular.state import initial_state
+    >>> model = chain(6)
+    >>> integrator = make_integrator(model, "implicit", drag=2.0)  # once per model
+    >>> state = initial_state(model)
+    >>> for _ in range(3):
+    ...     state, info = integrator.step(state, 1 / 30)
+    >>> round(state.time, 6), info.max_speed > 0
+    (0.1, True)
     """
 
     name: ClassVar[str] = ""
