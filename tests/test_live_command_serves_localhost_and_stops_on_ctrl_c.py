@@ -1,4 +1,4 @@
-"""``funicular live``: serves on 127.0.0.1, says where, stops cleanly on Ctrl-C."""
+"""``funicular live``: serves on 127.0.0.1, says where, stops cleanly on Ctrl-C or SIGTERM."""
 
 from __future__ import annotations
 
@@ -29,7 +29,8 @@ def _start(*args):
     )
 
 
-def test_serves_the_page_on_localhost_and_stops_on_ctrl_c():
+@pytest.mark.parametrize("stop_signal", [signal.SIGINT, signal.SIGTERM], ids=["ctrl-c", "sigterm"])
+def test_serves_the_page_on_localhost_and_stops_on_ctrl_c(stop_signal):
     proc = _start("chain-40", "--port", "0", "--no-browser")
     try:
         url = None
@@ -43,15 +44,15 @@ def test_serves_the_page_on_localhost_and_stops_on_ctrl_c():
         assert url, "the command never printed its address"
         with urllib.request.urlopen(url, timeout=10) as response:
             assert response.status == 200 and b"<html" in response.read(2000).lower()
-        proc.send_signal(signal.SIGINT)
+        proc.send_signal(stop_signal)
         out, err = proc.communicate(timeout=20)
     finally:
         if proc.poll() is None:
             proc.kill()
             proc.communicate()
     assert proc.returncode == 0, err
-    assert "funicular live: stopped" in out
-    assert "warning" not in err
+    assert "funicular live: stopping" in out and "funicular live: stopped" in out
+    assert "warning" not in err and "Traceback" not in err
 
 
 def test_binding_beyond_loopback_is_warned_about():
@@ -66,3 +67,5 @@ def test_unknown_model_and_bad_port_are_input_errors(capsys):
     assert "neither a model file nor an example" in capsys.readouterr().err
     assert main(["live", "chain-40", "--port", "70000", "--no-browser"]) == 2
     assert "--port must be between 0 and 65535, got 70000" in capsys.readouterr().err
+    assert main(["live", "chain-40", "--token", "", "--no-browser"]) == 2
+    assert "--token must not be empty" in capsys.readouterr().err

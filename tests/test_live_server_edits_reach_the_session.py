@@ -236,7 +236,10 @@ def test_standing_toggle_draws_the_inverted_form(app):
 def _client(port, stop, counts, key):
     """A bare websocket client that reads (and drops) what a tab would draw."""
     protocol = f"viser-v{viser.__version__}"
-    with connect(f"ws://127.0.0.1:{port}", subprotocols=[protocol], max_size=None) as ws:
+    origin = f"http://127.0.0.1:{port}"  # what the viewer's own page sends
+    with connect(
+        f"ws://127.0.0.1:{port}", subprotocols=[protocol], max_size=None, origin=origin
+    ) as ws:
         while not stop.is_set():
             try:
                 ws.recv(timeout=0.2)
@@ -323,3 +326,17 @@ def test_gizmo_updates_the_session_has_not_caught_up_with_are_coalesced(app):
     app.gizmo.position = tuple(home + [0.0, 0.0, 3.0])
     app._on_gizmo(SimpleNamespace(phase="end", client=None, target=app.gizmo))
     np.testing.assert_allclose(app.current_positions()[support], home + [0.0, 0.0, 3.0])
+
+
+def test_stop_waits_for_the_session_a_bounded_time():
+    live = LiveApp(grid(4, inset=1), port=0, start=True, stop_timeout=3.0)
+    session, asked = live.session, []
+    real_stop = session.stop
+
+    def stop(timeout=None):
+        asked.append(timeout)
+        return real_stop(timeout=timeout)
+
+    session.stop = stop
+    assert live.stop() is True
+    assert asked == [3.0] and not session.running and not session.paused

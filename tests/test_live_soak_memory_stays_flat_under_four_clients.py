@@ -43,7 +43,10 @@ def _rss_mb() -> float:
 
 def _reader(port, stop, received, k):
     protocol = f"viser-v{viser.__version__}"
-    with connect(f"ws://127.0.0.1:{port}", subprotocols=[protocol], max_size=None) as ws:
+    origin = f"http://127.0.0.1:{port}"  # what the viewer's own page sends
+    with connect(
+        f"ws://127.0.0.1:{port}", subprotocols=[protocol], max_size=None, origin=origin
+    ) as ws:
         while not stop.is_set():
             try:
                 received[k] += len(ws.recv(timeout=0.5))

@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import argparse
 import ipaddress
+import signal
 import sys
 import threading
 import webbrowser
 from pathlib import Path
 
 from ..errors import ModelError
+from ..solvers.dynamics import INTEGRATORS
 from ._common import load_target
 
 NAME = "live"
@@ -50,12 +52,29 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-browser", action="store_true", help="do not open a browser")
     p.add_argument(
         "--integrator",
-        choices=["implicit", "rk4", "semi-implicit"],
+        choices=INTEGRATORS,
         default="implicit",
         help="time integrator (default implicit)",
     )
     p.add_argument("--dt", type=float, default=1 / 30, help="time step in s (default 1/30)")
     p.add_argument("--paused", action="store_true", help="open paused (press Play in the page)")
+    p.add_argument(
+        "--token",
+        help="a secret that lets a program without a browser's Origin header connect "
+        "(ws://HOST:PORT/?token=SECRET); browsers are admitted only from the viewer's own page",
+    )
+
+
+def _terminate(signum: int, frame: object) -> None:
+    """SIGTERM handler: stop like Ctrl-C does."""
+    raise KeyboardInterrupt
+
+
+def _on_sigterm_interrupt() -> object:
+    """Make SIGTERM raise KeyboardInterrupt in this (main) thread; returns the old handler."""
+    if threading.current_thread() is not threading.main_thread():
+        return None
+    return signal.signal(signal.SIGTERM, _terminate)
 
 
 def run(args: argparse.Namespace, *, ready: threading.Event | None = None) -> int:
@@ -65,23 +84,28 @@ def run(args: argparse.Namespace, *, ready: threading.Event | None = None) -> in
         raise ModelError(f"--port must be between 0 and 65535, got {args.port}")
     if not args.dt > 0:
         raise ModelError(f"--dt must be > 0, got {args.dt}")
+    token = getattr(args, "token", None)
+    if token is not None and not token:
+        raise ModelError("--token must not be empty")
     model, positions = load_target(args.model)
     source = Path(args.model) if Path(args.model).is_file() and positions is None else None
     warning = exposure_warning(args.host)
     if warning:
         print(warning, file=sys.stderr)
-    app = LiveApp(
-        model,
-        positions=positions,
-        host=args.host,
-        port=args.port,
-        source=source,
-        integrator=args.integrator,
-        dt=args.dt,
-        start=not args.paused,
-    )
-    stop = threading.Event()
+    previous = _on_sigterm_interrupt()
+    app = None
     try:
+        app = LiveApp(
+            model,
+            positions=positions,
+            host=args.host,
+            port=args.port,
+            source=source,
+            integrator=args.integrator,
+            dt=args.dt,
+            start=not args.paused,
+            token=token,
+        )
         print(
             f"funicular live: {model.name or args.model} at {app.url}  (Ctrl-C stops)", flush=True
         )
@@ -89,11 +113,20 @@ def run(args: argparse.Namespace, *, ready: threading.Event | None = None) -> in
             webbrowser.open(app.url)
         if ready is not None:
             ready.set()
-        while not stop.wait(0.5):
+        idle = threading.Event()
+        while not idle.wait(0.5):  # a short wait: signals are handled between waits
             pass
     except KeyboardInterrupt:
         print("\nfunicular live: stopping", flush=True)
     finally:
-        app.stop()
+        clean = app.stop() if app is not None else True
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+    if not clean:
+        print(
+            f"funicular live: warning: the session did not stop within {app.stop_timeout:g} s; "
+            "leaving it to end with the process",
+            file=sys.stderr,
+        )
     print("funicular live: stopped", flush=True)
     return 0

@@ -14,6 +14,7 @@ model, selection and controls; a tab that closes leaves the session running.
 
 from __future__ import annotations
 
+import asyncio
 import json
 import math
 import threading
@@ -29,11 +30,11 @@ from ..errors import FunicularError, ModelError
 from ..examples import EXAMPLES, build
 from ..io.result import result_document
 from ..model import Model, write_json_atomic
-from . import scene
+from ..solvers.dynamics import INTEGRATORS
+from . import access, scene
 
 __all__ = ["LiveApp", "INTEGRATORS"]
 
-INTEGRATORS = ("implicit", "rk4", "semi-implicit")
 _AXES = "xyz"
 _ROOT = "/funicular"
 
@@ -82,6 +83,12 @@ class LiveApp:
         Passed to the :class:`~funicular.session.Session`.
     start : bool
         Start the session's stepping thread at once (paused otherwise).
+    token : str, optional
+        A secret that lets a client without an ``Origin`` header (a script, not a
+        browser) connect, presented as ``ws://HOST:PORT/?token=...``; browsers are
+        admitted by their page's origin alone (see :mod:`funicular.live.access`).
+    stop_timeout : float
+        Seconds :meth:`stop` waits for the session's thread.
     """
 
     def __init__(
@@ -101,8 +108,12 @@ class LiveApp:
         drag: float = 0.0,
         kinetic_damping: bool = False,
         start: bool = True,
+        token: str | None = None,
+        stop_timeout: float = 10.0,
     ) -> None:
         viser = _viser()
+        if token is not None and not token:
+            raise ModelError("the token must not be empty")
         if not rate > 0 or not byte_rate > 0:
             raise ModelError(f"rate and byte_rate must be > 0, got {rate} and {byte_rate}")
         self.rate = float(rate)
@@ -110,6 +121,10 @@ class LiveApp:
         self.max_springs = int(max_springs)
         self.max_points = int(max_points)
         self.source = Path(source) if source is not None else None
+        self.token = token
+        self.stop_timeout = float(stop_timeout)
+        self.refused: list[str] = []
+        self._host = host
         # the session shares the cores with this server and the browser: a parallel sparse
         # solve would wait on a descheduled thread, so the step runs on one (see
         # Integrator's factor_threads)
@@ -143,13 +158,14 @@ class LiveApp:
         self.steps_per_second = 0.0
 
         self.server = viser.ViserServer(host=host, port=port, verbose=False)
+        self._guard_connections()
         self.server.scene.set_up_direction("+z")
         self._build_gui()
         self._build_scene_handles()
         self.server.on_client_connect(self._on_connect)
         self.server.scene.on_click()(self._on_scene_click)
         self.server.scene.on_click(modifier="shift")(self._on_scene_shift_click)
-        self.open_model(model, positions=positions, label=None)
+        self.open_model(model, positions=positions, label=None, source=self.source)
         self._publisher = threading.Thread(
             target=self._publish_loop, name="funicular-live-publisher", daemon=True
         )
@@ -165,18 +181,69 @@ class LiveApp:
     def url(self) -> str:
         """The page's address."""
         host = self.server.get_host()
-        host = "127.0.0.1" if host in ("0.0.0.0", "") else host
+        host = "127.0.0.1" if host in access.WILDCARD_HOSTS else host
+        host = f"[{host}]" if ":" in host else host
         return f"http://{host}:{self.port}/"
 
-    def stop(self) -> None:
-        """Stop the session, the publisher and the server (idempotent)."""
+    def _guard_connections(self) -> None:
+        """Refuse every websocket that :func:`~funicular.live.access.refusal` refuses.
+
+        The check runs when viser has accepted the handshake and before it sends
+        the client anything or reads from it: a refused client gets a close frame
+        (1008, policy violation) with the reason, and nothing else.
+        """
+        ws = self.server._websock_server
+        connections = getattr(ws, "_live_connections", None)
+        if not isinstance(connections, dict):  # pragma: no cover - another viser
+            self.server.stop()
+            raise FunicularError(
+                "this viser version offers no hook to check a client's origin; "
+                "install the version funicular's 'live' extra names"
+            )
+
+        async def vet(conn: Any) -> None:
+            connection = connections.get(conn.client_id)
+            if connection is not None:
+                await self._vet(connection)
+
+        ws.on_client_connect(vet)
+        loop = ws._background_event_loop
+        for connection in tuple(connections.values()):  # any that came before the hook
+            asyncio.run_coroutine_threadsafe(self._vet(connection), loop)
+
+    async def _vet(self, connection: Any) -> None:
+        request = connection.request
+        reason = access.refusal(
+            request.headers.get("Origin"),
+            request.headers.get("Host"),
+            request.path,
+            bound_host=self._host,
+            port=self.port,
+            token=self.token,
+        )
+        if reason is not None:
+            self.refused.append(reason)
+            del self.refused[:-50]
+            await connection.close(1008, reason.encode()[:120].decode(errors="ignore"))
+
+    def stop(self) -> bool:
+        """Stop the session, the publisher and the server (idempotent).
+
+        Returns True when the session's thread ended within ``stop_timeout``
+        seconds (else it is left to die with the process: it is a daemon).
+        """
         if self._stopping.is_set():
-            return
+            return not self._session_alive()
         self._stopping.set()
         self._new_frame.set()
         self._close_session()
         self._publisher.join(timeout=5.0)
         self.server.stop()
+        return not self._session_alive()
+
+    def _session_alive(self) -> bool:
+        s = self.session
+        return s is not None and (s.running or s.paused)
 
     def __enter__(self) -> LiveApp:
         return self
@@ -189,12 +256,21 @@ class LiveApp:
             self._subscription.remove()
             self._subscription = None
         if self.session is not None:
-            self.session.stop()
+            self.session.stop(timeout=self.stop_timeout)
 
     def open_model(
-        self, model: Model, *, positions: np.ndarray | None = None, label: str | None = None
+        self,
+        model: Model,
+        *,
+        positions: np.ndarray | None = None,
+        label: str | None = None,
+        source: str | Path | None = None,
     ) -> None:
-        """Replace the shown model (and its session) with ``model``."""
+        """Replace the shown model (and its session) with ``model``.
+
+        ``source`` is the model file it came from, the only file *Save to file*
+        may then write; None (an example, an upload) leaves nothing to save to.
+        """
         from ..session import Session
 
         model = model.copy()
@@ -221,6 +297,7 @@ class LiveApp:
             self.selected_particles = []
             self.selected_spring = None
             self._topology_key = None
+            self._set_source(source, label)
             self._errors_seen = 0
             self._latest = None
             self._last_colors = None
@@ -465,7 +542,7 @@ class LiveApp:
             s = self.status()
         except Exception:  # noqa: BLE001 - a model swap in between; the next tick shows it
             return
-        force_unit = self.session.model.units.get("force", "")
+        force_unit = access.markdown_literal(self.session.model.units.get("force", ""))
         r, w = s["reactions"], s["loads"]
         shown = f" (showing {s['shown_springs']:,})" if s["shown_springs"] < s["springs"] else ""
         state = "settled" if s["settled"] else ("running" if s["running"] else "paused")
@@ -491,12 +568,12 @@ class LiveApp:
     def _note(self, text: str) -> None:
         self.messages.append(text)
         del self.messages[:-50]
-        self.message_md.content = text
+        self.message_md.content = access.markdown_literal(text)
 
     def _error(self, client: Any, text: str) -> None:
         self.messages.append(f"error: {text}")
         del self.messages[:-50]
-        self.message_md.content = f"**Not applied:** {text}"
+        self.message_md.content = f"**Not applied:** {access.markdown_literal(text)}"
         if client is not None:
             client.add_notification("Not applied", text, color="red", auto_close_seconds=8.0)
 
@@ -576,7 +653,8 @@ class LiveApp:
             )
             self.result_button = gui.add_button("Download result JSON")
             self.model_button = gui.add_button("Download model JSON")
-            self.save_button = gui.add_button("Save to file", visible=self.source is not None)
+            self.save_button = gui.add_button("Save to file", disabled=True)
+            self.source_md = gui.add_markdown("")
             self._add_export_controls(gui)
         self._wire_gui()
 
@@ -1115,13 +1193,41 @@ class LiveApp:
         self._note("model JSON sent")
         return data
 
+    def _set_source(self, source: str | Path | None, label: str | None) -> None:
+        """Remember the current model's file (None: none) and show it by the Save button."""
+        self.source = Path(source).resolve() if source is not None else None
+        self._source_label = label or "this model"
+        self.save_button.disabled = self.source is None
+        if self.source is not None:
+            where = access.markdown_literal(str(self.source))
+            self.source_md.content = f"Save to file writes {where}."
+        else:
+            self.source_md.content = (
+                f"{access.markdown_literal(self._source_label)} was not opened from a file: "
+                "Save to file is off; Download model JSON keeps it."
+            )
+
     def save_model(self, client: Any = None) -> Path | None:
-        """Write the edited model to the file it was opened from (atomically)."""
+        """Write the edited model to the file it was opened from (atomically).
+
+        Only the file the *current* model came from: after opening an example or
+        an upload there is none, and nothing is written.
+        """
         if self.source is None:
-            self._error(client, "this model was not opened from a file; use Download model JSON")
+            self._error(
+                client,
+                f"{self._source_label} was not opened from a file, so Save to file has "
+                "nowhere to write; use Download model JSON",
+            )
             return None
-        write_json_atomic(self.source, self.session.model.to_dict())
-        self._note(f"saved {self.source.name}")
+        try:
+            write_json_atomic(self.source, self.session.model.to_dict())
+        except OSError as exc:
+            self._error(client, f"saving {self.source}: {exc.strerror or exc}")
+            return None
+        self._note(f"saved to {self.source}")
+        if client is not None:
+            client.add_notification("Saved", f"wrote {self.source}", auto_close_seconds=5.0)
         return self.source
 
     def download_export(self, fmt: str, client: Any = None) -> dict[str, bytes]:

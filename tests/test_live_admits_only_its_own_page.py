@@ -1,0 +1,187 @@
+"""Only the viewer's own page (or a program with its token) may open the websocket.
+
+A page on another site, open in the same browser, must not read the model or
+press a button: its websocket is closed (1008, policy violation) before a
+single message goes out. The viewer's page, at 127.0.0.1 or localhost, gets
+the scene; a client without an ``Origin`` needs the start-up token. Strings
+from a model file reach the page only as literal text (viser renders GUI
+markdown with raw HTML).
+"""
+
+from __future__ import annotations
+
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+viser = pytest.importorskip("viser", reason="the live viewer needs the 'live' extra (viser)")
+
+from websockets.exceptions import ConnectionClosed  # noqa: E402 - after the importorskip
+from websockets.sync.client import connect  # noqa: E402
+
+from funicular.examples import chain  # noqa: E402
+from funicular.live.access import markdown_literal, refusal  # noqa: E402
+from funicular.live.app import LiveApp  # noqa: E402
+
+PROTOCOL = f"viser-v{viser.__version__}"
+
+
+@pytest.fixture(scope="module")
+def app():
+    live = LiveApp(chain(6), port=0, start=False, token="s3cret-token")
+    yield live
+    live.stop()
+
+
+def _session(port, *, origin=None, path="/", max_messages=1, timeout=5.0):
+    """(messages received, close code or None) of one websocket client."""
+    received = []
+    with connect(
+        f"ws://127.0.0.1:{port}{path}",
+        subprotocols=[PROTOCOL],
+        origin=origin,
+        max_size=None,
+        open_timeout=timeout,
+    ) as ws:
+        try:
+            while len(received) < max_messages:
+                received.append(ws.recv(timeout=timeout))
+        except ConnectionClosed as exc:
+            return received, exc.rcvd.code if exc.rcvd is not None else None
+        except TimeoutError:
+            pass
+    return received, None
+
+
+@pytest.mark.parametrize(
+    "origin",
+    [
+        "https://evil.example",
+        "http://evil.example:{port}",
+        "http://127.0.0.1:1",  # the right host on another port: another local site
+        "null",  # a sandboxed frame or a file:// page
+        "http://127.0.0.1.evil.example:{port}",
+    ],
+)
+def test_a_foreign_page_is_refused_before_any_message(app, origin):
+    origin = origin.format(port=app.port)
+    before = len(app.refused)
+    received, code = _session(app.port, origin=origin)
+    assert received == [] and code == 1008
+    assert app.refused[before:] == [f"origin {origin!r} is not this viewer's page"]
+
+
+@pytest.mark.parametrize("host", ["127.0.0.1", "localhost"])
+def test_the_viewers_own_page_gets_the_scene(app, host):
+    received, code = _session(app.port, origin=f"http://{host}:{app.port}")
+    assert code is None and len(received) == 1 and len(received[0]) > 100
+
+
+def test_a_client_without_origin_needs_the_token(app):
+    assert _session(app.port) == ([], 1008)
+    assert app.refused[-1] == "wrong or missing token"
+    assert _session(app.port, path="/?token=wrong") == ([], 1008)
+    received, code = _session(app.port, path="/?token=s3cret-token")
+    assert code is None and len(received) == 1 and len(received[0]) > 100
+
+
+def test_without_a_token_a_client_without_origin_is_always_refused():
+    with LiveApp(chain(3), port=0, start=False) as live:
+        assert _session(live.port, path="/?token=") == ([], 1008)
+        assert live.refused == [
+            "a client without an Origin needs the viewer's token (start it with --token)"
+        ]
+
+
+def _open_example_messages(app, name):
+    """The bytes a tab sends to announce itself and set its Open dropdown to ``name``."""
+    import msgspec.msgpack
+    from viser._messages import GuiUpdateMessage, ViewerCameraMessage
+
+    camera = ViewerCameraMessage(
+        (1.0, 0.0, 0.0, 0.0), (5.0, -5.0, 3.0), 1.0, 0.01, 100.0, 480, 640, (0, 0, 0), (0, 0, 1)
+    )
+    choose = GuiUpdateMessage(app.model_dd._impl.uuid, {"value": name})
+    return [msgspec.msgpack.encode(m.as_serializable_dict()) for m in (camera, choose)]
+
+
+def _send(port, messages, origin):
+    with connect(f"ws://127.0.0.1:{port}", subprotocols=[PROTOCOL], origin=origin) as ws:
+        try:
+            for data in messages:
+                ws.send(data)
+            while True:
+                ws.recv(timeout=1.0)
+        except (ConnectionClosed, TimeoutError):
+            pass
+
+
+def _wait(predicate, timeout=10.0):
+    import time
+
+    end = time.monotonic() + timeout
+    while time.monotonic() < end and not predicate():
+        time.sleep(0.02)
+    return predicate()
+
+
+def test_a_foreign_page_cannot_open_another_model_but_the_own_page_can():
+    with LiveApp(chain(6), port=0, start=False) as live:
+        before = live.session.model.to_dict()
+        data = _open_example_messages(live, "chain-40")
+        _send(live.port, data, origin="https://evil.example")
+        assert not _wait(lambda: live.session.model.n_particles != 7, timeout=1.5)
+        assert live.session.model.to_dict() == before
+        _send(live.port, data, origin=f"http://127.0.0.1:{live.port}")  # the same, admitted
+        assert _wait(lambda: live.session.model.n_particles == 42)
+
+
+_HOSTS = st.sampled_from(["127.0.0.1", "0.0.0.0", "localhost", "192.168.1.5", "::"])
+
+
+@given(origin=st.text(max_size=40), host=_HOSTS, port=st.integers(1, 65535))
+def test_only_http_origins_naming_the_viewer_are_admitted(origin, host, port):
+    """Whatever the Origin header says, an admitted one names this host and port over http."""
+    if refusal(origin, f"127.0.0.1:{port}", "/", bound_host=host, port=port) is None:
+        assert origin.startswith("http://") and origin.endswith(f":{port}")
+
+
+@pytest.mark.parametrize(
+    "bound, origin, request_host, admitted",
+    [
+        ("0.0.0.0", "http://192.168.1.5:8080", "192.168.1.5:8080", True),
+        ("0.0.0.0", "http://192.168.1.5:8080", "192.168.1.6:8080", False),
+        ("0.0.0.0", "http://rebound.example:8080", "rebound.example:8080", False),
+        ("192.168.1.5", "http://192.168.1.5:8080", "192.168.1.5:8080", True),
+        ("192.168.1.5", "http://10.0.0.1:8080", "10.0.0.1:8080", False),
+        ("127.0.0.1", "http://[::1]:8080", "[::1]:8080", True),
+        ("127.0.0.1", "https://127.0.0.1:8080", "127.0.0.1:8080", False),
+    ],
+)
+def test_listening_beyond_loopback_admits_the_address_the_page_was_opened_at(
+    bound, origin, request_host, admitted
+):
+    got = refusal(origin, request_host, "/", bound_host=bound, port=8080)
+    assert (got is None) == admitted, got
+
+
+def test_strings_from_a_model_file_reach_the_page_as_text(tmp_path):
+    model = chain(4)
+    model.units = {**model.units, "force": "<img src=x onerror=alert(1)>"}
+    with LiveApp(model, port=0, start=False) as live:
+        live._maybe_status(force=True)
+        assert "<img" not in live.status_md.content
+        assert "&lt;img src=x onerror=alert\\(1\\)&gt;" in live.status_md.content
+        from viser import UploadedFile
+
+        live.open_upload(UploadedFile("<script>alert(1)</script>.json", b"{not json"))
+        assert "<script>" not in live.message_md.content
+        assert "<script>" in live.messages[-1]  # the log keeps the name as it was
+
+
+@given(st.text(max_size=60))
+def test_markdown_literal_leaves_no_tag_and_no_markup(text):
+    out = markdown_literal(text)
+    assert "<" not in out and ">" not in out and "\n" not in out
+    for c in "*_`[]":
+        assert c not in out.replace(f"\\{c}", "")
