@@ -85,11 +85,11 @@ def measure(side: int, seconds: float, browser) -> dict[str, float]:
         page.goto(app.url)
         page.get_by_role("button", name="Solve now").wait_for(timeout=120_000)
         _pump(page, 2.0)
-        threshold = len(app._shown_ends) * 2 * 3 * 4  # a frame carrying every drawn spring
+        threshold = len(app.publisher.shown_ends) * 2 * 3 * 4  # a frame carrying every drawn spring
         out: dict[str, float] = {
             "particles": model.n_particles,
             "springs": model.n_springs,
-            "shown springs": len(app._shown_ends),
+            "shown springs": len(app.publisher.shown_ends),
         }
 
         # Viewer throughput: a feeder offers a new form every 2 ms.
@@ -105,11 +105,11 @@ def measure(side: int, seconds: float, browser) -> dict[str, float]:
                 moved = base.copy()
                 moved[:, 2] += 0.05 * np.sin(0.1 * k)
                 state = state0._replace(positions=moved, time=k * 1e-3)
-                app._on_frame(Frame(state, k * 1e-3, k, 0.0, 1.0, 0.0, forces, False, 0))
+                app.publisher.on_frame(Frame(state, k * 1e-3, k, 0.0, 1.0, 0.0, forces, False, 0))
                 time.sleep(0.002)
 
         feeder = threading.Thread(target=feed, daemon=True)
-        published0 = app.published
+        published0 = app.publisher.published
         t0 = time.time()
         feeder.start()
         _pump(page, seconds)
@@ -117,7 +117,7 @@ def measure(side: int, seconds: float, browser) -> dict[str, float]:
         feeder.join()
         elapsed = time.time() - t0
         out["viewer updates/s"] = len(log.big_since(t0, threshold)) / elapsed
-        out["published/s"] = (app.published - published0) / elapsed
+        out["published/s"] = (app.publisher.published - published0) / elapsed
 
         # Move-to-frame latency, paused: the session's thread waits, applies the edit, publishes.
         app.session.start()
@@ -131,12 +131,12 @@ def measure(side: int, seconds: float, browser) -> dict[str, float]:
             if frame is not None:
                 sent.setdefault(frame.model_version, now)
 
-        app.on_published.append(on_published)
+        app.publisher.on_published.append(on_published)
         paused, server = [], []
         for k in range(8):
             version = app.session.model_version
             t_move = time.time()
-            app.move_support(support, home + np.array([0.0, 0.0, 0.2 * (k + 1)]))
+            app.selection.move_support(support, home + np.array([0.0, 0.0, 0.2 * (k + 1)]))
             deadline = time.monotonic() + 20
             while not log.big_since(t_move, threshold) and time.monotonic() < deadline:
                 page.wait_for_timeout(2)
@@ -162,7 +162,7 @@ def measure(side: int, seconds: float, browser) -> dict[str, float]:
         for k in range(5 if model.n_particles <= 20_000 else 2):
             version = app.session.model_version
             t_move = time.time()
-            app.move_support(support, home + np.array([0.0, 0.0, -0.2 * (k + 1)]))
+            app.selection.move_support(support, home + np.array([0.0, 0.0, -0.2 * (k + 1)]))
             deadline = time.monotonic() + 30
             while time.monotonic() < deadline:
                 shown = [t for v, t in sent.items() if v > version]

@@ -71,15 +71,15 @@ def main() -> None:
             page.screenshot(path=str(path))
             written.append(path)
 
-            app.standing_box.value = True
+            app.panels.view.standing_box.value = True
             _settle(page, 1.5)
             path = out / "live-standing.png"
             page.screenshot(path=str(path))
             written.append(path)
 
-            app.standing_box.value = False
+            app.panels.view.standing_box.value = False
             support = int(np.flatnonzero(app.session.model.fixed.all(axis=1))[0])
-            app.select(support)
+            app.selection.select(support)
             _settle(page, 1.5)
             path = out / "live-selection.png"
             page.screenshot(path=str(path))

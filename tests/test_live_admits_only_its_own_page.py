@@ -101,7 +101,7 @@ def _open_example_messages(app, name):
     camera = ViewerCameraMessage(
         (1.0, 0.0, 0.0, 0.0), (5.0, -5.0, 3.0), 1.0, 0.01, 100.0, 480, 640, (0, 0, 0), (0, 0, 1)
     )
-    choose = GuiUpdateMessage(app.model_dd._impl.uuid, {"value": name})
+    choose = GuiUpdateMessage(app.panels.model.model_dd._impl.uuid, {"value": name})
     return [msgspec.msgpack.encode(m.as_serializable_dict()) for m in (camera, choose)]
 
 
@@ -169,12 +169,12 @@ def test_strings_from_a_model_file_reach_the_page_as_text(tmp_path):
     model = chain(4)
     model.units = {**model.units, "force": "<img src=x onerror=alert(1)>"}
     with LiveApp(model, port=0, start=False) as live:
-        live._maybe_status(force=True)
-        assert "<img" not in live.status_md.content
-        assert "&lt;img src=x onerror=alert\\(1\\)&gt;" in live.status_md.content
+        live.panels.status.update(force=True)
+        assert "<img" not in live.panels.status.status_md.content
+        assert "&lt;img src=x onerror=alert\\(1\\)&gt;" in live.panels.status.status_md.content
         from viser import UploadedFile
 
-        live.open_upload(UploadedFile("<script>alert(1)</script>.json", b"{not json"))
+        live.files.open_upload(UploadedFile("<script>alert(1)</script>.json", b"{not json"))
         assert "<script>" not in live.message_md.content
         assert "<script>" in live.messages[-1]  # the log keeps the name as it was
 

@@ -199,7 +199,7 @@ def test_clicking_the_net_selects_the_particle_under_the_pointer(browser, paused
     page = _open(browser, paused_app)
     page.wait_for_timeout(500)
     _click_center(page)  # the straight chain's middle particle is at the view's centre
-    assert _wait(lambda: paused_app.selected_particles == [5])
+    assert _wait(lambda: paused_app.selection.particles == [5])
     page.get_by_text("particle 5").first.wait_for(timeout=10_000)
     _type(page, "Load (fx, fy, fz)", "0, 0, -7")
     _press(page, "Apply load")
@@ -212,18 +212,18 @@ def test_bad_input_in_the_page_shows_an_error_and_changes_nothing(browser, pause
     before = paused_app.session.model.to_dict()
     page.wait_for_timeout(500)
     _click_center(page)
-    assert _wait(lambda: paused_app.selected_particles == [5])
+    assert _wait(lambda: paused_app.selection.particles == [5])
     # A load that is not numbers.
     _type(page, "Load (fx, fy, fz)", "down, a lot, please")
     _press(page, "Apply load")
     page.get_by_text("must be three numbers").first.wait_for(timeout=10_000)
     # A spring from particle 5 to itself: shift-click the same particle, connect.
     _click_center(page, shift=True)
-    assert _wait(lambda: paused_app.selected_particles == [5, 5])
+    assert _wait(lambda: paused_app.selection.particles == [5, 5])
     _press(page, "Connect picked particles")
     page.get_by_text("to itself").first.wait_for(timeout=10_000)
     # A negative stiffness on a spring.
-    paused_app.select(None, spring=2)
+    paused_app.selection.select(None, spring=2)
     page.get_by_text("spring 2").first.wait_for(timeout=10_000)
     _type(page, "Stiffness", "-5")
     _press(page, "Apply stiffness")

@@ -35,17 +35,17 @@ def opened(tmp_path):
 
 
 def _set_mass(live, i, mass):
-    live.select(i)
-    live.mass_number.value = mass
-    _press(live.mass_button)
+    live.selection.select(i)
+    live.panels.selection.mass_number.value = mass
+    _press(live.panels.selection.mass_button)
 
 
 def test_save_writes_the_edited_model_and_says_where(opened):
     live, path = opened
-    assert not live.save_button.disabled
-    assert markdown_literal(str(path.resolve())) in live.source_md.content
+    assert not live.panels.model.save_button.disabled
+    assert markdown_literal(str(path.resolve())) in live.panels.model.source_md.content
     _set_mass(live, 3, 9.0)
-    _press(live.save_button)
+    _press(live.panels.model.save_button)
     assert Model.from_file(path).masses[3] == 9.0
     assert live.messages[-1] == f"saved to {path.resolve()}"
 
@@ -55,17 +55,17 @@ def test_after_opening_another_model_save_writes_nothing(opened, how):
     live, path = opened
     original = path.read_bytes()
     if how == "example":
-        live.model_dd.value = "chain-40"
+        live.panels.model.model_dd.value = "chain-40"
         label = "example chain-40"
     else:
         doc = json.dumps(chain(9).to_dict()).encode()
-        live.open_upload(UploadedFile("other.json", doc))
+        live.files.open_upload(UploadedFile("other.json", doc))
         label = "other.json"
     assert live.session.model.n_springs != 6
-    assert live.save_button.disabled and live.source is None
-    assert "was not opened from a file" in live.source_md.content
+    assert live.panels.model.save_button.disabled and live.files.source is None
+    assert "was not opened from a file" in live.panels.model.source_md.content
     _set_mass(live, 2, 5.0)
-    assert live.save_model() is None  # what a click on the (disabled) button would run
+    assert live.files.save_model() is None  # what a click on the (disabled) button would run
     assert path.read_bytes() == original
     assert live.messages[-1] == (
         f"error: {label} was not opened from a file, so Save to file has nowhere to write; "
@@ -75,7 +75,7 @@ def test_after_opening_another_model_save_writes_nothing(opened, how):
 
 def test_a_model_from_an_example_has_nothing_to_save_to():
     with LiveApp(chain(4), port=0, start=False) as live:
-        assert live.save_button.disabled and live.save_model() is None
+        assert live.panels.model.save_button.disabled and live.files.save_model() is None
         assert "Save to file has nowhere to write" in live.messages[-1]
 
 
@@ -83,7 +83,7 @@ def test_a_save_that_cannot_write_says_so_and_keeps_the_viewer(opened, tmp_path)
     live, path = opened
     path.unlink()
     path.mkdir()  # the file became a folder: the rename onto it fails
-    assert live.save_model() is None
+    assert live.files.save_model() is None
     assert live.messages[-1].startswith(f"error: saving {path.resolve()}: ")
     assert path.is_dir() and list(path.iterdir()) == []
     assert not [p for p in tmp_path.iterdir() if p.name != "net.json"]  # no temporary left

@@ -45,24 +45,24 @@ def _wait(predicate, timeout=10.0):
 
 
 def test_gravity_slider_sets_the_session_gravity(app):
-    app.gravity_slider.value = 20.0
+    app.panels.loads.gravity_slider.value = 20.0
     np.testing.assert_allclose(app.session.model.gravity, [0.0, 0.0, -20.0])
     assert app.messages[-1] == "gravity 20"
 
 
 def test_length_scale_scales_every_rest_length_from_the_start(app):
     start = app.session.model.springs_rest_lengths.copy()
-    app.length_slider.value = 1.5
-    app.length_slider.value = 1.2  # relative to the start, not to the last value
+    app.panels.loads.length_slider.value = 1.5
+    app.panels.loads.length_slider.value = 1.2  # relative to the start, not to the last value
     np.testing.assert_allclose(app.session.model.springs_rest_lengths, 1.2 * start)
 
 
 def test_stiffness_scale_and_damping_and_drag_reach_the_session(app):
     k0 = app.session.model.springs_k.copy()
-    app.stiffness_number.value = 3.0
+    app.panels.loads.stiffness_number.value = 3.0
     np.testing.assert_allclose(app.session.model.springs_k, 3.0 * k0)
-    app.drag_number.value = 0.5
-    app.damping_number.value = 2.0
+    app.panels.loads.drag_number.value = 0.5
+    app.panels.loads.damping_number.value = 2.0
     assert app.messages[-2:] == ["drag 0.5", "damping 2"]
 
 
@@ -70,18 +70,21 @@ def test_click_selects_then_fix_release_load_and_mass_apply_to_that_particle(app
     model = app.session.model
     target = 14
     origin = model.positions[target] + np.array([0.0, 0.0, 20.0])
-    app.click(origin, model.positions[target] - origin)
-    assert app.selected_particles == [target]
-    assert not app.fix_boxes[0].disabled and "particle **14**" in app.selection_md.content
-    app.fix_boxes[2].value = True
+    app.selection.click(origin, model.positions[target] - origin)
+    assert app.selection.particles == [target]
+    assert (
+        not app.panels.selection.fix_boxes[0].disabled
+        and "particle **14**" in app.panels.selection.selection_md.content
+    )
+    app.panels.selection.fix_boxes[2].value = True
     assert app.session.model.fixed[target].tolist() == [False, False, True]
-    app.fix_boxes[2].value = False
+    app.panels.selection.fix_boxes[2].value = False
     assert not app.session.model.fixed[target].any()
-    app.load_text.value = "1, 2, -3"
-    _press(app.load_button)
+    app.panels.selection.load_text.value = "1, 2, -3"
+    _press(app.panels.selection.load_button)
     np.testing.assert_allclose(app.session.model.loads[target], [1, 2, -3])
-    app.mass_number.value = 4.5
-    _press(app.mass_button)
+    app.panels.selection.mass_number.value = 4.5
+    _press(app.panels.selection.mass_button)
     assert app.session.model.masses[target] == 4.5
 
 
@@ -91,25 +94,25 @@ def test_a_spring_is_selected_edited_and_deleted(app):
     a, b = model.positions[model.springs_ends[s]]
     mid = 0.5 * (a + b)
     origin = mid + np.array([0.0, 0.0, 15.0])
-    app.click(origin, mid - origin)
-    assert app.selected_spring == s and app.selected_particles == []
-    app.rest_number.value = 0.8
-    _press(app.rest_button)
+    app.selection.click(origin, mid - origin)
+    assert app.selection.spring == s and app.selection.particles == []
+    app.panels.selection.rest_number.value = 0.8
+    _press(app.panels.selection.rest_button)
     assert app.session.model.springs_rest_lengths[s] == pytest.approx(0.8)
-    app.k_number.value = 123.0
-    _press(app.k_button)
+    app.panels.selection.k_number.value = 123.0
+    _press(app.panels.selection.k_button)
     assert app.session.model.springs_k[s] == pytest.approx(123.0)
     m = app.session.model.n_springs
-    _press(app.delete_button)
-    assert app.session.model.n_springs == m - 1 and app.selected_spring is None
+    _press(app.panels.selection.delete_button)
+    assert app.session.model.n_springs == m - 1 and app.selection.spring is None
 
 
 def test_two_picked_particles_are_connected_by_a_new_spring(app):
     m = app.session.model.n_springs
-    app.select(0)
-    app.select(35, add=True)
-    assert not app.connect_button.disabled
-    _press(app.connect_button)
+    app.selection.select(0)
+    app.selection.select(35, add=True)
+    assert not app.panels.selection.connect_button.disabled
+    _press(app.panels.selection.connect_button)
     model = app.session.model
     assert model.n_springs == m + 1
     assert sorted(model.springs_ends[-1].tolist()) == [0, 35]
@@ -131,21 +134,21 @@ def test_bad_input_is_reported_and_changes_nothing(app, action, message):
     before = app.session.model.to_dict()
     version = app.session.model.n_springs
     if action == "load":
-        app.select(7)
-        app.load_text.value = "one, two, three"
-        _press(app.load_button)
+        app.selection.select(7)
+        app.panels.selection.load_text.value = "one, two, three"
+        _press(app.panels.selection.load_button)
     elif action == "stiffness":
-        app.select(None, spring=2)
-        app.k_number.value = -5.0
-        _press(app.k_button)
+        app.selection.select(None, spring=2)
+        app.panels.selection.k_number.value = -5.0
+        _press(app.panels.selection.k_button)
     elif action == "self_spring":
-        app.select(7)
-        app.select(7, add=True)
-        _press(app.connect_button)
+        app.selection.select(7)
+        app.selection.select(7, add=True)
+        _press(app.panels.selection.connect_button)
     else:
-        app.select(7)
-        app.mass_number.value = -1.0
-        _press(app.mass_button)
+        app.selection.select(7)
+        app.panels.selection.mass_number.value = -1.0
+        _press(app.panels.selection.mass_button)
     assert app.messages[-1].startswith("error: ") and message in app.messages[-1]
     assert app.message_md.content.startswith("**Not applied:**")
     app.session.flush()
@@ -153,44 +156,44 @@ def test_bad_input_is_reported_and_changes_nothing(app, action, message):
 
 
 def test_pause_stops_time_and_play_resumes_it(app):
-    _press(app.play_button)  # the app was opened paused: Play
+    _press(app.panels.run.play_button)  # the app was opened paused: Play
     assert _wait(lambda: app.session.time > 0.1)
-    _press(app.play_button)  # Pause
-    assert app.play_button.label == "Play"
+    _press(app.panels.run.play_button)  # Pause
+    assert app.panels.run.play_button.label == "Play"
     time.sleep(0.1)
     t = app.session.time
     time.sleep(0.3)
     assert app.session.time == t
-    _press(app.play_button)
+    _press(app.panels.run.play_button)
     assert _wait(lambda: app.session.time > t)
 
 
 def test_reset_restores_the_start_and_the_controls(app):
     start = app.session.model.positions.copy()
-    app.gravity_slider.value = 25.0
+    app.panels.loads.gravity_slider.value = 25.0
     for _ in range(3):
-        _press(app.step_button)
+        _press(app.panels.run.step_button)
     assert not np.allclose(app.current_positions(), start)
-    _press(app.reset_button)
+    _press(app.panels.run.reset_button)
     app.session.flush()
     np.testing.assert_allclose(app.current_positions(), start)
     np.testing.assert_allclose(app.session.model.gravity, [0.0, 0.0, -9.81])
-    assert app.gravity_slider.value == pytest.approx(9.81)
+    assert app.panels.loads.gravity_slider.value == pytest.approx(9.81)
 
 
 def test_solve_now_reaches_static_equilibrium(app):
-    _press(app.solve_button)
+    _press(app.panels.run.solve_button)
     app.session.flush()
     assert app.status()["balance"] < 1e-6
 
 
 def test_downloads_are_a_result_file_and_a_model_file(app):
-    _press(app.step_button)
-    model, positions, doc = _from_result_document(json.loads(app.download_result()))
+    _press(app.panels.run.step_button)
+    model, positions, doc = _from_result_document(json.loads(app.files.download_result()))
     assert model.n_particles == app.session.model.n_particles
     np.testing.assert_allclose(positions, app.current_positions())
     assert "live session" in doc["reason"]
-    saved = json.loads(app.download_model())
+    saved = json.loads(app.files.download_model())
     assert saved["springs"] if "springs" in saved else saved
 
 
@@ -200,15 +203,15 @@ def test_save_writes_the_edited_model_to_its_file(tmp_path):
     from funicular.model import Model
 
     with LiveApp(Model.from_file(path), port=0, start=False, source=path) as live:
-        live.select(3)
-        live.mass_number.value = 9.0
-        _press(live.mass_button)
-        _press(live.save_button)
+        live.selection.select(3)
+        live.panels.selection.mass_number.value = 9.0
+        _press(live.panels.selection.mass_button)
+        _press(live.panels.model.save_button)
     assert Model.from_file(path).masses[3] == 9.0
 
 
 def test_the_example_dropdown_opens_another_model(app):
-    app.model_dd.value = "chain-40"
+    app.panels.model.model_dd.value = "chain-40"
     assert app.session.model.n_particles == 42 or app.session.model.n_springs == 41
     assert app.messages[-1] == "opened example chain-40"
 
@@ -217,9 +220,9 @@ def test_an_uploaded_model_file_opens_and_a_broken_one_is_reported(app):
     from viser import UploadedFile
 
     doc = json.dumps(chain(5).to_dict()).encode()
-    app.open_upload(UploadedFile("five.json", doc))
+    app.files.open_upload(UploadedFile("five.json", doc))
     assert app.session.model.n_springs == 5
-    app.open_upload(UploadedFile("broken.json", b"{not json"))
+    app.files.open_upload(UploadedFile("broken.json", b"{not json"))
     assert "opening broken.json: not a JSON file" in app.messages[-1]
     assert app.session.model.n_springs == 5
 
@@ -227,9 +230,9 @@ def test_an_uploaded_model_file_opens_and_a_broken_one_is_reported(app):
 def test_standing_toggle_draws_the_inverted_form(app):
     app.session.solve_static()
     app.session.flush()
-    app.standing_box.value = True
+    app.panels.view.standing_box.value = True
     assert app.standing
-    shown = app._last_shown
+    shown = app.publisher.last_shown
     assert shown[:, 2].max() > 0.1 and app.current_positions()[:, 2].max() < 1e-9
 
 
@@ -271,17 +274,17 @@ def test_two_clients_at_once_and_a_disconnect_leaves_the_session_running():
 
 
 def test_export_downloads_the_current_form_in_the_chosen_format(app):
-    _press(app.solve_button)
+    _press(app.panels.run.solve_button)
     app.session.flush()
-    files = app.download_export("obj")
+    files = app.files.download_export("obj")
     ((name, data),) = files.items()
     assert name.endswith(".obj")
     vertices = [line for line in data.decode().splitlines() if line.startswith("v ")]
     assert len(vertices) == app.session.model.n_particles
     lowest = min(float(v.split()[3]) for v in vertices)
     assert lowest == pytest.approx(app.current_positions()[:, 2].min(), abs=1e-6)
-    assert len(app.download_export("csv")) == 2  # springs and particles tables
-    assert app.download_export("no-such-format") == {}
+    assert len(app.files.download_export("csv")) == 2  # springs and particles tables
+    assert app.files.download_export("no-such-format") == {}
     assert "unknown export format 'no-such-format'" in app.messages[-1]
 
 
@@ -290,19 +293,21 @@ def test_dragging_the_gizmo_moves_the_support_and_the_net_follows(app):
 
     model = app.session.model
     support = int(np.flatnonzero(model.fixed.all(axis=1))[0])
-    app.select(support)
-    assert app.gizmo.visible
-    np.testing.assert_allclose(app.gizmo.position, app.current_positions()[support])
+    app.selection.select(support)
+    assert app.selection.gizmo.visible
+    np.testing.assert_allclose(app.selection.gizmo.position, app.current_positions()[support])
     neighbours = np.unique(model.springs_ends[(model.springs_ends == support).any(axis=1)])
     neighbours = neighbours[neighbours != support]
     before = app.current_positions()[neighbours, 2].copy()
     target = app.current_positions()[support] + np.array([0.0, 0.0, 2.0])
     for phase in ("start", "update", "end"):
-        app.gizmo.position = tuple(target)
-        app._on_gizmo(SimpleNamespace(phase=phase, client=None, target=app.gizmo))
+        app.selection.gizmo.position = tuple(target)
+        app.selection.on_gizmo(
+            SimpleNamespace(phase=phase, client=None, target=app.selection.gizmo)
+        )
     np.testing.assert_allclose(app.current_positions()[support], target)
     for _ in range(5):
-        _press(app.step_button)
+        _press(app.panels.run.step_button)
     assert (app.current_positions()[neighbours, 2] > before + 0.1).all()
 
 
@@ -312,19 +317,21 @@ def test_gizmo_updates_the_session_has_not_caught_up_with_are_coalesced(app):
     model = app.session.model
     support = int(np.flatnonzero(model.fixed.all(axis=1))[0])
     home = app.current_positions()[support].copy()
-    app.select(support)
+    app.selection.select(support)
     app.session.move_support(support, tuple(home))  # an edit still queued: the session is busy
     assert app.session.pending == 1
     for dz in (0.5, 1.0, 1.5):
-        app.gizmo.position = tuple(home + [0.0, 0.0, dz])
-        app._on_gizmo(SimpleNamespace(phase="update", client=None, target=app.gizmo))
+        app.selection.gizmo.position = tuple(home + [0.0, 0.0, dz])
+        app.selection.on_gizmo(
+            SimpleNamespace(phase="update", client=None, target=app.selection.gizmo)
+        )
     assert app.session.pending == 1  # the three updates wait as one
     app.session.flush()
-    app._send_gizmo_target()
+    app.selection.send_gizmo_target()
     np.testing.assert_allclose(app.current_positions()[support], home + [0.0, 0.0, 1.5])
     app.session.move_support(support, tuple(home))
-    app.gizmo.position = tuple(home + [0.0, 0.0, 3.0])
-    app._on_gizmo(SimpleNamespace(phase="end", client=None, target=app.gizmo))
+    app.selection.gizmo.position = tuple(home + [0.0, 0.0, 3.0])
+    app.selection.on_gizmo(SimpleNamespace(phase="end", client=None, target=app.selection.gizmo))
     np.testing.assert_allclose(app.current_positions()[support], home + [0.0, 0.0, 3.0])
 
 

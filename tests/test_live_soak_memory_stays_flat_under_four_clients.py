@@ -80,7 +80,9 @@ def test_four_clients_for_a_minute_keep_memory_flat_and_stop_cleanly():
         start = time.monotonic()
         tick = 0
         while (now := time.monotonic() - start) < SOAK_SECONDS:
-            app.move_support(support, home + np.array([0.0, 0.0, 0.5 * np.sin(tick / 12)]))
+            app.selection.move_support(
+                support, home + np.array([0.0, 0.0, 0.5 * np.sin(tick / 12)])
+            )
             tick += 1
             if now >= WARM_UP and tick % 8 == 0:
                 samples.append((now, _rss_mb()))
@@ -93,14 +95,14 @@ def test_four_clients_for_a_minute_keep_memory_flat_and_stop_cleanly():
             r.join(timeout=10)
         app.stop()
     assert not any(r.is_alive() for r in readers)
-    assert not app.session.running and not app._publisher.is_alive()
+    assert not app.session.running and not app.publisher.thread.is_alive()
     assert all(b > 0 for b in received), received
-    assert steps > 0 and app.published > 0
+    assert steps > 0 and app.publisher.published > 0
     rss = np.array([m for _, m in samples])
     first, peak, last = float(rss[:3].mean()), float(rss.max()), float(rss[-3:].mean())
     print(
         f"\nsoak: 4 clients, {SOAK_SECONDS:.0f} s, {model.n_particles} particles: "
-        f"{steps} steps, {app.published} scene updates, "
+        f"{steps} steps, {app.publisher.published} scene updates, "
         f"{sum(received) / 2**20:.1f} MiB sent; RSS after warm-up {first:.1f} MiB, "
         f"peak {peak:.1f} MiB, end {last:.1f} MiB (growth {last - first:+.1f} MiB)"
     )

@@ -1,0 +1,199 @@
+"""What is selected in the viewer, how a click picks it, and the support gizmo.
+
+One selection is shared by every tab: a particle (or a picked pair, for
+*Connect*) or one spring. A click's ray picks the nearest particle, else the
+nearest spring (:func:`~funicular.live.scene.pick_particle`,
+:func:`~funicular.live.scene.pick_spring`). A selected support shows a
+transform gizmo; dragging it moves the support through the session.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from ..errors import FunicularError
+from . import scene
+from .publish import ROOT
+
+if TYPE_CHECKING:
+    from .app import LiveApp
+
+__all__ = ["Selection"]
+
+_HIGHLIGHT = (255, 200, 0)
+
+
+class Selection:
+    """The selected particles and spring, their highlight and the drag gizmo.
+
+    Attributes
+    ----------
+    particles : list of int
+        The selected particle last; two when a pair is picked.
+    spring : int or None
+        The selected spring.
+    """
+
+    def __init__(self, app: LiveApp) -> None:
+        self.app = app
+        self.particles: list[int] = []
+        self.spring: int | None = None
+        self._dragging = False
+        self._gizmo_target: tuple | None = None
+        sc = app.server.scene
+        self.particles_handle = sc.add_point_cloud(
+            f"{ROOT}/selection",
+            np.zeros((0, 3), np.float32),
+            _HIGHLIGHT,
+            point_size=18.0,
+            point_shape="circle",
+            precision="float32",
+            point_shading="flat",
+        )
+        self.spring_handle = sc.add_line_segments(
+            f"{ROOT}/selected_spring",
+            np.zeros((1, 2, 3), np.float32),
+            _HIGHLIGHT,
+            thickness=6.0,
+            thickness_units="screen",
+            visible=False,
+        )
+        self.gizmo = sc.add_transform_controls(
+            f"{ROOT}/gizmo", scale=1.0, disable_rotations=True, visible=False, depth_test=False
+        )
+        self.gizmo.on_update(self.on_gizmo)
+        sc.on_click()(lambda event: self.click(event.ray_origin, event.ray_direction))
+        sc.on_click(modifier="shift")(
+            lambda event: self.click(event.ray_origin, event.ray_direction, add=True)
+        )
+
+    def clear(self) -> None:
+        """Select nothing (without redrawing: for a model swap)."""
+        self.particles, self.spring = [], None
+
+    def size_markers(self, size: float) -> None:
+        """Scale the highlight and the gizmo to the net's typical spring length."""
+        self.particles_handle.point_size = 0.7 * size
+        self.gizmo.scale = max(2.0 * size, 1e-3)
+
+    def particle(self) -> int | None:
+        """The selected particle (the last picked), if it is still in the model."""
+        n = self.app.session.model.n_particles
+        picks = [i for i in self.particles if i < n]
+        return picks[-1] if picks else None
+
+    def picks(self) -> list[int]:
+        """The picked particles still in the model."""
+        n = self.app.session.model.n_particles
+        return [i for i in self.particles if i < n]
+
+    def current_spring(self) -> int | None:
+        """The selected spring, if it is still in the model."""
+        s = self.spring
+        return s if s is not None and s < self.app.session.model.n_springs else None
+
+    def select(
+        self, particle: int | None = None, *, spring: int | None = None, add: bool = False
+    ) -> None:
+        """Select a particle (``add``: as the second of a pair) or a spring; None clears."""
+        if particle is None and spring is None:
+            self.clear()
+        elif particle is not None:
+            particle = int(particle)
+            picks = self.particles[-1:] if add else []
+            self.particles = [*picks, particle]
+            if not add:
+                self.spring = None
+        else:
+            self.spring = int(spring)
+            self.particles = []
+        self.app.panels.selection.sync()
+        self.app.publisher.publish_now()
+
+    def click(
+        self, origin: Sequence[float], direction: Sequence[float], *, add: bool = False
+    ) -> None:
+        """Select what the ray from a click hits: a particle first, else a spring, else nothing."""
+        app = self.app
+        shown = app.publisher.last_shown
+        model = app.session.model
+        if shown is None or len(shown) != model.n_particles:
+            shown = scene.display_positions(model, app.current_positions(), app.standing)
+        i = scene.pick_particle(origin, direction, shown)
+        if i is not None:
+            self.select(i, add=add)
+            return
+        if add:
+            return
+        s = scene.pick_spring(origin, direction, shown, model.springs_ends)
+        self.select(None, spring=s) if s is not None else self.select(None)
+
+    def draw(self, shown: np.ndarray) -> int:
+        """Highlight the selection at the drawn positions; returns the bytes sent."""
+        picks = [i for i in self.particles if i < len(shown)]
+        pts = shown[picks].astype(np.float32).reshape(-1, 3)
+        self.particles_handle.points = pts
+        self.particles_handle.colors = np.tile(np.array([_HIGHLIGHT], np.uint8), (len(pts), 1))
+        model = self.app.session.model
+        s = self.spring
+        if s is not None and s < model.n_springs:
+            self.spring_handle.points = scene.springs_segments(shown, model.springs_ends[[s]])
+            self.spring_handle.visible = True
+        else:
+            self.spring_handle.visible = False
+        if picks and model.fixed[picks[-1]].any() and not self._dragging:
+            self.gizmo.position = tuple(float(v) for v in shown[picks[-1]])
+            self.gizmo.visible = True
+        elif not picks or not model.fixed[picks[-1]].any():
+            self.gizmo.visible = False
+        return pts.nbytes
+
+    # ------------------------------------------------------------------ the gizmo
+    def on_gizmo(self, event: Any) -> None:
+        """A gizmo drag moves the selected support.
+
+        Updates the session has not caught up with are coalesced (a slow step
+        must not queue a backlog of moves, nor fill the undo history with
+        them): the newest waits until the queue drains. The end of a drag
+        always applies at once.
+        """
+        phase = getattr(event, "phase", "update")
+        self._dragging = phase != "end"
+        if not self.particles:
+            return
+        target = (self.particles[-1], np.asarray(self.gizmo.position, dtype=float), event.client)
+        if phase != "end" and self.app.session.pending > 0:
+            self._gizmo_target = target  # sent by the publisher once the queue drains
+            return
+        self._gizmo_target = None
+        self.move_support(*target)
+
+    def send_gizmo_target(self) -> None:
+        """Apply the newest coalesced gizmo move once the session's queue is empty."""
+        target = self._gizmo_target
+        if target is not None and self.app.session.pending == 0:
+            self._gizmo_target = None
+            self.move_support(*target)
+
+    def move_support(self, i: int, shown_position: Sequence[float], client: Any = None) -> None:
+        """Move support ``i`` to where the gizmo shows it (mirrored back when standing)."""
+        app = self.app
+        session = app.session
+        p = np.asarray(shown_position, dtype=float).copy()
+        if app.standing:
+            model = session.model
+            positions = app.current_positions()
+            mirrored = scene.display_positions(model, positions, True)
+            axis = int(np.argmax(np.abs(model.gravity))) if np.any(model.gravity) else 2
+            ref = 0.5 * (mirrored[i, axis] + positions[i, axis])
+            p[axis] = 2.0 * ref - p[axis]
+        try:
+            session.move_support(int(i), tuple(p))
+        except (FunicularError, ValueError) as exc:
+            app.refuse(client, f"moving support {i}: {exc}")
+            return
+        if not session.running and not session.paused:
+            session.flush()  # no stepping thread: show the move now
