@@ -136,14 +136,39 @@ def test_a_foreign_page_cannot_open_another_model_but_the_own_page_can():
         assert _wait(lambda: live.session.model.n_particles == 42)
 
 
-_HOSTS = st.sampled_from(["127.0.0.1", "0.0.0.0", "localhost", "192.168.1.5", "::"])
+_BOUND = st.sampled_from(["127.0.0.1", "0.0.0.0", "localhost", "192.168.1.5", "::"])
+_NAMES = st.sampled_from(
+    ["127.0.0.1", "localhost", "[::1]", "192.168.1.5", "10.0.0.7", "evil.example", "127.0.0.1.x.io"]
+)
+_ORIGINS = st.one_of(
+    st.text(max_size=40),
+    st.builds(
+        "{}://{}{}{}".format,
+        st.sampled_from(["http", "https", "ws", "file", "HTTP"]),
+        _NAMES,
+        st.one_of(st.just(""), st.integers(0, 70000).map(":{}".format)),
+        st.sampled_from(["", "/", "/x", "?a=1", "#f"]),
+    ),
+)
 
 
-@given(origin=st.text(max_size=40), host=_HOSTS, port=st.integers(1, 65535))
-def test_only_http_origins_naming_the_viewer_are_admitted(origin, host, port):
-    """Whatever the Origin header says, an admitted one names this host and port over http."""
-    if refusal(origin, f"127.0.0.1:{port}", "/", bound_host=host, port=port) is None:
-        assert origin.startswith("http://") and origin.endswith(f":{port}")
+@given(origin=_ORIGINS, bound=_BOUND, port=st.sampled_from([80, 8080, 8081]), host=_NAMES)
+def test_an_admitted_origin_is_plain_http_at_the_viewers_host_and_port(origin, bound, port, host):
+    """Whatever the Origin header says, an admitted one is http://HOST:PORT and nothing more."""
+    from urllib.parse import urlsplit
+
+    request_host = f"{host}:{port}"
+    if refusal(origin, request_host, "/", bound_host=bound, port=port) is not None:
+        return
+    parts = urlsplit(origin)
+    assert parts.scheme == "http" and (parts.port or 80) == port
+    assert not parts.path and not parts.query and not parts.fragment
+    name = parts.hostname
+    assert (
+        name in ("127.0.0.1", "localhost", "::1")
+        or name == bound
+        or (bound in ("0.0.0.0", "::") and f"{name}:{port}" == request_host.strip("[]"))
+    )
 
 
 @pytest.mark.parametrize(

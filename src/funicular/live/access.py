@@ -69,7 +69,7 @@ def _origin_allowed(origin: str, request_host: str, bound_host: str, port: int) 
     hostname = (parts.hostname or "").lower()
     if parts.scheme != "http" or origin_port != port or not hostname:
         return False
-    if parts.path not in ("", "/") or parts.query or parts.username is not None:
+    if parts.path or parts.query or parts.fragment or parts.username is not None:
         return False
     if is_loopback(hostname):
         return True
