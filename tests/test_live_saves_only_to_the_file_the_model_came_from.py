@@ -63,20 +63,20 @@ def test_after_opening_another_model_save_writes_nothing(opened, how):
         label = "other.json"
     assert live.session.model.n_springs != 6
     assert live.panels.model.save_button.disabled and live.files.source is None
-    assert "was not opened from a file" in live.panels.model.source_md.content
+    assert "has no model file to save to" in live.panels.model.source_md.content
     _set_mass(live, 2, 5.0)
     assert live.files.save_model() is None  # what a click on the (disabled) button would run
     assert path.read_bytes() == original
     assert live.messages[-1] == (
-        f"error: {label} was not opened from a file, so Save to file has nowhere to write; "
-        "use Download model JSON"
+        f"error: {label} has no model file to save to (only a model opened from a model "
+        "file has); use Download model JSON"
     )
 
 
 def test_a_model_from_an_example_has_nothing_to_save_to():
     with LiveApp(chain(4), port=0, start=False) as live:
         assert live.panels.model.save_button.disabled and live.files.save_model() is None
-        assert "Save to file has nowhere to write" in live.messages[-1]
+        assert "this model has no model file to save to" in live.messages[-1]
 
 
 def test_a_save_that_cannot_write_says_so_and_keeps_the_viewer(opened, tmp_path):

@@ -106,9 +106,8 @@ def run(args: argparse.Namespace, *, ready: threading.Event | None = None) -> in
             start=not args.paused,
             token=token,
         )
-        print(
-            f"funicular live: {model.name or args.model} at {app.url}  (Ctrl-C stops)", flush=True
-        )
+        name = "".join(c for c in (model.name or args.model) if c.isprintable())
+        print(f"funicular live: {name} at {app.url}  (Ctrl-C stops)", flush=True)
         if not args.no_browser:
             webbrowser.open(app.url)
         if ready is not None:

@@ -154,8 +154,8 @@ class ModelFiles:
         if self.source is None:
             app.refuse(
                 client,
-                f"{self.source_label} was not opened from a file, so Save to file has "
-                "nowhere to write; use Download model JSON",
+                f"{self.source_label} has no model file to save to (only a model opened "
+                "from a model file has); use Download model JSON",
             )
             return None
         try:

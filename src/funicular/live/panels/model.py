@@ -60,6 +60,6 @@ class ModelPanel(Panel):
             self.source_md.content = f"Save to file writes {markdown_literal(str(source))}."
         else:
             self.source_md.content = (
-                f"{markdown_literal(label)} was not opened from a file: "
+                f"{markdown_literal(label)} has no model file to save to: "
                 "Save to file is off; Download model JSON keeps it."
             )
