@@ -10,6 +10,8 @@ markdown with raw HTML).
 
 from __future__ import annotations
 
+import re
+
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
@@ -72,9 +74,41 @@ def test_a_foreign_page_is_refused_before_any_message(app, origin):
 
 
 @pytest.mark.parametrize("host", ["127.0.0.1", "localhost"])
-def test_the_viewers_own_page_gets_the_scene(app, host):
-    received, code = _session(app.port, origin=f"http://{host}:{app.port}")
+def test_the_viewers_own_page_gets_the_scene_with_the_token(app, host):
+    origin = f"http://{host}:{app.port}"
+    received, code = _session(app.port, origin=origin, path="/?token=s3cret-token")
     assert code is None and len(received) == 1 and len(received[0]) > 100
+    assert _session(app.port, origin=origin) == ([], 1008)  # the page without the token
+    assert app.refused[-1] == "wrong or missing token"
+
+
+def test_without_a_token_the_viewers_own_page_is_admitted_by_its_origin():
+    with LiveApp(chain(3), port=0, start=False) as live:
+        received, code = _session(live.port, origin=f"http://127.0.0.1:{live.port}")
+        assert code is None and len(received) == 1 and live.refused == []
+        assert live.url == f"http://127.0.0.1:{live.port}/"
+
+
+def test_the_printed_address_carries_the_token(app):
+    assert app.url == (
+        f"http://127.0.0.1:{app.port}/?websocket=ws://127.0.0.1:{app.port}/?token=s3cret-token"
+    )
+
+
+@pytest.mark.parametrize(
+    "token, message",
+    [
+        ("", "the token must not be empty"),
+        ("a b", "the token may contain only letters, digits and - _ . ~ (got 'a b')"),
+        ("x&y=1", "the token may contain only letters, digits and - _ . ~ (got 'x&y=1')"),
+        ("k" * 201, "the token must be at most 200 characters, got 201"),
+    ],
+)
+def test_a_token_that_cannot_travel_in_the_address_is_refused(token, message):
+    from funicular.errors import ModelError
+
+    with pytest.raises(ModelError, match=re.escape(message)):
+        LiveApp(chain(3), port=0, start=False, token=token)
 
 
 def test_a_client_without_origin_needs_the_token(app):

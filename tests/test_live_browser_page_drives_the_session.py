@@ -246,3 +246,17 @@ def test_two_tabs_share_the_session_and_closing_one_leaves_it_running(browser, r
     text = status.inner_text()
     assert _wait(lambda: status.inner_text() != text)
     second.close()
+
+
+def test_with_a_token_the_printed_address_opens_the_page_and_the_bare_one_does_not(browser):
+    with LiveApp(chain(10, stiffness=200.0), port=0, start=False, token="t0ken-42") as live:
+        page = _open(browser, live)  # live.url: the page, told to present the token
+        _type(page, "Gravity", "12")
+        assert _wait(lambda: np.allclose(live.session.model.gravity, [0, 0, -12]))
+        page.close()
+        bare = browser.new_page(viewport=VIEWPORT)
+        bare.goto(f"http://127.0.0.1:{live.port}/")
+        assert _wait(lambda: "wrong or missing token" in live.refused)
+        bare.wait_for_timeout(1000)
+        assert bare.get_by_role("button", name="Solve now").count() == 0
+        bare.close()

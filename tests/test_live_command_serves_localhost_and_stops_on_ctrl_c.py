@@ -29,28 +29,42 @@ def _start(*args):
     )
 
 
-@pytest.mark.parametrize("stop_signal", [signal.SIGINT, signal.SIGTERM], ids=["ctrl-c", "sigterm"])
-def test_serves_the_page_on_localhost_and_stops_on_ctrl_c(stop_signal):
-    proc = _start("chain-40", "--port", "0", "--no-browser")
+def _serve(args, pattern, check, stop_signal=signal.SIGINT):
+    """Start ``funicular live ARGS``, wait for the line matching ``pattern``, run
+    ``check(match)``, stop it with ``stop_signal``; returns (exit code, stdout, stderr)."""
+    proc = _start(*args)
     try:
-        url = None
+        found = None
         deadline = time.monotonic() + 60
-        while url is None and time.monotonic() < deadline:
+        while found is None and time.monotonic() < deadline:
             line = proc.stdout.readline()
             if not line:
                 break
-            m = re.search(r"funicular live: .* at (http://127\.0\.0\.1:\d+/)", line)
-            url = m.group(1) if m else None
-        assert url, "the command never printed its address"
-        with urllib.request.urlopen(url, timeout=10) as response:
-            assert response.status == 200 and b"<html" in response.read(2000).lower()
+            found = re.search(pattern, line)
+        assert found, "the command never printed its address"
+        check(found)
         proc.send_signal(stop_signal)
         out, err = proc.communicate(timeout=20)
     finally:
         if proc.poll() is None:
             proc.kill()
             proc.communicate()
-    assert proc.returncode == 0, err
+    return proc.returncode, out, err
+
+
+@pytest.mark.parametrize("stop_signal", [signal.SIGINT, signal.SIGTERM], ids=["ctrl-c", "sigterm"])
+def test_serves_the_page_on_localhost_and_stops_on_ctrl_c(stop_signal):
+    def page_is_served(found):
+        with urllib.request.urlopen(found.group(1), timeout=10) as response:
+            assert response.status == 200 and b"<html" in response.read(2000).lower()
+
+    code, out, err = _serve(
+        ("chain-40", "--port", "0", "--no-browser"),
+        r"funicular live: .* at (http://127\.0\.0\.1:\d+/)",
+        page_is_served,
+        stop_signal,
+    )
+    assert code == 0, err
     assert "funicular live: stopping" in out and "funicular live: stopped" in out
     assert "warning" not in err and "Traceback" not in err
 
@@ -68,4 +82,37 @@ def test_unknown_model_and_bad_port_are_input_errors(capsys):
     assert main(["live", "chain-40", "--port", "70000", "--no-browser"]) == 2
     assert "--port must be between 0 and 65535, got 70000" in capsys.readouterr().err
     assert main(["live", "chain-40", "--token", "", "--no-browser"]) == 2
-    assert "--token must not be empty" in capsys.readouterr().err
+    assert "--token: the token must not be empty" in capsys.readouterr().err
+    assert main(["live", "chain-40", "--token", "a/b", "--no-browser"]) == 2
+    assert "--token: the token may contain only letters" in capsys.readouterr().err
+
+
+def test_beyond_loopback_the_printed_address_carries_a_random_token():
+    """Listening on every interface, only a client given the printed address gets in."""
+    import viser
+    from websockets.exceptions import ConnectionClosed
+    from websockets.sync.client import connect
+
+    def only_the_token_gets_in(found):
+        port, token = found.group(1), found.group(2)
+        assert len(token) >= 20
+        origin, protocol = f"http://127.0.0.1:{port}", f"viser-v{viser.__version__}"
+
+        def first_message(path):
+            url = f"ws://127.0.0.1:{port}{path}"
+            with connect(url, origin=origin, subprotocols=[protocol], max_size=None) as ws:
+                try:
+                    return ws.recv(timeout=10)
+                except ConnectionClosed as exc:
+                    return exc.rcvd.code
+
+        assert first_message("/") == 1008
+        assert isinstance(first_message(f"/?token={token}"), bytes)
+
+    code, out, err = _serve(
+        ("chain-40", "--host", "0.0.0.0", "--port", "0", "--no-browser"),
+        r" at http://127\.0\.0\.1:(\d+)/\?websocket=ws://127\.0\.0\.1:\1/\?token=(\S+)",
+        only_the_token_gets_in,
+    )
+    assert code == 0, err
+    assert "warning: listening on 0.0.0.0" in err and "carries the token" in err

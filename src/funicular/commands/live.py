@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import ipaddress
+import secrets
 import signal
 import sys
 import threading
@@ -11,6 +12,7 @@ import webbrowser
 from pathlib import Path
 
 from ..errors import ModelError
+from ..live.access import check_token
 from ..solvers.dynamics import INTEGRATORS
 from ._common import load_target
 
@@ -36,7 +38,8 @@ def exposure_warning(host: str) -> str | None:
         pass
     return (
         f"funicular: warning: listening on {host}: anyone who can reach this machine "
-        "can open and edit the session"
+        "and has the printed address (it carries the token) can open and edit the session, "
+        "over plain HTTP"
     )
 
 
@@ -60,8 +63,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--paused", action="store_true", help="open paused (press Play in the page)")
     p.add_argument(
         "--token",
-        help="a secret that lets a program without a browser's Origin header connect "
-        "(ws://HOST:PORT/?token=SECRET); browsers are admitted only from the viewer's own page",
+        help="a secret every client must present (letters, digits, - _ . ~); the printed "
+        "address carries it, programs connect to ws://HOST:PORT/?token=SECRET. Default: "
+        "none on a loopback --host, a random one otherwise",
     )
 
 
@@ -85,13 +89,17 @@ def run(args: argparse.Namespace, *, ready: threading.Event | None = None) -> in
     if not args.dt > 0:
         raise ModelError(f"--dt must be > 0, got {args.dt}")
     token = getattr(args, "token", None)
-    if token is not None and not token:
-        raise ModelError("--token must not be empty")
+    try:
+        check_token(token)
+    except ModelError as exc:
+        raise ModelError(f"--token: {exc}") from None
     model, positions = load_target(args.model)
     source = Path(args.model) if Path(args.model).is_file() and positions is None else None
     warning = exposure_warning(args.host)
     if warning:
         print(warning, file=sys.stderr)
+        if token is None:  # reachable from elsewhere: only those given the address get in
+            token = secrets.token_urlsafe(18)
     previous = _on_sigterm_interrupt()
     app = None
     try:

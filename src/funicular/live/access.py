@@ -1,12 +1,14 @@
-"""Who may connect to the live viewer: its own page, or a program holding the token.
+"""Who may connect to the live viewer: its own page, holding the token when there is one.
 
 A browser sends the ``Origin`` of the page that opens a websocket, and a page
 cannot forge it. The viewer accepts a websocket only from its own page
 (``http://127.0.0.1:PORT``, ``http://localhost:PORT``, ``http://[::1]:PORT`` or
 the address it was started on), so that no other site open in the same
-browser can read or edit the session. A client without an ``Origin`` (a
-script, not a browser) is refused unless the viewer was started with a token
-and the client presents it as ``?token=...`` in the websocket address.
+browser can read or edit the session. With a token (as Jupyter does), every
+client must also present it as ``?token=...`` in the websocket address: the
+address the viewer prints carries it; a client without an ``Origin`` (a
+script, not a browser) is admitted by the token alone, and without a token it
+is always refused.
 
 Everything here is a pure function of the handshake's headers; the server
 hook that applies it lives in :mod:`funicular.live.app`.
@@ -16,15 +18,26 @@ Examples
 >>> refusal("http://127.0.0.1:8080", "127.0.0.1:8080", "/", bound_host="127.0.0.1", port=8080)
 >>> refusal("https://evil.example", "127.0.0.1:8080", "/", bound_host="127.0.0.1", port=8080)
 "origin 'https://evil.example' is not this viewer's page"
+>>> refusal("http://127.0.0.1:80", "", "/?token=k", bound_host="127.0.0.1", port=80, token="k")
 """
 
 from __future__ import annotations
 
 import hmac
 import ipaddress
+import string
 from urllib.parse import parse_qs, urlsplit
 
-__all__ = ["WILDCARD_HOSTS", "is_loopback", "markdown_literal", "refusal"]
+from ..errors import ModelError
+
+__all__ = [
+    "TOKEN_CHARACTERS",
+    "WILDCARD_HOSTS",
+    "check_token",
+    "is_loopback",
+    "markdown_literal",
+    "refusal",
+]
 
 WILDCARD_HOSTS = ("", "0.0.0.0", "::")
 
@@ -104,8 +117,8 @@ def refusal(
     bound_host, port : str, int
         Where the viewer listens (the port actually bound).
     token : str, optional
-        The secret given at start-up; without one, a client with no ``Origin``
-        is always refused.
+        The secret given at start-up: every client must present it. Without
+        one, a client with no ``Origin`` is always refused.
 
     Returns
     -------
@@ -113,12 +126,12 @@ def refusal(
         A short reason (it goes into the close frame, so at most ~100 bytes of it
         are sent back) or None.
     """
-    if origin is not None:
-        if _origin_allowed(origin, request_host or "", bound_host, port):
-            return None
+    if origin is not None and not _origin_allowed(origin, request_host or "", bound_host, port):
         return f"origin {origin[:60]!r} is not this viewer's page"
     if token is None:
-        return "a client without an Origin needs the viewer's token (start it with --token)"
+        if origin is None:
+            return "a client without an Origin needs the viewer's token (start it with --token)"
+        return None
     try:
         offered = parse_qs(urlsplit(path).query).get("token", [])
     except ValueError:
@@ -126,6 +139,29 @@ def refusal(
     if any(hmac.compare_digest(t.encode(), token.encode()) for t in offered):
         return None
     return "wrong or missing token"
+
+
+TOKEN_CHARACTERS = frozenset(string.ascii_letters + string.digits + "-_.~")
+
+
+def check_token(token: str | None) -> None:
+    """ModelError unless ``token`` is None or 1-200 URL-safe characters (it goes into the URL).
+
+    >>> check_token("a-b_c.d~e")
+    >>> check_token("a b")
+    Traceback (most recent call last):
+    ...
+    funicular.errors.ModelError: the token may contain only letters, digits and - _ . ~ (got 'a b')
+    """
+    if token is None:
+        return
+    if not token:
+        raise ModelError("the token must not be empty")
+    if len(token) > 200:
+        raise ModelError(f"the token must be at most 200 characters, got {len(token)}")
+    if not set(token) <= TOKEN_CHARACTERS:
+        shown = token if len(token) <= 40 else token[:40] + "…"
+        raise ModelError(f"the token may contain only letters, digits and - _ . ~ (got {shown!r})")
 
 
 _MARKDOWN_PUNCTUATION = set("\\`*_{}[]()#+-!|~")

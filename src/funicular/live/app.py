@@ -73,9 +73,10 @@ class LiveApp:
     start : bool
         Start the session's stepping thread at once (paused otherwise).
     token : str, optional
-        A secret that lets a client without an ``Origin`` header (a script, not a
-        browser) connect, presented as ``ws://HOST:PORT/?token=...``; browsers are
-        admitted by their page's origin alone (see :mod:`funicular.live.access`).
+        A secret every client must present (``ws://HOST:PORT/?token=...``; the
+        page at :attr:`url` does). Without one, browsers are admitted by their
+        page's origin alone and clients without an ``Origin`` not at all (see
+        :mod:`funicular.live.access`).
     stop_timeout : float
         Seconds :meth:`stop` waits for the session's thread.
 
@@ -114,8 +115,7 @@ class LiveApp:
         stop_timeout: float = 10.0,
     ) -> None:
         viser = _viser()
-        if token is not None and not token:
-            raise ModelError("the token must not be empty")
+        access.check_token(token)
         if not rate > 0 or not byte_rate > 0:
             raise ModelError(f"rate and byte_rate must be > 0, got {rate} and {byte_rate}")
         self.token = token
@@ -166,11 +166,15 @@ class LiveApp:
 
     @property
     def url(self) -> str:
-        """The page's address."""
+        """The page's address; with a token, one that makes the page present it."""
         host = self.server.get_host()
         host = "127.0.0.1" if host in access.WILDCARD_HOSTS else host
         host = f"[{host}]" if ":" in host else host
-        return f"http://{host}:{self.port}/"
+        page = f"http://{host}:{self.port}/"
+        if self.token is None:
+            return page
+        # viser's page connects to the websocket its ?websocket= parameter names
+        return f"{page}?websocket=ws://{host}:{self.port}/?token={self.token}"
 
     def _guard_connections(self) -> None:
         """Refuse every websocket that :func:`~funicular.live.access.refusal` refuses.
