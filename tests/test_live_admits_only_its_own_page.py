@@ -244,3 +244,45 @@ def test_markdown_literal_leaves_no_tag_and_no_markup(text):
     assert "<" not in out and ">" not in out and "\n" not in out
     for c in "*_`[]":
         assert c not in out.replace(f"\\{c}", "")
+
+
+def _masked_frame(payload: bytes) -> bytes:
+    """One binary websocket frame as a client sends it (masked)."""
+    import os
+    import struct
+
+    mask = os.urandom(4)
+    n = len(payload)
+    if n < 126:
+        head = bytes([0x82, 0x80 | n])
+    elif n < 65536:
+        head = bytes([0x82, 0x80 | 126]) + struct.pack("!H", n)
+    else:
+        head = bytes([0x82, 0x80 | 127]) + struct.pack("!Q", n)
+    return head + mask + bytes(b ^ mask[i % 4] for i, b in enumerate(payload))
+
+
+def test_frames_sent_with_the_handshake_by_a_refused_client_are_never_read(app):
+    """A client may send its frames in the same packet as its upgrade request: refused,
+    none of them may reach viser (no client registered, no widget changed)."""
+    import base64
+    import os
+    import socket
+
+    request = (
+        f"GET / HTTP/1.1\r\nHost: 127.0.0.1:{app.port}\r\nUpgrade: websocket\r\n"
+        f"Connection: Upgrade\r\nSec-WebSocket-Key: {base64.b64encode(os.urandom(16)).decode()}"
+        f"\r\nSec-WebSocket-Version: 13\r\nSec-WebSocket-Protocol: {PROTOCOL}\r\n"
+        f"Origin: http://127.0.0.1:{app.port}\r\n\r\n"  # the right page, but no token
+    ).encode()
+    frames = b"".join(_masked_frame(m) for m in _open_example_messages(app, "chain-40"))
+    before = len(app.refused)
+    with socket.create_connection(("127.0.0.1", app.port), timeout=5) as raw:
+        raw.sendall(request + frames)
+        assert _wait(lambda: len(app.refused) > before)
+    # the socket is gone: viser's handler goes on to read what is queued, then ends
+    changed = _wait(lambda: app.panels.model.model_dd.value != "(current)", 3.0)
+    assert not changed and not app.server.get_clients()
+    assert app.refused[-1] == "wrong or missing token"
+    app.session.flush()
+    assert app.session.model.n_particles == 7

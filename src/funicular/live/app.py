@@ -212,10 +212,23 @@ class LiveApp:
             port=self.port,
             token=self.token,
         )
-        if reason is not None:
-            self.refused.append(reason)
-            del self.refused[:-50]
-            await connection.close(1008, reason.encode()[:120].decode(errors="ignore"))
+        if reason is None:
+            return
+        from websockets.exceptions import ConnectionClosedError
+        from websockets.frames import Close
+
+        self.refused.append(reason)
+        del self.refused[:-50]
+        sent = Close(1008, reason.encode()[:120].decode(errors="ignore"))
+
+        async def nothing(*args: Any, **kwargs: Any) -> Any:
+            raise ConnectionClosedError(None, sent)
+
+        # viser reads this connection once the connect callbacks return; what the client
+        # sent before the close (frames pipelined with the handshake, or sent while the
+        # close is in flight) is still queued in it and must never be read
+        connection.recv = nothing
+        await connection.close(sent.code, sent.reason)
 
     def frame_client(self, client: Any) -> None:
         """Point ``client``'s camera at the whole net (every new tab, *Frame model*)."""
