@@ -28,6 +28,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from . import _validate
 from .errors import ModelError
 from .model import Model
 
@@ -48,10 +49,14 @@ __all__ = [
 
 
 def _positive(value: float, what: str) -> float:
-    value = float(value)
-    if not (math.isfinite(value) and value > 0):
+    """``value`` as a float, refused unless it is a finite number > 0 (see :mod:`._validate`)."""
+    try:
+        number = _validate.number(value, what)
+    except ModelError:  # not a number, or not finite: one message for all
+        number = math.nan
+    if not number > 0:
         raise ModelError(f"{what} must be a finite number > 0, got {value!r}")
-    return value
+    return number
 
 
 #: The largest model a builder makes: every count that sizes a model is bounded so
@@ -61,13 +66,11 @@ MAX_PARTICLES = 1_000_000
 
 
 def _count(value: int, low: int, what: str, high: int = MAX_PARTICLES) -> int:
-    if (
-        isinstance(value, bool)
-        or not isinstance(value, (int, float, np.integer, np.floating))
-        or not math.isfinite(value)
-        or int(value) != value
-        or int(value) < low
-    ):
+    """``value`` as an int, refused unless it is a whole number from ``low`` to ``high``."""
+    whole = _validate.is_number(value) and (
+        isinstance(value, (int, np.integer)) or float(value).is_integer()
+    )
+    if not whole or int(value) < low:
         raise ModelError(f"{what} must be an integer >= {low}, got {value!r}")
     if int(value) > high:
         raise ModelError(
