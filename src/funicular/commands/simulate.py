@@ -3,10 +3,12 @@
 A run is *settled* when the stop rules held (every particle slower than
 ``--until-still``, and the other limits given) **and** the form is in
 equilibrium: its relative residual is at most ``--until-residual``, or
-:data:`EQUILIBRIUM` when that is not given. Speed alone is not enough: with a
-tiny step or very stiff springs the particles barely move in one step while
-the forces are far from balanced; the report then says "stopped moving but
-not in equilibrium" and the command exits 1.
+:data:`EQUILIBRIUM` when that is not given (the stop rules of
+:class:`~funicular.solvers.dynamics.StopRules` decide). Speed alone is not
+enough: with a tiny step or very stiff springs the particles barely move in
+a step while the forces are far from balanced; such a run goes on to its
+limit, its report says "stopped moving but not in equilibrium" and the
+command exits 1.
 """
 
 from __future__ import annotations
@@ -24,7 +26,14 @@ import numpy as np
 from ..errors import ModelError
 from ..io.result import StateResult, state_result, write_result
 from ..model import Model
-from ..solvers.dynamics import DEFAULT_MAX_STEPS, INTEGRATORS, Simulation, StepInfo, StopRules
+from ..solvers.dynamics import (
+    DEFAULT_MAX_STEPS,
+    EQUILIBRIUM_RESIDUAL,
+    INTEGRATORS,
+    Simulation,
+    StepInfo,
+    StopRules,
+)
 from ..solvers.dynamics import simulate as integrate
 from ..state import State
 from ._common import (
@@ -41,8 +50,8 @@ HELP = "integrate the motion of a model (or built-in example) until it settles; 
 ORDER = 20
 
 #: The relative residual a still form must reach to count as settled, unless
-#: ``--until-residual`` says otherwise.
-EQUILIBRIUM = 1e-3
+#: ``--until-residual`` says otherwise (the stop rules' own default).
+EQUILIBRIUM = EQUILIBRIUM_RESIDUAL
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -150,20 +159,14 @@ def in_equilibrium(run: Simulation, args: argparse.Namespace) -> bool:
     return bool(np.isfinite(run.relative_residual) and run.relative_residual <= limit)
 
 
-def result_of(
-    model: Model, run: Simulation, settled: bool | None = None, reason: str | None = None
-) -> StateResult:
-    """A result-like record of the final state (for :func:`funicular.io.result.write_result`).
-
-    ``settled`` and ``reason`` (default: the run's own) are what the record
-    calls converged and why.
-    """
+def result_of(model: Model, run: Simulation) -> StateResult:
+    """A result-like record of the final state (for :func:`funicular.io.result.write_result`)."""
     return state_result(
         model,
         run.state.positions,
-        converged=run.settled if settled is None else settled,
+        converged=run.settled,
         iterations=run.steps,
-        reason=run.stop_reason if reason is None else reason,
+        reason=run.stop_reason,
         stability="not checked (time integration; run `funicular solve` on the result)",
     )
 
@@ -195,14 +198,11 @@ def _integrate(model: Model, positions, args: argparse.Namespace) -> Simulation:
 
 
 def _summary(run: Simulation, args: argparse.Namespace) -> dict[str, Any]:
-    balanced = in_equilibrium(run, args)
     return {
         "stop_reason": run.stop_reason,
         "stopped_by": run.stopped_by,
-        "headline": headline(run, args),
-        "settled": bool(run.settled and balanced),
-        "still": run.settled,
-        "in_equilibrium": balanced,
+        "settled": run.settled,
+        "in_equilibrium": in_equilibrium(run, args),
         "time": run.time,
         "steps": run.steps,
         "max_speed": run.max_speed,
@@ -218,8 +218,7 @@ def _write(outputs: Outputs, paths: dict, model: Model, run: Simulation, summary
     """Write every planned output together (all or nothing)."""
     with outputs.writing() as staged:
         if paths["output"] is not None:
-            record = result_of(model, run, summary["settled"], summary["headline"])
-            write_result(staged(paths["output"]), model, record, dynamics=summary)
+            write_result(staged(paths["output"]), model, result_of(model, run), dynamics=summary)
         if run.frames is None:
             return
         if paths["record"] is not None:
@@ -233,21 +232,14 @@ def _write(outputs: Outputs, paths: dict, model: Model, run: Simulation, summary
                 render_animation(staged(paths[key]), model, run.frames)
 
 
-def headline(run: Simulation, args: argparse.Namespace) -> str:
-    """How the run ended, in one line: settled, stopped moving only, or not settled."""
-    if not run.settled:
-        return f"NOT settled: {run.stop_reason}"
-    if in_equilibrium(run, args):
-        return run.stop_reason  # a settled reason says so itself ("settled: max speed ...")
-    limit = args.until_residual if args.until_residual is not None else EQUILIBRIUM
-    return (
-        f"stopped moving but not in equilibrium (relative residual "
-        f"{run.relative_residual:.3e} > {limit:g}): {run.stop_reason.removeprefix('settled: ')}"
-    )
+def headline(run: Simulation) -> str:
+    """How the run ended, in one line (an unsettled reason says whether it stopped moving)."""
+    # a settled reason says so itself ("settled: max speed ...")
+    return run.stop_reason if run.settled else f"NOT settled: {run.stop_reason}"
 
 
 def _report(run: Simulation, args: argparse.Namespace, written: list) -> None:
-    print(headline(run, args))
+    print(headline(run))
     print(
         f"t = {run.time:.6g} s, {run.steps} steps of {args.dt:.4g} s "
         f"[{args.integrator}], max speed {run.max_speed:.3e}, "
@@ -270,10 +262,9 @@ def run(args: argparse.Namespace) -> int:
         )
     result = _integrate(model, positions, args)
     summary = _summary(result, args)
-    settled = summary["settled"]
     _write(outputs, paths, model, result, summary)
     if args.json:
         print(json.dumps(summary))
     else:
         _report(result, args, outputs.written)
-    return 0 if settled else 1
+    return 0 if result.settled else 1
