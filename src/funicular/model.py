@@ -50,6 +50,7 @@ __all__ = [
     "TENSION_ONLY",
     "COMPRESSION_ONLY",
     "DEFAULT_UNITS",
+    "SPRING_ARRAYS",
     "Model",
     "write_json_atomic",
     "write_text_atomic",
@@ -61,6 +62,18 @@ ELASTIC, TENSION_ONLY, COMPRESSION_ONLY = 0, 1, 2
 DEFAULT_UNITS = {"length": "m", "force": "kN", "mass": "t"}
 DEFAULT_GRAVITY = (0.0, 0.0, -9.81)
 MODEL_FORMAT, MODEL_VERSION = "funicular-model", 1
+#: The per-spring arrays of a :class:`Model`, each of length m (what an edit that keeps,
+#: drops or appends springs must carry along).
+SPRING_ARRAYS = (
+    "springs_ends",
+    "springs_stiffness",
+    "springs_EA",
+    "springs_force_density",
+    "springs_rest_lengths",
+    "springs_damping",
+    "springs_behavior",
+    "springs_groups",
+)
 
 _UMASK = os.umask(0)  # read once (setting it is process-wide), then put back
 os.umask(_UMASK)
@@ -134,6 +147,16 @@ def atomic_paths(
                 tmp.unlink()
 
 
+def _force_density_exclusive(s: int, given: dict[str, Any]) -> None:
+    """Raise naming the first of ``given`` (stiffness, EA, rest_length) that is not None."""
+    for key, value in given.items():
+        if value is not None:
+            raise ModelError(
+                f"spring {s}: 'force_density' is exclusive with {key!r} "
+                f"(a force-density spring has force q·l and no rest length), got {key}={value!r}"
+            )
+
+
 class Model:
     """A particle-spring model (structure of arrays).
 
@@ -155,8 +178,14 @@ class Model:
         Stiffness k (force per unit extension); NaN where ``springs_EA`` gives it.
     springs_EA : (m,) float, optional
         Axial rigidity EA, so that k = EA / rest length; NaN where k is given.
+    springs_force_density : (m,) float, optional
+        Force density q (force per unit length, q > 0 tension, q < 0 compression) of a
+        force-density spring, whose axial force is q·l: a spring of zero rest length and
+        stiffness q. NaN for an ordinary spring (given by k or EA). Exclusive with
+        ``springs_stiffness``, ``springs_EA`` and a rest length (0 or NaN there).
     springs_rest_lengths : (m,) float, optional
-        Rest lengths; NaN (or omitted) means the initial distance.
+        Rest lengths; NaN (or omitted) means the initial distance (0 for a
+        force-density spring).
     springs_damping : (m,) float, optional
         Damping coefficient along the spring (force per unit relative speed).
     springs_behavior : (m,) int or str, optional
@@ -184,6 +213,7 @@ class Model:
         springs_ends: Any = None,
         springs_stiffness: Any = None,
         springs_EA: Any = None,
+        springs_force_density: Any = None,
         springs_rest_lengths: Any = None,
         springs_damping: Any = None,
         springs_behavior: Any = None,
@@ -214,10 +244,14 @@ class Model:
         m = len(self.springs_ends)
         k = _column(springs_stiffness, m, np.nan, float, "springs_stiffness")
         ea = _column(springs_EA, m, np.nan, float, "springs_EA")
-        if springs_stiffness is None and springs_EA is None and m:
-            raise ModelError("give springs_stiffness or springs_EA for the springs")
+        q = _column(springs_force_density, m, np.nan, float, "springs_force_density")
+        if springs_stiffness is None and springs_EA is None and springs_force_density is None and m:
+            raise ModelError(
+                "give springs_stiffness, springs_EA or springs_force_density for the springs"
+            )
         self.springs_stiffness = k
         self.springs_EA = ea
+        self.springs_force_density = q
         self.springs_rest_lengths = _column(
             springs_rest_lengths, m, np.nan, float, "springs_rest_lengths"
         )
@@ -253,9 +287,24 @@ class Model:
 
     @property
     def springs_k(self) -> np.ndarray:
-        """(m,) effective stiffness: k, or EA / rest length where EA was given."""
-        ea = self.springs_EA
-        return np.where(np.isnan(ea), self.springs_stiffness, ea / self.springs_rest_lengths)
+        """(m,) effective stiffness: k, EA / rest length where EA was given, q where q was."""
+        ea, q = self.springs_EA, self.springs_force_density
+        with np.errstate(divide="ignore", invalid="ignore"):
+            k = np.where(np.isnan(ea), self.springs_stiffness, ea / self.springs_rest_lengths)
+        return np.where(np.isnan(q), k, q)
+
+    @property
+    def springs_is_force_density(self) -> np.ndarray:
+        """(m,) bool: True for the springs given by a force density (force q·l)."""
+        return ~np.isnan(self.springs_force_density)
+
+    @property
+    def is_force_density(self) -> bool:
+        """True when the model has springs and every one is a force-density spring.
+
+        Such a model is linear: its equilibrium solves one q-weighted Laplacian.
+        """
+        return self.n_springs > 0 and bool(self.springs_is_force_density.all())
 
     @property
     def external_forces(self) -> np.ndarray:
@@ -300,18 +349,24 @@ class Model:
         stiffness: float | None = None,
         EA: float | None = None,
         rest_length: float | None = None,
+        force_density: float | None = None,
         damping: float = 0.0,
         behavior: str | int = "elastic",
         group: str = "",
     ) -> int:
         """Append a spring from particle ``i`` to ``j`` and return its index.
 
-        Give exactly one of ``stiffness`` (k, force per unit extension) and ``EA``
-        (axial rigidity, k = EA / rest length). ``rest_length`` defaults to the
-        current distance between the particles.
+        Give exactly one of ``stiffness`` (k, force per unit extension), ``EA``
+        (axial rigidity, k = EA / rest length) and ``force_density`` (q: axial force
+        q·l, tension for q > 0, compression for q < 0; no rest length, elastic).
+        ``rest_length`` defaults to the current distance between the particles.
         """
         s = self.n_springs
-        if (stiffness is None) == (EA is None):
+        if force_density is not None:
+            _force_density_exclusive(
+                s, {"stiffness": stiffness, "EA": EA, "rest_length": rest_length}
+            )
+        elif (stiffness is None) == (EA is None):
             which = "neither" if stiffness is None else "both"
             raise ModelError(f"spring {s}: give exactly one of 'stiffness' and 'EA', got {which}")
         if isinstance(behavior, (int, np.integer)) and not isinstance(behavior, bool):
@@ -332,6 +387,12 @@ class Model:
             self.springs_stiffness, np.nan if stiffness is None else float(stiffness)
         )
         candidate.springs_EA = np.append(self.springs_EA, np.nan if EA is None else float(EA))
+        candidate.springs_force_density = np.append(
+            self.springs_force_density,
+            np.nan
+            if force_density is None
+            else _number_value(force_density, f"spring {s}: force density"),
+        )
         candidate.springs_rest_lengths = np.append(
             self.springs_rest_lengths, np.nan if rest_length is None else float(rest_length)
         )
@@ -380,7 +441,9 @@ class Model:
             )
 
     def _fill_rest_lengths(self) -> None:
-        missing = np.isnan(self.springs_rest_lengths)
+        rest = self.springs_rest_lengths
+        rest[self.springs_is_force_density & np.isnan(rest)] = 0.0
+        missing = np.isnan(rest)
         self._rest_defaulted = missing
         if missing.any():
             ends = self.springs_ends[missing]
@@ -447,8 +510,37 @@ class Model:
             raise ModelError(f"spring {s + offset} joins particle {int(ends[s, 0])} to itself")
         k = self.springs_stiffness[sl]
         ea = self.springs_EA[sl]
-        both = ~np.isnan(k) & ~np.isnan(ea)
-        neither = np.isnan(k) & np.isnan(ea)
+        q = self.springs_force_density[sl]
+        rest = self.springs_rest_lengths[sl]
+        by_q = ~np.isnan(q)
+        if by_q.any():
+            clash = by_q & (~np.isnan(k) | ~np.isnan(ea) | (rest != 0))
+            if clash.any():
+                s = first(clash)
+                _force_density_exclusive(
+                    s + offset,
+                    {
+                        "stiffness": None if np.isnan(k[s]) else float(k[s]),
+                        "EA": None if np.isnan(ea[s]) else float(ea[s]),
+                        "rest_length": None if rest[s] == 0 else float(rest[s]),
+                    },
+                )
+            bad = by_q & ~(np.isfinite(q) & (q != 0))
+            if bad.any():
+                s = first(bad)
+                raise ModelError(
+                    f"spring {s + offset}: force density must be finite and nonzero, got {q[s]}"
+                )
+            bad = by_q & (self.springs_behavior[sl] != ELASTIC)
+            if bad.any():
+                s = first(bad)
+                raise ModelError(
+                    f"spring {s + offset}: a force-density spring is elastic (the sign of q "
+                    f"makes it a tie or a strut), got behavior "
+                    f"{BEHAVIORS[int(self.springs_behavior[sl][s])]!r}"
+                )
+        both = ~by_q & ~np.isnan(k) & ~np.isnan(ea)
+        neither = ~by_q & np.isnan(k) & np.isnan(ea)
         for mask, word in ((both, "both"), (neither, "neither")):
             if mask.any():
                 s = first(mask)
@@ -463,8 +555,7 @@ class Model:
                 raise ModelError(
                     f"spring {s + offset}: {label} must be finite and > 0, got {values[s]}"
                 )
-        rest = self.springs_rest_lengths[sl]
-        bad = ~(np.isfinite(rest) & (rest > 0))
+        bad = ~by_q & ~(np.isfinite(rest) & (rest > 0))
         if bad.any():
             s = first(bad)
             defaulted = getattr(self, "_rest_defaulted", None)
@@ -511,14 +602,17 @@ class Model:
             }
             particles.append(entry)
         springs = []
-        k, ea = self.springs_stiffness, self.springs_EA
+        k, ea, q = self.springs_stiffness, self.springs_EA, self.springs_force_density
         for s in range(self.n_springs):
             entry = {"ends": self.springs_ends[s].tolist()}
-            if np.isnan(ea[s]):
+            if not np.isnan(q[s]):
+                entry["force_density"] = float(q[s])
+            elif np.isnan(ea[s]):
                 entry["stiffness"] = float(k[s])
             else:
                 entry["EA"] = float(ea[s])
-            entry["rest_length"] = float(self.springs_rest_lengths[s])
+            if np.isnan(q[s]):
+                entry["rest_length"] = float(self.springs_rest_lengths[s])
             entry["damping"] = float(self.springs_damping[s])
             entry["behavior"] = BEHAVIORS[int(self.springs_behavior[s])]
             if self.springs_groups[s]:
@@ -634,6 +728,7 @@ def _model_from_document(doc: Any) -> Model:
     ends = np.zeros((m, 2), np.int64)
     k = np.full(m, np.nan)
     ea = np.full(m, np.nan)
+    q = np.full(m, np.nan)
     rest = np.full(m, np.nan)
     damping = np.zeros(m)
     behavior = np.zeros(m, np.int8)
@@ -652,10 +747,15 @@ def _model_from_document(doc: Any) -> Model:
                 )
             ends[s, c] = idx
         has_k, has_ea = "stiffness" in sp, "EA" in sp
-        if has_k == has_ea:
+        if "force_density" in sp:
+            _force_density_exclusive(
+                s, {key: sp[key] for key in ("stiffness", "EA", "rest_length") if key in sp}
+            )
+            q[s] = _number_value(sp["force_density"], f"spring {s}: force density")
+        elif has_k == has_ea:
             which = "both" if has_k else "neither"
             raise ModelError(f"spring {s}: give exactly one of 'stiffness' and 'EA', got {which}")
-        if has_k:
+        elif has_k:
             k[s] = _number_value(sp["stiffness"], f"spring {s}: stiffness")
         else:
             ea[s] = _number_value(sp["EA"], f"spring {s}: EA")
@@ -705,6 +805,7 @@ def _model_from_document(doc: Any) -> Model:
         springs_ends=ends,
         springs_stiffness=k,
         springs_EA=ea,
+        springs_force_density=q,
         springs_rest_lengths=rest,
         springs_damping=damping,
         springs_behavior=behavior,

@@ -39,7 +39,7 @@ import numpy as np
 
 from .analysis import forces_summary
 from .errors import ModelError
-from .model import BEHAVIORS, TENSION_ONLY, Model
+from .model import BEHAVIORS, SPRING_ARRAYS, TENSION_ONLY, Model
 from .solvers.static import solve, unsupported_particles
 
 __all__ = [
@@ -162,16 +162,8 @@ def solve_tension_only(model: Model, *, before: Any = None, **options: Any) -> R
 def _subset(model: Model, keep: np.ndarray) -> Model:
     """A copy of ``model`` with only the springs where ``keep`` is True."""
     out = model.copy()
-    for name in (
-        "springs_stiffness",
-        "springs_EA",
-        "springs_rest_lengths",
-        "springs_damping",
-        "springs_behavior",
-        "springs_groups",
-    ):
+    for name in SPRING_ARRAYS:
         setattr(out, name, getattr(model, name)[keep].copy())
-    out.springs_ends = model.springs_ends[keep].copy()
     return out
 
 

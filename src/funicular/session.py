@@ -48,7 +48,15 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from .errors import FunicularError, ModelError
-from .model import BEHAVIORS, Model, _axes_mask, _index_value, _number_value, _vec3_value
+from .model import (
+    BEHAVIORS,
+    SPRING_ARRAYS,
+    Model,
+    _axes_mask,
+    _index_value,
+    _number_value,
+    _vec3_value,
+)
 from .solvers.dynamics import (
     Integrator,
     Simulation,
@@ -764,6 +772,9 @@ class Session:
             new_k[s_] = new_k[-1]
             model.springs_stiffness = new_k
             model.springs_EA = np.append(ea, ea[s_])
+            q = np.append(model.springs_force_density, 2 * model.springs_force_density[s_])
+            q[s_] = q[-1]  # each half carries the whole force q·l: 2q times half the length
+            model.springs_force_density = q
             rest = np.append(model.springs_rest_lengths, model.springs_rest_lengths[s_] / 2)
             rest[s_] = rest[-1]
             model.springs_rest_lengths = rest
@@ -1174,15 +1185,7 @@ def _selection(model: Model, springs: Any, group: str | None, what: str) -> Any:
 
 
 def _take_springs(model: Model, keep: np.ndarray) -> None:
-    for name in (
-        "springs_ends",
-        "springs_stiffness",
-        "springs_EA",
-        "springs_rest_lengths",
-        "springs_damping",
-        "springs_behavior",
-        "springs_groups",
-    ):
+    for name in SPRING_ARRAYS:
         setattr(model, name, getattr(model, name)[keep])
 
 

@@ -413,7 +413,9 @@ def _solve(
             if out.status == "diverged":
                 break  # let the real problem report it
             x, warm, hint = out.x, True, out.cache[2]
-            strain = float(np.max(np.abs(hint) / (stage.springs.k * stage.springs.rest_lengths)))
+            elastic = stage.springs.rest_lengths > 0  # force-density springs have no strain
+            scale_k = stage.springs.k[elastic] * stage.springs.rest_lengths[elastic]
+            strain = float(np.max(np.abs(hint[elastic]) / scale_k, initial=0.0))
             # stiffen so that the largest strain drops to ~5 %, then 100x per stage
             factor *= max(100.0, strain / 0.05)
     escapes = 0
