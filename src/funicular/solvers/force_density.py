@@ -43,7 +43,14 @@ import scipy.sparse.linalg as spla
 from ..errors import SolverError
 from ..linalg import Factorizer
 
-__all__ = ["FDFactorization", "FDForm", "FDSystem", "force_density_form", "incidence"]
+__all__ = [
+    "FDFactorization",
+    "FDForm",
+    "FDSystem",
+    "force_density_form",
+    "incidence",
+    "solve_force_density_model",
+]
 
 
 class FDFactorization:
@@ -294,3 +301,104 @@ def force_density_form(
         When the system is singular (a part of the network held by no support).
     """
     return FDSystem(ends, fixed, backend=backend).solve(q, positions, loads)
+
+
+_STABILITY = {
+    "positive": (
+        True,
+        "verified: the q-weighted Laplacian is positive definite (a tension net: the unique "
+        "equilibrium, a strict energy minimum)",
+    ),
+    "negative": (
+        False,
+        "a compression form standing up: every force density is negative and the q-weighted "
+        "Laplacian is negative definite, so the form is the unique equilibrium, held in pure "
+        "compression (an energy maximum, as for any pin-jointed strut network under fixed loads)",
+    ),
+    "indefinite": (
+        False,
+        "not verified: the force densities have both signs and the q-weighted Laplacian is "
+        "indefinite (the unique equilibrium is a saddle of the energy)",
+    ),
+    "none": (True, "no free degrees of freedom"),
+}
+
+
+def solve_force_density_model(model, *, backend: str | None = None):
+    """The :class:`~funicular.solvers.static.Equilibrium` of a model of force-density springs.
+
+    One factorisation of the q-weighted Laplacian (no iteration); the report says so,
+    and a q < 0 form is reported as the compression form standing up that it is.
+    """
+    import time
+
+    from ..analysis import load_scale
+    from .static import Equilibrium, unsupported_particles
+
+    started = time.perf_counter()
+    q = model.springs_force_density
+    external = model.external_forces
+    scale = load_scale(model)
+    system = FDSystem(model.springs_ends, model.fixed, backend=backend)
+
+    def result(x, forces, lengths, reactions, residuals, converged, reason, stable, stability):
+        residual = float(np.abs(residuals).max(initial=0.0))
+        free = ~model.fixed
+        energy = 0.5 * float(np.sum(q * lengths**2)) - float(np.sum((external * x)[free]))
+        return Equilibrium(
+            positions=x,
+            forces=forces,
+            lengths=lengths,
+            reactions=reactions,
+            residuals=residuals,
+            converged=converged,
+            iterations=0 if not converged else 1,
+            residual=residual,
+            relative_residual=residual / scale,
+            history=(residual / scale,),
+            reason=reason,
+            stable=stable,
+            stability=stability,
+            energy=energy,
+            roundoff_limited=False,
+            unsupported=tuple(unsupported),
+            factorizations=sum(f.factorizations for *_, f, _ in system._groups),
+            seconds=time.perf_counter() - started,
+            backend=system.backend,
+        )
+
+    unsupported, message = unsupported_particles(model)
+    x0 = model.positions.copy()
+    if not unsupported:
+        try:
+            form = system.solve(q, model.positions, external)
+        except SolverError as exc:
+            message = f"no equilibrium: {exc}"
+        else:
+            stable, stability = _STABILITY[form.factorization.definiteness]
+            return result(
+                form.positions,
+                form.forces,
+                form.lengths,
+                form.reactions,
+                form.residuals,
+                True,
+                "solved: a force-density network is linear — one factorisation of the "
+                "q-weighted Laplacian",
+                stable,
+                stability,
+            )
+    d = system.incidence @ x0
+    lengths = np.sqrt(np.einsum("ij,ij->i", d, d))
+    net = external - system.laplacian_product(q, x0)
+    return result(
+        x0,
+        q * lengths,
+        lengths,
+        np.where(model.fixed, -net, 0.0),
+        np.where(model.fixed, 0.0, net),
+        False,
+        message,
+        False,
+        "not checked: no equilibrium",
+    )

@@ -289,6 +289,10 @@ def solve(
     Returns
     -------
     Equilibrium
+        A model whose springs are all force-density springs is linear: it is solved
+        by one factorisation of the q-weighted Laplacian
+        (:mod:`funicular.solvers.force_density`), whatever the start, and the report
+        says so.
 
     Examples
     --------
@@ -307,6 +311,11 @@ def solve(
     (True, True, True)
     """
     cores = factor_threads if factor_threads is not None else (os.cpu_count() or 1)
+    if model.is_force_density:  # linear: one factorisation, no start, no iteration
+        from .force_density import solve_force_density_model
+
+        with blas_limit(blas_threads, cores):
+            return solve_force_density_model(model, backend=backend)
     with blas_limit(blas_threads, cores):
         return _solve(
             model,

@@ -1,0 +1,312 @@
+"""The forward solve of a design: the equilibrium x*(p), and its factorised Hessian.
+
+A model whose springs are all force-density springs is linear: one factorisation of
+the q-weighted Laplacian gives x*, and it is the Hessian (times the 3×3 identity),
+so the adjoint solves with it again. Any other model is solved by Newton on the
+total potential energy, warm-started from the previous equilibrium (an optimiser
+moves the parameters a little at a time); the exact Hessian at x* is factorised
+once at the end, and that factorisation is the adjoint's. A start that Newton
+cannot take on its own (the first solve, a step that breaks a tension-only net's
+balance) goes through :func:`funicular.solvers.static.solve` with its damping and
+continuation.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import NamedTuple
+
+import numpy as np
+import scipy.sparse.linalg as spla
+
+from ..analysis import load_scale
+from ..assembly import (
+    Springs,
+    particles_spring_forces,
+    springs_axial_forces,
+    springs_tangent_blocks3,
+    springs_vectors,
+)
+from ..errors import SolverError
+from ..linalg import Factorizer
+from ..model import Model
+from ..solvers.force_density import FDSystem, incidence
+from ..structure import BlockScatter, build_structure
+from .parameters import Values, model_with
+
+__all__ = ["DesignState", "Forward"]
+
+
+class DesignState(NamedTuple):
+    """An equilibrium and what the adjoint needs of it.
+
+    Attributes
+    ----------
+    positions : (n, 3)
+    vectors : (m, 3)
+        Spring vectors x_j − x_i.
+    lengths, forces : (m,)
+    active : (m,) bool
+        Springs that carry force (tension-only cables in compression are slack).
+    reactions : (n, 3)
+    dforce_dlength : (m,)
+        ∂N/∂l: k for active springs (q for force-density ones), 0 for slack ones.
+    solve : callable
+        (..., n, 3) → (..., n, 3): H_FF⁻¹ on the free dofs, zero on restrained ones.
+    product : callable
+        (..., n, 3) → (..., n, 3): H w with the full (free and restrained) Hessian.
+    converged : bool
+    relative_residual : float
+    iterations : int
+        Newton iterations of this solve (0 for the linear one).
+    """
+
+    positions: np.ndarray
+    vectors: np.ndarray
+    lengths: np.ndarray
+    forces: np.ndarray
+    active: np.ndarray
+    reactions: np.ndarray
+    dforce_dlength: np.ndarray
+    solve: Callable[[np.ndarray], np.ndarray]
+    product: Callable[[np.ndarray], np.ndarray]
+    converged: bool
+    relative_residual: float
+    iterations: int
+
+
+def _batched(matrix, w: np.ndarray) -> np.ndarray:
+    """``matrix @ w`` for w (..., k, 3): each (k, 3) slice times the sparse matrix."""
+    lead = w.shape[:-2]
+    k = w.shape[-2]
+    flat = np.moveaxis(w.reshape((-1, k, 3)), 1, 0).reshape(k, -1)
+    out = matrix @ flat
+    return np.moveaxis(out.reshape(out.shape[0], -1, 3), 0, 1).reshape(lead + (out.shape[0], 3))
+
+
+class Forward:
+    """Solves one model's equilibrium for changing values, warm-starting each time.
+
+    Parameters
+    ----------
+    model : Model
+        Topology, supports, masses, gravity and behaviours (values come per solve).
+    backend : str, optional
+        Sparse back end.
+    tolerance : float
+        Relative residual of the Newton solves (largest out-of-balance force over
+        the total load).
+    max_iterations : int
+        Bound on the Newton iterations of one warm solve before the damped solver
+        takes over.
+    """
+
+    def __init__(
+        self,
+        model: Model,
+        *,
+        backend: str | None = None,
+        tolerance: float = 1e-13,
+        max_iterations: int = 30,
+    ) -> None:
+        self.model = model
+        self.backend = backend
+        self.tolerance = float(tolerance)
+        self.max_iterations = int(max_iterations)
+        self.linear = model.is_force_density
+        self.ends = model.springs_ends
+        self.fixed = model.fixed
+        self.weights = model.masses[:, None] * model.gravity[None, :]
+        self.incidence = incidence(self.ends, model.n_particles)
+        self.incidence_t = self.incidence.T.tocsr()
+        self.last: np.ndarray | None = None  # the previous equilibrium: the next start
+        self.solves = 0
+        self.fallbacks = 0
+        if self.linear:
+            self.system = FDSystem(self.ends, self.fixed, backend=backend)
+        else:
+            self.structure = build_structure(self.ends, self.fixed)
+            self.scatter = BlockScatter(self.structure)
+            self.factorizer = Factorizer(backend)
+            self.free = self.structure.free_dofs
+
+    # ------------------------------------------------------------------ public
+    def solve(self, values: Values) -> DesignState:
+        """The equilibrium for ``values`` (restrained coordinates from ``values.positions``)."""
+        self.solves += 1
+        if self.linear:
+            return self._linear(values)
+        return self._elastic(values)
+
+    def springs(self, values: Values) -> Springs:
+        return Springs(
+            ends=self.ends,
+            k=values.k,
+            rest_lengths=values.rest,
+            behavior=self.model.springs_behavior,
+            damping=self.model.springs_damping,
+        )
+
+    # ------------------------------------------------------------------ linear
+    def _linear(self, values: Values) -> DesignState:
+        q = values.q
+        form = self.system.solve(q, values.positions, self.weights + values.loads)
+        self.last = form.positions
+        m = len(q)
+        scale = load_scale(self.model)
+        residual = float(np.abs(form.residuals).max(initial=0.0)) / scale
+
+        def product(w: np.ndarray) -> np.ndarray:
+            d = _batched(self.incidence, w)
+            return _batched(self.incidence_t, q[:, None] * d)
+
+        d = self.incidence @ form.positions
+        return DesignState(
+            positions=form.positions,
+            vectors=d,
+            lengths=form.lengths,
+            forces=form.forces,
+            active=np.ones(m, bool),
+            reactions=form.reactions,
+            dforce_dlength=q.copy(),
+            solve=form.factorization.solve,
+            product=product,
+            converged=residual <= 1e-9,
+            relative_residual=residual,
+            iterations=0,
+        )
+
+    # ----------------------------------------------------------------- elastic
+    def _elastic(self, values: Values) -> DesignState:
+        springs = self.springs(values)
+        external = self.weights + values.loads
+        start = self.last
+        x = None
+        if start is not None:
+            x = self._newton(springs, external, np.where(self.fixed, values.positions, start))
+        if x is None:
+            self.fallbacks += 1
+            x = self._damped(values, start)
+        x, iterations = x
+        return self._state(springs, external, x, iterations)
+
+    def _evaluate(self, springs: Springs, external: np.ndarray, x: np.ndarray):
+        d, lengths = springs_vectors(x, self.ends)
+        forces, active = springs_axial_forces(lengths, springs)
+        net = particles_spring_forces(len(x), self.ends, d, lengths, forces) + external
+        e = lengths - springs.rest_lengths
+        energy = 0.5 * float(np.sum(np.where(active, springs.k * e * e, 0.0)))
+        energy -= float(np.sum(external.ravel()[self.free] * x.ravel()[self.free]))
+        return energy, net, (d, lengths, forces, active)
+
+    def _factor(self, springs: Springs, cache: tuple):
+        d, lengths, forces, active = cache
+        blocks = springs_tangent_blocks3(d, lengths, forces, active, springs, treatment="exact")
+        matrix = self.structure.matrix(self.scatter.data(blocks))
+        return self.factorizer.factor(matrix), matrix, blocks
+
+    def _newton(self, springs: Springs, external: np.ndarray, x: np.ndarray):
+        """Newton with the exact Hessian and a backtracking line search; None if it fails."""
+        scale = load_scale(self.model)
+        free = self.free
+        energy, net, cache = self._evaluate(springs, external, x)
+        previous = np.inf
+        for iteration in range(self.max_iterations + 1):
+            g = -net.ravel()[free]
+            residual = float(np.abs(g).max(initial=0.0))
+            if residual <= self.tolerance * scale or (
+                residual <= 1e-8 * scale and residual > 0.5 * previous
+            ):
+                return x, iteration
+            if iteration == self.max_iterations:
+                return None
+            previous = residual
+            fac, _, _ = self._factor(springs, cache)
+            if not fac.positive_definite:
+                return None
+            step = -fac.solve(g)
+            slope = float(g @ step)
+            for alpha in (1.0, 0.5, 0.25, 0.125, 0.0625):
+                trial = x.copy()
+                trial.ravel()[free] += alpha * step
+                t_energy, t_net, t_cache = self._evaluate(springs, external, trial)
+                t_residual = float(np.abs(t_net.ravel()[free]).max(initial=0.0))
+                noise = 1e-12 * (abs(energy) + abs(t_energy)) + 1e-300
+                if t_energy <= energy + 1e-4 * alpha * slope or (
+                    abs(t_energy - energy) <= noise and t_residual < residual
+                ):
+                    break
+            else:
+                return None
+            x, energy, net, cache = trial, t_energy, t_net, t_cache
+        return None
+
+    def _damped(self, values: Values, start: np.ndarray | None):
+        from ..solvers.static import solve
+
+        model = model_with(self.model, values, start)
+        result = solve(
+            model,
+            tolerance=min(1e-9, 100 * self.tolerance),
+            positions=None if start is None else model.positions,
+            backend=self.backend,
+            check_stability=False,
+        )
+        if not np.all(np.isfinite(result.positions)):
+            raise SolverError(f"the forward solve failed: {result.reason}")
+        springs = self.springs(values)
+        polished = self._newton(springs, self.weights + values.loads, result.positions)
+        if polished is None:
+            return result.positions, result.iterations
+        return polished[0], result.iterations + polished[1]
+
+    def _state(self, springs: Springs, external: np.ndarray, x: np.ndarray, iterations: int):
+        _, net, cache = self._evaluate(springs, external, x)
+        d, lengths, forces, active = cache
+        fac, matrix, blocks = self._factor(springs, cache)
+        free = self.free
+        n = len(x)
+        if fac.positive_definite:
+            inverse = fac.solve
+        else:  # an unstable or compression-held equilibrium: solve the indefinite system
+            try:
+                lu = spla.splu(matrix.tocsc())
+            except RuntimeError:
+                raise SolverError(
+                    "the Hessian at the equilibrium is singular: a mechanism makes the "
+                    "form's sensitivities undefined"
+                ) from None
+            inverse = lu.solve
+
+        def solve(rhs: np.ndarray) -> np.ndarray:
+            lead = rhs.shape[:-2]
+            flat = rhs.reshape((-1, 3 * n))[:, free].T
+            out = np.zeros((flat.shape[1], 3 * n))
+            if flat.size:
+                out[:, free] = (
+                    np.asarray(inverse(np.ascontiguousarray(flat))).reshape(len(free), -1).T
+                )
+            return out.reshape(lead + (n, 3))
+
+        def product(w: np.ndarray) -> np.ndarray:
+            dw = _batched(self.incidence, w)
+            t = np.einsum("sab,...sb->...sa", blocks, dw)
+            return _batched(self.incidence_t, t)
+
+        scale = load_scale(self.model)
+        residual = float(np.abs(net.ravel()[free]).max(initial=0.0)) / scale
+        self.last = x
+        return DesignState(
+            positions=x,
+            vectors=d,
+            lengths=lengths,
+            forces=forces,
+            active=active,
+            reactions=np.where(self.fixed, -net, 0.0),
+            dforce_dlength=np.where(active, springs.k, 0.0),
+            solve=solve,
+            product=product,
+            converged=residual <= max(1e-9, 100 * self.tolerance),
+            relative_residual=residual,
+            iterations=int(iterations),
+        )

@@ -1,0 +1,482 @@
+"""Design by goals: find the parameters whose exact equilibrium meets the goals.
+
+:func:`optimize` drives a SciPy optimiser (L-BFGS-B by default; SLSQP or
+trust-constr when there are constraints) over the parameter vector of a
+:class:`~funicular.design.problem.DesignProblem`: every evaluation is one forward
+solve warm-started from the last equilibrium, every gradient one adjoint
+back-solve. It reports after each iteration to a callback, stops when asked
+(keeping the best point so far) and can start from an earlier optimisation.
+
+Tension-only and compression-only springs that change state make the loss
+non-smooth; an iteration at which the set of slack springs changes is counted,
+and when the optimiser then gives up in a line search it is restarted from the
+best point with a fresh curvature model (a bounded number of times), so a change
+of state never stalls it silently.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any, NamedTuple
+
+import numpy as np
+import scipy.optimize as so
+
+from ..errors import ModelError
+from ..model import Model
+from .goals_file import Design, method_name
+from .parameters import model_with
+from .problem import DesignProblem, Evaluation, compile_design
+
+__all__ = ["Optimization", "Step", "loss_and_gradient", "optimize"]
+
+_RESTARTS = 3
+
+
+class Step(NamedTuple):
+    """What the callback receives after each iteration.
+
+    Attributes
+    ----------
+    iteration : int
+    loss : float
+    worst : float
+        The largest goal error (model units) over the position, force, length,
+        equal_force and reaction goals.
+    positions : (n, 3) float
+        The equilibrium at this iteration.
+    parameters : (P,) float
+    seconds : float
+        Since the optimisation started.
+    state_changes : int
+        Iterations so far at which a tension- or compression-only spring changed state.
+    """
+
+    iteration: int
+    loss: float
+    worst: float
+    positions: np.ndarray
+    parameters: np.ndarray
+    seconds: float
+    state_changes: int
+
+
+@dataclass
+class Optimization:
+    """What :func:`optimize` returns.
+
+    Attributes
+    ----------
+    model : Model
+        The optimised model: its values are the parameters found, its positions the
+        equilibrium (``funicular.solve`` on it reproduces the form).
+    equilibrium : Equilibrium
+        The optimised model's equilibrium, as :func:`funicular.solve` reports it.
+    parameters : (P,) float
+        The parameter vector found (the goals file's order).
+    parameter_table : list of dict
+        Per parameter entry: kind, selection, values, how many sit at a bound.
+    loss_initial, loss : float
+        Loss of the starting and of the final parameters.
+    history : tuple of float
+        Loss after each iteration (the start first).
+    goals : list of dict
+        Per goal: kind, weight, loss term, worst error before and after (model units).
+    constraints : list of dict
+        Per constraint: met or violated, worst item and value, violation.
+    iterations, evaluations : int
+        Optimiser iterations; forward solves.
+    converged : bool
+        The optimiser met its tolerance and every constraint is met.
+    stopped : bool
+        Stopped by the caller (callback or stop flag); the result is the best so far.
+    reason : str
+    method : str
+    seconds : float
+    state_changes : int
+    """
+
+    model: Model
+    equilibrium: Any
+    parameters: np.ndarray
+    parameter_table: list
+    loss_initial: float
+    loss: float
+    history: tuple
+    goals: list
+    constraints: list
+    iterations: int
+    evaluations: int
+    converged: bool
+    stopped: bool
+    reason: str
+    method: str
+    seconds: float
+    state_changes: int = 0
+    restarts: int = 0
+    design: Design | None = field(default=None, repr=False)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The ``optimization`` block of a result file."""
+        return {
+            "method": self.method,
+            "loss_initial": self.loss_initial,
+            "loss": self.loss,
+            "iterations": self.iterations,
+            "evaluations": self.evaluations,
+            "converged": self.converged,
+            "stopped": self.stopped,
+            "reason": self.reason,
+            "seconds": self.seconds,
+            "state_changes": self.state_changes,
+            "history": list(self.history),
+            "goals": self.goals,
+            "constraints": self.constraints,
+            "parameters": self.parameter_table,
+        }
+
+
+class _Stop(Exception):
+    """Raised inside the objective to end the optimiser at once."""
+
+
+def loss_and_gradient(
+    model: Model, goals: Any, params: np.ndarray | None = None, *, backend: str | None = None
+) -> tuple[float, np.ndarray]:
+    """The loss of ``goals`` at parameters ``params`` and its exact gradient.
+
+    For users who drive their own optimiser. ``params`` defaults to the values the
+    model has; its layout is the goals' parameter entries in order (a shared entry
+    holds one value, any other one value per selected item).
+
+    Parameters
+    ----------
+    model : Model
+    goals : Design, dict or path
+        A compiled design, a ``funicular-goals`` document or a goals file.
+    params : (P,) float, optional
+    backend : str, optional
+
+    Returns
+    -------
+    (float, (P,) ndarray)
+    """
+    problem = DesignProblem(model, compile_design(model, goals), backend=backend)
+    p = problem.initial() if params is None else np.asarray(params, float)
+    if p.shape != (problem.size,):
+        raise ModelError(f"params must have shape ({problem.size},), got {p.shape}")
+    return problem.loss_and_gradient(p)
+
+
+def _worst(design: Design, e: Evaluation) -> float:
+    scored = [g.worst(e.quantities) for g in design.goals if g.kind != "load_path"]
+    return max(scored, default=0.0)
+
+
+def _goal_report(design: Design, first: Evaluation, last: Evaluation) -> list[dict[str, Any]]:
+    out = []
+    for g, t0, t in zip(design.goals, first.terms, last.terms, strict=True):
+        out.append(
+            {
+                "goal": g.number,
+                "kind": g.kind,
+                "weight": g.weight,
+                "items": int(len(g.index)),
+                "loss_initial": float(t0),
+                "loss": float(t),
+                "worst_initial": g.worst(first.quantities),
+                "worst": g.worst(last.quantities),
+            }
+        )
+    return out
+
+
+def optimize(
+    model: Model,
+    goals: Any,
+    *,
+    method: str | None = None,
+    max_iterations: int | None = None,
+    tolerance: float | None = None,
+    callback: Callable[[Step], Any] | None = None,
+    stop: threading.Event | Callable[[], bool] | None = None,
+    start: Optimization | np.ndarray | None = None,
+    backend: str | None = None,
+) -> Optimization:
+    """Find the parameters whose equilibrium best meets ``goals``.
+
+    Parameters
+    ----------
+    model : Model
+        The model as drawn; its values are the parameters' start.
+    goals : Design, dict or path
+        What to reach (a ``funicular-goals`` document, a goals file or a compiled
+        :class:`~funicular.design.goals_file.Design`).
+    method : {"L-BFGS-B", "SLSQP", "trust-constr"}, optional
+        Default: the goals' choice, else L-BFGS-B without constraints and SLSQP with.
+    max_iterations, tolerance : optional
+        Override the goals' optimiser settings (default 1000 and 1e-12: the relative
+        decrease of the loss below which the optimiser stops).
+    callback : callable(Step), optional
+        Called after every iteration, from the thread that runs the optimisation;
+        returning True stops it.
+    stop : threading.Event or callable, optional
+        Checked at every evaluation; when set the optimisation ends with the best
+        point so far (``stopped`` is True).
+    start : Optimization or (P,) array, optional
+        Warm start: the parameters (and equilibrium) of an earlier optimisation.
+    backend : str, optional
+        Sparse back end.
+
+    Returns
+    -------
+    Optimization
+    """
+    started = time.perf_counter()
+    design = compile_design(model, goals)
+    method = method_name(method or design.method or _default_method(design), "method")
+    if design.constraints and method == "L-BFGS-B":
+        raise ModelError(
+            "constraints need a constrained optimiser (SLSQP or trust-constr); "
+            "L-BFGS-B takes bounds only"
+        )
+    iterations = int(design.max_iterations if max_iterations is None else max_iterations)
+    if iterations < 1:
+        raise ModelError(f"max_iterations must be >= 1, got {iterations}")
+    tol = float(design.tolerance if tolerance is None else tolerance)
+    if not tol > 0:
+        raise ModelError(f"tolerance must be > 0, got {tolerance}")
+    problem = DesignProblem(model, design, backend=backend)
+    p0 = problem.initial()
+    if isinstance(start, Optimization):
+        if start.equilibrium is not None:
+            problem.forward.last = np.asarray(start.equilibrium.positions, float)
+        start = start.parameters
+    if start is not None:
+        p0 = np.asarray(start, float)
+        if p0.shape != (problem.size,):
+            raise ModelError(f"start must have shape ({problem.size},), got {p0.shape}")
+        p0 = np.clip(p0, problem.parameters.lower, problem.parameters.upper)
+    first = problem.evaluate(p0)
+    run = _Run(problem, design, first, callback, stop, started)
+    reason, success = run.minimize(method, p0, iterations, tol)
+    return _finish(model, design, problem, run, method, reason, success, started)
+
+
+def _default_method(design: Design) -> str:
+    return "SLSQP" if design.constraints else "L-BFGS-B"
+
+
+class _Run:
+    """The state of one optimisation: scaling, best point, history, state changes."""
+
+    def __init__(self, problem, design, first, callback, stop, started) -> None:
+        self.problem = problem
+        self.design = design
+        self.first = first
+        self.callback = callback
+        self.stop = stop
+        self.started = started
+        # the optimiser works on z = p / scale and loss / loss0: both near 1
+        p0 = first.p
+        lower, upper = problem.parameters.lower, problem.parameters.upper
+        span = np.where(np.isfinite(upper - lower), upper - lower, 0.0)
+        self.scale = np.where(np.abs(p0) > 0, np.abs(p0), np.where(span > 0, span, 1.0))
+        self.loss_scale = first.loss if first.loss > 0 else 1.0
+        self.history = [first.loss]
+        self.iterations = 0
+        self.state_changes = 0
+        self.restarts = 0
+        self.stopped = False
+        self.best = first
+        self.active = first.state.active.copy()
+        self.feasibility = 1e-9
+
+    # scaled functions -------------------------------------------------
+    def p(self, z: np.ndarray) -> np.ndarray:
+        return np.asarray(z, float) * self.scale
+
+    def _check_stop(self) -> None:
+        s = self.stop
+        if s is not None and (s.is_set() if hasattr(s, "is_set") else s()):
+            self.stopped = True
+            raise _Stop
+
+    def fun(self, z):
+        self._check_stop()
+        e = self.problem.evaluate(self.p(z))
+        return e.loss / self.loss_scale
+
+    def jac(self, z):
+        return self.problem.gradient(self.p(z)) * self.scale / self.loss_scale
+
+    def fun_and_jac(self, z):
+        return self.fun(z), self.jac(z)
+
+    def cons(self, z):
+        self._check_stop()
+        return self.problem.constraint_rows(self.p(z))
+
+    def cons_jac(self, z):
+        return self.problem.constraint_jacobian(self.p(z)) * self.scale[None, :]
+
+    def _feasible(self, e: Evaluation) -> float:
+        if not self.design.constraints:
+            return 0.0
+        rows = np.concatenate([c.rows(e.quantities) for c in self.design.constraints])
+        return max(0.0, -float(rows.min(initial=0.0)))
+
+    def iterate(self, z) -> None:
+        """After each accepted iteration: history, best, state changes, callback."""
+        e = self.problem.evaluate(self.p(z))
+        self.iterations += 1
+        self.history.append(e.loss)
+        if not np.array_equal(e.state.active, self.active):
+            self.state_changes += 1
+            self.active = e.state.active.copy()
+        v, vb = self._feasible(e), self._feasible(self.best)
+        if (v <= self.feasibility and (vb > self.feasibility or e.loss <= self.best.loss)) or (
+            v < vb and vb > self.feasibility
+        ):
+            self.best = e
+        if self.callback is not None:
+            step = Step(
+                iteration=self.iterations,
+                loss=e.loss,
+                worst=_worst(self.design, e),
+                positions=e.state.positions,
+                parameters=e.p,
+                seconds=time.perf_counter() - self.started,
+                state_changes=self.state_changes,
+            )
+            if self.callback(step) is True:
+                self.stopped = True
+                raise StopIteration
+        self._check_stop_in_callback()
+
+    def _check_stop_in_callback(self) -> None:
+        s = self.stop
+        if s is not None and (s.is_set() if hasattr(s, "is_set") else s()):
+            self.stopped = True
+            raise StopIteration
+
+    # the optimiser ----------------------------------------------------
+    def minimize(self, method: str, p0: np.ndarray, iterations: int, tol: float):
+        z = p0 / self.scale
+        lower, upper = self.problem.parameters.lower, self.problem.parameters.upper
+        bounds = so.Bounds(lower / self.scale, upper / self.scale)
+        reason, success = "", False
+        while True:
+            budget = iterations - self.iterations
+            changes_before = self.state_changes
+
+            def callback(intermediate_result):
+                self.iterate(intermediate_result.x)
+
+            try:
+                res = self._call(method, z, bounds, budget, tol, callback)
+            except _Stop:
+                return "stopped by the caller; the result is the best point so far", False
+            if self.stopped:
+                return "stopped by the caller; the result is the best point so far", False
+            z = self.best.p / self.scale
+            reason, success = str(res.message), bool(res.success)
+            if method == "trust-constr" and res.status in (1, 2):
+                success = True
+            upper_reason = reason.upper()
+            stalled = not success and ("ABNORMAL" in upper_reason or "LINE SEARCH" in upper_reason)
+            if (
+                stalled
+                and self.state_changes > changes_before
+                and self.restarts < _RESTARTS
+                and self.iterations < iterations
+            ):
+                self.restarts += 1  # a change of state broke the curvature model: start afresh
+                continue
+            return reason, success
+
+    def _call(self, method, z, bounds, budget, tol, callback):
+        self.problem.evaluate(self.p(z))
+        if method == "L-BFGS-B":
+            return so.minimize(
+                self.fun_and_jac,
+                z,
+                jac=True,
+                method="L-BFGS-B",
+                bounds=bounds,
+                callback=callback,
+                options={"maxiter": max(budget, 1), "ftol": tol, "gtol": tol * 1e-2, "maxls": 40},
+            )
+        constraints = []
+        if self.design.constraints:
+            if method == "SLSQP":
+                constraints = [{"type": "ineq", "fun": self.cons, "jac": self.cons_jac}]
+            else:
+                constraints = [so.NonlinearConstraint(self.cons, 0.0, np.inf, jac=self.cons_jac)]
+        if method == "SLSQP":
+            return so.minimize(
+                self.fun_and_jac,
+                z,
+                jac=True,
+                method="SLSQP",
+                bounds=bounds,
+                constraints=constraints,
+                callback=callback,
+                options={"maxiter": max(budget, 1), "ftol": tol},
+            )
+        return so.minimize(
+            self.fun_and_jac,
+            z,
+            jac=True,
+            hess=so.BFGS(),
+            method="trust-constr",
+            bounds=bounds,
+            constraints=constraints,
+            callback=callback,
+            options={"maxiter": max(budget, 1), "gtol": tol, "xtol": tol},
+        )
+
+
+def _finish(model, design, problem, run, method, reason, success, started) -> Optimization:
+    from ..solvers.static import solve
+
+    best = run.best
+    last = problem.evaluate(best.p)
+    values = design.parameters.written(model, last.values)
+    optimised = model_with(model, values, last.state.positions)
+    equilibrium = solve(optimised, positions=last.state.positions, backend=problem.forward.backend)
+    constraints = [c.report(last.quantities) for c in design.constraints]
+    met = all(c["met"] for c in constraints)
+    if run.state_changes:
+        reason += (
+            f" ({run.state_changes} iteration(s) changed which springs are slack"
+            + (f"; restarted {run.restarts} time(s)" if run.restarts else "")
+            + ")"
+        )
+    if not met:
+        bad = [str(c["constraint"]) for c in constraints if not c["met"]]
+        reason += "; constraint(s) violated: " + ", ".join(bad)
+    return Optimization(
+        model=optimised,
+        equilibrium=equilibrium,
+        parameters=best.p.copy(),
+        parameter_table=design.parameters.table(best.p),
+        loss_initial=run.first.loss,
+        loss=last.loss,
+        history=tuple(run.history),
+        goals=_goal_report(design, run.first, last),
+        constraints=constraints,
+        iterations=run.iterations,
+        evaluations=problem.evaluations,
+        converged=bool(success and met and not run.stopped),
+        stopped=run.stopped,
+        reason=reason,
+        method=method,
+        seconds=time.perf_counter() - started,
+        state_changes=run.state_changes,
+        restarts=run.restarts,
+        design=design,
+    )
