@@ -16,6 +16,7 @@ of state never stalls it silently.
 
 from __future__ import annotations
 
+import os
 import threading
 import time
 from collections.abc import Callable
@@ -26,6 +27,7 @@ import numpy as np
 import scipy.optimize as so
 
 from ..errors import ModelError
+from ..linalg import blas_limit
 from ..model import Model
 from .goals_file import Design, method_name
 from .parameters import model_with
@@ -205,6 +207,7 @@ def optimize(
     stop: threading.Event | Callable[[], bool] | None = None,
     start: Optimization | np.ndarray | None = None,
     backend: str | None = None,
+    blas_threads: int | None = 1,
 ) -> Optimization:
     """Find the parameters whose equilibrium best meets ``goals``.
 
@@ -230,11 +233,21 @@ def optimize(
         Warm start: the parameters (and equilibrium) of an earlier optimisation.
     backend : str, optional
         Sparse back end.
+    blas_threads : int or None
+        Threads for NumPy's and SciPy's BLAS pools while optimising (default 1: the
+        optimiser's small dense products gain nothing from threads, and spinning pools
+        on a small machine slow each iteration many times over); None leaves them.
 
     Returns
     -------
     Optimization
     """
+    with blas_limit(blas_threads, os.cpu_count() or 1):
+        return _optimize(model, goals, method, max_iterations, tolerance, callback, stop, start,
+                         backend)  # fmt: skip
+
+
+def _optimize(model, goals, method, max_iterations, tolerance, callback, stop, start, backend):
     started = time.perf_counter()
     design = compile_design(model, goals)
     method = method_name(method or design.method or _default_method(design), "method")
