@@ -1,0 +1,167 @@
+"""``funicular optimize MODEL|NAME --goals GOALS.json -o RESULT.json``: design by goals.
+
+Finds the parameters the goals file names (rest lengths, stiffnesses, force
+densities, support coordinates, loads) whose exact equilibrium best meets its goals,
+subject to its constraints. Prints progress on long runs (stderr), then a report:
+loss before and after, each goal's worst error in the model's units, each
+constraint met or violated, the parameters at their bounds, the time. RESULT.json is
+a ``funicular-result`` of the optimised form: its embedded ``model`` is the
+optimised model (``funicular solve`` on it reproduces the form) and an
+``optimization`` block records the run.
+
+Exit codes: 0 converged, 1 stopped without converging (the result is still written
+and marked ``"converged": false`` in its ``optimization`` block), 2 bad input (an
+unknown kind, a selection out of range, a target of the wrong shape, min > max, a
+parameter kind the model cannot take): the message names the item, nothing is
+written.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+
+from ..errors import ModelError
+from ..io.result import result_document
+from ..linalg import BACKENDS
+from ..model import write_json_atomic
+from ._common import load_target
+
+NAME = "optimize"
+HELP = "design by goals: find rest lengths, force densities, supports or loads meeting a goals file"
+ORDER = 12
+
+_UNITS = {
+    "position": "length",
+    "length": "length",
+    "force": "force",
+    "equal_force": "force",
+    "reaction": "force",
+}
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("model", help="model / result file (JSON) or the name of a built-in example")
+    p.add_argument("--goals", required=True, help="goals file (funicular-goals JSON)")
+    p.add_argument("-o", "--output", help="result file to write (JSON)")
+    p.add_argument(
+        "--method",
+        type=str.lower,
+        choices=["l-bfgs-b", "slsqp", "trust-constr"],
+        help="optimiser (default: the goals file's, else L-BFGS-B, or SLSQP with constraints)",
+    )
+    p.add_argument("--max-iterations", type=int, help="iteration bound (default: the goals')")
+    p.add_argument("--backend", choices=BACKENDS, help="sparse solver back end")
+    p.add_argument("--json", action="store_true", help="print the report as JSON")
+
+
+def _unit(model, kind: str) -> str:
+    if kind == "load_path":
+        return f"{model.units.get('force', '')}·{model.units.get('length', '')}"
+    return model.units.get(_UNITS[kind], "")
+
+
+def _report_lines(model, result) -> list[str]:
+    lines = [
+        f"{'converged' if result.converged else 'NOT converged'}: {result.reason}",
+        f"loss {result.loss_initial:.6g} -> {result.loss:.6g} in {result.iterations} "
+        f"iterations ({result.evaluations} equilibrium solves), {result.method}",
+    ]
+    for g in result.goals:
+        what = "load path" if g["kind"] == "load_path" else "worst error"
+        lines.append(
+            f"goal {g['goal']} ({g['kind']}, {g['items']} items): {what} {g['worst']:.6g} "
+            f"{_unit(model, g['kind'])} (was {g['worst_initial']:.6g}), loss {g['loss']:.6g}"
+        )
+    for c in result.constraints:
+        bound = " and ".join(
+            f"{side} {c[key]:g}"
+            for side, key in ((">=", "min"), ("<=", "max"))
+            if c[key] is not None
+        )
+        unit = model.units.get("force" if c["kind"] == "force" else "length", "")
+        state = "met" if c["met"] else f"VIOLATED by {c['violation']:.6g} {unit}"
+        item = "particle" if c["kind"] == "position" else "spring"
+        lines.append(
+            f"constraint {c['constraint']} ({c['kind']} {bound}): {state}; worst "
+            f"{c['worst_value']:.6g} {unit} at {item} {c['worst_item']}"
+        )
+    at = [(i, t) for i, t in enumerate(result.parameter_table) if t["at_bounds"]]
+    total = sum(len(t["values"]) for t in result.parameter_table)
+    if at:
+        shown = ", ".join(f"parameter {i} ({t['kind']}): {t['at_bounds']}" for i, t in at)
+        lines.append(f"parameters at their bounds: {shown} (of {total} values)")
+    else:
+        lines.append(f"parameters at their bounds: none (of {total} values)")
+    lines.append(f"time {result.seconds:.3f} s; equilibrium: {result.equilibrium.reason}")
+    return lines
+
+
+class _Progress:
+    """A progress line on stderr at most once a second (after the first second)."""
+
+    def __init__(self, enabled: bool) -> None:
+        self.enabled = enabled
+        self.started = time.monotonic()
+        self.last = self.started
+
+    def __call__(self, step) -> None:
+        now = time.monotonic()
+        if not self.enabled or now - self.last < 1.0:
+            return
+        self.last = now
+        print(
+            f"iteration {step.iteration:5d}  loss {step.loss:.6e}  worst goal error "
+            f"{step.worst:.4g}  {step.seconds:7.1f} s",
+            file=sys.stderr,
+            flush=True,
+        )
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..design import optimize, read_goals
+
+    model, positions = load_target(args.model)
+    if positions is not None:
+        model.positions = positions  # a result file: start from its form
+    if args.max_iterations is not None and args.max_iterations < 1:
+        raise ModelError(f"--max-iterations must be >= 1, got {args.max_iterations}")
+    design = read_goals(args.goals, model)
+    if args.output:
+        from pathlib import Path
+
+        folder = Path(args.output).parent
+        if str(folder) and not folder.is_dir():
+            raise ModelError(f"cannot write {args.output!r}: folder {str(folder)!r} does not exist")
+    sizes = ", ".join(f"{e.kind} ×{e.size}" for e in design.parameters.entries)
+    if not args.json:
+        print(
+            f"optimising {design.parameters.size} parameters ({sizes}) for "
+            f"{len(design.goals)} goal(s) and {len(design.constraints)} constraint(s)",
+            flush=True,
+        )
+    result = optimize(
+        model,
+        design,
+        method=args.method,
+        max_iterations=args.max_iterations,
+        backend=args.backend,
+        callback=_Progress(not args.json),
+    )
+    if args.json:
+        report = result.to_dict()
+        report["equilibrium"] = {
+            "converged": bool(result.equilibrium.converged),
+            "reason": result.equilibrium.reason,
+        }
+        print(json.dumps(report, indent=1, allow_nan=False))
+    else:
+        print("\n".join(_report_lines(model, result)))
+    if args.output:
+        doc = result_document(result.model, result.equilibrium, optimization=result.to_dict())
+        write_json_atomic(args.output, doc)
+        if not args.json:
+            print(f"wrote {args.output}")
+    return 0 if result.converged else 1
