@@ -44,7 +44,12 @@ _UNITS = {
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("model", help="model / result file (JSON) or the name of a built-in example")
-    p.add_argument("--goals", required=True, help="goals file (funicular-goals JSON)")
+    p.add_argument(
+        "--goals",
+        required=True,
+        help="goals file (funicular-goals JSON) or the name of a shipped one "
+        "(grid-25-rise, cathedral-crowns, cable-net)",
+    )
     p.add_argument("-o", "--output", help="result file to write (JSON)")
     p.add_argument(
         "--method",
@@ -54,6 +59,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--max-iterations", type=int, help="iteration bound (default: the goals')")
     p.add_argument("--backend", choices=BACKENDS, help="sparse solver back end")
+    p.add_argument(
+        "--tension-only",
+        action="store_true",
+        help="every spring a cable (slack in compression), as for funicular solve",
+    )
+    p.add_argument("--figure", metavar="BASE", help="write BASE.png / BASE.svg: before and after")
     p.add_argument("--json", action="store_true", help="print the report as JSON")
 
 
@@ -121,20 +132,33 @@ class _Progress:
 
 
 def run(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
     from ..design import optimize, read_goals
+    from ..design.goals_file import shipped_goals_path
 
     model, positions = load_target(args.model)
     if positions is not None:
         model.positions = positions  # a result file: start from its form
+    if args.tension_only:
+        from ..remedies import tension_only
+
+        model = tension_only(model)
+    goals = args.goals
+    if not Path(goals).exists() and not goals.endswith(".json"):
+        goals = shipped_goals_path(goals)
     if args.max_iterations is not None and args.max_iterations < 1:
         raise ModelError(f"--max-iterations must be >= 1, got {args.max_iterations}")
-    design = read_goals(args.goals, model)
-    if args.output:
-        from pathlib import Path
-
-        folder = Path(args.output).parent
+    design = read_goals(goals, model)
+    for target in (args.output, args.figure):
+        folder = Path(target).parent if target else Path(".")
         if str(folder) and not folder.is_dir():
-            raise ModelError(f"cannot write {args.output!r}: folder {str(folder)!r} does not exist")
+            raise ModelError(f"cannot write {target!r}: folder {str(folder)!r} does not exist")
+    before = None
+    if args.figure:
+        from ..solvers.static import solve
+
+        before = solve(model, backend=args.backend)
     sizes = ", ".join(f"{e.kind} ×{e.size}" for e in design.parameters.entries)
     if not args.json:
         print(
@@ -164,4 +188,11 @@ def run(args: argparse.Namespace) -> int:
         write_json_atomic(args.output, doc)
         if not args.json:
             print(f"wrote {args.output}")
+    if args.figure:
+        from ..figures import save
+        from ..figures_optimize import optimization_figure
+
+        paths = save(optimization_figure(model, before, result), args.figure)
+        if not args.json:
+            print("wrote " + ", ".join(str(p) for p in paths))
     return 0 if result.converged else 1

@@ -18,6 +18,7 @@ from __future__ import annotations
 import math
 import os
 from dataclasses import dataclass, field
+from importlib import resources
 from pathlib import Path, PurePosixPath
 from typing import Any
 
@@ -29,7 +30,15 @@ from .goals import Goal, parse_goal
 from .parameters import Parameters, parse_parameters
 from .selection import check_keys
 
-__all__ = ["GOALS_FORMAT", "METHODS", "Design", "design_from_dict", "read_goals"]
+__all__ = [
+    "GOALS_FORMAT",
+    "METHODS",
+    "Design",
+    "design_from_dict",
+    "read_goals",
+    "shipped_goals",
+    "shipped_goals_path",
+]
 
 GOALS_FORMAT, GOALS_VERSION = "funicular-goals", 1
 METHODS = ("L-BFGS-B", "SLSQP", "trust-constr")
@@ -141,6 +150,21 @@ def read_goals(path: str | os.PathLike, model: Model) -> Design:
         return design_from_dict(doc, model, base=Path(path).parent)
     except ModelError as exc:
         raise ModelError(f"{path}: {exc}") from None
+
+
+def shipped_goals() -> list[str]:
+    """Names of the goals files that ship with funicular (``funicular optimize --goals NAME``)."""
+    folder = resources.files(__package__) / "goals"
+    return sorted(p.name[: -len(".json")] for p in folder.iterdir() if p.name.endswith(".json"))
+
+
+def shipped_goals_path(name: str) -> Path:
+    """The path of the shipped goals file ``name`` (see :func:`shipped_goals`)."""
+    if name not in shipped_goals():
+        raise ModelError(
+            f"{name!r} is neither a goals file nor a shipped one ({', '.join(shipped_goals())})"
+        )
+    return Path(str(resources.files(__package__) / "goals" / f"{name}.json"))
 
 
 class _TargetFiles:

@@ -228,7 +228,9 @@ class Parameters:
             item[key] = e.index.tolist()
             if e.kind in ("support", "load"):
                 item["axes"] = ["xyz"[a] for a in e.axis.tolist()]
-            item["values"] = p[owner].tolist()
+            item["values"] = p[owner[:1]].tolist() if e.shared else p[owner].tolist()
+            if e.shared:
+                item["shared"] = True
             lo, hi = e.lower, e.upper
             at = np.zeros(len(owner), bool)
             scale = np.maximum(1.0, np.abs(p[owner]))
