@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .forward import DesignState, Forward, _batched
+from .forward import DesignState, Forward
 from .goals import Quantities
 from .parameters import Values
 
@@ -56,11 +56,11 @@ def slot_gradients(
     dict
         ``kind -> (..., m)`` for spring values, ``(..., n, 3)`` for support and load.
     """
-    fixed, incidence, incidence_t = forward.fixed, forward.incidence, forward.incidence_t
+    fixed, incidence = forward.fixed, forward.incidence
     lengths = state.lengths
     u = state.vectors / np.maximum(lengths, 1e-300)[:, None]
     lbar = cotangent.lengths + cotangent.forces * state.dforce_dlength
-    xbar = cotangent.positions + _batched(incidence_t, lbar[..., None] * u)
+    xbar = cotangent.positions + incidence.gather(lbar[..., None] * u)
     rbar = np.where(fixed, cotangent.reactions, 0.0)
     if np.any(rbar):
         xbar = xbar + state.product(rbar)
@@ -68,7 +68,7 @@ def slot_gradients(
     w = rbar - lam
     out: dict[str, np.ndarray] = {}
     if kinds & {"rest_length", "stiffness", "force_density"}:
-        along = np.einsum("...sa,sa->...s", _batched(incidence, w), u)
+        along = np.einsum("...sa,sa->...s", incidence.diff(w), u)
         factor = cotangent.forces + along  # N̄ + uᵀ(w_j − w_i)
         active = state.active
         if "rest_length" in kinds:

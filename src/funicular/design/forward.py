@@ -30,7 +30,7 @@ from ..assembly import (
 from ..errors import SolverError
 from ..linalg import Factorizer
 from ..model import Model
-from ..solvers.force_density import FDSystem, incidence
+from ..solvers.force_density import FDSystem, Incidence
 from ..structure import BlockScatter, build_structure
 from .parameters import Values, model_with
 
@@ -75,15 +75,6 @@ class DesignState(NamedTuple):
     iterations: int
 
 
-def _batched(matrix, w: np.ndarray) -> np.ndarray:
-    """``matrix @ w`` for w (..., k, 3): each (k, 3) slice times the sparse matrix."""
-    lead = w.shape[:-2]
-    k = w.shape[-2]
-    flat = np.moveaxis(w.reshape((-1, k, 3)), 1, 0).reshape(k, -1)
-    out = matrix @ flat
-    return np.moveaxis(out.reshape(out.shape[0], -1, 3), 0, 1).reshape(lead + (out.shape[0], 3))
-
-
 class Forward:
     """Solves one model's equilibrium for changing values, warm-starting each time.
 
@@ -117,8 +108,8 @@ class Forward:
         self.ends = model.springs_ends
         self.fixed = model.fixed
         self.weights = model.masses[:, None] * model.gravity[None, :]
-        self.incidence = incidence(self.ends, model.n_particles)
-        self.incidence_t = self.incidence.T.tocsr()
+        self.incidence = Incidence(self.ends, model.n_particles)
+        self.scale = load_scale(model)
         self.last: np.ndarray | None = None  # the previous equilibrium: the next start
         self.solves = 0
         self.fallbacks = 0
@@ -153,14 +144,12 @@ class Forward:
         form = self.system.solve(q, values.positions, self.weights + values.loads)
         self.last = form.positions
         m = len(q)
-        scale = load_scale(self.model)
-        residual = float(np.abs(form.residuals).max(initial=0.0)) / scale
+        residual = float(np.abs(form.residuals).max(initial=0.0)) / self.scale
 
         def product(w: np.ndarray) -> np.ndarray:
-            d = _batched(self.incidence, w)
-            return _batched(self.incidence_t, q[:, None] * d)
+            return self.incidence.gather(q[:, None] * self.incidence.diff(w))
 
-        d = self.incidence @ form.positions
+        d = self.incidence.diff(form.positions)
         return DesignState(
             positions=form.positions,
             vectors=d,
@@ -207,7 +196,7 @@ class Forward:
 
     def _newton(self, springs: Springs, external: np.ndarray, x: np.ndarray):
         """Newton with the exact Hessian and a backtracking line search; None if it fails."""
-        scale = load_scale(self.model)
+        scale = self.scale
         free = self.free
         energy, net, cache = self._evaluate(springs, external, x)
         previous = np.inf
@@ -289,12 +278,10 @@ class Forward:
             return out.reshape(lead + (n, 3))
 
         def product(w: np.ndarray) -> np.ndarray:
-            dw = _batched(self.incidence, w)
-            t = np.einsum("sab,...sb->...sa", blocks, dw)
-            return _batched(self.incidence_t, t)
+            t = np.einsum("sab,...sb->...sa", blocks, self.incidence.diff(w))
+            return self.incidence.gather(t)
 
-        scale = load_scale(self.model)
-        residual = float(np.abs(net.ravel()[free]).max(initial=0.0)) / scale
+        residual = float(np.abs(net.ravel()[free]).max(initial=0.0)) / self.scale
         self.last = x
         return DesignState(
             positions=x,

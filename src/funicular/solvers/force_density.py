@@ -48,7 +48,7 @@ __all__ = [
     "FDForm",
     "FDSystem",
     "force_density_form",
-    "incidence",
+    "Incidence",
     "solve_force_density_model",
 ]
 
@@ -72,6 +72,13 @@ class FDFactorization:
         """u with L_FF u_F = rhs_F on every axis; zero on restrained dofs."""
         rhs = np.asarray(rhs, float)
         out = np.zeros_like(rhs)
+        if rhs.ndim == 2:
+            for axes, nodes, solve in self._groups:
+                if len(axes) == 3:  # supports on all axes: one solve with three columns
+                    out[nodes] = solve(rhs[nodes])
+                elif len(nodes):
+                    out[np.ix_(nodes, axes)] = solve(rhs[np.ix_(nodes, axes)])
+            return out
         for axes, nodes, solve in self._groups:
             if not len(nodes):
                 continue
@@ -111,12 +118,42 @@ class FDForm(NamedTuple):
     factorization: FDFactorization
 
 
-def incidence(ends: np.ndarray, n: int) -> sp.csr_matrix:
-    """The spring–particle incidence C (m, n): row s is −1 at end i, +1 at end j."""
-    m = len(ends)
-    rows = np.repeat(np.arange(m), 2)
-    values = np.tile([-1.0, 1.0], m)
-    return sp.csr_matrix((values, (rows, ends.reshape(-1))), shape=(m, n))
+class Incidence:
+    """The spring–particle incidence C (row s: −1 at end i, +1 at end j) as two kernels.
+
+    ``diff(x)`` is C x (spring vectors x_j − x_i) and ``gather(v)`` is Cᵀ v (each
+    spring's value added at end j, subtracted at end i), for (..., n, 3) and
+    (..., m, 3) arrays: a gather and one ``bincount``, cheaper than a SciPy sparse
+    product for the small systems an optimiser solves thousands of times.
+    """
+
+    def __init__(self, ends: np.ndarray, n: int) -> None:
+        self.ends = np.asarray(ends, np.int64).reshape(-1, 2)
+        self.n = int(n)
+        i, j = self.ends[:, 0], self.ends[:, 1]
+        axes = np.arange(3)
+        self._scatter = np.concatenate(
+            [(3 * j[:, None] + axes).ravel(), (3 * i[:, None] + axes).ravel()]
+        )
+
+    def diff(self, x: np.ndarray) -> np.ndarray:
+        """C x: (..., m, 3) spring vectors of (..., n, 3) positions."""
+        return x[..., self.ends[:, 1], :] - x[..., self.ends[:, 0], :]
+
+    def gather(self, v: np.ndarray) -> np.ndarray:
+        """Cᵀ v: (..., n, 3) sums at the particles of (..., m, 3) spring vectors."""
+        size = 3 * self.n
+        if v.ndim == 2:
+            flat = v.ravel()
+            weights = np.concatenate([flat, -flat])
+            return np.bincount(self._scatter, weights, minlength=size).reshape(self.n, 3)
+        lead = v.shape[:-2]
+        batch = int(np.prod(lead))
+        flat = v.reshape(batch, -1)
+        index = (self._scatter[None, :] + size * np.arange(batch)[:, None]).ravel()
+        weights = np.concatenate([flat, -flat], axis=1).ravel()
+        out = np.bincount(index, weights, minlength=size * batch)
+        return out.reshape(lead + (self.n, 3))
 
 
 class _Pattern:
@@ -139,6 +176,7 @@ class _Pattern:
         indptr.setflags(write=False)
         indices.setflags(write=False)
         self.indptr, self.indices, self.nnz = indptr, indices, len(keys)
+        self._matrix: sp.csc_matrix | None = None
         self.off_springs = np.flatnonzero(both)
         self.off_slots = np.concatenate(
             [
@@ -157,8 +195,19 @@ class _Pattern:
         out[self.off_slots] -= np.concatenate([qo, qo])
         return out
 
-    def matrix(self, data: np.ndarray) -> sp.csr_matrix:
-        return sp.csr_matrix((data, self.indices, self.indptr), shape=(self.k, self.k))
+    def matrix(self, data: np.ndarray) -> sp.csc_matrix:
+        """L_FF with ``data`` (a symmetric CSR pattern read as CSC: the same matrix).
+
+        One matrix object is kept and its values overwritten: building a SciPy matrix
+        costs more than factorising a small Laplacian.
+        """
+        if self._matrix is None:
+            self._matrix = sp.csc_matrix(
+                (data.copy(), self.indices, self.indptr), shape=(self.k, self.k)
+            )
+        else:
+            self._matrix.data[:] = data
+        return self._matrix
 
 
 class FDSystem:
@@ -181,9 +230,12 @@ class FDSystem:
         self.fixed = np.asarray(fixed, bool)
         n = len(self.fixed)
         self.n = n
-        self.incidence = incidence(self.ends, n)
-        self.incidence_t = self.incidence.T.tocsr()
-        self.backend = Factorizer(backend).backend
+        self.incidence = Incidence(self.ends, n)
+        self.backend = (
+            "cholmod"
+            if isinstance(_factorizer(backend), _Cholmod)
+            else (Factorizer(backend).backend)
+        )
         self._groups = []  # [(axes, free nodes, pattern, factorizer, last sign tried)]
         free = ~self.fixed
         seen: dict[bytes, int] = {}
@@ -195,12 +247,12 @@ class FDSystem:
             seen[key] = len(self._groups)
             nodes = np.flatnonzero(free[:, axis])
             self._groups.append(
-                [[axis], nodes, _Pattern(self.ends, nodes, n), Factorizer(backend), None]
+                [[axis], nodes, _Pattern(self.ends, nodes, n), _factorizer(backend), None]
             )
 
     def laplacian_product(self, q: np.ndarray, x: np.ndarray) -> np.ndarray:
         """L x (n, 3) for the q-weighted Laplacian over all particles."""
-        return self.incidence_t @ (q[:, None] * (self.incidence @ x))
+        return self.incidence.gather(q[:, None] * self.incidence.diff(x))
 
     def solve(self, q: np.ndarray, positions: np.ndarray, loads: np.ndarray) -> FDForm:
         """The equilibrium for force densities ``q`` (m,), supports at ``positions``.
@@ -229,7 +281,7 @@ class FDSystem:
         x = np.where(free, factorization.solve(rhs), x)
         if not np.all(np.isfinite(x)):
             raise SolverError("the force-density system is singular: no unique equilibrium")
-        d = self.incidence @ x
+        d = self.incidence.diff(x)
         lengths = np.sqrt(np.einsum("ij,ij->i", d, d))
         net = p - self.laplacian_product(q, x)
         return FDForm(
@@ -242,14 +294,57 @@ class FDSystem:
         )
 
 
-def _factor(pattern: _Pattern, data: np.ndarray, factorizer: Factorizer, sign, nodes):
+class _Cholmod:
+    """CHOLMOD on one pattern, called directly: symbolic analysis once, then numeric only.
+
+    The small Laplacians of an optimisation are factorised thousands of times; the
+    general :class:`~funicular.linalg.Factorizer` converts and checks its input each
+    time, which costs several times the factorisation itself at this size.
+    """
+
+    def __init__(self) -> None:
+        self.symbolic = None
+        self.factorizations = 0
+
+    def factor(self, matrix: sp.csc_matrix):
+        from sksparse import cholmod
+
+        self.factorizations += 1
+        if self.symbolic is None:
+            self.symbolic = cholmod.analyze(matrix, mode="simplicial")
+        try:
+            self.symbolic.cholesky_inplace(matrix)
+        except cholmod.CholmodNotPositiveDefiniteError:
+            return None
+        if not np.all(self.symbolic.D() > 0):  # LDLᵀ: the signs of D are the inertia
+            return None
+        return self.symbolic.solve_A
+
+
+def _factorizer(backend: str | None):
+    """The direct CHOLMOD path where CHOLMOD is the back end (or the default and present)."""
+    from ..linalg import available_backends
+
+    if backend == "cholmod" or (backend is None and "cholmod" in available_backends()):
+        return _Cholmod()
+    return Factorizer(backend)
+
+
+def _factor(pattern: _Pattern, data: np.ndarray, factorizer, sign, nodes):
     """A solve with L_FF: Cholesky of ±L_FF when definite, a pivoting LU otherwise."""
     for s in (sign, 1.0, -1.0) if sign in (1.0, -1.0) else (1.0, -1.0):
-        fac = factorizer.factor(pattern.matrix(s * data))
+        matrix = pattern.matrix(data if s > 0 else -data)
+        if isinstance(factorizer, _Cholmod):
+            solve = factorizer.factor(matrix)
+            if solve is not None:
+                kind = "positive" if s > 0 else "negative"
+                return (solve if s > 0 else (lambda b, f=solve: -f(b))), s, kind
+            continue
+        fac = factorizer.factor(matrix)
         if fac.positive_definite:
             kind = "positive" if s > 0 else "negative"
             return (lambda b, f=fac, s=s: f.solve(b) * s), s, kind
-    matrix = pattern.matrix(data).tocsc()
+    matrix = pattern.matrix(data).copy()
     try:
         lu = spla.splu(matrix)
     except RuntimeError:
@@ -388,7 +483,7 @@ def solve_force_density_model(model, *, backend: str | None = None):
                 stable,
                 stability,
             )
-    d = system.incidence @ x0
+    d = system.incidence.diff(x0)
     lengths = np.sqrt(np.einsum("ij,ij->i", d, d))
     net = external - system.laplacian_product(q, x0)
     return result(
