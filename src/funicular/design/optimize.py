@@ -293,12 +293,25 @@ class _Run:
         self.callback = callback
         self.stop = stop
         self.started = started
-        # the optimiser works on z = p / scale and loss / loss0: both near 1
+        # the optimiser works on z = p / scale and loss / loss0, both near 1; each entry is
+        # scaled by its values' typical size (one scale per entry: its slots share units)
         p0 = first.p
-        lower, upper = problem.parameters.lower, problem.parameters.upper
-        span = np.where(np.isfinite(upper - lower), upper - lower, 0.0)
-        self.scale = np.where(np.abs(p0) > 0, np.abs(p0), np.where(span > 0, span, 1.0))
-        self.loss_scale = first.loss if first.loss > 0 else 1.0
+        parameters = problem.parameters
+        self.scale = np.ones(len(p0))
+        for e, start, stop in zip(
+            parameters.entries, parameters.offsets[:-1], parameters.offsets[1:], strict=True
+        ):
+            size = float(np.median(np.abs(p0[start:stop])))
+            if not size > 0:
+                lo, hi = e.lower, e.upper
+                size = hi - lo if np.isfinite(hi - lo) and hi > lo else 1.0
+            self.scale[start:stop] = size
+        # L-BFGS-B sees the loss itself, its tolerance as SciPy's ``tol`` (ftol = gtol): the
+        # same problem any SciPy user poses; the constrained methods see it relative to the
+        # start, which their tolerances on the objective's value assume
+        self.loss_scale = 1.0
+        if self.design.constraints and first.loss > 0:
+            self.loss_scale = first.loss
         self.history = [first.loss]
         self.iterations = 0
         self.state_changes = 0
@@ -421,7 +434,7 @@ class _Run:
                 method="L-BFGS-B",
                 bounds=bounds,
                 callback=callback,
-                options={"maxiter": max(budget, 1), "ftol": tol, "gtol": tol * 1e-2, "maxls": 40},
+                options={"maxiter": max(budget, 1), "ftol": tol, "gtol": tol},
             )
         constraints = []
         if self.design.constraints:
