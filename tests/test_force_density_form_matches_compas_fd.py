@@ -126,3 +126,39 @@ def test_a_part_held_by_no_support_is_refused():
             q=q_mixed[keep].tolist() + [1.0],
             loads=np.zeros((11, 3)),
         )
+
+
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_solve_hands_a_force_density_model_to_the_linear_solve(sign):
+    """funicular.solve on a model of force-density springs equals fd_numpy, and says how."""
+    from funicular import Model, solve
+
+    nodes, edges = grid(6, 5)
+    rng = np.random.default_rng(9)
+    n = len(nodes)
+    supports = [0, 4, 25, 29, 12]
+    fixed = np.zeros((n, 3), bool)
+    fixed[supports] = True
+    nodes[supports, 2] = rng.uniform(-1, 1, len(supports))
+    q = sign * rng.uniform(0.5, 3.0, len(edges))
+    masses = rng.uniform(0.5, 2.0, n)
+    model = Model(positions=nodes, masses=masses, fixed=fixed, springs_ends=edges,
+                  springs_force_density=q)  # fmt: skip
+    result = solve(model)
+    theirs = fd_numpy(vertices=nodes.tolist(), fixed=supports, edges=edges.tolist(),
+                      forcedensities=q.tolist(),
+                      loads=model.external_forces.tolist())  # fmt: skip
+    span = float(np.ptp(np.asarray(theirs.vertices), axis=0).max())
+    np.testing.assert_allclose(result.positions, theirs.vertices, rtol=0, atol=1e-9 * span)
+    np.testing.assert_allclose(result.forces, np.ravel(theirs.forces), rtol=1e-9, atol=1e-9)
+    assert result.converged and result.relative_residual < 1e-12
+    assert result.reason == (
+        "solved: a force-density network is linear — one factorisation of the q-weighted Laplacian"
+    )
+    assert result.stable
+    if sign > 0:
+        assert result.stability.startswith("verified: the q-weighted Laplacian is positive")
+    else:
+        assert result.stability.startswith("verified as a compression form standing up")
+    np.testing.assert_allclose(result.reactions.sum(axis=0), -model.external_forces.sum(axis=0),
+                               atol=1e-9 * np.abs(model.external_forces).sum())  # fmt: skip

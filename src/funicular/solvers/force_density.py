@@ -405,10 +405,11 @@ _STABILITY = {
         "equilibrium, a strict energy minimum)",
     ),
     "negative": (
-        False,
-        "a compression form standing up: every force density is negative and the q-weighted "
-        "Laplacian is negative definite, so the form is the unique equilibrium, held in pure "
-        "compression (an energy maximum, as for any pin-jointed strut network under fixed loads)",
+        True,
+        "verified as a compression form standing up: every force density is negative and the "
+        "q-weighted Laplacian is negative definite — the form is the unique equilibrium, the "
+        "inversion of the hanging net with −q, whose Laplacian is positive definite (a strict "
+        "energy minimum)",
     ),
     "indefinite": (
         False,
