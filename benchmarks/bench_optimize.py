@@ -155,7 +155,7 @@ def elastic(n: int, seed: int = 1) -> None:
         "goals": [
             {"kind": "position", "particles": free.tolist(), "target": positions[free].tolist()}
         ],  # fmt: skip
-        "optimizer": {"max_iterations": 2000, "tolerance": 1e-14},
+        "optimizer": {"max_iterations": 1000, "tolerance": 1e-12},
     }
     result = optimize(model, goals)
     span = float(np.ptp(positions, axis=0).max())

@@ -25,6 +25,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from .._validate import is_number
 from ..errors import ModelError
 from ..model import Model
 from .selection import (
@@ -156,8 +157,6 @@ def parse_goal(number: int, entry: Any, model: Model, targets: Any = None) -> Go
     kind = kind_of(entry, f"goal {number}", GOAL_KINDS)
     label = f"goal {number} ({kind})"
     weight = entry.get("weight", 1.0)
-    from .._validate import is_number
-
     if isinstance(weight, bool) or not is_number(weight) or not (0 <= weight < float("inf")):
         raise ModelError(f"{label}: 'weight' must be a finite number >= 0, got {weight!r}")
     common = {"kind", "weight"}

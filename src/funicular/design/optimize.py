@@ -26,7 +26,7 @@ from typing import Any, NamedTuple
 import numpy as np
 import scipy.optimize as so
 
-from ..errors import ModelError
+from ..errors import ModelError, SolverError
 from ..linalg import blas_limit
 from ..model import Model
 from .goals_file import Design, method_name
@@ -325,10 +325,15 @@ class _Run:
     def p(self, z: np.ndarray) -> np.ndarray:
         return np.asarray(z, float) * self.scale
 
-    def _check_stop(self) -> None:
+    def _stop_requested(self) -> bool:
         s = self.stop
         if s is not None and (s.is_set() if hasattr(s, "is_set") else s()):
             self.stopped = True
+        return self.stopped
+
+    def _check_stop(self) -> None:
+        """Inside an evaluation: end the optimiser at once."""
+        if self._stop_requested():
             raise _Stop
 
     def fun(self, z):
@@ -340,7 +345,12 @@ class _Run:
         return self.problem.gradient(self.p(z)) * self.scale / self.loss_scale
 
     def fun_and_jac(self, z):
-        return self.fun(z), self.jac(z)
+        try:
+            return self.fun(z), self.jac(z)
+        except SolverError:
+            # no equilibrium there (a force-density system gone singular): an infinitely bad
+            # point, so that the line search steps back from it
+            return np.inf, np.zeros(len(z))
 
     def cons(self, z):
         self._check_stop()
@@ -380,14 +390,8 @@ class _Run:
             )
             if self.callback(step) is True:
                 self.stopped = True
-                raise StopIteration
-        self._check_stop_in_callback()
-
-    def _check_stop_in_callback(self) -> None:
-        s = self.stop
-        if s is not None and (s.is_set() if hasattr(s, "is_set") else s()):
-            self.stopped = True
-            raise StopIteration
+        if self._stop_requested():
+            raise StopIteration  # after an iteration: SciPy's own way to end it
 
     # the optimiser ----------------------------------------------------
     def minimize(self, method: str, p0: np.ndarray, iterations: int, tol: float):

@@ -23,7 +23,7 @@ import numpy as np
 
 from ..errors import ModelError
 from ..model import Model
-from .selection import axes_of, particles_of, springs_of_selection
+from .selection import axes_of, bounds_of, check_keys, kind_of, particles_of, springs_of_selection
 
 __all__ = ["PARAMETER_KINDS", "Parameter", "Parameters", "Values", "values_of", "model_with"]
 
@@ -217,6 +217,7 @@ class Parameters:
         return out
 
     def kinds(self) -> set[str]:
+        """The parameter kinds present (the adjoint computes only those)."""
         return {e.kind for e in self.entries}
 
     def table(self, p: np.ndarray) -> list[dict[str, Any]]:
@@ -257,8 +258,6 @@ class Parameters:
 
 def parse_parameter(number: int, entry: Any, model: Model) -> Parameter:
     """One parameter entry of a goals file, checked against ``model``."""
-    from .selection import bounds_of, check_keys, kind_of
-
     kind = kind_of(entry, f"parameter {number}", PARAMETER_KINDS)
     label = f"parameter {number} ({kind})"
     common = {"kind", "min", "max", "shared"}
