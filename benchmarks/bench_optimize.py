@@ -170,7 +170,7 @@ def elastic(n: int, seed: int = 1) -> None:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--sides", type=int, nargs="+", default=[11, 31])
+    parser.add_argument("--sides", type=int, nargs="*", default=[11, 31])
     parser.add_argument("--elastic", type=int, nargs="*", default=[10, 30])
     parser.add_argument("--jax-tol", type=float, default=1e-9, help="jax_fdm's tol")
     args = parser.parse_args()

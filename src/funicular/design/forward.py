@@ -75,6 +75,21 @@ class DesignState(NamedTuple):
     iterations: int
 
 
+def _backend_for_repeats(backend: str | None) -> str | None:
+    """CHOLMOD, when present, for the many warm solves of an optimisation (unless asked).
+
+    An optimisation factorises matrices of a few thousand unknowns hundreds of times,
+    one after the other; PARDISO's threads cost more than they gain at that size (and
+    far more on a loaded machine), where CHOLMOD's single-threaded simplicial factor
+    does not.
+    """
+    from ..linalg import available_backends
+
+    if backend is None and "cholmod" in available_backends():
+        return "cholmod"
+    return backend
+
+
 class Forward:
     """Solves one model's equilibrium for changing values, warm-starting each time.
 
@@ -118,7 +133,7 @@ class Forward:
         else:
             self.structure = build_structure(self.ends, self.fixed)
             self.scatter = BlockScatter(self.structure)
-            self.factorizer = Factorizer(backend)
+            self.factorizer = Factorizer(_backend_for_repeats(backend))
             self.free = self.structure.free_dofs
 
     # ------------------------------------------------------------------ public
