@@ -53,3 +53,28 @@ def test_a_bounds_only_optimiser_refuses_constraints():
     }
     with pytest.raises(ModelError, match="constraints need a constrained optimiser"):
         optimize(model, goals, method="l-bfgs-b")
+
+
+def test_position_and_length_bounds_hold_at_the_answer():
+    """A chain asked for a deep sag may not hang below z = -1.5 nor stretch a link past 1.3."""
+    from funicular.examples import chain
+
+    model = chain(10, rest_length=1.0, stiffness=300.0, planar=True)
+    free = np.flatnonzero(~model.fixed.all(axis=1))
+    goals = {
+        "format": "funicular-goals",
+        "version": 1,
+        "parameters": [{"kind": "rest_length", "springs": "all", "min": 0.5, "max": 2.0}],
+        "goals": [{"kind": "position", "particles": free.tolist(), "axes": "z", "target": -3.0}],
+        "constraints": [
+            {"kind": "position", "particles": "free", "axes": "z", "min": -1.5},
+            {"kind": "length", "springs": "all", "max": 1.3},
+        ],
+    }
+    result = optimize(model, goals)
+    x, lengths = result.equilibrium.positions, result.equilibrium.lengths
+    assert x[free, 2].min() >= -1.5 - 1e-6 and lengths.max() <= 1.3 + 1e-6
+    assert x[free, 2].min() < -1.5 + 1e-3  # the bound is active: the goal pulls against it
+    assert [c["met"] for c in result.constraints] == [True, True]
+    worst = result.constraints[0]
+    assert worst["kind"] == "position" and abs(worst["worst_value"] + 1.5) < 1e-3

@@ -1,7 +1,7 @@
 """Reading the items of a goals file: kinds, selections, axes, bounds and targets.
 
 Selections name springs or particles: a list of indices, ``"all"``, ``"free"``
-(particles restrained on no axis) or ``{"group": NAME}`` (the springs of a group,
+(particles not restrained on every axis: all but the supports) or ``{"group": NAME}`` (the springs of a group,
 or the particles at their ends). Every problem is a :class:`ModelError` that names
 the item (``goal 3 (force): spring 130 is out of range (the model has 120 springs)``).
 """
@@ -108,7 +108,7 @@ def particles_of(entry: dict, model: Model, label: str, default: Any = "free") -
     if value == "all":
         return np.arange(model.n_particles)
     if value == "free":
-        free = np.flatnonzero(~model.fixed.any(axis=1))
+        free = np.flatnonzero(~model.fixed.all(axis=1))  # a planar model's y is held
         if not len(free):
             raise ModelError(f"{label}: the model has no free particles")
         return free
