@@ -1,9 +1,10 @@
 """Reading the items of a goals file: kinds, selections, axes, bounds and targets.
 
 Selections name springs or particles: a list of indices, ``"all"``, ``"free"``
-(particles not restrained on every axis: all but the supports) or ``{"group": NAME}`` (the springs of a group,
-or the particles at their ends). Every problem is a :class:`ModelError` that names
-the item (``goal 3 (force): spring 130 is out of range (the model has 120 springs)``).
+(particles not restrained on every axis: all but the supports) or
+``{"group": NAME}`` (the springs of a group, or the particles at their ends).
+Every problem is a :class:`ModelError` that names the item, e.g.
+``goal 3 (force): spring 130 is out of range (the model has 120 springs)``.
 """
 
 from __future__ import annotations
