@@ -6,14 +6,19 @@ import sys
 import funicular
 
 
-def test_simulate_session_and_stop_rules_are_top_level_names():
+def test_simulate_session_stop_rules_and_optimize_are_top_level_names():
+    from funicular.design import Optimization, loss_and_gradient, optimize
     from funicular.session import Session
     from funicular.solvers.dynamics import StopRules, simulate
 
     assert funicular.Session is Session
     assert funicular.StopRules is StopRules
     assert funicular.simulate is simulate
-    for name in ("Session", "StopRules", "simulate", "solve", "Model"):
+    assert funicular.optimize is optimize
+    assert funicular.loss_and_gradient is loss_and_gradient
+    assert funicular.Optimization is Optimization
+    names = ("Session", "StopRules", "simulate", "optimize", "loss_and_gradient", "solve", "Model")
+    for name in names:
         assert name in funicular.__all__
         assert name in dir(funicular)
 

@@ -20,8 +20,11 @@ __version__ = "0.1.0"
 
 # Names whose modules a plain ``import funicular`` need not load: resolved on first use.
 _LAZY = {
+    "Optimization": "funicular.design",
     "Session": "funicular.session",
     "StopRules": "funicular.solvers.dynamics",
+    "loss_and_gradient": "funicular.design",
+    "optimize": "funicular.design",
     "simulate": "funicular.solvers.dynamics",
 }
 
@@ -46,12 +49,15 @@ __all__ = [
     "FunicularError",
     "Model",
     "ModelError",
+    "Optimization",
     "Session",
     "SolverError",
     "State",
     "StopRules",
     "analysis",
     "examples",
+    "loss_and_gradient",
+    "optimize",
     "simulate",
     "solve",
     "__version__",

@@ -190,7 +190,7 @@ def run(args: argparse.Namespace) -> int:
             print(f"wrote {args.output}")
     if args.figure:
         from ..figures import save
-        from ..figures_optimize import optimization_figure
+        from ..plots.optimize import optimization_figure
 
         paths = save(optimization_figure(model, before, result), args.figure)
         if not args.json:

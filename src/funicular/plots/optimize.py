@@ -1,7 +1,7 @@
 """Figures of an optimisation: the form before and after, the loss, each goal's error.
 
-Drawn on fresh Agg figures like :mod:`funicular.figures` (headless, thread-safe);
-:func:`funicular.figures.save` writes them.
+Drawn on fresh Agg figures like :mod:`funicular.plots.figures` (headless, thread-safe);
+:func:`funicular.plots.figures.save` writes them.
 """
 
 from __future__ import annotations
@@ -10,8 +10,8 @@ from typing import Any
 
 import numpy as np
 
+from ..model import Model
 from .figures import _figure, _force_label, _force_norm, draw_form, planar_axes
-from .model import Model
 
 __all__ = ["optimization_figure"]
 
