@@ -20,6 +20,7 @@ from .errors import ModelError
 __all__ = [
     "AXES",
     "BEHAVIORS",
+    "array",
     "axes_mask",
     "behaviors",
     "block",
@@ -27,6 +28,7 @@ __all__ = [
     "index",
     "is_number",
     "number",
+    "text",
     "vec3",
 ]
 
@@ -45,16 +47,35 @@ def axes_mask(axes: bool | str | Sequence[bool] | None, what: str) -> np.ndarray
                 raise ModelError(f"{what}: unknown axis {ch!r} in {axes!r}; use x, y and z")
             mask[AXES[ch]] = True
         return mask
+    if not isinstance(axes, (list, tuple, np.ndarray)):
+        raise ModelError(f"{what}: 'fixed' must be true/false or 3 booleans, got {axes!r}")
     values = list(axes)
     if len(values) != 3 or not all(isinstance(v, (bool, np.bool_)) for v in values):
         raise ModelError(f"{what}: 'fixed' must be true/false or 3 booleans, got {axes!r}")
     return np.array(values, bool)
 
 
+def array(values: Any, dtype: type, what: str) -> np.ndarray:
+    """``values`` as a numpy array of ``dtype``; anything that is not one is a ModelError."""
+    try:
+        return np.array(values, dtype=dtype)
+    except (TypeError, ValueError, OverflowError):
+        kind = "integers" if dtype is np.int64 else "booleans" if dtype is bool else "numbers"
+        raise ModelError(
+            f"{what} must be an array of {kind}, got {type(values).__name__} {_short(values)}"
+        ) from None
+
+
+def _short(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
 def column(values: Any, n: int, default: float, dtype: type, what: str) -> np.ndarray:
+    """A per-item array of shape (n,) (a scalar fills it; None gives ``default``)."""
     if values is None:
         return np.full(n, default, dtype=dtype)
-    arr = np.array(values, dtype=dtype)
+    arr = array(values, dtype, what)
     if arr.ndim == 0:
         arr = np.full(n, arr.item(), dtype=dtype)
     if arr.shape != (n,):
@@ -63,9 +84,10 @@ def column(values: Any, n: int, default: float, dtype: type, what: str) -> np.nd
 
 
 def block(values: Any, n: int, dtype: type, what: str) -> np.ndarray:
+    """A per-particle array of shape (n, 3) (None gives zeros)."""
     if values is None:
         return np.zeros((n, 3), dtype=dtype)
-    arr = np.array(values, dtype=dtype)
+    arr = array(values, dtype, what)
     if arr.shape != (n, 3):
         raise ModelError(f"{what} must have shape ({n}, 3), got {arr.shape}")
     return arr
@@ -128,3 +150,17 @@ def index(value: Any, what: str) -> int:
             return int(value)
         raise ModelError(f"{what} must be an integer index, got {value!r}")
     return int(value)
+
+
+def text(value: Any, what: str) -> str:
+    """A string that every file format can hold: valid Unicode (no lone surrogates).
+
+    The string is data, kept as it is; each writer escapes it for its format.
+    """
+    if not isinstance(value, str):
+        raise ModelError(f"{what} must be a string, got {value!r}")
+    try:
+        value.encode("utf-8")
+    except UnicodeEncodeError:
+        raise ModelError(f"{what} must be valid Unicode text, got {value!r}") from None
+    return value

@@ -23,17 +23,16 @@ Two supports and one hanging mass:
 
 from __future__ import annotations
 
-import contextlib
 import json
 import os
-import tempfile
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from ._validate import BEHAVIORS
+from ._validate import array as _array
 from ._validate import axes_mask as _axes_mask
 from ._validate import behaviors as _behaviors
 from ._validate import block as _block
@@ -41,8 +40,10 @@ from ._validate import column as _column
 from ._validate import index as _index_value
 from ._validate import is_number as _is_number
 from ._validate import number as _number_value
+from ._validate import text as _text
 from ._validate import vec3 as _vec3_value
 from .errors import ModelError
+from .io.atomic import atomic_output, atomic_paths, write_json_atomic, write_text_atomic
 
 __all__ = [
     "BEHAVIORS",
@@ -75,76 +76,114 @@ SPRING_ARRAYS = (
     "springs_groups",
 )
 
-_UMASK = os.umask(0)  # read once (setting it is process-wide), then put back
-os.umask(_UMASK)
+#: The largest magnitude a coordinate difference, force or stiffness may have: the
+#: solver squares lengths and forces (norms, energies), and the square of anything
+#: larger overflows to infinity.
+LARGEST = float(np.sqrt(np.finfo(float).max))
 
 
-def write_json_atomic(path: str | os.PathLike, document: Any, *, indent: int | None = 1) -> None:
-    """Write ``document`` as JSON to ``path`` through a temporary file and a rename.
-
-    An error while writing never leaves half a file behind.
-    """
-    write_text_atomic(path, json.dumps(document, indent=indent, allow_nan=False) + "\n")
-
-
-def write_text_atomic(path: str | os.PathLike, text: str | bytes) -> None:
-    """Write ``text`` (str or bytes) to ``path`` atomically (temporary file + rename)."""
-    with atomic_output(path) as tmp:
-        if isinstance(text, bytes):
-            Path(tmp).write_bytes(text)
-        else:
-            Path(tmp).write_text(text, encoding="utf-8")
+def _norms(vectors: np.ndarray) -> np.ndarray:
+    """Row norms (k, 3) that overflow only when the norm itself is beyond the float range."""
+    peak = np.abs(vectors).max(axis=1, initial=0.0)
+    safe = np.where(peak > 0, peak, 1.0)
+    with np.errstate(over="ignore", invalid="ignore"):
+        return peak * np.sqrt(
+            np.einsum("ij,ij->i", vectors / safe[:, None], vectors / safe[:, None])
+        )
 
 
-@contextlib.contextmanager
-def atomic_output(path: str | os.PathLike, suffix: str | None = None) -> Iterator[str]:
-    """A temporary path beside ``path`` that becomes ``path`` when the block succeeds.
-
-    On any error the temporary file is removed and ``path`` is left as it was,
-    so a failure never leaves half a file behind.
-
-    >>> import os, tempfile
-    >>> target = os.path.join(tempfile.mkdtemp(), "out.txt")
-    >>> with atomic_output(target) as tmp:
-    ...     _ = open(tmp, "w").write("done")
-    >>> open(target).read()
-    'done'
-    """
-    with atomic_paths(path, suffixes=None if suffix is None else [suffix]) as temps:
-        yield str(temps[0])
+def _too_large(what: str, value: float, detail: str) -> ModelError:
+    size = "overflows" if not np.isfinite(value) else f"= {value:.6g} is too large"
+    return ModelError(
+        f"{what} {size} ({detail}): the solver squares it, and beyond {LARGEST:.3g} that overflows"
+    )
 
 
-@contextlib.contextmanager
-def atomic_paths(
-    *paths: str | os.PathLike, suffixes: Sequence[str] | None = None
-) -> Iterator[list[Path]]:
-    """Temporary paths beside ``paths``; renamed onto them when the block succeeds.
+def _add_load(loads: np.ndarray, i: int, force: np.ndarray, what: str) -> None:
+    """``loads[i] += force``, refusing a sum beyond the float range."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        total = loads[i] + force
+    if not np.isfinite(total).all():
+        raise ModelError(f"{what}: the loads on particle {i} add up to more than the float range")
+    loads[i] = total
 
-    On an error every temporary file is removed and no target is touched. A
-    temporary file keeps its target's suffix (writers that look at it still work)
-    unless ``suffixes`` says otherwise, and gets a normal file's permissions.
-    """
-    targets = [Path(p) for p in paths]
-    temps: list[Path] = []
-    try:
-        for n, target in enumerate(targets):
-            folder = target.parent if str(target.parent) else Path(".")
-            if not folder.is_dir():
-                raise ModelError(
-                    f"cannot write {str(target)!r}: folder {str(folder)!r} does not exist"
-                )
-            suffix = target.suffix if suffixes is None else suffixes[n]
-            fd, tmp = tempfile.mkstemp(prefix=f".{target.stem}.", suffix=suffix, dir=folder)
-            os.close(fd)
-            temps.append(Path(tmp))
-        yield temps
-        for tmp, target in zip(temps, targets, strict=True):
-            os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes it private
-            os.replace(tmp, target)
-    finally:
-        for tmp in temps:
-            with contextlib.suppress(FileNotFoundError):
-                tmp.unlink()
+
+def _check_texts(model: Model) -> None:
+    """The name, units and group names are text every file format can hold."""
+    _text(model.name, "'name'")
+    if not isinstance(model.units, dict):
+        raise ModelError(f"'units' must map quantity names to unit names, got {model.units!r}")
+    for key, value in model.units.items():
+        _text(key, "'units'")
+        _text(value, f"'units' {key!r}")
+    groups = model.springs_groups
+    if len(groups) and not all(type(g) is str and g.isascii() for g in groups):
+        for s, g in enumerate(groups):
+            _text(g, f"spring {s}: 'group'")
+
+
+def _check_magnitudes(model: Model) -> None:
+    """What the solver computes with stays finite: extent, weights, loads, gravity."""
+    x = model.positions
+    if len(x):
+        with np.errstate(over="ignore", invalid="ignore"):
+            low, high = x.min(axis=0), x.max(axis=0)
+            extent = high - low
+        a = int(np.argmax(extent))
+        if not extent[a] <= LARGEST:
+            raise _too_large(
+                "the model's extent",
+                float(extent[a]),
+                f"{'xyz'[a]} from {low[a]:.6g} to {high[a]:.6g}",
+            )
+    g = float(_norms(model.gravity[None, :])[0])
+    if not g <= LARGEST:
+        raise _too_large("gravity |g|", g, f"g = {model.gravity.tolist()}")
+    with np.errstate(over="ignore"):
+        weights = model.masses * g
+    _refuse_large(
+        weights,
+        lambda i: f"particle {i}: its weight m·|g|",
+        lambda i: f"mass {model.masses[i]:.6g}, |g| {g:.6g}",
+    )
+    _refuse_large(
+        _norms(model.loads),
+        lambda i: f"particle {i}: its point load",
+        lambda i: f"{model.loads[i].tolist()}",
+    )
+
+
+def _check_spring_scales(model: Model, sl: slice, offset: int) -> None:
+    """Each spring's drawn length, stiffness and force scale k·L stay finite."""
+    ends = model.springs_ends[sl]
+    if not len(ends):
+        return
+    with np.errstate(over="ignore", invalid="ignore"):
+        lengths = _norms(model.positions[ends[:, 1]] - model.positions[ends[:, 0]])
+        k = model.springs_k[sl]
+        rest = model.springs_rest_lengths[sl]
+        scale = np.abs(k) * np.maximum(rest, lengths)
+
+    def particles(s: int) -> str:
+        return f"particles {int(ends[s, 0])} and {int(ends[s, 1])}"
+
+    _refuse_large(lengths, lambda s: f"spring {s + offset}: its drawn length", particles)
+    _refuse_large(np.abs(k), lambda s: f"spring {s + offset}: its stiffness", particles)
+    _refuse_large(
+        scale,
+        lambda s: f"spring {s + offset}: its force scale k·L",
+        lambda s: f"k {k[s]:.6g}, length {max(rest[s], lengths[s]):.6g}",
+    )
+
+
+def _refuse_large(
+    values: np.ndarray, what: Callable[[int], str], detail: Callable[[int], str]
+) -> None:
+    """Raise for the first of ``values`` over :data:`LARGEST` (or not a number)."""
+    bad = ~(values <= LARGEST)
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise _too_large(what(i), float(values[i]), detail(i))
 
 
 def _force_density_exclusive(s: int, given: dict[str, Any]) -> None:
@@ -224,7 +263,7 @@ class Model:
         units: dict[str, str] | None = None,
         validate: bool = True,
     ) -> None:
-        pos = np.zeros((0, 3)) if positions is None else np.array(positions, dtype=float)
+        pos = np.zeros((0, 3)) if positions is None else _array(positions, float, "positions")
         if pos.ndim != 2 or pos.shape[1] != 3:
             raise ModelError(f"positions must have shape (n, 3), got {pos.shape}")
         n = len(pos)
@@ -232,13 +271,18 @@ class Model:
         self.masses = _column(masses, n, 1.0, float, "masses")
         self.fixed = _block(fixed, n, bool, "fixed")
         self.loads = _block(loads, n, float, "loads")
-        ends = np.zeros((0, 2), np.int64) if springs_ends is None else np.asarray(springs_ends)
+        ends = np.zeros((0, 2), np.int64)
+        if springs_ends is not None:
+            ends = np.asarray(springs_ends)
+            if not np.issubdtype(ends.dtype, np.integer):
+                ends = _array(springs_ends, float, "springs_ends")
         if ends.size == 0:
             ends = np.zeros((0, 2), np.int64)
         if ends.ndim != 2 or ends.shape[1] != 2:
             raise ModelError(f"springs_ends must have shape (m, 2), got {ends.shape}")
         if not np.issubdtype(ends.dtype, np.integer):
-            if not np.all(np.isfinite(ends)) or np.any(ends != np.round(ends)):
+            whole = np.isfinite(ends) & (ends == np.round(ends)) & (np.abs(ends) < 2.0**62)
+            if not whole.all():
                 raise ModelError("springs_ends must hold integer particle indices")
         self.springs_ends = ends.astype(np.int64)
         m = len(self.springs_ends)
@@ -263,7 +307,7 @@ class Model:
             self.springs_groups = np.array([str(g) for g in springs_groups], dtype=object)
             if len(self.springs_groups) != m:
                 raise ModelError(f"springs_groups must have length {m}")
-        g = np.array(gravity, dtype=float)
+        g = _array(gravity, float, "gravity")
         if g.shape != (3,):
             raise ModelError(f"gravity must be 3 numbers, got {gravity!r}")
         self.gravity = g
@@ -384,9 +428,12 @@ class Model:
         candidate = self.copy()
         candidate.springs_ends = np.vstack([self.springs_ends, ends])
         candidate.springs_stiffness = np.append(
-            self.springs_stiffness, np.nan if stiffness is None else float(stiffness)
+            self.springs_stiffness,
+            np.nan if stiffness is None else _number_value(stiffness, f"spring {s}: stiffness"),
         )
-        candidate.springs_EA = np.append(self.springs_EA, np.nan if EA is None else float(EA))
+        candidate.springs_EA = np.append(
+            self.springs_EA, np.nan if EA is None else _number_value(EA, f"spring {s}: EA")
+        )
         candidate.springs_force_density = np.append(
             self.springs_force_density,
             np.nan
@@ -394,13 +441,20 @@ class Model:
             else _number_value(force_density, f"spring {s}: force density"),
         )
         candidate.springs_rest_lengths = np.append(
-            self.springs_rest_lengths, np.nan if rest_length is None else float(rest_length)
+            self.springs_rest_lengths,
+            np.nan
+            if rest_length is None
+            else _number_value(rest_length, f"spring {s}: rest length"),
         )
-        candidate.springs_damping = np.append(self.springs_damping, float(damping))
+        candidate.springs_damping = np.append(
+            self.springs_damping, _number_value(damping, f"spring {s}: damping")
+        )
         candidate.springs_behavior = np.append(
             self.springs_behavior, np.int8(BEHAVIORS.index(behavior))
         )
-        candidate.springs_groups = np.append(self.springs_groups, np.array([str(group)], object))
+        candidate.springs_groups = np.append(
+            self.springs_groups, np.array([_text(group, f"spring {s}: 'group'")], object)
+        )
         candidate._fill_rest_lengths()
         candidate._validate_springs(only=slice(s, s + 1))
         self.__dict__.update(candidate.__dict__)
@@ -419,7 +473,7 @@ class Model:
     def load(self, i: int, force: Sequence[float]) -> None:
         """Add the point load ``force`` (3 numbers) to particle ``i``."""
         self._check_particle(i)
-        self.loads[i] += _vec3_value(force, f"load on particle {i}: force")
+        _add_load(self.loads, i, _vec3_value(force, f"load on particle {i}: force"), "load")
 
     def copy(self) -> Model:
         """A deep copy (arrays are copied)."""
@@ -452,9 +506,8 @@ class Model:
             lengths = np.full(len(ends), np.nan)
             if ok.any():
                 e = ends[ok]
-                lengths[ok] = np.linalg.norm(
-                    self.positions[e[:, 1]] - self.positions[e[:, 0]], axis=1
-                )
+                with np.errstate(over="ignore", invalid="ignore"):  # validate() says which
+                    lengths[ok] = _norms(self.positions[e[:, 1]] - self.positions[e[:, 0]])
             self.springs_rest_lengths[missing] = lengths
 
     # ------------------------------------------------------------- validation
@@ -481,6 +534,8 @@ class Model:
             )
         if not np.isfinite(self.gravity).all():
             raise ModelError(f"gravity must be 3 finite numbers, got {self.gravity.tolist()}")
+        _check_texts(self)
+        _check_magnitudes(self)
         for f, face in enumerate(self.faces):
             if len(face) < 3 or any(not 0 <= v < n for v in face):
                 raise ModelError(
@@ -561,10 +616,12 @@ class Model:
             defaulted = getattr(self, "_rest_defaulted", None)
             from_distance = defaulted is not None and len(defaulted) == self.n_springs
             from_distance = from_distance and bool(defaulted[s + offset])
-            hint = " (its ends coincide: give rest_length)" if from_distance else ""
+            coincide = from_distance and rest[s] == 0
+            hint = " (its ends coincide: give rest_length)" if coincide else ""
             raise ModelError(
                 f"spring {s + offset}: rest length must be finite and > 0, got {rest[s]}{hint}"
             )
+        _check_spring_scales(self, sl, offset)
         damping = self.springs_damping[sl]
         bad = ~(np.isfinite(damping) & (damping >= 0))
         if bad.any():
@@ -786,7 +843,7 @@ def _model_from_document(doc: Any) -> Model:
             raise ModelError(
                 f"load {li}: particle {pi} does not exist (the model has {n} particles)"
             )
-        loads[pi] += _vec3_value(ld.get("force"), f"load {li}: force")
+        _add_load(loads, pi, _vec3_value(ld.get("force"), f"load {li}: force"), f"load {li}")
 
     faces = doc.get("faces", [])
     if not isinstance(faces, list):

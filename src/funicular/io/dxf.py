@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ModelError
+from .escape import one_line
 from .exporters import ExportData, atomic_paths, buckled, provenance, require
 from .importers import Drawing
 
@@ -42,8 +43,8 @@ def _pairs(items: list[tuple[str, Any]]) -> list[tuple[int, Any]]:
     out: list[tuple[int, Any]] = []
     for key, value in items:
         out.append((1000, key))
-        if isinstance(value, str):
-            out.append((1000, value))
+        if isinstance(value, str):  # one line (a newline would end the DXF tag), 255 bytes
+            out.append((1000, one_line(value, limit=255)))
         elif isinstance(value, (int, np.integer)) and not isinstance(value, bool):
             out.append((1071, int(value)))
         else:
@@ -62,7 +63,9 @@ def write(path: Path, data: ExportData) -> list[Path]:
     for name, color in _LAYERS.items():
         doc.layers.add(name, color=color)
     msp = doc.modelspace()
-    msp.add_text(provenance(data)[:250], dxfattribs={"layer": "0", "height": 0.01 * data.span})
+    msp.add_text(
+        one_line(provenance(data), limit=250), dxfattribs={"layer": "0", "height": 0.01 * data.span}
+    )
     x = data.positions
     over = buckled(data)
     for s, (i, j) in enumerate(data.ends.tolist()):

@@ -37,7 +37,8 @@ import numpy as np
 from ..analysis import springs_forces, springs_states, standing_loads, standing_positions
 from ..assembly import particles_spring_forces, springs_vectors
 from ..errors import ModelError
-from ..model import BEHAVIORS, COMPRESSION_ONLY, TENSION_ONLY, Model, atomic_paths
+from ..model import BEHAVIORS, COMPRESSION_ONLY, TENSION_ONLY, Model
+from .atomic import atomic_paths
 
 __all__ = [
     "ExportData",
@@ -297,7 +298,17 @@ FORMATS: dict[str, Format] = {
 
 
 def format_for(name: str | None, path: str | os.PathLike | None = None) -> Format:
-    """The :class:`Format` called ``name``, or the one whose suffix ``path`` has."""
+    """The :class:`Format` called ``name``, or the one whose suffix ``path`` has.
+
+    Given both, they must agree: a path whose suffix is another format's (``x.glb``
+    for ``gltf``, ``x.dxf`` for ``obj``) is an error naming both, so that no file's
+    content contradicts its name. A suffix no format uses (or none) is the user's
+    choice and kept.
+    """
+    by_suffix = None
+    if path is not None:
+        suffix = Path(path).suffix.lower()
+        by_suffix = next((f for f in FORMATS.values() if f.suffix == suffix), None)
     if name:
         key = name.lower().lstrip(".")
         aliases = {"rhino": "3dm", "json": "compas", "py": "opensees", "openseespy": "opensees"}
@@ -306,12 +317,17 @@ def format_for(name: str | None, path: str | os.PathLike | None = None) -> Forma
             raise ModelError(
                 f"unknown export format {name!r}; the formats are: " + ", ".join(FORMATS)
             )
-        return FORMATS[key]
+        chosen = FORMATS[key]
+        if by_suffix is not None and by_suffix.suffix != chosen.suffix:
+            raise ModelError(
+                f"the format {chosen.name!r} writes {chosen.suffix} files, but "
+                f"{str(path)!r} has the suffix of the format {by_suffix.name!r}: "
+                f"name the file {Path(path).stem}{chosen.suffix} or choose {by_suffix.name!r}"
+            )
+        return chosen
     if path is not None:
-        suffix = Path(path).suffix.lower()
-        for fmt in FORMATS.values():
-            if fmt.suffix == suffix:
-                return fmt
+        if by_suffix is not None:
+            return by_suffix
         raise ModelError(
             f"cannot tell the export format from {str(path)!r}; give --format ("
             + ", ".join(FORMATS)
@@ -349,7 +365,7 @@ def export(
     utilisation : (m,) float, optional
         Buckling utilisation per spring, flagged where over 1 (see :class:`ExportData`).
     """
-    chosen = format_for(fmt)
+    chosen = format_for(fmt, path)
     data = prepare(model, positions, standing=standing, forces=forces, utilisation=utilisation)
     return chosen.write(Path(path), data)
 

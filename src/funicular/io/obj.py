@@ -1,7 +1,8 @@
 """Wavefront OBJ: an own writer and reader (no library).
 
 Written: comments with provenance and units (``# units: length=m force=kN
-mass=t``), one ``v`` record per particle (17 significant digits, so the
+mass=t``, each name and unit percent-escaped where it holds spaces, ``=`` or
+``%``), one ``v`` record per particle (17 significant digits, so the
 coordinates read back exactly), ``l`` records for the springs grouped by state
 (``g tension`` / ``g compression`` / ``g slack``), ``f`` records for a faced
 net (``g faces``) and ``p`` records for the supports (``g supports``). Blender,
@@ -22,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ModelError
+from .escape import one_line, token, untoken
 from .exporters import ExportData, atomic_paths, provenance
 from .importers import Drawing
 
@@ -32,8 +34,8 @@ _STATES = ("tension", "compression", "slack")
 
 def write(path: Path, data: ExportData) -> list[Path]:
     """Write ``data`` as an OBJ file at ``path``."""
-    lines = [f"# {provenance(data)}"]
-    units = " ".join(f"{k}={v}" for k, v in data.units.items())
+    lines = [f"# {one_line(provenance(data))}"]
+    units = " ".join(f"{token(k)}={token(v)}" for k, v in data.units.items())
     lines.append(f"# units: {units}")
     if data.name:
         lines.append(f"o {_safe(data.name)}")
@@ -56,7 +58,7 @@ def write(path: Path, data: ExportData) -> list[Path]:
 
 
 def _safe(name: str) -> str:
-    return re.sub(r"\s+", "_", name.strip()) or "model"
+    return re.sub(r"\s+", "_", one_line(name).strip()) or "model"
 
 
 def _index(token: str, count: int, lineno: int) -> int:
@@ -90,7 +92,7 @@ def read(path: Path) -> Drawing:
             for item in line[len("# units:") :].split():
                 key, _, value = item.partition("=")
                 if key and value:
-                    units[key] = value
+                    units[untoken(key)] = untoken(value)
             continue
         if not line or line.startswith("#"):
             continue

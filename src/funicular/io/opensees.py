@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .escape import python_text
 from .exporters import ExportData, atomic_paths, provenance
 
 __all__ = ["write", "script"]
@@ -149,10 +150,11 @@ def script(data: ExportData, filename: str = "model.py") -> str:
         for i in np.flatnonzero(np.any(data.loads != 0, axis=1)).tolist()
     ]
     units = ", ".join(f"{q} {u}" for q, u in data.units.items())
+    # every model string goes into the docstring escaped: it is text, never code
     return _TEMPLATE.format(
-        title=provenance(data),
-        filename=filename,
-        units=units,
+        title=python_text(provenance(data)),
+        filename=python_text(filename),
+        units=python_text(units),
         nodes=_rows([tuple(p) for p in x.tolist()]),
         fixed=_rows(fixed),
         loads=_rows(loads),

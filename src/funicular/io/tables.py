@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .escape import one_line
 from .exporters import ExportData, atomic_paths, unit
 
 __all__ = ["write", "particles_path", "SPRING_COLUMNS", "PARTICLE_COLUMNS"]
@@ -49,7 +50,7 @@ def _optional(value: float) -> str:
 
 
 def _label(name: str, units: str) -> str:
-    return f"{name} [{units}]" if units else name
+    return f"{name} [{one_line(units)}]" if units else name
 
 
 def write(path: Path, data: ExportData) -> list[Path]:

@@ -1,0 +1,216 @@
+"""Atomic writes: a file appears whole or not at all; a set of files all or none.
+
+Every output of funicular goes through :func:`atomic_paths`: each target gets
+a hidden temporary file beside it (same folder, so the final rename is atomic);
+the writer fills the temporaries; only when the writer finished are they
+flushed to disk (``fsync``) and renamed onto their targets, and the folder is
+synced so that the renames survive a crash. Before any temporary is made,
+every target is checked (its folder exists, it is not a folder itself), so a
+multi-file output never stops half-way on a target that cannot be written; if
+a rename still fails, the targets already renamed are put back as they were.
+
+On any exception, ``KeyboardInterrupt`` and ``SystemExit`` included, the
+temporaries are removed. A process killed by a signal runs no ``finally``
+block: its signal handler calls :func:`remove_temporaries`, which removes
+every temporary file still in flight in this process (a registry kept here).
+
+>>> import os, tempfile
+>>> target = os.path.join(tempfile.mkdtemp(), "out.txt")
+>>> with atomic_output(target) as tmp:
+...     _ = open(tmp, "w").write("done")
+>>> open(target).read()
+'done'
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import tempfile
+import threading
+from collections.abc import Iterator, Sequence
+from pathlib import Path
+from typing import Any
+
+from ..errors import ModelError
+
+__all__ = [
+    "atomic_output",
+    "atomic_paths",
+    "check_targets",
+    "remove_temporaries",
+    "temporaries",
+    "write_json_atomic",
+    "write_text_atomic",
+]
+
+_UMASK = os.umask(0)  # read once (setting it is process-wide), then put back
+os.umask(_UMASK)
+
+_IN_FLIGHT: set[Path] = set()
+_LOCK = threading.Lock()
+
+
+def temporaries() -> list[Path]:
+    """The temporary files this process is writing now (what an interruption would leave)."""
+    with _LOCK:
+        return sorted(_IN_FLIGHT)
+
+
+def remove_temporaries() -> list[Path]:
+    """Remove every temporary file still being written; return those removed.
+
+    For a signal handler (SIGTERM, SIGHUP): safe to call at any moment, from any
+    thread, more than once.
+    """
+    with _LOCK:
+        pending = list(_IN_FLIGHT)
+        _IN_FLIGHT.clear()
+    removed = []
+    for tmp in pending:
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+            removed.append(tmp)
+    return removed
+
+
+def write_json_atomic(path: str | os.PathLike, document: Any, *, indent: int | None = 1) -> None:
+    """Write ``document`` as JSON to ``path`` through a temporary file and a rename.
+
+    An error while writing never leaves half a file behind.
+    """
+    write_text_atomic(path, json.dumps(document, indent=indent, allow_nan=False) + "\n")
+
+
+def write_text_atomic(path: str | os.PathLike, text: str | bytes) -> None:
+    """Write ``text`` (str or bytes) to ``path`` atomically (temporary file + rename)."""
+    with atomic_output(path) as tmp:
+        if isinstance(text, bytes):
+            Path(tmp).write_bytes(text)
+        else:
+            Path(tmp).write_text(text, encoding="utf-8")
+
+
+@contextlib.contextmanager
+def atomic_output(path: str | os.PathLike, suffix: str | None = None) -> Iterator[str]:
+    """A temporary path beside ``path`` that becomes ``path`` when the block succeeds.
+
+    On any error the temporary file is removed and ``path`` is left as it was,
+    so a failure never leaves half a file behind.
+    """
+    with atomic_paths(path, suffixes=None if suffix is None else [suffix]) as temps:
+        yield str(temps[0])
+
+
+def check_targets(*paths: str | os.PathLike) -> list[Path]:
+    """Raise :class:`ModelError` unless every path can become a file; return them.
+
+    A target must be a new name or an existing file (not a folder) in an existing
+    folder, and no two targets may be the same file.
+    """
+    targets = [Path(p) for p in paths]
+    seen: set[str] = set()
+    for target in targets:
+        if not str(target) or target.name in ("", ".", ".."):
+            raise ModelError(f"cannot write {str(target)!r}: not a file name")
+        folder = target.parent if str(target.parent) else Path(".")
+        if not folder.is_dir():
+            raise ModelError(f"cannot write {str(target)!r}: folder {str(folder)!r} does not exist")
+        if target.is_dir():
+            raise ModelError(f"cannot write {str(target)!r}: it is a folder")
+        key = os.path.normcase(os.path.abspath(target))
+        if key in seen:
+            raise ModelError(f"cannot write {str(target)!r} twice in one output")
+        seen.add(key)
+    return targets
+
+
+@contextlib.contextmanager
+def atomic_paths(
+    *paths: str | os.PathLike, suffixes: Sequence[str] | None = None
+) -> Iterator[list[Path]]:
+    """Temporary paths beside ``paths``; renamed onto them when the block succeeds.
+
+    Every target is checked first (:func:`check_targets`). On an error every
+    temporary file is removed and no target is touched. A temporary file keeps
+    its target's suffix (writers that look at it still work) unless ``suffixes``
+    says otherwise, and gets a normal file's permissions.
+    """
+    targets = check_targets(*paths)
+    temps: list[Path] = []
+    try:
+        for n, target in enumerate(targets):
+            suffix = target.suffix if suffixes is None else suffixes[n]
+            with _LOCK:  # registered before a signal could leave it behind unnamed
+                fd, tmp = tempfile.mkstemp(
+                    prefix=f".{target.stem}.", suffix=suffix, dir=target.parent
+                )
+                temps.append(Path(tmp))
+                _IN_FLIGHT.add(Path(tmp))
+            os.close(fd)
+        yield temps
+        for tmp in temps:
+            os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes it private
+            _fsync(tmp)
+        _rename_all(temps, targets)
+        for folder in {t.parent for t in targets}:
+            _fsync_folder(folder)
+    finally:
+        with _LOCK:
+            _IN_FLIGHT.difference_update(temps)
+        for tmp in temps:
+            with contextlib.suppress(FileNotFoundError):
+                tmp.unlink()
+
+
+def _fsync(path: Path) -> None:
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def _fsync_folder(folder: Path) -> None:
+    """Make the renames in ``folder`` durable (where the platform can open a folder)."""
+    try:
+        fd = os.open(folder, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        with contextlib.suppress(OSError):
+            os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def _rename_all(temps: list[Path], targets: list[Path]) -> None:
+    """Rename every temporary onto its target; on a failure put the earlier targets back."""
+    if len(targets) == 1:
+        os.replace(temps[0], targets[0])
+        return
+    backups: list[tuple[Path, Path | None]] = []  # (target, its previous content or None)
+    try:
+        for tmp, target in zip(temps, targets, strict=True):
+            previous = None
+            if target.exists():
+                fd, name = tempfile.mkstemp(prefix=f".{target.stem}.", dir=target.parent)
+                os.close(fd)
+                previous = Path(name)
+                os.replace(target, previous)
+            backups.append((target, previous))
+            os.replace(tmp, target)
+    except BaseException:
+        for target, previous in reversed(backups):
+            with contextlib.suppress(OSError):
+                if previous is None:
+                    target.unlink()
+                else:
+                    os.replace(previous, target)
+        raise
+    finally:
+        for _, previous in backups:
+            if previous is not None:
+                with contextlib.suppress(FileNotFoundError):
+                    previous.unlink()
