@@ -232,3 +232,21 @@ def test_any_value_anywhere_makes_a_model_or_a_model_error(path, value):
         return
     assert np.isfinite(model.external_forces).all()
     assert np.isfinite(model.springs_k * model.springs_rest_lengths).all()
+
+
+@pytest.mark.parametrize("suffix", [".json", ".csv", ".gltf", ".py", ".obj", ".dxf"])
+def test_a_result_whose_positions_overflow_exports_nothing(tmp_path, capsys, suffix):
+    from funicular import solve
+    from funicular.io.result import write_result
+
+    model = chain(4)
+    write_result(tmp_path / "r.json", model, solve(model))
+    doc = json.loads((tmp_path / "r.json").read_text())
+    doc["particles"][2]["position"] = [1e200, 0.0, 0.0]
+    (tmp_path / "r.json").write_text(json.dumps(doc))
+    assert main(["export", str(tmp_path / "r.json"), "-o", str(tmp_path / f"x{suffix}")]) == 2
+    assert capsys.readouterr().err == (
+        f"funicular: error: {tmp_path / 'r.json'}: result positions: the form's extent = "
+        f"1e+200 is too large (x from 0 to 1e+200): the solver squares it, and {LIMIT}\n"
+    )
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["r.json"]

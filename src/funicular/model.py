@@ -23,6 +23,7 @@ Two supports and one hanging mass:
 
 from __future__ import annotations
 
+import copy
 import json
 import os
 from collections.abc import Callable, Iterable, Sequence
@@ -52,7 +53,9 @@ __all__ = [
     "COMPRESSION_ONLY",
     "DEFAULT_UNITS",
     "SPRING_ARRAYS",
+    "LARGEST",
     "Model",
+    "check_positions",
     "write_json_atomic",
     "write_text_atomic",
     "atomic_output",
@@ -122,9 +125,29 @@ def _check_texts(model: Model) -> None:
             _text(g, f"spring {s}: 'group'")
 
 
-def _check_magnitudes(model: Model) -> None:
-    """What the solver computes with stays finite: extent, weights, loads, gravity."""
-    x = model.positions
+def check_positions(model: Model, positions: np.ndarray, what: str) -> np.ndarray:
+    """``positions (n, 3)`` as a form of ``model`` the analysis can compute with.
+
+    They must be finite, and the form's extent, its spring lengths and forces
+    k·l must stay below :data:`LARGEST` (a result file, an export of any form).
+    Raise :class:`ModelError` starting with ``what``; return the positions (float).
+    """
+    x = _array(positions, float, what)
+    if x.shape != (model.n_particles, 3):
+        raise ModelError(f"{what} must have shape ({model.n_particles}, 3), got {x.shape}")
+    if not np.isfinite(x).all():
+        raise ModelError(f"{what} must be finite numbers")
+    form = copy.copy(model)
+    form.positions = x
+    try:
+        _check_extent(x, "the form's extent")
+        _check_spring_scales(form, slice(None), 0)
+    except ModelError as exc:
+        raise ModelError(f"{what}: {exc}") from None
+    return x
+
+
+def _check_extent(x: np.ndarray, what: str) -> None:
     if len(x):
         with np.errstate(over="ignore", invalid="ignore"):
             low, high = x.min(axis=0), x.max(axis=0)
@@ -132,10 +155,13 @@ def _check_magnitudes(model: Model) -> None:
         a = int(np.argmax(extent))
         if not extent[a] <= LARGEST:
             raise _too_large(
-                "the model's extent",
-                float(extent[a]),
-                f"{'xyz'[a]} from {low[a]:.6g} to {high[a]:.6g}",
+                what, float(extent[a]), f"{'xyz'[a]} from {low[a]:.6g} to {high[a]:.6g}"
             )
+
+
+def _check_magnitudes(model: Model) -> None:
+    """What the solver computes with stays finite: extent, weights, loads, gravity."""
+    _check_extent(model.positions, "the model's extent")
     g = float(_norms(model.gravity[None, :])[0])
     if not g <= LARGEST:
         raise _too_large("gravity |g|", g, f"g = {model.gravity.tolist()}")

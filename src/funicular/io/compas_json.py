@@ -23,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from .._validate import axes_mask, is_number, number, text, vec3
 from ..errors import ModelError
 from ..model import read_json
 from .exporters import ExportData, atomic_paths, provenance
@@ -126,18 +127,54 @@ def write(path: Path, data: ExportData) -> list[Path]:
 
 
 def _xyz(attrs: dict[str, Any], defaults: dict[str, Any], key: str) -> list[float]:
-    try:
-        return [float(attrs.get(c, defaults.get(c, 0.0))) for c in "xyz"]
-    except (TypeError, ValueError):
-        raise ModelError(f"node {key}: x, y and z must be numbers") from None
+    values = [attrs.get(c, defaults.get(c, 0.0)) for c in "xyz"]
+    if not all(is_number(v) for v in values):
+        raise ModelError(f"node {key}: x, y and z must be numbers")
+    return vec3(values, f"node {key}: x, y and z").tolist()
 
 
-def _edge_key(text: str) -> tuple[str, str]:
-    inner = text.strip().strip("()[]")
+def _table(body: dict[str, Any], key: str, what: str) -> dict[str, Any]:
+    """``body[key]`` as an object (an empty one when absent or null)."""
+    value = body.get(key)
+    if value is None:
+        return {}
+    if not isinstance(value, dict):
+        raise ModelError(f"{what} must be an object, got {type(value).__name__}")
+    return value
+
+
+def _node_attributes(attrs: dict[str, Any], key: str) -> dict[str, Any]:
+    """The particle values a node carries (restraint, mass, point load), checked."""
+    va: dict[str, Any] = {}
+    if "fixed" in attrs:
+        fixed = attrs["fixed"]
+        if isinstance(fixed, list) and all(v in (0, 1) for v in fixed):
+            fixed = [bool(v) for v in fixed]  # COMPAS may write 0 / 1
+        va["fixed"] = axes_mask(fixed, f"node {key}").tolist()
+    elif attrs.get("is_support"):
+        va["fixed"] = [True, True, True]
+    if "mass" in attrs:
+        va["mass"] = number(attrs["mass"], f"node {key}: mass")
+    if "point_load" in attrs:
+        va["load"] = vec3(attrs["point_load"], f"node {key}: point_load").tolist()
+    return va
+
+
+def _edge_key(key: str) -> tuple[str, str]:
+    inner = key.strip().strip("()[]")
     parts = [p.strip().strip("'\"") for p in inner.split(",")]
     if len(parts) != 2:
-        raise ModelError(f"edge key {text!r} is not a pair of vertices")
+        raise ModelError(f"edge key {key!r} is not a pair of vertices")
     return parts[0], parts[1]
+
+
+def _edge(attrs: Any, where: str) -> dict[str, Any]:
+    """An edge's attributes (an object; null is none)."""
+    if attrs is None:
+        return {}
+    if not isinstance(attrs, dict):
+        raise ModelError(f"{where}: attributes must be an object, got {type(attrs).__name__}")
+    return attrs
 
 
 def read(path: Path) -> Drawing:
@@ -157,7 +194,11 @@ def read(path: Path) -> Drawing:
         raise ModelError(
             f"the COMPAS {'Mesh has no vertices' if is_mesh else 'Graph has no nodes'}"
         )
-    defaults = body.get("default_vertex_attributes" if is_mesh else "default_node_attributes") or {}
+    defaults = _table(
+        body,
+        "default_vertex_attributes" if is_mesh else "default_node_attributes",
+        "the default attributes",
+    )
     keys = list(node_table)
     index = {str(k): t for t, k in enumerate(keys)}
     vertices = []
@@ -167,45 +208,40 @@ def read(path: Path) -> Drawing:
         if not isinstance(attrs, dict):
             raise ModelError(f"node {key}: attributes must be an object")
         vertices.append(_xyz(attrs, defaults, key))
-        va: dict[str, Any] = {}
-        if "fixed" in attrs:
-            va["fixed"] = [bool(v) for v in attrs["fixed"]]
-        elif attrs.get("is_support"):
-            va["fixed"] = [True, True, True]
-        if "mass" in attrs:
-            va["mass"] = float(attrs["mass"])
-        if "point_load" in attrs:
-            va["load"] = [float(v) for v in attrs["point_load"]]
+        va = _node_attributes(attrs, key)
         if va:
             drawing.vertices_attributes[t] = va
 
     def node(key: Any, where: str) -> int:
-        if str(key) not in index:
+        if not isinstance(key, (str, int)) or str(key) not in index:
             raise ModelError(f"{where} refers to node {key!r}, which does not exist")
         return index[str(key)]
 
     edge_attrs: list[tuple[int, int, dict[str, Any]]] = []
     if is_mesh:
-        faces = body.get("face") or {}
-        if not isinstance(faces, dict):
-            raise ModelError("'face' must map face keys to vertex lists")
+        faces = _table(body, "face", "'face'")
         for fkey, face in faces.items():
             if not isinstance(face, list) or len(face) < 3:
                 raise ModelError(f"face {fkey}: needs 3 or more vertices")
             drawing.faces.append(tuple(node(v, f"face {fkey}") for v in face))
-        for ekey, attrs in (body.get("edgedata") or {}).items():
+        for ekey, attrs in _table(body, "edgedata", "'edgedata'").items():
             u, v = _edge_key(ekey)
-            edge_attrs.append((node(u, f"edge {ekey}"), node(v, f"edge {ekey}"), attrs or {}))
+            edge_attrs.append(
+                (node(u, f"edge {ekey}"), node(v, f"edge {ekey}"), _edge(attrs, f"edge {ekey}"))
+            )
     else:
-        for u, row in (body.get("edge") or {}).items():
+        for u, row in _table(body, "edge", "'edge'").items():
             if not isinstance(row, dict):
                 raise ModelError(f"edges of node {u}: must be an object")
             for v, attrs in row.items():
-                edge_attrs.append(
-                    (node(u, f"edge ({u}, {v})"), node(v, f"edge ({u}, {v})"), attrs or {})
-                )
-        attributes = body.get("attributes") or {}
-        for f, face in enumerate(attributes.get("faces") or []):
+                where = f"edge ({u}, {v})"
+                edge_attrs.append((node(u, where), node(v, where), _edge(attrs, where)))
+        faces = _table(body, "attributes", "'attributes'").get("faces") or []
+        if not isinstance(faces, list):
+            raise ModelError(f"'faces' must be a list, got {type(faces).__name__}")
+        for f, face in enumerate(faces):
+            if not isinstance(face, list) or len(face) < 3:
+                raise ModelError(f"face {f}: needs 3 or more vertices")
             drawing.faces.append(tuple(node(v, f"face {f}") for v in face))
     if is_mesh:
         # a Mesh's springs are its faces' edges; edge data (in index order) gives their attributes
@@ -213,7 +249,12 @@ def read(path: Path) -> Drawing:
         for u, v in sorted(_face_edges(drawing.faces) - listed):
             edge_attrs.append((u, v, {"index": len(edge_attrs) + len(drawing.faces) ** 2}))
     if edge_attrs:
-        order = sorted(range(len(edge_attrs)), key=lambda e: edge_attrs[e][2].get("index", e))
+
+        def position(e: int) -> float:
+            at = edge_attrs[e][2].get("index", e)
+            return float(at) if is_number(at) and np.isfinite(at) else float(e)
+
+        order = sorted(range(len(edge_attrs)), key=position)
         for e in order:
             u, v, attrs = edge_attrs[e]
             drawing.lines.append((u, v))
@@ -227,10 +268,12 @@ def read(path: Path) -> Drawing:
                 }
             )
     drawing.vertices = np.array(vertices, float).reshape(-1, 3)
-    attributes = body.get("attributes") or {}
+    attributes = _table(body, "attributes", "'attributes'")
     if isinstance(attributes.get("units"), dict):
-        drawing.units = {str(k): str(v) for k, v in attributes["units"].items()}
-    drawing.name = str(attributes.get("name") or "")
+        drawing.units = {
+            text(k, "'units'"): text(v, f"'units' {k!r}") for k, v in attributes["units"].items()
+        }
+    drawing.name = text(attributes.get("name") or "", "'name'")
     if not drawing.lines and not drawing.faces:
         raise ModelError("the COMPAS document has no edges or faces to make springs of")
     return drawing

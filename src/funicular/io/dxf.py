@@ -139,7 +139,7 @@ def read(path: Path) -> Drawing:
         doc = ezdxf.readfile(str(path))
     except OSError as exc:
         raise ModelError(f"not a readable DXF file: {exc}") from None
-    except ezdxf.DXFError as exc:
+    except Exception as exc:  # ezdxf's parser raises many kinds on a corrupt file
         raise ModelError(f"not a readable DXF file ({type(exc).__name__}: {exc})") from None
     vertices: list[tuple[float, float, float]] = []
     drawing = Drawing(vertices=np.zeros((0, 3)))

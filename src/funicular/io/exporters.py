@@ -37,7 +37,7 @@ import numpy as np
 from ..analysis import springs_forces, springs_states, standing_loads, standing_positions
 from ..assembly import particles_spring_forces, springs_vectors
 from ..errors import ModelError
-from ..model import BEHAVIORS, COMPRESSION_ONLY, TENSION_ONLY, Model
+from ..model import BEHAVIORS, COMPRESSION_ONLY, TENSION_ONLY, Model, check_positions
 from .atomic import atomic_paths
 
 __all__ = [
@@ -134,6 +134,7 @@ def prepare(
         )
     if not np.isfinite(x).all():
         raise ModelError("positions to export must be finite numbers")
+    x = check_positions(model, x, "positions to export")
     if forces is None:
         f = springs_forces(model, x)
     else:

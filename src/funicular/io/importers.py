@@ -34,6 +34,7 @@ from typing import Any
 import numpy as np
 from scipy.spatial import cKDTree
 
+from .._validate import axes_mask, index, is_number, number, text, vec3
 from ..errors import ModelError
 from ..model import BEHAVIORS, DEFAULT_UNITS, Model
 
@@ -170,6 +171,11 @@ def model_from_drawing(
 ) -> Model:
     """Build a :class:`~funicular.model.Model` from a :class:`Drawing`.
 
+    The steps, each its own function: check the options, merge the vertices
+    into particles, make the springs (and faces), give the springs their values,
+    read the particles' values the file carries, pick the supports, give the
+    masses.
+
     Parameters
     ----------
     drawing : Drawing
@@ -195,47 +201,107 @@ def model_from_drawing(
     units, name : optional
         Recorded in the model (default: what the file says).
     """
+    _check_options(tolerance, supports, line_weight, surface_weight, mass, stiffness, EA, behavior)
+    vertices = _drawn_vertices(drawing)
+    particle_of, positions = _merge(vertices, _used(drawing, len(vertices)), float(tolerance))
+    ends, attrs, faces = _springs_and_faces(drawing, particle_of, vertices, tolerance)
+    drawn = np.linalg.norm(positions[ends[:, 1]] - positions[ends[:, 0]], axis=1)
+    values = _springs_values(attrs, drawn, stiffness, EA, behavior)
+    file_mass, fixed, loads = _particles_values(drawing, particle_of, len(positions))
+    _pick_supports(
+        drawing, supports, supports_layer, tolerance, vertices, positions, ends, faces, fixed
+    )
+    masses = _masses(file_mass, positions, ends, faces, drawn, line_weight, surface_weight, mass)
+    chosen_units = dict(DEFAULT_UNITS)
+    chosen_units.update(drawing.units or {})
+    chosen_units.update(units or {})
+    return Model(
+        positions=positions,
+        masses=masses,
+        fixed=fixed,
+        loads=loads,
+        springs_ends=ends,
+        **values,
+        faces=faces,
+        name=drawing.name if name is None else name,
+        units=chosen_units,
+    )
+
+
+def _check_options(
+    tolerance: Any,
+    supports: str,
+    line_weight: Any,
+    surface_weight: Any,
+    mass: Any,
+    stiffness: Any,
+    EA: Any,
+    behavior: Any,
+) -> None:
+    """Refuse an unknown support mode or behaviour and numbers out of their range."""
     if supports not in SUPPORT_MODES:
         raise ModelError(
             f"unknown support mode {supports!r}; use one of {', '.join(SUPPORT_MODES)}"
         )
-    if not (np.isfinite(tolerance) and tolerance >= 0):
+    if not (is_number(tolerance) and np.isfinite(tolerance) and tolerance >= 0):
         raise ModelError(f"the merge tolerance must be a finite number >= 0, got {tolerance!r}")
     for value, label in (
         (line_weight, "line weight"),
         (surface_weight, "surface weight"),
         (mass, "mass"),
     ):
-        if value is not None and not (np.isfinite(value) and value >= 0):
+        if value is not None and not (is_number(value) and np.isfinite(value) and value >= 0):
             raise ModelError(f"the {label} must be a finite number >= 0, got {value!r}")
     for value, label in ((stiffness, "stiffness"), (EA, "EA")):
-        if value is not None and not (np.isfinite(value) and value > 0):
+        if value is not None and not (is_number(value) and np.isfinite(value) and value > 0):
             raise ModelError(f"{label} must be a finite number > 0, got {value!r}")
     if stiffness is not None and EA is not None:
         raise ModelError("give the stiffness or EA, not both")
     if behavior is not None and behavior not in BEHAVIORS:
         raise ModelError(f"unknown behavior {behavior!r}; expected one of {', '.join(BEHAVIORS)}")
 
+
+def _drawn_vertices(drawing: Drawing) -> np.ndarray:
+    """The drawing's vertices (p, 3), finite, with lines or faces to make springs of."""
     vertices = np.asarray(drawing.vertices, float).reshape(-1, 3)
     if not np.isfinite(vertices).all():
         bad = int(np.argmax(~np.isfinite(vertices).all(axis=1)))
         raise ModelError(f"vertex {bad} has a coordinate that is not a finite number")
     if not drawing.lines and not drawing.faces:
         raise ModelError("the drawing has no lines, polylines or faces to make springs of")
-    used = np.zeros(len(vertices), bool)
-    for a, b in drawing.lines:
-        used[[a, b]] = True
-    for face in drawing.faces:
-        used[list(face)] = True
-    particle_of, positions = _merge(vertices, used, float(tolerance))
-    n = len(positions)
+    return vertices
 
-    # springs: lines, or the faces' edges for a drawing of faces only
+
+def _used(drawing: Drawing, p: int) -> np.ndarray:
+    """(p,) bool: the vertices some line or face uses (each index checked)."""
+    used = np.zeros(p, bool)
+    for where, items in (("line", drawing.lines), ("face", drawing.faces)):
+        for k, item in enumerate(items):
+            for v in item:
+                if not 0 <= index(v, f"{where} {k}: vertex") < p:
+                    raise ModelError(f"{where} {k}: vertex {v} does not exist ({p} vertices)")
+                used[v] = True
+    return used
+
+
+def _springs_and_faces(
+    drawing: Drawing, particle_of: np.ndarray, vertices: np.ndarray, tolerance: float
+) -> tuple[np.ndarray, list[dict[str, Any]], list[tuple[int, ...]]]:
+    """Springs (m, 2) from the lines (or, with no lines, the faces' edges), their file
+    attributes, and the faces in particle indices; a repeated pair is one spring."""
     lines_attrs = drawing.lines_attributes or [{} for _ in drawing.lines]
     labels = drawing.lines_labels or [f"line {k}" for k in range(len(drawing.lines))]
     pairs: list[tuple[int, int]] = []
     attrs: list[dict[str, Any]] = []
     seen: set[tuple[int, int]] = set()
+
+    def add(i: int, j: int, attributes: dict[str, Any], label: str) -> None:
+        key = (min(i, j), max(i, j))
+        if key not in seen:
+            seen.add(key)
+            pairs.append((i, j))
+            attrs.append({**attributes, "label": label})
+
     for k, (a, b) in enumerate(drawing.lines):
         i, j = int(particle_of[a]), int(particle_of[b])
         if i == j:
@@ -244,12 +310,7 @@ def model_from_drawing(
                 f"{labels[k]} has zero length ({length:.3g}; its ends merge within the "
                 f"tolerance {tolerance:g})"
             )
-        key = (min(i, j), max(i, j))
-        if key in seen:
-            continue
-        seen.add(key)
-        pairs.append((i, j))
-        attrs.append(lines_attrs[k])
+        add(i, j, lines_attrs[k] if k < len(lines_attrs) else {}, labels[k])
     faces: list[tuple[int, ...]] = []
     for f, face in enumerate(drawing.faces):
         mapped = [int(particle_of[v]) for v in face]
@@ -264,39 +325,59 @@ def model_from_drawing(
         faces.append(tuple(cleaned))
         if not drawing.lines:
             for t in range(len(cleaned)):
-                i, j = cleaned[t], cleaned[(t + 1) % len(cleaned)]
-                key = (min(i, j), max(i, j))
-                if key not in seen:
-                    seen.add(key)
-                    pairs.append((i, j))
-                    attrs.append({})
-    ends = np.array(pairs, np.int64).reshape(-1, 2)
-    m = len(ends)
-    drawn = np.linalg.norm(positions[ends[:, 1]] - positions[ends[:, 0]], axis=1)
+                add(cleaned[t], cleaned[(t + 1) % len(cleaned)], {}, f"edge {t} of face {f}")
+    return np.array(pairs, np.int64).reshape(-1, 2), attrs, faces
 
-    rest = np.array([float(a.get("rest_length", np.nan)) for a in attrs]).reshape(m)
-    rest = np.where(np.isnan(rest), drawn, rest)
+
+def _springs_values(
+    attrs: list[dict[str, Any]],
+    drawn: np.ndarray,
+    stiffness: float | None,
+    EA: float | None,
+    behavior: str | None,
+) -> dict[str, Any]:
+    """Rest lengths, stiffness or EA, behaviours and groups: the options, else what the
+    file carries (each value checked, naming its line), else the drawn length and 1e4."""
+    m = len(attrs)
+    rest = drawn.copy()
     k = np.full(m, np.nan)
     ea = np.full(m, np.nan)
-    if stiffness is not None:
-        k[:] = stiffness
-    elif EA is not None:
-        ea[:] = EA
-    else:
-        for s, a in enumerate(attrs):
-            if "EA" in a:
-                ea[s] = float(a["EA"])
-            elif "stiffness" in a:
-                k[s] = float(a["stiffness"])
-            else:
-                k[s] = DEFAULT_STIFFNESS
-    if behavior is not None:
-        behaviors = [behavior] * m
-    else:
-        behaviors = [str(a.get("behavior", "elastic")) for a in attrs]
-    groups = [str(a.get("group", "")) for a in attrs]
+    behaviors, groups = [], []
+    for s, a in enumerate(attrs):
+        label = a["label"]
+        if a.get("rest_length") is not None:
+            rest[s] = number(a["rest_length"], f"{label}: rest_length")
+        if stiffness is not None:
+            k[s] = stiffness
+        elif EA is not None:
+            ea[s] = EA
+        elif "EA" in a:
+            ea[s] = number(a["EA"], f"{label}: EA")
+        elif "stiffness" in a:
+            k[s] = number(a["stiffness"], f"{label}: stiffness")
+        else:
+            k[s] = DEFAULT_STIFFNESS
+        chosen = behavior if behavior is not None else a.get("behavior", "elastic")
+        if chosen not in BEHAVIORS:
+            raise ModelError(
+                f"{label}: unknown behavior {chosen!r}; expected one of "
+                + ", ".join(repr(b) for b in BEHAVIORS)
+            )
+        behaviors.append(chosen)
+        groups.append(text(a.get("group", ""), f"{label}: group"))
+    return {
+        "springs_stiffness": k,
+        "springs_EA": ea,
+        "springs_rest_lengths": rest,
+        "springs_behavior": behaviors,
+        "springs_groups": groups,
+    }
 
-    # particle attributes carried by the file
+
+def _particles_values(
+    drawing: Drawing, particle_of: np.ndarray, n: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Masses (NaN where not given), restraints and point loads the file carries."""
     file_mass = np.full(n, np.nan)
     fixed = np.zeros((n, 3), bool)
     loads = np.zeros((n, 3))
@@ -305,13 +386,26 @@ def model_from_drawing(
         if i < 0:
             continue
         if "mass" in a:
-            file_mass[i] = float(a["mass"])
+            file_mass[i] = number(a["mass"], f"vertex {v}: mass")
         if "fixed" in a:
-            fixed[i] |= np.asarray(a["fixed"], bool)
+            fixed[i] |= axes_mask(a["fixed"], f"vertex {v}")
         if "load" in a:
-            loads[i] = np.asarray(a["load"], float)
+            loads[i] = vec3(a["load"], f"vertex {v}: load")
+    return file_mass, fixed, loads
 
-    # supports
+
+def _pick_supports(
+    drawing: Drawing,
+    supports: str,
+    supports_layer: str,
+    tolerance: float,
+    vertices: np.ndarray,
+    positions: np.ndarray,
+    ends: np.ndarray,
+    faces: list[tuple[int, ...]],
+    fixed: np.ndarray,
+) -> None:
+    """Restrain (in ``fixed``, in place) the particles the support mode picks."""
     marks = []
     for t, v in enumerate(drawing.support_marks):
         layer = drawing.marks_layers[t] if t < len(drawing.marks_layers) else ""
@@ -325,34 +419,12 @@ def model_from_drawing(
         if not marks and not fixed.any():
             raise ModelError(f"no support points on layer {supports_layer!r} in the drawing")
         if marks:
-            tree = cKDTree(positions)
-            dist, nearest = tree.query(vertices[marks])
-            far = np.flatnonzero(dist > max(tolerance, 0.0))
-            if far.size:
-                v = marks[int(far[0])]
-                raise ModelError(
-                    f"support point {vertices[v].tolist()} is not at a line end or corner "
-                    f"(nearest particle {dist[far[0]]:.3g} away, tolerance {tolerance:g})"
-                )
-            for v, i in zip(marks, nearest.tolist(), strict=True):
-                axes = drawing.vertices_attributes.get(v, {}).get("fixed")
-                fixed[i] |= True if axes is None else np.asarray(axes, bool)
+            _fix_marks(drawing, marks, tolerance, vertices, positions, fixed)
     elif mode == "lowest":
         z = positions[:, 2]
         fixed[z <= z.min() + tolerance] = True
     elif mode == "boundary":
-        degree = np.bincount(ends.ravel(), minlength=n)
-        boundary = degree == 1
-        if faces:
-            count: dict[tuple[int, int], int] = {}
-            for face in faces:
-                for t in range(len(face)):
-                    i, j = face[t], face[(t + 1) % len(face)]
-                    key = (min(i, j), max(i, j))
-                    count[key] = count.get(key, 0) + 1
-            for (i, j), c in count.items():
-                if c == 1:
-                    boundary[[i, j]] = True
+        boundary = _boundary(ends, faces, len(positions))
         if not boundary.any():
             raise ModelError(
                 "the drawing has no boundary: no open line ends and no free face edges"
@@ -361,11 +433,62 @@ def model_from_drawing(
     elif mode == "none":
         fixed[:] = False
 
-    # masses
-    weights_given = line_weight is not None or surface_weight is not None
+
+def _fix_marks(
+    drawing: Drawing,
+    marks: list[int],
+    tolerance: float,
+    vertices: np.ndarray,
+    positions: np.ndarray,
+    fixed: np.ndarray,
+) -> None:
+    """Restrain the particle at each support mark (on the axes the file gives, else all)."""
+    for v in marks:
+        if not 0 <= index(v, "support mark") < len(vertices):
+            raise ModelError(f"support mark {v} is not a vertex ({len(vertices)} vertices)")
+    dist, nearest = cKDTree(positions).query(vertices[marks])
+    far = np.flatnonzero(dist > max(tolerance, 0.0))
+    if far.size:
+        v = marks[int(far[0])]
+        raise ModelError(
+            f"support point {vertices[v].tolist()} is not at a line end or corner "
+            f"(nearest particle {dist[far[0]]:.3g} away, tolerance {tolerance:g})"
+        )
+    for v, i in zip(marks, nearest.tolist(), strict=True):
+        axes = drawing.vertices_attributes.get(v, {}).get("fixed")
+        fixed[i] |= True if axes is None else axes_mask(axes, f"vertex {v}")
+
+
+def _boundary(ends: np.ndarray, faces: list[tuple[int, ...]], n: int) -> np.ndarray:
+    """(n,) bool: open line ends (degree 1) and the corners of edges with one face."""
+    boundary = np.bincount(ends.ravel(), minlength=n) == 1
+    count: dict[tuple[int, int], int] = {}
+    for face in faces:
+        for t in range(len(face)):
+            i, j = face[t], face[(t + 1) % len(face)]
+            key = (min(i, j), max(i, j))
+            count[key] = count.get(key, 0) + 1
+    for (i, j), c in count.items():
+        if c == 1:
+            boundary[[i, j]] = True
+    return boundary
+
+
+def _masses(
+    file_mass: np.ndarray,
+    positions: np.ndarray,
+    ends: np.ndarray,
+    faces: list[tuple[int, ...]],
+    drawn: np.ndarray,
+    line_weight: float | None,
+    surface_weight: float | None,
+    mass: float | None,
+) -> np.ndarray:
+    """(n,) masses: ``mass`` (or the file's, else 1) plus the line and surface weights."""
+    n = len(positions)
     if mass is not None:
         masses = np.full(n, float(mass))
-    elif weights_given:
+    elif line_weight is not None or surface_weight is not None:
         masses = np.zeros(n)
     else:
         masses = np.where(np.isnan(file_mass), 1.0, file_mass)
@@ -375,25 +498,7 @@ def model_from_drawing(
         masses += np.bincount(ends[:, 1], weights=half, minlength=n)
     if surface_weight:
         masses += surface_weight * faces_tributary_areas(positions, faces)
-
-    chosen_units = dict(DEFAULT_UNITS)
-    chosen_units.update(drawing.units or {})
-    chosen_units.update(units or {})
-    return Model(
-        positions=positions,
-        masses=masses,
-        fixed=fixed,
-        loads=loads,
-        springs_ends=ends,
-        springs_stiffness=k,
-        springs_EA=ea,
-        springs_rest_lengths=rest,
-        springs_behavior=behaviors,
-        springs_groups=groups,
-        faces=faces,
-        name=drawing.name if name is None else name,
-        units=chosen_units,
-    )
+    return masses
 
 
 IMPORT_FORMATS = {".obj": "obj", ".dxf": "dxf", ".json": "compas"}

@@ -32,7 +32,7 @@ from ..analysis import (
     springs_states,
 )
 from ..errors import ModelError
-from ..model import Model, read_json, write_json_atomic
+from ..model import Model, check_positions, read_json, write_json_atomic
 
 __all__ = [
     "RESULT_FORMAT",
@@ -168,9 +168,7 @@ def _from_result_document(doc: Any) -> tuple[Model, np.ndarray, dict[str, Any]]:
         positions = np.array([p["position"] for p in particles], float).reshape(-1, 3)
     except (TypeError, KeyError, ValueError):
         raise ModelError("every particle of a result needs a 'position' of 3 numbers") from None
-    if not np.isfinite(positions).all():
-        raise ModelError("result positions must be finite numbers")
-    return model, positions, doc
+    return model, check_positions(model, positions, "result positions"), doc
 
 
 def load_model_or_result(
