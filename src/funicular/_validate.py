@@ -20,13 +20,17 @@ from .errors import ModelError
 __all__ = [
     "AXES",
     "BEHAVIORS",
+    "LARGEST",
+    "add_load",
     "array",
     "axes_mask",
     "behaviors",
     "block",
     "column",
+    "force_density_exclusive",
     "index",
     "is_number",
+    "norms",
     "number",
     "text",
     "vec3",
@@ -164,3 +168,38 @@ def text(value: Any, what: str) -> str:
     except UnicodeEncodeError:
         raise ModelError(f"{what} must be valid Unicode text, got {value!r}") from None
     return value
+
+
+#: The largest magnitude a coordinate difference, force or stiffness may have: the
+#: solver squares lengths and forces (norms, energies), and the square of anything
+#: larger overflows to infinity.
+LARGEST = float(np.sqrt(np.finfo(float).max))
+
+
+def norms(vectors: np.ndarray) -> np.ndarray:
+    """Row norms (k, 3) that overflow only when the norm itself is beyond the float range."""
+    peak = np.abs(vectors).max(axis=1, initial=0.0)
+    safe = np.where(peak > 0, peak, 1.0)
+    with np.errstate(over="ignore", invalid="ignore"):
+        return peak * np.sqrt(
+            np.einsum("ij,ij->i", vectors / safe[:, None], vectors / safe[:, None])
+        )
+
+
+def add_load(loads: np.ndarray, i: int, force: np.ndarray, what: str) -> None:
+    """``loads[i] += force``, refusing a sum beyond the float range."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        total = loads[i] + force
+    if not np.isfinite(total).all():
+        raise ModelError(f"{what}: the loads on particle {i} add up to more than the float range")
+    loads[i] = total
+
+
+def force_density_exclusive(s: int, given: dict[str, Any]) -> None:
+    """Raise naming the first of ``given`` (stiffness, EA, rest_length) that is not None."""
+    for key, value in given.items():
+        if value is not None:
+            raise ModelError(
+                f"spring {s}: 'force_density' is exclusive with {key!r} "
+                f"(a force-density spring has force q·l and no rest length), got {key}={value!r}"
+            )

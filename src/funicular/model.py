@@ -23,23 +23,23 @@ Two supports and one hanging mass:
 
 from __future__ import annotations
 
-import copy
-import json
 import os
-from collections.abc import Callable, Iterable, Sequence
-from pathlib import Path
+from collections.abc import Iterable, Sequence
 from typing import Any
 
 import numpy as np
 
-from ._validate import BEHAVIORS
+from ._model_checks import check_model, check_positions, check_springs
+from ._validate import BEHAVIORS, LARGEST
+from ._validate import add_load as _add_load
 from ._validate import array as _array
 from ._validate import axes_mask as _axes_mask
 from ._validate import behaviors as _behaviors
 from ._validate import block as _block
 from ._validate import column as _column
+from ._validate import force_density_exclusive as _force_density_exclusive
 from ._validate import index as _index_value
-from ._validate import is_number as _is_number
+from ._validate import norms as _norms
 from ._validate import number as _number_value
 from ._validate import text as _text
 from ._validate import vec3 as _vec3_value
@@ -65,7 +65,6 @@ __all__ = [
 ELASTIC, TENSION_ONLY, COMPRESSION_ONLY = 0, 1, 2
 DEFAULT_UNITS = {"length": "m", "force": "kN", "mass": "t"}
 DEFAULT_GRAVITY = (0.0, 0.0, -9.81)
-MODEL_FORMAT, MODEL_VERSION = "funicular-model", 1
 #: The per-spring arrays of a :class:`Model`, each of length m (what an edit that keeps,
 #: drops or appends springs must carry along).
 SPRING_ARRAYS = (
@@ -78,148 +77,6 @@ SPRING_ARRAYS = (
     "springs_behavior",
     "springs_groups",
 )
-
-#: The largest magnitude a coordinate difference, force or stiffness may have: the
-#: solver squares lengths and forces (norms, energies), and the square of anything
-#: larger overflows to infinity.
-LARGEST = float(np.sqrt(np.finfo(float).max))
-
-
-def _norms(vectors: np.ndarray) -> np.ndarray:
-    """Row norms (k, 3) that overflow only when the norm itself is beyond the float range."""
-    peak = np.abs(vectors).max(axis=1, initial=0.0)
-    safe = np.where(peak > 0, peak, 1.0)
-    with np.errstate(over="ignore", invalid="ignore"):
-        return peak * np.sqrt(
-            np.einsum("ij,ij->i", vectors / safe[:, None], vectors / safe[:, None])
-        )
-
-
-def _too_large(what: str, value: float, detail: str) -> ModelError:
-    size = "overflows" if not np.isfinite(value) else f"= {value:.6g} is too large"
-    return ModelError(
-        f"{what} {size} ({detail}): the solver squares it, and beyond {LARGEST:.3g} that overflows"
-    )
-
-
-def _add_load(loads: np.ndarray, i: int, force: np.ndarray, what: str) -> None:
-    """``loads[i] += force``, refusing a sum beyond the float range."""
-    with np.errstate(over="ignore", invalid="ignore"):
-        total = loads[i] + force
-    if not np.isfinite(total).all():
-        raise ModelError(f"{what}: the loads on particle {i} add up to more than the float range")
-    loads[i] = total
-
-
-def _check_texts(model: Model) -> None:
-    """The name, units and group names are text every file format can hold."""
-    _text(model.name, "'name'")
-    if not isinstance(model.units, dict):
-        raise ModelError(f"'units' must map quantity names to unit names, got {model.units!r}")
-    for key, value in model.units.items():
-        _text(key, "'units'")
-        _text(value, f"'units' {key!r}")
-    groups = model.springs_groups
-    if len(groups) and not all(type(g) is str and g.isascii() for g in groups):
-        for s, g in enumerate(groups):
-            _text(g, f"spring {s}: 'group'")
-
-
-def check_positions(model: Model, positions: np.ndarray, what: str) -> np.ndarray:
-    """``positions (n, 3)`` as a form of ``model`` the analysis can compute with.
-
-    They must be finite, and the form's extent, its spring lengths and forces
-    k·l must stay below :data:`LARGEST` (a result file, an export of any form).
-    Raise :class:`ModelError` starting with ``what``; return the positions (float).
-    """
-    x = _array(positions, float, what)
-    if x.shape != (model.n_particles, 3):
-        raise ModelError(f"{what} must have shape ({model.n_particles}, 3), got {x.shape}")
-    if not np.isfinite(x).all():
-        raise ModelError(f"{what} must be finite numbers")
-    form = copy.copy(model)
-    form.positions = x
-    try:
-        _check_extent(x, "the form's extent")
-        _check_spring_scales(form, slice(None), 0)
-    except ModelError as exc:
-        raise ModelError(f"{what}: {exc}") from None
-    return x
-
-
-def _check_extent(x: np.ndarray, what: str) -> None:
-    if len(x):
-        with np.errstate(over="ignore", invalid="ignore"):
-            low, high = x.min(axis=0), x.max(axis=0)
-            extent = high - low
-        a = int(np.argmax(extent))
-        if not extent[a] <= LARGEST:
-            raise _too_large(
-                what, float(extent[a]), f"{'xyz'[a]} from {low[a]:.6g} to {high[a]:.6g}"
-            )
-
-
-def _check_magnitudes(model: Model) -> None:
-    """What the solver computes with stays finite: extent, weights, loads, gravity."""
-    _check_extent(model.positions, "the model's extent")
-    g = float(_norms(model.gravity[None, :])[0])
-    if not g <= LARGEST:
-        raise _too_large("gravity |g|", g, f"g = {model.gravity.tolist()}")
-    with np.errstate(over="ignore"):
-        weights = model.masses * g
-    _refuse_large(
-        weights,
-        lambda i: f"particle {i}: its weight m·|g|",
-        lambda i: f"mass {model.masses[i]:.6g}, |g| {g:.6g}",
-    )
-    _refuse_large(
-        _norms(model.loads),
-        lambda i: f"particle {i}: its point load",
-        lambda i: f"{model.loads[i].tolist()}",
-    )
-
-
-def _check_spring_scales(model: Model, sl: slice, offset: int) -> None:
-    """Each spring's drawn length, stiffness and force scale k·L stay finite."""
-    ends = model.springs_ends[sl]
-    if not len(ends):
-        return
-    with np.errstate(over="ignore", invalid="ignore"):
-        lengths = _norms(model.positions[ends[:, 1]] - model.positions[ends[:, 0]])
-        k = model.springs_k[sl]
-        rest = model.springs_rest_lengths[sl]
-        scale = np.abs(k) * np.maximum(rest, lengths)
-
-    def particles(s: int) -> str:
-        return f"particles {int(ends[s, 0])} and {int(ends[s, 1])}"
-
-    _refuse_large(lengths, lambda s: f"spring {s + offset}: its drawn length", particles)
-    _refuse_large(np.abs(k), lambda s: f"spring {s + offset}: its stiffness", particles)
-    _refuse_large(
-        scale,
-        lambda s: f"spring {s + offset}: its force scale k·L",
-        lambda s: f"k {k[s]:.6g}, length {max(rest[s], lengths[s]):.6g}",
-    )
-
-
-def _refuse_large(
-    values: np.ndarray, what: Callable[[int], str], detail: Callable[[int], str]
-) -> None:
-    """Raise for the first of ``values`` over :data:`LARGEST` (or not a number)."""
-    bad = ~(values <= LARGEST)
-    if bad.any():
-        i = int(np.argmax(bad))
-        raise _too_large(what(i), float(values[i]), detail(i))
-
-
-def _force_density_exclusive(s: int, given: dict[str, Any]) -> None:
-    """Raise naming the first of ``given`` (stiffness, EA, rest_length) that is not None."""
-    for key, value in given.items():
-        if value is not None:
-            raise ModelError(
-                f"spring {s}: 'force_density' is exclusive with {key!r} "
-                f"(a force-density spring has force q·l and no rest length), got {key}={value!r}"
-            )
 
 
 class Model:
@@ -482,7 +339,7 @@ class Model:
             self.springs_groups, np.array([_text(group, f"spring {s}: 'group'")], object)
         )
         candidate._fill_rest_lengths()
-        candidate._validate_springs(only=slice(s, s + 1))
+        check_springs(candidate, only=slice(s, s + 1))
         self.__dict__.update(candidate.__dict__)
         return s
 
@@ -539,362 +396,40 @@ class Model:
     # ------------------------------------------------------------- validation
     def validate(self) -> None:
         """Raise :class:`ModelError` naming the first offending item, if any."""
-        n = self.n_particles
-        bad = ~np.isfinite(self.positions).all(axis=1)
-        if bad.any():
-            i = int(np.argmax(bad))
-            raise ModelError(
-                f"particle {i}: position must be 3 finite numbers, got {self.positions[i].tolist()}"
-            )
-        bad = ~(np.isfinite(self.masses) & (self.masses >= 0))
-        if bad.any():
-            i = int(np.argmax(bad))
-            raise ModelError(
-                f"particle {i}: mass must be a finite number >= 0, got {self.masses[i]}"
-            )
-        bad = ~np.isfinite(self.loads).all(axis=1)
-        if bad.any():
-            i = int(np.argmax(bad))
-            raise ModelError(
-                f"particle {i}: load must be 3 finite numbers, got {self.loads[i].tolist()}"
-            )
-        if not np.isfinite(self.gravity).all():
-            raise ModelError(f"gravity must be 3 finite numbers, got {self.gravity.tolist()}")
-        _check_texts(self)
-        _check_magnitudes(self)
-        for f, face in enumerate(self.faces):
-            if len(face) < 3 or any(not 0 <= v < n for v in face):
-                raise ModelError(
-                    f"face {f}: needs 3 or more existing particle indices, got {list(face)}"
-                )
-        self._validate_springs()
-
-    def _validate_springs(self, only: slice | None = None) -> None:
-        n = self.n_particles
-        sl = slice(None) if only is None else only
-        offset = 0 if only is None else (only.start or 0)
-        ends = self.springs_ends[sl]
-
-        def first(mask: np.ndarray) -> int:
-            return int(np.argmax(mask))
-
-        out = (ends < 0) | (ends >= n)
-        if out.any():
-            s = first(out.any(axis=1))
-            e = int(ends[s][out[s]][0])
-            raise ModelError(
-                f"spring {s + offset}: end {e} is out of range (the model has {n} particles)"
-            )
-        same = ends[:, 0] == ends[:, 1]
-        if same.any():
-            s = first(same)
-            raise ModelError(f"spring {s + offset} joins particle {int(ends[s, 0])} to itself")
-        k = self.springs_stiffness[sl]
-        ea = self.springs_EA[sl]
-        q = self.springs_force_density[sl]
-        rest = self.springs_rest_lengths[sl]
-        by_q = ~np.isnan(q)
-        if by_q.any():
-            clash = by_q & (~np.isnan(k) | ~np.isnan(ea) | (rest != 0))
-            if clash.any():
-                s = first(clash)
-                _force_density_exclusive(
-                    s + offset,
-                    {
-                        "stiffness": None if np.isnan(k[s]) else float(k[s]),
-                        "EA": None if np.isnan(ea[s]) else float(ea[s]),
-                        "rest_length": None if rest[s] == 0 else float(rest[s]),
-                    },
-                )
-            bad = by_q & ~(np.isfinite(q) & (q != 0))
-            if bad.any():
-                s = first(bad)
-                raise ModelError(
-                    f"spring {s + offset}: force density must be finite and nonzero, got {q[s]}"
-                )
-            bad = by_q & (self.springs_behavior[sl] != ELASTIC)
-            if bad.any():
-                s = first(bad)
-                raise ModelError(
-                    f"spring {s + offset}: a force-density spring is elastic (the sign of q "
-                    f"makes it a tie or a strut), got behavior "
-                    f"{BEHAVIORS[int(self.springs_behavior[sl][s])]!r}"
-                )
-        both = ~by_q & ~np.isnan(k) & ~np.isnan(ea)
-        neither = ~by_q & np.isnan(k) & np.isnan(ea)
-        for mask, word in ((both, "both"), (neither, "neither")):
-            if mask.any():
-                s = first(mask)
-                raise ModelError(
-                    f"spring {s + offset}: give exactly one of 'stiffness' and 'EA', got {word}"
-                )
-        for values, label in ((k, "stiffness"), (ea, "EA")):
-            given = ~np.isnan(values)
-            bad = given & ~(np.isfinite(values) & (values > 0))
-            if bad.any():
-                s = first(bad)
-                raise ModelError(
-                    f"spring {s + offset}: {label} must be finite and > 0, got {values[s]}"
-                )
-        bad = ~by_q & ~(np.isfinite(rest) & (rest > 0))
-        if bad.any():
-            s = first(bad)
-            defaulted = getattr(self, "_rest_defaulted", None)
-            from_distance = defaulted is not None and len(defaulted) == self.n_springs
-            from_distance = from_distance and bool(defaulted[s + offset])
-            coincide = from_distance and rest[s] == 0
-            hint = " (its ends coincide: give rest_length)" if coincide else ""
-            raise ModelError(
-                f"spring {s + offset}: rest length must be finite and > 0, got {rest[s]}{hint}"
-            )
-        _check_spring_scales(self, sl, offset)
-        damping = self.springs_damping[sl]
-        bad = ~(np.isfinite(damping) & (damping >= 0))
-        if bad.any():
-            s = first(bad)
-            raise ModelError(
-                f"spring {s + offset}: damping must be finite and >= 0, got {damping[s]}"
-            )
-        # duplicates: the same unordered pair twice (checked over all springs)
-        if self.n_springs > 1:
-            pairs = np.sort(self.springs_ends, axis=1)
-            key = pairs[:, 0] * (n + 1) + pairs[:, 1]
-            order = np.argsort(key, kind="stable")
-            dup = np.flatnonzero(key[order][1:] == key[order][:-1])
-            if dup.size:
-                later = order[dup + 1]
-                earlier = order[dup]
-                pick = int(np.argmin(np.maximum(later, earlier)))
-                s, t = sorted((int(later[pick]), int(earlier[pick])), reverse=True)
-                i, j = (int(v) for v in self.springs_ends[s])
-                low, high = min(i, j), max(i, j)
-                raise ModelError(
-                    f"spring {s} duplicates spring {t}: both join particles {low} and {high}"
-                )
+        check_model(self)
 
     # ---------------------------------------------------------------- file I/O
     def to_dict(self) -> dict[str, Any]:
-        """The model as a ``funicular-model`` version 1 document."""
-        particles = []
-        for i in range(self.n_particles):
-            fx = self.fixed[i]
-            entry: dict[str, Any] = {
-                "position": self.positions[i].tolist(),
-                "mass": float(self.masses[i]),
-                "fixed": bool(fx[0]) if fx.all() or not fx.any() else fx.tolist(),
-            }
-            particles.append(entry)
-        springs = []
-        k, ea, q = self.springs_stiffness, self.springs_EA, self.springs_force_density
-        for s in range(self.n_springs):
-            entry = {"ends": self.springs_ends[s].tolist()}
-            if not np.isnan(q[s]):
-                entry["force_density"] = float(q[s])
-            elif np.isnan(ea[s]):
-                entry["stiffness"] = float(k[s])
-            else:
-                entry["EA"] = float(ea[s])
-            if np.isnan(q[s]):
-                entry["rest_length"] = float(self.springs_rest_lengths[s])
-            entry["damping"] = float(self.springs_damping[s])
-            entry["behavior"] = BEHAVIORS[int(self.springs_behavior[s])]
-            if self.springs_groups[s]:
-                entry["group"] = self.springs_groups[s]
-            springs.append(entry)
-        loads = [
-            {"particle": int(i), "force": self.loads[i].tolist()}
-            for i in np.flatnonzero(np.any(self.loads != 0, axis=1))
-        ]
-        doc: dict[str, Any] = {
-            "format": MODEL_FORMAT,
-            "version": MODEL_VERSION,
-            "name": self.name,
-            "units": dict(self.units),
-            "gravity": self.gravity.tolist(),
-            "particles": particles,
-            "springs": springs,
-            "loads": loads,
-        }
-        if self.faces:
-            doc["faces"] = [list(f) for f in self.faces]
-        return doc
+        """The model as a ``funicular-model`` version 1 document (see :mod:`.io.model_file`)."""
+        from .io.model_file import model_document
+
+        return model_document(self)
 
     @classmethod
     def from_dict(cls, doc: Any) -> Model:
         """Build a model from a ``funicular-model`` document; raise :class:`ModelError`."""
-        return _model_from_document(doc)
+        from .io.model_file import model_from_document
+
+        return model_from_document(doc)
 
     @classmethod
     def from_file(cls, path: str | os.PathLike) -> Model:
         """Read a model file (JSON); every problem is a :class:`ModelError` naming the item."""
-        doc = read_json(path, "model")
-        try:
-            return cls.from_dict(doc)
-        except ModelError as exc:
-            raise ModelError(f"{path}: {exc}") from None
+        from .io.model_file import read_model
+
+        return read_model(path)
 
     def to_file(self, path: str | os.PathLike) -> None:
         """Write the model file atomically (temporary file, then rename)."""
-        write_json_atomic(path, self.to_dict())
+        from .io.model_file import write_model
+
+        write_model(path, self)
 
 
-def read_json(path: str | os.PathLike, what: str) -> Any:
-    """Read a JSON file, turning every failure into a :class:`ModelError`."""
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
-        raise ModelError(f"cannot read {what} file {str(path)!r}: {reason}") from None
-    try:
-        return json.loads(text, parse_constant=_reject_constant)
-    except json.JSONDecodeError as exc:
-        raise ModelError(
-            f"{path} is not valid JSON: line {exc.lineno} column {exc.colno}: {exc.msg}"
-        ) from None
-    except (ValueError, RecursionError) as exc:
-        raise ModelError(f"{path} is not valid JSON: {exc}") from None
+def __getattr__(name: str) -> Any:
+    """``read_json`` and the file format's name, from :mod:`funicular.io.model_file`."""
+    if name in ("read_json", "MODEL_FORMAT", "MODEL_VERSION"):
+        from .io import model_file
 
-
-def _reject_constant(name: str) -> Any:
-    raise ValueError(f"{name} is not a number")
-
-
-def _model_from_document(doc: Any) -> Model:
-    if not isinstance(doc, dict):
-        raise ModelError(f"a model file must hold a JSON object, got {type(doc).__name__}")
-    fmt = doc.get("format")
-    if fmt != MODEL_FORMAT:
-        raise ModelError(f"'format' must be {MODEL_FORMAT!r}, got {fmt!r}")
-    version = doc.get("version")
-    if not _is_number(version) or version != MODEL_VERSION:
-        raise ModelError(
-            f"unsupported model file version {version!r}; this funicular reads version 1"
-        )
-    name = doc.get("name", "")
-    if name is None:
-        name = ""
-    if not isinstance(name, str):
-        raise ModelError(f"'name' must be a string, got {name!r}")
-    units = doc.get("units", DEFAULT_UNITS)
-    if not isinstance(units, dict) or not all(
-        isinstance(k, str) and isinstance(v, str) for k, v in units.items()
-    ):
-        raise ModelError(f"'units' must map quantity names to unit names, got {units!r}")
-    units = {**DEFAULT_UNITS, **units}
-    gravity = _vec3_value(doc.get("gravity", list(DEFAULT_GRAVITY)), "'gravity'")
-
-    particles = doc.get("particles")
-    if not isinstance(particles, list):
-        raise ModelError(f"'particles' must be a list, got {type(particles).__name__}")
-    n = len(particles)
-    positions = np.zeros((n, 3))
-    masses = np.ones(n)
-    fixed = np.zeros((n, 3), bool)
-    for i, p in enumerate(particles):
-        if not isinstance(p, dict):
-            raise ModelError(f"particle {i}: must be an object, got {p!r}")
-        if "position" not in p:
-            raise ModelError(f"particle {i}: missing 'position'")
-        positions[i] = _vec3_value(p["position"], f"particle {i}: position")
-        mass = _number_value(p.get("mass", 1.0), f"particle {i}: mass")
-        if mass < 0:
-            raise ModelError(
-                f"particle {i}: mass must be a finite number >= 0, got {p.get('mass')!r}"
-            )
-        masses[i] = mass
-        fixed[i] = _axes_mask(p.get("fixed", False), f"particle {i}")
-
-    springs = doc.get("springs", [])
-    if not isinstance(springs, list):
-        raise ModelError(f"'springs' must be a list, got {type(springs).__name__}")
-    m = len(springs)
-    ends = np.zeros((m, 2), np.int64)
-    k = np.full(m, np.nan)
-    ea = np.full(m, np.nan)
-    q = np.full(m, np.nan)
-    rest = np.full(m, np.nan)
-    damping = np.zeros(m)
-    behavior = np.zeros(m, np.int8)
-    groups = np.full(m, "", dtype=object)
-    for s, sp in enumerate(springs):
-        if not isinstance(sp, dict):
-            raise ModelError(f"spring {s}: must be an object, got {sp!r}")
-        e = sp.get("ends")
-        if not isinstance(e, list) or len(e) != 2:
-            raise ModelError(f"spring {s}: 'ends' must be two particle indices, got {e!r}")
-        for c, v in enumerate(e):
-            idx = _index_value(v, f"spring {s}: end")
-            if not 0 <= idx < n:
-                raise ModelError(
-                    f"spring {s}: end {idx} is out of range (the model has {n} particles)"
-                )
-            ends[s, c] = idx
-        has_k, has_ea = "stiffness" in sp, "EA" in sp
-        if "force_density" in sp:
-            _force_density_exclusive(
-                s, {key: sp[key] for key in ("stiffness", "EA", "rest_length") if key in sp}
-            )
-            q[s] = _number_value(sp["force_density"], f"spring {s}: force density")
-        elif has_k == has_ea:
-            which = "both" if has_k else "neither"
-            raise ModelError(f"spring {s}: give exactly one of 'stiffness' and 'EA', got {which}")
-        elif has_k:
-            k[s] = _number_value(sp["stiffness"], f"spring {s}: stiffness")
-        else:
-            ea[s] = _number_value(sp["EA"], f"spring {s}: EA")
-        if sp.get("rest_length") is not None:
-            rest[s] = _number_value(sp["rest_length"], f"spring {s}: rest length")
-        damping[s] = _number_value(sp.get("damping", 0.0), f"spring {s}: damping")
-        b = sp.get("behavior", "elastic")
-        if not isinstance(b, str) or b not in BEHAVIORS:
-            raise ModelError(
-                f"spring {s}: unknown behavior {b!r}; expected one of "
-                + ", ".join(repr(x) for x in BEHAVIORS)
-            )
-        behavior[s] = BEHAVIORS.index(b)
-        g = sp.get("group", "")
-        if not isinstance(g, str):
-            raise ModelError(f"spring {s}: 'group' must be a string, got {g!r}")
-        groups[s] = g
-
-    loads = np.zeros((n, 3))
-    load_list = doc.get("loads", [])
-    if not isinstance(load_list, list):
-        raise ModelError(f"'loads' must be a list, got {type(load_list).__name__}")
-    for li, ld in enumerate(load_list):
-        if not isinstance(ld, dict):
-            raise ModelError(f"load {li}: must be an object, got {ld!r}")
-        pi = _index_value(ld.get("particle"), f"load {li}: particle")
-        if not 0 <= pi < n:
-            raise ModelError(
-                f"load {li}: particle {pi} does not exist (the model has {n} particles)"
-            )
-        _add_load(loads, pi, _vec3_value(ld.get("force"), f"load {li}: force"), f"load {li}")
-
-    faces = doc.get("faces", [])
-    if not isinstance(faces, list):
-        raise ModelError(f"'faces' must be a list, got {type(faces).__name__}")
-    face_list = []
-    for f, face in enumerate(faces):
-        if not isinstance(face, list):
-            raise ModelError(f"face {f}: must be a list of particle indices, got {face!r}")
-        face_list.append(tuple(_index_value(v, f"face {f}: index") for v in face))
-
-    return Model(
-        positions=positions,
-        masses=masses,
-        fixed=fixed,
-        loads=loads,
-        springs_ends=ends,
-        springs_stiffness=k,
-        springs_EA=ea,
-        springs_force_density=q,
-        springs_rest_lengths=rest,
-        springs_damping=damping,
-        springs_behavior=behavior,
-        springs_groups=groups,
-        gravity=gravity,
-        faces=face_list,
-        name=name,
-        units=units,
-    )
+        return getattr(model_file, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

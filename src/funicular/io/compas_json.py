@@ -25,9 +25,9 @@ import numpy as np
 
 from .._validate import axes_mask, is_number, number, text, vec3
 from ..errors import ModelError
-from ..model import read_json
 from .exporters import ExportData, atomic_paths, provenance
 from .importers import Drawing
+from .model_file import read_json
 
 __all__ = ["write", "read", "document"]
 

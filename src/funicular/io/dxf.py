@@ -201,8 +201,8 @@ def read(path: Path) -> Drawing:
             f"nothing to import in the model space ({kinds}); the import reads LINE, LWPOLYLINE, "
             "POLYLINE and 3DFACE (and POINTs as supports)"
         )
-    code = int(doc.header.get("$INSUNITS", 0))
+    code = doc.header.get("$INSUNITS", 0)
     names = {v: k for k, v in INSUNITS.items() if k}
-    if code in names:
+    if isinstance(code, int) and code in names:
         drawing.units = {"length": names[code]}
     return drawing

@@ -32,7 +32,9 @@ from ..analysis import (
     springs_states,
 )
 from ..errors import ModelError
-from ..model import Model, check_positions, read_json, write_json_atomic
+from ..model import Model, check_positions
+from .atomic import write_json_atomic
+from .model_file import read_json
 
 __all__ = [
     "RESULT_FORMAT",
