@@ -258,3 +258,62 @@ def test_any_nonzero_force_densities_survive_the_round_trip(qs):
     assert back.springs_force_density.tolist() == [float(q) for q in qs]
     assert back.springs_k.tolist() == [float(q) for q in qs]
     assert back.is_force_density
+
+
+@pytest.mark.parametrize("fmt", ["dxf", "compas"])
+@pytest.mark.parametrize("q", [10.0, -4.0])
+def test_cad_exports_carry_force_densities_back_into_the_model(tmp_path, fmt, q):
+    pytest.importorskip("ezdxf", reason="the cad extra (ezdxf) is not installed")
+    from funicular.io.exporters import FORMATS, export
+    from funicular.io.importers import import_model
+
+    model = _chain([q, q, q, q], [1.0, 2.0, 1.0])
+    x = _force_density_equilibrium(model)
+    (path,) = export(fmt, tmp_path / f"fd{FORMATS[fmt].suffix}", model, x)
+    back = import_model(path, supports="layer")
+    np.testing.assert_array_equal(back.positions, x)
+    assert back.springs_force_density.tolist() == [q] * 4
+    assert back.is_force_density and back.springs_rest_lengths.tolist() == [0.0] * 4
+    np.testing.assert_array_equal(back.fixed, model.fixed)
+    np.testing.assert_allclose(springs_forces(back, x), springs_forces(model, x), rtol=1e-15)
+
+
+@pytest.mark.parametrize("q", [10.0, -4.0])
+def test_the_opensees_script_reproduces_force_density_forces(tmp_path, q):
+    pytest.importorskip("openseespy", reason="openseespy is not installed")
+    import subprocess
+    import sys
+
+    from funicular.io.exporters import export
+
+    model = _chain([q, q, q, q], [1.0, 2.0, 1.0])
+    x = _force_density_equilibrium(model)
+    (path,) = export("opensees", tmp_path / "fd.py", model, x)
+    run = subprocess.run(
+        [sys.executable, path.name, "--json", "out.json"],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert run.returncode == 0, run.stderr
+    out = json.loads((tmp_path / "out.json").read_text())
+    np.testing.assert_allclose(out["forces"], springs_forces(model, x), rtol=1e-9)
+    np.testing.assert_allclose(out["positions"], x, atol=1e-12)
+
+
+def test_the_standing_export_of_a_force_density_net_has_q_negated(tmp_path):
+    pytest.importorskip("ezdxf", reason="the cad extra (ezdxf) is not installed")
+    from funicular.analysis import standing_positions
+    from funicular.io.exporters import export
+    from funicular.io.importers import import_model
+
+    model = _chain([10.0, 10.0, 10.0], [1.0, 1.0])
+    x = _force_density_equilibrium(model)
+    (path,) = export("dxf", tmp_path / "up.dxf", model, x, standing=True)
+    up = import_model(path, supports="layer")
+    assert up.springs_force_density.tolist() == [-10.0] * 3
+    np.testing.assert_allclose(up.positions, standing_positions(model, x), atol=1e-15)
+    np.testing.assert_allclose(
+        springs_forces(up, up.positions), -springs_forces(model, x), rtol=1e-12
+    )

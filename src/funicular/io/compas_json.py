@@ -25,7 +25,7 @@ import numpy as np
 
 from .._validate import axes_mask, is_number, number, text, vec3
 from ..errors import ModelError
-from .exporters import ExportData, atomic_paths, provenance
+from .exporters import ExportData, atomic_paths, provenance, spring_law
 from .importers import Drawing
 from .model_file import read_json
 
@@ -65,12 +65,8 @@ def document(data: ExportData) -> dict[str, Any]:
             "index": s,
             "force": float(data.forces[s]),
             "length": float(data.lengths[s]),
-            "rest_length": float(data.rest_lengths[s]),
+            **dict(spring_law(data, s)),
         }
-        if np.isnan(data.EA[s]):
-            attrs["stiffness"] = float(data.stiffness[s])
-        else:
-            attrs["EA"] = float(data.EA[s])
         attrs["behavior"] = str(data.behaviors[s])
         attrs["state"] = str(data.states[s])
         if np.isfinite(data.utilisation[s]):
@@ -263,7 +259,14 @@ def read(path: Path) -> Drawing:
             drawing.lines_attributes.append(
                 {
                     k: attrs[k]
-                    for k in ("rest_length", "stiffness", "EA", "behavior", "group")
+                    for k in (
+                        "rest_length",
+                        "stiffness",
+                        "EA",
+                        "force_density",
+                        "behavior",
+                        "group",
+                    )
                     if k in attrs
                 }
             )

@@ -24,7 +24,7 @@ import numpy as np
 
 from ..errors import ModelError
 from .escape import one_line
-from .exporters import ExportData, atomic_paths, buckled, provenance, require
+from .exporters import ExportData, atomic_paths, buckled, provenance, require, spring_law
 from .importers import Drawing
 
 __all__ = ["write", "read", "INSUNITS", "APPID"]
@@ -75,12 +75,8 @@ def write(path: Path, data: ExportData) -> list[Path]:
             ("index", s),
             ("force", data.forces[s]),
             ("length", data.lengths[s]),
-            ("rest_length", data.rest_lengths[s]),
+            *spring_law(data, s),
         ]
-        if np.isnan(data.EA[s]):
-            items.append(("stiffness", data.stiffness[s]))
-        else:
-            items.append(("EA", data.EA[s]))
         items.append(("behavior", str(data.behaviors[s])))
         if np.isfinite(data.utilisation[s]):
             items.append(("buckling_utilisation", data.utilisation[s]))
@@ -163,7 +159,7 @@ def read(path: Path) -> Drawing:
         if kind == "LINE":
             attrs = {}
             xd = xdata_dict(entity)
-            for key in ("rest_length", "stiffness", "EA", "behavior", "group"):
+            for key in ("rest_length", "stiffness", "EA", "force_density", "behavior", "group"):
                 if key in xd:
                     attrs[key] = xd[key]
             add_line(entity.dxf.start, entity.dxf.end, layer, label, attrs)

@@ -50,6 +50,7 @@ __all__ = [
     "atomic_paths",
     "require",
     "provenance",
+    "spring_law",
 ]
 
 
@@ -66,8 +67,15 @@ class ExportData(NamedTuple):
     buckling utilisation N / N_Euler of the standing form's compression members
     (:mod:`funicular.buckling`), NaN where not checked; members over 1 are
     flagged (a ``buckling`` layer in DXF and 3dm, a column in CSV, an attribute
-    in COMPAS JSON, purple in glTF).
+    in COMPAS JSON, purple in glTF); ``force_density (m,)``: q of the
+    force-density springs (NaN for the others; their ``rest_lengths`` are 0 and
+    ``stiffness`` is q), written instead of rest length and stiffness where the
+    format carries spring attributes (DXF, 3dm, COMPAS JSON).
     """
+
+    def is_force_density(self, s: int) -> bool:
+        """Whether spring ``s`` is given by a force density."""
+        return self.force_density is not None and not np.isnan(self.force_density[s])
 
     model: Model
     positions: np.ndarray
@@ -90,6 +98,7 @@ class ExportData(NamedTuple):
     name: str
     standing: bool
     utilisation: np.ndarray | None = None
+    force_density: np.ndarray | None = None
 
     @property
     def span(self) -> float:
@@ -184,6 +193,8 @@ def prepare(
         name=model.name,
         standing=bool(standing),
         utilisation=_utilisation(utilisation, model.n_springs),
+        # the standing form's force-density springs carry -q l: their q changes sign
+        force_density=np.array(model.springs_force_density, dtype=float) * (-1 if standing else 1),
     )
 
 
@@ -200,6 +211,15 @@ def buckled(data: ExportData) -> np.ndarray:
     """(m,) bool: springs whose buckling utilisation is over 1."""
     u = data.utilisation if data.utilisation is not None else np.full(len(data.ends), np.nan)
     return np.nan_to_num(u, nan=0.0) > 1.0
+
+
+def spring_law(data: ExportData, s: int) -> list[tuple[str, float]]:
+    """What defines spring ``s``, as (attribute, value) pairs a reader gives back:
+    ``force_density``, or ``rest_length`` and one of ``stiffness`` and ``EA``."""
+    if data.is_force_density(s):
+        return [("force_density", float(data.force_density[s]))]
+    law = ("stiffness", data.stiffness[s]) if np.isnan(data.EA[s]) else ("EA", data.EA[s])
+    return [("rest_length", float(data.rest_lengths[s])), (law[0], float(law[1]))]
 
 
 def provenance(data: ExportData) -> str:

@@ -336,27 +336,26 @@ def _springs_values(
     EA: float | None,
     behavior: str | None,
 ) -> dict[str, Any]:
-    """Rest lengths, stiffness or EA, behaviours and groups: the options, else what the
-    file carries (each value checked, naming its line), else the drawn length and 1e4."""
+    """Rest lengths, stiffness, EA or force density, behaviours and groups: the options,
+    else what the file carries (each value checked, naming its line), else the drawn
+    length and k = 1e4. A force-density spring keeps no rest length."""
     m = len(attrs)
     rest = drawn.copy()
-    k = np.full(m, np.nan)
-    ea = np.full(m, np.nan)
+    laws = {key: np.full(m, np.nan) for key in ("stiffness", "EA", "force_density")}
     behaviors, groups = [], []
     for s, a in enumerate(attrs):
         label = a["label"]
-        if a.get("rest_length") is not None:
-            rest[s] = number(a["rest_length"], f"{label}: rest_length")
-        if stiffness is not None:
-            k[s] = stiffness
-        elif EA is not None:
-            ea[s] = EA
-        elif "EA" in a:
-            ea[s] = number(a["EA"], f"{label}: EA")
-        elif "stiffness" in a:
-            k[s] = number(a["stiffness"], f"{label}: stiffness")
+        if stiffness is not None or EA is not None:
+            key, value = ("stiffness", stiffness) if stiffness is not None else ("EA", EA)
         else:
-            k[s] = DEFAULT_STIFFNESS
+            key = next((k for k in ("force_density", "EA", "stiffness") if k in a), "")
+            value = number(a[key], f"{label}: {key}") if key else DEFAULT_STIFFNESS
+            key = key or "stiffness"
+        laws[key][s] = value
+        if key == "force_density":
+            rest[s] = 0.0
+        elif a.get("rest_length") is not None:
+            rest[s] = number(a["rest_length"], f"{label}: rest_length")
         chosen = behavior if behavior is not None else a.get("behavior", "elastic")
         if chosen not in BEHAVIORS:
             raise ModelError(
@@ -366,8 +365,9 @@ def _springs_values(
         behaviors.append(chosen)
         groups.append(text(a.get("group", ""), f"{label}: group"))
     return {
-        "springs_stiffness": k,
-        "springs_EA": ea,
+        "springs_stiffness": laws["stiffness"],
+        "springs_EA": laws["EA"],
+        "springs_force_density": laws["force_density"],
         "springs_rest_lengths": rest,
         "springs_behavior": behaviors,
         "springs_groups": groups,

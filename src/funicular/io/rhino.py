@@ -2,7 +2,8 @@
 
 Every spring a line curve on layer ``tension``, ``compression`` or ``slack``
 with user strings ``index``, ``i``, ``j``, ``force``, ``length``,
-``rest_length``, ``stiffness``, ``behavior`` (17 significant digits); every
+``rest_length``, ``stiffness``, ``behavior`` (17 significant digits; a
+force-density spring adds ``force_density``, its rest length 0); every
 support a point on layer ``supports`` with user strings ``index``, ``fixed``
 and ``reaction``; a faced net adds a double-precision mesh on layer ``faces``.
 The model unit system follows the model's length unit.
@@ -62,6 +63,8 @@ def write(path: Path, data: ExportData) -> list[Path]:
             "behavior": str(data.behaviors[s]),
             "state": str(data.states[s]),
         }
+        if data.is_force_density(s):
+            strings["force_density"] = repr(float(data.force_density[s]))
         if np.isfinite(data.utilisation[s]):
             strings["buckling_utilisation"] = repr(float(data.utilisation[s]))
         for key, value in strings.items():
