@@ -226,3 +226,18 @@ def test_a_string_no_file_can_hold_is_refused_when_the_model_is_read(forms, wher
     with pytest.raises(ModelError) as info:
         Model.from_dict(doc)
     assert str(info.value) == message
+
+
+def test_run_export_writes_scripts_that_execute_nothing_from_the_model(forms, tmp_path):
+    hostile, _, _ = forms
+    hostile.to_file(tmp_path / "m.json")
+    out = tmp_path / "run"
+    argv = ["run", str(tmp_path / "m.json"), "-o", str(out), "--no-figures"]
+    assert main([*argv, "--export", "opensees,obj"]) == 0
+    for script in ("result.py", "standing.py"):
+        run = subprocess.run(
+            [sys.executable, script], cwd=out, capture_output=True, text=True, timeout=120
+        )
+        assert run.returncode == 0, run.stderr
+    assert not (out / "pwned.txt").exists() and not (tmp_path / "pwned.txt").exists()
+    assert all(line[:1] in "#ovglfp" for line in (out / "result.obj").read_text().splitlines())
