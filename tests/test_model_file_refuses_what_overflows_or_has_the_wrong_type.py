@@ -250,3 +250,23 @@ def test_a_result_whose_positions_overflow_exports_nothing(tmp_path, capsys, suf
         f"1e+200 is too large (x from 0 to 1e+200): the solver squares it, and {LIMIT}\n"
     )
     assert sorted(p.name for p in tmp_path.iterdir()) == ["r.json"]
+
+
+@pytest.mark.parametrize(
+    "position", [[True, 0.0, 0.0], [[1.0], [2.0], [3.0]], "here", None, [1.0, 2.0]]
+)
+def test_a_result_position_of_the_wrong_type_is_named(tmp_path, position):
+    from funicular import solve
+    from funicular.io.result import read_result, write_result
+
+    model = chain(4)
+    write_result(tmp_path / "r.json", model, solve(model))
+    doc = json.loads((tmp_path / "r.json").read_text())
+    doc["particles"][2]["position"] = position
+    (tmp_path / "r.json").write_text(json.dumps(doc))
+    with pytest.raises(ModelError) as info:
+        read_result(tmp_path / "r.json")
+    assert str(info.value) == (
+        f"{tmp_path / 'r.json'}: result particle 2: position must be 3 finite numbers, "
+        f"got {position!r}"
+    )

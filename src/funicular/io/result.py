@@ -23,6 +23,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from .._validate import vec3
 from ..analysis import (
     load_scale,
     particles_reactions,
@@ -166,11 +167,25 @@ def _from_result_document(doc: Any) -> tuple[Model, np.ndarray, dict[str, Any]]:
     particles = doc.get("particles")
     if not isinstance(particles, list) or len(particles) != model.n_particles:
         raise ModelError("'particles' must list one entry per particle of the model")
+    return model, check_positions(model, _positions(particles), "result positions"), doc
+
+
+def _positions(particles: list[Any]) -> np.ndarray:
+    """The particles' positions (n, 3): one array conversion, and where that fails or
+    meets a boolean, the item-by-item check that names the particle."""
+    raw = [p.get("position") if isinstance(p, dict) else None for p in particles]
     try:
-        positions = np.array([p["position"] for p in particles], float).reshape(-1, 3)
-    except (TypeError, KeyError, ValueError):
-        raise ModelError("every particle of a result needs a 'position' of 3 numbers") from None
-    return model, check_positions(model, positions, "result positions"), doc
+        positions = np.array(raw, dtype=float)
+    except (TypeError, ValueError):
+        positions = None
+    well_formed = positions is not None and positions.shape == (len(raw), 3)
+    if well_formed and not any(type(v) is bool for r in raw for v in r):
+        return positions
+    for i, (p, r) in enumerate(zip(particles, raw, strict=True)):
+        if not isinstance(p, dict):
+            raise ModelError(f"result particle {i}: must be an object, got {p!r}")
+        vec3(r, f"result particle {i}: position")
+    raise ModelError("'particles' must give every particle a position of 3 numbers")
 
 
 def load_model_or_result(
