@@ -177,13 +177,20 @@ LARGEST = float(np.sqrt(np.finfo(float).max))
 
 
 def norms(vectors: np.ndarray) -> np.ndarray:
-    """Row norms (k, 3) that overflow only when the norm itself is beyond the float range."""
-    peak = np.abs(vectors).max(axis=1, initial=0.0)
-    safe = np.where(peak > 0, peak, 1.0)
+    """Row norms of ``vectors (k, 3)``, infinite only where the norm itself is.
+
+    The plain ``np.linalg.norm`` (so lengths are the same bits as elsewhere), and
+    where squaring overflowed, the norm recomputed on the rows scaled by their
+    largest component.
+    """
     with np.errstate(over="ignore", invalid="ignore"):
-        return peak * np.sqrt(
-            np.einsum("ij,ij->i", vectors / safe[:, None], vectors / safe[:, None])
-        )
+        out = np.linalg.norm(vectors, axis=1)
+        wrong = ~np.isfinite(out) & np.isfinite(vectors).all(axis=1)
+        if wrong.any():
+            v = vectors[wrong]
+            peak = np.abs(v).max(axis=1)
+            out[wrong] = peak * np.linalg.norm(v / peak[:, None], axis=1)
+    return out
 
 
 def add_load(loads: np.ndarray, i: int, force: np.ndarray, what: str) -> None:
