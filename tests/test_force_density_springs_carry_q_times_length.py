@@ -317,3 +317,18 @@ def test_the_standing_export_of_a_force_density_net_has_q_negated(tmp_path):
     np.testing.assert_allclose(
         springs_forces(up, up.positions), -springs_forces(model, x), rtol=1e-12
     )
+
+
+def test_topology_operations_carry_force_densities():
+    model = _chain([10.0, -4.0, 2.5], [1.0, 1.0])
+    kept = model.select_springs([2, 0])
+    assert kept.springs_force_density.tolist() == [2.5, 10.0]
+    halves = model.subdivided(1, 4)
+    assert halves.springs_force_density[[1, 3, 4, 5]].tolist() == [-16.0] * 4
+    # each piece of a quarter of the length carries the force of the whole: 4 q · l / 4
+    forces = springs_forces(halves, halves.positions)
+    assert forces[[1, 3, 4, 5]] == pytest.approx([-4.0] * 4, rel=1e-15)
+    assert halves.springs_rest_lengths[[1, 3, 4, 5]].tolist() == [0.0] * 4
+    grown = model.with_spring(0, 2, force_density=3.0)
+    assert grown.springs_force_density[-1] == 3.0 and grown.is_force_density
+    assert model.without_particle(3).springs_force_density.tolist() == [10.0, -4.0]
