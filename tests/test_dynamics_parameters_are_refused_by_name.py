@@ -92,10 +92,19 @@ def test_a_step_refuses_a_bad_dt_and_leaves_nothing_changed():
     ],
 )
 def test_loads_that_overflow_are_refused_before_any_step(changes, message):
+    # a model changed after it was checked (arrays assigned directly): the motion
+    # system refuses it, and simulate, which validates the model first, too
+    model = chain(6)
+    if "gravity" in changes:
+        model.gravity = np.array([0.0, 0.0, -changes["gravity"]])
+    else:
+        model.masses = np.where(np.arange(model.n_particles) == 1, changes["mass"], model.masses)
     with pytest.raises(ModelError, match=f"^{re.escape(message)}"):
-        MotionSystem(chain(6, **changes))
-    with pytest.raises(ModelError, match=f"^{re.escape(message)}"):
-        simulate(chain(6, **changes))
+        MotionSystem(model)
+    with pytest.raises(ModelError, match="overflows"):
+        simulate(model)
+    with pytest.raises(ModelError, match="overflows|is too large"):
+        chain(6, **changes)  # the model's own validation, when it is built
 
 
 ANYTHING = st.one_of(
