@@ -160,8 +160,9 @@ class ModelFiles:
             return None
         try:
             write_json_atomic(self.source, app.session.model.to_dict())
-        except OSError as exc:
-            app.refuse(client, f"saving {self.source}: {exc.strerror or exc}")
+        except (OSError, FunicularError) as exc:  # the writer refuses a folder in the way
+            reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else exc
+            app.refuse(client, f"saving {self.source}: {reason}")
             return None
         app.note(f"saved to {self.source}")
         if client is not None:
