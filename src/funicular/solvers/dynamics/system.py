@@ -90,11 +90,20 @@ def check_drag(drag: float) -> float:
     return value
 
 
+MAX_DT = 1e30  # dt² multiplies stiffnesses in the implicit step: keep it far from overflow
+
+
 def check_dt(dt: float) -> float:
-    """A time step must be a finite number > 0."""
+    """A time step must be a finite number > 0 and at most ``MAX_DT``.
+
+    The implicit step works with ``dt²`` times stiffnesses and ``masses / dt²``; the
+    bound keeps both finite for every model the model checks admit.
+    """
     value = _validate.number(dt, "dt")
     if value <= 0:
         raise ModelError(f"dt must be a finite number > 0, got {dt!r}")
+    if value > MAX_DT:
+        raise ModelError(f"dt must be at most {MAX_DT:g} (its square enters the step), got {dt!r}")
     return value
 
 
