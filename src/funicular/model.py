@@ -23,26 +23,28 @@ Two supports and one hanging mass:
 
 from __future__ import annotations
 
-import contextlib
-import json
 import os
-import tempfile
-from collections.abc import Iterable, Iterator, Sequence
-from pathlib import Path
+from collections.abc import Iterable, Sequence
 from typing import Any
 
 import numpy as np
 
-from ._validate import BEHAVIORS
+from ._model_checks import check_model, check_positions, check_springs
+from ._validate import BEHAVIORS, LARGEST
+from ._validate import add_load as _add_load
+from ._validate import array as _array
 from ._validate import axes_mask as _axes_mask
 from ._validate import behaviors as _behaviors
 from ._validate import block as _block
 from ._validate import column as _column
+from ._validate import force_density_exclusive as _force_density_exclusive
 from ._validate import index as _index_value
-from ._validate import is_number as _is_number
+from ._validate import norms as _norms
 from ._validate import number as _number_value
+from ._validate import text as _text
 from ._validate import vec3 as _vec3_value
 from .errors import ModelError
+from .io.atomic import atomic_output, atomic_paths, write_json_atomic, write_text_atomic
 
 __all__ = [
     "BEHAVIORS",
@@ -50,7 +52,10 @@ __all__ = [
     "TENSION_ONLY",
     "COMPRESSION_ONLY",
     "DEFAULT_UNITS",
+    "SPRING_ARRAYS",
+    "LARGEST",
     "Model",
+    "check_positions",
     "write_json_atomic",
     "write_text_atomic",
     "atomic_output",
@@ -60,78 +65,18 @@ __all__ = [
 ELASTIC, TENSION_ONLY, COMPRESSION_ONLY = 0, 1, 2
 DEFAULT_UNITS = {"length": "m", "force": "kN", "mass": "t"}
 DEFAULT_GRAVITY = (0.0, 0.0, -9.81)
-MODEL_FORMAT, MODEL_VERSION = "funicular-model", 1
-
-_UMASK = os.umask(0)  # read once (setting it is process-wide), then put back
-os.umask(_UMASK)
-
-
-def write_json_atomic(path: str | os.PathLike, document: Any, *, indent: int | None = 1) -> None:
-    """Write ``document`` as JSON to ``path`` through a temporary file and a rename.
-
-    An error while writing never leaves half a file behind.
-    """
-    write_text_atomic(path, json.dumps(document, indent=indent, allow_nan=False) + "\n")
-
-
-def write_text_atomic(path: str | os.PathLike, text: str | bytes) -> None:
-    """Write ``text`` (str or bytes) to ``path`` atomically (temporary file + rename)."""
-    with atomic_output(path) as tmp:
-        if isinstance(text, bytes):
-            Path(tmp).write_bytes(text)
-        else:
-            Path(tmp).write_text(text, encoding="utf-8")
-
-
-@contextlib.contextmanager
-def atomic_output(path: str | os.PathLike, suffix: str | None = None) -> Iterator[str]:
-    """A temporary path beside ``path`` that becomes ``path`` when the block succeeds.
-
-    On any error the temporary file is removed and ``path`` is left as it was,
-    so a failure never leaves half a file behind.
-
-    >>> import os, tempfile
-    >>> target = os.path.join(tempfile.mkdtemp(), "out.txt")
-    >>> with atomic_output(target) as tmp:
-    ...     _ = open(tmp, "w").write("done")
-    >>> open(target).read()
-    'done'
-    """
-    with atomic_paths(path, suffixes=None if suffix is None else [suffix]) as temps:
-        yield str(temps[0])
-
-
-@contextlib.contextmanager
-def atomic_paths(
-    *paths: str | os.PathLike, suffixes: Sequence[str] | None = None
-) -> Iterator[list[Path]]:
-    """Temporary paths beside ``paths``; renamed onto them when the block succeeds.
-
-    On an error every temporary file is removed and no target is touched. A
-    temporary file keeps its target's suffix (writers that look at it still work)
-    unless ``suffixes`` says otherwise, and gets a normal file's permissions.
-    """
-    targets = [Path(p) for p in paths]
-    temps: list[Path] = []
-    try:
-        for n, target in enumerate(targets):
-            folder = target.parent if str(target.parent) else Path(".")
-            if not folder.is_dir():
-                raise ModelError(
-                    f"cannot write {str(target)!r}: folder {str(folder)!r} does not exist"
-                )
-            suffix = target.suffix if suffixes is None else suffixes[n]
-            fd, tmp = tempfile.mkstemp(prefix=f".{target.stem}.", suffix=suffix, dir=folder)
-            os.close(fd)
-            temps.append(Path(tmp))
-        yield temps
-        for tmp, target in zip(temps, targets, strict=True):
-            os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes it private
-            os.replace(tmp, target)
-    finally:
-        for tmp in temps:
-            with contextlib.suppress(FileNotFoundError):
-                tmp.unlink()
+#: The per-spring arrays of a :class:`Model`, each of length m (what an edit that keeps,
+#: drops or appends springs must carry along).
+SPRING_ARRAYS = (
+    "springs_ends",
+    "springs_stiffness",
+    "springs_EA",
+    "springs_force_density",
+    "springs_rest_lengths",
+    "springs_damping",
+    "springs_behavior",
+    "springs_groups",
+)
 
 
 class Model:
@@ -155,8 +100,14 @@ class Model:
         Stiffness k (force per unit extension); NaN where ``springs_EA`` gives it.
     springs_EA : (m,) float, optional
         Axial rigidity EA, so that k = EA / rest length; NaN where k is given.
+    springs_force_density : (m,) float, optional
+        Force density q (force per unit length, q > 0 tension, q < 0 compression) of a
+        force-density spring, whose axial force is q·l: a spring of zero rest length and
+        stiffness q. NaN for an ordinary spring (given by k or EA). Exclusive with
+        ``springs_stiffness``, ``springs_EA`` and a rest length (0 or NaN there).
     springs_rest_lengths : (m,) float, optional
-        Rest lengths; NaN (or omitted) means the initial distance.
+        Rest lengths; NaN (or omitted) means the initial distance (0 for a
+        force-density spring).
     springs_damping : (m,) float, optional
         Damping coefficient along the spring (force per unit relative speed).
     springs_behavior : (m,) int or str, optional
@@ -184,6 +135,7 @@ class Model:
         springs_ends: Any = None,
         springs_stiffness: Any = None,
         springs_EA: Any = None,
+        springs_force_density: Any = None,
         springs_rest_lengths: Any = None,
         springs_damping: Any = None,
         springs_behavior: Any = None,
@@ -194,7 +146,7 @@ class Model:
         units: dict[str, str] | None = None,
         validate: bool = True,
     ) -> None:
-        pos = np.zeros((0, 3)) if positions is None else np.array(positions, dtype=float)
+        pos = np.zeros((0, 3)) if positions is None else _array(positions, float, "positions")
         if pos.ndim != 2 or pos.shape[1] != 3:
             raise ModelError(f"positions must have shape (n, 3), got {pos.shape}")
         n = len(pos)
@@ -202,22 +154,31 @@ class Model:
         self.masses = _column(masses, n, 1.0, float, "masses")
         self.fixed = _block(fixed, n, bool, "fixed")
         self.loads = _block(loads, n, float, "loads")
-        ends = np.zeros((0, 2), np.int64) if springs_ends is None else np.asarray(springs_ends)
+        ends = np.zeros((0, 2), np.int64)
+        if springs_ends is not None:
+            ends = np.asarray(springs_ends)
+            if not np.issubdtype(ends.dtype, np.integer):
+                ends = _array(springs_ends, float, "springs_ends")
         if ends.size == 0:
             ends = np.zeros((0, 2), np.int64)
         if ends.ndim != 2 or ends.shape[1] != 2:
             raise ModelError(f"springs_ends must have shape (m, 2), got {ends.shape}")
         if not np.issubdtype(ends.dtype, np.integer):
-            if not np.all(np.isfinite(ends)) or np.any(ends != np.round(ends)):
+            whole = np.isfinite(ends) & (ends == np.round(ends)) & (np.abs(ends) < 2.0**62)
+            if not whole.all():
                 raise ModelError("springs_ends must hold integer particle indices")
         self.springs_ends = ends.astype(np.int64)
         m = len(self.springs_ends)
         k = _column(springs_stiffness, m, np.nan, float, "springs_stiffness")
         ea = _column(springs_EA, m, np.nan, float, "springs_EA")
-        if springs_stiffness is None and springs_EA is None and m:
-            raise ModelError("give springs_stiffness or springs_EA for the springs")
+        q = _column(springs_force_density, m, np.nan, float, "springs_force_density")
+        if springs_stiffness is None and springs_EA is None and springs_force_density is None and m:
+            raise ModelError(
+                "give springs_stiffness, springs_EA or springs_force_density for the springs"
+            )
         self.springs_stiffness = k
         self.springs_EA = ea
+        self.springs_force_density = q
         self.springs_rest_lengths = _column(
             springs_rest_lengths, m, np.nan, float, "springs_rest_lengths"
         )
@@ -229,7 +190,7 @@ class Model:
             self.springs_groups = np.array([str(g) for g in springs_groups], dtype=object)
             if len(self.springs_groups) != m:
                 raise ModelError(f"springs_groups must have length {m}")
-        g = np.array(gravity, dtype=float)
+        g = _array(gravity, float, "gravity")
         if g.shape != (3,):
             raise ModelError(f"gravity must be 3 numbers, got {gravity!r}")
         self.gravity = g
@@ -253,9 +214,24 @@ class Model:
 
     @property
     def springs_k(self) -> np.ndarray:
-        """(m,) effective stiffness: k, or EA / rest length where EA was given."""
-        ea = self.springs_EA
-        return np.where(np.isnan(ea), self.springs_stiffness, ea / self.springs_rest_lengths)
+        """(m,) effective stiffness: k, EA / rest length where EA was given, q where q was."""
+        ea, q = self.springs_EA, self.springs_force_density
+        with np.errstate(divide="ignore", invalid="ignore"):
+            k = np.where(np.isnan(ea), self.springs_stiffness, ea / self.springs_rest_lengths)
+        return np.where(np.isnan(q), k, q)
+
+    @property
+    def springs_is_force_density(self) -> np.ndarray:
+        """(m,) bool: True for the springs given by a force density (force q·l)."""
+        return ~np.isnan(self.springs_force_density)
+
+    @property
+    def is_force_density(self) -> bool:
+        """True when the model has springs and every one is a force-density spring.
+
+        Such a model is linear: its equilibrium solves one q-weighted Laplacian.
+        """
+        return self.n_springs > 0 and bool(self.springs_is_force_density.all())
 
     @property
     def external_forces(self) -> np.ndarray:
@@ -300,18 +276,24 @@ class Model:
         stiffness: float | None = None,
         EA: float | None = None,
         rest_length: float | None = None,
+        force_density: float | None = None,
         damping: float = 0.0,
         behavior: str | int = "elastic",
         group: str = "",
     ) -> int:
         """Append a spring from particle ``i`` to ``j`` and return its index.
 
-        Give exactly one of ``stiffness`` (k, force per unit extension) and ``EA``
-        (axial rigidity, k = EA / rest length). ``rest_length`` defaults to the
-        current distance between the particles.
+        Give exactly one of ``stiffness`` (k, force per unit extension), ``EA``
+        (axial rigidity, k = EA / rest length) and ``force_density`` (q: axial force
+        q·l, tension for q > 0, compression for q < 0; no rest length, elastic).
+        ``rest_length`` defaults to the current distance between the particles.
         """
         s = self.n_springs
-        if (stiffness is None) == (EA is None):
+        if force_density is not None:
+            _force_density_exclusive(
+                s, {"stiffness": stiffness, "EA": EA, "rest_length": rest_length}
+            )
+        elif (stiffness is None) == (EA is None):
             which = "neither" if stiffness is None else "both"
             raise ModelError(f"spring {s}: give exactly one of 'stiffness' and 'EA', got {which}")
         if isinstance(behavior, (int, np.integer)) and not isinstance(behavior, bool):
@@ -329,19 +311,35 @@ class Model:
         candidate = self.copy()
         candidate.springs_ends = np.vstack([self.springs_ends, ends])
         candidate.springs_stiffness = np.append(
-            self.springs_stiffness, np.nan if stiffness is None else float(stiffness)
+            self.springs_stiffness,
+            np.nan if stiffness is None else _number_value(stiffness, f"spring {s}: stiffness"),
         )
-        candidate.springs_EA = np.append(self.springs_EA, np.nan if EA is None else float(EA))
+        candidate.springs_EA = np.append(
+            self.springs_EA, np.nan if EA is None else _number_value(EA, f"spring {s}: EA")
+        )
+        candidate.springs_force_density = np.append(
+            self.springs_force_density,
+            np.nan
+            if force_density is None
+            else _number_value(force_density, f"spring {s}: force density"),
+        )
         candidate.springs_rest_lengths = np.append(
-            self.springs_rest_lengths, np.nan if rest_length is None else float(rest_length)
+            self.springs_rest_lengths,
+            np.nan
+            if rest_length is None
+            else _number_value(rest_length, f"spring {s}: rest length"),
         )
-        candidate.springs_damping = np.append(self.springs_damping, float(damping))
+        candidate.springs_damping = np.append(
+            self.springs_damping, _number_value(damping, f"spring {s}: damping")
+        )
         candidate.springs_behavior = np.append(
             self.springs_behavior, np.int8(BEHAVIORS.index(behavior))
         )
-        candidate.springs_groups = np.append(self.springs_groups, np.array([str(group)], object))
+        candidate.springs_groups = np.append(
+            self.springs_groups, np.array([_text(group, f"spring {s}: 'group'")], object)
+        )
         candidate._fill_rest_lengths()
-        candidate._validate_springs(only=slice(s, s + 1))
+        check_springs(candidate, only=slice(s, s + 1))
         self.__dict__.update(candidate.__dict__)
         return s
 
@@ -358,7 +356,7 @@ class Model:
     def load(self, i: int, force: Sequence[float]) -> None:
         """Add the point load ``force`` (3 numbers) to particle ``i``."""
         self._check_particle(i)
-        self.loads[i] += _vec3_value(force, f"load on particle {i}: force")
+        _add_load(self.loads, i, _vec3_value(force, f"load on particle {i}: force"), "load")
 
     def copy(self) -> Model:
         """A deep copy (arrays are copied)."""
@@ -375,15 +373,7 @@ class Model:
     # -------------------------------------------------------------- topology
     # Each returns a new, independent model (arrays copied) and leaves this one as it is,
     # so an undo history can keep the models before an edit.
-    _SPRING_ARRAYS = (
-        "springs_ends",
-        "springs_stiffness",
-        "springs_EA",
-        "springs_rest_lengths",
-        "springs_damping",
-        "springs_behavior",
-        "springs_groups",
-    )
+    _SPRING_ARRAYS = SPRING_ARRAYS
     _PARTICLE_ARRAYS = ("positions", "masses", "fixed", "loads")
 
     def select_springs(self, keep: Any) -> Model:
@@ -462,6 +452,7 @@ class Model:
         stiffness: float | None = None,
         EA: float | None = None,
         rest_length: float | None = None,
+        force_density: float | None = None,
         damping: float = 0.0,
         behavior: str | int = "elastic",
         group: str = "",
@@ -479,6 +470,7 @@ class Model:
             stiffness=stiffness,
             EA=EA,
             rest_length=rest_length,
+            force_density=force_density,
             damping=damping,
             behavior=behavior,
             group=group,
@@ -497,7 +489,8 @@ class Model:
 
         Each piece keeps the behaviour and group and gets 1/n of the rest length,
         n times the stiffness k (EA, where given, is kept: k = EA / rest length
-        then is n times too) and n times the damping: n springs, or n dashpots,
+        then is n times too; a force density q becomes n q, so each piece of
+        length l / n still carries q l) and n times the damping: n springs, or n dashpots,
         in series act as one of 1/n of their coefficient, so the chain pulls and
         damps as spring ``s`` did. Spring ``s`` becomes the first piece, the others
         are appended in order from its first end to its second; the new particles
@@ -547,11 +540,12 @@ class Model:
         out.loads = np.vstack([self.loads, np.zeros((n - 1, 3))])
         chain = [a, *range(first, first + n - 1), b]
         ends = np.array([chain[:-1], chain[1:]], np.int64).T
-        k, ea = self.springs_stiffness[s], self.springs_EA[s]
+        k, ea, q = self.springs_stiffness[s], self.springs_EA[s], self.springs_force_density[s]
         pieces = {
             "springs_ends": ends,
             "springs_stiffness": np.full(n, k * n),  # NaN stays NaN where EA gives k
             "springs_EA": np.full(n, ea),
+            "springs_force_density": np.full(n, q * n),  # n q · l/n: each carries q l
             "springs_rest_lengths": np.full(n, self.springs_rest_lengths[s] / n),
             "springs_damping": np.full(n, self.springs_damping[s] * n),
             "springs_behavior": np.full(n, self.springs_behavior[s], np.int8),
@@ -579,7 +573,9 @@ class Model:
             )
 
     def _fill_rest_lengths(self) -> None:
-        missing = np.isnan(self.springs_rest_lengths)
+        rest = self.springs_rest_lengths
+        rest[self.springs_is_force_density & np.isnan(rest)] = 0.0
+        missing = np.isnan(rest)
         self._rest_defaulted = missing
         if missing.any():
             ends = self.springs_ends[missing]
@@ -588,328 +584,47 @@ class Model:
             lengths = np.full(len(ends), np.nan)
             if ok.any():
                 e = ends[ok]
-                lengths[ok] = np.linalg.norm(
-                    self.positions[e[:, 1]] - self.positions[e[:, 0]], axis=1
-                )
+                with np.errstate(over="ignore", invalid="ignore"):  # validate() says which
+                    lengths[ok] = _norms(self.positions[e[:, 1]] - self.positions[e[:, 0]])
             self.springs_rest_lengths[missing] = lengths
 
     # ------------------------------------------------------------- validation
     def validate(self) -> None:
         """Raise :class:`ModelError` naming the first offending item, if any."""
-        n = self.n_particles
-        bad = ~np.isfinite(self.positions).all(axis=1)
-        if bad.any():
-            i = int(np.argmax(bad))
-            raise ModelError(
-                f"particle {i}: position must be 3 finite numbers, got {self.positions[i].tolist()}"
-            )
-        bad = ~(np.isfinite(self.masses) & (self.masses >= 0))
-        if bad.any():
-            i = int(np.argmax(bad))
-            raise ModelError(
-                f"particle {i}: mass must be a finite number >= 0, got {self.masses[i]}"
-            )
-        bad = ~np.isfinite(self.loads).all(axis=1)
-        if bad.any():
-            i = int(np.argmax(bad))
-            raise ModelError(
-                f"particle {i}: load must be 3 finite numbers, got {self.loads[i].tolist()}"
-            )
-        if not np.isfinite(self.gravity).all():
-            raise ModelError(f"gravity must be 3 finite numbers, got {self.gravity.tolist()}")
-        for f, face in enumerate(self.faces):
-            if len(face) < 3 or any(not 0 <= v < n for v in face):
-                raise ModelError(
-                    f"face {f}: needs 3 or more existing particle indices, got {list(face)}"
-                )
-        self._validate_springs()
-
-    def _validate_springs(self, only: slice | None = None) -> None:
-        n = self.n_particles
-        sl = slice(None) if only is None else only
-        offset = 0 if only is None else (only.start or 0)
-        ends = self.springs_ends[sl]
-
-        def first(mask: np.ndarray) -> int:
-            return int(np.argmax(mask))
-
-        out = (ends < 0) | (ends >= n)
-        if out.any():
-            s = first(out.any(axis=1))
-            e = int(ends[s][out[s]][0])
-            raise ModelError(
-                f"spring {s + offset}: end {e} is out of range (the model has {n} particles)"
-            )
-        same = ends[:, 0] == ends[:, 1]
-        if same.any():
-            s = first(same)
-            raise ModelError(f"spring {s + offset} joins particle {int(ends[s, 0])} to itself")
-        k = self.springs_stiffness[sl]
-        ea = self.springs_EA[sl]
-        both = ~np.isnan(k) & ~np.isnan(ea)
-        neither = np.isnan(k) & np.isnan(ea)
-        for mask, word in ((both, "both"), (neither, "neither")):
-            if mask.any():
-                s = first(mask)
-                raise ModelError(
-                    f"spring {s + offset}: give exactly one of 'stiffness' and 'EA', got {word}"
-                )
-        for values, label in ((k, "stiffness"), (ea, "EA")):
-            given = ~np.isnan(values)
-            bad = given & ~(np.isfinite(values) & (values > 0))
-            if bad.any():
-                s = first(bad)
-                raise ModelError(
-                    f"spring {s + offset}: {label} must be finite and > 0, got {values[s]}"
-                )
-        rest = self.springs_rest_lengths[sl]
-        bad = ~(np.isfinite(rest) & (rest > 0))
-        if bad.any():
-            s = first(bad)
-            defaulted = getattr(self, "_rest_defaulted", None)
-            from_distance = defaulted is not None and len(defaulted) == self.n_springs
-            from_distance = from_distance and bool(defaulted[s + offset])
-            hint = " (its ends coincide: give rest_length)" if from_distance else ""
-            raise ModelError(
-                f"spring {s + offset}: rest length must be finite and > 0, got {rest[s]}{hint}"
-            )
-        damping = self.springs_damping[sl]
-        bad = ~(np.isfinite(damping) & (damping >= 0))
-        if bad.any():
-            s = first(bad)
-            raise ModelError(
-                f"spring {s + offset}: damping must be finite and >= 0, got {damping[s]}"
-            )
-        # duplicates: the same unordered pair twice (checked over all springs)
-        if self.n_springs > 1:
-            pairs = np.sort(self.springs_ends, axis=1)
-            key = pairs[:, 0] * (n + 1) + pairs[:, 1]
-            order = np.argsort(key, kind="stable")
-            dup = np.flatnonzero(key[order][1:] == key[order][:-1])
-            if dup.size:
-                later = order[dup + 1]
-                earlier = order[dup]
-                pick = int(np.argmin(np.maximum(later, earlier)))
-                s, t = sorted((int(later[pick]), int(earlier[pick])), reverse=True)
-                i, j = (int(v) for v in self.springs_ends[s])
-                low, high = min(i, j), max(i, j)
-                raise ModelError(
-                    f"spring {s} duplicates spring {t}: both join particles {low} and {high}"
-                )
+        check_model(self)
 
     # ---------------------------------------------------------------- file I/O
     def to_dict(self) -> dict[str, Any]:
-        """The model as a ``funicular-model`` version 1 document."""
-        particles = []
-        for i in range(self.n_particles):
-            fx = self.fixed[i]
-            entry: dict[str, Any] = {
-                "position": self.positions[i].tolist(),
-                "mass": float(self.masses[i]),
-                "fixed": bool(fx[0]) if fx.all() or not fx.any() else fx.tolist(),
-            }
-            particles.append(entry)
-        springs = []
-        k, ea = self.springs_stiffness, self.springs_EA
-        for s in range(self.n_springs):
-            entry = {"ends": self.springs_ends[s].tolist()}
-            if np.isnan(ea[s]):
-                entry["stiffness"] = float(k[s])
-            else:
-                entry["EA"] = float(ea[s])
-            entry["rest_length"] = float(self.springs_rest_lengths[s])
-            entry["damping"] = float(self.springs_damping[s])
-            entry["behavior"] = BEHAVIORS[int(self.springs_behavior[s])]
-            if self.springs_groups[s]:
-                entry["group"] = self.springs_groups[s]
-            springs.append(entry)
-        loads = [
-            {"particle": int(i), "force": self.loads[i].tolist()}
-            for i in np.flatnonzero(np.any(self.loads != 0, axis=1))
-        ]
-        doc: dict[str, Any] = {
-            "format": MODEL_FORMAT,
-            "version": MODEL_VERSION,
-            "name": self.name,
-            "units": dict(self.units),
-            "gravity": self.gravity.tolist(),
-            "particles": particles,
-            "springs": springs,
-            "loads": loads,
-        }
-        if self.faces:
-            doc["faces"] = [list(f) for f in self.faces]
-        return doc
+        """The model as a ``funicular-model`` version 1 document (see :mod:`.io.model_file`)."""
+        from .io.model_file import model_document
+
+        return model_document(self)
 
     @classmethod
     def from_dict(cls, doc: Any) -> Model:
         """Build a model from a ``funicular-model`` document; raise :class:`ModelError`."""
-        return _model_from_document(doc)
+        from .io.model_file import model_from_document
+
+        return model_from_document(doc)
 
     @classmethod
     def from_file(cls, path: str | os.PathLike) -> Model:
         """Read a model file (JSON); every problem is a :class:`ModelError` naming the item."""
-        doc = read_json(path, "model")
-        try:
-            return cls.from_dict(doc)
-        except ModelError as exc:
-            raise ModelError(f"{path}: {exc}") from None
+        from .io.model_file import read_model
+
+        return read_model(path)
 
     def to_file(self, path: str | os.PathLike) -> None:
         """Write the model file atomically (temporary file, then rename)."""
-        write_json_atomic(path, self.to_dict())
+        from .io.model_file import write_model
+
+        write_model(path, self)
 
 
-def read_json(path: str | os.PathLike, what: str) -> Any:
-    """Read a JSON file, turning every failure into a :class:`ModelError`."""
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
-        raise ModelError(f"cannot read {what} file {str(path)!r}: {reason}") from None
-    try:
-        return json.loads(text, parse_constant=_reject_constant)
-    except json.JSONDecodeError as exc:
-        raise ModelError(
-            f"{path} is not valid JSON: line {exc.lineno} column {exc.colno}: {exc.msg}"
-        ) from None
-    except (ValueError, RecursionError) as exc:
-        raise ModelError(f"{path} is not valid JSON: {exc}") from None
+def __getattr__(name: str) -> Any:
+    """``read_json`` and the file format's name, from :mod:`funicular.io.model_file`."""
+    if name in ("read_json", "MODEL_FORMAT", "MODEL_VERSION"):
+        from .io import model_file
 
-
-def _reject_constant(name: str) -> Any:
-    raise ValueError(f"{name} is not a number")
-
-
-def _model_from_document(doc: Any) -> Model:
-    if not isinstance(doc, dict):
-        raise ModelError(f"a model file must hold a JSON object, got {type(doc).__name__}")
-    fmt = doc.get("format")
-    if fmt != MODEL_FORMAT:
-        raise ModelError(f"'format' must be {MODEL_FORMAT!r}, got {fmt!r}")
-    version = doc.get("version")
-    if not _is_number(version) or version != MODEL_VERSION:
-        raise ModelError(
-            f"unsupported model file version {version!r}; this funicular reads version 1"
-        )
-    name = doc.get("name", "")
-    if name is None:
-        name = ""
-    if not isinstance(name, str):
-        raise ModelError(f"'name' must be a string, got {name!r}")
-    units = doc.get("units", DEFAULT_UNITS)
-    if not isinstance(units, dict) or not all(
-        isinstance(k, str) and isinstance(v, str) for k, v in units.items()
-    ):
-        raise ModelError(f"'units' must map quantity names to unit names, got {units!r}")
-    units = {**DEFAULT_UNITS, **units}
-    gravity = _vec3_value(doc.get("gravity", list(DEFAULT_GRAVITY)), "'gravity'")
-
-    particles = doc.get("particles")
-    if not isinstance(particles, list):
-        raise ModelError(f"'particles' must be a list, got {type(particles).__name__}")
-    n = len(particles)
-    positions = np.zeros((n, 3))
-    masses = np.ones(n)
-    fixed = np.zeros((n, 3), bool)
-    for i, p in enumerate(particles):
-        if not isinstance(p, dict):
-            raise ModelError(f"particle {i}: must be an object, got {p!r}")
-        if "position" not in p:
-            raise ModelError(f"particle {i}: missing 'position'")
-        positions[i] = _vec3_value(p["position"], f"particle {i}: position")
-        mass = _number_value(p.get("mass", 1.0), f"particle {i}: mass")
-        if mass < 0:
-            raise ModelError(
-                f"particle {i}: mass must be a finite number >= 0, got {p.get('mass')!r}"
-            )
-        masses[i] = mass
-        fixed[i] = _axes_mask(p.get("fixed", False), f"particle {i}")
-
-    springs = doc.get("springs", [])
-    if not isinstance(springs, list):
-        raise ModelError(f"'springs' must be a list, got {type(springs).__name__}")
-    m = len(springs)
-    ends = np.zeros((m, 2), np.int64)
-    k = np.full(m, np.nan)
-    ea = np.full(m, np.nan)
-    rest = np.full(m, np.nan)
-    damping = np.zeros(m)
-    behavior = np.zeros(m, np.int8)
-    groups = np.full(m, "", dtype=object)
-    for s, sp in enumerate(springs):
-        if not isinstance(sp, dict):
-            raise ModelError(f"spring {s}: must be an object, got {sp!r}")
-        e = sp.get("ends")
-        if not isinstance(e, list) or len(e) != 2:
-            raise ModelError(f"spring {s}: 'ends' must be two particle indices, got {e!r}")
-        for c, v in enumerate(e):
-            idx = _index_value(v, f"spring {s}: end")
-            if not 0 <= idx < n:
-                raise ModelError(
-                    f"spring {s}: end {idx} is out of range (the model has {n} particles)"
-                )
-            ends[s, c] = idx
-        has_k, has_ea = "stiffness" in sp, "EA" in sp
-        if has_k == has_ea:
-            which = "both" if has_k else "neither"
-            raise ModelError(f"spring {s}: give exactly one of 'stiffness' and 'EA', got {which}")
-        if has_k:
-            k[s] = _number_value(sp["stiffness"], f"spring {s}: stiffness")
-        else:
-            ea[s] = _number_value(sp["EA"], f"spring {s}: EA")
-        if sp.get("rest_length") is not None:
-            rest[s] = _number_value(sp["rest_length"], f"spring {s}: rest length")
-        damping[s] = _number_value(sp.get("damping", 0.0), f"spring {s}: damping")
-        b = sp.get("behavior", "elastic")
-        if not isinstance(b, str) or b not in BEHAVIORS:
-            raise ModelError(
-                f"spring {s}: unknown behavior {b!r}; expected one of "
-                + ", ".join(repr(x) for x in BEHAVIORS)
-            )
-        behavior[s] = BEHAVIORS.index(b)
-        g = sp.get("group", "")
-        if not isinstance(g, str):
-            raise ModelError(f"spring {s}: 'group' must be a string, got {g!r}")
-        groups[s] = g
-
-    loads = np.zeros((n, 3))
-    load_list = doc.get("loads", [])
-    if not isinstance(load_list, list):
-        raise ModelError(f"'loads' must be a list, got {type(load_list).__name__}")
-    for li, ld in enumerate(load_list):
-        if not isinstance(ld, dict):
-            raise ModelError(f"load {li}: must be an object, got {ld!r}")
-        pi = _index_value(ld.get("particle"), f"load {li}: particle")
-        if not 0 <= pi < n:
-            raise ModelError(
-                f"load {li}: particle {pi} does not exist (the model has {n} particles)"
-            )
-        loads[pi] += _vec3_value(ld.get("force"), f"load {li}: force")
-
-    faces = doc.get("faces", [])
-    if not isinstance(faces, list):
-        raise ModelError(f"'faces' must be a list, got {type(faces).__name__}")
-    face_list = []
-    for f, face in enumerate(faces):
-        if not isinstance(face, list):
-            raise ModelError(f"face {f}: must be a list of particle indices, got {face!r}")
-        face_list.append(tuple(_index_value(v, f"face {f}: index") for v in face))
-
-    return Model(
-        positions=positions,
-        masses=masses,
-        fixed=fixed,
-        loads=loads,
-        springs_ends=ends,
-        springs_stiffness=k,
-        springs_EA=ea,
-        springs_rest_lengths=rest,
-        springs_damping=damping,
-        springs_behavior=behavior,
-        springs_groups=groups,
-        gravity=gravity,
-        faces=face_list,
-        name=name,
-        units=units,
-    )
+        return getattr(model_file, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

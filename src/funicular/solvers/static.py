@@ -289,6 +289,10 @@ def solve(
     Returns
     -------
     Equilibrium
+        A model whose springs are all force-density springs is linear: it is solved
+        by one factorisation of the q-weighted Laplacian
+        (:mod:`funicular.solvers.force_density`), whatever the start, and the report
+        says so.
 
     Examples
     --------
@@ -307,6 +311,11 @@ def solve(
     (True, True, True)
     """
     cores = factor_threads if factor_threads is not None else (os.cpu_count() or 1)
+    if model.is_force_density:  # linear: one factorisation, no start, no iteration
+        from .force_density import solve_force_density_model
+
+        with blas_limit(blas_threads, cores):
+            return solve_force_density_model(model, backend=backend)
     with blas_limit(blas_threads, cores):
         return _solve(
             model,
@@ -413,7 +422,9 @@ def _solve(
             if out.status == "diverged":
                 break  # let the real problem report it
             x, warm, hint = out.x, True, out.cache[2]
-            strain = float(np.max(np.abs(hint) / (stage.springs.k * stage.springs.rest_lengths)))
+            elastic = stage.springs.rest_lengths > 0  # force-density springs have no strain
+            scale_k = stage.springs.k[elastic] * stage.springs.rest_lengths[elastic]
+            strain = float(np.max(np.abs(hint[elastic]) / scale_k, initial=0.0))
             # stiffen so that the largest strain drops to ~5 %, then 100x per stage
             factor *= max(100.0, strain / 0.05)
     escapes = 0
