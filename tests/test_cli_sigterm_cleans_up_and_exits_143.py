@@ -8,6 +8,7 @@ holds no result, no partial file and no hidden temporary file.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import subprocess
@@ -125,3 +126,33 @@ def test_a_command_that_swallows_the_interrupt_still_exits_143(monkeypatch, caps
     assert main(["examples"]) == 143
     out, err = capsys.readouterr()
     assert out == "stopping\n" and err == "funicular: terminated\n"
+
+
+def test_sigterm_removes_a_temporary_another_thread_is_writing(monkeypatch, capsys, tmp_path):
+    """Writes in flight outside the main thread (no finally runs there) are removed too."""
+    from funicular.commands import examples as examples_command
+    from funicular.io.atomic import atomic_output, temporaries
+
+    writing, release = threading.Event(), threading.Event()
+
+    def writer():
+        with contextlib.suppress(RuntimeError), atomic_output(tmp_path / "r.json") as tmp:
+            Path(tmp).write_text("half")
+            writing.set()
+            release.wait(30)
+            raise RuntimeError("the writer gives up once released")
+
+    def run(args):
+        thread = threading.Thread(target=writer)
+        thread.start()
+        writing.wait(30)
+        os.kill(os.getpid(), signal.SIGTERM)
+        time.sleep(5)
+
+    monkeypatch.setattr(examples_command, "run", run)
+    try:
+        assert main(["examples"]) == 143
+        assert temporaries() == [] and list(tmp_path.iterdir()) == []
+    finally:
+        release.set()
+    assert capsys.readouterr().err == "funicular: terminated\n"

@@ -109,12 +109,10 @@ def _sigterm_interrupts() -> Iterator[threading.Event]:
 
 
 def _remove_temporaries() -> None:
-    """Remove temporary files of writes cut short, where :mod:`funicular.io` tracks them."""
-    from . import io
+    """Remove the temporary files of atomic writes an interruption cut short."""
+    from .io.atomic import remove_temporaries
 
-    remove = getattr(io, "remove_temporaries", None)
-    if remove is not None:
-        remove()
+    remove_temporaries()
 
 
 def _parse(argv: Sequence[str] | None) -> argparse.Namespace | int:
