@@ -64,7 +64,8 @@ def test_serves_the_page_on_localhost_and_stops_on_ctrl_c(stop_signal):
         page_is_served,
         stop_signal,
     )
-    assert code == 0, err
+    # Ctrl-C is how a user ends the viewer (exit 0); SIGTERM ends any command with 143
+    assert code == (0 if stop_signal == signal.SIGINT else 143), err
     assert "funicular live: stopping" in out and "funicular live: stopped" in out
     assert "warning" not in err and "Traceback" not in err
 

@@ -1,7 +1,7 @@
 """A sweep's worker pool ends with the sweep: killed (SIGKILL) or terminated (SIGTERM).
 
 SIGKILL leaves no chance to clean up, so the workers must notice on their own
-that the process feeding them is gone; SIGTERM is an interruption like Ctrl-C:
+that the process feeding them is gone; SIGTERM is an interruption like Ctrl-C (exit 143):
 the pool is stopped, the journal keeps every finished row, and resuming gives
 the uninterrupted table.
 """
@@ -88,7 +88,8 @@ def test_sigterm_stops_the_pool_keeps_the_rows_and_resume_completes_the_table(tm
     proc, below = start_sweep(out)
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 130, err.decode()
+    assert proc.returncode == 143, err.decode()
+    assert "funicular: terminated" in err.decode()
     assert "run the same command with --resume" in err.decode()
     assert survivors(below, within=15) == set()
     assert sorted(p.name for p in out.iterdir()) == [

@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 import ipaddress
 import secrets
-import signal
 import sys
 import threading
 import webbrowser
@@ -69,18 +68,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
 
 
-def _terminate(signum: int, frame: object) -> None:
-    """SIGTERM handler: stop like Ctrl-C does."""
-    raise KeyboardInterrupt
-
-
-def _on_sigterm_interrupt() -> object:
-    """Make SIGTERM raise KeyboardInterrupt in this (main) thread; returns the old handler."""
-    if threading.current_thread() is not threading.main_thread():
-        return None
-    return signal.signal(signal.SIGTERM, _terminate)
-
-
 def run(args: argparse.Namespace, *, ready: threading.Event | None = None) -> int:
     from ..live import LiveApp
 
@@ -100,7 +87,6 @@ def run(args: argparse.Namespace, *, ready: threading.Event | None = None) -> in
         print(warning, file=sys.stderr)
         if token is None:  # reachable from elsewhere: only those given the address get in
             token = secrets.token_urlsafe(18)
-    previous = _on_sigterm_interrupt()
     app = None
     try:
         app = LiveApp(
@@ -127,8 +113,6 @@ def run(args: argparse.Namespace, *, ready: threading.Event | None = None) -> in
         print("\nfunicular live: stopping", flush=True)
     finally:
         clean = app.stop() if app is not None else True
-        if previous is not None:
-            signal.signal(signal.SIGTERM, previous)
     if not clean:
         print(
             f"funicular live: warning: the session did not stop within {app.stop_timeout:g} s; "
