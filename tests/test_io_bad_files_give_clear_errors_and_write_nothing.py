@@ -124,7 +124,7 @@ def test_support_point_away_from_the_lines():
 
 def test_unknown_import_format(tmp_path):
     (tmp_path / "x.stl").write_text("solid")
-    with pytest.raises(ModelError, match="give --format obj, dxf or compas"):
+    with pytest.raises(ModelError, match="give fmt obj, dxf or compas"):
         import_model(tmp_path / "x.stl")
 
 

@@ -28,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import ModelError
+from ..errors import FunicularError, ModelError
 from ..io.result import load_target as open_target
 from ..model import Model
 
@@ -410,3 +410,12 @@ def solve_and_report(model: Model, args):
         shown = ", ".join(str(i) for i in slack[:30]) + (" ..." if len(slack) > 30 else "")
         print(f"tension-only: {len(slack)} member(s) slack{': ' + shown if slack else ''}")
     return model, result
+
+
+def format_option(exc: FunicularError) -> FunicularError:
+    """A library error that names the ``fmt`` parameter, reworded for ``--format``.
+
+    >>> str(format_option(ModelError("cannot import 'x': give fmt obj, dxf or compas")))
+    "cannot import 'x': give --format obj, dxf or compas"
+    """
+    return type(exc)(str(exc).replace("give fmt", "give --format"))

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import argparse
 
+from ..errors import FunicularError
 from ..io.exporters import FORMATS, export, format_for
-from ._common import load_target
+from ._common import format_option, load_target
 
 NAME = "export"
 HELP = "export a result (or model) file to DXF, 3dm, OBJ, glTF/GLB, CSV, COMPAS JSON or OpenSees"
@@ -36,7 +37,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    fmt = format_for(args.format, args.output)
+    try:
+        fmt = format_for(args.format, args.output)
+    except FunicularError as exc:
+        raise format_option(exc) from None
     model, positions = load_target(args.target)
     utilisation = None
     if args.section:

@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import argparse
 
+from ..errors import FunicularError
 from ..io.importers import SUPPORT_MODES, import_model
 from ..model import BEHAVIORS, write_json_atomic
+from ._common import format_option
 
 NAME = "import"
 HELP = "make a model file from an OBJ, DXF or COMPAS JSON drawing of lines and faces"
@@ -39,7 +41,22 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    model = import_model(
+    try:
+        model = _import(args)
+    except FunicularError as exc:
+        raise format_option(exc) from None
+    write_json_atomic(args.output, model.to_dict())
+    supports = int(model.fixed.any(axis=1).sum())
+    print(
+        f"wrote {args.output}: {model.n_particles} particles, {model.n_springs} springs, "
+        f"{len(model.faces)} faces, {supports} supports"
+    )
+    return 0
+
+
+def _import(args: argparse.Namespace):
+    """The model the drawing makes, with the command's options."""
+    return import_model(
         args.drawing,
         fmt=args.format,
         tolerance=args.tolerance,
@@ -54,10 +71,3 @@ def run(args: argparse.Namespace) -> int:
         name=args.name,
         units={"length": args.length_unit} if args.length_unit else None,
     )
-    write_json_atomic(args.output, model.to_dict())
-    supports = int(model.fixed.any(axis=1).sum())
-    print(
-        f"wrote {args.output}: {model.n_particles} particles, {model.n_springs} springs, "
-        f"{len(model.faces)} faces, {supports} supports"
-    )
-    return 0

@@ -350,7 +350,7 @@ def format_for(name: str | None, path: str | os.PathLike | None = None) -> Forma
         if by_suffix is not None:
             return by_suffix
         raise ModelError(
-            f"cannot tell the export format from {str(path)!r}; give --format ("
+            f"cannot tell the export format from {str(path)!r}; give fmt ("
             + ", ".join(FORMATS)
             + ")"
         )

@@ -510,7 +510,7 @@ def read_drawing(path: str | os.PathLike, fmt: str | None = None) -> Drawing:
     key = (fmt or IMPORT_FORMATS.get(path.suffix.lower(), "")).lower()
     if key not in ("obj", "dxf", "compas"):
         raise ModelError(
-            f"cannot import {str(path)!r}: give --format obj, dxf or compas "
+            f"cannot import {str(path)!r}: give fmt obj, dxf or compas "
             "(or a file ending .obj, .dxf or .json)"
         )
     if not path.is_file():
