@@ -201,6 +201,23 @@ class Editing:
             raise ModelError(f"spring {s}: subdivide into an integer n >= 2 pieces, got {n!r}")
         return self._submit(E.Subdivide(s, int(n), m)).model.n_particles - (int(n) - 1)
 
+    def replace_model(self, model: Model, *, token: Any = None) -> None:
+        """Replace the whole model by ``model`` (copied), at rest in its positions.
+
+        One undo step brings the model and motion before it back. Consecutive
+        replacements with the same hashable ``token`` (the frames of one
+        optimisation) are one undo step, and one still waiting is superseded by the
+        next, so a stream of forms never floods the queue or the history.
+        """
+        if not isinstance(model, Model):
+            raise ModelError(f"replace_model: a Model is needed, got {type(model).__name__}")
+        model.validate()
+        try:
+            hash(token)
+        except TypeError:
+            raise ModelError(f"replace_model: token must be hashable, got {token!r}") from None
+        self._submit(E.ReplaceModel(model.copy(), token))
+
     def reset(self) -> None:
         """Back to the initial model, at rest in its drawn positions, at t = 0."""
         self._submit(E.Reset(self._initial_model()))

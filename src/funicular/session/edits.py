@@ -497,12 +497,40 @@ class Reset(Edit):
     whole: ClassVar[bool] = True
 
     def apply(self, w: World, t: float) -> Change:
-        fresh = self.initial.copy()
-        w.model = fresh
-        w.positions = frozen(fresh.positions)
-        w.velocities = frozen(np.zeros_like(fresh.positions))
-        w.motions = {}
+        _at_rest(w, self.initial)
         return Change(None, self)
+
+
+@dataclass(frozen=True, eq=False)
+class ReplaceModel(Edit):
+    """The whole model replaced by ``model``, at rest in its positions (the time goes on).
+
+    Edits sharing a ``token`` (the frames of one optimisation) supersede each other
+    while they wait and are one undo step: undo brings the world before the first back.
+    """
+
+    model: Model
+    token: Hashable | None = None
+    name: ClassVar[str] = "replace_model"
+    kind: ClassVar[str] = "topology"
+    whole: ClassVar[bool] = True
+
+    @property
+    def key(self):
+        return None if self.token is None else ("replace_model", self.token)
+
+    def apply(self, w: World, t: float) -> Change:
+        _at_rest(w, self.model)
+        return Change(None, self)
+
+
+def _at_rest(w: World, model: Model) -> None:
+    """``w`` holds a copy of ``model``, at rest in its drawn positions."""
+    fresh = model.copy()
+    w.model = fresh
+    w.positions = frozen(fresh.positions)
+    w.velocities = frozen(np.zeros_like(fresh.positions))
+    w.motions = {}
 
 
 @dataclass(frozen=True, eq=False)

@@ -1,0 +1,445 @@
+"""Drawing a network in the live viewer: generated nets and edits of what is drawn.
+
+:class:`Drawing` is the *Draw* folder without its widgets: every method checks
+its input, then edits the :class:`~funicular.session.Session` through its public
+methods, so each edit is undoable and a refused one (a
+:class:`~funicular.errors.ModelError` naming the offending item) changes nothing.
+
+The generated nets (:func:`grid_net`, :func:`radial_net`, :func:`chain_net`,
+:func:`empty_model`) start unstressed: every rest length is the drawn length
+times ``rest_scale``. *Create* replaces the whole model as one undo step
+(:meth:`Session.replace_model`).
+
+>>> from funicular.session import Session
+>>> d = Drawing(Session(empty_model()))
+>>> d.create("grid", nx=3, ny=2, spacing=1.0)
+>>> d.session.flush(); d.session.model.n_particles, d.session.model.n_springs
+(6, 7)
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from .._validate import is_number
+from ..errors import ModelError
+from ..model import Model
+
+__all__ = [
+    "NETS",
+    "SUPPORTS",
+    "Drawing",
+    "chain_net",
+    "empty_model",
+    "grid_net",
+    "net",
+    "plane_point",
+    "selected",
+    "springs_between",
+]
+
+#: The nets *Create* makes, and the supports each may start with.
+NETS = ("empty", "grid", "radial", "chain")
+SUPPORTS = ("none", "corners", "edges", "ends")
+_GRAVITY = (0.0, 0.0, -9.81)
+
+
+def _count(value: Any, low: int, what: str) -> int:
+    if isinstance(value, bool) or not is_number(value) or value != int(value) or value < low:
+        raise ModelError(f"{what} must be an integer >= {low}, got {value!r}")
+    return int(value)
+
+
+def _positive(value: Any, what: str, zero: bool = False) -> float:
+    ok = not isinstance(value, bool) and is_number(value) and math.isfinite(value)
+    if not ok or not (value >= 0 if zero else value > 0):
+        raise ModelError(f"{what} must be a finite number {'>=' if zero else '>'} 0, got {value!r}")
+    return float(value)
+
+
+def empty_model() -> Model:
+    """A model with nothing in it (gravity along -z), to draw into."""
+    return Model(
+        positions=np.zeros((0, 3)),
+        springs_ends=np.zeros((0, 2), np.int64),
+        gravity=_GRAVITY,
+        name="drawing",
+    )
+
+
+def _net(positions, ends, fixed, mass, stiffness, rest_scale, name, faces=None) -> Model:
+    mass = _positive(mass, "mass", zero=True)
+    stiffness = _positive(stiffness, "stiffness")
+    rest_scale = _positive(rest_scale, "rest length scale")
+    ends = np.asarray(ends, np.int64).reshape(-1, 2)
+    lengths = np.linalg.norm(positions[ends[:, 1]] - positions[ends[:, 0]], axis=1)
+    return Model(
+        positions=positions,
+        masses=np.full(len(positions), mass),
+        fixed=fixed,
+        springs_ends=ends,
+        springs_stiffness=np.full(len(ends), stiffness),
+        springs_rest_lengths=lengths * rest_scale,
+        gravity=_GRAVITY,
+        faces=faces,
+        name=name,
+    )
+
+
+def grid_net(
+    nx: int = 10,
+    ny: int = 10,
+    spacing: float = 1.0,
+    *,
+    supports: str = "none",
+    mass: float = 1.0,
+    stiffness: float = 1e3,
+    rest_scale: float = 1.0,
+) -> Model:
+    """A flat rectangular net of ``nx`` × ``ny`` particles in the plane z = 0.
+
+    Particle ``r * nx + c`` sits at (c·spacing, r·spacing, 0); springs join
+    neighbours along x, then along y: ``ny (nx - 1) + nx (ny - 1)`` of them.
+    ``supports``: "none", "corners" (the four corners) or "edges" (the boundary).
+
+    >>> m = grid_net(10, 10)
+    >>> m.n_particles, m.n_springs
+    (100, 180)
+    """
+    nx = _count(nx, 2, "grid: nx")
+    ny = _count(ny, 2, "grid: ny")
+    spacing = _positive(spacing, "grid: spacing")
+    _supports(supports, ("none", "corners", "edges"), "grid")
+    index = np.arange(nx * ny).reshape(ny, nx)
+    r, c = np.divmod(np.arange(nx * ny), nx)
+    positions = np.column_stack([c * spacing, r * spacing, np.zeros(nx * ny)])
+    ends = np.concatenate(
+        [
+            np.column_stack([index[:, :-1].ravel(), index[:, 1:].ravel()]),
+            np.column_stack([index[:-1, :].ravel(), index[1:, :].ravel()]),
+        ]
+    )
+    fixed = np.zeros((nx * ny, 3), bool)
+    if supports == "corners":
+        fixed[[index[0, 0], index[0, -1], index[-1, 0], index[-1, -1]]] = True
+    elif supports == "edges":
+        fixed[(r == 0) | (r == ny - 1) | (c == 0) | (c == nx - 1)] = True
+    faces = np.column_stack(
+        [index[:-1, :-1].ravel(), index[:-1, 1:].ravel(), index[1:, 1:].ravel(),
+         index[1:, :-1].ravel()]
+    )  # fmt: skip
+    name = f"{nx}x{ny} grid"
+    return _net(positions, ends, fixed, mass, stiffness, rest_scale, name, faces.tolist())
+
+
+def radial_net(
+    rings: int = 5,
+    spokes: int = 12,
+    radius: float = 5.0,
+    *,
+    supports: str = "edges",
+    mass: float = 1.0,
+    stiffness: float = 1e3,
+    rest_scale: float = 1.0,
+) -> Model:
+    """A polar net: a centre particle, ``rings`` rings of ``spokes`` particles each.
+
+    Particle 0 is the centre; ring k (1..rings, radius k·radius/rings) holds
+    particles ``1 + (k - 1) spokes .. k spokes``. Springs run along each spoke
+    (centre outwards) and around each ring. ``supports``: "none" or "edges"
+    (the outer ring).
+
+    >>> m = radial_net(3, 8)
+    >>> m.n_particles, m.n_springs
+    (25, 48)
+    """
+    rings = _count(rings, 1, "radial net: rings")
+    spokes = _count(spokes, 3, "radial net: spokes")
+    radius = _positive(radius, "radial net: radius")
+    _supports(supports, ("none", "edges"), "radial net")
+    angle = 2 * np.pi * np.arange(spokes) / spokes
+    k = np.repeat(np.arange(1, rings + 1), spokes)
+    a = np.tile(angle, rings)
+    ring_xyz = np.column_stack([k * radius / rings * np.cos(a), k * radius / rings * np.sin(a),
+                                np.zeros(len(k))])  # fmt: skip
+    positions = np.vstack([np.zeros((1, 3)), ring_xyz])
+    index = 1 + np.arange(rings * spokes).reshape(rings, spokes)
+    inner = np.vstack([np.zeros((1, spokes), np.int64), index[:-1]])
+    spoke_ends = np.column_stack([inner.ravel(), index.ravel()])
+    ring_ends = np.column_stack([index.ravel(), np.roll(index, -1, axis=1).ravel()])
+    fixed = np.zeros((len(positions), 3), bool)
+    if supports == "edges":
+        fixed[index[-1]] = True
+    name = f"radial net {rings}x{spokes}"
+    return _net(positions, np.vstack([spoke_ends, ring_ends]), fixed, mass, stiffness,
+                rest_scale, name)  # fmt: skip
+
+
+def chain_net(
+    n: int = 10,
+    span: float = 10.0,
+    *,
+    supports: str = "ends",
+    mass: float = 1.0,
+    stiffness: float = 1e3,
+    rest_scale: float = 1.0,
+) -> Model:
+    """A straight chain of ``n`` springs along x over ``span``; ``supports``: "ends" or "none".
+
+    >>> chain_net(4).n_particles, chain_net(4).n_springs
+    (5, 4)
+    """
+    n = _count(n, 1, "chain: n")
+    span = _positive(span, "chain: span")
+    _supports(supports, ("none", "ends"), "chain")
+    positions = np.column_stack([np.linspace(0, span, n + 1), np.zeros((n + 1, 2))])
+    ends = np.column_stack([np.arange(n), np.arange(1, n + 1)])
+    fixed = np.zeros((n + 1, 3), bool)
+    if supports == "ends":
+        fixed[[0, -1]] = True
+    return _net(positions, ends, fixed, mass, stiffness, rest_scale, f"chain of {n} springs")
+
+
+def net(kind: str, **parameters: Any) -> Model:
+    """The generated net ``kind`` (one of :data:`NETS`) with ``parameters``."""
+    builders = {"grid": grid_net, "radial": radial_net, "chain": chain_net}
+    if kind == "empty":
+        if parameters:
+            raise ModelError(f"an empty model takes no parameters, got {sorted(parameters)}")
+        return empty_model()
+    if kind not in builders:
+        raise ModelError(
+            f"unknown net {kind!r}; expected one of " + ", ".join(repr(k) for k in NETS)
+        )
+    try:
+        return builders[kind](**parameters)
+    except TypeError as exc:
+        raise ModelError(f"{kind}: {exc}") from None
+
+
+def _supports(value: Any, allowed: Sequence[str], what: str) -> None:
+    if value not in allowed:
+        raise ModelError(
+            f"{what}: supports must be one of " + ", ".join(repr(a) for a in allowed)
+            + f", got {value!r}"
+        )  # fmt: skip
+
+
+def plane_point(
+    origin: Sequence[float], direction: Sequence[float], height: float = 0.0
+) -> np.ndarray:
+    """Where a click ray meets the drawing plane z = ``height``.
+
+    Raises ModelError when the ray runs parallel to the plane or points away from it.
+
+    >>> plane_point([0, 0, 5], [1, 0, -1]).tolist()
+    [5.0, 0.0, 0.0]
+    """
+    o = np.asarray(origin, float).reshape(3)
+    d = np.asarray(direction, float).reshape(3)
+    if abs(d[2]) < 1e-12 * max(1.0, float(np.linalg.norm(d))):
+        raise ModelError(f"the click ray runs parallel to the drawing plane z = {height:g}")
+    t = (float(height) - o[2]) / d[2]
+    if t < 0:
+        raise ModelError(f"the click ray points away from the drawing plane z = {height:g}")
+    p = o + t * d
+    p[2] = float(height)
+    return p
+
+
+def springs_between(model: Model, particles: Sequence[int]) -> list[int]:
+    """The springs whose two ends are both among ``particles``."""
+    chosen = np.zeros(model.n_particles, bool)
+    idx = np.asarray(list(particles), np.int64)
+    chosen[idx[(idx >= 0) & (idx < model.n_particles)]] = True
+    return np.flatnonzero(chosen[model.springs_ends].all(axis=1)).tolist()
+
+
+class Drawing:
+    """Drawing edits of one session (the *Draw* folder, without its widgets).
+
+    Parameters
+    ----------
+    session : Session
+        Every edit goes through its public methods (and so through its queue and
+        its undo history).
+    """
+
+    def __init__(self, session: Any) -> None:
+        self.session = session
+
+    # ---------------------------------------------------------------- nets
+    def create(self, kind: str, **parameters: Any) -> None:
+        """Replace the model by the net ``kind`` (:func:`net`); one undo step brings it back."""
+        self.session.replace_model(net(kind, **parameters))
+
+    # --------------------------------------------------------- particles
+    def add_particle(
+        self,
+        position: Sequence[float],
+        *,
+        mass: float = 1.0,
+        fixed: bool | str = False,
+        from_particle: int | None = None,
+        stiffness: float = 1e3,
+    ) -> int:
+        """Add a particle at ``position``; from a particle, a spring joins them too.
+
+        The new spring (from ``from_particle``) is unstressed: its rest length is the
+        distance. Returns the new particle's index.
+        """
+        if from_particle is not None:
+            self._particle(from_particle)
+            _positive(stiffness, "new spring: stiffness")
+        i = self.session.add_particle(position, mass=mass, fixed=fixed)
+        if from_particle is not None:
+            self.session.add_spring(int(from_particle), i, stiffness=float(stiffness))
+        return i
+
+    def draw_chain(
+        self,
+        i: int,
+        j: int,
+        n: int,
+        *,
+        mass: float = 1.0,
+        stiffness: float = 1e3,
+        rest_scale: float = 1.0,
+    ) -> list[int]:
+        """Join particles ``i`` and ``j`` by a chain of ``n`` springs; return its new particles.
+
+        The ``n - 1`` new particles (of ``mass`` each) start evenly on the straight
+        line; every link has stiffness ``stiffness`` and rest length ``rest_scale``
+        times its drawn length. (One spring added, then subdivided: two undo steps.)
+        """
+        a, b = self._pair(i, j, "draw chain")
+        n = _count(n, 1, "draw chain: n")
+        mass = _positive(mass, "draw chain: mass", zero=True)
+        k = _positive(stiffness, "draw chain: stiffness")
+        scale = _positive(rest_scale, "draw chain: rest length scale")
+        x = self._positions()
+        span = float(np.linalg.norm(x[b] - x[a]))
+        if span == 0:
+            raise ModelError(f"draw chain: particles {a} and {b} are at the same place")
+        # n pieces in series of one spring get n times its stiffness and 1/n of its length
+        s = self.session.add_spring(a, b, stiffness=k / n, rest_length=span * scale)
+        if n == 1:
+            return []
+        first = self.session.subdivide_spring(s, mass, n=n)
+        return list(range(first, first + n - 1))
+
+    def connect(self, i: int, j: int, *, stiffness: float = 1e3, rest_scale: float = 1.0) -> int:
+        """Join ``i`` and ``j`` by one spring (rest length ``rest_scale`` × their distance)."""
+        a, b = self._pair(i, j, "connect")
+        k = _positive(stiffness, "connect: stiffness")
+        scale = _positive(rest_scale, "connect: rest length scale")
+        x = self._positions()
+        span = float(np.linalg.norm(x[b] - x[a]))
+        if span == 0:
+            raise ModelError(f"connect: particles {a} and {b} are at the same place")
+        return self.session.add_spring(a, b, stiffness=k, rest_length=span * scale)
+
+    def subdivide(self, s: int, n: int, *, mass: float = 0.0) -> list[int]:
+        """Cut spring ``s`` into ``n`` (``n - 1`` new particles of ``mass``); return them."""
+        first = self.session.subdivide_spring(s, mass, n=n)
+        return list(range(first, first + _count(n, 2, "subdivide: n") - 1))
+
+    def delete_particles(self, particles: Sequence[int]) -> None:
+        """Delete particles (their springs go with them), highest index first."""
+        chosen = self._particles(particles, "delete")
+        for i in sorted(chosen, reverse=True):  # lower indices stay valid as we go
+            self.session.remove_particle(i)
+
+    def delete_springs(self, springs: Sequence[int]) -> None:
+        """Delete springs, highest index first."""
+        chosen = self._springs(springs, "delete")
+        for s in sorted(chosen, reverse=True):
+            self.session.remove_spring(s)
+
+    # --------------------------------------------------------- selections
+    def fix(self, particles: Sequence[int], axes: str = "xyz") -> None:
+        """Restrain the particles where they are on ``axes`` (one undo step)."""
+        self.session.fix(self._particles(particles, "fix"), _axes(axes, "fix"))
+
+    def release(self, particles: Sequence[int], axes: str = "xyz") -> None:
+        """Free the particles on ``axes`` (one undo step)."""
+        self.session.release(self._particles(particles, "release"), _axes(axes, "release"))
+
+    def set_mass(self, particles: Sequence[int], mass: float) -> None:
+        """Give each particle ``mass`` (one undo step)."""
+        self.session.set_mass(self._particles(particles, "set mass"), mass)
+
+    def set_load(self, particles: Sequence[int], force: Sequence[float]) -> None:
+        """Set the point load on each particle to ``force`` (one undo step)."""
+        self.session.set_load(self._particles(particles, "set load"), force)
+
+    def set_stiffness(self, springs: Sequence[int], k: float) -> None:
+        """Set the stiffness of the springs to ``k`` (one undo step)."""
+        k = _positive(k, "set stiffness: k")
+        self.session.set_stiffness(k, springs=self._springs(springs, "set stiffness"))
+
+    def set_rest_length(self, springs: Sequence[int], length: float) -> None:
+        """Set the rest length of the springs (one undo step)."""
+        length = _positive(length, "set rest length", zero=True)
+        self.session.set_rest_lengths(length, springs=self._springs(springs, "set rest length"))
+
+    def set_group(self, springs: Sequence[int], name: str) -> None:
+        """Put the springs in the group ``name`` ("" takes them out of any)."""
+        if not isinstance(name, str) or not name.isprintable():
+            raise ModelError(f"group: a name must be printable text, got {name!r}")
+        self.session.set_group(self._springs(springs, "group"), name.strip())
+
+    # -------------------------------------------------------------- checks
+    def _model(self) -> Model:
+        self.session.flush()  # indices refer to the model once the queued edits apply
+        return self.session.model
+
+    def _positions(self) -> np.ndarray:
+        return np.asarray(self.session.state.positions)
+
+    def _particle(self, i: Any) -> int:
+        n = self._model().n_particles
+        if isinstance(i, bool) or not is_number(i) or i != int(i) or not 0 <= i < n:
+            raise ModelError(f"particle {i!r} does not exist (the model has {n} particles)")
+        return int(i)
+
+    def _pair(self, i: Any, j: Any, what: str) -> tuple[int, int]:
+        a, b = self._particle(i), self._particle(j)
+        if a == b:
+            raise ModelError(f"{what}: pick two different particles (both are {a})")
+        return a, b
+
+    def _particles(self, items: Any, what: str) -> list[int]:
+        chosen = selected(items, f"{what}: no particles selected")
+        return [self._particle(i) for i in chosen]
+
+    def _springs(self, items: Any, what: str) -> list[int]:
+        chosen = selected(items, f"{what}: no springs selected")
+        m = self._model().n_springs
+        for s in chosen:
+            if isinstance(s, bool) or not is_number(s) or s != int(s) or not 0 <= s < m:
+                raise ModelError(f"spring {s!r} does not exist (the model has {m} springs)")
+        return [int(s) for s in chosen]
+
+
+def selected(items: Any, empty: str) -> list:
+    """The distinct items of a selection (one item, a sequence or an array), in order;
+    ModelError(``empty``) when there are none."""
+    if isinstance(items, np.ndarray):
+        items = items.ravel().tolist()
+    if items is None or isinstance(items, (str, bytes)) or not isinstance(items, Sequence):
+        items = [] if items is None else [items]
+    out = list(dict.fromkeys(items))
+    if not out:
+        raise ModelError(empty)
+    return out
+
+
+def _axes(axes: Any, what: str) -> str:
+    if not isinstance(axes, str) or not axes or set(axes) - set("xyz"):
+        raise ModelError(f"{what}: axes must be letters among 'xyz', got {axes!r}")
+    return axes
