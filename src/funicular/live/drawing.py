@@ -37,6 +37,7 @@ __all__ = [
     "empty_model",
     "grid_net",
     "net",
+    "particles_in_rect",
     "plane_point",
     "selected",
     "springs_between",
@@ -249,6 +250,52 @@ def plane_point(
     p = o + t * d
     p[2] = float(height)
     return p
+
+
+def particles_in_rect(
+    positions: np.ndarray,
+    camera_position: Sequence[float],
+    camera_wxyz: Sequence[float],
+    fov: float,
+    aspect: float,
+    screen_min: Sequence[float],
+    screen_max: Sequence[float],
+) -> list[int]:
+    """The particles a camera shows inside a screen rectangle (a box selection).
+
+    The camera is viser's: position and orientation quaternion (w, x, y, z) in
+    world coordinates, looking along its +z with +y down (OpenCV), ``fov`` the
+    vertical field of view in radians, ``aspect`` width / height. Screen
+    coordinates run from (0, 0) at the upper left to (1, 1) at the lower right.
+    Only particles in front of the camera count.
+
+    >>> import numpy as np
+    >>> down = [0.0, 1.0, 0.0, 0.0]  # 180 degrees about x: looking along -z
+    >>> pts = np.array([[0.0, 0.0, 0.0], [3.0, 0.0, 0.0], [0.0, 0.0, 20.0]])
+    >>> particles_in_rect(pts, [0, 0, 10], down, 1.0, 1.0, (0.4, 0.4), (0.6, 0.6))
+    [0]
+    """
+    x = np.asarray(positions, float).reshape(-1, 3)
+    w, qx, qy, qz = (float(v) for v in camera_wxyz)
+    rotation = np.array(
+        [
+            [1 - 2 * (qy * qy + qz * qz), 2 * (qx * qy - w * qz), 2 * (qx * qz + w * qy)],
+            [2 * (qx * qy + w * qz), 1 - 2 * (qx * qx + qz * qz), 2 * (qy * qz - w * qx)],
+            [2 * (qx * qz - w * qy), 2 * (qy * qz + w * qx), 1 - 2 * (qx * qx + qy * qy)],
+        ]
+    )  # camera to world
+    local = (x - np.asarray(camera_position, float)) @ rotation  # world to camera
+    depth = local[:, 2]
+    ahead = depth > 1e-9
+    half = np.tan(0.5 * float(fov))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        u = 0.5 + local[:, 0] / np.where(ahead, depth, 1.0) / (2 * half * float(aspect))
+        v = 0.5 + local[:, 1] / np.where(ahead, depth, 1.0) / (2 * half)
+    (u0, v0), (u1, v1) = screen_min, screen_max
+    inside = (
+        ahead & (u >= min(u0, u1)) & (u <= max(u0, u1)) & (v >= min(v0, v1)) & (v <= max(v0, v1))
+    )
+    return np.flatnonzero(inside).tolist()
 
 
 def springs_between(model: Model, particles: Sequence[int]) -> list[int]:

@@ -467,14 +467,29 @@ class Optimiser:
 
     Parameters
     ----------
-    session : Session
+    session : Session or callable
+        The session, or a function returning the one to optimise when a run starts
+        (a viewer opens a new session per model).
     board : GoalBoard
     rate : float
         Most forms per second written into the session while it runs (default 5).
+
+    Attributes
+    ----------
+    session : Session or None
+        The session of the current (or last) run.
+    progress : Progress or None
+    result : Optimization or None
+        What the last finished run returned.
+    error : str or None
+        Why the last run failed (its form was undone then).
+    frames : int
+        Forms the last run wrote into the session.
     """
 
     def __init__(self, session: Any, board: GoalBoard, rate: float = 5.0) -> None:
-        self.session = session
+        self._session = session
+        self.session = None if callable(session) else session
         self.board = board
         self.rate = _number(rate, "rate", 1e-3)
         self.progress: Progress | None = None
@@ -505,10 +520,12 @@ class Optimiser:
         with self._lock:
             if self.running:
                 raise ModelError("optimise: an optimisation is running; stop it first")
-            self.session.flush()
-            model = self.session.model.copy()
-            model.positions = np.array(self.session.state.positions, float)
+            session = self._session() if callable(self._session) else self._session
+            session.flush()
+            model = session.model.copy()
+            model.positions = np.array(session.state.positions, float)
             design = self.board.design(model)
+            self.session = session
             self._stop.clear()
             self.result, self.error, self.frames = None, None, 0
             self.progress = Progress(0, math.nan, math.nan, 0.0, True)

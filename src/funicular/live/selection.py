@@ -1,10 +1,10 @@
 """What is selected in the viewer, how a click picks it, and the support gizmo.
 
-One selection is shared by every tab: a particle (or a picked pair, for
-*Connect*) or one spring. A click's ray picks the nearest particle, else the
-nearest spring (:func:`~funicular.live.scene.pick_particle`,
-:func:`~funicular.live.scene.pick_spring`). A selected support shows a
-transform gizmo; dragging it moves the support through the session.
+One selection is shared by every tab: particles (the last two a picked pair,
+for *Connect*; shift-click and a shift-drag box add more) or one spring. A
+click's ray picks the nearest particle, else the nearest spring
+(:func:`~funicular.live.scene.pick_particle`, :func:`~funicular.live.scene.pick_spring`).
+A selected support shows a transform gizmo; dragging it moves the support through the session.
 """
 
 from __future__ import annotations
@@ -24,6 +24,7 @@ if TYPE_CHECKING:
 __all__ = ["Selection"]
 
 _HIGHLIGHT = (255, 200, 0)
+_MOST = 100_000  # particles selected at most
 
 
 class Selection:
@@ -32,7 +33,8 @@ class Selection:
     Attributes
     ----------
     particles : list of int
-        The selected particle last; two when a pair is picked.
+        The selected particles, the last picked last (the last two are the pair
+        *Connect* joins); shift-click adds one, a shift-drag box adds those inside.
     spring : int or None
         The selected spring.
     """
@@ -65,10 +67,18 @@ class Selection:
             f"{ROOT}/gizmo", scale=1.0, disable_rotations=True, visible=False, depth_test=False
         )
         self.gizmo.on_update(self.on_gizmo)
-        sc.on_click()(lambda event: self.click(event.ray_origin, event.ray_direction))
+        #: Called with (origin, direction, client) when a click hits nothing; one that
+        #: returns True has used the click (the Draw folder places a particle).
+        self.on_empty_click: list = []
+        sc.on_click()(
+            lambda event: self.click(
+                event.ray_origin, event.ray_direction, client=getattr(event, "client", None)
+            )
+        )
         sc.on_click(modifier="shift")(
             lambda event: self.click(event.ray_origin, event.ray_direction, add=True)
         )
+        sc.on_rect_select(modifier="shift")(self.on_rect)
 
     def clear(self) -> None:
         """Select nothing (without redrawing: for a model swap)."""
@@ -98,12 +108,12 @@ class Selection:
     def select(
         self, particle: int | None = None, *, spring: int | None = None, add: bool = False
     ) -> None:
-        """Select a particle (``add``: as the second of a pair) or a spring; None clears."""
+        """Select a particle (``add``: one more, the last two a pair) or a spring; None clears."""
         if particle is None and spring is None:
             self.clear()
         elif particle is not None:
             particle = int(particle)
-            picks = self.particles[-1:] if add else []
+            picks = self.particles[-(_MOST - 1) :] if add else []
             self.particles = [*picks, particle]
             if not add:
                 self.spring = None
@@ -113,10 +123,44 @@ class Selection:
         self.app.panels.selection.sync()
         self.app.publisher.publish_now()
 
+    def select_many(self, particles: Sequence[int], *, add: bool = False) -> None:
+        """Select several particles at once (a box, a typed list); ``add`` keeps the others."""
+        chosen = [int(i) for i in particles]
+        kept = [i for i in self.particles if i not in set(chosen)] if add else []
+        self.particles = [*kept, *chosen][-_MOST:]
+        self.spring = None
+        self.app.panels.selection.sync()
+        self.app.publisher.publish_now()
+
+    def on_rect(self, event: Any) -> None:
+        """Shift-drag a box: add the particles drawn inside it to the selection."""
+        from .drawing import particles_in_rect
+
+        app = self.app
+        shown = app.publisher.last_shown
+        if shown is None or len(shown) != app.session.model.n_particles:
+            shown = scene.display_positions(
+                app.session.model, app.current_positions(), app.standing
+            )
+        cam = event.client.camera
+        inside = particles_in_rect(
+            shown, cam.position, cam.wxyz, cam.fov, cam.aspect, event.screen_min, event.screen_max
+        )
+        self.select_many(inside, add=True)
+        app.note(f"{len(inside)} particles boxed; {len(self.particles)} selected")
+
     def click(
-        self, origin: Sequence[float], direction: Sequence[float], *, add: bool = False
+        self,
+        origin: Sequence[float],
+        direction: Sequence[float],
+        *,
+        add: bool = False,
+        client: Any = None,
     ) -> None:
-        """Select what the ray from a click hits: a particle first, else a spring, else nothing."""
+        """Select what the ray from a click hits: a particle first, else a spring, else nothing.
+
+        A click that hits nothing goes to :attr:`on_empty_click` first.
+        """
         app = self.app
         shown = app.publisher.last_shown
         model = app.session.model
@@ -129,6 +173,8 @@ class Selection:
         if add:
             return
         s = scene.pick_spring(origin, direction, shown, model.springs_ends)
+        if s is None and any(hook(origin, direction, client) for hook in self.on_empty_click):
+            return
         self.select(None, spring=s) if s is not None else self.select(None)
 
     def draw(self, shown: np.ndarray) -> int:

@@ -11,6 +11,8 @@ from dataclasses import dataclass, fields
 from typing import Any
 
 from .base import Panel
+from .draw import DrawPanel
+from .goals import GoalsPanel
 from .loads import LoadsPanel
 from .model import ModelPanel
 from .run import RunPanel
@@ -21,6 +23,8 @@ from .view import ViewPanel
 __all__ = [
     "Panel",
     "Panels",
+    "DrawPanel",
+    "GoalsPanel",
     "build",
     "LoadsPanel",
     "ModelPanel",
@@ -41,6 +45,8 @@ class Panels:
     view: ViewPanel
     selection: SelectionPanel
     model: ModelPanel
+    draw: DrawPanel
+    goals: GoalsPanel
 
     def sync(self) -> None:
         """Refresh every folder from the current model."""
@@ -57,4 +63,6 @@ def build(app: Any) -> Panels:
         view=ViewPanel(app),
         selection=SelectionPanel(app),
         model=ModelPanel(app),
+        draw=DrawPanel(app),
+        goals=GoalsPanel(app),
     )
