@@ -281,10 +281,10 @@ class GoalsPanel(Panel):
     def optimise(self, client: Any = None) -> None:
         """Start the optimiser from the current form (the goals, the parameters, the budget)."""
         try:
-            self.board.set_optimizer(
-                method=self.board.document()["optimizer"].get("method"),
-                max_iterations=int(self.iterations_number.value),
-            )
+            options = self.board.document()["optimizer"]
+            budget = int(self.iterations_number.value)
+            if options.get("max_iterations") != budget:
+                self.board.set_optimizer(method=options.get("method"), max_iterations=budget)
             self.optimiser.start()
         except (FunicularError, ValueError) as exc:
             self.app.refuse(client, str(exc))
