@@ -62,7 +62,7 @@ class DrawPanel(Panel):
                 self.span_number = gui.add_number("Span", 10.0, min=1e-6, step=0.5)
                 self.supports_dd = gui.add_dropdown("Supports", SUPPORTS, initial_value="none")
                 self.net_mass_number = gui.add_number("Net mass", 1.0, min=0.0, step=0.1)
-                self.net_k_number = gui.add_number("Net stiffness", 1000.0, min=1e-9, step=100.0)
+                self.net_k_number = gui.add_number("Net stiffness", 1e4, min=1e-9, step=100.0)
                 self.create_button = gui.add_button("Create")
                 self.create_button.on_click(self.guard(lambda e: self.create(e.client)))
 

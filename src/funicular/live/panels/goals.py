@@ -58,7 +58,7 @@ class GoalsPanel(Panel):
         with gui.add_folder("Goals", expand_by_default=False):
             self.list_md = gui.add_markdown("No goals yet: select particles or springs.")
             with gui.add_folder("Of the selection"):
-                self.height_number = gui.add_number("Target z", 0.0, step=0.1)
+                self.height_number = gui.add_number("Target z", 0.0, step=0.001)
                 self.height_button = gui.add_button("Target height")
                 self.height_button.on_click(
                     self.guard(lambda e: self.target_height(self.height_number.value, e.client))
