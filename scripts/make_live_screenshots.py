@@ -5,7 +5,11 @@ brings it to equilibrium, and saves into ``docs/screenshots/``:
 
 * ``live-hanging.png``: the hanging net, tension red, supports black, with the controls;
 * ``live-standing.png``: the same net inverted (the standing vault), compression blue;
-* ``live-selection.png``: a support selected, with its drag gizmo and the selection panel.
+* ``live-selection.png``: a support selected, with its drag gizmo and the selection panel;
+* ``live-drawing.png``: a net drawn from the *Draw* folder (a 12×12 grid fixed at its
+  corners, a chain between two of them), several particles selected;
+* ``live-optimising.png``: an optimisation in progress from the *Goals* folder: the
+  goal list with its errors, target markers and ghost lines from particle to target.
 
 Run from the repository root (needs the ``live`` extra and Debian's chromium)::
 
@@ -40,6 +44,66 @@ def _settle(page, seconds: float) -> None:
     end = time.monotonic() + seconds
     while time.monotonic() < end:
         page.wait_for_timeout(100)
+
+
+def _open_folder(page, title: str, inside: str) -> None:
+    """Expand the GUI folder ``title`` (in the page, as a user would)."""
+    if not page.get_by_role("button", name=inside, exact=True).is_visible():
+        page.get_by_text(title, exact=True).first.click()
+    page.get_by_role("button", name=inside, exact=True).wait_for(timeout=10_000)
+
+
+def _scroll_to(page, title: str) -> None:
+    """Scroll the control panel so that the folder ``title`` starts at its top."""
+    page.get_by_text(title, exact=True).first.evaluate("e => e.scrollIntoView({block: 'start'})")
+
+
+def _press(button) -> None:
+    button.value = True
+
+
+def _design_shots(app, page, out: Path) -> list[Path]:
+    """Draw a net from the Draw folder, then optimise it from the Goals folder."""
+    draw, goals = app.panels.draw, app.panels.goals
+    _open_folder(page, "Draw", "Create")
+    draw.net_dd.value = "grid"
+    draw.nx_number.value = draw.ny_number.value = 12
+    _press(draw.create_button)
+    draw.pick_text.value = "0, 11, 132, 143"
+    _press(draw.pick_button)
+    _press(draw.fix_button)
+    app.selection.select_many([0, 143])
+    draw.chain_number.value = 8
+    _press(draw.chain_button)
+    _press(app.panels.run.solve_button)
+    app.session.flush()
+    app.selection.select_many([53, 54, 65, 66])
+    _scroll_to(page, "Draw")
+    _settle(page, 2.0)
+    path_drawing = out / "live-drawing.png"
+    page.screenshot(path=str(path_drawing))
+
+    page.get_by_text("Draw", exact=True).first.click()
+    _open_folder(page, "Goals", "Optimise")
+    _scroll_to(page, "Goals")
+    x = app.current_positions()
+    block = [r * 12 + c for r in range(3, 9) for c in range(3, 9)]
+    app.selection.select_many(block)
+    goals.height_number.value = round(float(x[block, 2].max()) + 0.5, 3)
+    _press(goals.height_button)  # a flat plateau in the middle of the hanging net
+    goals.low_text.value, goals.high_text.value = "0.05", "3"
+    _press(goals.allow_button)
+    app.selection.select(None)
+    goals.iterations_number.value = 5000
+    _press(goals.optimise_button)
+    end = time.monotonic() + 60
+    while goals.optimiser.frames < 10 and goals.optimiser.running and time.monotonic() < end:
+        page.wait_for_timeout(100)
+    _settle(page, 0.5)
+    path_optimising = out / "live-optimising.png"
+    page.screenshot(path=str(path_optimising))
+    goals.optimiser.stop(60)
+    return [path_drawing, path_optimising]
 
 
 def main() -> None:
@@ -84,6 +148,8 @@ def main() -> None:
             path = out / "live-selection.png"
             page.screenshot(path=str(path))
             written.append(path)
+
+            written += _design_shots(app, page, out)
             browser.close()
     finally:
         app.stop()

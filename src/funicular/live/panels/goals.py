@@ -57,6 +57,12 @@ class GoalsPanel(Panel):
         gui = app.server.gui
         with gui.add_folder("Goals", expand_by_default=False):
             self.list_md = gui.add_markdown("No goals yet: select particles or springs.")
+            self.progress_md = gui.add_markdown("")
+            self.iterations_number = gui.add_number("Max iterations", 200, min=1, step=10)
+            self.optimise_button = gui.add_button("Optimise")
+            self.optimise_button.on_click(self.guard(lambda e: self.optimise(e.client)))
+            self.stop_button = gui.add_button("Stop optimising", disabled=True)
+            self.stop_button.on_click(self.guard(lambda e: self.stop(e.client)))
             with gui.add_folder("Of the selection"):
                 self.height_number = gui.add_number("Target z", 0.0, step=0.001)
                 self.height_button = gui.add_button("Target height")
@@ -129,12 +135,6 @@ class GoalsPanel(Panel):
                 self.forbid_button.on_click(
                     self.guard(lambda e: self.forbid(self.kind_dd.value, e.client))
                 )
-            self.iterations_number = gui.add_number("Max iterations", 200, min=1, step=10)
-            self.optimise_button = gui.add_button("Optimise")
-            self.optimise_button.on_click(self.guard(lambda e: self.optimise(e.client)))
-            self.stop_button = gui.add_button("Stop optimising", disabled=True)
-            self.stop_button.on_click(self.guard(lambda e: self.stop(e.client)))
-            self.progress_md = gui.add_markdown("")
             self.download_button = gui.add_button("Download goals JSON")
             self.download_button.on_click(self.guard(lambda e: self.download(e.client)))
             self.upload_button = gui.add_upload_button(
@@ -150,6 +150,7 @@ class GoalsPanel(Panel):
             _TARGET,
             point_size=0.2,
             point_shape="diamond",
+            point_shading="flat",
             precision="float32",
         )
         self.ghosts_handle = sc.add_line_segments(
@@ -157,6 +158,7 @@ class GoalsPanel(Panel):
             np.zeros((1, 2, 3), np.float32),
             _TARGET,
             thickness=2.0,
+            thickness_units="screen",
             visible=False,
         )
         self.board.subscribe(lambda board: self.show())
@@ -419,6 +421,6 @@ class GoalsPanel(Panel):
             a, b = np.vstack(starts), np.vstack(ends)
             self.targets_handle.points = b.astype(np.float32)
             self.targets_handle.colors = np.tile(np.array([_TARGET], np.uint8), (len(b), 1))
-            self.targets_handle.point_size = 0.6 * float(app.selection.particles_handle.point_size)
+            self.targets_handle.point_size = 0.3 * float(app.selection.particles_handle.point_size)
             self.ghosts_handle.points = np.stack([a, b], axis=1).astype(np.float32)
             self.ghosts_handle.visible = True
