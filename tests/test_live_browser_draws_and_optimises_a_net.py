@@ -144,3 +144,26 @@ def test_a_net_drawn_in_the_page_hangs_and_optimises_to_its_goal(browser):
         assert _wait(lambda: abs(app.current_positions()[CENTRE, 2] - before[CENTRE, 2]) < 1e-6)
         np.testing.assert_allclose(app.current_positions(), before, atol=1e-6)
         page.close()
+
+
+def test_a_shift_drag_box_in_the_page_selects_the_particles_drawn_inside_it(browser):
+    with LiveApp(chain(10, stiffness=200.0), port=0, start=False) as app:
+        page = browser.new_page(viewport={"width": 1100, "height": 700})
+        page.goto(app.url)
+        page.get_by_role("button", name="Solve now").wait_for(timeout=30_000)
+        page.wait_for_timeout(500)
+        canvas = page.locator("canvas[data-engine^='three.js']").first
+        box = canvas.bounding_box()
+        cx, cy = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
+        # the straight chain lies across the middle of the view: a small box at the
+        # centre holds its middle particle and no end
+        page.keyboard.down("Shift")
+        page.mouse.move(cx - 25, cy - 25)
+        page.mouse.down()
+        page.mouse.move(cx + 25, cy + 25, steps=5)
+        page.mouse.up()
+        page.keyboard.up("Shift")
+        assert _wait(lambda: 5 in app.selection.particles, 15)
+        assert 0 not in app.selection.particles and 10 not in app.selection.particles
+        page.get_by_text("particles boxed").first.wait_for(timeout=10_000)
+        page.close()
