@@ -10,10 +10,15 @@ with a gizmo, clicks that select particles and springs, and global controls.
 - :mod:`~funicular.live.publish`: the thread that draws the newest frame;
 - :mod:`~funicular.live.selection`: selection, click picking, the gizmo;
 - :mod:`~funicular.live.files`: open, download, save, export;
+- :mod:`~funicular.live.drawing`: generated nets and drawing edits (:class:`Drawing`);
+- :mod:`~funicular.live.goals`: the goal list and the optimiser thread
+  (:class:`GoalBoard`, :class:`Optimiser`);
 - :mod:`~funicular.live.panels`: one module per GUI folder;
 - :mod:`~funicular.live.scene`: the array work it draws with (no viser).
 """
 
+from .drawing import Drawing
+from .goals import GoalBoard, Optimiser
 from .scene import (
     COMPRESSION_COLOR,
     SLACK_COLOR,
@@ -26,6 +31,9 @@ from .scene import (
 
 __all__ = [
     "LiveApp",
+    "Drawing",
+    "GoalBoard",
+    "Optimiser",
     "COMPRESSION_COLOR",
     "SLACK_COLOR",
     "TENSION_COLOR",
