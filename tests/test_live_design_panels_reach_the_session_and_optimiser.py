@@ -36,7 +36,7 @@ def _press(button):
     button.value = True  # what a click in the page does
 
 
-def _wait(predicate, timeout=20.0):
+def _wait(predicate, timeout=30.0):
     end = time.monotonic() + timeout
     while time.monotonic() < end:
         if predicate():

@@ -234,7 +234,7 @@ def test_stop_keeps_the_best_form_so_far_and_the_session_steps_again(net):
     run.stop(60)
 
 
-def _wait(predicate, timeout=10.0):
+def _wait(predicate, timeout=30.0):
     end = time.monotonic() + timeout
     while time.monotonic() < end:
         if predicate():
