@@ -385,7 +385,7 @@ def _slow_design(app):
     _select(app, "0-99")
     g.force_number.value = 1.0
     _press(g.force_button)  # 180 force goals that cannot all hold: many iterations
-    g.iterations_number.value = 100000
+    g.iterations_number.value = 60
 
 
 def _payload(message: bytes) -> bytes:
@@ -419,23 +419,32 @@ def test_an_optimisation_goes_on_when_the_tab_that_started_it_closes():
     with LiveApp(grid(5, inset=1), port=0, start=True) as live:
         _hung(live)
         _slow_design(live)
+        g = live.panels.goals
+        gate, inside = threading.Event(), threading.Event()
+
+        def hold(progress):  # keeps the run mid-way until the tab has gone
+            if progress.running and not gate.is_set():
+                inside.set()
+                gate.wait(60)
+
+        g.optimiser.subscribe(hold)
         seen: dict = {}
         stop = threading.Event()
         tab = threading.Thread(target=_client, args=(live.port, stop, seen, 0), daemon=True)
         tab.start()
         assert _wait(lambda: len(seen.get(0, [])) > 3)
-        g = live.panels.goals
         _press(g.optimise_button)
-        assert _wait(lambda: g.optimiser.frames >= 2, 60)
+        assert _wait(inside.is_set, 60)
+        at = g.optimiser.progress.iteration
         stop.set()  # the tab goes away mid-run
         tab.join(timeout=5)
-        frames = g.optimiser.frames
-        assert _wait(lambda: g.optimiser.frames > frames + 2, 60)
+        assert _wait(lambda: not live.server.get_clients())
         assert g.optimiser.running and live.session.paused
-        _press(g.stop_button)
-        assert _wait(lambda: not g.optimiser.running, 60)
+        gate.set()
+        assert _wait(lambda: not g.optimiser.running, 120)
         result = g.optimiser.result
-        assert result.stopped and result.loss < result.loss_initial
+        assert not result.stopped and result.iterations > at and g.optimiser.error is None
+        assert result.loss < result.loss_initial
         assert _wait(lambda: not live.session.paused and live.session.running)
 
 

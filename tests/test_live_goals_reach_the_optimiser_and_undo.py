@@ -5,6 +5,7 @@ to the goals, keeps the best when stopped and is undone in one step."""
 from __future__ import annotations
 
 import json
+import threading
 import time
 
 import numpy as np
@@ -217,10 +218,23 @@ def test_stop_keeps_the_best_form_so_far_and_the_session_steps_again(net):
     board.target_force(model, list(range(model.n_springs)), 1.0)  # slow: many conflicting goals
     net.start()
     run = Optimiser(net, board, rate=20.0)
+    gate, inside = threading.Event(), threading.Event()
+
+    def hold(progress):  # holds the run after its first iterations until Stop is pressed
+        if progress.running and progress.iteration >= 1 and not gate.is_set():
+            inside.set()
+            gate.wait(60)
+
+    run.subscribe(hold)
     run.start()
     assert net.paused  # no physics while the optimiser owns the form
-    assert _wait(lambda: run.progress.iteration >= 3, 60)
-    result = run.stop(60)
+    assert _wait(inside.is_set, 60)
+    stopping = threading.Thread(target=run.stop, args=(60,))
+    stopping.start()
+    assert _wait(lambda: run.stop_requested)
+    gate.set()
+    stopping.join(60)
+    result = run.result
     assert result.stopped and result.loss < result.loss_initial
     np.testing.assert_allclose(
         _form(net)[0].springs_rest_lengths, result.model.springs_rest_lengths

@@ -507,8 +507,15 @@ class Optimiser:
         t = self._thread
         return t is not None and t.is_alive()
 
+    @property
+    def stop_requested(self) -> bool:
+        """True once :meth:`stop` was called for the current run."""
+        return self._stop.is_set()
+
     def subscribe(self, callback: Callable[[Progress], Any]) -> None:
-        """Call ``callback(progress)`` at every published frame and when the run ends."""
+        """Call ``callback(progress)`` at every published frame and when the run ends.
+
+        Callbacks run in the optimiser's thread, between its iterations."""
         self._listeners.append(callback)
 
     def start(self) -> None:
@@ -529,8 +536,14 @@ class Optimiser:
             self._stop.clear()
             self.result, self.error, self.frames = None, None, 0
             self.progress = Progress(0, math.nan, math.nan, 0.0, True)
+            was_running = session.running and not session.paused
+            if was_running:
+                session.pause()  # no physics while the optimiser owns the form
             self._thread = threading.Thread(
-                target=self._work, args=(model, design), name="funicular-optimise", daemon=True
+                target=self._work,
+                args=(session, model, design, was_running),
+                name="funicular-optimise",
+                daemon=True,
             )
             self._thread.start()
 
@@ -548,11 +561,9 @@ class Optimiser:
         return not self.running
 
     # ------------------------------------------------------------ thread
-    def _work(self, model: Model, design: Design) -> None:
+    def _work(self, session: Any, model: Model, design: Design, was_running: bool) -> None:
         from ..design import optimize
 
-        session = self.session
-        was_running = session.running and not session.paused
         token = ("optimise", id(self), time.monotonic())
         base = values_of(model)
         last = [-math.inf]
@@ -572,8 +583,6 @@ class Optimiser:
             publish(step.parameters, step.positions)
             self._tell(Progress(step.iteration, step.loss, step.worst, step.seconds, True))
 
-        if was_running:
-            session.pause()
         try:
             result = optimize(model, design, callback=callback, stop=self._stop)
             publish(result.parameters, result.model.positions)
