@@ -20,13 +20,19 @@ from .errors import ModelError
 __all__ = [
     "AXES",
     "BEHAVIORS",
+    "LARGEST",
+    "add_load",
+    "array",
     "axes_mask",
     "behaviors",
     "block",
     "column",
+    "force_density_exclusive",
     "index",
     "is_number",
+    "norms",
     "number",
+    "text",
     "vec3",
 ]
 
@@ -45,16 +51,35 @@ def axes_mask(axes: bool | str | Sequence[bool] | None, what: str) -> np.ndarray
                 raise ModelError(f"{what}: unknown axis {ch!r} in {axes!r}; use x, y and z")
             mask[AXES[ch]] = True
         return mask
+    if not isinstance(axes, (list, tuple, np.ndarray)):
+        raise ModelError(f"{what}: 'fixed' must be true/false or 3 booleans, got {axes!r}")
     values = list(axes)
     if len(values) != 3 or not all(isinstance(v, (bool, np.bool_)) for v in values):
         raise ModelError(f"{what}: 'fixed' must be true/false or 3 booleans, got {axes!r}")
     return np.array(values, bool)
 
 
+def array(values: Any, dtype: type, what: str) -> np.ndarray:
+    """``values`` as a numpy array of ``dtype``; anything that is not one is a ModelError."""
+    try:
+        return np.array(values, dtype=dtype)
+    except (TypeError, ValueError, OverflowError):
+        kind = "integers" if dtype is np.int64 else "booleans" if dtype is bool else "numbers"
+        raise ModelError(
+            f"{what} must be an array of {kind}, got {type(values).__name__} {_short(values)}"
+        ) from None
+
+
+def _short(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
 def column(values: Any, n: int, default: float, dtype: type, what: str) -> np.ndarray:
+    """A per-item array of shape (n,) (a scalar fills it; None gives ``default``)."""
     if values is None:
         return np.full(n, default, dtype=dtype)
-    arr = np.array(values, dtype=dtype)
+    arr = array(values, dtype, what)
     if arr.ndim == 0:
         arr = np.full(n, arr.item(), dtype=dtype)
     if arr.shape != (n,):
@@ -63,9 +88,10 @@ def column(values: Any, n: int, default: float, dtype: type, what: str) -> np.nd
 
 
 def block(values: Any, n: int, dtype: type, what: str) -> np.ndarray:
+    """A per-particle array of shape (n, 3) (None gives zeros)."""
     if values is None:
         return np.zeros((n, 3), dtype=dtype)
-    arr = np.array(values, dtype=dtype)
+    arr = array(values, dtype, what)
     if arr.shape != (n, 3):
         raise ModelError(f"{what} must have shape ({n}, 3), got {arr.shape}")
     return arr
@@ -128,3 +154,59 @@ def index(value: Any, what: str) -> int:
             return int(value)
         raise ModelError(f"{what} must be an integer index, got {value!r}")
     return int(value)
+
+
+def text(value: Any, what: str) -> str:
+    """A string that every file format can hold: valid Unicode (no lone surrogates).
+
+    The string is data, kept as it is; each writer escapes it for its format.
+    """
+    if not isinstance(value, str):
+        raise ModelError(f"{what} must be a string, got {value!r}")
+    try:
+        value.encode("utf-8")
+    except UnicodeEncodeError:
+        raise ModelError(f"{what} must be valid Unicode text, got {value!r}") from None
+    return value
+
+
+#: The largest magnitude a coordinate difference, force or stiffness may have: the
+#: solver squares lengths and forces (norms, energies), and the square of anything
+#: larger overflows to infinity.
+LARGEST = float(np.sqrt(np.finfo(float).max))
+
+
+def norms(vectors: np.ndarray) -> np.ndarray:
+    """Row norms of ``vectors (k, 3)``, infinite only where the norm itself is.
+
+    The plain ``np.linalg.norm`` (so lengths are the same bits as elsewhere), and
+    where squaring overflowed, the norm recomputed on the rows scaled by their
+    largest component.
+    """
+    with np.errstate(over="ignore", invalid="ignore"):
+        out = np.linalg.norm(vectors, axis=1)
+        wrong = ~np.isfinite(out) & np.isfinite(vectors).all(axis=1)
+        if wrong.any():
+            v = vectors[wrong]
+            peak = np.abs(v).max(axis=1)
+            out[wrong] = peak * np.linalg.norm(v / peak[:, None], axis=1)
+    return out
+
+
+def add_load(loads: np.ndarray, i: int, force: np.ndarray, what: str) -> None:
+    """``loads[i] += force``, refusing a sum beyond the float range."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        total = loads[i] + force
+    if not np.isfinite(total).all():
+        raise ModelError(f"{what}: the loads on particle {i} add up to more than the float range")
+    loads[i] = total
+
+
+def force_density_exclusive(s: int, given: dict[str, Any]) -> None:
+    """Raise naming the first of ``given`` (stiffness, EA, rest_length) that is not None."""
+    for key, value in given.items():
+        if value is not None:
+            raise ModelError(
+                f"spring {s}: 'force_density' is exclusive with {key!r} "
+                f"(a force-density spring has force q·l and no rest length), got {key}={value!r}"
+            )
