@@ -18,7 +18,7 @@ SPRING_KINDS = {
     "force_density": ["force_density"],
     "compression": ["force_density"],
 }
-GOALS = ["position", "force", "length", "equal_force", "reaction", "load_path"]
+GOALS = ["position", "force", "length", "equal_force", "equal_length", "reaction", "load_path"]
 
 
 def parameter(kind: str, model) -> dict:
@@ -42,7 +42,7 @@ def goal(kind: str, model, rng) -> dict:
         return {"kind": kind, "springs": list(range(0, m, 2)), "target": float(rng.uniform(1, 5))}
     if kind == "length":
         return {"kind": kind, "springs": "all", "target": 1.0, "weight": 3.0}
-    if kind == "equal_force":
+    if kind in ("equal_force", "equal_length"):
         return {"kind": kind, "springs": list(range(min(m, 6)))}
     if kind == "reaction":
         return {"kind": kind, "particles": corners[:3].tolist(), "axes": "yz",

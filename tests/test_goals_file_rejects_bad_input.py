@@ -40,7 +40,7 @@ def doc(parameters=None, goals=None, constraints=None, **extra):
          "'force_density', 'stiffness', 'support', 'load'"),
         (doc(goals=[{"kind": "load_path"}, {"kind": "height"}]),
          "goal 1: unknown kind 'height'; expected one of 'position', 'force', 'length', "
-         "'equal_force', 'reaction', 'load_path'"),
+         "'equal_force', 'equal_length', 'reaction', 'load_path'"),
         (doc(constraints=[{"kind": "stress", "min": 0}]),
          "constraint 0: unknown kind 'stress'; expected one of 'force', 'length', 'position'"),
         (doc(goals=[{"kind": "force", "springs": [7, 24], "target": 1.0}]),
@@ -166,8 +166,8 @@ selections = st.one_of(
 )
 entries = st.fixed_dictionaries(
     {"kind": st.sampled_from(["rest_length", "force_density", "stiffness", "support", "load",
-                              "position", "force", "length", "equal_force", "reaction",
-                              "load_path", "height"])},
+                              "position", "force", "length", "equal_force", "equal_length",
+                              "reaction", "load_path", "height"])},
     optional={"springs": selections, "particles": selections, "group": json_values,
               "axes": st.sampled_from(["z", "xy", "xyz", "w", "", "zz"]) | json_values,
               "target": json_values | st.lists(st.lists(st.floats(-3, 3), max_size=3),

@@ -271,7 +271,7 @@ def test_every_goal_button_adds_its_goal_and_the_file_runs_as_funicular_optimize
     _press(g.allow_button)
     kinds = [row.entry["kind"] for row in g.board.goals]
     assert kinds == ["position", "position", "position", "force", "length", "equal_force",
-                     "length", "reaction", "load_path"]  # fmt: skip
+                     "equal_length", "reaction", "load_path"]  # fmt: skip
     assert g.list_md.content.count("\n") == len(kinds)  # nine goals and the constraint
     doc = json.loads(g.download())
     design = design_from_dict(doc, app.session.model)

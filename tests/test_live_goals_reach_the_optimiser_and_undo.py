@@ -54,12 +54,12 @@ def test_every_goal_kind_writes_an_entry_that_funicular_optimize_reads(net):
     doc = json.loads(json.dumps(b.document()))  # what Download goals JSON writes
     design = design_from_dict(doc, model)
     assert [g.kind for g in design.goals] == [
-        "position", "position", "position", "force", "length", "equal_force", "length",
+        "position", "position", "position", "force", "length", "equal_force", "equal_length",
         "reaction", "load_path",
     ]  # fmt: skip
     np.testing.assert_allclose(design.goals[1].target[:, 0], x[[11, 12], 2])
     np.testing.assert_allclose(design.goals[2].target, x[[55]])
-    np.testing.assert_allclose(design.goals[6].target[:, 0], np.mean(_lengths(model, x)[[6, 7]]))
+    assert design.goals[6].index.tolist() == [6, 7]  # equal lengths: one length, none given
     assert doc["constraints"] == [{"kind": "force", "springs": "all", "min": 0.0}]
     assert doc["parameters"][1]["particles"] == [0, 9, 90, 99]
     other = GoalBoard()

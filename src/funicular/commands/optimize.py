@@ -38,6 +38,7 @@ _UNITS = {
     "length": "length",
     "force": "force",
     "equal_force": "force",
+    "equal_length": "length",
     "reaction": "force",
 }
 

@@ -9,6 +9,7 @@ position       particles (and axes)      distance to the target (along the named
 force          springs                   axial force − target (+ tension)
 length         springs                   length − target
 equal_force    springs                   force − the mean force of the selection
+equal_length   springs                   length − the mean length of the selection
 reaction       supports (and axes)       size of reaction − target (along the axes)
 load_path      springs (default all)     the goal is Σ |N|·l itself (weight × load path)
 =============  ========================  ===============================================
@@ -39,7 +40,7 @@ from .selection import (
 
 __all__ = ["GOAL_KINDS", "Goal", "Quantities", "parse_goal", "zero_cotangent"]
 
-GOAL_KINDS = ("position", "force", "length", "equal_force", "reaction", "load_path")
+GOAL_KINDS = ("position", "force", "length", "equal_force", "equal_length", "reaction", "load_path")
 
 
 class Quantities(NamedTuple):
@@ -82,7 +83,7 @@ class Goal:
     axes : (a,) int
         Axes of position and reaction goals.
     target : (k, a) float
-        Targets (force and length goals: a = 1; equal_force, load_path: empty).
+        Targets (force and length goals: a = 1; equal_force, equal_length, load_path: empty).
     """
 
     number: int
@@ -97,7 +98,7 @@ class Goal:
         return f"goal {self.number} ({self.kind})"
 
     def errors(self, q: Quantities) -> np.ndarray:
-        """Per item error (k,): signed for force, length and equal_force, sizes otherwise."""
+        """Per item error (k,): signed for force, length and the equal kinds, sizes otherwise."""
         e = self._offsets(q)
         if self.kind in ("position", "reaction"):
             return np.sqrt(np.einsum("ka,ka->k", e, e))
@@ -123,7 +124,7 @@ class Goal:
             out.positions[i[:, None], self.axes[None, :]] += e
         elif self.kind == "reaction":
             out.reactions[i[:, None], self.axes[None, :]] += e
-        elif self.kind == "length":
+        elif self.kind in ("length", "equal_length"):  # equal: Σ offsets = 0, the mean drops out
             out.lengths[i] += e
         else:  # force, equal_force (Σ offsets = 0, so the mean's derivative drops out)
             out.forces[i] += e
@@ -144,6 +145,9 @@ class Goal:
             return q.forces[i] - self.target[:, 0]
         if self.kind == "length":
             return q.lengths[i] - self.target[:, 0]
+        if self.kind == "equal_length":
+            lengths = q.lengths[i]
+            return lengths - lengths.mean()
         f = q.forces[i]  # equal_force
         return f - f.mean()
 
@@ -193,6 +197,8 @@ def parse_goal(number: int, entry: Any, model: Model, targets: Any = None) -> Go
     springs = springs_of_selection(entry, model, label)
     if kind == "equal_force" and len(springs) < 2:
         raise ModelError(f"{label}: equal forces need two or more springs")
+    if kind == "equal_length" and len(springs) < 2:
+        raise ModelError(f"{label}: equal lengths need two or more springs")
     return Goal(number, kind, float(weight), springs, none, empty)
 
 

@@ -219,14 +219,13 @@ class GoalBoard:
         return self._add(model, entry, f"equal forces in {_list('spring', chosen)}")
 
     def equal_lengths(self, model: Model, positions: np.ndarray, springs: Any) -> GoalRow:
-        """The springs all reach their present mean length (a length goal at that value)."""
+        """The springs reach one length, whichever it is (each its offset from their mean)."""
         chosen = _indices(springs, "equal lengths: springs")
         if len(chosen) < 2:
             raise ModelError("equal lengths: select two or more springs")
         self._springs(model, chosen, "equal lengths")
-        mean = float(np.mean(springs_lengths(model, np.asarray(positions, float))[chosen]))
-        entry = {"kind": "length", "springs": chosen, "target": mean}
-        return self._add(model, entry, f"equal lengths ({mean:.4g}) in {_list('spring', chosen)}")
+        entry = {"kind": "equal_length", "springs": chosen}
+        return self._add(model, entry, f"equal lengths in {_list('spring', chosen)}")
 
     def reaction(self, model: Model, particles: Any, value: float, axes: str = "z") -> GoalRow:
         """The supports' reaction along ``axes`` is ``value`` (each axis)."""
