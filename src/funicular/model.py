@@ -45,6 +45,7 @@ from ._validate import text as _text
 from ._validate import vec3 as _vec3_value
 from .errors import ModelError
 from .io.atomic import atomic_output, atomic_paths, write_json_atomic, write_text_atomic
+from .topology import TopologyOperations
 
 __all__ = [
     "BEHAVIORS",
@@ -79,7 +80,7 @@ SPRING_ARRAYS = (
 )
 
 
-class Model:
+class Model(TopologyOperations):
     """A particle-spring model (structure of arrays).
 
     Parameters are keyword-only arrays; every one may be omitted to start empty.
@@ -370,200 +371,10 @@ class Model:
                 new.__dict__[key] = value
         return new
 
-    # -------------------------------------------------------------- topology
-    # Each returns a new, independent model (arrays copied) and leaves this one as it is,
-    # so an undo history can keep the models before an edit.
+    # Arrays per spring and per particle, in the order the topology operations
+    # (funicular.topology) carry them.
     _SPRING_ARRAYS = SPRING_ARRAYS
     _PARTICLE_ARRAYS = ("positions", "masses", "fixed", "loads")
-
-    def select_springs(self, keep: Any) -> Model:
-        """A copy with only the springs ``keep`` selects, in their order.
-
-        Parameters
-        ----------
-        keep : (m,) bool or sequence of int
-            A mask over the springs or the indices of the springs to keep
-            (each at most once).
-
-        >>> from funicular.examples import chain
-        >>> chain(4).select_springs([0, 3]).n_springs
-        2
-        """
-        mask = np.asarray(keep)
-        if mask.dtype == bool:
-            if mask.shape != (self.n_springs,):
-                raise ModelError(
-                    f"select_springs: the mask must have shape ({self.n_springs},), "
-                    f"got {mask.shape}"
-                )
-            rows = np.flatnonzero(mask)
-        else:
-            rows = np.array([_index_value(s, "select_springs: spring") for s in keep], np.int64)
-            for s in rows:
-                self._check_spring(int(s))
-            if len(np.unique(rows)) != len(rows):
-                raise ModelError("select_springs: a spring is selected more than once")
-        out = self.copy()
-        for name in self._SPRING_ARRAYS:
-            setattr(out, name, getattr(self, name)[rows].copy())
-        defaulted = getattr(self, "_rest_defaulted", None)
-        if defaulted is not None and len(defaulted) == self.n_springs:
-            out._rest_defaulted = defaulted[rows].copy()
-        return out
-
-    def without_particle(self, i: int) -> Model:
-        """A copy without particle ``i`` and the springs and faces that meet it.
-
-        Particles and springs after the removed ones shift down, keeping their order.
-
-        >>> from funicular.examples import chain
-        >>> m = chain(4).without_particle(2)
-        >>> m.n_particles, m.n_springs, m.springs_ends.tolist()
-        (4, 2, [[0, 1], [2, 3]])
-        """
-        self._check_particle(i)
-        i = _index_value(i, "particle")
-        out = self.select_springs(~(self.springs_ends == i).any(axis=1))
-        keep = np.arange(self.n_particles) != i
-        for name in self._PARTICLE_ARRAYS:
-            setattr(out, name, getattr(out, name)[keep])
-        out.springs_ends = out.springs_ends - (out.springs_ends > i)
-        out.faces = [tuple(v - (v > i) for v in f) for f in self.faces if i not in f]
-        return out
-
-    def with_particle(
-        self,
-        position: Sequence[float],
-        *,
-        mass: float = 1.0,
-        fixed: bool | str | Sequence[bool] = False,
-        load: Sequence[float] | None = None,
-    ) -> Model:
-        """A copy with one more particle (the last); arguments as :meth:`add_particle`."""
-        out = self.copy()
-        out.add_particle(position, mass=mass, fixed=fixed, load=load)
-        return out
-
-    def with_spring(
-        self,
-        i: int,
-        j: int,
-        *,
-        stiffness: float | None = None,
-        EA: float | None = None,
-        rest_length: float | None = None,
-        force_density: float | None = None,
-        damping: float = 0.0,
-        behavior: str | int = "elastic",
-        group: str = "",
-    ) -> Model:
-        """A copy with one more spring (the last); arguments as :meth:`add_spring`.
-
-        >>> from funicular.examples import chain
-        >>> chain(4).with_spring(0, 2, stiffness=10.0).springs_ends[-1].tolist()
-        [0, 2]
-        """
-        out = self.copy()
-        out.add_spring(
-            i,
-            j,
-            stiffness=stiffness,
-            EA=EA,
-            rest_length=rest_length,
-            force_density=force_density,
-            damping=damping,
-            behavior=behavior,
-            group=group,
-        )
-        return out
-
-    def subdivided(
-        self,
-        s: int,
-        n: int = 2,
-        *,
-        mass: float = 0.0,
-        points: Any = None,
-    ) -> Model:
-        """A copy in which spring ``s`` is ``n`` springs in series joined by ``n - 1`` particles.
-
-        Each piece keeps the behaviour and group and gets 1/n of the rest length,
-        n times the stiffness k (EA, where given, is kept: k = EA / rest length
-        then is n times too; a force density q becomes n q, so each piece of
-        length l / n still carries q l) and n times the damping: n springs, or n dashpots,
-        in series act as one of 1/n of their coefficient, so the chain pulls and
-        damps as spring ``s`` did. Spring ``s`` becomes the first piece, the others
-        are appended in order from its first end to its second; the new particles
-        are appended in the same order, free, unloaded, of ``mass`` each.
-
-        Parameters
-        ----------
-        s : int
-            The spring to split.
-        n : int
-            Number of pieces (>= 2).
-        mass : float
-            Mass of each new particle (default 0: the chain weighs what the spring did).
-        points : (n - 1, 3) float, optional
-            Where the new particles start (default: evenly along the spring
-            between its ends' positions).
-
-        >>> from funicular.examples import chain
-        >>> m = chain(2).subdivided(0, 4)
-        >>> m.n_particles, m.n_springs, m.springs_ends[[0, 2, 3, 4]].tolist()
-        (6, 5, [[0, 3], [3, 4], [4, 5], [5, 1]])
-        """
-        self._check_spring(s)
-        s = _index_value(s, "spring")
-        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 2:
-            raise ModelError(f"spring {s}: subdivide into an integer n >= 2 pieces, got {n!r}")
-        n = int(n)
-        m_value = _number_value(mass, f"spring {s}: mass of the new particles")
-        if m_value < 0:
-            raise ModelError(f"spring {s}: the new particles' mass must be >= 0, got {mass!r}")
-        a, b = (int(e) for e in self.springs_ends[s])
-        if points is None:
-            t = np.arange(1, n)[:, None] / n
-            new = (1 - t) * self.positions[a] + t * self.positions[b]
-        else:
-            new = np.array(points, dtype=float)
-            if new.shape != (n - 1, 3) or not np.isfinite(new).all():
-                raise ModelError(
-                    f"spring {s}: points must be {n - 1} rows of 3 finite numbers, "
-                    f"got shape {new.shape}"
-                )
-        first = self.n_particles
-        out = self.copy()
-        out.positions = np.vstack([self.positions, new])
-        out.masses = np.append(self.masses, np.full(n - 1, m_value))
-        out.fixed = np.vstack([self.fixed, np.zeros((n - 1, 3), bool)])
-        out.loads = np.vstack([self.loads, np.zeros((n - 1, 3))])
-        chain = [a, *range(first, first + n - 1), b]
-        ends = np.array([chain[:-1], chain[1:]], np.int64).T
-        k, ea, q = self.springs_stiffness[s], self.springs_EA[s], self.springs_force_density[s]
-        pieces = {
-            "springs_ends": ends,
-            "springs_stiffness": np.full(n, k * n),  # NaN stays NaN where EA gives k
-            "springs_EA": np.full(n, ea),
-            "springs_force_density": np.full(n, q * n),  # n q · l/n: each carries q l
-            "springs_rest_lengths": np.full(n, self.springs_rest_lengths[s] / n),
-            "springs_damping": np.full(n, self.springs_damping[s] * n),
-            "springs_behavior": np.full(n, self.springs_behavior[s], np.int8),
-            "springs_groups": np.array([self.springs_groups[s]] * n, dtype=object),
-        }
-        for name, values in pieces.items():
-            column = getattr(self, name).copy()
-            column[s] = values[0]
-            setattr(out, name, np.concatenate([column, values[1:]]))
-        defaulted = getattr(self, "_rest_defaulted", None)
-        if defaulted is not None and len(defaulted) == self.n_springs:
-            out._rest_defaulted = np.concatenate([defaulted, np.full(n - 1, defaulted[s])])
-        return out
-
-    def _check_spring(self, s: Any) -> None:
-        s = _index_value(s, "spring")
-        if not 0 <= s < self.n_springs:
-            raise ModelError(f"spring {s} does not exist (the model has {self.n_springs} springs)")
 
     def _check_particle(self, i: Any) -> None:
         i = _index_value(i, "particle")
