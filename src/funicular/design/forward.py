@@ -253,7 +253,8 @@ class Forward:
             model,
             tolerance=min(1e-9, 100 * self.tolerance),
             positions=None if start is None else model.positions,
-            backend=self.backend,
+            backend=_backend_for_repeats(self.backend),
+            factor_threads=1,  # one of many small solves in a row (see _backend_for_repeats)
             check_stability=False,
         )
         if not np.all(np.isfinite(result.positions)):
