@@ -3,7 +3,13 @@
 import numpy as np
 
 from funicular import solve
-from funicular.analysis import springs_forces, springs_lengths, standing_positions
+from funicular.analysis import (
+    load_scale,
+    particles_residuals,
+    springs_forces,
+    springs_lengths,
+    standing_positions,
+)
 from funicular.examples import chain, grid
 
 
@@ -71,8 +77,8 @@ def test_an_arch_drawn_in_unstable_equilibrium_is_left_for_the_hanging_form():
     model.springs_rest_lengths[:] = hanging.lengths + hanging.forces / model.springs_k
     model.positions = standing_positions(model, hanging.positions)
     model.fixed[:, 1] = True  # keep it planar
-    start = solve(model, max_iterations=0, check_stability=False)
-    assert start.relative_residual < 1e-9  # the drawn arch is in equilibrium ...
+    drawn = np.abs(particles_residuals(model, model.positions)).max() / load_scale(model)
+    assert drawn < 1e-9  # the drawn arch is in equilibrium ...
     result = solve(model)
     assert result.converged
     assert result.stable  # ... but the solver does not stop at that saddle
@@ -89,7 +95,7 @@ def test_a_saddle_is_reported_when_escape_is_not_allowed():
     from funicular.solvers import static
 
     structure = static.build_structure(model.springs_ends, model.fixed)
-    problem = static._Problem(model, structure)
+    problem = static.Problem(model, structure)
     _, _, cache = problem.evaluate(model.positions)
     stable, words, direction = static._stability(problem, cache, static.Factorizer())
     assert not stable and words.startswith("a saddle") and direction is not None

@@ -94,8 +94,9 @@ def test_members_whose_removal_finds_no_equilibrium_are_put_back():
     model = build("gridshell")
     first = solve(model)
     compressed = np.flatnonzero(first.forces < 0).tolist()
-    # no iterations allowed after the first solve: no removal can find its equilibrium
-    remedy = remove_compression(model, before=first, max_iterations=0)
+    # one iteration allowed after the first solve: too few for any removal to find its
+    # equilibrium (the solver refuses a bound of zero)
+    remedy = remove_compression(model, before=first, max_iterations=1)
     assert remedy.needed == compressed and remedy.changed == []
     assert remedy.history[0]["restored"] == compressed
     assert remedy.model.n_springs == model.n_springs

@@ -81,8 +81,60 @@ def test_extreme_stiffness_reports_round_off_instead_of_failing_silently():
     assert result.relative_residual < 0.1
 
 
+@pytest.mark.parametrize("tolerance", [0.0, -1e-9, float("nan"), float("inf"), True, "1e-9"])
+def test_a_tolerance_that_cannot_be_met_is_refused(tolerance):
+    with pytest.raises(ValueError, match=r"^tolerance must be a finite number > 0, got "):
+        solve(chain(3), tolerance=tolerance)
+
+
+@pytest.mark.parametrize("bound", [0, -3, 2.5, float("nan"), True, None])
+def test_an_iteration_bound_below_one_is_refused(bound):
+    with pytest.raises(ValueError, match=r"^max_iterations must be an integer >= 1, got "):
+        solve(chain(3), max_iterations=bound)
+
+
+def test_a_load_whose_total_overflows_is_reported_not_converged():
+    model = chain(5)
+    model.gravity = np.array([0.0, 0.0, -1e308])  # each weight is finite, their sum is not
+    with np.errstate(over="ignore"):
+        result = solve(model)
+    assert not result.converged
+    assert result.reason == (
+        "the applied loads overflow floating point (their total Σ|m g + P| is inf): "
+        "scale loads and stiffnesses down together"
+    )
+
+
+@pytest.mark.parametrize("g", [1e200, 1e250])
+def test_loads_beyond_the_springs_round_off_never_report_converged(g):
+    model = chain(5)
+    model.gravity = np.array([0.0, 0.0, -g])
+    with np.errstate(all="ignore"):
+        result = solve(model)
+    assert not result.converged
+    assert result.relative_residual > 1e-9 or not np.isfinite(result.relative_residual)
+
+
 def test_bad_solver_arguments_are_refused():
-    with pytest.raises(ValueError, match="tolerance must be a positive number"):
-        solve(chain(3), tolerance=0.0)
     with pytest.raises(ValueError, match="positions must have shape"):
         solve(chain(3), positions=np.zeros((2, 3)))
+
+
+@pytest.mark.parametrize(
+    ("option", "value", "message"),
+    [
+        ("--tolerance", "nan", "--tolerance must be a number > 0, got nan"),
+        ("--tolerance", "0", "--tolerance must be a number > 0, got 0.0"),
+        ("--max-iterations", "0", "--max-iterations must be >= 1, got 0"),
+    ],
+)
+def test_solve_command_refuses_unusable_bounds_and_writes_nothing(
+    tmp_path, capsys, option, value, message
+):
+    from funicular.cli import main
+
+    model_file, out = tmp_path / "m.json", tmp_path / "r.json"
+    chain(3).to_file(model_file)
+    assert main(["solve", str(model_file), "-o", str(out), option, value]) == 2
+    assert capsys.readouterr().err == f"funicular: error: {message}\n"
+    assert not out.exists()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import os
 import sys
 import time
@@ -87,8 +88,10 @@ def solve_and_report(model: Model, args):
     from ..determinacy import determinacy_summary
     from ..solvers.static import solve
 
-    if args.tolerance <= 0:
-        raise ModelError(f"--tolerance must be > 0, got {args.tolerance}")
+    if not (math.isfinite(args.tolerance) and args.tolerance > 0):
+        raise ModelError(f"--tolerance must be a number > 0, got {args.tolerance}")
+    if args.max_iterations < 1:
+        raise ModelError(f"--max-iterations must be >= 1, got {args.max_iterations}")
     tension_only = bool(getattr(args, "tension_only", False))
     if tension_only:
         from ..remedies import tension_only as make_cables

@@ -107,8 +107,8 @@ def _take_options(args: argparse.Namespace) -> list[str]:
         raise ModelError(f"bad option value: {exc}") from None
     if not (math.isfinite(args.tolerance) and args.tolerance > 0):
         raise ModelError(f"--tolerance must be a number > 0, got {args.tolerance}")
-    if args.max_iterations < 0:
-        raise ModelError(f"--max-iterations must be >= 0, got {args.max_iterations}")
+    if args.max_iterations < 1:
+        raise ModelError(f"--max-iterations must be >= 1, got {args.max_iterations}")
     if args.backend not in (None, *BACKENDS):
         raise ModelError(f"--backend must be one of {', '.join(BACKENDS)}, got {args.backend!r}")
     return rest

@@ -38,7 +38,7 @@ from __future__ import annotations
 import math
 import os
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import NamedTuple
 
 import numpy as np
@@ -47,21 +47,12 @@ import scipy.sparse.csgraph as csgraph
 import scipy.sparse.linalg as spla
 
 from ..analysis import load_scale
-from ..assembly import (
-    Springs,
-    particles_spring_forces,
-    springs_axial_forces,
-    springs_of,
-    springs_tangent_blocks3,
-    springs_vectors,
-)
 from ..linalg import Factorizer, blas_limit
 from ..model import Model
-from ..structure import BlockScatter, Structure, build_structure
+from ..structure import Structure, build_structure
+from ._newton import Budget, Problem, damped_newton, largest_load
 
-__all__ = ["Equilibrium", "solve", "unsupported_particles"]
-
-_EPS = np.finfo(float).eps
+__all__ = ["Equilibrium", "check_settings", "solve", "unsupported_particles"]
 
 
 class Equilibrium(NamedTuple):
@@ -177,62 +168,6 @@ def unsupported_particles(model: Model) -> tuple[list[int], str]:
     return particles, "no equilibrium: " + "; ".join(words) + more + " — they fall forever"
 
 
-class _Problem:
-    """Energy, gradient and Hessian of one model over its free dofs."""
-
-    def __init__(
-        self,
-        model: Model,
-        structure: Structure,
-        stiffness_factor: float = 1.0,
-        scatter: BlockScatter | None = None,
-    ) -> None:
-        self.model = model
-        self.structure = structure
-        self.scatter = BlockScatter(structure) if scatter is None else scatter
-        springs = springs_of(model)
-        if stiffness_factor != 1.0:
-            springs = springs._replace(k=springs.k * stiffness_factor)
-        self.springs: Springs = springs
-        self.external = model.external_forces
-        self.free = structure.free_dofs
-        self.n = model.n_particles
-
-    def evaluate(self, x: np.ndarray) -> tuple[float, np.ndarray, tuple]:
-        d, lengths = springs_vectors(x, self.springs.ends)
-        forces, active = springs_axial_forces(lengths, self.springs)
-        e = lengths - self.springs.rest_lengths
-        energy = 0.5 * float(np.sum(np.where(active, self.springs.k * e * e, 0.0)))
-        energy -= float(np.sum(self.external.ravel()[self.free] * x.ravel()[self.free]))
-        net = particles_spring_forces(self.n, self.springs.ends, d, lengths, forces) + self.external
-        return energy, net, (d, lengths, forces, active)
-
-    def hessian(self, cache: tuple, treatment: str, forces: np.ndarray | None = None) -> np.ndarray:
-        """Tangent stiffness data; ``forces`` replaces N in the geometric stiffness if given."""
-        d, lengths, actual, active = cache
-        forces = actual if forces is None else forces
-        blocks = springs_tangent_blocks3(
-            d, lengths, forces, active, self.springs, treatment=treatment
-        )
-        return self.scatter.data(blocks)
-
-    def noise(self, x: np.ndarray, cache: tuple) -> float:
-        """Round-off floor of the out-of-balance force on the worst dof.
-
-        A coordinate is stored to about ε·|x|, so a length carries an error of that
-        size and a force k (l − L) one of k·ε·|x|; the springs meeting at a particle
-        add theirs like independent errors (root of the sum of squares).
-        """
-        d, lengths, forces, active = cache
-        ends = self.springs.ends
-        size = np.maximum(np.abs(x[ends[:, 0]]).max(axis=1), np.abs(x[ends[:, 1]]).max(axis=1))
-        size = np.maximum(size, lengths)
-        per_spring = _EPS * (np.abs(forces) + np.where(active, self.springs.k, 0.0) * size)
-        squares = np.bincount(ends.ravel(), weights=np.repeat(per_spring**2, 2), minlength=self.n)
-        squares += (_EPS * np.linalg.norm(self.external, axis=1)) ** 2
-        return float(np.sqrt(squares.max(initial=0.0)))
-
-
 def solve(
     model: Model,
     *,
@@ -321,6 +256,75 @@ def solve(
         )
 
 
+def check_settings(tolerance: float, max_iterations: int) -> None:
+    """Raise ValueError naming the parameter unless the solve's bounds are usable.
+
+    ``tolerance`` must be a finite number > 0 and ``max_iterations`` an integer
+    >= 1: a zero or NaN tolerance can never be met, and a bound below one runs no
+    iteration at all.
+    """
+    number = isinstance(tolerance, (int, float, np.integer, np.floating)) and not isinstance(
+        tolerance, (bool, np.bool_)
+    )
+    if not (number and math.isfinite(tolerance) and tolerance > 0):
+        raise ValueError(f"tolerance must be a finite number > 0, got {tolerance!r}")
+    integer = isinstance(max_iterations, (int, np.integer)) and not isinstance(
+        max_iterations, (bool, np.bool_)
+    )
+    if not (integer and max_iterations >= 1):
+        raise ValueError(f"max_iterations must be an integer >= 1, got {max_iterations!r}")
+
+
+class _Result:
+    """What a solve has so far (counts, history, timing) and how to report it."""
+
+    def __init__(self, model: Model, problem: Problem, factorizer: Factorizer) -> None:
+        self.started = time.perf_counter()
+        self.model, self.problem, self.factorizer = model, problem, factorizer
+        self.scale = load_scale(model)
+        self.history: list[float] = []
+        self.iterations = 0
+
+    def equilibrium(
+        self,
+        x: np.ndarray,
+        converged: bool,
+        reason: str,
+        stable: bool = False,
+        stability: str = "not checked",
+        unsupported: Sequence[int] = (),
+        roundoff: bool = False,
+    ) -> Equilibrium:
+        model = self.model
+        energy, net, cache = self.problem.evaluate(x)
+        residuals = np.where(model.fixed, 0.0, net)
+        residual = float(np.abs(residuals).max(initial=0.0))
+        relative = residual / self.scale
+        # never "converged" on a residual that is not a finite number within tolerance
+        converged = bool(converged) and math.isfinite(residual) and math.isfinite(relative)
+        return Equilibrium(
+            positions=x,
+            forces=cache[2],
+            lengths=cache[1],
+            reactions=np.where(model.fixed, -net, 0.0),
+            residuals=residuals,
+            converged=converged,
+            iterations=int(self.iterations),
+            residual=residual,
+            relative_residual=relative,
+            history=tuple(self.history),
+            reason=reason,
+            stable=bool(stable),
+            stability=stability,
+            energy=float(energy),
+            roundoff_limited=bool(roundoff),
+            unsupported=tuple(unsupported),
+            factorizations=self.factorizer.factorizations,
+            seconds=time.perf_counter() - self.started,
+            backend=self.factorizer.backend,
+        )
+
+
 def _solve(
     model: Model,
     *,
@@ -333,102 +337,119 @@ def _solve(
     check_stability: bool,
     continuation: bool,
 ) -> Equilibrium:
-    started = time.perf_counter()
-    if not (isinstance(tolerance, (int, float)) and tolerance > 0 and math.isfinite(tolerance)):
-        raise ValueError(f"tolerance must be a positive number, got {tolerance!r}")
-    if int(max_iterations) < 0:
-        raise ValueError(f"max_iterations must be >= 0, got {max_iterations!r}")
+    check_settings(tolerance, max_iterations)
     if structure is None or not structure.matches(model.springs_ends, model.fixed):
         structure = build_structure(model.springs_ends, model.fixed)
     factorizer = Factorizer(backend)
-    problem = _Problem(model, structure)
+    problem = Problem(model, structure)
     x = np.array(model.positions if positions is None else positions, dtype=float, copy=True)
     if x.shape != model.positions.shape:
         raise ValueError(f"positions must have shape {model.positions.shape}, got {x.shape}")
-    scale = load_scale(model)
-    history: list[float] = []
-    iterations = 0
+    result = _Result(model, problem, factorizer)
 
-    def finish(
-        converged, reason, stable=False, stability="not checked", unsupported=(), roundoff=False
-    ):
-        energy, net, cache = problem.evaluate(x)
-        residuals = np.where(model.fixed, 0.0, net)
-        residual = float(np.abs(residuals).max(initial=0.0))
-        return Equilibrium(
-            positions=x,
-            forces=cache[2],
-            lengths=cache[1],
-            reactions=np.where(model.fixed, -net, 0.0),
-            residuals=residuals,
-            converged=bool(converged),
-            iterations=int(iterations),
-            residual=residual,
-            relative_residual=residual / scale,
-            history=tuple(history),
-            reason=reason,
-            stable=bool(stable),
-            stability=stability,
-            energy=float(energy),
-            roundoff_limited=bool(roundoff),
-            unsupported=tuple(unsupported),
-            factorizations=factorizer.factorizations,
-            seconds=time.perf_counter() - started,
-            backend=factorizer.backend,
+    loads = model.external_forces
+    if not (np.all(np.isfinite(loads)) and math.isfinite(result.scale)):
+        return result.equilibrium(
+            x,
+            False,
+            "the applied loads overflow floating point (their total "
+            f"Σ|m g + P| is {result.scale:.3g}): scale loads and stiffnesses down together",
         )
-
     falling, message = unsupported_particles(model)
     if falling:
-        return finish(False, message, stability="not checked: no equilibrium", unsupported=falling)
+        return result.equilibrium(
+            x, False, message, stability="not checked: no equilibrium", unsupported=falling
+        )
     if structure.n_free == 0:
-        history.append(0.0)
-        return finish(True, "converged", True, "no free degrees of freedom")
+        result.history.append(0.0)
+        return result.equilibrium(x, True, "converged", True, "no free degrees of freedom")
 
-    budget = _Budget(max_iterations)
+    budget = Budget(max_iterations)
     # a start already near equilibrium (a found form read back, a re-solve) is refined
     # directly, Newton first; a drawn start far from it goes through the stages
     _, net0, _ = problem.evaluate(x)
     start_residual = float(np.abs(net0.ravel()[structure.free_dofs]).max(initial=0.0))
-    warm, hint = start_residual <= 1e-2 * _largest_load(problem), None
+    warm, hint = start_residual <= 1e-2 * largest_load(problem), None
     if continuation and positions is None and not warm:
-        factor = _first_stage(problem)
-        for _stage in range(12):
-            if factor >= 0.3:
-                break
-            stage = _Problem(model, structure, factor, problem.scatter)
-            # each stage to 1 % of the largest particle load (not of the total load, which
-            # for a big net would let a stage stop before it started)
-            stage_tolerance = 1e-2 * _largest_load(stage) / scale
-            out = _newton(
-                stage,
-                x,
-                stage_tolerance,
-                budget,
-                factorizer,
-                progress,
-                history,
-                warm=warm,
-                hint=hint,
-            )
-            if out.status == "diverged":
-                break  # let the real problem report it
-            x, warm, hint = out.x, True, out.cache[2]
-            strain = float(np.max(np.abs(hint) / (stage.springs.k * stage.springs.rest_lengths)))
-            # stiffen so that the largest strain drops to ~5 %, then 100x per stage
-            factor *= max(100.0, strain / 0.05)
+        x, warm, hint = _stiffness_stages(problem, x, budget, factorizer, progress, result)
+    return _refine_and_verify(
+        problem, x, tolerance, budget, factorizer, progress, result, warm, hint, check_stability
+    )
+
+
+def _stiffness_stages(
+    problem: Problem,
+    x: np.ndarray,
+    budget: Budget,
+    factorizer: Factorizer,
+    progress: Callable[[int, float], None] | None,
+    result: _Result,
+) -> tuple[np.ndarray, bool, np.ndarray | None]:
+    """Stiffness continuation: the form with softer springs, stiffened stage by stage.
+
+    Returns the last stage's form, whether it is warm (a stage converged) and its
+    spring forces, the hint for the next run's geometric stiffness.
+    """
+    warm, hint = False, None
+    factor = _first_stage(problem)
+    for _stage in range(12):
+        if factor >= 0.3:
+            break
+        stage = Problem(problem.model, problem.structure, factor, problem.scatter)
+        # each stage to 1 % of the largest particle load (not of the total load, which
+        # for a big net would let a stage stop before it started)
+        stage_tolerance = 1e-2 * largest_load(stage) / result.scale
+        out = damped_newton(
+            stage,
+            x,
+            stage_tolerance,
+            budget,
+            factorizer,
+            progress,
+            result.history,
+            warm=warm,
+            hint=hint,
+        )
+        if out.status == "diverged":
+            break  # let the real problem report it
+        x, warm, hint = out.x, True, out.cache[2]
+        strain = float(np.max(np.abs(hint) / (stage.springs.k * stage.springs.rest_lengths)))
+        # stiffen so that the largest strain drops to ~5 %, then 100x per stage
+        factor *= max(100.0, strain / 0.05)
+    return x, warm, hint
+
+
+def _refine_and_verify(
+    problem: Problem,
+    x: np.ndarray,
+    tolerance: float,
+    budget: Budget,
+    factorizer: Factorizer,
+    progress: Callable[[int, float], None] | None,
+    result: _Result,
+    warm: bool,
+    hint: np.ndarray | None,
+    check_stability: bool,
+) -> Equilibrium:
+    """Newton on the model itself to ``tolerance``, then the stability check.
+
+    At a saddle the form steps off along the negative curvature and Newton goes
+    on, at most three times.
+    """
     escapes = 0
     while True:
-        out = _newton(
-            problem, x, tolerance, budget, factorizer, progress, history, warm=warm, hint=hint
+        out = damped_newton(
+            problem, x, tolerance, budget, factorizer, progress, result.history, warm, hint
         )
         hint = None
         x = out.x
-        iterations = budget.iterations
+        result.iterations = budget.iterations
         if out.status != "converged":
             stable, stability = False, "not checked"
             if out.roundoff and check_stability:  # an equilibrium to working precision
                 stable, stability, _ = _stability(problem, out.cache, factorizer)
-            return finish(
+            return result.equilibrium(
+                x,
                 False,
                 out.reason,
                 stable,
@@ -437,41 +458,15 @@ def _solve(
                 roundoff=out.roundoff,
             )
         if not check_stability:
-            return finish(True, "converged")
+            return result.equilibrium(x, True, "converged")
         stable, stability, direction = _stability(problem, out.cache, factorizer)
         if stable or direction is None or escapes >= 3:
-            return finish(True, "converged", stable, stability)
+            return result.equilibrium(x, True, "converged", stable, stability)
         escapes += 1  # a saddle: step along the negative curvature and carry on
         x = _escape(problem, x, out.energy, direction)
 
 
-class _Budget:
-    """Iteration bound shared by all stages of one solve."""
-
-    def __init__(self, max_iterations: int) -> None:
-        self.max_iterations = int(max_iterations)
-        self.iterations = 0
-
-    @property
-    def spent(self) -> bool:
-        return self.iterations >= self.max_iterations
-
-
-class _Outcome(NamedTuple):
-    status: str  # converged | max_iterations | stalled | diverged
-    x: np.ndarray
-    energy: float
-    cache: tuple
-    reason: str
-    roundoff: bool
-    unsupported: tuple
-
-
-def _largest_load(problem: _Problem) -> float:
-    return float(np.linalg.norm(problem.external, axis=1).max(initial=0.0))
-
-
-def _first_stage(problem: _Problem) -> float:
+def _first_stage(problem: Problem) -> float:
     """Stiffness factor of the first continuation stage (>= 0.3 means no stages).
 
     The largest spring force is estimated as twice the total load shared by the
@@ -491,182 +486,7 @@ def _first_stage(problem: _Problem) -> float:
     return min(1.0, 2.0 * force / stiffness)
 
 
-def _newton(
-    problem: _Problem,
-    x: np.ndarray,
-    tolerance: float,
-    budget: _Budget,
-    factorizer: Factorizer,
-    progress: Callable[[int, float], None] | None,
-    history: list[float],
-    warm: bool = False,
-    hint: np.ndarray | None = None,
-) -> _Outcome:
-    """Levenberg–Marquardt-damped Newton iterations until ``tolerance`` or the budget.
-
-    The geometric stiffness uses the spring forces of the *linearised* previous
-    step (a mixed, force-and-displacement linearisation) rather than k (l − L)
-    recomputed at the new positions: with stiff springs a small error in length
-    makes the recomputed force, and so the geometric stiffness, far too large,
-    which shrinks Newton's steps along the net's soft (inextensional) modes.
-    Both agree at equilibrium, so quadratic convergence is kept. ``hint`` seeds
-    those forces (e.g. with the physical forces of a previous continuation stage).
-    """
-    structure = problem.structure
-    free = problem.free
-    scale = load_scale(problem.model)
-    x = x.copy()
-    energy, net, cache = problem.evaluate(x)
-    g = -net.ravel()[free]  # energy gradient on the free dofs
-    springs = problem.springs
-    k_scale = float(np.median(springs.k)) if len(springs.k) else 1.0
-    length_scale = float(np.median(springs.rest_lengths)) if len(springs.k) else 1.0
-    f_max = float(np.abs(problem.external).max(initial=0.0)) or k_scale * length_scale
-    # a cold start takes its first step ~ one rest length under the largest load;
-    # a warm start (near an equilibrium) tries Newton's full step first
-    lam_floor = 1e-14 * k_scale
-    lam = lam_floor if warm else f_max / length_scale
-    nu = 2.0
-    extent = float(np.ptp(x, axis=0).max(initial=0.0)) + length_scale
-    start = x.copy()
-    n_hat = cache[2] if hint is None else np.asarray(hint, float)
-    previous = np.inf
-    exact_ok = True
-    work_scale = float(np.abs(problem.external.ravel()[free] * x.ravel()[free]).sum())
-
-    def outcome(status, reason="", roundoff=False, unsupported=()):
-        return _Outcome(status, x, energy, cache, reason, roundoff, tuple(unsupported))
-
-    def stopped(default: str) -> _Outcome:
-        noise = problem.noise(x, cache)
-        if residual <= 100 * noise:
-            why = (
-                f"round-off limits the residual: {residual:.3g} against a floor of about "
-                f"{noise:.3g} (the tolerance asks {tolerance * scale:.3g})"
-            )
-            return outcome("stalled", why, roundoff=True)
-        return outcome("max_iterations" if budget.spent else "stalled", default)
-
-    while True:
-        residual = float(np.abs(g).max(initial=0.0))
-        rel = residual / scale
-        history.append(rel)
-        if progress is not None:
-            progress(budget.iterations, rel)
-        if rel <= tolerance:
-            return outcome("converged", "converged")
-        if residual > 0.5 * previous and residual <= problem.noise(x, cache):
-            return stopped("round-off reached")  # at the floor and no longer improving
-        previous = residual
-        if budget.spent:
-            return stopped(f"not converged within {budget.iterations} iterations")
-        # round-off of the energy: each spring's ½k e² is off by about |N|·ε·|x|
-        energy_floor = 10 * _EPS * float(np.sum(np.abs(cache[2]) * (np.abs(x).max() + cache[1])))
-        # exact Hessian when it is definite (Newton); the "pd" variant otherwise. Without
-        # compression the two are the same; after a failure try "pd" first until near the end
-        compressed = bool(np.any(n_hat < 0))
-        try_exact = not compressed or exact_ok or rel < 1e-3 or budget.iterations % 4 == 0
-        h_exact = problem.hessian(cache, "exact", n_hat) if try_exact else None
-        h_pd = None if compressed else h_exact
-        accepted = False
-        for attempt in range(60):
-            fac = None
-            # once the exact Hessian has failed in this iteration, the retries at larger
-            # damping use the "pd" one: a second failure would cost a factorisation each
-            if h_exact is not None and (attempt == 0 or exact_ok):
-                used = h_exact
-                fac = factorizer.factor(structure.matrix(_shifted(structure, h_exact, lam)))
-                exact_ok = fac.positive_definite
-            if fac is None or not fac.positive_definite:
-                if h_pd is None:
-                    h_pd = problem.hessian(cache, "pd", n_hat)
-                if h_pd is not h_exact or fac is None:
-                    used = h_pd
-                    fac = factorizer.factor(structure.matrix(_shifted(structure, h_pd, lam)))
-                if not fac.positive_definite:
-                    lam = max(lam * nu, lam_floor, 1e-8 * k_scale)
-                    nu *= 2
-                    continue
-            step = -fac.solve(g)
-            if not np.all(np.isfinite(step)):
-                lam = max(lam * nu, lam_floor, 1e-8 * k_scale)
-                nu *= 2
-                continue
-            trial = x.copy()
-            trial.ravel()[free] += step
-            t_energy, t_net, t_cache = problem.evaluate(trial)
-            t_g = -t_net.ravel()[free]
-            predicted = -float(g @ step + 0.5 * step @ (structure.matrix(used) @ step))
-            actual = energy - t_energy
-            noise = 1e3 * _EPS * (abs(energy) + abs(t_energy) + work_scale) + energy_floor
-            t_residual = float(np.abs(t_g).max(initial=0.0))
-            good = actual > 0 and predicted > 0
-            backtracked = 0.0
-            if not good and abs(actual) <= noise and t_residual < residual:
-                good, actual = True, predicted  # below energy round-off: judge by the residual
-            if not good and predicted > 0:
-                # the direction descends but the step is too long for the quadratic model:
-                # backtrack along it (no new factorisation) before damping harder
-                slope = -float(g @ step)
-                for alpha in (0.5, 0.25, 0.125):
-                    trial = x.copy()
-                    trial.ravel()[free] += alpha * step
-                    t_energy, t_net, t_cache = problem.evaluate(trial)
-                    if energy - t_energy >= 1e-4 * alpha * slope:
-                        t_g = -t_net.ravel()[free]
-                        good, step, backtracked = True, alpha * step, alpha
-                        break
-            if good and np.isfinite(t_energy):
-                if backtracked:
-                    # the quadratic model was too optimistic by about 1/alpha: damp that
-                    # much more next time (not less, as the ratio rule would for alpha = 1)
-                    lam = max(lam / backtracked, lam_floor)
-                else:
-                    rho = actual / predicted if predicted > 0 else 1.0
-                    lam *= max(0.1, 1 - (2 * rho - 1) ** 3)
-                    if lam < lam_floor:
-                        lam = 0.0
-                nu = 2.0
-                n_hat = _linearised_forces(problem, x, cache, step, free)
-                x, energy, net, cache, g = trial, t_energy, t_net, t_cache, t_g
-                accepted = True
-                break
-            lam = max(lam * nu, lam_floor, 1e-3 * f_max / length_scale)
-            nu = min(nu * 2, 1e6)
-        budget.iterations += 1
-        if not accepted:
-            return stopped("no step decreases the energy any more (stalled)")
-        if float(np.abs(x).max(initial=0.0)) > 1e8 * extent:
-            far = np.argsort(-np.linalg.norm(x - start, axis=1))[:8].tolist()
-            why = (
-                "diverged: the form runs away (a mechanism with no equilibrium?); "
-                f"particles moving furthest: {far}"
-            )
-            return outcome("diverged", why, unsupported=far)
-
-
-def _linearised_forces(
-    problem: _Problem, x: np.ndarray, cache: tuple, step: np.ndarray, free: np.ndarray
-) -> np.ndarray:
-    """Spring forces k (l + u·Δ − L) predicted by the linearisation of the step just taken."""
-    d, lengths, _, _ = cache
-    delta = np.zeros(x.size)
-    delta[free] = step
-    delta = delta.reshape(-1, 3)
-    ends = problem.springs.ends
-    u = d / np.maximum(lengths, 1e-300)[:, None]
-    dl = np.einsum("ij,ij->i", u, delta[ends[:, 1]] - delta[ends[:, 0]])
-    return springs_axial_forces(lengths + dl, problem.springs)[0]
-
-
-def _shifted(structure: Structure, data: np.ndarray, lam: float) -> np.ndarray:
-    """CSR data of H + λ I from that of H."""
-    out = data.copy()
-    out[structure.diagonal_slots] += lam
-    return out
-
-
-def _stability(problem: _Problem, cache: tuple, factorizer: Factorizer):
+def _stability(problem: Problem, cache: tuple, factorizer: Factorizer):
     """Cholesky of the exact Hessian; on failure the lowest-curvature direction."""
     structure = problem.structure
     h = structure.matrix(problem.hessian(cache, "exact"))
@@ -692,7 +512,7 @@ def _stability(problem: _Problem, cache: tuple, factorizer: Factorizer):
     )
 
 
-def _escape(problem: _Problem, x: np.ndarray, energy: float, direction: np.ndarray) -> np.ndarray:
+def _escape(problem: Problem, x: np.ndarray, energy: float, direction: np.ndarray) -> np.ndarray:
     """Move off a saddle along ``direction`` to the lower of the two sides."""
     free = problem.free
     length_scale = float(np.median(problem.springs.rest_lengths))
