@@ -11,10 +11,14 @@ marked), 2 bad input (nothing written).
 from __future__ import annotations
 
 import argparse
+import ast
+import contextlib
 import importlib
+import os
 import pkgutil
 import sys
 from collections.abc import Sequence
+from typing import NamedTuple
 
 from . import __version__, commands
 from .errors import FunicularError
@@ -22,35 +26,96 @@ from .errors import FunicularError
 __all__ = ["main", "build_parser"]
 
 
-def _command_modules() -> list:
+class _Command(NamedTuple):
+    """What the parser needs to list a sub-command, read without importing it."""
+
+    name: str
+    help: str
+    order: int
+    module: str
+
+
+def _constants(path: str) -> dict[str, object]:
+    """The module-level ``NAME``, ``HELP`` and ``ORDER`` literals of a source file."""
+    try:
+        with open(path, encoding="utf-8") as fh:
+            tree = ast.parse(fh.read(), path)
+    except (OSError, SyntaxError, ValueError):
+        return {}
+    found: dict[str, object] = {}
+    for node in tree.body:
+        if isinstance(node, ast.Assign) and len(node.targets) == 1:
+            target = node.targets[0]
+            if isinstance(target, ast.Name) and target.id in ("NAME", "HELP", "ORDER"):
+                with contextlib.suppress(ValueError):
+                    found[target.id] = ast.literal_eval(node.value)
+    return found
+
+
+def _commands() -> list[_Command]:
+    """Every sub-command module of :mod:`funicular.commands`, in listing order.
+
+    A module's ``NAME``, ``HELP`` and ``ORDER`` are read from its source, so that
+    listing the commands imports none of them (and nothing they need); a module
+    whose constants are not plain literals is imported to read them.
+    """
     found = []
     for info in pkgutil.iter_modules(commands.__path__):
         if info.name.startswith("_"):
             continue
-        module = importlib.import_module(f"{commands.__name__}.{info.name}")
-        if hasattr(module, "NAME") and hasattr(module, "run"):
-            found.append(module)
-    return sorted(found, key=lambda m: getattr(m, "ORDER", 50))
+        module = f"{commands.__name__}.{info.name}"
+        path = os.path.join(getattr(info.module_finder, "path", ""), f"{info.name}.py")
+        values = _constants(path)
+        if not (isinstance(values.get("NAME"), str) and isinstance(values.get("HELP"), str)):
+            imported = importlib.import_module(module)
+            if not (hasattr(imported, "NAME") and hasattr(imported, "run")):
+                continue
+            values = {"NAME": imported.NAME, "HELP": imported.HELP, **values}
+            values.setdefault("ORDER", getattr(imported, "ORDER", 50))
+        order = values.get("ORDER", 50)
+        order = order if isinstance(order, int) else 50
+        found.append(_Command(values["NAME"], values["HELP"], order, module))
+    return sorted(found, key=lambda c: c.order)
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser with every sub-command."""
+def _command_modules() -> list:
+    """The sub-command modules themselves (imported), in listing order."""
+    modules = [importlib.import_module(c.module) for c in _commands()]
+    return [m for m in modules if hasattr(m, "NAME") and hasattr(m, "run")]
+
+
+def _command_named(argv: Sequence[str]) -> str:
+    """The sub-command a command line asks for: its first word that is not an option."""
+    return next((word for word in argv if not word.startswith("-")), "")
+
+
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """The argument parser with every sub-command.
+
+    With ``only`` set to a command's name, only that command's module is imported
+    and its options added; the others are listed by name and help alone (``only=""``
+    lists them all so), which is all ``funicular --help`` and a run of one command
+    need: start-up does not pay for the modules of commands it does not run.
+    """
     parser = argparse.ArgumentParser(
         prog="funicular",
         description="Structural form finding with particle-spring systems.",
     )
     parser.add_argument("--version", action="version", version=f"funicular {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for module in _command_modules():
-        p = sub.add_parser(module.NAME, help=module.HELP, description=module.HELP)
-        module.add_arguments(p)
-        p.set_defaults(_run=module.run)
+    for command in _commands():
+        p = sub.add_parser(command.name, help=command.help, description=command.help)
+        if only is None or only == command.name:
+            module = importlib.import_module(command.module)
+            module.add_arguments(p)
+            p.set_defaults(_run=module.run)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; return the exit code."""
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser(only=_command_named(argv))
     args = parser.parse_args(argv)
     if not getattr(args, "_run", None):
         parser.print_help()

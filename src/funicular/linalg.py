@@ -47,7 +47,6 @@ from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 
 from .errors import SolverError
 
@@ -478,6 +477,8 @@ def _analyze(A: sp.csc_matrix, mode: str) -> Any:
 
 
 def _superlu(A: sp.csc_matrix, permc: str) -> Any:
+    import scipy.sparse.linalg as spla  # here, not at import: only SuperLU needs it
+
     try:
         return spla.splu(
             A,

@@ -42,9 +42,6 @@ from collections.abc import Callable, Sequence
 from typing import NamedTuple
 
 import numpy as np
-import scipy.sparse as sp
-import scipy.sparse.csgraph as csgraph
-import scipy.sparse.linalg as spla
 
 from ..analysis import load_scale
 from ..linalg import Factorizer, blas_limit
@@ -52,7 +49,13 @@ from ..model import Model
 from ..structure import Structure, build_structure
 from ._newton import Budget, Problem, damped_newton, largest_load
 
-__all__ = ["Equilibrium", "check_settings", "solve", "unsupported_particles"]
+__all__ = [
+    "Equilibrium",
+    "check_settings",
+    "connected_parts",
+    "solve",
+    "unsupported_particles",
+]
 
 
 class Equilibrium(NamedTuple):
@@ -124,6 +127,35 @@ class Equilibrium(NamedTuple):
     backend: str
 
 
+def connected_parts(n: int, ends: np.ndarray) -> tuple[int, np.ndarray]:
+    """The connected parts of ``n`` particles joined by springs ``ends`` (m, 2).
+
+    Returns the number of parts and each particle's part (n,), parts numbered in
+    the order of their lowest particle index. Union by the lower root, all edges at
+    once, with path halving to the root between rounds: every part still touching
+    another merges each round, so there are O(log n) rounds of O(m) array work. It
+    is done in NumPy rather than with ``scipy.sparse.csgraph`` because importing
+    that takes in ``scipy.sparse.linalg`` and SciPy's dense linear algebra, which
+    a small solve run from the command line would wait for.
+    """
+    parent = np.arange(n)
+    u, v = np.asarray(ends, dtype=np.intp).T if len(ends) else (parent[:0], parent[:0])
+    while True:
+        pu, pv = parent[u], parent[v]
+        differ = pu != pv
+        if not differ.any():
+            break
+        u, v, pu, pv = u[differ], v[differ], pu[differ], pv[differ]
+        np.minimum.at(parent, np.maximum(pu, pv), np.minimum(pu, pv))
+        while True:  # point every particle at its root
+            grand = parent[parent]
+            if np.array_equal(grand, parent):
+                break
+            parent = grand
+    roots, labels = np.unique(parent, return_inverse=True)
+    return len(roots), labels.reshape(-1)
+
+
 def unsupported_particles(model: Model) -> tuple[list[int], str]:
     """Particles that cannot be in equilibrium because nothing holds them.
 
@@ -140,9 +172,7 @@ def unsupported_particles(model: Model) -> tuple[list[int], str]:
     n = model.n_particles
     if n == 0:
         return [], ""
-    ends = model.springs_ends
-    graph = sp.coo_matrix((np.ones(len(ends)), (ends[:, 0], ends[:, 1])), shape=(n, n))
-    n_parts, labels = csgraph.connected_components(graph, directed=False)
+    n_parts, labels = connected_parts(n, model.springs_ends)
     forces = model.external_forces
     scale = load_scale(model)
     restrained = np.zeros((n_parts, 3), bool)
@@ -496,6 +526,8 @@ def _stability(problem: Problem, cache: tuple, factorizer: Factorizer):
             "verified: the exact Hessian is positive definite (a strict energy minimum)",
             None,
         )
+    import scipy.sparse.linalg as spla  # only here: a slow import a stable answer never needs
+
     try:
         values, vectors = spla.eigsh(h.tocsc(), k=1, which="SA", tol=1e-8, maxiter=20 * h.shape[0])
         lowest, direction = float(values[0]), vectors[:, 0]
