@@ -1,0 +1,95 @@
+"""Start-up benchmark: what a command-line user waits for before any work.
+
+    python benchmarks/bench_startup.py            # median of 5 runs of each, interleaved
+    python benchmarks/bench_startup.py --repeat 9
+
+Whole processes, timed side by side in rounds (one of each per round, so that a busy
+moment of a shared machine hits every row alike):
+
+- ``python -c "import numpy, scipy.sparse"`` — the floor any funicular command stands on;
+- ``python -c "import funicular"``;
+- ``funicular --help``;
+- ``funicular solve`` of a one-spring model file, writing the result file.
+
+Targets: ``funicular --help`` under 0.2 s; the one-spring solve at most 1.3× the floor.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
+
+from funicular import Model  # noqa: E402
+
+
+def one_spring(path: str) -> None:
+    model = Model()
+    a = model.add_particle([0, 0, 0], fixed=True)
+    b = model.add_particle([1, 0, 0])
+    model.add_spring(a, b, stiffness=100.0)
+    model.to_file(path)
+
+
+def wall(command: list[str], env: dict) -> float:
+    start = time.perf_counter()
+    subprocess.run(
+        command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env, check=True
+    )
+    return time.perf_counter() - start
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeat", type=int, default=5, help="runs of each (default 5)")
+    args = parser.parse_args()
+    src = str(Path(__file__).resolve().parents[1] / "src")
+    env = {**os.environ, "PYTHONPATH": src + os.pathsep + os.environ.get("PYTHONPATH", "")}
+    python = sys.executable
+    with tempfile.TemporaryDirectory() as tmp:
+        model, result = os.path.join(tmp, "one.json"), os.path.join(tmp, "r.json")
+        one_spring(model)
+        rows = {
+            'python -c "import numpy, scipy.sparse"': [python, "-c", "import numpy, scipy.sparse"],
+            'python -c "import funicular"': [python, "-c", "import funicular"],
+            "funicular --help": [python, "-m", "funicular", "--help"],
+            "funicular solve one-spring.json -o r.json": [
+                python,
+                "-m",
+                "funicular",
+                "solve",
+                model,
+                "-o",
+                result,
+            ],  # fmt: skip
+        }
+        for command in rows.values():  # warm the file cache once
+            wall(command, env)
+        times: dict[str, list[float]] = {label: [] for label in rows}
+        for _ in range(args.repeat):
+            for label, command in rows.items():
+                times[label].append(wall(command, env))
+    medians = {label: statistics.median(t) for label, t in times.items()}
+    floor = medians['python -c "import numpy, scipy.sparse"']
+    print(f"start-up, median of {args.repeat} whole processes each, interleaved ({python})")
+    for label, median in medians.items():
+        spread = f"{min(times[label]):.3f}-{max(times[label]):.3f}"
+        print(f"  {label:<44} {median:6.3f} s  ({spread})  {median / floor:4.2f}x the floor")
+    solve = medians["funicular solve one-spring.json -o r.json"]
+    helped = medians["funicular --help"]
+    met = {True: "met", False: "NOT met"}
+    print(
+        f"targets: --help {helped:.3f} s (< 0.2 s: {met[helped < 0.2]}); "
+        f"solve {solve / floor:.2f}x the floor (<= 1.3x: {met[solve <= 1.3 * floor]})"
+    )
+
+
+if __name__ == "__main__":
+    main()
