@@ -1,18 +1,30 @@
-"""Static equilibrium benchmark: the hanging square grid from its flat start.
+"""Static equilibrium benchmark: hanging nets from their flat start, 10³ to 10⁶ particles.
 
-    python benchmarks/bench_static.py          # 26×26 at k = 1e2, 1e4, 1e6; 10⁴ and 10⁵ particles
-    python benchmarks/bench_static.py --quick    # 26×26 only
+    python benchmarks/bench_static.py --quick     # 26×26 grid at k = 1e2, 1e4, 1e6
+    python benchmarks/bench_static.py             # + 10⁴ / 10⁵ grids, irregular nets, process
+    python benchmarks/bench_static.py --million   # + the 1001×1001 grid (needs ~16 GB free)
+    python benchmarks/bench_static.py --plot docs/static_scaling.png
 
-A 26×26-particle grid (unit spacing, unit masses, g = 9.81, every rest length 1,
-supports four squares in from each corner) solved to relative residual 1e-9:
-the solve time inside the process (best of three) and the whole
-``funicular solve`` process beside it; then the same topology at about 10⁴ and
-10⁵ particles, each in a child process so that its peak memory is its own, with the
-two best sparse back ends installed side by side (PARDISO and CHOLMOD). When
-compas_dr is installed its dynamic relaxation runs on the same 26×26 model
-(springs as EA = k·L bars with the same rest lengths) for a side-by-side ratio.
-Targets on a 2-core machine: 26×26 under 0.2 s at every k; 10⁵ particles under
-30 s and 4 GB.
+Every net is solved to relative residual 1e-9 from its flat (drawn) start.
+
+- 26×26 grid (unit spacing, unit masses, g = 9.81, rest lengths 1, supports four
+  squares in from each corner): the solve inside this process (best of three) and the
+  whole ``funicular solve`` process beside it.
+- The same grid at 100×100 and 317×317 (10⁴, 10⁵ particles), at k = 1e2, 1e4, 1e6,
+  with the two fast sparse back ends (PARDISO, CHOLMOD) side by side, each solve in a
+  child process of its own so that its peak memory (reported) is its own, and the
+  time split into factorisations and solves (the back end) and the rest (assembly
+  and Python).
+- Irregular nets: the same grids (spacing 0.4, masses 0.1, k = 3e4) hung from 4 to 12
+  supports at random nodes, several seeds per size, the worst reported; both back
+  ends at 10⁴, the default one from 10⁵ up (the machine is shared: time is scarce).
+- The whole ``funicular solve`` process, reading the model file and writing the
+  result, on a 10⁵-particle irregular net.
+- ``--million``: the 1001×1001 grid at k = 1e4 (and one irregular net of that size),
+  printing one progress line per Newton iteration.
+
+Targets on a 2-core machine: 10⁵ particles under 6 s and 2 GB at every k; 10⁶ under
+3 minutes and 16 GB; the 10⁵ irregular process under 10 s.
 """
 
 from __future__ import annotations
@@ -21,7 +33,6 @@ import argparse
 import json
 import os
 import platform
-import resource
 import subprocess
 import sys
 import tempfile
@@ -30,9 +41,10 @@ import time
 import numpy as np
 
 import funicular
-from funicular.analysis import load_scale, particles_residuals
 from funicular.examples import grid
 from funicular.linalg import available_backends, default_backend
+
+KS = (1e2, 1e4, 1e6)
 
 
 def machine() -> str:
@@ -51,6 +63,21 @@ def machine() -> str:
     )
 
 
+def irregular_net(n: int, seed: int):
+    """An n×n net (spacing 0.4, masses 0.1, k = 3e4) hung from 4-12 random nodes."""
+    rng = np.random.default_rng(seed)
+    count = int(rng.integers(4, 13))
+    cells = rng.choice(n * n, size=count, replace=False)
+    supports = [(int(c) // n, int(c) % n) for c in cells]
+    model = grid(n, spacing=0.4, mass=0.1, stiffness=3e4, supports=supports)
+    model.name = f"{n}x{n} net on {count} random supports (seed {seed})"
+    return model
+
+
+def build(kind: str, n: int, k: float, seed: int):
+    return grid(n, stiffness=k) if kind == "grid" else irregular_net(n, seed)
+
+
 def best_of(fn, repeat=3):
     times, result = [], None
     for _ in range(repeat):
@@ -60,124 +87,218 @@ def best_of(fn, repeat=3):
     return min(times), result
 
 
-def whole_process(model) -> tuple[float, float]:
-    """Wall time and peak memory (GB) of ``funicular solve`` on the model, in a child process."""
+def run_child(command: list[str], echo: bool = False) -> tuple[float, float, str]:
+    """Wall time, peak resident memory (GB) and stdout of a child process (its own rusage)."""
+    with tempfile.TemporaryFile("w+") as err:
+        start = time.perf_counter()
+        proc = subprocess.Popen(
+            command, stdout=subprocess.PIPE, stderr=None if echo else err, text=True
+        )
+        out = proc.stdout.read()
+        _, status, usage = os.wait4(proc.pid, 0)  # the child's own peak, not the largest child's
+        wall = time.perf_counter() - start
+        proc.returncode = os.waitstatus_to_exitcode(status)
+        proc.stdout.close()
+        err.seek(0)
+        if proc.returncode not in (0, 1):
+            raise RuntimeError(
+                f"{' '.join(command)} failed ({proc.returncode}):\n{out}\n{err.read()}"
+            )
+    return wall, usage.ru_maxrss * 1024 / 1e9, out  # Linux reports ru_maxrss in KiB
+
+
+def whole_process(model, extra: list[str] = ()) -> tuple[float, float, str]:
+    """Wall time, peak memory (GB) and summary of ``funicular solve`` on the model's file."""
     with tempfile.TemporaryDirectory() as tmp:
         path = os.path.join(tmp, "model.json")
         model.to_file(path)
-        before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+        command = [sys.executable, "-m", "funicular", "solve", path, "-o"]
+        wall, peak, out = run_child([*command, os.path.join(tmp, "r.json"), *extra])
+    summary = next((line for line in out.splitlines() if line.startswith("iterations")), "")
+    return wall, peak, summary
+
+
+def child(kind: str, n: int, k: float, backend: str, seed: int, progress: bool) -> None:
+    """Solve one net in this process and print one JSON line of figures."""
+    import funicular.linalg as linalg
+
+    spent = {"backend": 0.0}
+    factor, solve_of = linalg.Factorizer.factor, linalg.Factorization.solve
+
+    def timed_factor(self, A):
         start = time.perf_counter()
-        proc = subprocess.run(
-            [sys.executable, "-m", "funicular", "solve", path, "-o", os.path.join(tmp, "r.json")],
-            capture_output=True,
-            text=True,
-        )
-        wall = time.perf_counter() - start
-        peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
-    if proc.returncode != 0:
-        raise SystemExit(f"funicular solve failed:\n{proc.stdout}\n{proc.stderr}")
-    return wall, max(peak, before) / 1e6
+        try:
+            return factor(self, A)
+        finally:
+            spent["backend"] += time.perf_counter() - start
 
+    def timed_solve(self, b):
+        start = time.perf_counter()
+        try:
+            return solve_of(self, b)
+        finally:
+            spent["backend"] += time.perf_counter() - start
 
-def compas_dr_side_by_side(model, ours_seconds: float) -> str:
-    try:
-        from compas_dr.numdata import InputData
-        from compas_dr.solvers import dr_numpy
-    except ImportError:
-        return "compas_dr not installed: no side-by-side run"
-    k, rest = model.springs_k, model.springs_rest_lengths
-    data = InputData(
-        vertices=model.positions.tolist(),
-        edges=model.springs_ends.tolist(),
-        fixed=np.flatnonzero(model.fixed.all(axis=1)).tolist(),
-        loads=model.external_forces.tolist(),
-        qpre=[0.0] * model.n_springs,
-        fpre=[0.0] * model.n_springs,
-        lpre=[0.0] * model.n_springs,
-        linit=rest.tolist(),
-        E=(k * rest / 3.14159).tolist(),  # compas_dr takes A = 3.14159 r², r = 1
-        radius=[1.0] * model.n_springs,
-    )
+    linalg.Factorizer.factor, linalg.Factorization.solve = timed_factor, timed_solve
+    model = build(kind, n, k, seed)
     start = time.perf_counter()
-    result = dr_numpy(data, kmax=10000)
+
+    def report(iteration: int, residual: float) -> None:
+        elapsed = time.perf_counter() - start
+        print(
+            f"  iteration {iteration:4d}  residual {residual:9.3e}  {elapsed:7.1f} s",
+            file=sys.stderr,
+        )
+
+    r = funicular.solve(model, backend=backend, progress=report if progress else None)
     seconds = time.perf_counter() - start
-    xyz = np.asarray(result.xyz, float)
-    residual = np.abs(particles_residuals(model, xyz)).max() / load_scale(model)
+    figures = {
+        "seconds": seconds,
+        "backend_seconds": spent["backend"],
+        "converged": r.converged,
+        "iterations": r.iterations,
+        "factorizations": r.factorizations,
+        "relative_residual": r.relative_residual,
+        "energy": r.energy,
+        "stable": r.stable,
+        "supports": int(model.fixed.all(axis=1).sum()),
+    }
+    print(json.dumps(figures))
+
+
+def solve_in_child(kind, n, k, backend, seed=0, progress=False) -> dict | None:
+    command = [sys.executable, __file__, "--child", kind, str(n), repr(k), backend, str(seed)]
+    try:
+        _, peak, out = run_child(command + (["--progress"] if progress else []), echo=progress)
+    except RuntimeError as exc:
+        print(f"{kind} {n}x{n} k={k:g} {backend}: failed\n{exc}")
+        return None
+    figures = json.loads(out.strip().splitlines()[-1])
+    figures["peak_gb"] = peak
+    return figures
+
+
+def row(label: str, f: dict) -> str:
+    share = f["backend_seconds"] / f["seconds"] if f["seconds"] else 0.0
     return (
-        f"compas_dr {seconds:8.3f} s to relative residual {residual:.1e} "
-        f"(funicular reaches 1e-9 {seconds / ours_seconds:.1f}x faster)"
+        f"{label} {f['seconds']:8.2f} s  peak {f['peak_gb']:5.2f} GB  "
+        f"{f['iterations']:4d} it {f['factorizations']:4d} fact  back end {100 * share:3.0f} %  "
+        f"residual {f['relative_residual']:.1e}  converged {f['converged']}  stable {f['stable']}"
     )
+
+
+def small_grid_table() -> None:
+    print("26x26 grid, flat start to relative residual 1e-9")
+    print(f"{'k':>8} {'solve':>9} {'process':>9} {'iter':>5} {'fact':>5} {'residual':>9}  stable")
+    for k in KS:
+        model = grid(26, stiffness=k)
+        seconds, r = best_of(lambda m=model: funicular.solve(m))
+        wall, _, _ = whole_process(model)
+        print(
+            f"{k:8.0e} {seconds:8.3f}s {wall:8.3f}s {r.iterations:5d} {r.factorizations:5d} "
+            f"{r.relative_residual:9.1e}  {r.stable}"
+        )
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="the 26×26 grid only")
-    parser.add_argument("--child", nargs=3, metavar=("N", "K", "B"), help=argparse.SUPPRESS)
+    parser.add_argument("--million", action="store_true", help="also the 1001×1001 grid")
+    parser.add_argument("--sizes", type=int, nargs="+", default=[100, 317], help="grid sides")
+    parser.add_argument("--ks", type=float, nargs="+", default=list(KS), help="stiffnesses")
+    parser.add_argument("--seeds", type=int, default=3, help="irregular nets per size")
+    parser.add_argument("--backends", nargs="+", help="default: PARDISO and CHOLMOD")
+    parser.add_argument("--plot", help="write a log-log figure of time against particles")
+    parser.add_argument("--json", help="write every figure to this JSON file")
+    parser.add_argument("--child", nargs=5, help=argparse.SUPPRESS)
+    parser.add_argument("--progress", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.child:
-        n, k, backend = int(args.child[0]), float(args.child[1]), args.child[2]
-        model = grid(n, stiffness=k)
-        start = time.perf_counter()
-        r = funicular.solve(model, backend=backend)
-        seconds = time.perf_counter() - start
-        peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1e6
-        print(
-            json.dumps(
-                {
-                    "seconds": seconds,
-                    "peak_gb": peak,
-                    "converged": r.converged,
-                    "iterations": r.iterations,
-                    "factorizations": r.factorizations,
-                    "relative_residual": r.relative_residual,
-                }
-            )
-        )
+        kind, n, k, backend, seed = args.child
+        child(kind, int(n), float(k), backend, int(seed), args.progress)
         return
 
     print(f"machine: {machine()}")
-    print("26x26 grid, flat start to relative residual 1e-9")
-    print(f"{'k':>8} {'solve':>9} {'process':>9} {'iter':>5} {'fact':>5} {'residual':>9}  stable")
-    timings = {}
-    for k in (1e2, 1e4, 1e6):
-        model = grid(26, stiffness=k)
-        seconds, r = best_of(lambda m=model: funicular.solve(m))
-        wall, _ = whole_process(model)
-        timings[k] = seconds
-        print(
-            f"{k:8.0e} {seconds:8.3f}s {wall:8.3f}s {r.iterations:5d} {r.factorizations:5d} "
-            f"{r.relative_residual:9.1e}  {r.stable}"
-        )
-    print(compas_dr_side_by_side(grid(26, stiffness=1e4), timings[1e4]))
+    small_grid_table()
     if args.quick:
         return
-    backends = [b for b in available_backends() if b != "superlu"][:2] or ["superlu"]
-    print(
-        "same topology, larger (k = 1e4), each in its own process, with "
-        + (" and ".join(backends) + " side by side" if len(backends) > 1 else backends[0])
-    )
-    for n in (100, 317):
-        seconds = {}
-        for backend in backends:
-            proc = subprocess.run(
-                [sys.executable, __file__, "--child", str(n), "1e4", backend],
-                capture_output=True,
-                text=True,
-            )
-            if proc.returncode != 0:
-                print(f"{n * n:>8} particles, {backend}: failed\n{proc.stderr}")
-                continue
-            out = json.loads(proc.stdout.strip().splitlines()[-1])
-            seconds[backend] = out["seconds"]
+    backends = args.backends or [b for b in available_backends() if b != "superlu"][:2]
+    backends = backends or ["superlu"]
+    records: list[dict] = []
+    sizes = list(args.sizes) + ([1001] if args.million else [])
+    print(f"\ngrids, flat start, each solve in its own process: {' and '.join(backends)}")
+    for n in sizes:
+        ks = args.ks if n < 1001 else [1e4]
+        for k in ks:
+            for backend in backends:
+                f = solve_in_child("grid", n, k, backend, progress=n >= 1001)
+                if f is None:
+                    continue
+                records.append({"kind": "grid", "n": n * n, "k": k, "backend": backend, **f})
+                print(row(f"{n * n:>8} particles k={k:<6.0e} {backend:>8}", f))
+    print(f"\nirregular nets (k = 3e4, 4-12 random supports), {args.seeds} seeds per size")
+    for n in sizes:
+        seeds = range(args.seeds) if n < 1001 else range(1)
+        worst = None
+        for seed in seeds:
+            for backend in backends[:1] if n >= 317 else backends:
+                f = solve_in_child("irregular", n, 3e4, backend, seed, progress=n >= 1001)
+                if f is None:
+                    continue
+                records.append(
+                    {"kind": "irregular", "n": n * n, "seed": seed, "backend": backend, **f}
+                )
+                print(row(f"{n * n:>8} seed {seed} ({f['supports']:2d} supports) {backend:>8}", f))
+                if worst is None or f["seconds"] > worst[1]["seconds"]:
+                    worst = (seed, f)
+        if worst is not None:
             print(
-                f"{n * n:>8} particles, {backend:>8}: {out['seconds']:8.2f} s, "
-                f"peak {out['peak_gb']:.2f} GB, {out['iterations']} iterations, "
-                f"{out['factorizations']} factorisations, "
-                f"residual {out['relative_residual']:.1e}, converged {out['converged']}"
+                f"{'':>8} worst at {n * n} particles: seed {worst[0]}, {worst[1]['seconds']:.2f} s"
             )
-        if len(seconds) == 2:
-            first, second = backends
-            print(f"{'':>8}   {first} {seconds[second] / seconds[first]:.2f}x faster than {second}")
+    if 317 in sizes:
+        model = irregular_net(317, 0)
+        wall, peak, summary = whole_process(model)
+        records.append({"kind": "process", "n": 317 * 317, "seconds": wall, "peak_gb": peak})
+        print(
+            f"\nfunicular solve process, {model.name}, file read and written: {wall:.2f} s, "
+            f"peak {peak:.2f} GB\n  {summary}"
+        )
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump({"machine": machine(), "records": records}, fh, indent=1)
+    if args.plot:
+        plot(records, args.plot)
+
+
+def plot(records: list[dict], path: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.4, 4.4))
+    series: dict[str, list[tuple[int, float]]] = {}
+    for r in records:
+        if r["kind"] == "grid":
+            series.setdefault(f"grid k={r['k']:.0e}, {r['backend']}", []).append(
+                (r["n"], r["seconds"])
+            )
+        elif r["kind"] == "irregular":
+            key = f"irregular (worst seed), {r['backend']}"
+            points = dict(series.get(key, []))
+            points[r["n"]] = max(points.get(r["n"], 0.0), r["seconds"])
+            series[key] = sorted(points.items())
+    for label, points in sorted(series.items()):
+        n, t = zip(*sorted(points), strict=True)
+        ax.loglog(n, t, "o-", label=label)
+    ax.set_xlabel("particles")
+    ax.set_ylabel("solve time to 1e-9 (s)")
+    ax.set_title("static equilibrium from the flat start")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    print(f"wrote {path}")
 
 
 if __name__ == "__main__":

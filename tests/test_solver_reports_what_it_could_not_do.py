@@ -138,3 +138,23 @@ def test_solve_command_refuses_unusable_bounds_and_writes_nothing(
     assert main(["solve", str(model_file), "-o", str(out), option, value]) == 2
     assert capsys.readouterr().err == f"funicular: error: {message}\n"
     assert not out.exists()
+
+
+def test_solve_progress_prints_one_line_per_iteration_with_residual_and_time(tmp_path, capsys):
+    import re
+
+    from funicular.cli import main
+
+    model = grid(8, inset=1)
+    model_file, out = tmp_path / "m.json", tmp_path / "r.json"
+    model.to_file(model_file)
+    assert main(["solve", str(model_file), "-o", str(out), "--progress"]) == 0
+    lines = capsys.readouterr().err.splitlines()
+    pattern = re.compile(r"solving: iteration +(\d+)  residual (\S+)  time +(\d+\.\d\d) s")
+    matches = [pattern.fullmatch(line) for line in lines]
+    assert all(matches), lines
+    history = solve(model).history  # one progress call per entry of the history
+    assert [float(m.group(2)) for m in matches] == pytest.approx(list(history), rel=1e-3)
+    times = [float(m.group(3)) for m in matches]
+    assert times == sorted(times)
+    assert int(matches[-1].group(1)) == solve(model).iterations

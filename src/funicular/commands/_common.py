@@ -23,18 +23,32 @@ def load_target(target: str) -> tuple[Model, np.ndarray | None]:
 
 
 class Progress:
-    """Iteration / residual display on a terminal (stderr), silent when piped."""
+    """Iteration / residual display on a terminal (stderr), silent when piped.
 
-    def __init__(self, label: str, stream=None, interval: float = 0.1) -> None:
+    With ``lines`` every call prints a line of its own (iteration, relative
+    residual, seconds since the start), terminal or not: a log of a long solve.
+    """
+
+    def __init__(self, label: str, stream=None, interval: float = 0.1, lines: bool = False) -> None:
         self.stream = stream or sys.stderr
-        self.enabled = self.stream.isatty() and not os.environ.get("FUNICULAR_QUIET")
+        self.lines = lines
+        self.enabled = lines or (self.stream.isatty() and not os.environ.get("FUNICULAR_QUIET"))
         self.label = label
         self.interval = interval
         self._last = 0.0
         self._shown = False
+        self._started = time.perf_counter()
 
     def __call__(self, iteration: int, relative_residual: float) -> None:
         if not self.enabled:
+            return
+        if self.lines:
+            seconds = time.perf_counter() - self._started
+            self.stream.write(
+                f"{self.label}: iteration {iteration:5d}  residual {relative_residual:9.3e}  "
+                f"time {seconds:8.2f} s\n"
+            )
+            self.stream.flush()
             return
         now = time.monotonic()
         if now - self._last < self.interval:
@@ -47,7 +61,7 @@ class Progress:
         self.stream.flush()
 
     def close(self) -> None:
-        if self.enabled and self._shown:
+        if self.enabled and self._shown and not self.lines:
             self.stream.write("\r" + " " * 60 + "\r")
             self.stream.flush()
 
@@ -100,7 +114,7 @@ def solve_and_report(model: Model, args):
     line, warning = determinacy_summary(model)
     # before solving: what the network is, and what will move (fall) until tension holds it
     print(f"as drawn, {line}" + (f"\n{warning}" if warning else ""), flush=True)
-    progress = Progress("solving")
+    progress = Progress("solving", lines=bool(getattr(args, "progress", False)))
     try:
         result = solve(
             model,

@@ -20,6 +20,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--max-iterations", type=int, default=500, help="iteration bound (default 500)")
     p.add_argument("--backend", choices=BACKENDS, help="sparse solver back end")
     p.add_argument(
+        "--progress",
+        action="store_true",
+        help="print one line per Newton iteration (iteration, residual, time) on stderr",
+    )
+    p.add_argument(
         "--tension-only",
         action="store_true",
         help="every spring a cable (slack in compression); report which went slack",

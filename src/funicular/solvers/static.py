@@ -49,6 +49,9 @@ from ..model import Model
 from ..structure import Structure, build_structure
 from ._newton import Budget, Problem, damped_newton, largest_load
 
+#: Free degrees of freedom from which a factorisation runs on every core by default.
+_PARALLEL_FROM = 100_000
+
 __all__ = [
     "Equilibrium",
     "check_settings",
@@ -248,8 +251,10 @@ def solve(
         small machine their pools and CHOLMOD's fight over the cores); None leaves
         every pool alone.
     factor_threads : int or None
-        Threads for the BLAS that the sparse factorisation links (default: every
-        core; with NumPy held to one thread nothing competes with it).
+        Threads for the BLAS that the sparse factorisation links (default: one
+        below 100 000 free degrees of freedom, every core from there on: a small
+        factorisation gains little from a second thread and loses much when that
+        thread has to wait for a busy core).
 
     Returns
     -------
@@ -271,7 +276,10 @@ def solve(
     >>> r.converged, r.stable, r.relative_residual < 1e-9
     (True, True, True)
     """
-    cores = factor_threads if factor_threads is not None else (os.cpu_count() or 1)
+    if factor_threads is None:
+        free = model.fixed.size - int(np.count_nonzero(model.fixed))
+        factor_threads = (os.cpu_count() or 1) if free >= _PARALLEL_FROM else 1
+    cores = factor_threads
     with blas_limit(blas_threads, cores):
         return _solve(
             model,
