@@ -134,12 +134,13 @@ def connected_parts(n: int, ends: np.ndarray) -> tuple[int, np.ndarray]:
     """The connected parts of ``n`` particles joined by springs ``ends`` (m, 2).
 
     Returns the number of parts and each particle's part (n,), parts numbered in
-    the order of their lowest particle index. Union by the lower root, all edges at
-    once, with path halving to the root between rounds: every part still touching
-    another merges each round, so there are O(log n) rounds of O(m) array work. It
-    is done in NumPy rather than with ``scipy.sparse.csgraph`` because importing
-    that takes in ``scipy.sparse.linalg`` and SciPy's dense linear algebra, which
-    a small solve run from the command line would wait for.
+    the order of their lowest particle index (as ``scipy.sparse.csgraph`` numbers
+    them). Each round hooks every root to the lowest root across its springs, all
+    springs at once, then points every particle at its root: every part still
+    touching another merges in each round, so there are O(log n) rounds of O(m)
+    array work. NumPy rather than ``scipy.sparse.csgraph``, whose import takes in
+    ``scipy.sparse.linalg`` and SciPy's dense linear algebra: a small solve run
+    from the command line would wait for them.
     """
     parent = np.arange(n)
     u, v = np.asarray(ends, dtype=np.intp).T if len(ends) else (parent[:0], parent[:0])
