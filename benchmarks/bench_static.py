@@ -45,6 +45,7 @@ from funicular.examples import grid
 from funicular.linalg import available_backends, default_backend
 
 KS = (1e2, 1e4, 1e6)
+PARTS = ("small", "grids", "irregular", "process")
 
 
 def machine() -> str:
@@ -57,9 +58,11 @@ def machine() -> str:
                     break
     except OSError:
         pass
+    load = ", load average {:.1f} {:.1f} {:.1f}".format(*os.getloadavg())
     return (
         f"{platform.system()} {platform.release()}, Python {platform.python_version()}, "
         f"{os.cpu_count()} CPUs ({cpu}), numpy {np.__version__}, back end {default_backend()}"
+        + load
     )
 
 
@@ -210,6 +213,16 @@ def main() -> None:
     parser.add_argument("--backends", nargs="+", help="default: PARDISO and CHOLMOD")
     parser.add_argument("--plot", help="write a log-log figure of time against particles")
     parser.add_argument("--json", help="write every figure to this JSON file")
+    parser.add_argument(
+        "--parts",
+        nargs="+",
+        choices=PARTS,
+        default=list(PARTS),
+        help="which tables to run (default: all)",
+    )
+    parser.add_argument(
+        "--merge", nargs="+", default=[], help="JSON files of earlier runs to plot and keep too"
+    )
     parser.add_argument("--child", nargs=5, help=argparse.SUPPRESS)
     parser.add_argument("--progress", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()
@@ -219,25 +232,38 @@ def main() -> None:
         return
 
     print(f"machine: {machine()}")
-    small_grid_table()
+    records: list[dict] = []
+    for path in args.merge:
+        with open(path) as fh:
+            records += json.load(fh)["records"]
+
+    def keep(record: dict) -> None:
+        records.append(record)
+        if args.json:  # after every row: a long run cut short keeps what it measured
+            with open(args.json, "w") as fh:
+                json.dump({"machine": machine(), "records": records}, fh, indent=1)
+
+    if "small" in args.parts:
+        small_grid_table()
     if args.quick:
         return
     backends = args.backends or [b for b in available_backends() if b != "superlu"][:2]
     backends = backends or ["superlu"]
-    records: list[dict] = []
     sizes = list(args.sizes) + ([1001] if args.million else [])
-    print(f"\ngrids, flat start, each solve in its own process: {' and '.join(backends)}")
-    for n in sizes:
+    if "grids" in args.parts:
+        print(f"\ngrids, flat start, each solve in its own process: {' and '.join(backends)}")
+    for n in sizes if "grids" in args.parts else []:
         ks = args.ks if n < 1001 else [1e4]
         for k in ks:
             for backend in backends:
                 f = solve_in_child("grid", n, k, backend, progress=n >= 1001)
                 if f is None:
                     continue
-                records.append({"kind": "grid", "n": n * n, "k": k, "backend": backend, **f})
-                print(row(f"{n * n:>8} particles k={k:<6.0e} {backend:>8}", f))
-    print(f"\nirregular nets (k = 3e4, 4-12 random supports), {args.seeds} seeds per size")
-    for n in sizes:
+                keep({"kind": "grid", "n": n * n, "k": k, "backend": backend, **f})
+                print(row(f"{n * n:>8} particles k={k:<6.0e} {backend:>8}", f), flush=True)
+    if "irregular" in args.parts:
+        print(f"\nirregular nets (k = 3e4, 4-12 random supports), {args.seeds} seeds per size")
+    for n in sizes if "irregular" in args.parts else []:
         seeds = range(args.seeds) if n < 1001 else range(1)
         worst = None
         for seed in seeds:
@@ -245,27 +271,22 @@ def main() -> None:
                 f = solve_in_child("irregular", n, 3e4, backend, seed, progress=n >= 1001)
                 if f is None:
                     continue
-                records.append(
-                    {"kind": "irregular", "n": n * n, "seed": seed, "backend": backend, **f}
-                )
-                print(row(f"{n * n:>8} seed {seed} ({f['supports']:2d} supports) {backend:>8}", f))
+                keep({"kind": "irregular", "n": n * n, "seed": seed, "backend": backend, **f})
+                label = f"{n * n:>8} seed {seed} ({f['supports']:2d} supports) {backend:>8}"
+                print(row(label, f), flush=True)
                 if worst is None or f["seconds"] > worst[1]["seconds"]:
                     worst = (seed, f)
         if worst is not None:
-            print(
-                f"{'':>8} worst at {n * n} particles: seed {worst[0]}, {worst[1]['seconds']:.2f} s"
-            )
-    if 317 in sizes:
+            seed, f = worst
+            print(f"{'':>8} worst at {n * n} particles: seed {seed}, {f['seconds']:.2f} s")
+    if "process" in args.parts:
         model = irregular_net(317, 0)
         wall, peak, summary = whole_process(model)
-        records.append({"kind": "process", "n": 317 * 317, "seconds": wall, "peak_gb": peak})
+        keep({"kind": "process", "n": 317 * 317, "seconds": wall, "peak_gb": peak})
         print(
             f"\nfunicular solve process, {model.name}, file read and written: {wall:.2f} s, "
             f"peak {peak:.2f} GB\n  {summary}"
         )
-    if args.json:
-        with open(args.json, "w") as fh:
-            json.dump({"machine": machine(), "records": records}, fh, indent=1)
     if args.plot:
         plot(records, args.plot)
 
