@@ -83,7 +83,7 @@ def test_extreme_stiffness_reports_round_off_instead_of_failing_silently():
 
 @pytest.mark.parametrize("tolerance", [0.0, -1e-9, float("nan"), float("inf"), True, "1e-9"])
 def test_a_tolerance_that_cannot_be_met_is_refused(tolerance):
-    with pytest.raises(ValueError, match=r"^tolerance must be a finite number > 0, got "):
+    with pytest.raises(ValueError, match=r"^tolerance must be a positive number, got "):
         solve(chain(3), tolerance=tolerance)
 
 

@@ -306,7 +306,7 @@ def check_settings(tolerance: float, max_iterations: int) -> None:
         tolerance, (bool, np.bool_)
     )
     if not (number and math.isfinite(tolerance) and tolerance > 0):
-        raise ValueError(f"tolerance must be a finite number > 0, got {tolerance!r}")
+        raise ValueError(f"tolerance must be a positive number, got {tolerance!r}")
     integer = isinstance(max_iterations, (int, np.integer)) and not isinstance(
         max_iterations, (bool, np.bool_)
     )
