@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 
 from funicular import Model
-from funicular.cli import _command_modules, build_parser
+from funicular.cli import build_parser, command_modules
 
 SRC = str(Path(__file__).resolve().parents[1] / "src")
 HEAVY = ("matplotlib", "scipy.spatial", "viser", "dask")
@@ -43,7 +43,7 @@ def test_import_funicular_leaves_plotting_geometry_viewer_and_dask_alone():
 
 
 def test_help_lists_every_command_and_imports_none_of_them():
-    names = {module.NAME for module in _command_modules()}
+    names = {module.NAME for module in command_modules()}
     code = (
         "import contextlib, io\nfrom funicular.cli import main\nout = io.StringIO()\n"
         "with contextlib.redirect_stdout(out), contextlib.suppress(SystemExit):\n"
@@ -87,7 +87,7 @@ def test_solving_one_spring_imports_only_the_solve_command(tmp_path):
 
 def test_the_full_parser_still_knows_every_commands_options():
     parser = build_parser()
-    for module in _command_modules():
+    for module in command_modules():
         sub = parser._subparsers._group_actions[0].choices[module.NAME]
         assert sub.get_default("_run") is module.run
     args = parser.parse_args(["solve", "grid-25", "--tolerance", "1e-6"])

@@ -23,7 +23,7 @@ from typing import NamedTuple
 from . import __version__, commands
 from .errors import FunicularError
 
-__all__ = ["main", "build_parser"]
+__all__ = ["main", "build_parser", "command_modules"]
 
 
 class _Command(NamedTuple):
@@ -78,7 +78,7 @@ def _commands() -> list[_Command]:
     return sorted(found, key=lambda c: c.order)
 
 
-def _command_modules() -> list:
+def command_modules() -> list:
     """The sub-command modules themselves (imported), in listing order."""
     modules = [importlib.import_module(c.module) for c in _commands()]
     return [m for m in modules if hasattr(m, "NAME") and hasattr(m, "run")]
