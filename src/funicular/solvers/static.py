@@ -260,6 +260,10 @@ def solve(
     Returns
     -------
     Equilibrium
+        A model whose springs are all force-density springs is linear: it is solved
+        by one factorisation of the q-weighted Laplacian
+        (:mod:`funicular.solvers.force_density`), whatever the start, and the report
+        says so.
 
     Examples
     --------
@@ -277,10 +281,16 @@ def solve(
     >>> r.converged, r.stable, r.relative_residual < 1e-9
     (True, True, True)
     """
+    check_settings(tolerance, max_iterations)
     if factor_threads is None:
         free = model.fixed.size - int(np.count_nonzero(model.fixed))
         factor_threads = (os.cpu_count() or 1) if free >= _PARALLEL_FROM else 1
     cores = factor_threads
+    if model.is_force_density:  # linear: one factorisation, no start, no iteration
+        from .force_density import solve_force_density_model
+
+        with blas_limit(blas_threads, cores):
+            return solve_force_density_model(model, backend=backend)
     with blas_limit(blas_threads, cores):
         return _solve(
             model,
@@ -376,7 +386,6 @@ def _solve(
     check_stability: bool,
     continuation: bool,
 ) -> Equilibrium:
-    check_settings(tolerance, max_iterations)
     if structure is None or not structure.matches(model.springs_ends, model.fixed):
         structure = build_structure(model.springs_ends, model.fixed)
     factorizer = Factorizer(backend)
@@ -452,7 +461,9 @@ def _stiffness_stages(
         if out.status == "diverged":
             break  # let the real problem report it
         x, warm, hint = out.x, True, out.cache[2]
-        strain = float(np.max(np.abs(hint) / (stage.springs.k * stage.springs.rest_lengths)))
+        elastic = stage.springs.rest_lengths > 0  # force-density springs have no strain
+        scale_k = stage.springs.k[elastic] * stage.springs.rest_lengths[elastic]
+        strain = float(np.max(np.abs(hint[elastic]) / scale_k, initial=0.0))
         # stiffen so that the largest strain drops to ~5 %, then 100x per stage
         factor *= max(100.0, strain / 0.05)
     return x, warm, hint
