@@ -36,19 +36,23 @@ class _Command(NamedTuple):
 
 
 def _constants(path: str) -> dict[str, object]:
-    """The module-level ``NAME``, ``HELP`` and ``ORDER`` literals of a source file."""
+    """The module-level one-line ``NAME = ...``, ``HELP = ...`` and ``ORDER = ...`` literals.
+
+    A line scan, not a parse of the whole file: listing the commands should cost
+    nothing next to the interpreter's start.
+    """
+    found: dict[str, object] = {}
     try:
         with open(path, encoding="utf-8") as fh:
-            tree = ast.parse(fh.read(), path)
-    except (OSError, SyntaxError, ValueError):
+            for line in fh:
+                name, sep, value = line.partition(" = ")
+                if sep and name in ("NAME", "HELP", "ORDER"):
+                    with contextlib.suppress(ValueError, SyntaxError):
+                        found[name] = ast.literal_eval(value.strip())
+                    if len(found) == 3:
+                        break
+    except (OSError, UnicodeDecodeError):
         return {}
-    found: dict[str, object] = {}
-    for node in tree.body:
-        if isinstance(node, ast.Assign) and len(node.targets) == 1:
-            target = node.targets[0]
-            if isinstance(target, ast.Name) and target.id in ("NAME", "HELP", "ORDER"):
-                with contextlib.suppress(ValueError):
-                    found[target.id] = ast.literal_eval(node.value)
     return found
 
 
