@@ -123,9 +123,9 @@ def test_bad_solver_arguments_are_refused():
 @pytest.mark.parametrize(
     ("option", "value", "message"),
     [
-        ("--tolerance", "nan", "--tolerance must be a number > 0, got nan"),
-        ("--tolerance", "0", "--tolerance must be a number > 0, got 0.0"),
-        ("--max-iterations", "0", "--max-iterations must be >= 1, got 0"),
+        ("--tolerance", "nan", "--tolerance must be a finite number > 0, got nan"),
+        ("--tolerance", "0", "--tolerance must be a finite number > 0, got 0.0"),
+        ("--max-iterations", "0", "--max-iterations must be a whole number >= 1, got 0"),
     ],
 )
 def test_solve_command_refuses_unusable_bounds_and_writes_nothing(

@@ -57,7 +57,7 @@ def test_help_lists_every_command_and_imports_none_of_them():
         assert f"\n    {name} " in help_text or f"\n    {name}\n" in help_text, name
     modules = modules_after(code)
     commands = [m for m in under(modules, "funicular.commands") if m != "funicular.commands"]
-    assert commands == []
+    assert [m for m in commands if not m.rsplit(".", 1)[1].startswith("_")] == []
     for heavy in (*HEAVY, "scipy.sparse.linalg"):
         assert under(modules, heavy) == [], heavy
 

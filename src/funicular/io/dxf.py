@@ -23,7 +23,8 @@ from typing import Any
 import numpy as np
 
 from ..errors import ModelError
-from .exporters import ExportData, atomic_paths, buckled, provenance, require
+from .escape import one_line
+from .exporters import ExportData, atomic_paths, buckled, provenance, require, spring_law
 from .importers import Drawing
 
 __all__ = ["write", "read", "INSUNITS", "APPID"]
@@ -42,8 +43,8 @@ def _pairs(items: list[tuple[str, Any]]) -> list[tuple[int, Any]]:
     out: list[tuple[int, Any]] = []
     for key, value in items:
         out.append((1000, key))
-        if isinstance(value, str):
-            out.append((1000, value))
+        if isinstance(value, str):  # one line (a newline would end the DXF tag), 255 bytes
+            out.append((1000, one_line(value, limit=255)))
         elif isinstance(value, (int, np.integer)) and not isinstance(value, bool):
             out.append((1071, int(value)))
         else:
@@ -62,7 +63,9 @@ def write(path: Path, data: ExportData) -> list[Path]:
     for name, color in _LAYERS.items():
         doc.layers.add(name, color=color)
     msp = doc.modelspace()
-    msp.add_text(provenance(data)[:250], dxfattribs={"layer": "0", "height": 0.01 * data.span})
+    msp.add_text(
+        one_line(provenance(data), limit=250), dxfattribs={"layer": "0", "height": 0.01 * data.span}
+    )
     x = data.positions
     over = buckled(data)
     for s, (i, j) in enumerate(data.ends.tolist()):
@@ -72,12 +75,8 @@ def write(path: Path, data: ExportData) -> list[Path]:
             ("index", s),
             ("force", data.forces[s]),
             ("length", data.lengths[s]),
-            ("rest_length", data.rest_lengths[s]),
+            *spring_law(data, s),
         ]
-        if np.isnan(data.EA[s]):
-            items.append(("stiffness", data.stiffness[s]))
-        else:
-            items.append(("EA", data.EA[s]))
         items.append(("behavior", str(data.behaviors[s])))
         if np.isfinite(data.utilisation[s]):
             items.append(("buckling_utilisation", data.utilisation[s]))
@@ -136,7 +135,7 @@ def read(path: Path) -> Drawing:
         doc = ezdxf.readfile(str(path))
     except OSError as exc:
         raise ModelError(f"not a readable DXF file: {exc}") from None
-    except ezdxf.DXFError as exc:
+    except Exception as exc:  # ezdxf's parser raises many kinds on a corrupt file
         raise ModelError(f"not a readable DXF file ({type(exc).__name__}: {exc})") from None
     vertices: list[tuple[float, float, float]] = []
     drawing = Drawing(vertices=np.zeros((0, 3)))
@@ -160,7 +159,7 @@ def read(path: Path) -> Drawing:
         if kind == "LINE":
             attrs = {}
             xd = xdata_dict(entity)
-            for key in ("rest_length", "stiffness", "EA", "behavior", "group"):
+            for key in ("rest_length", "stiffness", "EA", "force_density", "behavior", "group"):
                 if key in xd:
                     attrs[key] = xd[key]
             add_line(entity.dxf.start, entity.dxf.end, layer, label, attrs)
@@ -198,8 +197,8 @@ def read(path: Path) -> Drawing:
             f"nothing to import in the model space ({kinds}); the import reads LINE, LWPOLYLINE, "
             "POLYLINE and 3DFACE (and POINTs as supports)"
         )
-    code = int(doc.header.get("$INSUNITS", 0))
+    code = doc.header.get("$INSUNITS", 0)
     names = {v: k for k, v in INSUNITS.items() if k}
-    if code in names:
+    if isinstance(code, int) and code in names:
         drawing.units = {"length": names[code]}
     return drawing

@@ -37,7 +37,8 @@ import numpy as np
 from ..analysis import springs_forces, springs_states, standing_loads, standing_positions
 from ..assembly import particles_spring_forces, springs_vectors
 from ..errors import ModelError
-from ..model import BEHAVIORS, COMPRESSION_ONLY, TENSION_ONLY, Model, atomic_paths
+from ..model import BEHAVIORS, COMPRESSION_ONLY, TENSION_ONLY, Model, check_positions
+from .atomic import atomic_paths
 
 __all__ = [
     "ExportData",
@@ -49,6 +50,7 @@ __all__ = [
     "atomic_paths",
     "require",
     "provenance",
+    "spring_law",
 ]
 
 
@@ -65,8 +67,15 @@ class ExportData(NamedTuple):
     buckling utilisation N / N_Euler of the standing form's compression members
     (:mod:`funicular.buckling`), NaN where not checked; members over 1 are
     flagged (a ``buckling`` layer in DXF and 3dm, a column in CSV, an attribute
-    in COMPAS JSON, purple in glTF).
+    in COMPAS JSON, purple in glTF); ``force_density (m,)``: q of the
+    force-density springs (NaN for the others; their ``rest_lengths`` are 0 and
+    ``stiffness`` is q), written instead of rest length and stiffness where the
+    format carries spring attributes (DXF, 3dm, COMPAS JSON).
     """
+
+    def is_force_density(self, s: int) -> bool:
+        """Whether spring ``s`` is given by a force density."""
+        return self.force_density is not None and not np.isnan(self.force_density[s])
 
     model: Model
     positions: np.ndarray
@@ -89,6 +98,7 @@ class ExportData(NamedTuple):
     name: str
     standing: bool
     utilisation: np.ndarray | None = None
+    force_density: np.ndarray | None = None
 
     @property
     def span(self) -> float:
@@ -133,6 +143,7 @@ def prepare(
         )
     if not np.isfinite(x).all():
         raise ModelError("positions to export must be finite numbers")
+    x = check_positions(model, x, "positions to export")
     if forces is None:
         f = springs_forces(model, x)
     else:
@@ -182,6 +193,8 @@ def prepare(
         name=model.name,
         standing=bool(standing),
         utilisation=_utilisation(utilisation, model.n_springs),
+        # the standing form's force-density springs carry -q l: their q changes sign
+        force_density=np.array(model.springs_force_density, dtype=float) * (-1 if standing else 1),
     )
 
 
@@ -198,6 +211,15 @@ def buckled(data: ExportData) -> np.ndarray:
     """(m,) bool: springs whose buckling utilisation is over 1."""
     u = data.utilisation if data.utilisation is not None else np.full(len(data.ends), np.nan)
     return np.nan_to_num(u, nan=0.0) > 1.0
+
+
+def spring_law(data: ExportData, s: int) -> list[tuple[str, float]]:
+    """What defines spring ``s``, as (attribute, value) pairs a reader gives back:
+    ``force_density``, or ``rest_length`` and one of ``stiffness`` and ``EA``."""
+    if data.is_force_density(s):
+        return [("force_density", float(data.force_density[s]))]
+    law = ("stiffness", data.stiffness[s]) if np.isnan(data.EA[s]) else ("EA", data.EA[s])
+    return [("rest_length", float(data.rest_lengths[s])), (law[0], float(law[1]))]
 
 
 def provenance(data: ExportData) -> str:
@@ -297,7 +319,17 @@ FORMATS: dict[str, Format] = {
 
 
 def format_for(name: str | None, path: str | os.PathLike | None = None) -> Format:
-    """The :class:`Format` called ``name``, or the one whose suffix ``path`` has."""
+    """The :class:`Format` called ``name``, or the one whose suffix ``path`` has.
+
+    Given both, they must agree: a path whose suffix is another format's (``x.glb``
+    for ``gltf``, ``x.dxf`` for ``obj``) is an error naming both, so that no file's
+    content contradicts its name. A suffix no format uses (or none) is the user's
+    choice and kept.
+    """
+    by_suffix = None
+    if path is not None:
+        suffix = Path(path).suffix.lower()
+        by_suffix = next((f for f in FORMATS.values() if f.suffix == suffix), None)
     if name:
         key = name.lower().lstrip(".")
         aliases = {"rhino": "3dm", "json": "compas", "py": "opensees", "openseespy": "opensees"}
@@ -306,14 +338,19 @@ def format_for(name: str | None, path: str | os.PathLike | None = None) -> Forma
             raise ModelError(
                 f"unknown export format {name!r}; the formats are: " + ", ".join(FORMATS)
             )
-        return FORMATS[key]
+        chosen = FORMATS[key]
+        if by_suffix is not None and by_suffix.suffix != chosen.suffix:
+            raise ModelError(
+                f"the format {chosen.name!r} writes {chosen.suffix} files, but "
+                f"{str(path)!r} has the suffix of the format {by_suffix.name!r}: "
+                f"name the file {Path(path).stem}{chosen.suffix} or choose {by_suffix.name!r}"
+            )
+        return chosen
     if path is not None:
-        suffix = Path(path).suffix.lower()
-        for fmt in FORMATS.values():
-            if fmt.suffix == suffix:
-                return fmt
+        if by_suffix is not None:
+            return by_suffix
         raise ModelError(
-            f"cannot tell the export format from {str(path)!r}; give --format ("
+            f"cannot tell the export format from {str(path)!r}; give fmt ("
             + ", ".join(FORMATS)
             + ")"
         )
@@ -349,7 +386,7 @@ def export(
     utilisation : (m,) float, optional
         Buckling utilisation per spring, flagged where over 1 (see :class:`ExportData`).
     """
-    chosen = format_for(fmt)
+    chosen = format_for(fmt, path)
     data = prepare(model, positions, standing=standing, forces=forces, utilisation=utilisation)
     return chosen.write(Path(path), data)
 
