@@ -19,14 +19,17 @@ Exit codes:
 from __future__ import annotations
 
 import argparse
+import ast
 import contextlib
 import importlib
+import os
 import pkgutil
 import signal
 import sys
 import threading
 import traceback
 from collections.abc import Iterator, Sequence
+from typing import NamedTuple
 
 from . import __version__, commands
 from .commands._common import option_message
@@ -42,23 +45,82 @@ class Terminated(KeyboardInterrupt):
     """SIGTERM arrived: raised in the main thread so that clean-up runs as for Ctrl-C."""
 
 
-def command_modules() -> list:
-    """The sub-command modules of :mod:`funicular.commands`, in their listing order."""
+class _Command(NamedTuple):
+    """What the parser needs to list a sub-command, read without importing it."""
+
+    name: str
+    help: str
+    order: int
+    module: str
+
+
+def _constants(path: str) -> dict[str, object]:
+    """The module-level one-line ``NAME = ...``, ``HELP = ...`` and ``ORDER = ...`` literals.
+
+    A line scan, not a parse of the whole file: listing the commands should cost
+    nothing next to the interpreter's start.
+    """
+    found: dict[str, object] = {}
+    try:
+        with open(path, encoding="utf-8") as fh:
+            for line in fh:
+                name, sep, value = line.partition(" = ")
+                if sep and name in ("NAME", "HELP", "ORDER"):
+                    with contextlib.suppress(ValueError, SyntaxError):
+                        found[name] = ast.literal_eval(value.strip())
+                    if len(found) == 3:
+                        break
+    except (OSError, UnicodeDecodeError):
+        return {}
+    return found
+
+
+def _commands() -> list[_Command]:
+    """Every sub-command module of :mod:`funicular.commands`, in listing order.
+
+    A module's ``NAME``, ``HELP`` and ``ORDER`` are read from its source, so that
+    listing the commands imports none of them (and nothing they need); a module
+    whose constants are not plain literals is imported to read them.
+    """
     found = []
     for info in pkgutil.iter_modules(commands.__path__):
         if info.name.startswith("_"):
             continue
-        module = importlib.import_module(f"{commands.__name__}.{info.name}")
-        if hasattr(module, "NAME") and hasattr(module, "run"):
-            found.append(module)
-    return sorted(found, key=lambda m: getattr(m, "ORDER", 50))
+        module = f"{commands.__name__}.{info.name}"
+        path = os.path.join(getattr(info.module_finder, "path", ""), f"{info.name}.py")
+        values = _constants(path)
+        if not (isinstance(values.get("NAME"), str) and isinstance(values.get("HELP"), str)):
+            imported = importlib.import_module(module)
+            if not (hasattr(imported, "NAME") and hasattr(imported, "run")):
+                continue
+            values = {"NAME": imported.NAME, "HELP": imported.HELP, **values}
+            values.setdefault("ORDER", getattr(imported, "ORDER", 50))
+        order = values.get("ORDER", 50)
+        order = order if isinstance(order, int) else 50
+        found.append(_Command(values["NAME"], values["HELP"], order, module))
+    return sorted(found, key=lambda c: c.order)
 
 
-def build_parser() -> argparse.ArgumentParser:
+def command_modules() -> list:
+    """The sub-command modules of :mod:`funicular.commands` (imported), in listing order."""
+    modules = [importlib.import_module(c.module) for c in _commands()]
+    return [m for m in modules if hasattr(m, "NAME") and hasattr(m, "run")]
+
+
+def _command_named(argv: Sequence[str]) -> str:
+    """The sub-command a command line asks for: its first word that is not an option."""
+    return next((word for word in argv if not word.startswith("-")), "")
+
+
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
     """The argument parser with every sub-command.
 
     Option errors raise :class:`argparse.ArgumentError` (``exit_on_error``
-    off) so that :func:`main` words them as every other bad input.
+    off) so that :func:`main` words them as every other bad input. With ``only``
+    set to a command's name, only that command's module is imported and its
+    options added; the others are listed by name and help alone (``only=""``
+    lists them all so), which is all ``funicular --help`` and a run of one
+    command need: start-up does not pay for the commands it does not run.
     """
     parser = argparse.ArgumentParser(
         prog="funicular",
@@ -67,12 +129,14 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"funicular {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for module in command_modules():
+    for command in _commands():
         p = sub.add_parser(
-            module.NAME, help=module.HELP, description=module.HELP, exit_on_error=False
+            command.name, help=command.help, description=command.help, exit_on_error=False
         )
-        module.add_arguments(p)
-        p.set_defaults(_run=module.run)
+        if only is None or only == command.name:
+            module = importlib.import_module(command.module)
+            module.add_arguments(p)
+            p.set_defaults(_run=module.run)
     return parser
 
 
@@ -117,7 +181,8 @@ def _remove_temporaries() -> None:
 
 def _parse(argv: Sequence[str] | None) -> argparse.Namespace | int:
     """The parsed arguments, or the exit code when parsing ends the run (help, errors)."""
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser(only=_command_named(argv))
     try:
         args = parser.parse_args(argv)
     except argparse.ArgumentError as exc:

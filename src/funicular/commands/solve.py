@@ -16,6 +16,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("model", help="model file (JSON) or the name of a built-in example")
     p.add_argument("-o", "--output", type=output_file(".json"), help="result file to write (JSON)")
     add_solver_options(p)
+    p.add_argument(
+        "--progress",
+        action="store_true",
+        help="print one line per Newton iteration (iteration, residual, time) on stderr",
+    )
 
 
 def run(args: argparse.Namespace) -> int:

@@ -11,7 +11,6 @@ from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 
 from .factorization import Factorization
 
@@ -37,6 +36,8 @@ def factor(symbolic: Any, A: sp.csc_matrix) -> tuple[Any, Factorization]:
 
 
 def _superlu(A: sp.csc_matrix, permc: str) -> Any:
+    import scipy.sparse.linalg as spla  # here, not at import: only SuperLU needs it
+
     try:
         return spla.splu(
             A,
