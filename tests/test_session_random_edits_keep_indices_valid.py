@@ -2,7 +2,7 @@
 and replaying the edits that applied gives the same model."""
 
 import numpy as np
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from funicular import ModelError
@@ -64,15 +64,18 @@ def check(session):
     for array in (model.springs_stiffness, model.springs_rest_lengths, model.springs_groups):
         assert len(array) == m
     assert session.structure.matches(model.springs_ends, model.fixed)
-    # supports sit where the model says
+    # supports sit where the model says, but for those on their way along a drag
+    held = model.fixed.copy()
+    held[list(session.moving_supports)] = False
     assert np.array_equal(
-        np.where(model.fixed, session.state.positions, 0.0),
-        np.where(model.fixed, model.positions, 0.0),
+        np.where(held, session.state.positions, 0.0),
+        np.where(held, model.positions, 0.0),
     )
 
 
 @settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.lists(edit, min_size=1, max_size=25))
+@example(ops=[("drag_support", 5, 1.0), ("step", 1)])  # a step taken mid-drag
 def test_random_edit_sequences_never_corrupt_the_model(ops):
     session = Session(grid(4, inset=1, stiffness=500.0), dt=0.02, drag=1.0, journal=True)
     for op in ops:
@@ -86,7 +89,8 @@ def test_random_edit_sequences_never_corrupt_the_model(ops):
     session.flush()
     assert session.pending == 0
     check(session)
-    session.step(2)
+    session.step(2)  # longer than a drag: every dragged support has arrived
+    assert session.moving_supports == ()
     check(session)
     # the applied edits, replayed on the initial model without stepping, give the same model
     assert session.replay().to_dict() == session.model.to_dict()

@@ -232,6 +232,12 @@ class Session(Editing):
         return self._world.drag
 
     @property
+    def moving_supports(self) -> tuple[int, ...]:
+        """Supports being dragged now (:meth:`drag_support`): they sit on their way to the
+        target, not where the model puts them, until their drag ends."""
+        return tuple(sorted(self._world.motions))
+
+    @property
     def running(self) -> bool:
         """True while the background thread steps (not paused)."""
         return self._runner.alive and not self._runner.paused
