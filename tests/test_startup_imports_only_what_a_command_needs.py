@@ -57,9 +57,16 @@ def test_help_lists_every_command_and_imports_none_of_them():
         assert f"\n    {name} " in help_text or f"\n    {name}\n" in help_text, name
     modules = modules_after(code)
     commands = [m for m in under(modules, "funicular.commands") if m != "funicular.commands"]
-    assert [m for m in commands if not m.rsplit(".", 1)[1].startswith("_")] == []
-    for heavy in (*HEAVY, "scipy.sparse.linalg"):
+    assert commands == []
+    for heavy in (*HEAVY, "numpy", "scipy"):  # listing the commands needs no numerics
         assert under(modules, heavy) == [], heavy
+
+
+def test_import_funicular_loads_no_numerics_until_a_name_is_used():
+    modules = modules_after("import funicular")
+    assert under(modules, "numpy") == [] and under(modules, "scipy") == []
+    used = modules_after("import funicular\nmodel_class = funicular.Model")
+    assert "funicular.model" in used and under(used, "numpy")
 
 
 def test_solving_one_spring_imports_only_the_solve_command(tmp_path):

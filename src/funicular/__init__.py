@@ -10,16 +10,19 @@ arrays:
 (True, (60,))
 """
 
-from . import analysis, examples
 from .errors import FunicularError, ModelError, SolverError
-from .model import BEHAVIORS, Model
-from .solvers.static import Equilibrium, solve
-from .state import State
 
 __version__ = "0.1.0"
 
-# Names whose modules a plain ``import funicular`` need not load: resolved on first use.
+# Names resolved on first use, so that ``import funicular`` (and the command line's
+# start, its --help) loads no NumPy or SciPy until something needs them.
+_SUBMODULES = ("analysis", "examples")
 _LAZY = {
+    "BEHAVIORS": "funicular.model",
+    "Equilibrium": "funicular.solvers.static",
+    "Model": "funicular.model",
+    "State": "funicular.state",
+    "solve": "funicular.solvers.static",
     "Optimization": "funicular.design",
     "Session": "funicular.session",
     "StopRules": "funicular.solvers.dynamics",
@@ -30,17 +33,20 @@ _LAZY = {
 
 
 def __getattr__(name: str):
-    if name in _LAZY:
-        import importlib
+    import importlib
 
+    if name in _LAZY:
         value = getattr(importlib.import_module(_LAZY[name]), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module 'funicular' has no attribute {name!r}")
+    elif name in _SUBMODULES:
+        value = importlib.import_module(f"{__name__}.{name}")
+    else:
+        raise AttributeError(f"module 'funicular' has no attribute {name!r}")
+    globals()[name] = value
+    return value
 
 
 def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_LAZY))
+    return sorted(set(globals()) | set(_LAZY) | set(_SUBMODULES))
 
 
 __all__ = [

@@ -32,7 +32,6 @@ from collections.abc import Iterator, Sequence
 from typing import NamedTuple
 
 from . import __version__, commands
-from .commands._common import option_message
 from .errors import FunicularError
 
 __all__ = ["main", "build_parser", "command_modules", "Terminated"]
@@ -186,6 +185,8 @@ def _parse(argv: Sequence[str] | None) -> argparse.Namespace | int:
     try:
         args = parser.parse_args(argv)
     except argparse.ArgumentError as exc:
+        from .commands._common import option_message
+
         print(f"funicular: error: {option_message(exc)}", file=sys.stderr)
         return 2
     except SystemExit as exc:  # --help, --version, argparse's own usage errors
