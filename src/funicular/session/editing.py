@@ -9,6 +9,7 @@ user can change reads in one place, beside the checks of what they may give.
 from __future__ import annotations
 
 import inspect
+from abc import ABC, abstractmethod
 from collections.abc import Sequence
 from typing import Any
 
@@ -30,7 +31,7 @@ Axes = bool | str | Sequence[bool]
 Particles = int | Sequence[int]
 
 
-class Editing:
+class Editing(ABC):
     """The edit methods of a session (a mixin: the session supplies the three hooks below).
 
     Every method raises :class:`~funicular.errors.ModelError` at once for a bad
@@ -38,17 +39,20 @@ class Editing:
     nothing then; otherwise the edit is queued and applies between steps.
     """
 
+    @abstractmethod
     def _submit(self, edit: E.Edit) -> E.World:
         """Queue ``edit``; return the world as it will be once it has applied."""
-        raise NotImplementedError
+        ...
 
+    @abstractmethod
     def _initial_model(self) -> Model:
         """The model the session started from (what :meth:`reset` goes back to)."""
-        raise NotImplementedError
+        ...
 
+    @abstractmethod
     def _stopping(self) -> bool:
         """True while the session is being stopped (a long edit then gives up)."""
-        raise NotImplementedError
+        ...
 
     def move_support(self, i: int, position: Sequence[float]) -> None:
         """Set the restrained coordinates of support ``i`` to ``position`` (free ones move on)."""

@@ -102,7 +102,12 @@ class Edit:
         return self.key
 
     def apply(self, w: World, t: float) -> Change:
-        raise NotImplementedError
+        """Apply the edit to ``w`` at time ``t``; what changed (for undo and the journal).
+
+        Every edit that changes the world defines it; undo and redo are carried out
+        by the history instead, which never calls this.
+        """
+        raise TypeError(f"{type(self).__name__} is not applied to a world on its own")
 
     def check(self, w: World, t: float) -> Change:
         """Apply to the validation mirror (the same as :meth:`apply` unless costly)."""

@@ -10,6 +10,7 @@ and value edits reach it through :meth:`TimeIntegrator.update`.
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from typing import ClassVar
 
 import numpy as np
@@ -23,7 +24,7 @@ from .system import MotionSystem, NonFinite, StepInfo, check_dt
 __all__ = ["TimeIntegrator"]
 
 
-class TimeIntegrator:
+class TimeIntegrator(ABC):
     """Advances a model's state by one time step.
 
     Subclasses set ``name`` (the name :data:`~funicular.solvers.dynamics.INTEGRATORS`
@@ -166,9 +167,10 @@ class TimeIntegrator:
         """BLAS threads during a step (None: leave the pools as they are)."""
         return None
 
+    @abstractmethod
     def _advance(
         self, x: np.ndarray, v: np.ndarray, dt: float
     ) -> tuple[np.ndarray, np.ndarray, int, np.ndarray | None]:
         """New positions and velocities (fresh arrays), sub-steps taken, and the
         out-of-balance force at the new positions when the scheme computed it (else None)."""
-        raise NotImplementedError
+        ...

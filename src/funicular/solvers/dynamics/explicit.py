@@ -10,6 +10,7 @@ bound is refreshed every step because the geometric stiffness changes as the net
 from __future__ import annotations
 
 import math
+from abc import abstractmethod
 from typing import ClassVar
 
 import numpy as np
@@ -75,6 +76,7 @@ class ExplicitIntegrator(TimeIntegrator):
                 break
         return x, v, substeps, None
 
+    @abstractmethod
     def substep(self, x: np.ndarray, v: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
         """One sub-step of length ``h`` (within the stable step): new (x, v) arrays."""
-        raise NotImplementedError
+        ...
