@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ..analysis import vertical_axis
 from ..errors import FunicularError
 from . import scene
 from .publish import ROOT
@@ -233,7 +234,7 @@ class Selection:
             model = session.model
             positions = app.current_positions()
             mirrored = scene.display_positions(model, positions, True)
-            axis = int(np.argmax(np.abs(model.gravity))) if np.any(model.gravity) else 2
+            axis = vertical_axis(model)
             ref = 0.5 * (mirrored[i, axis] + positions[i, axis])
             p[axis] = 2.0 * ref - p[axis]
         try:
