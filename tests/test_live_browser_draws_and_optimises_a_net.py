@@ -26,7 +26,13 @@ from funicular.live.app import LiveApp  # noqa: E402
 pytestmark = [pytest.mark.browser, pytest.mark.slow]
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
-ARGS = ["--no-sandbox", "--disable-gpu", "--use-gl=swiftshader", "--enable-unsafe-swiftshader"]
+ARGS = [
+    "--no-sandbox",
+    "--disable-gpu",
+    "--use-gl=swiftshader",
+    "--enable-unsafe-swiftshader",
+    "--disable-background-networking",  # this machine's closed network refuses it anyway
+]
 CORNERS = [0, 9, 90, 99]
 CENTRE = 44
 
