@@ -117,6 +117,9 @@ def test_add_particle_on_the_plane_and_from_a_particle(drawing):
     ):
         drawing.add_particle([0, 0, 0], from_particle=7)
     assert _now(drawing).n_particles == 2
+    drawing.session.undo()  # the particle drawn from another and its spring: one undo step
+    m = _now(drawing)
+    assert (m.n_particles, m.n_springs) == (1, 0)
 
 
 @pytest.mark.parametrize(
@@ -152,6 +155,10 @@ def test_draw_chain_joins_two_particles_with_n_links_as_the_panel_says(drawing, 
     path = {tuple(sorted(e)) for e in m.springs_ends[links].tolist()}
     nodes = [0, *new, 5]
     assert path == {tuple(sorted(p)) for p in zip(nodes[:-1], nodes[1:], strict=True)}
+    drawing.session.undo()  # one undo takes the whole chain back
+    back = _now(drawing)
+    assert (back.n_particles, back.n_springs) == (m0.n_particles, m0.n_springs)
+    np.testing.assert_array_equal(back.springs_ends, m0.springs_ends)
 
 
 def test_connect_subdivide_and_delete_are_undoable(drawing):

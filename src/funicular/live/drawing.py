@@ -337,14 +337,15 @@ class Drawing:
         """Add a particle at ``position``; from a particle, a spring joins them too.
 
         The new spring (from ``from_particle``) is unstressed: its rest length is the
-        distance. Returns the new particle's index.
+        distance. Returns the new particle's index. One undo takes both back.
         """
         if from_particle is not None:
             self._particle(from_particle)
             _positive(stiffness, "new spring: stiffness")
-        i = self.session.add_particle(position, mass=mass, fixed=fixed)
-        if from_particle is not None:
-            self.session.add_spring(int(from_particle), i, stiffness=float(stiffness))
+        with self.session.undo_step():  # the particle and its spring: one undo step
+            i = self.session.add_particle(position, mass=mass, fixed=fixed)
+            if from_particle is not None:
+                self.session.add_spring(int(from_particle), i, stiffness=float(stiffness))
         return i
 
     def draw_chain(
@@ -361,7 +362,7 @@ class Drawing:
 
         The ``n - 1`` new particles (of ``mass`` each) start evenly on the straight
         line; every link has stiffness ``stiffness`` and rest length ``rest_scale``
-        times its drawn length. (One spring added, then subdivided: two undo steps.)
+        times its drawn length. One undo takes the whole chain back.
         """
         a, b = self._pair(i, j, "draw chain")
         n = _count(n, 1, "draw chain: n")
@@ -373,10 +374,11 @@ class Drawing:
         if span == 0:
             raise ModelError(f"draw chain: particles {a} and {b} are at the same place")
         # n pieces in series of one spring get n times its stiffness and 1/n of its length
-        s = self.session.add_spring(a, b, stiffness=k / n, rest_length=span * scale)
-        if n == 1:
-            return []
-        first = self.session.subdivide_spring(s, mass, n=n)
+        with self.session.undo_step():  # the spring and its subdivision: one undo step
+            s = self.session.add_spring(a, b, stiffness=k / n, rest_length=span * scale)
+            if n == 1:
+                return []
+            first = self.session.subdivide_spring(s, mass, n=n)
         return list(range(first, first + n - 1))
 
     def connect(self, i: int, j: int, *, stiffness: float = 1e3, rest_scale: float = 1.0) -> int:

@@ -90,6 +90,9 @@ class Edit:
     kind: ClassVar[str] = "value"  # "value" | "topology" | "reset" | "undo"
     whole: ClassVar[bool] = False  # undo brings the whole world before it back
     undoable: ClassVar[bool] = True
+    #: Edits submitted with the same ``step`` (see :meth:`Session.undo_step`) are one
+    #: undo step, whatever their kinds.
+    step: Hashable | None = field(default=None, kw_only=True)
 
     @property
     def key(self) -> tuple[str, Any] | None:
@@ -98,8 +101,9 @@ class Edit:
 
     @property
     def merge(self) -> Hashable | None:
-        """Consecutive edits with the same merge key are one undo step (default: the key)."""
-        return self.key
+        """Consecutive edits with the same merge key are one undo step (default: the key,
+        or the step they were submitted in)."""
+        return self.key if self.step is None else ("step", self.step)
 
     def apply(self, w: World, t: float) -> Change:
         """Apply the edit to ``w`` at time ``t``; what changed (for undo and the journal).

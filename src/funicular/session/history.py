@@ -57,10 +57,18 @@ class History:
         """Keep ``before`` for undo unless ``edit`` continues the step on top; True if kept."""
         self.redo_stack.clear()
         merge = edit.merge
-        kept = merge is None or merge != self.merge_open
+        kept = merge is None or merge != self.merge_open or not self.undo_stack
         if kept:
             self.undo_stack.append(Snapshot(before, change.mapping, edit.whole))
             del self.undo_stack[: -self.depth]
+        elif change.mapping is not None:  # one step of several edits: compose their mappings
+            top = self.undo_stack[-1]
+            first = top.mapping
+            if first is None:
+                first = np.arange(top.world.model.n_particles)
+            later = change.mapping
+            composed = np.where(later >= 0, first[np.maximum(later, 0)], -1)
+            self.undo_stack[-1] = top._replace(mapping=composed)
         self.merge_open = merge
         return kept
 

@@ -37,9 +37,11 @@ True
 
 from __future__ import annotations
 
+import contextlib
+import dataclasses
 import threading
 from collections import deque
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
 import numpy as np
@@ -181,6 +183,7 @@ class Session(Editing):
         self._state = State(self._world.positions, self._world.velocities, 0.0)
         self._history = History(undo_depth)
         self._lock = threading.RLock()  # the right to step or apply edits
+        self._steps = threading.local()  # the undo step a thread's edits belong to
         self._queue = EditQueue(lambda: (self._world, self._history), max_pending, edit_timeout)
         self._runner = Runner()
         self._topology: bool | None = False  # structure update owed by the edits of a batch
@@ -379,6 +382,36 @@ class Session(Editing):
             raise ModelError(f"rate must be a number of frames per second > 0, got {rate!r}")
         return self._subscribers.add(callback, float(rate))
 
+    @contextlib.contextmanager
+    def undo_step(self) -> Iterator[None]:
+        """Edits submitted inside the block (from this thread) are one undo step.
+
+        For an action made of several edits, such as drawing a chain (a spring, then
+        subdivided): one :meth:`undo` takes all of them back. Nested blocks belong to
+        the outermost one.
+
+        >>> from funicular.examples import chain
+        >>> s = Session(chain(4))
+        >>> before = s.model.n_particles
+        >>> with s.undo_step():
+        ...     spring = s.add_spring(0, 2, stiffness=10.0)
+        ...     first = s.subdivide_spring(spring, 1.0, n=3)
+        >>> s.flush()
+        >>> s.model.n_particles - before, s.undo_steps
+        (2, 1)
+        >>> s.undo(); s.flush()
+        >>> s.model.n_particles - before, s.model.n_springs
+        (0, 4)
+        """
+        if getattr(self._steps, "token", None) is not None:
+            yield
+            return
+        self._steps.token = object()
+        try:
+            yield
+        finally:
+            self._steps.token = None
+
     # ------------------------------------------------------------- internals
     def _initial_model(self) -> Model:
         return self._initial
@@ -388,6 +421,9 @@ class Session(Editing):
 
     def _submit(self, edit: E.Edit) -> E.World:
         """Check ``edit`` against the queued future and queue it; return that future."""
+        step = getattr(self._steps, "token", None)
+        if step is not None and edit.undoable and edit.step is None:
+            edit = dataclasses.replace(edit, step=step)
         shadow = self._queue.submit(edit, self._state.time, self._make_room)
         self._runner.notify()
         return shadow
