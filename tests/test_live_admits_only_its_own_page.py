@@ -24,6 +24,7 @@ from websockets.sync.client import connect  # noqa: E402
 from funicular.examples import chain  # noqa: E402
 from funicular.live.access import markdown_literal, refusal  # noqa: E402
 from funicular.live.app import LiveApp  # noqa: E402
+from live_page import wait as _wait  # noqa: E402
 
 PROTOCOL = f"viser-v{viser.__version__}"
 
@@ -148,15 +149,6 @@ def _send(port, messages, origin):
                 ws.recv(timeout=1.0)
         except (ConnectionClosed, TimeoutError):
             pass
-
-
-def _wait(predicate, timeout=10.0):
-    import time
-
-    end = time.monotonic() + timeout
-    while time.monotonic() < end and not predicate():
-        time.sleep(0.02)
-    return predicate()
 
 
 def test_a_foreign_page_cannot_open_another_model_but_the_own_page_can():

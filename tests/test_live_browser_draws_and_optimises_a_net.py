@@ -9,9 +9,6 @@ by *Optimise* within the goal tolerance; *Undo* brings the form before back.
 
 from __future__ import annotations
 
-import shutil
-import time
-
 import numpy as np
 import pytest
 
@@ -22,49 +19,22 @@ playwright_api = pytest.importorskip(
 
 from funicular.examples import chain  # noqa: E402
 from funicular.live.app import LiveApp  # noqa: E402
+from live_page import chromium, press, type_into  # noqa: E402
+from live_page import wait as _poll  # noqa: E402
 
 pytestmark = [pytest.mark.browser, pytest.mark.slow]
 
-CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
-ARGS = [
-    "--no-sandbox",
-    "--disable-gpu",
-    "--use-gl=swiftshader",
-    "--enable-unsafe-swiftshader",
-    "--disable-background-networking",  # this machine's closed network refuses it anyway
-]
 CORNERS = [0, 9, 90, 99]
 CENTRE = 44
 
 
+def _wait(predicate, timeout=30.0):
+    return _poll(predicate, timeout)
+
+
 @pytest.fixture(scope="module")
 def browser():
-    if CHROMIUM is None:
-        pytest.skip(
-            "browser tests need a chromium executable on PATH (Debian: apt install chromium)"
-        )
-    with playwright_api.sync_playwright() as p:
-        b = p.chromium.launch(executable_path=CHROMIUM, args=ARGS)
-        yield b
-        b.close()
-
-
-def _field(page, label):
-    """The input on the GUI row labelled ``label``."""
-    return page.locator(
-        f"xpath=//label[normalize-space(text())='{label}']"
-        "/ancestor::div[contains(@class,'mantine-Flex-root')][1]//input[not(@type='hidden')]"
-    ).first
-
-
-def _type(page, label, text):
-    box = _field(page, label)
-    box.fill(str(text))
-    box.press("Enter")
-
-
-def _press(page, name):
-    page.get_by_role("button", name=name, exact=True).click()
+    yield from chromium(playwright_api)
 
 
 def _open_folder(page, title, inside):
@@ -74,18 +44,9 @@ def _open_folder(page, title, inside):
     page.get_by_role("button", name=inside, exact=True).wait_for(timeout=10_000)
 
 
-def _wait(predicate, timeout=30.0):
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if predicate():
-            return True
-        time.sleep(0.05)
-    return False
-
-
 def _settled(app, page):
     before = app.session.model_version
-    _press(page, "Solve now")
+    press(page, "Solve now")
     assert _wait(lambda: app.session.model_version > before and app.session.pending == 0)
     assert _wait(lambda: app.status()["balance"] < 1e-6)
 
@@ -98,14 +59,14 @@ def test_a_net_drawn_in_the_page_hangs_and_optimises_to_its_goal(browser):
 
         # Draw: a 10 x 10 grid, its four corners fixed
         _open_folder(page, "Draw", "Create")
-        _type(page, "nx", "10")
-        _type(page, "ny", "10")
-        _press(page, "Create")
+        type_into(page, "nx", "10")
+        type_into(page, "ny", "10")
+        press(page, "Create")
         assert _wait(lambda: app.session.model.n_particles == 100)
-        _type(page, "Select particles", ", ".join(map(str, CORNERS)))
-        _press(page, "Select")
+        type_into(page, "Select particles", ", ".join(map(str, CORNERS)))
+        press(page, "Select")
         assert _wait(lambda: app.selection.particles == CORNERS)
-        _press(page, "Fix selected")
+        press(page, "Fix selected")
         assert _wait(lambda: int(app.session.model.fixed.all(axis=1).sum()) == 4)
         m = app.session.model
         assert (m.n_particles, m.n_springs) == (100, 180)
@@ -115,10 +76,10 @@ def test_a_net_drawn_in_the_page_hangs_and_optimises_to_its_goal(browser):
         assert app.current_positions()[CENTRE, 2] < -1.0
 
         # a chain of 5 links between two corners
-        _type(page, "Select particles", "0, 99")
-        _press(page, "Select")
-        _type(page, "Chain links", "5")
-        _press(page, "Draw chain")
+        type_into(page, "Select particles", "0, 99")
+        press(page, "Select")
+        type_into(page, "Chain links", "5")
+        press(page, "Draw chain")
         assert _wait(lambda: app.session.model.n_springs == 185)
         assert app.session.model.n_particles == 104
         _settled(app, page)
@@ -127,17 +88,17 @@ def test_a_net_drawn_in_the_page_hangs_and_optimises_to_its_goal(browser):
         before = app.current_positions()
         target = round(float(before[CENTRE, 2]) + 0.5, 3)
         _open_folder(page, "Goals", "Optimise")
-        _type(page, "Select particles", str(CENTRE))
-        _press(page, "Select")
+        type_into(page, "Select particles", str(CENTRE))
+        press(page, "Select")
         assert _wait(lambda: app.selection.particles == [CENTRE])
-        _type(page, "Target z", f"{target:.3f}")
-        _press(page, "Target height")
+        type_into(page, "Target z", f"{target:.3f}")
+        press(page, "Target height")
         page.get_by_text("height of particle 44").first.wait_for(timeout=10_000)
-        _press(page, "Allow")
+        press(page, "Allow")
         goals = app.panels.goals
         assert _wait(lambda: len(goals.board.parameters) == 1)
         assert goals.board.goals[0].entry["target"] == [[target]]
-        _press(page, "Optimise")
+        press(page, "Optimise")
         assert _wait(lambda: goals.optimiser.result is not None, 120)
         assert goals.optimiser.error is None
         app.session.flush()
@@ -146,7 +107,7 @@ def test_a_net_drawn_in_the_page_hangs_and_optimises_to_its_goal(browser):
         page.get_by_text("optimised: iteration").first.wait_for(timeout=10_000)
 
         # Undo: the form before the optimisation
-        _press(page, "Undo")
+        press(page, "Undo")
         assert _wait(lambda: abs(app.current_positions()[CENTRE, 2] - before[CENTRE, 2]) < 1e-6)
         np.testing.assert_allclose(app.current_positions(), before, atol=1e-6)
         page.close()

@@ -9,7 +9,6 @@ reports, not the pixels.
 
 from __future__ import annotations
 
-import shutil
 import time
 
 import numpy as np
@@ -22,30 +21,21 @@ playwright_api = pytest.importorskip(
 
 from funicular.examples import chain  # noqa: E402
 from funicular.live.app import LiveApp  # noqa: E402
+from live_page import chromium, field, press, type_into  # noqa: E402
+from live_page import wait as _poll  # noqa: E402
 
 pytestmark = [pytest.mark.browser, pytest.mark.slow]
 
-CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
-ARGS = [
-    "--no-sandbox",
-    "--disable-gpu",
-    "--use-gl=swiftshader",
-    "--enable-unsafe-swiftshader",
-    "--disable-background-networking",
-]
 VIEWPORT = {"width": 1100, "height": 700}
+
+
+def _wait(predicate, timeout=15.0):
+    return _poll(predicate, timeout)
 
 
 @pytest.fixture(scope="module")
 def browser():
-    if CHROMIUM is None:
-        pytest.skip(
-            "browser tests need a chromium executable on PATH (Debian: apt install chromium)"
-        )
-    with playwright_api.sync_playwright() as p:
-        b = p.chromium.launch(executable_path=CHROMIUM, args=ARGS)
-        yield b
-        b.close()
+    yield from chromium(playwright_api)
 
 
 def _open(browser, app):
@@ -55,33 +45,6 @@ def _open(browser, app):
     return page
 
 
-def _field(page, label):
-    """The input on the GUI row labelled ``label``."""
-    return page.locator(
-        f"xpath=//label[normalize-space(text())='{label}']"
-        "/ancestor::div[contains(@class,'mantine-Flex-root')][1]//input[not(@type='hidden')]"
-    ).first
-
-
-def _type(page, label, text):
-    box = _field(page, label)
-    box.fill(str(text))
-    box.press("Enter")
-
-
-def _press(page, name):
-    page.get_by_role("button", name=name, exact=True).click()
-
-
-def _wait(predicate, timeout=15.0):
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if predicate():
-            return True
-        time.sleep(0.05)
-    return False
-
-
 def _lowest(app):
     return float(app.current_positions()[:, 2].min())
 
@@ -89,7 +52,7 @@ def _lowest(app):
 def _solved(app, page):
     """Press Solve now in the page; wait until the server reports static equilibrium."""
     before = app.session.model_version
-    _press(page, "Solve now")
+    press(page, "Solve now")
     assert _wait(lambda: app.session.model_version > before and app.session.pending == 0)
     assert _wait(lambda: app.status()["balance"] < 1e-6)
     return _lowest(app)
@@ -112,7 +75,7 @@ def running_app():
 def test_page_loads_shows_the_controls_and_draws_the_net(browser, running_app):
     page = _open(browser, running_app)
     for label in ("Gravity", "Length scale", "Stiffness scale", "Damping", "Drag", "Integrator"):
-        assert _field(page, label).is_visible(), label
+        assert field(page, label).is_visible(), label
     for name in ("Pause", "Step", "Reset", "Undo", "Solve now"):
         assert page.get_by_role("button", name=name, exact=True).is_visible(), name
     page.get_by_text("particles ·").first.wait_for(timeout=10_000)
@@ -134,7 +97,7 @@ def test_page_loads_shows_the_controls_and_draws_the_net(browser, running_app):
 def test_gravity_typed_in_the_page_changes_the_reported_form(browser, running_app):
     page = _open(browser, running_app)
     low = _solved(running_app, page)
-    _type(page, "Gravity", "25")
+    type_into(page, "Gravity", "25")
     assert _wait(lambda: np.allclose(running_app.session.model.gravity, [0, 0, -25]))
     deeper = _solved(running_app, page)
     page.close()
@@ -145,7 +108,7 @@ def test_length_scale_typed_in_the_page_changes_the_reported_form(browser, runni
     page = _open(browser, running_app)
     low = _solved(running_app, page)
     rest = running_app.session.model.springs_rest_lengths.copy()
-    _type(page, "Length scale", "1.3")
+    type_into(page, "Length scale", "1.3")
     assert _wait(lambda: np.allclose(running_app.session.model.springs_rest_lengths, 1.3 * rest))
     deeper = _solved(running_app, page)
     page.close()
@@ -155,14 +118,14 @@ def test_length_scale_typed_in_the_page_changes_the_reported_form(browser, runni
 def test_pause_in_the_page_stops_time_and_play_restarts_it(browser, running_app):
     page = _open(browser, running_app)
     assert _wait(lambda: running_app.session.time > 0.2)
-    _press(page, "Pause")
+    press(page, "Pause")
     page.get_by_role("button", name="Play", exact=True).wait_for(timeout=10_000)
     assert _wait(lambda: not running_app.session.running)
     t = running_app.session.time
     time.sleep(0.5)
     assert running_app.session.time == t
     page.get_by_text("paused ·").first.wait_for(timeout=10_000)
-    _press(page, "Play")
+    press(page, "Play")
     assert _wait(lambda: running_app.session.time > t + 0.1)
     page.close()
 
@@ -170,17 +133,17 @@ def test_pause_in_the_page_stops_time_and_play_restarts_it(browser, running_app)
 def test_reset_in_the_page_restores_the_start(browser, running_app):
     page = _open(browser, running_app)
     start = running_app.session.model.positions.copy()
-    _type(page, "Gravity", "20")
+    type_into(page, "Gravity", "20")
     assert _wait(lambda: _lowest(running_app) < -1.0)
-    _press(page, "Reset")
+    press(page, "Reset")
     assert _wait(lambda: np.allclose(running_app.session.model.gravity, [0, 0, -9.81]))
-    assert _wait(lambda: _field(page, "Gravity").input_value() == "9.81")
-    _press(page, "Pause")
+    assert _wait(lambda: field(page, "Gravity").input_value() == "9.81")
+    press(page, "Pause")
     assert _wait(lambda: not running_app.session.running)
     # Reset put the particles back at rest where they were drawn, at t = 0; since then
     # the session may have stepped a little (it keeps running): it is near the start.
     assert running_app.session.time < 5.0
-    _press(page, "Reset")
+    press(page, "Reset")
     assert _wait(lambda: running_app.session.pending == 0 and running_app.session.time == 0.0)
     np.testing.assert_allclose(running_app.current_positions(), start)
     page.close()
@@ -201,8 +164,8 @@ def test_clicking_the_net_selects_the_particle_under_the_pointer(browser, paused
     _click_center(page)  # the straight chain's middle particle is at the view's centre
     assert _wait(lambda: paused_app.selection.particles == [5])
     page.get_by_text("particle 5").first.wait_for(timeout=10_000)
-    _type(page, "Load (fx, fy, fz)", "0, 0, -7")
-    _press(page, "Apply load")
+    type_into(page, "Load (fx, fy, fz)", "0, 0, -7")
+    press(page, "Apply load")
     assert _wait(lambda: paused_app.session.model.loads[5].tolist() == [0.0, 0.0, -7.0])
     page.close()
 
@@ -214,19 +177,19 @@ def test_bad_input_in_the_page_shows_an_error_and_changes_nothing(browser, pause
     _click_center(page)
     assert _wait(lambda: paused_app.selection.particles == [5])
     # A load that is not numbers.
-    _type(page, "Load (fx, fy, fz)", "down, a lot, please")
-    _press(page, "Apply load")
+    type_into(page, "Load (fx, fy, fz)", "down, a lot, please")
+    press(page, "Apply load")
     page.get_by_text("must be three numbers").first.wait_for(timeout=10_000)
     # A spring from particle 5 to itself: shift-click the same particle, connect.
     _click_center(page, shift=True)
     assert _wait(lambda: paused_app.selection.particles == [5, 5])
-    _press(page, "Connect picked particles")
+    press(page, "Connect picked particles")
     page.get_by_text("to itself").first.wait_for(timeout=10_000)
     # A negative stiffness on a spring.
     paused_app.selection.select(None, spring=2)
     page.get_by_text("spring 2").first.wait_for(timeout=10_000)
-    _type(page, "Stiffness", "-5")
-    _press(page, "Apply stiffness")
+    type_into(page, "Stiffness", "-5")
+    press(page, "Apply stiffness")
     page.get_by_text("must be finite and > 0").first.wait_for(timeout=10_000)
     paused_app.session.flush()
     assert paused_app.session.model.to_dict() == before
@@ -236,8 +199,8 @@ def test_bad_input_in_the_page_shows_an_error_and_changes_nothing(browser, pause
 def test_two_tabs_share_the_session_and_closing_one_leaves_it_running(browser, running_app):
     first, second = _open(browser, running_app), _open(browser, running_app)
     assert _wait(lambda: len(running_app.server.get_clients()) == 2)
-    _type(first, "Gravity", "15")
-    assert _wait(lambda: _field(second, "Gravity").input_value() == "15")
+    type_into(first, "Gravity", "15")
+    assert _wait(lambda: field(second, "Gravity").input_value() == "15")
     first.close()
     assert _wait(lambda: len(running_app.server.get_clients()) == 1)
     t = running_app.session.time
@@ -251,7 +214,7 @@ def test_two_tabs_share_the_session_and_closing_one_leaves_it_running(browser, r
 def test_with_a_token_the_printed_address_opens_the_page_and_the_bare_one_does_not(browser):
     with LiveApp(chain(10, stiffness=200.0), port=0, start=False, token="t0ken-42") as live:
         page = _open(browser, live)  # live.url: the page, told to present the token
-        _type(page, "Gravity", "12")
+        type_into(page, "Gravity", "12")
         assert _wait(lambda: np.allclose(live.session.model.gravity, [0, 0, -12]))
         page.close()
         bare = browser.new_page(viewport=VIEWPORT)

@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import json
 import threading
-import time
 from types import SimpleNamespace
 
 import numpy as np
@@ -20,6 +19,7 @@ from websockets.sync.client import connect  # noqa: E402
 from funicular.design import design_from_dict  # noqa: E402
 from funicular.examples import grid  # noqa: E402
 from funicular.live.app import LiveApp  # noqa: E402
+from live_page import wait  # noqa: E402
 
 CORNERS = [0, 9, 90, 99]
 CENTRE = 44
@@ -37,12 +37,7 @@ def _press(button):
 
 
 def _wait(predicate, timeout=30.0):
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if predicate():
-            return True
-        time.sleep(0.02)
-    return False
+    return wait(predicate, timeout)
 
 
 def _grid(app, nx=10, ny=10, supports="none"):

@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import json
 import threading
-import time
 
 import numpy as np
 import pytest
@@ -16,6 +15,7 @@ from funicular.errors import ModelError
 from funicular.live.drawing import grid_net
 from funicular.live.goals import GoalBoard, Optimiser
 from funicular.session import Session
+from live_page import wait
 
 CENTRE = 44  # a 10 x 10 grid's particle next to its centre
 
@@ -249,12 +249,7 @@ def test_stop_keeps_the_best_form_so_far_and_the_session_steps_again(net):
 
 
 def _wait(predicate, timeout=30.0):
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if predicate():
-            return True
-        time.sleep(0.02)
-    return False
+    return wait(predicate, timeout)
 
 
 def test_optimise_without_goals_or_parameters_says_what_is_missing(net):

@@ -22,6 +22,7 @@ from websockets.sync.client import connect  # noqa: E402
 from funicular.examples import chain, grid  # noqa: E402
 from funicular.io.result import _from_result_document  # noqa: E402
 from funicular.live.app import LiveApp  # noqa: E402
+from live_page import wait as _wait  # noqa: E402
 
 
 @pytest.fixture
@@ -33,15 +34,6 @@ def app():
 
 def _press(button):
     button.value = True  # what a click in the page does
-
-
-def _wait(predicate, timeout=10.0):
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if predicate():
-            return True
-        time.sleep(0.02)
-    return False
 
 
 def test_gravity_slider_sets_the_session_gravity(app):
