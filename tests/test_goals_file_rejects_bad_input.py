@@ -76,7 +76,7 @@ def doc(parameters=None, goals=None, constraints=None, **extra):
          r"goal 0 \(position\): target '../secret.json' names a file"),
         (doc(optimizer={"method": "newton"}),
          "'optimizer': 'method': unknown optimiser 'newton'; expected one of 'L-BFGS-B', "
-         "'SLSQP', 'trust-constr'"),
+         "'SLSQP', 'trust-constr', 'least-squares'"),
         (doc(optimizer={"max_iterations": 0}),
          "'optimizer': 'max_iterations' must be >= 1, got 0"),
         ({**doc(), "version": 2}, "unsupported goals file version 2"),

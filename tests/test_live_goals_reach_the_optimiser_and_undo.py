@@ -128,7 +128,7 @@ def _lengths(model, x):
         (
             lambda b, m, x: b.set_optimizer("newton"),
             r"^optimiser: unknown method 'newton'; "
-            r"expected one of 'L-BFGS-B', 'SLSQP', 'trust-constr'$",
+            r"expected one of 'L-BFGS-B', 'SLSQP', 'trust-constr', 'least-squares'$",
         ),
         (
             lambda b, m, x: b.load({"format": "funicular-goals", "version": 2}, m),

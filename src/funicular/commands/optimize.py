@@ -55,7 +55,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--method",
         type=str.lower,
-        choices=["l-bfgs-b", "slsqp", "trust-constr"],
+        choices=["l-bfgs-b", "slsqp", "trust-constr", "least-squares"],
         help="optimiser (default: the goals file's, else L-BFGS-B, or SLSQP with constraints)",
     )
     p.add_argument("--max-iterations", type=int, help="iteration bound (default: the goals')")
@@ -64,6 +64,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--tension-only",
         action="store_true",
         help="every spring a cable (slack in compression), as for funicular solve",
+    )
+    p.add_argument(
+        "--no-target-start",
+        action="store_true",
+        help="with position goals on every free coordinate, do not start from the values "
+        "that balance the target form (start from the model's)",
     )
     p.add_argument("--figure", metavar="BASE", help="write BASE.png / BASE.svg: before and after")
     p.add_argument("--json", action="store_true", help="print the report as JSON")
@@ -81,6 +87,11 @@ def _report_lines(model, result) -> list[str]:
         f"loss {result.loss_initial:.6g} -> {result.loss:.6g} in {result.iterations} "
         f"iterations ({result.evaluations} equilibrium solves), {result.method}",
     ]
+    if result.start_kind == "target form":
+        lines.append(
+            "start: the values that balance the target form (out of balance by "
+            f"{result.start_imbalance:.3g} of the load scale), loss {result.history[1]:.6g}"
+        )
     for g in result.goals:
         what = "load path" if g["kind"] == "load_path" else "worst error"
         lines.append(
@@ -174,6 +185,7 @@ def run(args: argparse.Namespace) -> int:
         max_iterations=args.max_iterations,
         backend=args.backend,
         callback=_Progress(not args.json),
+        target_start=not args.no_target_start,
     )
     if args.json:
         report = result.to_dict()

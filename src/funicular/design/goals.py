@@ -129,22 +129,67 @@ class Goal:
         else:  # force, equal_force (Σ offsets = 0, so the mean's derivative drops out)
             out.forces[i] += e
 
+    # ------------------------------------------------- as least-squares residuals
+    @property
+    def is_least_squares(self) -> bool:
+        """Whether the term is a sum of squares (every kind but load_path)."""
+        return self.kind != "load_path"
+
+    @property
+    def n_residuals(self) -> int:
+        """Length of :meth:`residuals`: one per item and axis."""
+        if self.kind in ("position", "reaction"):
+            return len(self.index) * len(self.axes)
+        return len(self.index)
+
+    def residuals(self, q: Quantities) -> np.ndarray:
+        """(r,) residuals whose squares sum to this goal's term: √(weight / items) × offset."""
+        return self._root() * self._offsets(q).ravel()
+
+    def residual_tangent(self, dq: Quantities) -> np.ndarray:
+        """(r,) change of :meth:`residuals` for a change ``dq`` of the quantities."""
+        return self._root() * self._offsets(dq, linear=True).ravel()
+
+    def add_residual_cotangent(self, u: np.ndarray, out: Quantities) -> None:
+        """Add (∂ residuals / ∂ quantities)ᵀ u to ``out`` (u of shape (..., r))."""
+        i = self.index
+        lead = u.shape[:-1]
+        c = self._root() * u
+        if self.kind in ("position", "reaction"):
+            c = c.reshape(lead + (len(i), len(self.axes)))
+            target = out.positions if self.kind == "position" else out.reactions
+            target[..., i[:, None], self.axes[None, :]] += c
+            return
+        if self.kind in ("equal_force", "equal_length"):
+            c = c - c.mean(axis=-1, keepdims=True)  # the mean is subtracted from every item
+        if self.kind in ("length", "equal_length"):
+            out.lengths[..., i] += c
+        else:
+            out.forces[..., i] += c
+
+    def _root(self) -> float:
+        if self.kind == "load_path":
+            raise ModelError(f"{self.label}: a load path is not a sum of squares")
+        return float(np.sqrt(self.weight / len(self.index)))
+
     def worst(self, q: Quantities) -> float:
         """The largest item error in model units (the load path itself for load_path)."""
         if self.kind == "load_path":
             return float(np.sum(np.abs(q.forces[self.index]) * q.lengths[self.index]))
         return float(np.max(np.abs(self.errors(q)), initial=0.0))
 
-    def _offsets(self, q: Quantities) -> np.ndarray:
+    def _offsets(self, q: Quantities, linear: bool = False) -> np.ndarray:
+        """Offsets from the targets (``linear``: without the targets, for a change of q)."""
         i = self.index
+        target = 0.0 if linear else self.target
         if self.kind == "position":
-            return q.positions[i[:, None], self.axes[None, :]] - self.target
+            return q.positions[i[:, None], self.axes[None, :]] - target
         if self.kind == "reaction":
-            return q.reactions[i[:, None], self.axes[None, :]] - self.target
+            return q.reactions[i[:, None], self.axes[None, :]] - target
         if self.kind == "force":
-            return q.forces[i] - self.target[:, 0]
+            return q.forces[i] - (0.0 if linear else self.target[:, 0])
         if self.kind == "length":
-            return q.lengths[i] - self.target[:, 0]
+            return q.lengths[i] - (0.0 if linear else self.target[:, 0])
         if self.kind == "equal_length":
             lengths = q.lengths[i]
             return lengths - lengths.mean()

@@ -6,7 +6,7 @@ Contract (fields are added, never renamed)::
      "parameters": [{"kind": KIND, SELECTION, "min": a, "max": b, "shared": bool}, ...],
      "goals": [{"kind": KIND, SELECTION, "target": ..., "weight": w}, ...],
      "constraints": [{"kind": KIND, SELECTION, "min": a, "max": b}, ...],
-     "optimizer": {"method": "L-BFGS-B" | "SLSQP" | "trust-constr",
+     "optimizer": {"method": "L-BFGS-B" | "SLSQP" | "trust-constr" | "least-squares",
                    "max_iterations": N, "tolerance": t}}
 
 A target given as a string names a JSON file in the goals file's folder (or below)
@@ -41,7 +41,7 @@ __all__ = [
 ]
 
 GOALS_FORMAT, GOALS_VERSION = "funicular-goals", 1
-METHODS = ("L-BFGS-B", "SLSQP", "trust-constr")
+METHODS = ("L-BFGS-B", "SLSQP", "trust-constr", "least-squares")
 
 
 @dataclass
@@ -71,7 +71,7 @@ class Design:
 
 
 def method_name(value: Any, label: str = "'method'") -> str:
-    """The SciPy name of an optimiser given in any case (l-bfgs-b, slsqp, trust-constr)."""
+    """The name of an optimiser given in any case (l-bfgs-b, slsqp, trust-constr, least-squares)."""
     if isinstance(value, str):
         for name in METHODS:
             if value.lower() == name.lower():

@@ -7,6 +7,15 @@ solve warm-started from the last equilibrium, every gradient one adjoint
 back-solve. It reports after each iteration to a callback, stops when asked
 (keeping the best point so far) and can start from an earlier optimisation.
 
+``least-squares`` is SciPy's dogleg Gauss–Newton with rectangular trust regions
+(``scipy.optimize.least_squares``, method ``dogbox``, bounds kept) on the goals' residuals, whose
+Jacobian it never forms: LSMR applies it and its transpose, each product one
+back-solve with the equilibrium's factorisation (:meth:`DesignProblem.jacobian_product`
+forwards, the adjoint backwards). On shape matching and other goals a reachable
+design meets exactly, it converges in a few outer iterations where a quasi-Newton
+method takes hundreds; every goal must be a sum of squares (not ``load_path``) and
+constraints need SLSQP or trust-constr.
+
 Tension-only and compression-only springs that change state make the loss
 non-smooth; an iteration at which the set of slack springs changes is counted,
 and when the optimiser then gives up in a line search it is restarted from the
@@ -25,6 +34,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 import scipy.optimize as so
+import scipy.sparse.linalg as spla
 
 from ..errors import ModelError, SolverError
 from ..linalg import blas_limit
@@ -36,6 +46,7 @@ from .problem import DesignProblem, Evaluation, compile_design
 __all__ = ["Optimization", "Step", "loss_and_gradient", "optimize"]
 
 _RESTARTS = 3
+_EPS = float(np.finfo(float).eps)
 
 
 class Step(NamedTuple):
@@ -84,7 +95,8 @@ class Optimization:
     loss_initial, loss : float
         Loss of the starting and of the final parameters.
     history : tuple of float
-        Loss after each iteration (the start first).
+        Loss of the model's values, then of the target-form start when it was
+        taken, then after each iteration.
     goals : list of dict
         Per goal: kind, weight, loss term, worst error before and after (model units).
     constraints : list of dict
@@ -99,6 +111,14 @@ class Optimization:
     method : str
     seconds : float
     state_changes : int
+    restarts : int
+        Restarts after a change of state stalled the optimiser.
+    start_kind : str
+        ``"model"`` (the model's values) or ``"target form"`` (the parameters that
+        balance the shape goals' target form, see ``target_start``).
+    start_imbalance : float or None
+        For a target-form start: the out-of-balance force left at the target form,
+        over the load scale (0 when the target is reachable).
     """
 
     model: Model
@@ -119,6 +139,8 @@ class Optimization:
     seconds: float
     state_changes: int = 0
     restarts: int = 0
+    start_kind: str = "model"
+    start_imbalance: float | None = None
     design: Design | None = field(default=None, repr=False)
 
     def to_dict(self) -> dict[str, Any]:
@@ -134,6 +156,8 @@ class Optimization:
             "reason": self.reason,
             "seconds": self.seconds,
             "state_changes": self.state_changes,
+            "start": self.start_kind,
+            "start_imbalance": self.start_imbalance,
             "history": list(self.history),
             "goals": self.goals,
             "constraints": self.constraints,
@@ -208,6 +232,7 @@ def optimize(
     start: Optimization | np.ndarray | None = None,
     backend: str | None = None,
     blas_threads: int | None = 1,
+    target_start: bool = True,
 ) -> Optimization:
     """Find the parameters whose equilibrium best meets ``goals``.
 
@@ -218,8 +243,10 @@ def optimize(
     goals : Design, dict or path
         What to reach (a ``funicular-goals`` document, a goals file or a compiled
         :class:`~funicular.design.goals_file.Design`).
-    method : {"L-BFGS-B", "SLSQP", "trust-constr"}, optional
+    method : {"L-BFGS-B", "SLSQP", "trust-constr", "least-squares"}, optional
         Default: the goals' choice, else L-BFGS-B without constraints and SLSQP with.
+        ``least-squares`` (Gauss–Newton with matrix-free Jacobian products) takes
+        bounds only and goals that are sums of squares (every kind but load_path).
     max_iterations, tolerance : optional
         Override the goals' optimiser settings (default 1000 and 1e-12: the relative
         decrease of the loss below which the optimiser stops).
@@ -237,6 +264,12 @@ def optimize(
         Threads for NumPy's and SciPy's BLAS pools while optimising (default 1: the
         optimiser's small dense products gain nothing from threads, and spinning pools
         on a small machine slow each iteration many times over); None leaves them.
+    target_start : bool
+        When the position goals name every free coordinate (shape matching), first
+        solve for the parameters that hold that target form in equilibrium — one
+        linear least-squares problem (:mod:`funicular.design.target_start`) — and
+        start there if its equilibrium has a lower loss than the model's values
+        (``start_kind`` says which start was taken). Ignored with ``start``.
 
     Returns
     -------
@@ -244,18 +277,27 @@ def optimize(
     """
     with blas_limit(blas_threads, os.cpu_count() or 1):
         return _optimize(model, goals, method, max_iterations, tolerance, callback, stop, start,
-                         backend)  # fmt: skip
+                         backend, target_start)  # fmt: skip
 
 
-def _optimize(model, goals, method, max_iterations, tolerance, callback, stop, start, backend):
+def _optimize(
+    model, goals, method, max_iterations, tolerance, callback, stop, start, backend, targeted
+):
     started = time.perf_counter()
     design = compile_design(model, goals)
     method = method_name(method or design.method or _default_method(design), "method")
-    if design.constraints and method == "L-BFGS-B":
+    if design.constraints and method in ("L-BFGS-B", "least-squares"):
         raise ModelError(
             "constraints need a constrained optimiser (SLSQP or trust-constr); "
-            "L-BFGS-B takes bounds only"
+            f"{method} takes bounds only"
         )
+    if method == "least-squares":
+        for g in design.goals:
+            if not g.is_least_squares:
+                raise ModelError(
+                    f"{g.label}: the least-squares method needs every goal to be a sum of "
+                    "squares, and a load path is not (use L-BFGS-B)"
+                )
     iterations = int(design.max_iterations if max_iterations is None else max_iterations)
     if iterations < 1:
         raise ModelError(f"max_iterations must be >= 1, got {iterations}")
@@ -275,6 +317,8 @@ def _optimize(model, goals, method, max_iterations, tolerance, callback, stop, s
         p0 = np.clip(p0, problem.parameters.lower, problem.parameters.upper)
     first = problem.evaluate(p0)
     run = _Run(problem, design, first, callback, stop, started)
+    if targeted and start is None:
+        p0 = run.take_target_start(p0)
     reason, success = run.minimize(method, p0, iterations, tol)
     return _finish(model, design, problem, run, method, reason, success, started)
 
@@ -320,6 +364,44 @@ class _Run:
         self.best = first
         self.active = first.state.active.copy()
         self.feasibility = 1e-9
+        self.start_kind = "model"
+        self.imbalance: float | None = None
+
+    def target_met(self) -> bool:
+        """The start balances the target form and the goals are position goals only: loss 0."""
+        return (
+            self.start_kind == "target form"
+            and self.imbalance is not None
+            and self.imbalance <= 1e-9
+            and all(g.kind == "position" for g in self.design.goals)
+        )
+
+    def take_target_start(self, p0: np.ndarray) -> np.ndarray:
+        """Start from the parameters that balance the target form, if they do better."""
+        from .target_start import target_start
+
+        proposal = target_start(self.problem, p0)
+        if proposal is None:
+            return p0
+        forward = self.problem.forward
+        forward.last = proposal.positions
+        try:
+            e = self.problem.evaluate(proposal.parameters)
+        except SolverError:
+            e = None
+        if (
+            e is None
+            or not e.loss < self.first.loss
+            or self._feasible(e) > self._feasible(self.first)
+        ):
+            forward.last = self.first.state.positions
+            return p0
+        self.best = e
+        self.history.append(e.loss)
+        self.active = e.state.active.copy()
+        self.start_kind = "target form"
+        self.imbalance = proposal.imbalance
+        return e.p.copy()
 
     # scaled functions -------------------------------------------------
     def p(self, z: np.ndarray) -> np.ndarray:
@@ -418,6 +500,13 @@ class _Run:
                 success = True
             upper_reason = reason.upper()
             stalled = not success and ("ABNORMAL" in upper_reason or "LINE SEARCH" in upper_reason)
+            if stalled and self.target_met():
+                return (
+                    "the target form is an equilibrium of the parameters found (out of balance "
+                    f"by {self.imbalance:.1e} of the load scale): every goal is met, and no "
+                    "step lowers the loss further",
+                    True,
+                )
             if (
                 stalled
                 and self.state_changes > changes_before
@@ -430,6 +519,8 @@ class _Run:
 
     def _call(self, method, z, bounds, budget, tol, callback):
         self.problem.evaluate(self.p(z))
+        if method == "least-squares":
+            return self._least_squares(z, bounds, budget, tol)
         if method == "L-BFGS-B":
             return so.minimize(
                 self.fun_and_jac,
@@ -468,6 +559,67 @@ class _Run:
             callback=callback,
             options={"maxiter": max(budget, 1), "gtol": tol, "xtol": tol},
         )
+
+    def _least_squares(self, z, bounds, budget, tol):
+        """Gauss–Newton in box trust regions, its Jacobian applied by back-solves."""
+        problem = self.problem
+        root = np.sqrt(self.loss_scale)
+        size, rows = problem.size, problem.n_residuals
+        calls = [0]
+
+        def fun(z):
+            self._check_stop()
+            try:
+                return problem.residuals(self.p(z)) / root
+            except SolverError:
+                return np.full(rows, np.inf)  # no equilibrium there: the step is refused
+
+        def jac(z):
+            if calls[0]:  # SciPy asks for the Jacobian once per accepted step, the last too
+                self.iterate(z)
+                if self.iterations - start >= budget:
+                    raise _Budget
+            calls[0] += 1
+            p = self.p(z)
+            return spla.LinearOperator(
+                (rows, size),
+                matvec=lambda v: problem.jacobian_product(p, np.ravel(v) * self.scale) / root,
+                rmatvec=lambda u: (
+                    problem.jacobian_transpose_product(p, np.ravel(u)) * self.scale / root
+                ),
+                dtype=float,
+            )
+
+        start = self.iterations
+        try:
+            res = so.least_squares(
+                fun,
+                np.clip(z, bounds.lb, bounds.ub),
+                jac=jac,
+                bounds=(bounds.lb, bounds.ub),
+                method="dogbox",  # bounds as an active set: far faster than TRF's
+                tr_solver="lsmr",  # scaling when they are inactive, as in most designs
+                x_scale=1.0,
+                ftol=max(tol, _EPS),  # SciPy takes no tolerance below machine epsilon
+                xtol=max(tol, _EPS),
+                gtol=max(tol, _EPS),
+                max_nfev=4 * budget + 10,
+            )
+        except _Budget:
+            return _Result(f"reached max_iterations ({budget})", False, 0)
+        except StopIteration:
+            return _Result("stopped by the caller", False, 0)
+        return _Result(str(res.message), bool(res.status > 0), int(res.status))
+
+
+class _Budget(Exception):
+    """The least-squares iterations reached their bound."""
+
+
+class _Result(NamedTuple):
+    message: str
+    success: bool
+    status: int
 
 
 def _finish(model, design, problem, run, method, reason, success, started) -> Optimization:
@@ -508,5 +660,7 @@ def _finish(model, design, problem, run, method, reason, success, started) -> Op
         seconds=time.perf_counter() - started,
         state_changes=run.state_changes,
         restarts=run.restarts,
+        start_kind=run.start_kind,
+        start_imbalance=run.imbalance,
         design=design,
     )

@@ -216,6 +216,24 @@ class Parameters:
                 out[..., owner] = part
         return out
 
+    def push(self, v: np.ndarray) -> dict[str, np.ndarray]:
+        """Changes of the model values for a change ``v`` of ``p``: the transpose of :meth:`pull`.
+
+        Returns ``kind -> (m,)`` for spring kinds and ``kind -> (n, 3)`` for support and
+        load, for the kinds present (zero on slots no entry names).
+        """
+        v = np.asarray(v, float)
+        out: dict[str, np.ndarray] = {}
+        for e, owner in zip(self.entries, self._owner, strict=True):
+            if e.kind not in out:
+                shape = (self.n_springs,) if e.kind in _SPRING_KINDS else (self.n_particles, 3)
+                out[e.kind] = np.zeros(shape)
+            if e.kind in _SPRING_KINDS:  # no slot is named twice (parse_parameters)
+                out[e.kind][e.index] += v[owner]
+            else:
+                out[e.kind][e.index, e.axis] += v[owner]
+        return out
+
     def kinds(self) -> set[str]:
         """The parameter kinds present (the adjoint computes only those)."""
         return {e.kind for e in self.entries}

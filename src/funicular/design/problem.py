@@ -15,7 +15,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from ..model import Model
-from .adjoint import slot_gradients
+from .adjoint import slot_gradients, slot_tangents
 from .forward import DesignState, Forward
 from .goals import Quantities, zero_cotangent
 from .goals_file import Design, design_from_dict, read_goals
@@ -122,6 +122,36 @@ class DesignProblem:
 
     def loss_and_gradient(self, p: np.ndarray) -> tuple[float, np.ndarray]:
         return self.loss(p), self.gradient(p)
+
+    # ---------------------------------------------------------- least squares
+    @property
+    def n_residuals(self) -> int:
+        return sum(g.n_residuals for g in self.design.goals)
+
+    def residuals(self, p: np.ndarray) -> np.ndarray:
+        """(r,) residuals whose squares sum to the loss (every goal a sum of squares)."""
+        q = self.evaluate(p).quantities
+        parts = [g.residuals(q) for g in self.design.goals]
+        return np.concatenate(parts) if parts else np.zeros(0)
+
+    def jacobian_product(self, p: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """d(residuals)/dp · v: one forward-mode back-solve with the equilibrium's factor."""
+        e = self.evaluate(p)
+        dq = slot_tangents(self.forward, e.state, e.values, self.parameters.push(v))
+        parts = [g.residual_tangent(dq) for g in self.design.goals]
+        return np.concatenate(parts) if parts else np.zeros(0)
+
+    def jacobian_transpose_product(self, p: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """(d(residuals)/dp)ᵀ · u: one adjoint back-solve."""
+        e = self.evaluate(p)
+        n, m = self.model.n_particles, self.model.n_springs
+        cot = zero_cotangent(n, m)
+        start = 0
+        for g in self.design.goals:
+            stop = start + g.n_residuals
+            g.add_residual_cotangent(np.asarray(u[start:stop], float), cot)
+            start = stop
+        return self._pull(e, cot)
 
     # ------------------------------------------------------------ constraints
     @property

@@ -1,0 +1,259 @@
+"""A start for shape goals: the parameters that hold the target form in equilibrium.
+
+When the position goals name every free coordinate, the target form x̂ is known in
+full, and at that fixed geometry the equilibrium equations are *linear* in the
+spring values and the loads: on every free dof
+
+    Σ_s N_s u_s (gathered) = weights + loads,      N_s = a_s + b_s θ_s ,
+
+with θ the rest length (N = k (l̂ − L)), the reciprocal rest length of a spring given
+by EA (N = EA (l̂ / L − 1)), the stiffness (N = k (l̂ − L)), the force density
+(N = q l̂) or a load component. One bounded sparse linear least-squares problem gives
+the θ that balance x̂ best (exactly, when the target is reachable); x̂ is then an
+equilibrium of those values, and the optimiser starts there instead of climbing to
+it over hundreds of iterations. Support parameters keep their values (moving a
+support changes the geometry, which is not linear). A tension-only spring that is a
+parameter may not be asked to push (its rest length is bounded by l̂), one that is
+not a parameter carries what its values give at x̂.
+
+The start is a proposal: :func:`funicular.design.optimize` takes it only when the
+equilibrium it reaches from x̂ has a lower loss than the designer's start.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+import scipy.optimize as so
+import scipy.sparse as sp
+
+from ..assembly import COMPRESSION_ONLY, TENSION_ONLY, springs_axial_forces
+from .problem import DesignProblem
+
+__all__ = ["TargetStart", "target_form", "target_start"]
+
+_REFINEMENTS = 8
+
+
+class TargetStart(NamedTuple):
+    """The proposed start.
+
+    Attributes
+    ----------
+    parameters : (P,) float
+    positions : (n, 3) float
+        The target form (restrained coordinates as the model has them): the forward
+        solve's first guess.
+    imbalance : float
+        Largest out-of-balance force left at the target form, over the load scale
+        (0 when the target is reachable).
+    """
+
+    parameters: np.ndarray
+    positions: np.ndarray
+    imbalance: float
+
+
+def target_form(problem: DesignProblem) -> np.ndarray | None:
+    """The target form if the position goals name every free coordinate, else None.
+
+    A coordinate two goals name gets their weighted mean (weights over item counts,
+    as in the loss).
+    """
+    model = problem.model
+    free = ~model.fixed
+    total = np.zeros((model.n_particles, 3))
+    weight = np.zeros((model.n_particles, 3))
+    for g in problem.design.goals:
+        if g.kind != "position" or g.weight <= 0:
+            continue
+        w = g.weight / len(g.index)
+        rows, cols = g.index[:, None], g.axes[None, :]
+        np.add.at(total, (rows, cols), w * g.target)
+        np.add.at(weight, (rows, cols), w)
+    if not np.all(weight[free] > 0):
+        return None
+    x = np.where(free, total / np.where(weight > 0, weight, 1.0), problem.base.positions)
+    return x
+
+
+def target_start(problem: DesignProblem, p: np.ndarray) -> TargetStart | None:
+    """Parameters that best balance the target form, starting from ``p``; None if none apply.
+
+    None when the goals do not fix the target form, when no parameter is a spring
+    value or a load, or when a shared rest-length entry mixes springs given by EA
+    with others (no single linear unknown).
+    """
+    x = target_form(problem)
+    if x is None:
+        return None
+    parameters = problem.parameters
+    kinds = {"rest_length", "stiffness", "force_density", "load"}
+    if not any(e.kind in kinds for e in parameters.entries):
+        return None
+    forward = problem.forward
+    values = parameters.apply(problem.base, p)
+    x = np.where(problem.model.fixed, values.positions, x)
+    d = forward.incidence.diff(x)
+    lengths = np.linalg.norm(d, axis=1)
+    u = d / np.maximum(lengths, 1e-300)[:, None]
+    behavior = problem.model.springs_behavior
+    ea_spring = ~np.isnan(values.ea)
+
+    # the springs and loads that are not parameters: their forces at x are constants
+    fixed_spring = np.ones(problem.model.n_springs, bool)
+    external = forward.weights + values.loads
+    columns, lower, upper, slots = [], [], [], []
+    for e, start in zip(parameters.entries, parameters.offsets[:-1], strict=True):
+        if e.kind == "support":
+            continue
+        if e.kind == "load":
+            external = external.copy()
+            external[e.index, e.axis] -= values.loads[e.index, e.axis]
+            dofs = 3 * e.index + e.axis
+            col = sp.csc_matrix(
+                (
+                    -np.ones(len(dofs)),
+                    (dofs, np.zeros(len(dofs), np.int64) if e.shared else np.arange(len(dofs))),
+                ),  # fmt: skip
+                shape=(3 * len(x), e.size),
+            )
+            columns.append(col)
+            lower.append(np.full(e.size, e.lower))
+            upper.append(np.full(e.size, e.upper))
+            slots.append((e, start, None))
+            continue
+        s = e.index
+        fixed_spring[s] = False
+        on_ea = ea_spring[s] if e.kind == "rest_length" else np.zeros(len(s), bool)
+        if e.shared and on_ea.any() and not on_ea.all():
+            return None
+        lo, hi = np.full(len(s), e.lower), np.full(len(s), e.upper)
+        if e.kind == "rest_length":
+            k = values.k[s]
+            # N = b θ + a: θ = L (b = −k, a = k l) or θ = 1/L on EA springs (b = EA l, a = −EA)
+            b = np.where(on_ea, values.ea[s] * lengths[s], -k)
+            a = np.where(on_ea, -values.ea[s], k * lengths[s])
+            # a tension-only spring may not push (L ≤ l, so 1/L ≥ 1/l on EA), a
+            # compression-only one may not pull
+            cap = lengths[s]
+            ten, comp = behavior[s] == TENSION_ONLY, behavior[s] == COMPRESSION_ONLY
+            lo = np.where(on_ea, 1.0 / hi, np.where(comp, np.maximum(lo, cap), lo))
+            hi = np.where(on_ea, 1.0 / e.lower, np.where(ten, np.minimum(hi, cap), hi))
+            lo = np.where(on_ea & ten, np.maximum(lo, 1.0 / cap), lo)
+            hi = np.where(on_ea & comp, np.minimum(hi, 1.0 / cap), hi)
+        elif e.kind == "stiffness":
+            b, a = lengths[s] - values.rest[s], np.zeros(len(s))
+        else:  # force_density
+            b, a = lengths[s], np.zeros(len(s))
+        if e.shared:
+            lo, hi = np.array([lo.max()]), np.array([hi.min()])
+        if np.any(lo > hi):
+            return None
+        external = external - _gather(forward, a[:, None] * u[s], s, len(x))
+        owner = np.zeros(len(s), np.int64) if e.shared else np.arange(len(s))
+        pull = b[:, None] * u[s]  # spring s's column: −pull at its end i, +pull at its end j
+        i, j = forward.ends[s, 0], forward.ends[s, 1]
+        rows = np.concatenate([3 * i[:, None] + np.arange(3), 3 * j[:, None] + np.arange(3)])
+        data = np.concatenate([-pull, pull])
+        cols = np.concatenate([np.repeat(owner, 3), np.repeat(owner, 3)])
+        columns.append(
+            sp.csc_matrix((data.ravel(), (rows.ravel(), cols)), shape=(3 * len(x), e.size))
+        )
+        lower.append(lo)
+        upper.append(hi)
+        slots.append((e, start, on_ea))
+
+    springs = forward.springs(values)
+    forces, _ = springs_axial_forces(lengths, springs)
+    held = np.where(fixed_spring, forces, 0.0)
+    rhs = (external - forward.incidence.gather(held[:, None] * u)).ravel()
+    free = np.flatnonzero(~problem.model.fixed.ravel())
+    matrix = sp.hstack(columns, format="csr")[free]
+    rhs = rhs[free]
+    lo, hi = np.concatenate(lower), np.concatenate(upper)
+    # scale every column to unit length so that stiffness-sized and load-sized unknowns mix
+    norms = np.sqrt(np.asarray(matrix.multiply(matrix).sum(axis=0))).ravel()
+    norms = np.where(norms > 0, norms, 1.0)
+    scaled = matrix @ sp.diags(1.0 / norms)
+    slo, shi = lo * norms, hi * norms
+    scaled_theta = _least_squares(scaled, rhs, slo, shi, _theta(slots, p) * norms, forward.backend)
+    if scaled_theta is None:
+        return None
+    theta = np.clip(scaled_theta / norms, lo, hi)
+    if not np.all(np.isfinite(theta)):
+        return None
+    out = np.asarray(p, float).copy()
+    at = 0
+    for e, start, on_ea in slots:
+        part = theta[at : at + e.size]
+        at += e.size
+        if on_ea is not None and on_ea.any():
+            part = np.where(on_ea, 1.0 / part, part)
+        out[start : start + e.size] = part
+    out = np.clip(out, parameters.lower, parameters.upper)
+    imbalance = float(np.abs(matrix @ theta - rhs).max(initial=0.0)) / forward.scale
+    return TargetStart(out, x, imbalance)
+
+
+def _gather(forward, v: np.ndarray, springs: np.ndarray, n: int) -> np.ndarray:
+    """Dᵀ v for the named springs only: −v at their first ends, +v at their second."""
+    out = np.zeros((n, 3))
+    i, j = forward.ends[springs, 0], forward.ends[springs, 1]
+    for axis in range(3):
+        out[:, axis] += np.bincount(j, v[:, axis], minlength=n)
+        out[:, axis] -= np.bincount(i, v[:, axis], minlength=n)
+    return out
+
+
+def _theta(slots: list, p: np.ndarray) -> np.ndarray:
+    """The unknowns θ at the current parameters (1/L on springs given by EA)."""
+    parts = []
+    for e, start, on_ea in slots:
+        part = np.asarray(p[start : start + e.size], float)
+        if on_ea is not None and on_ea.any():
+            part = np.where(on_ea, 1.0 / part, part)
+        parts.append(part)
+    return np.concatenate(parts)
+
+
+def _least_squares(A, b, lower, upper, current, backend) -> np.ndarray | None:
+    """min ‖A θ − b‖ within the bounds, nearest ``current`` where A leaves θ free.
+
+    First the normal equations (AᵀA + μI) θ = Aᵀb + μ θ₀ with a tiny μ (AᵀA is
+    singular when some values do not act on any free coordinate; μ keeps those at
+    their current values), factorised once; when that θ leaves the bounds, a bounded
+    solve (SciPy's ``lsq_linear``, trust-region reflective) from it.
+    """
+    from ..linalg import Factorizer
+
+    normal = (A.T @ A).tocsc()
+    mu = 1e-10 * max(float(normal.diagonal().max(initial=0.0)), 1e-300)
+    try:
+        fac = Factorizer(backend).factor(normal + mu * sp.identity(normal.shape[0], format="csc"))
+    except Exception:  # noqa: BLE001 — a back end that cannot take it: the bounded solve only
+        fac = None
+    theta = None
+    if fac is not None and fac.positive_definite:
+        theta = np.asarray(fac.solve(A.T @ b + mu * current), float).ravel()
+        # proximal refinement: each step removes μ's pull where A does act (a bounded
+        # number of back-solves; the directions A leaves free stay at ``current``)
+        best = np.abs(A @ theta - b).max(initial=0.0)
+        for _ in range(_REFINEMENTS):
+            trial = theta + np.asarray(fac.solve(A.T @ (b - A @ theta)), float).ravel()
+            misfit = np.abs(A @ trial - b).max(initial=0.0)
+            if not misfit < best:
+                break
+            theta, best = trial, misfit
+    if (
+        theta is not None
+        and np.all(np.isfinite(theta))
+        and np.all((theta >= lower) & (theta <= upper))
+    ):
+        return theta
+    result = so.lsq_linear(
+        A, b, bounds=(lower, upper), method="trf", lsq_solver="lsmr", lsmr_tol="auto",
+        max_iter=200, lsmr_maxiter=2000,
+    )  # fmt: skip
+    return result.x if np.all(np.isfinite(result.x)) else None
