@@ -24,6 +24,11 @@ Run (needs ``pip install 'funicular[bench]'`` for jax_fdm)::
 
     python benchmarks/bench_optimize.py                       # 11 and 31 (and 51 with --sides)
     python benchmarks/bench_optimize.py --sides 11 31 51 --elastic 10 30 100
+
+Problem 2 and 3 also run with funicular's default start for shape goals: the values
+that hold the target form in equilibrium (one sparse linear least-squares solve),
+from which the optimiser only confirms the optimum; jax_fdm has no such start, so
+that row is funicular's time to the answer, not a like-for-like optimiser race.
 """
 
 from __future__ import annotations
@@ -129,9 +134,18 @@ def run_jax(model, goals, max_iterations: int, tol: float):
 
 
 def compare(label, model, goals, jax_tol: float):
-    ours = optimize(model, goals)
+    # like for like: the same start (the model's values) and the same optimiser
+    ours = optimize(model, goals, target_start=False)
     seconds, iterations, q = run_jax(model, goals, goals["optimizer"]["max_iterations"], jax_tol)
     their_loss, _ = loss_and_gradient(model, goals, q)
+    row(label, model, ours, seconds, iterations, their_loss)
+    if any(g["kind"] == "position" for g in goals["goals"]):
+        # funicular's own start for shape goals: the values that balance the target form
+        row(f"{label}, target-form start", model, optimize(model, goals), seconds, iterations,
+            their_loss)  # fmt: skip
+
+
+def row(label, model, ours, seconds, iterations, their_loss):
     ratio = seconds / ours.seconds
     print(
         f"| {label} | {model.n_particles} | {ours.seconds:.2f} s, {ours.iterations} it, "
@@ -146,7 +160,7 @@ def elastic(n: int, seed: int = 1) -> None:
     rng = np.random.default_rng(seed)
     target = model.copy()
     target.springs_rest_lengths = rng.uniform(0.9, 1.1, model.n_springs)
-    positions = solve(target).positions
+    positions = solve(target, tolerance=1e-13).positions
     free = np.flatnonzero(~model.fixed.all(axis=1))
     goals = {
         "format": "funicular-goals",
@@ -157,15 +171,20 @@ def elastic(n: int, seed: int = 1) -> None:
         ],  # fmt: skip
         "optimizer": {"max_iterations": 1000, "tolerance": 1e-12},
     }
-    result = optimize(model, goals)
     span = float(np.ptp(positions, axis=0).max())
-    miss = float(np.abs(result.equilibrium.positions - positions).max()) / span
-    print(
-        f"| elastic shape {n}×{n} | {model.n_particles} | {result.seconds:.2f} s, "
-        f"{result.iterations} it, {result.evaluations} solves, position error {miss:.1e} "
-        f"of the span | — | — | — |",
-        flush=True,
-    )
+    ways = [("target-form start", {})]
+    if n <= 30:  # from the uniform values alone L-BFGS-B needs its whole budget beyond that
+        ways.append(("uniform start", {"target_start": False}))
+    for way, options in ways:
+        result = optimize(model, goals, **options)
+        miss = float(np.abs(result.equilibrium.positions - positions).max()) / span
+        print(
+            f"| elastic shape {n}×{n}, {way} | {model.n_particles} | {result.seconds:.2f} s, "
+            f"{result.iterations} it, {result.evaluations} solves, position error {miss:.1e} "
+            f"of the span, {'converged' if result.converged else 'NOT converged'} "
+            "| — | — | — |",
+            flush=True,
+        )
 
 
 def main() -> None:

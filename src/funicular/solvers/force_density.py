@@ -131,6 +131,7 @@ class Incidence:
         self.ends = np.asarray(ends, np.int64).reshape(-1, 2)
         self.n = int(n)
         i, j = self.ends[:, 0], self.ends[:, 1]
+        self._first, self._second = np.ascontiguousarray(i), np.ascontiguousarray(j)
         axes = np.arange(3)
         self._scatter = np.concatenate(
             [(3 * j[:, None] + axes).ravel(), (3 * i[:, None] + axes).ravel()]
@@ -138,7 +139,8 @@ class Incidence:
 
     def diff(self, x: np.ndarray) -> np.ndarray:
         """C x: (..., m, 3) spring vectors of (..., n, 3) positions."""
-        return x[..., self.ends[:, 1], :] - x[..., self.ends[:, 0], :]
+        # np.take along an axis copies rows without fancy indexing's general machinery
+        return np.take(x, self._second, axis=-2) - np.take(x, self._first, axis=-2)
 
     def gather(self, v: np.ndarray) -> np.ndarray:
         """Cᵀ v: (..., n, 3) sums at the particles of (..., m, 3) spring vectors."""
