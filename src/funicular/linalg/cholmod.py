@@ -7,6 +7,7 @@ ones; the symbolic analysis is done once per sparsity pattern.
 
 from __future__ import annotations
 
+import functools
 import warnings
 from typing import Any, NamedTuple
 
@@ -14,15 +15,37 @@ import numpy as np
 import scipy.sparse as sp
 
 from .factorization import Factorization
+from .threads import library_loaded
 
-__all__ = ["AVAILABLE", "SUPERNODAL_FROM", "factor"]
+__all__ = ["SUPERNODAL_FROM", "available", "factor"]
 
-try:  # pragma: no cover - depends on the machine
-    from sksparse import cholmod as _cholmod
-except Exception:  # ImportError, or a broken shared library
-    _cholmod = None
 
-AVAILABLE = _cholmod is not None
+@functools.cache
+def _cholmod() -> Any:
+    """scikit-sparse's ``cholmod`` module, imported on the first call (None when unusable).
+
+    Imported when first needed, not at import: a process that never asks for this
+    back end never loads SuiteSparse.
+    """
+    try:  # pragma: no cover - depends on the machine
+        from sksparse import cholmod
+    except Exception:  # ImportError, or a broken shared library
+        return None
+    library_loaded()  # a thread limit in force now holds for the BLAS CHOLMOD links too
+    return cholmod
+
+
+def available() -> bool:
+    """True when scikit-sparse's CHOLMOD imports here (imported on the first call)."""
+    return _cholmod() is not None
+
+
+def __getattr__(name: str) -> Any:
+    if name == "AVAILABLE":  # the old module constant, now probed when first read
+        return available()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
 SUPERNODAL_FROM = 20000
 """Unknowns from which the supernodal factorisation is used (simplicial below)."""
 
@@ -34,7 +57,8 @@ class _Symbolic(NamedTuple):
 
 def factor(symbolic: _Symbolic | None, A: sp.csc_matrix) -> tuple[_Symbolic, Factorization]:
     """Factorise ``A``; ``symbolic`` is this pattern's analysis (None: analyse it first)."""
-    assert _cholmod is not None
+    cholmod = _cholmod()
+    assert cholmod is not None
     if symbolic is None:
         mode = "simplicial" if A.shape[0] < SUPERNODAL_FROM else "supernodal"
         symbolic = _Symbolic(_analyze(A, mode), mode)
@@ -42,7 +66,7 @@ def factor(symbolic: _Symbolic | None, A: sp.csc_matrix) -> tuple[_Symbolic, Fac
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             result = symbolic.analysis.cholesky(A)
-    except _cholmod.CholmodNotPositiveDefiniteError:
+    except cholmod.CholmodNotPositiveDefiniteError:
         return symbolic, Factorization(None, False)
     if symbolic.mode == "simplicial":
         # LDLᵀ without pivoting: the signs of D are the inertia (Sylvester)
@@ -60,10 +84,11 @@ def _analyze(A: sp.csc_matrix, mode: str) -> Any:
     patterns, for a longer analysis done once per topology (``benchmarks/bench_linalg.py``
     compares the two); CHOLMOD built without METIS falls back to its default ordering.
     """
-    assert _cholmod is not None
+    cholmod = _cholmod()
+    assert cholmod is not None
     if mode == "supernodal":
         try:
-            return _cholmod.analyze(A, mode=mode, ordering_method="metis")
-        except _cholmod.CholmodError:
+            return cholmod.analyze(A, mode=mode, ordering_method="metis")
+        except cholmod.CholmodError:
             pass
-    return _cholmod.analyze(A, mode=mode)
+    return cholmod.analyze(A, mode=mode)

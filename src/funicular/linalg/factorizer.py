@@ -30,13 +30,21 @@ _NEEDS = {
 
 
 def available_backends() -> list[str]:
-    """Names of the back ends that work on this machine, best first."""
-    return [name for name in BACKENDS if _MODULES[name].AVAILABLE]
+    """Names of the back ends that work on this machine, best first.
+
+    Each back end's library is looked for (and loaded) the first time it is asked
+    about, here or by :func:`default_backend`.
+    """
+    return [name for name in BACKENDS if _MODULES[name].available()]
 
 
 def default_backend() -> str:
-    """The best available back end."""
-    return available_backends()[0]
+    """The best available back end.
+
+    The back ends are asked best first, and those after the first that works are
+    not: a process that uses PARDISO never loads CHOLMOD's library.
+    """
+    return next(name for name in BACKENDS if _MODULES[name].available())
 
 
 def check_backend(backend: str | None) -> str:
@@ -52,7 +60,7 @@ def check_backend(backend: str | None) -> str:
         raise SolverError(
             f"unknown linear solver back end {backend!r}; use one of {', '.join(BACKENDS)}"
         )
-    if not _MODULES[backend].AVAILABLE:
+    if not _MODULES[backend].available():
         raise SolverError(f"the {backend} back end needs {_NEEDS[backend]}")
     return backend
 

@@ -8,13 +8,14 @@ sparsity pattern. Each instance pins MKL's thread count for all its phases.
 from __future__ import annotations
 
 import ctypes
-import glob
+import functools
+import importlib.util
 import os
 import site
 import sys
 import threading
 import weakref
-from ctypes.util import find_library
+from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
@@ -22,19 +23,34 @@ import scipy.sparse as sp
 
 from ..errors import SolverError
 from .factorization import Factorization
+from .threads import library_loaded
 
-__all__ = ["AVAILABLE", "factor"]
+__all__ = ["available", "factor"]
+
+
+def _candidates() -> Iterator[str]:
+    """Paths of libmkl_rt to try, the ``mkl`` wheel's first, then the system's.
+
+    The system search (``ctypes.util.find_library``, which runs ``ldconfig``) is made
+    only when no wheel's library works.
+    """
+    for base in (sys.prefix, site.USER_BASE):
+        folder = os.path.join(base, "lib")
+        try:
+            names = [name for name in os.listdir(folder) if name.startswith("libmkl_rt.so")]
+        except OSError:  # no such folder
+            continue
+        yield from sorted((os.path.join(folder, name) for name in names), key=len)
+    from ctypes.util import find_library
+
+    found = find_library("mkl_rt")
+    if found:
+        yield found
 
 
 def _load_pardiso() -> Any:
     """MKL's ``pardiso`` entry point from the ``mkl`` wheel's (or the system's) libmkl_rt."""
-    candidates = []
-    for base in (sys.prefix, site.USER_BASE):
-        candidates += sorted(glob.glob(os.path.join(base, "lib", "libmkl_rt.so*")), key=len)
-    found = find_library("mkl_rt")
-    if found:
-        candidates.append(found)
-    for path in candidates:
+    for path in _candidates():
         try:
             library = ctypes.CDLL(path)
             function = library.pardiso
@@ -57,17 +73,61 @@ def _load_pardiso() -> Any:
         # each instance pins its count with MKL's thread-local setting
         set_local.argtypes, set_local.restype = [ctypes.c_int], ctypes.c_int
         get_max.argtypes, get_max.restype = [], ctypes.c_int
+        _choose_threading_layer(library)
         return function, set_local, get_max
     return None, None, None
 
 
-try:  # pragma: no cover - depends on the machine
-    _pardiso, _mkl_set_local_threads, _mkl_max_threads = _load_pardiso()
-except Exception:
-    _pardiso = _mkl_set_local_threads = _mkl_max_threads = None
+_MKL_THREADING_GNU = 3  # MKL's code for the GNU OpenMP threading layer (mkl_service.h)
 
 
-AVAILABLE = _pardiso is not None
+def _choose_threading_layer(library: ctypes.CDLL) -> None:
+    """Run MKL on GNU's OpenMP runtime where CHOLMOD may share the process.
+
+    Called before MKL's first call, which fixes its threading layer. CHOLMOD's system
+    OpenBLAS brings GNU's OpenMP runtime (libgomp); MKL joins it rather than loading
+    Intel's as a second runtime in the same process, whichever back end loads first,
+    so PARDISO's threads (and its rounding) do not depend on the order the back ends
+    were first used in. Without scikit-sparse installed MKL keeps its default; the
+    user's ``MKL_THREADING_LAYER`` always wins.
+    """
+    if os.environ.get("MKL_THREADING_LAYER") or importlib.util.find_spec("sksparse") is None:
+        return
+    try:
+        choose = library.MKL_Set_Threading_Layer
+    except AttributeError:  # an MKL without the run-time choice
+        return
+    choose.argtypes, choose.restype = [ctypes.c_int], ctypes.c_int
+    choose(_MKL_THREADING_GNU)
+
+
+@functools.cache
+def _library() -> tuple[Any, Any, Any]:
+    """MKL's entry points (pardiso, set local threads, max threads), looked up on the first
+    call (``None`` each when MKL is missing).
+
+    Looked up when first needed, not at import: a process that never asks for this
+    back end never searches for or loads MKL.
+    """
+    try:  # pragma: no cover - depends on the machine
+        entry_points = _load_pardiso()
+    except Exception:
+        return None, None, None
+    if entry_points[0] is not None:
+        library_loaded()  # a thread limit in force now holds for MKL's pool too
+    return entry_points
+
+
+def available() -> bool:
+    """True when MKL's PARDISO can be loaded here (found and loaded on the first call)."""
+    return _library()[0] is not None
+
+
+def __getattr__(name: str) -> Any:
+    if name == "AVAILABLE":  # the old module constant, now probed when first read
+        return available()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 
 # PARDISO's error codes (MKL reference, "pardiso"), for messages
 _PARDISO_ERRORS = {
@@ -130,7 +190,7 @@ class _PardisoHandle:
         iparm[34] = 1  # zero-based indices
         self.generation = 0
         self.current = 0  # generation of the factorisation held now (0: none)
-        self.threads = max(1, int(_mkl_max_threads()))  # as MKL's pool is limited now
+        self.threads = max(1, int(_library()[2]()))  # as MKL's pool is limited now
         self._call(11, np.ones(len(self.ja)))
         weakref.finalize(self, _pardiso_release, self.pt, self.iparm, self.n, self.threads)
 
@@ -174,11 +234,12 @@ class _PardisoHandle:
 
 def _pardiso_phase(pt, iparm, n, threads, phase, values, ia, ja, b=None, x=None, nrhs=1) -> int:
     """One call of ``pardiso`` (real SPD matrix) on MKL's ``threads``; its error code."""
+    pardiso, set_local_threads, _ = _library()
     error = ctypes.c_int32(0)
     one = ctypes.c_int32(1)
-    previous = _mkl_set_local_threads(threads)
+    previous = set_local_threads(threads)
     try:
-        _pardiso(
+        pardiso(
             pt.ctypes.data,
             ctypes.byref(one),
             ctypes.byref(one),
@@ -197,13 +258,13 @@ def _pardiso_phase(pt, iparm, n, threads, phase, values, ia, ja, b=None, x=None,
             ctypes.byref(error),
         )
     finally:
-        _mkl_set_local_threads(previous)
+        set_local_threads(previous)
     return error.value
 
 
 def _pardiso_release(pt: np.ndarray, iparm: np.ndarray, n: int, threads: int) -> None:
     """Free a PARDISO instance's memory (phase -1)."""
-    if _pardiso is None or not pt.any():
+    if _library()[0] is None or not pt.any():
         return
     index = np.zeros(1, np.int32)
     _pardiso_phase(pt, iparm, n, threads, -1, np.zeros(1), index, index)

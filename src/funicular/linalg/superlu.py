@@ -14,9 +14,14 @@ import scipy.sparse as sp
 
 from .factorization import Factorization
 
-__all__ = ["AVAILABLE", "factor"]
+__all__ = ["AVAILABLE", "available", "factor"]
 
 AVAILABLE = True
+
+
+def available() -> bool:
+    """Always True: SciPy is a dependency."""
+    return True
 
 
 def factor(symbolic: Any, A: sp.csc_matrix) -> tuple[Any, Factorization]:

@@ -291,6 +291,7 @@ def solve(
 
         with blas_limit(blas_threads, cores):
             return solve_force_density_model(model, backend=backend)
+    factorizer = Factorizer(backend)  # its library loaded before the limit: limited alike
     with blas_limit(blas_threads, cores):
         return _solve(
             model,
@@ -298,7 +299,7 @@ def solve(
             max_iterations=max_iterations,
             positions=positions,
             structure=structure,
-            backend=backend,
+            factorizer=factorizer,
             progress=progress,
             check_stability=check_stability,
             continuation=continuation,
@@ -381,14 +382,13 @@ def _solve(
     max_iterations: int,
     positions: np.ndarray | None,
     structure: Structure | None,
-    backend: str | None,
+    factorizer: Factorizer,
     progress: Callable[[int, float], None] | None,
     check_stability: bool,
     continuation: bool,
 ) -> Equilibrium:
     if structure is None or not structure.matches(model.springs_ends, model.fixed):
         structure = build_structure(model.springs_ends, model.fixed)
-    factorizer = Factorizer(backend)
     problem = Problem(model, structure)
     x = np.array(model.positions if positions is None else positions, dtype=float, copy=True)
     if x.shape != model.positions.shape:
