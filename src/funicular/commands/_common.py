@@ -396,12 +396,12 @@ def solve_and_report(model: Model, args):
     printed before solving, the summary after. The options were checked by
     their types (:func:`add_solver_options`).
     """
-    from ..determinacy import determinacy_summary
     from ..solvers.static import solve
+    from ..statics.determinacy import determinacy_summary
 
     tension_only = bool(getattr(args, "tension_only", False))
     if tension_only:
-        from ..remedies import tension_only as make_cables
+        from ..statics.remedies import tension_only as make_cables
 
         model = make_cables(model)
     line, warning = determinacy_summary(model)

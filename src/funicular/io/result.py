@@ -216,13 +216,14 @@ def load_target(target: str | os.PathLike) -> tuple[Model, np.ndarray | None, st
     >>> model.n_springs, positions, example
     (3, None, 'three-bar')
     """
-    from ..examples import EXAMPLES, build
-
     label = str(target)
-    if label in EXAMPLES and not Path(label).is_file():
-        return build(label), None, label
-    if not Path(label).exists() and not label.endswith(".json"):
-        known = ", ".join(sorted(EXAMPLES))
-        raise ModelError(f"{label!r} is neither a model file nor an example ({known})")
+    if not Path(label).is_file():  # a file is read as such: the examples stay unimported
+        from ..examples import EXAMPLES, build
+
+        if label in EXAMPLES:
+            return build(label), None, label
+        if not Path(label).exists() and not label.endswith(".json"):
+            known = ", ".join(sorted(EXAMPLES))
+            raise ModelError(f"{label!r} is neither a model file nor an example ({known})")
     model, positions, _ = load_model_or_result(label)
     return model, positions, None
