@@ -9,7 +9,15 @@ moment of a shared machine hits every row alike):
 - ``python -c "import numpy, scipy.sparse"`` — the floor any funicular command stands on;
 - ``python -c "import funicular"``;
 - ``funicular --help``;
-- ``funicular solve`` of a one-spring model file, writing the result file.
+- ``funicular solve`` of a one-spring model file, writing the result file;
+- the same solve compiling funicular's sources in every run.
+
+Every process but the last reads compiled bytecode, as an installed package does (pip
+compiles it at install): the rows get a bytecode cache of their own in a temporary
+folder (``PYTHONPYCACHEPREFIX``), filled by a first, untimed round, whatever
+``PYTHONDONTWRITEBYTECODE`` says. The last row runs with ``PYTHONDONTWRITEBYTECODE=1``
+and no cache for funicular: what a source checkout costs where bytecode is never
+written.
 
 Targets: ``funicular --help`` under 0.2 s; the one-spring solve at most 1.3× the floor.
 """
@@ -46,48 +54,56 @@ def wall(command: list[str], env: dict) -> float:
     return time.perf_counter() - start
 
 
+FLOOR = 'python -c "import numpy, scipy.sparse"'
+SOLVE = "funicular solve one-spring.json -o r.json"
+COMPILING = "the same solve, compiling funicular's sources"
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=5, help="runs of each (default 5)")
     args = parser.parse_args()
     src = str(Path(__file__).resolve().parents[1] / "src")
-    env = {**os.environ, "PYTHONPATH": src + os.pathsep + os.environ.get("PYTHONPATH", "")}
+    path = src + os.pathsep + os.environ.get("PYTHONPATH", "")
+    base = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
     python = sys.executable
     with tempfile.TemporaryDirectory() as tmp:
         model, result = os.path.join(tmp, "one.json"), os.path.join(tmp, "r.json")
+        cached = {**base, "PYTHONPATH": path, "PYTHONPYCACHEPREFIX": os.path.join(tmp, "pyc")}
+        compiling = {**base, "PYTHONPATH": path, "PYTHONDONTWRITEBYTECODE": "1"}
+        compiling.pop("PYTHONPYCACHEPREFIX", None)
         one_spring(model)
+        solve = [python, "-m", "funicular", "solve", model, "-o", result]
         rows = {
-            'python -c "import numpy, scipy.sparse"': [python, "-c", "import numpy, scipy.sparse"],
-            'python -c "import funicular"': [python, "-c", "import funicular"],
-            "funicular --help": [python, "-m", "funicular", "--help"],
-            "funicular solve one-spring.json -o r.json": [
-                python,
-                "-m",
-                "funicular",
-                "solve",
-                model,
-                "-o",
-                result,
-            ],  # fmt: skip
+            FLOOR: ([python, "-c", "import numpy, scipy.sparse"], cached),
+            'python -c "import funicular"': ([python, "-c", "import funicular"], cached),
+            "funicular --help": ([python, "-m", "funicular", "--help"], cached),
+            SOLVE: (solve, cached),
+            COMPILING: (solve, compiling),
         }
-        for command in rows.values():  # warm the file cache once
+        for command, env in rows.values():  # fill the bytecode cache and the file cache
             wall(command, env)
         times: dict[str, list[float]] = {label: [] for label in rows}
         for _ in range(args.repeat):
-            for label, command in rows.items():
+            for label, (command, env) in rows.items():
                 times[label].append(wall(command, env))
     medians = {label: statistics.median(t) for label, t in times.items()}
-    floor = medians['python -c "import numpy, scipy.sparse"']
-    print(f"start-up, median of {args.repeat} whole processes each, interleaved ({python})")
+    floor = medians[FLOOR]
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    print(
+        f"start-up, median of {args.repeat} whole processes each, interleaved ({python}, "
+        f"load average {load:.2f} at the end)"
+    )
     for label, median in medians.items():
         spread = f"{min(times[label]):.3f}-{max(times[label]):.3f}"
-        print(f"  {label:<44} {median:6.3f} s  ({spread})  {median / floor:4.2f}x the floor")
-    solve = medians["funicular solve one-spring.json -o r.json"]
+        print(f"  {label:<46} {median:6.3f} s  ({spread})  {median / floor:4.2f}x the floor")
     helped = medians["funicular --help"]
     met = {True: "met", False: "NOT met"}
     print(
         f"targets: --help {helped:.3f} s (< 0.2 s: {met[helped < 0.2]}); "
-        f"solve {solve / floor:.2f}x the floor (<= 1.3x: {met[solve <= 1.3 * floor]})"
+        f"solve {medians[SOLVE] / floor:.2f}x the floor (<= 1.3x: "
+        f"{met[medians[SOLVE] <= 1.3 * floor]}); compiling the sources "
+        f"{medians[COMPILING] / floor:.2f}x"
     )
 
 
