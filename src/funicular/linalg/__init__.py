@@ -17,7 +17,10 @@ Back ends, best first (one module each):
     factorisation reused for every later one of the same pattern.
 
 All report whether the matrix is positive definite: that is what the static
-solver's stability check and its choice of Hessian rest on.
+solver's stability check and its choice of Hessian rest on. A back end's library is
+looked for when the back end is first asked about (:func:`available_backends`,
+:func:`default_backend`, a :class:`Factorizer` naming it), never at import, and the
+default is found by asking best first: a command pays only for the library it uses.
 ``benchmarks/bench_linalg.py`` measures them side by side.
 
 Examples

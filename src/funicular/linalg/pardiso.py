@@ -35,6 +35,8 @@ def _candidates() -> Iterator[str]:
     only when no wheel's library works.
     """
     for base in (sys.prefix, site.USER_BASE):
+        if base is None:  # no user base (Python started with -S)
+            continue
         folder = os.path.join(base, "lib")
         try:
             names = [name for name in os.listdir(folder) if name.startswith("libmkl_rt.so")]
