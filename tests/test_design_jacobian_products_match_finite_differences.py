@@ -46,8 +46,10 @@ def check(problem, seed):
         2 * problem.jacobian_transpose_product(p, r), problem.gradient(p),
         rtol=0, atol=1e-10 * np.abs(problem.gradient(p)).max(),
     )  # fmt: skip
-    h = 1e-5
-    numeric = (problem.residuals(p + h * v) - problem.residuals(p - h * v)) / (2 * h)
+    def central(h):
+        return (problem.residuals(p + h * v) - problem.residuals(p - h * v)) / (2 * h)
+
+    numeric = (4 * central(5e-5) - central(1e-4)) / 3  # Richardson: error O(h⁴)
     jv = problem.jacobian_product(p, v)
     size = np.abs(numeric).max()
     assert size > 0, "the goal does not depend on the parameter: the check proves nothing"
