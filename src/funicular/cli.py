@@ -234,12 +234,44 @@ def _run(args: argparse.Namespace) -> int:
         return 1
 
 
+class _TerminalSafe:
+    """A text stream writing through :func:`funicular.io.escape.terminal_text`.
+
+    Names, units and groups come from files; printed as they are, an escape sequence
+    in one would drive the user's terminal (clear it, retitle it, hide text). The
+    commands' output goes through this, so every such character is shown as an escape.
+    """
+
+    def __init__(self, stream) -> None:
+        from .io.escape import terminal_text
+
+        self._stream = stream
+        self._escape = terminal_text
+
+    def write(self, text: str) -> int:
+        self._stream.write(self._escape(text))
+        return len(text)
+
+    def __getattr__(self, name: str):
+        return getattr(self._stream, name)
+
+
+@contextlib.contextmanager
+def _terminal_safe_output():
+    out, err = sys.stdout, sys.stderr
+    sys.stdout, sys.stderr = _TerminalSafe(out), _TerminalSafe(err)
+    try:
+        yield
+    finally:
+        sys.stdout, sys.stderr = out, err
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; return the exit code (see the module notes)."""
     args = _parse(argv)
     if isinstance(args, int):
         return args
-    with _sigterm_interrupts() as terminated:
+    with _sigterm_interrupts() as terminated, _terminal_safe_output():
         try:
             code = _run(args)
         except Terminated:  # arrived while a message was being printed

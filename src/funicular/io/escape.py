@@ -21,7 +21,7 @@ from __future__ import annotations
 import unicodedata
 from urllib.parse import quote, unquote
 
-__all__ = ["one_line", "python_text", "token", "untoken"]
+__all__ = ["one_line", "python_text", "terminal_text", "token", "untoken"]
 
 # control characters and the separators that str.splitlines (and editors) break lines at
 _BREAKING = frozenset(("Cc", "Cf", "Cs", "Zl", "Zp"))
@@ -40,6 +40,36 @@ def one_line(text: str, limit: int | None = None) -> str:
         raw = out.encode("utf-8")[:limit]
         out = raw.decode("utf-8", errors="ignore")
     return out
+
+
+# what a terminal may act on: C0 controls but tab, newline and carriage return (progress
+# lines rewrite themselves with it), DEL, C1 controls, and format characters (bidi
+# overrides reorder what the reader sees)
+_TERMINAL_KEEP = frozenset("\t\n\r")
+
+
+def terminal_text(text: str) -> str:
+    r"""``text`` safe to print to a terminal: controls it could act on written as escapes.
+
+    >>> terminal_text("kN\x1b[2J\u202e\n")
+    'kN\\x1b[2J\\u202e\n'
+    """
+    text = str(text)
+    if text.isprintable():  # no control, format or separator character (space aside)
+        return text
+    out = []
+    for c in text:
+        if c in _TERMINAL_KEEP or c.isprintable() or unicodedata.category(c) == "Zs":
+            out.append(c)
+        else:
+            code = ord(c)
+            if code < 0x100:
+                out.append(f"\\x{code:02x}")
+            elif code < 0x10000:
+                out.append(f"\\u{code:04x}")
+            else:
+                out.append(f"\\U{code:08x}")
+    return "".join(out)
 
 
 def python_text(text: str) -> str:
