@@ -215,3 +215,33 @@ def test_frames_reach_subscribers_and_a_failing_callback_is_removed():
     sub.remove()
     s.step(1)
     assert frames[-1] is last
+
+
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        (
+            lambda s: s.set_stiffness(scale=2.0),
+            "spring 0 is a force-density spring: it has no stiffness (its force is q·l; "
+            "change its force density, or select elastic springs)",
+        ),
+        (
+            lambda s: s.set_rest_lengths(1.0, springs=[3]),
+            "spring 3 is a force-density spring: it has no rest length (its force is q·l; "
+            "change its force density, or select elastic springs)",
+        ),
+    ],
+)
+def test_a_force_density_spring_takes_no_stiffness_or_rest_length(edit, message):
+    from funicular.examples import cable_net
+
+    s = Session(cable_net(5))
+    before = s.model.to_dict()
+    with pytest.raises(ModelError) as caught:
+        edit(s)
+    assert str(caught.value) == message
+    s.flush()
+    assert s.model.to_dict() == before
+    s.set_damping(0.5, springs=[3])  # damping along the spring stays allowed
+    s.flush()
+    assert s.model.springs_damping[3] == 0.5

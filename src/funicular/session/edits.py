@@ -301,6 +301,14 @@ class SpringValues(Edit):
     def apply(self, w: World, t: float) -> Change:
         model = w.model
         index = selection(model, self.springs, self.group, self.what)
+        if self.attribute in ("springs_stiffness", "springs_rest_lengths"):
+            fd = model.springs_is_force_density[index]
+            if fd.any():  # its force is q·l: a stiffness or rest length would break that
+                s = int(np.arange(model.n_springs)[index][int(np.argmax(fd))])
+                raise ModelError(
+                    f"spring {s} is a force-density spring: it has no {self.what} "
+                    "(its force is q·l; change its force density, or select elastic springs)"
+                )
         if self.attribute == "springs_stiffness" and self.scale is not None:
             k = model.springs_stiffness.copy()
             ea = model.springs_EA.copy()
