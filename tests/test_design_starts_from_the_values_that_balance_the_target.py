@@ -151,3 +151,24 @@ def test_the_command_reports_the_start_and_takes_the_method(tmp_path, capsys):
     report = json.loads(capsys.readouterr().out)
     assert code == 0 and report["method"] == "least-squares" and report["start"] == "model"
     assert report["loss"] < 1e-12 * report["loss_initial"]
+
+
+def test_bounds_that_bind_or_meet_are_kept_by_the_start():
+    rng = np.random.default_rng(9)
+    model = grid(6, inset=0, stiffness=60.0)
+    target = hung(model, rng)
+    m = model.n_springs
+    parameters = [
+        {"kind": "rest_length", "springs": list(range(1, m)), "min": 0.95, "max": 1.05},
+        {"kind": "rest_length", "springs": [0], "min": 1.0, "max": 1.0},  # pinned
+    ]
+    goals = shape_goals(model, target.positions, parameters)
+    problem = DesignProblem(model, compile_design(model, goals))
+    proposal = target_start(problem, problem.initial())
+    assert proposal is not None
+    p = proposal.parameters
+    assert p[-1] == 1.0 and np.all((p[:-1] >= 0.95) & (p[:-1] <= 1.05))
+    assert np.any(np.isclose(p[:-1], 0.95) | np.isclose(p[:-1], 1.05))  # some bound binds
+    assert proposal.imbalance > 1e-6  # the target needs values outside the bounds
+    result = optimize(model, goals, max_iterations=30)
+    assert result.loss < result.loss_initial

@@ -228,6 +228,7 @@ def _least_squares(A, b, lower, upper, current, backend) -> np.ndarray | None:
     """
     from ..linalg import Factorizer
 
+    A = sp.csc_matrix(A)
     normal = (A.T @ A).tocsc()
     mu = 1e-10 * max(float(normal.diagonal().max(initial=0.0)), 1e-300)
     try:
@@ -252,8 +253,19 @@ def _least_squares(A, b, lower, upper, current, backend) -> np.ndarray | None:
         and np.all((theta >= lower) & (theta <= upper))
     ):
         return theta
+    # a value whose bounds meet is no unknown: it moves to the right-hand side
+    pinned = lower >= upper
+    out = np.where(pinned, lower, 0.0)
+    if pinned.all():
+        return out
+    loose = ~pinned
+    rest = A[:, loose]
+    rhs = b - A[:, pinned] @ out[pinned] if pinned.any() else b
     result = so.lsq_linear(
-        A, b, bounds=(lower, upper), method="trf", lsq_solver="lsmr", lsmr_tol="auto",
-        max_iter=200, lsmr_maxiter=2000,
+        rest, rhs, bounds=(lower[loose], upper[loose]), method="trf", lsq_solver="lsmr",
+        lsmr_tol="auto", max_iter=200, lsmr_maxiter=2000,
     )  # fmt: skip
-    return result.x if np.all(np.isfinite(result.x)) else None
+    if not np.all(np.isfinite(result.x)):
+        return None
+    out[loose] = result.x
+    return out
