@@ -25,6 +25,7 @@ from typing import NamedTuple
 import numpy as np
 import scipy.sparse as sp
 
+from . import kernels
 from .model import COMPRESSION_ONLY, TENSION_ONLY, Model
 
 __all__ = [
@@ -58,12 +59,12 @@ class Springs(NamedTuple):
 
 def springs_of(model: Model) -> Springs:
     """Gather the spring arrays of ``model`` (effective stiffness k = EA / L0 where EA given)."""
-    return Springs(
-        ends=model.springs_ends,
-        k=model.springs_k,
-        rest_lengths=model.springs_rest_lengths,
-        behavior=model.springs_behavior,
-        damping=model.springs_damping,
+    return Springs(  # contiguous: what the compiled kernels (funicular.kernels) take
+        ends=np.ascontiguousarray(model.springs_ends),
+        k=np.ascontiguousarray(model.springs_k),
+        rest_lengths=np.ascontiguousarray(model.springs_rest_lengths),
+        behavior=np.ascontiguousarray(model.springs_behavior),
+        damping=np.ascontiguousarray(model.springs_damping),
     )
 
 
@@ -197,7 +198,13 @@ class Incidence:
     def __init__(self, ends: np.ndarray, n_particles: int, free_dofs: np.ndarray) -> None:
         m = len(ends)
         self.m = m
-        ends = np.asarray(ends, np.int64).reshape(m, 2)
+        ends = np.ascontiguousarray(ends, np.int64).reshape(m, 2)
+        self.ends = ends
+        self.n_free = len(free_dofs)
+        index = np.full(3 * n_particles, -1, np.int64)  # the free unknown of each coordinate
+        index[free_dofs] = np.arange(len(free_dofs))
+        self.free_index = index
+        self.free_dofs = np.asarray(free_dofs, np.int64)
         axis = np.arange(3)[:, None, None]
         rows = np.broadcast_to(axis * m + np.arange(m)[None, :, None], (3, m, 2))
         columns = 3 * ends[None, :, :] + axis
@@ -239,7 +246,27 @@ class SpringsAt(NamedTuple):
 
     @classmethod
     def of(cls, incidence: Incidence, springs: Springs, positions: np.ndarray) -> SpringsAt:
-        """Evaluate the springs at ``positions`` (n, 3)."""
+        """Evaluate the springs at ``positions`` (n, 3) (compiled when :mod:`.kernels` say so)."""
+        fast = kernels.compiled()
+        if fast is not None:
+            m = incidence.m
+            d = np.empty((3, m))
+            lengths, axial = np.empty(m), np.empty(m)
+            active = np.empty(m, bool)
+            forces = np.empty((len(positions), 3))
+            energy = fast.springs_at(
+                np.ascontiguousarray(positions, float),
+                incidence.ends,
+                springs.k,
+                springs.rest_lengths,
+                springs.behavior,
+                d,
+                lengths,
+                axial,
+                active,
+                forces,
+            )
+            return cls(positions, d, lengths, axial, active, float(energy), forces)
         d = incidence.vectors(positions)
         lengths = np.sqrt(np.einsum("ij,ij->j", d, d))
         axial, active = springs_axial_forces(lengths, springs)
@@ -256,6 +283,21 @@ def particles_moving_spring_forces(
     The damping force c (u · (v_j − v_i)) acts along the spring like extra tension, so
     springs and dampers share one scatter (:meth:`Incidence.forces`).
     """
+    fast = kernels.compiled()
+    if fast is not None:
+        forces = np.empty((len(positions), 3))
+        fast.moving_spring_forces(
+            np.ascontiguousarray(positions, float),
+            np.ascontiguousarray(velocities, float),
+            incidence.ends,
+            springs.k,
+            springs.rest_lengths,
+            springs.behavior,
+            springs.damping,
+            bool(springs.damping.any()),
+            forces,
+        )
+        return forces
     d = incidence.vectors(positions)
     lengths = np.sqrt(np.einsum("ij,ij->j", d, d))
     axial, _ = springs_axial_forces(lengths, springs)

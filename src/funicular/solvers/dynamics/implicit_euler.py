@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ... import kernels
 from ...assembly import SpringsAt
 from ...model import Model
 from .base import TimeIntegrator
@@ -170,6 +171,41 @@ class _IncrementalPotential:
         """
         system, h = self.system, self.h
         external = system.external_free
+        fast = kernels.compiled()
+        if fast is not None:
+            grad = np.empty(len(yf))
+            known = static is not None
+            if static is None:
+                static = np.empty(len(yf))
+            drag = system.drag
+            value = fast.potential(
+                yf,
+                self.xf,
+                self.target,
+                system.mass_free,
+                at.forces,
+                system.free_dofs,
+                external,
+                h,
+                drag,
+                bool(drag) and yf is not self.xf,
+                at.energy,
+                grad,
+                static,
+                known,
+            )
+            if self.damping is not None:
+                incidence = system.incidence
+                value += fast.damping_terms(
+                    at.positions,
+                    self.x,
+                    incidence.ends,
+                    incidence.free_index,
+                    self.u0,
+                    self.damping,
+                    grad,
+                )
+            return float(value), grad, static
         ahead = yf - self.target
         inertia = system.mass_free * ahead
         value = 0.5 * float(inertia @ ahead) + h * h * (at.energy - float(external @ yf))

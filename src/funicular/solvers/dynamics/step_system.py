@@ -12,6 +12,7 @@ import os
 
 import numpy as np
 
+from ... import kernels
 from ...assembly import Incidence, SpringsAt
 from ...errors import SolverError
 from ...linalg import Factorization, Factorizer, blas_limit
@@ -51,17 +52,38 @@ class StepMatrix:
         damping: np.ndarray | None,
         incidence: Incidence,
     ) -> None:
+        self.diagonal = diagonal
+        self.u0, self.damping = u0, damping
+        self._incidence = incidence
+        self._fast = kernels.compiled()
+        self._finite: bool | None = None
+        if self._fast is not None:
+            m = len(at.lengths)
+            self.u, self.along, self.across = np.empty((3, m)), np.empty(m), np.empty(m)
+            self._finite = bool(
+                self._fast.step_coefficients(
+                    at.vectors,
+                    at.lengths,
+                    at.axial,
+                    at.active,
+                    k,
+                    h * h,
+                    self.u,
+                    self.along,
+                    self.across,
+                )
+            )
+            return
         lengths = np.maximum(at.lengths, _TINY)
         geometric = np.maximum(at.axial / lengths, 0.0)
         self.u = at.vectors / lengths
         self.along = h * h * (np.where(at.active, k, 0.0) - geometric)
         self.across = h * h * geometric
-        self.diagonal = diagonal
-        self.u0, self.damping = u0, damping
-        self._incidence = incidence
 
     def finite(self) -> bool:
         """True when every block is finite (three sums: one non-finite term makes them so)."""
+        if self._finite is not None and self.damping is None:
+            return self._finite
         total = float(np.sum(self.along)) + float(np.sum(self.across)) + float(np.sum(self.u))
         if self.damping is not None:
             total += float(np.sum(self.damping))
@@ -75,6 +97,24 @@ class StepMatrix:
         return bad
 
     def __matmul__(self, p: np.ndarray) -> np.ndarray:
+        if self._fast is not None:
+            incidence = self._incidence
+            damped = self.damping is not None
+            out = np.empty(len(p))
+            self._fast.step_product(
+                p,
+                incidence.ends,
+                incidence.free_index,
+                self.u,
+                self.along,
+                self.across,
+                self.u0 if damped else self.u,
+                self.damping if damped else self.along,
+                damped,
+                self.diagonal,
+                out,
+            )
+            return out
         delta = self._incidence.differences(p)
         along = np.einsum("ij,ij->j", self.u, delta)
         along *= self.along

@@ -15,7 +15,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ... import _validate
+from ... import _validate, kernels
 from ...analysis import load_scale
 from ...assembly import (
     Incidence,
@@ -260,8 +260,20 @@ class MotionSystem:
         springs = self.springs
         n = self.model.n_particles
         movable = self.movable
+        fast = kernels.compiled()
         if len(springs.k) == 0:
             omega2 = 0.0
+        elif fast is not None:
+            per_particle = np.empty(n)
+            fast.stiffness_sums(
+                np.ascontiguousarray(x, float),
+                springs.ends,
+                springs.k,
+                springs.rest_lengths,
+                springs.behavior,
+                per_particle,
+            )
+            omega2 = float(np.max(2 * per_particle[movable] / self.masses[movable], initial=0.0))
         else:
             _, lengths = springs_vectors(x, springs.ends)
             axial, active = springs_axial_forces(lengths, springs)
@@ -289,6 +301,20 @@ class MotionSystem:
         ``static`` is the out-of-balance force on the free unknowns (nf,) when known.
         """
         movable = self.movable  # per-particle values are taken from these (not rows of (n, 3))
+        if static is None:
+            static = self.static_net(x)
+        fast = kernels.compiled()
+        if fast is not None:
+            speed2, moved2, energy, residual = fast.measure(
+                np.ascontiguousarray(x, float),
+                np.ascontiguousarray(v, float),
+                x if x_before is None else np.ascontiguousarray(x_before, float),
+                x_before is not None,
+                movable,
+                self._movable_masses,
+                static,
+            )
+            return StepInfo(math.sqrt(speed2), math.sqrt(moved2), residual / self.scale, energy, 1)
         squares = np.einsum("ij,ij->i", v, v)[movable]
         max_speed = math.sqrt(float(squares.max(initial=0.0)))
         if x_before is None:
@@ -296,8 +322,6 @@ class MotionSystem:
         else:
             dx = x - x_before
             max_disp = math.sqrt(float(np.einsum("ij,ij->i", dx, dx)[movable].max(initial=0.0)))
-        if static is None:
-            static = self.static_net(x)
         residual = float(np.abs(static).max(initial=0.0))
         energy = 0.5 * float(self._movable_masses @ squares)
         return StepInfo(max_speed, max_disp, residual / self.scale, energy, 1)
