@@ -1,7 +1,7 @@
 """Steps per second of the implicit integrator with a live session running (grid nets).
 
 Run:  python benchmarks/bench_dynamics.py [--sizes 1000 10000 100000] [--steps 150]
-      [--repeat 3] [--backends pardiso cholmod]
+      [--repeat 3] [--backends pardiso cholmod] [--factor-threads 1] [--kernels numpy]
 
 For each size a square grid hung at four nodes (the paper's Fig. 7 family) runs in a
 session's background thread at dt = 1/30 s, as fast as it can (not paced to the clock),
@@ -22,7 +22,9 @@ iterations per step, and the particles that run in real time at 30 steps/s relat
 the paper's "about 1,000 particles in real time" (2005). With ``--repeat`` each row is
 the median run of that many (by steps/s): on a shared machine single runs scatter. With
 ``--backends`` the further sparse back ends run beside the first (default BLAS limit),
-and the ratio column says how much faster the first one is.
+and the ratio column says how much faster the first one is. ``--factor-threads`` sets the
+session's ``factor_threads`` (default: every core); ``--kernels`` the spring kernels
+(:mod:`funicular.kernels`: compiled by numba when installed, or NumPy).
 """
 
 from __future__ import annotations
@@ -69,13 +71,34 @@ def measure(
     return sorted(rows, key=lambda row: row["steps_per_s"])[len(rows) // 2]
 
 
+FACTOR_THREADS: int | None = None  # the session's factor_threads (--factor-threads)
+
+
+def kernels_in_use(choice: str | None) -> str:
+    """Select and name the spring kernels (NumPy in releases without funicular.kernels)."""
+    try:
+        from funicular import kernels
+    except ImportError:
+        if choice not in (None, "numpy"):
+            raise SystemExit("this funicular has no compiled kernels") from None
+        return "numpy (no funicular.kernels)"
+    return kernels.use_kernels(choice)
+
+
 def run(particles: int, steps: int, threads: int | None, backend: str | None = None) -> dict | None:
     n = max(2, round(math.sqrt(particles)))
     model = grid(n, inset=max(1, n // 6))
     if threads is not None and not have_threadpoolctl():
         return None
     started = time.perf_counter()
-    session = Session(model, dt=1 / 30, drag=1.0, blas_threads=threads, backend=backend)
+    session = Session(
+        model,
+        dt=1 / 30,
+        drag=1.0,
+        blas_threads=threads,
+        backend=backend,
+        factor_threads=FACTOR_THREADS,
+    )
     session.step(2)  # warm-up: structure, symbolic analysis, first factorisation
     ready = time.perf_counter() - started
     integrator = session_integrator(session)
@@ -111,14 +134,24 @@ def main() -> None:
         default=[default_backend()],
         help="sparse back ends; the others run with the default BLAS limit beside the first",
     )
+    parser.add_argument(
+        "--factor-threads", type=int, default=None, help="the factorisation's threads (all)"
+    )
+    parser.add_argument("--kernels", choices=["auto", "numba", "numpy"], default=None)
     args = parser.parse_args()
+    global FACTOR_THREADS
+    FACTOR_THREADS = args.factor_threads
+    kernels = kernels_in_use(args.kernels)
     steps = (args.steps + args.steps[-1:] * len(args.sizes))[: len(args.sizes)]
     print(f"machine: {platform.platform()}, {platform.processor() or platform.machine()}")
     print(
         f"CPUs: {os.cpu_count()}, load average {os.getloadavg()[0]:.2f}, "
         f"python {platform.python_version()}, sparse back ends: {', '.join(args.backends)}"
     )
-    print("implicit Euler, dt = 1/30 s, session background thread, grid hung at 4 nodes")
+    print(
+        "implicit Euler, dt = 1/30 s, session background thread, grid hung at 4 nodes, "
+        f"spring kernels: {kernels}, factor threads: {FACTOR_THREADS or 'all'}"
+    )
     header = (
         f"{'particles':>9} {'springs':>8} {'back end':>8} {'BLAS':>5} {'setup s':>8} "
         f"{'steps/s':>8} {'ms/step':>8} {'fact/step':>9} {'cg/step':>7} {'x paper':>8} "

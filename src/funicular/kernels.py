@@ -5,10 +5,10 @@ axial forces, energy, their sum on the particles), the implicit step's matrix-fr
 product and its incremental potential, the explicit schemes' moving-spring forces —
 exists twice: as NumPy expressions over the spring arrays (:mod:`funicular.assembly`,
 :mod:`funicular.solvers.dynamics`), and as loops compiled by numba
-(:mod:`funicular._numba_kernels`, ``pip install 'funicular[fast]'``) that make one pass
-over the springs where NumPy makes several, with no temporaries. Both give the same
-numbers to round-off (the compiled loops sum in their own order); the NumPy path is the
-fallback wherever numba is missing.
+(:mod:`funicular._numba_kernels`, ``pip install numba`` or ``'funicular[fast]'``) that
+make one pass over the springs where NumPy makes several, with no temporaries. Both give
+the same numbers to round-off (the compiled loops sum in their own order); the NumPy
+path is the fallback wherever numba is missing.
 
 The choice: the environment variable ``FUNICULAR_KERNELS`` (``auto``, the default: numba
 when it imports; ``numba``: numba or an error; ``numpy``: never numba), read once, or
@@ -59,9 +59,12 @@ def use_kernels(choice: str | None) -> str:
     if _choice != "numpy":
         try:
             from . import _numba_kernels
-        except ImportError:
+        except ImportError as error:
             if _choice == "numba":
-                raise
+                raise ImportError(
+                    "the numba kernels need numba: pip install numba, or 'funicular[fast]' "
+                    f"({error})"
+                ) from error
         else:
             _module = _numba_kernels
     return active_kernels()
