@@ -82,7 +82,10 @@ def kernels_in_use(choice: str | None) -> str:
         if choice not in (None, "numpy"):
             raise SystemExit("this funicular has no compiled kernels") from None
         return "numpy (no funicular.kernels)"
-    return kernels.use_kernels(choice)
+    active = kernels.use_kernels(choice)
+    if kernels.compiled(0) is None and active == "numba":  # auto: by size
+        return f"numba (NumPy below {kernels.AUTO_MIN_SPRINGS} springs)"
+    return active
 
 
 def run(particles: int, steps: int, threads: int | None, backend: str | None = None) -> dict | None:

@@ -175,24 +175,31 @@ def fresh(code: str, **environment: str) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)
 
 
-def test_numba_is_imported_on_the_first_step_not_by_import_funicular():
-    code = (
-        "import json, sys, funicular\n"
-        "from funicular.examples import chain\n"
-        "from funicular.solvers.dynamics import make_integrator\n"
-        "from funicular.state import initial_state\n"
-        "seen = ['numba' in sys.modules]\n"
-        "integrator = make_integrator(chain(4), 'implicit')\n"
-        "integrator.step(initial_state(integrator.model), 0.1)\n"
-        "seen.append('numba' in sys.modules)\n"
-        "print(json.dumps(seen))"
-    )
-    proc = fresh(code, FUNICULAR_KERNELS="auto")
+STEPPING = (
+    "import json, sys, funicular\n"
+    "from funicular.examples import grid\n"
+    "from funicular.solvers.dynamics import make_integrator\n"
+    "from funicular.state import initial_state\n"
+    "seen = ['numba' in sys.modules]\n"
+    "integrator = make_integrator(grid({side}, inset=1), 'implicit')\n"
+    "integrator.step(initial_state(integrator.model), 0.1)\n"
+    "seen.append('numba' in sys.modules)\n"
+    "print(json.dumps([integrator.model.n_springs, *seen]))"
+)
+
+
+@pytest.mark.parametrize(
+    "choice, side, imported",
+    [("auto", 8, False), ("auto", 52, True), ("numba", 8, True), ("numpy", 52, False)],
+)
+def test_numba_is_imported_by_the_first_large_step_never_by_import_funicular(
+    choice, side, imported
+):
+    proc = fresh(STEPPING.format(side=side), FUNICULAR_KERNELS=choice)
     assert proc.returncode == 0, proc.stderr
-    assert json.loads(proc.stdout) == [False, True]
-    proc = fresh(code, FUNICULAR_KERNELS="numpy")
-    assert proc.returncode == 0, proc.stderr
-    assert json.loads(proc.stdout) == [False, False]
+    springs, before, after = json.loads(proc.stdout)
+    assert (springs >= kernels.AUTO_MIN_SPRINGS) == (side == 52)
+    assert before is False and after is imported
 
 
 def test_the_environment_chooses_and_a_bad_choice_is_refused_by_name():

@@ -247,7 +247,7 @@ class SpringsAt(NamedTuple):
     @classmethod
     def of(cls, incidence: Incidence, springs: Springs, positions: np.ndarray) -> SpringsAt:
         """Evaluate the springs at ``positions`` (n, 3) (compiled when :mod:`.kernels` say so)."""
-        fast = kernels.compiled()
+        fast = kernels.compiled(incidence.m)
         if fast is not None:
             m = incidence.m
             d = np.empty((3, m))
@@ -283,7 +283,7 @@ def particles_moving_spring_forces(
     The damping force c (u · (v_j − v_i)) acts along the spring like extra tension, so
     springs and dampers share one scatter (:meth:`Incidence.forces`).
     """
-    fast = kernels.compiled()
+    fast = kernels.compiled(incidence.m)
     if fast is not None:
         forces = np.empty((len(positions), 3))
         fast.moving_spring_forces(

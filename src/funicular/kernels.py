@@ -11,9 +11,10 @@ the same numbers to round-off (the compiled loops sum in their own order); the N
 path is the fallback wherever numba is missing.
 
 The choice: the environment variable ``FUNICULAR_KERNELS`` (``auto``, the default: numba
-when it imports; ``numba``: numba or an error; ``numpy``: never numba), read once, or
-:func:`use_kernels` at run time (tests compare both paths). numba is imported on the
-first kernel call, never by ``import funicular``; its compiled code is cached on disk.
+when it imports, for nets of at least :data:`AUTO_MIN_SPRINGS` springs; ``numba``: numba
+for every net, or an error; ``numpy``: never numba), read once, or :func:`use_kernels`
+at run time (tests compare both paths). numba is imported on the first compiled call,
+never by ``import funicular``; its compiled code is cached on disk.
 """
 
 from __future__ import annotations
@@ -21,14 +22,20 @@ from __future__ import annotations
 import os
 from types import ModuleType
 
-__all__ = ["KERNELS", "active_kernels", "compiled", "use_kernels"]
+__all__ = ["AUTO_MIN_SPRINGS", "KERNELS", "active_kernels", "compiled", "use_kernels"]
 
 KERNELS = ("auto", "numba", "numpy")
 """The settings :func:`use_kernels` and ``FUNICULAR_KERNELS`` accept."""
 
+AUTO_MIN_SPRINGS = 5000
+"""Under ``auto``, a net with fewer springs runs the NumPy kernels: its steps' NumPy work
+is small, and importing numba (a fraction of a second, once per process) would cost a
+short run more than the compiled loops save."""
+
 _ENVIRONMENT = "FUNICULAR_KERNELS"
 _choice: str | None = None  # None: not decided yet (read the environment)
 _module: ModuleType | None = None
+_tried = False  # whether numba's import was attempted under the current choice
 
 
 def _check(choice: str, where: str) -> str:
@@ -42,7 +49,7 @@ def _check(choice: str, where: str) -> str:
 def use_kernels(choice: str | None) -> str:
     """Select the kernels (``"auto"``, ``"numba"``, ``"numpy"``; None: the environment's).
 
-    Returns the kernels now active (``"numba"`` or ``"numpy"``).
+    Returns the kernels a large net now runs (``"numba"`` or ``"numpy"``).
 
     Raises
     ------
@@ -51,32 +58,54 @@ def use_kernels(choice: str | None) -> str:
     ImportError
         ``"numba"`` was asked for and numba does not import.
     """
-    global _choice, _module
+    _select(choice)
+    return active_kernels()
+
+
+def _select(choice: str | None) -> None:
+    """Set the choice (None: the environment's); import numba at once only for ``numba``."""
+    global _choice, _module, _tried
     if choice is None:
         choice = _check(os.environ.get(_ENVIRONMENT, "auto").strip().lower(), _ENVIRONMENT)
     _choice = _check(choice, "kernels")
-    _module = None
-    if _choice != "numpy":
+    _module, _tried = None, False
+    if _choice == "numba":
+        _load()
+
+
+def _load() -> ModuleType | None:
+    """The compiled kernels' module, imported on the first call (None: numba is missing)."""
+    global _module, _tried
+    if not _tried:
+        _tried = True
         try:
             from . import _numba_kernels
         except ImportError as error:
             if _choice == "numba":
+                _tried = False
                 raise ImportError(
                     "the numba kernels need numba: pip install numba, or 'funicular[fast]' "
                     f"({error})"
                 ) from error
         else:
             _module = _numba_kernels
-    return active_kernels()
-
-
-def compiled() -> ModuleType | None:
-    """The compiled kernels' module when they are selected and importable, else None."""
-    if _choice is None:
-        use_kernels(None)
     return _module
 
 
-def active_kernels() -> str:
-    """``"numba"`` when the compiled kernels run, ``"numpy"`` otherwise."""
-    return "numba" if compiled() is not None else "numpy"
+def compiled(springs: int | None = None) -> ModuleType | None:
+    """The compiled kernels' module for a net of ``springs`` springs (None: a large one),
+    or None where the NumPy kernels run (chosen, numba missing, or ``auto`` on a net below
+    :data:`AUTO_MIN_SPRINGS`)."""
+    if _choice is None:
+        _select(None)
+    if _choice == "numpy" or (
+        _choice == "auto" and springs is not None and springs < AUTO_MIN_SPRINGS
+    ):
+        return None
+    return _load()
+
+
+def active_kernels(springs: int | None = None) -> str:
+    """``"numba"`` when a net of ``springs`` springs (None: a large one) runs the compiled
+    kernels, ``"numpy"`` otherwise."""
+    return "numba" if compiled(springs) is not None else "numpy"

@@ -171,7 +171,7 @@ class _IncrementalPotential:
         """
         system, h = self.system, self.h
         external = system.external_free
-        fast = kernels.compiled()
+        fast = kernels.compiled(system.incidence.m)
         if fast is not None:
             grad = np.empty(len(yf))
             known = static is not None

@@ -55,7 +55,7 @@ class StepMatrix:
         self.diagonal = diagonal
         self.u0, self.damping = u0, damping
         self._incidence = incidence
-        self._fast = kernels.compiled()
+        self._fast = kernels.compiled(len(at.lengths))
         self._finite: bool | None = None
         if self._fast is not None:
             m = len(at.lengths)

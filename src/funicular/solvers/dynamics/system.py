@@ -260,7 +260,7 @@ class MotionSystem:
         springs = self.springs
         n = self.model.n_particles
         movable = self.movable
-        fast = kernels.compiled()
+        fast = kernels.compiled(len(springs.k))
         if len(springs.k) == 0:
             omega2 = 0.0
         elif fast is not None:
@@ -303,7 +303,7 @@ class MotionSystem:
         movable = self.movable  # per-particle values are taken from these (not rows of (n, 3))
         if static is None:
             static = self.static_net(x)
-        fast = kernels.compiled()
+        fast = kernels.compiled(len(self.springs.k))
         if fast is not None:
             speed2, moved2, energy, residual = fast.measure(
                 np.ascontiguousarray(x, float),
