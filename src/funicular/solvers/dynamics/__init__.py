@@ -10,7 +10,8 @@ dofs, exactly as in the static solver)::
 is viscous drag on every particle (the surrounding medium, force per unit
 speed). Time is physical: seconds in the model's mass and stiffness units.
 Every integrator evaluates the springs through the same kernels
-(:class:`funicular.assembly.Incidence`, :class:`funicular.assembly.SpringsAt`).
+(:class:`funicular.assembly.Incidence`, :class:`funicular.assembly.SpringsAt`), compiled
+by numba where :mod:`funicular.kernels` selects them, NumPy otherwise.
 
 Integrators
 -----------
