@@ -22,6 +22,8 @@ __all__ = [
     "damping_terms",
     "stiffness_sums",
     "measure",
+    "start_point",
+    "trial_point",
 ]
 
 _TINY = 1e-300
@@ -269,3 +271,25 @@ def measure(x, v, x_before, use_before, movable, masses, static):
     for q in range(static.shape[0]):
         largest = _max(largest, abs(static[q]))
     return speed2, moved2, 0.5 * kinetic, largest
+
+
+@_jit
+def start_point(x, v, free, h, xf, target):
+    """The free unknowns ``xf`` of positions ``x`` (n, 3) and the inertial target xf + h v."""
+    for q in range(free.shape[0]):
+        i, axis = divmod(free[q], 3)
+        position = x[i, axis]
+        xf[q] = position
+        target[q] = position + h * v[i, axis]
+
+
+@_jit
+def trial_point(y, free, yf, step, alpha, t_yf, trial):
+    """``t_yf`` = yf + alpha step, and ``trial`` (n, 3): the positions ``y`` moved to it."""
+    for i in range(y.shape[0]):
+        trial[i, 0], trial[i, 1], trial[i, 2] = y[i, 0], y[i, 1], y[i, 2]
+    for q in range(free.shape[0]):
+        value = yf[q] + alpha * step[q]
+        t_yf[q] = value
+        i, axis = divmod(free[q], 3)
+        trial[i, axis] = value

@@ -152,8 +152,13 @@ class _IncrementalPotential:
     def __init__(self, system: MotionSystem, x: np.ndarray, v: np.ndarray, h: float) -> None:
         self.system, self.x, self.h = system, x, h
         free = system.free_dofs
-        self.xf = x.reshape(-1)[free]
-        self.target = self.xf + h * v.reshape(-1)[free]
+        fast = kernels.compiled(system.incidence.m)
+        if fast is not None:
+            self.xf, self.target = np.empty(len(free)), np.empty(len(free))
+            fast.start_point(x, v, free, h, self.xf, self.target)
+        else:
+            self.xf = x.reshape(-1)[free]
+            self.target = self.xf + h * v.reshape(-1)[free]
         springs = system.springs
         self.damping: np.ndarray | None = None
         self.u0: np.ndarray | None = None
@@ -233,10 +238,15 @@ def _line_search(potential, y, yf, value, grad, step):
     free = system.free_dofs
     slope = float(grad @ step)
     alpha = 1.0
+    fast = kernels.compiled(system.incidence.m)
     for _ in range(30):
-        t_yf = yf + alpha * step
-        trial = y.copy()
-        trial.reshape(-1)[free] = t_yf
+        if fast is not None:
+            t_yf, trial = np.empty(len(yf)), np.empty(y.shape)
+            fast.trial_point(y, free, yf, step, alpha, t_yf, trial)
+        else:
+            t_yf = yf + alpha * step
+            trial = y.copy()
+            trial.reshape(-1)[free] = t_yf
         t_at = SpringsAt.of(system.incidence, system.springs, trial)
         t_value, t_grad, t_static = potential(t_at, t_yf)
         if alpha == 1.0 and not (np.isfinite(t_value) and np.isfinite(t_grad).all()):
