@@ -46,6 +46,7 @@ def check(problem, seed):
         2 * problem.jacobian_transpose_product(p, r), problem.gradient(p),
         rtol=0, atol=1e-10 * np.abs(problem.gradient(p)).max(),
     )  # fmt: skip
+
     def central(h):
         return (problem.residuals(p + h * v) - problem.residuals(p - h * v)) / (2 * h)
 
