@@ -50,11 +50,16 @@ def check(problem, seed):
     def central(h):
         return (problem.residuals(p + h * v) - problem.residuals(p - h * v)) / (2 * h)
 
-    numeric = (4 * central(5e-5) - central(1e-4)) / 3  # Richardson: error O(h⁴)
+    half, full = central(5e-5), central(1e-4)
+    numeric = (4 * half - full) / 3  # Richardson: truncation error O(h⁴)
+    # what the differences themselves cannot resolve: the equilibrium is solved to a
+    # tolerance, so a residual that barely depends on p carries that noise over 2h
+    noise = np.abs(half - full).max()
     jv = problem.jacobian_product(p, v)
     size = np.abs(numeric).max()
     assert size > 0, "the goal does not depend on the parameter: the check proves nothing"
-    assert np.abs(jv - numeric).max() <= 1e-6 * size, (jv, numeric)
+    assert noise <= 1e-3 * size, "the differences are noise: the check proves nothing"
+    assert np.abs(jv - numeric).max() <= 1e-6 * size + noise, (jv, numeric)
 
 
 @pytest.mark.parametrize("goal_kind", SQUARES)
