@@ -172,3 +172,33 @@ def test_bounds_that_bind_or_meet_are_kept_by_the_start():
     assert proposal.imbalance > 1e-6  # the target needs values outside the bounds
     result = optimize(model, goals, max_iterations=30)
     assert result.loss < result.loss_initial
+
+
+@pytest.mark.parametrize("kind", ["rest_length", "stiffness"])
+def test_cables_slack_in_the_target_stay_slack(kind):
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    from design_nets import random_net
+
+    target_model = random_net("tension_only", 5, 5, 3)
+    target = solve(target_model, tolerance=1e-14)
+    assert (target.forces == 0).sum() >= 2  # some cables hang slack in the target
+    rng = np.random.default_rng(1)
+    model = target_model.copy()
+    if kind == "rest_length":
+        model.springs_rest_lengths = target_model.springs_rest_lengths * rng.uniform(
+            0.9, 1.1, model.n_springs
+        )
+        parameters = [{"kind": kind, "springs": "all", "min": 0.2, "max": 3.0}]
+    else:
+        model.springs_stiffness = target_model.springs_stiffness * rng.uniform(
+            0.8, 1.2, model.n_springs
+        )
+        parameters = [{"kind": kind, "springs": "all", "min": 1.0, "max": 500.0}]
+    result = optimize(model, shape_goals(model, target.positions, parameters))
+    assert result.start_kind == "target form" and result.start_imbalance < 1e-9
+    span = float(np.ptp(target.positions, axis=0).max())
+    assert np.abs(result.equilibrium.positions - target.positions).max() < 1e-8 * span
+    assert result.converged, result.reason

@@ -34,6 +34,7 @@ from .problem import DesignProblem
 __all__ = ["TargetStart", "target_form", "target_start"]
 
 _REFINEMENTS = 8
+_ACTIVE_SET_ROUNDS = 6
 
 
 class TargetStart(NamedTuple):
@@ -130,28 +131,37 @@ def target_start(problem: DesignProblem, p: np.ndarray) -> TargetStart | None:
         if e.shared and on_ea.any() and not on_ea.all():
             return None
         lo, hi = np.full(len(s), e.lower), np.full(len(s), e.upper)
+        ten, comp = behavior[s] == TENSION_ONLY, behavior[s] == COMPRESSION_ONLY
+        cap = lengths[s]
         if e.kind == "rest_length":
             k = values.k[s]
             # N = b θ + a: θ = L (b = −k, a = k l) or θ = 1/L on EA springs (b = EA l, a = −EA)
             b = np.where(on_ea, values.ea[s] * lengths[s], -k)
             a = np.where(on_ea, -values.ea[s], k * lengths[s])
-            # a tension-only spring may not push (L ≤ l, so 1/L ≥ 1/l on EA), a
-            # compression-only one may not pull
-            cap = lengths[s]
-            ten, comp = behavior[s] == TENSION_ONLY, behavior[s] == COMPRESSION_ONLY
+            # a tension-only spring whose every allowed rest length exceeds l is slack at
+            # the target whatever its value (no force, no unknown); any other may not push
+            # (L ≤ l, so 1/L ≥ 1/l on EA); compression-only likewise the other way round
+            slack = (ten & (lo > cap)) | (comp & (hi < cap))
+            b, a = np.where(slack, 0.0, b), np.where(slack, 0.0, a)
+            ten, comp = ten & ~slack, comp & ~slack
             lo = np.where(on_ea, 1.0 / hi, np.where(comp, np.maximum(lo, cap), lo))
             hi = np.where(on_ea, 1.0 / e.lower, np.where(ten, np.minimum(hi, cap), hi))
             lo = np.where(on_ea & ten, np.maximum(lo, 1.0 / cap), lo)
             hi = np.where(on_ea & comp, np.minimum(hi, 1.0 / cap), hi)
         elif e.kind == "stiffness":
-            b, a = lengths[s] - values.rest[s], np.zeros(len(s))
+            # a cable slack at the target carries nothing whatever its stiffness
+            extension = lengths[s] - values.rest[s]
+            slack = (ten & (extension < 0)) | (comp & (extension > 0))
+            b, a = np.where(slack, 0.0, extension), np.zeros(len(s))
         else:  # force_density
             b, a = lengths[s], np.zeros(len(s))
         if e.shared:
             lo, hi = np.array([lo.max()]), np.array([hi.min()])
         if np.any(lo > hi):
             return None
-        external = external - _gather(forward, a[:, None] * u[s], s, len(x))
+        constant = np.zeros((len(lengths), 1))
+        constant[s, 0] = a
+        external = external - forward.incidence.gather(constant * u)
         owner = np.zeros(len(s), np.int64) if e.shared else np.arange(len(s))
         pull = b[:, None] * u[s]  # spring s's column: −pull at its end i, +pull at its end j
         i, j = forward.ends[s, 0], forward.ends[s, 1]
@@ -197,16 +207,6 @@ def target_start(problem: DesignProblem, p: np.ndarray) -> TargetStart | None:
     return TargetStart(out, x, imbalance)
 
 
-def _gather(forward, v: np.ndarray, springs: np.ndarray, n: int) -> np.ndarray:
-    """Dᵀ v for the named springs only: −v at their first ends, +v at their second."""
-    out = np.zeros((n, 3))
-    i, j = forward.ends[springs, 0], forward.ends[springs, 1]
-    for axis in range(3):
-        out[:, axis] += np.bincount(j, v[:, axis], minlength=n)
-        out[:, axis] -= np.bincount(i, v[:, axis], minlength=n)
-    return out
-
-
 def _theta(slots: list, p: np.ndarray) -> np.ndarray:
     """The unknowns θ at the current parameters (1/L on springs given by EA)."""
     parts = []
@@ -221,51 +221,75 @@ def _theta(slots: list, p: np.ndarray) -> np.ndarray:
 def _least_squares(A, b, lower, upper, current, backend) -> np.ndarray | None:
     """min ‖A θ − b‖ within the bounds, nearest ``current`` where A leaves θ free.
 
-    First the normal equations (AᵀA + μI) θ = Aᵀb + μ θ₀ with a tiny μ (AᵀA is
-    singular when some values do not act on any free coordinate; μ keeps those at
-    their current values), factorised once; when that θ leaves the bounds, a bounded
-    solve (SciPy's ``lsq_linear``, trust-region reflective) from it.
+    The normal equations (AᵀA + μI) θ = Aᵀb + μ θ₀ with a tiny μ (AᵀA is singular
+    when some values act on no free coordinate; μ keeps those at their current
+    values), factorised, with proximal refinement. A value whose bounds meet is no
+    unknown. When values leave their bounds they are held at the bound they crossed
+    and the rest solved again (a bounded number of rounds: an active set that only
+    grows). Unless that balances exactly, SciPy's bounded ``lsq_linear`` is asked too
+    and the better of the two answers.
     """
+    A = sp.csc_matrix(A)
+    held = lower >= upper  # bounds that meet: the value is given
+    theta = np.where(held, lower, np.clip(current, lower, upper))
+    found = None
+    for _ in range(_ACTIVE_SET_ROUNDS):
+        loose = ~held
+        if not loose.any():
+            found = theta
+            break
+        rhs = b - A[:, held] @ theta[held] if held.any() else b
+        part = _normal_solve(A[:, loose], rhs, theta[loose], backend)
+        if part is None:
+            break
+        theta = theta.copy()
+        theta[loose] = part
+        low, high = theta < lower, theta > upper
+        if not (low.any() or high.any()):
+            found = theta
+            break
+        theta = np.clip(theta, lower, upper)
+        held = held | low | high
+    scale = max(float(np.abs(b).max(initial=0.0)), 1e-300)
+    if found is not None and (
+        not held.any() or np.abs(A @ found - b).max(initial=0.0) <= 1e-12 * scale
+    ):
+        return found  # the unbounded answer, or a bounded one that balances exactly
+    loose = ~(lower >= upper)
+    out = np.where(loose, 0.0, lower)
+    rhs = b - A[:, ~loose] @ out[~loose] if (~loose).any() else b
+    result = so.lsq_linear(
+        A[:, loose], rhs, bounds=(lower[loose], upper[loose]), method="trf", lsq_solver="lsmr",
+        lsmr_tol="auto", max_iter=200, lsmr_maxiter=2000,
+    )  # fmt: skip
+    if not np.all(np.isfinite(result.x)):
+        return found
+    out[loose] = result.x
+    if found is not None and np.abs(A @ found - b).max() <= np.abs(A @ out - b).max():
+        return found
+    return out
+
+
+def _normal_solve(A, b, current, backend) -> np.ndarray | None:
+    """The regularised normal equations' solution, refined; None if it cannot be had."""
     from ..linalg import Factorizer
 
-    A = sp.csc_matrix(A)
     normal = (A.T @ A).tocsc()
     mu = 1e-10 * max(float(normal.diagonal().max(initial=0.0)), 1e-300)
     try:
         fac = Factorizer(backend).factor(normal + mu * sp.identity(normal.shape[0], format="csc"))
     except Exception:  # noqa: BLE001 — a back end that cannot take it: the bounded solve only
-        fac = None
-    theta = None
-    if fac is not None and fac.positive_definite:
-        theta = np.asarray(fac.solve(A.T @ b + mu * current), float).ravel()
-        # proximal refinement: each step removes μ's pull where A does act (a bounded
-        # number of back-solves; the directions A leaves free stay at ``current``)
-        best = np.abs(A @ theta - b).max(initial=0.0)
-        for _ in range(_REFINEMENTS):
-            trial = theta + np.asarray(fac.solve(A.T @ (b - A @ theta)), float).ravel()
-            misfit = np.abs(A @ trial - b).max(initial=0.0)
-            if not misfit < best:
-                break
-            theta, best = trial, misfit
-    if (
-        theta is not None
-        and np.all(np.isfinite(theta))
-        and np.all((theta >= lower) & (theta <= upper))
-    ):
-        return theta
-    # a value whose bounds meet is no unknown: it moves to the right-hand side
-    pinned = lower >= upper
-    out = np.where(pinned, lower, 0.0)
-    if pinned.all():
-        return out
-    loose = ~pinned
-    rest = A[:, loose]
-    rhs = b - A[:, pinned] @ out[pinned] if pinned.any() else b
-    result = so.lsq_linear(
-        rest, rhs, bounds=(lower[loose], upper[loose]), method="trf", lsq_solver="lsmr",
-        lsmr_tol="auto", max_iter=200, lsmr_maxiter=2000,
-    )  # fmt: skip
-    if not np.all(np.isfinite(result.x)):
         return None
-    out[loose] = result.x
-    return out
+    if not fac.positive_definite:
+        return None
+    theta = np.asarray(fac.solve(A.T @ b + mu * current), float).ravel()
+    # proximal refinement: each step removes μ's pull where A does act (a bounded number
+    # of back-solves; the directions A leaves free stay at ``current``)
+    best = np.abs(A @ theta - b).max(initial=0.0)
+    for _ in range(_REFINEMENTS):
+        trial = theta + np.asarray(fac.solve(A.T @ (b - A @ theta)), float).ravel()
+        misfit = np.abs(A @ trial - b).max(initial=0.0)
+        if not misfit < best:
+            break
+        theta, best = trial, misfit
+    return theta if np.all(np.isfinite(theta)) else None
