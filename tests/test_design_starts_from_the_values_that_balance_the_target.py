@@ -12,6 +12,7 @@ import json
 import numpy as np
 import pytest
 
+from design_nets import random_net
 from funicular import solve
 from funicular.cli import main
 from funicular.design import optimize
@@ -62,9 +63,9 @@ def test_a_reachable_target_is_balanced_exactly_before_any_iteration():
     # drawing, is the target to the target's own solver tolerance, and from the target
     # it does not move
     assert problem.loss(proposal.parameters) < 1e-14 * span**2
-    problem.forward.last = proposal.positions
-    problem._last = None
-    assert problem.loss(proposal.parameters) < 1e-22 * span**2
+    from_target = DesignProblem(model, problem.design)
+    from_target.forward.last = proposal.positions
+    assert from_target.loss(proposal.parameters) < 1e-22 * span**2
     result = optimize(model, shape_goals(model, target.positions, REST))
     assert result.start_kind == "target form" and result.converged, result.reason
     assert result.history[1] < 1e-16 * result.history[0]
@@ -176,12 +177,6 @@ def test_bounds_that_bind_or_meet_are_kept_by_the_start():
 
 @pytest.mark.parametrize("kind", ["rest_length", "stiffness"])
 def test_cables_slack_in_the_target_stay_slack(kind):
-    import sys
-    from pathlib import Path
-
-    sys.path.insert(0, str(Path(__file__).parent))
-    from design_nets import random_net
-
     target_model = random_net("tension_only", 5, 5, 3)
     target = solve(target_model, tolerance=1e-14)
     assert (target.forces == 0).sum() >= 2  # some cables hang slack in the target
