@@ -77,7 +77,12 @@ def _check_particles(model: Model) -> None:
 
 def _check_faces(model: Model) -> None:
     n = model.n_particles
-    for f, face in enumerate(model.faces):
+    faces = model.faces
+    if faces and min(map(len, faces)) >= 3:
+        corners = [v for face in faces for v in face]
+        if 0 <= min(corners) and max(corners) < n:
+            return  # every face sound: no need to look for the first bad one
+    for f, face in enumerate(faces):
         if len(face) < 3 or any(not 0 <= v < n for v in face):
             raise ModelError(
                 f"face {f}: needs 3 or more existing particle indices, got {list(face)}"

@@ -100,6 +100,9 @@ def block(values: Any, n: int, dtype: type, what: str) -> np.ndarray:
 def behaviors(values: Any, m: int) -> np.ndarray:
     if values is None:
         return np.zeros(m, np.int8)
+    if isinstance(values, np.ndarray) and values.dtype.kind in "iu" and values.shape == (m,):
+        if ((values >= 0) & (values <= 2)).all():  # codes already: nothing to translate
+            return values.astype(np.int8)
     out = np.empty(m, np.int8)
     values = list(values)
     if len(values) != m:

@@ -195,7 +195,7 @@ class Model(TopologyOperations):
         if g.shape != (3,):
             raise ModelError(f"gravity must be 3 numbers, got {gravity!r}")
         self.gravity = g
-        self.faces: list[tuple[int, ...]] = [tuple(int(i) for i in f) for f in (faces or [])]
+        self.faces: list[tuple[int, ...]] = [tuple(map(int, f)) for f in (faces or [])]
         self.name = str(name)
         self.units = dict(DEFAULT_UNITS if units is None else units)
         self._fill_rest_lengths()

@@ -39,6 +39,7 @@ __all__ = [
     "atomic_output",
     "atomic_paths",
     "check_targets",
+    "json_lines",
     "remove_temporaries",
     "temporaries",
     "write_json_atomic",
@@ -78,9 +79,39 @@ def remove_temporaries() -> list[Path]:
 def write_json_atomic(path: str | os.PathLike, document: Any, *, indent: int | None = 1) -> None:
     """Write ``document`` as JSON to ``path`` through a temporary file and a rename.
 
-    An error while writing never leaves half a file behind.
+    An error while writing never leaves half a file behind. With ``indent`` (the
+    default) the layout is :func:`json_lines`'; ``indent=None`` writes one line.
     """
-    write_text_atomic(path, json.dumps(document, indent=indent, allow_nan=False) + "\n")
+    text = json_lines(document) if indent else json.dumps(document, allow_nan=False)
+    write_text_atomic(path, text + "\n")
+
+
+def json_lines(document: Any) -> str:
+    """``document`` as JSON with every entry of a list of objects or lists on a line of its own.
+
+    Objects are spread one member per line, one space of indent per level; a list
+    whose items are objects or lists (a model's particles, springs, faces) has one
+    compact item per line; everything else is written compact. Each line is made by
+    the json module's compiled encoder, so a file of a million entries takes about as
+    long as the encoder alone, where an indented dump runs its pure-Python encoder
+    over every number. Non-finite numbers are refused (ValueError), as JSON wants.
+    """
+    return _lines(document, 0)
+
+
+def _lines(value: Any, depth: int) -> str:
+    pad, inner = " " * depth, " " * (depth + 1)
+    if isinstance(value, dict) and value and all(isinstance(key, str) for key in value):
+        members = (
+            f"{inner}{json.dumps(key)}: {_lines(item, depth + 1)}" for key, item in value.items()
+        )
+        return "{\n" + ",\n".join(members) + f"\n{pad}}}"
+    if isinstance(value, (list, tuple)) and value and isinstance(value[0], (dict, list, tuple)):
+        return f"[\n{inner}" + f",\n{inner}".join(map(_COMPACT.encode, value)) + f"\n{pad}]"
+    return _COMPACT.encode(value)
+
+
+_COMPACT = json.JSONEncoder(allow_nan=False)
 
 
 def write_text_atomic(path: str | os.PathLike, text: str | bytes) -> None:

@@ -110,36 +110,44 @@ def model_document(model: Model) -> dict[str, Any]:
 
 
 def _particles_entries(model: Model) -> list[dict[str, Any]]:
-    entries = []
-    for i in range(model.n_particles):
-        fx = model.fixed[i]
-        entries.append(
-            {
-                "position": model.positions[i].tolist(),
-                "mass": float(model.masses[i]),
-                "fixed": bool(fx[0]) if fx.all() or not fx.any() else fx.tolist(),
-            }
-        )
-    return entries
+    fixed = model.fixed
+    uniform = fixed.all(axis=1) | ~fixed.any(axis=1)  # all or no axes: one bool
+    flags = [
+        bool(row[0]) if same else row
+        for row, same in zip(fixed.tolist(), uniform.tolist(), strict=True)
+    ]
+    return [
+        {"position": p, "mass": mass, "fixed": f}
+        for p, mass, f in zip(model.positions.tolist(), model.masses.tolist(), flags, strict=True)
+    ]
 
 
 def _springs_entries(model: Model) -> list[dict[str, Any]]:
-    entries = []
     k, ea, q = model.springs_stiffness, model.springs_EA, model.springs_force_density
-    for s in range(model.n_springs):
-        entry: dict[str, Any] = {"ends": model.springs_ends[s].tolist()}
-        if not np.isnan(q[s]):
-            entry["force_density"] = float(q[s])
-        elif np.isnan(ea[s]):
-            entry["stiffness"] = float(k[s])
-        else:
-            entry["EA"] = float(ea[s])
-        if np.isnan(q[s]):
-            entry["rest_length"] = float(model.springs_rest_lengths[s])
-        entry["damping"] = float(model.springs_damping[s])
-        entry["behavior"] = BEHAVIORS[int(model.springs_behavior[s])]
-        if model.springs_groups[s]:
-            entry["group"] = model.springs_groups[s]
+    is_q, is_ea = ~np.isnan(q), ~np.isnan(ea)
+    law_key = np.where(is_q, "force_density", np.where(is_ea, "EA", "stiffness")).tolist()
+    law = np.where(is_q, q, np.where(is_ea, ea, k)).tolist()
+    rest = model.springs_rest_lengths.tolist()
+    behavior = [BEHAVIORS[b] for b in model.springs_behavior.tolist()]
+    entries = []
+    for ends, key, value, has_q, length, damping, kind, group in zip(
+        model.springs_ends.tolist(),
+        law_key,
+        law,
+        is_q.tolist(),
+        rest,
+        model.springs_damping.tolist(),
+        behavior,
+        model.springs_groups.tolist(),
+        strict=True,
+    ):
+        entry: dict[str, Any] = {"ends": ends, key: value}
+        if not has_q:
+            entry["rest_length"] = length
+        entry["damping"] = damping
+        entry["behavior"] = kind
+        if group:
+            entry["group"] = group
         entries.append(entry)
     return entries
 
@@ -198,8 +206,64 @@ def _entry(value: Any, what: str) -> dict[str, Any]:
     return value
 
 
+# The fast readers below take a whole part of the document at once when every entry is
+# of the plain kind the writer makes (numbers where numbers go, no surprises); they
+# return None otherwise, and the entry-by-entry readers after them run instead — they
+# give the same arrays, and on bad input the message naming the entry. A fast reader
+# never accepts what the entry-by-entry one refuses.
+
+_MISSING = object()
+_NUMBERS = {int, float}
+
+
+def _numbers(values: list[Any]) -> np.ndarray | None:
+    """``values`` as a float array when each is a finite JSON number (not a bool), else None."""
+    if not set(map(type, values)) <= _NUMBERS:
+        return None
+    try:
+        out = np.array(values, dtype=float)
+    except OverflowError:  # an integer beyond float's range
+        return None
+    return out if np.isfinite(out).all() else None
+
+
+def _vectors(values: list[Any], size: int, kinds: set[type]) -> list[Any] | None:
+    """The items of ``values`` (lists of ``size`` items of ``kinds``) flattened, else None."""
+    if set(map(type, values)) != {list} or set(map(len, values)) != {size}:
+        return None
+    flat = [v for item in values for v in item]
+    return flat if set(map(type, flat)) <= kinds else None
+
+
+def _particles_fast(particles: list[Any]) -> dict[str, Any] | None:
+    n = len(particles)
+    if n == 0 or set(map(type, particles)) != {dict}:
+        return None
+    flat = _vectors([p.get("position", _MISSING) for p in particles], 3, _NUMBERS)
+    positions = None if flat is None else _numbers(flat)
+    masses = _numbers([p.get("mass", 1.0) for p in particles])
+    if positions is None or masses is None or (masses < 0).any():
+        return None
+    flags = [p.get("fixed", False) for p in particles]
+    kinds = set(map(type, flags))
+    if kinds == {bool}:
+        fixed = np.repeat(np.array(flags, bool)[:, None], 3, axis=1)
+    else:
+        if not kinds <= {bool, list}:
+            return None
+        rows = [[f] * 3 if type(f) is bool else f for f in flags]
+        flat_flags = _vectors(rows, 3, {bool})
+        if flat_flags is None:
+            return None
+        fixed = np.array(flat_flags, bool).reshape(n, 3)
+    return {"positions": positions.reshape(n, 3), "masses": masses, "fixed": fixed}
+
+
 def _particles(doc: dict[str, Any], _: dict[str, Any]) -> dict[str, Any]:
     particles = _list(doc, "particles", None)
+    fast = _particles_fast(particles)
+    if fast is not None:
+        return fast
     n = len(particles)
     positions = np.zeros((n, 3))
     masses = np.ones(n)
@@ -219,9 +283,66 @@ def _particles(doc: dict[str, Any], _: dict[str, Any]) -> dict[str, Any]:
     return {"positions": positions, "masses": masses, "fixed": fixed}
 
 
+def _springs_fast(springs: list[Any], n: int) -> dict[str, Any] | None:
+    """Springs given by stiffness or EA (force-density ones go entry by entry)."""
+    m = len(springs)
+    if m == 0 or set(map(type, springs)) != {dict}:
+        return None
+    flat = _vectors([sp.get("ends", _MISSING) for sp in springs], 2, {int})
+    if flat is None:
+        return None
+    try:
+        ends = np.array(flat, dtype=np.int64).reshape(m, 2)
+    except OverflowError:
+        return None
+    if ends.min() < 0 or ends.max() >= n or any("force_density" in sp for sp in springs):
+        return None
+    has_k = np.array(["stiffness" in sp for sp in springs])
+    has_ea = np.array(["EA" in sp for sp in springs])
+    if (has_k == has_ea).any():
+        return None
+    out: dict[str, Any] = {"springs_ends": ends, "springs_force_density": np.full(m, np.nan)}
+    for key, field, given in (
+        ("stiffness", "springs_stiffness", has_k),
+        ("EA", "springs_EA", has_ea),
+    ):
+        column = np.full(m, np.nan)
+        if given.any():
+            values = _numbers([sp[key] for sp in springs if key in sp])
+            if values is None:
+                return None
+            column[given] = values
+        out[field] = column
+    rest = [sp.get("rest_length") for sp in springs]
+    rest_given = np.array([r is not None for r in rest])
+    out["springs_rest_lengths"] = np.full(m, np.nan)
+    if rest_given.any():
+        values = _numbers([r for r in rest if r is not None])
+        if values is None:
+            return None
+        out["springs_rest_lengths"][rest_given] = values
+    damping = _numbers([sp.get("damping", 0.0) for sp in springs])
+    if damping is None:
+        return None
+    out["springs_damping"] = damping
+    behaviors = [sp.get("behavior", "elastic") for sp in springs]
+    if set(map(type, behaviors)) != {str} or not set(behaviors) <= set(BEHAVIORS):
+        return None
+    code = {name: i for i, name in enumerate(BEHAVIORS)}
+    out["springs_behavior"] = np.array([code[b] for b in behaviors], np.int8)
+    groups = [sp.get("group", "") for sp in springs]
+    if set(map(type, groups)) != {str}:
+        return None
+    out["springs_groups"] = np.array(groups, dtype=object)
+    return out
+
+
 def _springs(doc: dict[str, Any], so_far: dict[str, Any]) -> dict[str, Any]:
     springs = _list(doc, "springs", [])
     n, m = len(so_far["positions"]), len(springs)
+    fast = _springs_fast(springs, n)
+    if fast is not None:
+        return fast
     out: dict[str, Any] = {
         "springs_ends": np.zeros((m, 2), np.int64),
         "springs_stiffness": np.full(m, np.nan),
@@ -298,8 +419,11 @@ def _loads(doc: dict[str, Any], so_far: dict[str, Any]) -> dict[str, Any]:
 
 
 def _faces(doc: dict[str, Any], _: dict[str, Any]) -> dict[str, Any]:
+    listed = _list(doc, "faces", [])
+    if set(map(type, listed)) == {list} and {type(v) for f in listed for v in f} <= {int}:
+        return {"faces": list(map(tuple, listed))}  # the plain kind: integer lists
     faces = []
-    for f, face in enumerate(_list(doc, "faces", [])):
+    for f, face in enumerate(listed):
         if not isinstance(face, list):
             raise ModelError(f"face {f}: must be a list of particle indices, got {face!r}")
         faces.append(tuple(index(v, f"face {f}: index") for v in face))
