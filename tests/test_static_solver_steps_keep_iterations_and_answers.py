@@ -30,4 +30,8 @@ def test_same_iterations_factorisations_and_positions(name: str, backend: str) -
     positions = reference[f"{key}/positions"]
     span = float(np.ptp(positions, axis=0).max())
     np.testing.assert_allclose(r.positions, positions, rtol=0, atol=1e-9 * span)
-    np.testing.assert_allclose(r.history, reference[f"{key}/history"], rtol=1e-6, atol=1e-15)
+    # the residuals to 1e-4 of themselves down to 1e-12 of the load (round-off below):
+    # MKL and OpenBLAS pick their kernels by processor (AVX2, AVX-512), which moves the
+    # last bits of every factorisation, and on the irregular nets (compressed flaps) the
+    # iteration carries such a difference up to 1e-5 of a late residual
+    np.testing.assert_allclose(r.history, reference[f"{key}/history"], rtol=1e-4, atol=1e-12)
