@@ -1,5 +1,7 @@
 """A background run that meets a NaN or a step too large for rk4 stops and says why."""
 
+import time
+
 import numpy as np
 import pytest
 
@@ -40,10 +42,13 @@ def test_a_static_solve_the_solver_refuses_is_reported_and_the_run_goes_on():
         s.solve_static(tolerance=float("nan"))
         s.flush()
         steps = s.steps
-        deadline = 0
-        while s.steps == steps and deadline < 10_000:
-            deadline += 1
+        # bounded by the clock, not by a count of checks: a check returns at once when
+        # nothing is queued, and on a busy machine ten thousand of them can pass before
+        # the background thread gets a core for its next step
+        deadline = time.monotonic() + 10.0
+        while s.steps == steps and time.monotonic() < deadline:
             s.flush(timeout=0.01)
+            time.sleep(0.001)
         assert s.running and s.steps > steps
     finally:
         s.stop()
