@@ -107,11 +107,41 @@ def _lines(value: Any, depth: int) -> str:
         )
         return "{\n" + ",\n".join(members) + f"\n{pad}}}"
     if isinstance(value, (list, tuple)) and value and isinstance(value[0], (dict, list, tuple)):
-        return f"[\n{inner}" + f",\n{inner}".join(map(_COMPACT.encode, value)) + f"\n{pad}]"
-    return _COMPACT.encode(value)
+        return f"[\n{inner}" + f",\n{inner}".join(map(_compact, value)) + f"\n{pad}]"
+    return _compact(value)
 
 
-_COMPACT = json.JSONEncoder(allow_nan=False)
+def _encoder():
+    """One compact, NaN-refusing JSON encoder for all calls: json's compiled one when built.
+
+    ``JSONEncoder.encode`` makes a new compiled encoder for every call, which for a
+    million small entries costs as much again as the encoding; this one is made once.
+    """
+    fallback = json.JSONEncoder(allow_nan=False)
+    make = getattr(json.encoder, "c_make_encoder", None)
+    if make is None:  # a Python without json's C accelerator
+        return fallback.encode
+    chunks = make(
+        None,
+        fallback.default,
+        json.encoder.encode_basestring_ascii,
+        None,
+        ": ",
+        ", ",
+        False,
+        False,
+        False,
+    )  # (markers, default, encoder, indent, separators, sort_keys, skipkeys, allow_nan)
+
+    def encode(value: Any) -> str:
+        if isinstance(value, str):  # the compiled encoder takes containers and numbers
+            return fallback.encode(value)
+        return "".join(chunks(value, 0))
+
+    return encode
+
+
+_compact = _encoder()
 
 
 def write_text_atomic(path: str | os.PathLike, text: str | bytes) -> None:
