@@ -2,7 +2,7 @@
 
     python benchmarks/bench_static.py --quick     # 26×26 grid at k = 1e2, 1e4, 1e6
     python benchmarks/bench_static.py             # + 10⁴ / 10⁵ grids, irregular nets, process
-    python benchmarks/bench_static.py --million   # + the 1001×1001 grid (needs ~16 GB free)
+    python benchmarks/bench_static.py --million   # + the 1000×1000 grid (needs ~16 GB free)
     python benchmarks/bench_static.py --plot docs/static_scaling.png
 
 Every net is solved to relative residual 1e-9 from its flat (drawn) start.
@@ -20,7 +20,7 @@ Every net is solved to relative residual 1e-9 from its flat (drawn) start.
   ends at 10⁴, the default one from 10⁵ up (the machine is shared: time is scarce).
 - The whole ``funicular solve`` process, reading the model file and writing the
   result, on a 10⁵-particle irregular net.
-- ``--million``: the 1001×1001 grid at k = 1e4 (and one irregular net of that size),
+- ``--million``: the 1000×1000 grid at k = 1e4 (and one irregular net of that size),
   printing one progress line per Newton iteration.
 
 Targets on a 2-core machine: 10⁵ particles under 6 s and 2 GB at every k; 10⁶ under
@@ -45,6 +45,8 @@ from funicular.examples import grid
 from funicular.linalg import available_backends, default_backend
 
 KS = (1e2, 1e4, 1e6)
+#: Side of the --million grid: 10⁶ particles, the most a built-in grid may have.
+MILLION = 1000
 PARTS = ("small", "grids", "irregular", "process")
 
 
@@ -206,7 +208,7 @@ def small_grid_table() -> None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="the 26×26 grid only")
-    parser.add_argument("--million", action="store_true", help="also the 1001×1001 grid")
+    parser.add_argument("--million", action="store_true", help="also the 1000×1000 grid")
     parser.add_argument("--sizes", type=int, nargs="+", default=[100, 317], help="grid sides")
     parser.add_argument("--ks", type=float, nargs="+", default=list(KS), help="stiffnesses")
     parser.add_argument("--seeds", type=int, default=3, help="irregular nets per size")
@@ -249,14 +251,14 @@ def main() -> None:
         return
     backends = args.backends or [b for b in available_backends() if b != "superlu"][:2]
     backends = backends or ["superlu"]
-    sizes = list(args.sizes) + ([1001] if args.million else [])
+    sizes = list(args.sizes) + ([MILLION] if args.million else [])
     if "grids" in args.parts:
         print(f"\ngrids, flat start, each solve in its own process: {' and '.join(backends)}")
     for n in sizes if "grids" in args.parts else []:
-        ks = args.ks if n < 1001 else [1e4]
+        ks = args.ks if n < MILLION else [1e4]
         for k in ks:
             for backend in backends:
-                f = solve_in_child("grid", n, k, backend, progress=n >= 1001)
+                f = solve_in_child("grid", n, k, backend, progress=n >= MILLION)
                 if f is None:
                     continue
                 keep({"kind": "grid", "n": n * n, "k": k, "backend": backend, **f})
@@ -264,11 +266,11 @@ def main() -> None:
     if "irregular" in args.parts:
         print(f"\nirregular nets (k = 3e4, 4-12 random supports), {args.seeds} seeds per size")
     for n in sizes if "irregular" in args.parts else []:
-        seeds = range(args.seeds) if n < 1001 else range(1)
+        seeds = range(args.seeds) if n < MILLION else range(1)
         worst = None
         for seed in seeds:
             for backend in backends[:1] if n >= 317 else backends:
-                f = solve_in_child("irregular", n, 3e4, backend, seed, progress=n >= 1001)
+                f = solve_in_child("irregular", n, 3e4, backend, seed, progress=n >= MILLION)
                 if f is None:
                     continue
                 keep({"kind": "irregular", "n": n * n, "seed": seed, "backend": backend, **f})
