@@ -132,6 +132,64 @@ def test_fuzzed_documents_read_the_same_both_ways(doc) -> None:
     with pytest.MonkeyPatch.context() as patch:
         patch.setattr(model_file, "_particles_fast", lambda particles: None)
         patch.setattr(model_file, "_springs_fast", lambda springs, n: None)
+        patch.setattr(model_file, "_faces_fast", lambda faces: None)
+        slow = read(json.loads(json.dumps(doc)))
+    same(fast, slow)
+
+
+def plain() -> dict:
+    return {
+        "format": "funicular-model",
+        "version": 1,
+        "particles": [
+            {"position": [0.0, 0.0, 0.0], "mass": 1.0, "fixed": True},
+            {"position": [1.0, 0.0, 0.0], "mass": 1.0, "fixed": [False, False, True]},
+            {"position": [1.0, 1.0, 0.0]},
+        ],
+        "springs": [
+            {"ends": [0, 1], "stiffness": 10.0, "rest_length": 1.0, "behavior": "elastic"},
+            {"ends": [1, 2], "EA": 5.0, "damping": 0.5, "group": "g"},
+        ],
+        "faces": [[0, 1, 2]],
+    }
+
+
+ODD_ENTRIES = {
+    "a boolean coordinate": ("particles", 1, "position", [True, 0.0, 0.0]),
+    "a string mass": ("particles", 0, "mass", "1"),
+    "a null mass": ("particles", 2, "mass", None),
+    "a huge coordinate": ("particles", 2, "position", [10**400, 0, 0]),
+    "a null restraint": ("particles", 1, "fixed", None),
+    "axes as letters": ("particles", 1, "fixed", "xz"),
+    "two restraints": ("particles", 1, "fixed", [True, False]),
+    "a float end": ("springs", 0, "ends", [0.0, 1]),
+    "a boolean end": ("springs", 0, "ends", [True, 2]),
+    "an end out of range": ("springs", 1, "ends", [1, 3]),
+    "a string stiffness": ("springs", 0, "stiffness", "10"),
+    "a stiffness and an EA": ("springs", 1, "stiffness", 3.0),
+    "a force density": ("springs", 1, "force_density", 2.0),
+    "an unknown behavior": ("springs", 0, "behavior", "rigid"),
+    "a numeric group": ("springs", 1, "group", 7),
+    "a null rest length": ("springs", 0, "rest_length", None),
+    "a boolean face corner": ("faces", 0, None, [True, 1, 2]),
+    "a float face corner": ("faces", 0, None, [0, 1.0, 2]),
+    "a face of two": ("faces", 0, None, [0, 1]),
+}
+
+
+@pytest.mark.parametrize("what", list(ODD_ENTRIES))
+def test_each_kind_of_odd_entry_reads_as_the_entry_reader_reads_it(what: str) -> None:
+    part, i, key, odd = ODD_ENTRIES[what]
+    doc = plain()
+    if key is None:
+        doc[part][i] = odd
+    else:
+        doc[part][i][key] = odd
+    fast = read(doc)
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(model_file, "_particles_fast", lambda particles: None)
+        patch.setattr(model_file, "_springs_fast", lambda springs, n: None)
+        patch.setattr(model_file, "_faces_fast", lambda faces: None)
         slow = read(json.loads(json.dumps(doc)))
     same(fast, slow)
 
@@ -144,13 +202,13 @@ def test_a_written_net_reads_back_through_the_fast_path(tmp_path, monkeypatch) -
     path = tmp_path / "net.json"
     model.to_file(path)
     calls = []
-    for name in ("_particles_fast", "_springs_fast"):
+    for name in ("_particles_fast", "_springs_fast", "_faces_fast"):
         real = getattr(model_file, name)
         monkeypatch.setattr(
             model_file, name, lambda *a, real=real, name=name: calls.append(name) or real(*a)
         )
     back = model_file.read_model(path)
-    assert calls == ["_particles_fast", "_springs_fast"]
+    assert calls == ["_particles_fast", "_springs_fast", "_faces_fast"]
     for name in ARRAYS:
         np.testing.assert_array_equal(getattr(back, name), getattr(model, name), err_msg=name)
     assert back.faces == model.faces and list(back.springs_groups) == list(model.springs_groups)

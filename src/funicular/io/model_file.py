@@ -418,10 +418,17 @@ def _loads(doc: dict[str, Any], so_far: dict[str, Any]) -> dict[str, Any]:
     return {"loads": loads}
 
 
+def _faces_fast(listed: list[Any]) -> list[tuple[int, ...]] | None:
+    if set(map(type, listed)) == {list} and {type(v) for f in listed for v in f} <= {int}:
+        return list(map(tuple, listed))  # the plain kind: lists of integers
+    return None
+
+
 def _faces(doc: dict[str, Any], _: dict[str, Any]) -> dict[str, Any]:
     listed = _list(doc, "faces", [])
-    if set(map(type, listed)) == {list} and {type(v) for f in listed for v in f} <= {int}:
-        return {"faces": list(map(tuple, listed))}  # the plain kind: integer lists
+    fast = _faces_fast(listed)
+    if fast is not None:
+        return {"faces": fast}
     faces = []
     for f, face in enumerate(listed):
         if not isinstance(face, list):
