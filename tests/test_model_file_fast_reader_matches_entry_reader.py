@@ -253,3 +253,13 @@ def test_json_lines_refuses_what_json_cannot_hold() -> None:
     for bad in (math.nan, [{"x": math.inf}], {"a": [[-math.inf]]}):
         with pytest.raises(ValueError, match="Out of range float values are not JSON compliant"):
             atomic.json_lines(bad)
+
+
+def test_json_lines_is_the_same_without_the_compiled_encoder(monkeypatch) -> None:
+    document = {"a": [{"x": [1.5, -2], "s": "é\n\u0000"}, [None, True]], "b": "t", "c": 3}
+    compiled = atomic.json_lines(document)
+    monkeypatch.setattr(json.encoder, "c_make_encoder", None)
+    monkeypatch.setattr(atomic, "_compact", atomic._encoder())
+    assert atomic.json_lines(document) == compiled
+    with pytest.raises(ValueError, match="Out of range float values are not JSON compliant"):
+        atomic.json_lines([{"x": math.nan}])

@@ -92,9 +92,9 @@ def json_lines(document: Any) -> str:
     Objects are spread one member per line, one space of indent per level; a list
     whose items are objects or lists (a model's particles, springs, faces) has one
     compact item per line; everything else is written compact. Each line is made by
-    the json module's compiled encoder, so a file of a million entries takes about as
-    long as the encoder alone, where an indented dump runs its pure-Python encoder
-    over every number. Non-finite numbers are refused (ValueError), as JSON wants.
+    the json module's compiled encoder (an indented dump would run its pure-Python
+    encoder over every number). Non-finite numbers are refused (ValueError), as JSON
+    wants.
     """
     return _lines(document, 0)
 
@@ -114,8 +114,8 @@ def _lines(value: Any, depth: int) -> str:
 def _encoder():
     """One compact, NaN-refusing JSON encoder for all calls: json's compiled one when built.
 
-    ``JSONEncoder.encode`` makes a new compiled encoder for every call, which for a
-    million small entries costs as much again as the encoding; this one is made once.
+    ``JSONEncoder.encode`` makes a new compiled encoder for every call; this one is made
+    once and called for every entry.
     """
     fallback = json.JSONEncoder(allow_nan=False)
     make = getattr(json.encoder, "c_make_encoder", None)
@@ -132,6 +132,8 @@ def _encoder():
         False,
         False,
     )  # (markers, default, encoder, indent, separators, sort_keys, skipkeys, allow_nan)
+    # no markers: documents are trees here, and a markers dict shared across calls
+    # could keep stale entries after an error
 
     def encode(value: Any) -> str:
         if isinstance(value, str):  # the compiled encoder takes containers and numbers
