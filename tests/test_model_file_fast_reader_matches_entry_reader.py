@@ -125,9 +125,8 @@ def same(a, b) -> None:
     assert a[1].faces == b[1].faces
 
 
-@settings(max_examples=300, deadline=None)
-@given(documents())
-def test_fuzzed_documents_read_the_same_both_ways(doc) -> None:
+def read_both_ways(doc) -> None:
+    """Read ``doc`` with the one-pass readers and entry by entry: the same either way."""
     fast = read(doc)
     with pytest.MonkeyPatch.context() as patch:
         patch.setattr(model_file, "_particles_fast", lambda particles: None)
@@ -135,6 +134,12 @@ def test_fuzzed_documents_read_the_same_both_ways(doc) -> None:
         patch.setattr(model_file, "_faces_fast", lambda faces: None)
         slow = read(json.loads(json.dumps(doc)))
     same(fast, slow)
+
+
+@settings(max_examples=300, deadline=None)
+@given(documents())
+def test_fuzzed_documents_read_the_same_both_ways(doc) -> None:
+    read_both_ways(doc)
 
 
 def plain() -> dict:
@@ -185,13 +190,7 @@ def test_each_kind_of_odd_entry_reads_as_the_entry_reader_reads_it(what: str) ->
         doc[part][i] = odd
     else:
         doc[part][i][key] = odd
-    fast = read(doc)
-    with pytest.MonkeyPatch.context() as patch:
-        patch.setattr(model_file, "_particles_fast", lambda particles: None)
-        patch.setattr(model_file, "_springs_fast", lambda springs, n: None)
-        patch.setattr(model_file, "_faces_fast", lambda faces: None)
-        slow = read(json.loads(json.dumps(doc)))
-    same(fast, slow)
+    read_both_ways(doc)
 
 
 def test_a_written_net_reads_back_through_the_fast_path(tmp_path, monkeypatch) -> None:
