@@ -6,7 +6,7 @@ import contextlib
 import threading
 from typing import Any
 
-__all__ = ["blas_limit", "library_loaded"]
+__all__ = ["blas_limit", "library_loaded", "look_at_pools"]
 
 _LOCK = threading.RLock()
 _CONTROLLER: list = []  # threadpoolctl's view of the loaded pools (None: not usable), once
@@ -85,6 +85,19 @@ def library_loaded() -> None:
         if controller is not None:
             for limit in _OPEN:  # outermost first: the innermost limit holds
                 limit.take_in(controller)
+
+
+def look_at_pools() -> None:
+    """Find the thread pools loaded now, here, so that a limit in another thread need not.
+
+    threadpoolctl's search walks every loaded library with a system call or more each;
+    a thread that starts it while other threads keep the interpreter busy waits for the
+    interpreter at every call, for seconds. A thread about to start work that others
+    will crowd (a session's background thread under editing threads) has its starter
+    call this first.
+    """
+    with _LOCK:
+        _controller()
 
 
 def blas_limit(threads: int | None, factor_threads: int | None = None):

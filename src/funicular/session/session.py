@@ -49,6 +49,8 @@ import numpy as np
 from .._validate import index as _index
 from .._validate import number as _number
 from ..errors import FunicularError, ModelError
+from ..linalg import check_backend
+from ..linalg.threads import look_at_pools
 from ..model import Model
 from ..solvers.dynamics import (
     Integrator,
@@ -172,6 +174,7 @@ class Session(Editing):
         self._world = E.World.at_rest(
             model.copy(), check_integrator(integrator), check_dt(dt), check_drag(drag)
         )
+        self._backend = backend
         self._stepper = Integrator(
             self._world.model,
             self._world.integrator,
@@ -319,6 +322,10 @@ class Session(Editing):
         if self._runner.alive:
             raise FunicularError("the session is already running; stop() it first")
         rules = stop if stop is not None else StopRules(max_steps=2**62)
+        # the back end's library and the thread pools, found here: the background thread
+        # would otherwise search for them while editing threads crowd it out
+        check_backend(self._backend)
+        look_at_pools()
         self._runner.start(lambda: self._background(rules), realtime)
 
     def pause(self, timeout: float = 5.0) -> None:
