@@ -1,7 +1,7 @@
 """Model and result files of large nets: writing and reading, new path beside old.
 
     python benchmarks/bench_io.py                 # 10⁴ and 10⁵ particles
-    python benchmarks/bench_io.py --sizes 1001    # a 10⁶-particle file (about 0.4 GB)
+    python benchmarks/bench_io.py --sizes 1000    # a 10⁶-particle file (about 0.3 GB)
 
 For an n×n net (the benchmark's irregular net: springs by stiffness, four-node faces)
 it times, best of ``--repeat`` in one run:
@@ -13,7 +13,8 @@ it times, best of ``--repeat`` in one run:
   readers (what every file went through before, and what a file with an odd entry
   still goes through, for its message; faces and the model's checks as now in both);
 - writing the result file of a solve (positions, reactions, forces, lengths, states and
-  the model), both layouts.
+  the model), both layouts;
+- parsing the model file's JSON alone (``json.loads``), the floor under any reader.
 
 Printed: seconds of each and the ratio old / new, with the machine.
 """
@@ -27,6 +28,7 @@ import platform
 import sys
 import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -120,6 +122,7 @@ def measure(n: int, repeat: int) -> None:
         size = os.path.getsize(path) / 1e6
         read_new = best(lambda: model_file.read_model(path), repeat)
         read_old = best(lambda: entry_by_entry(path), repeat)
+        parse = best(lambda: json.loads(Path(path).read_text(encoding="utf-8")), repeat)
         back = model_file.read_model(path)
         assert np.array_equal(back.positions, model.positions)
         assert (
@@ -134,7 +137,8 @@ def measure(n: int, repeat: int) -> None:
     )
     print(row("write the model file", write_new, write_old))
     print(row("read the model file", read_new, read_old))
-    print(row("write the result file", result_new, result_old), flush=True)
+    print(row("write the result file", result_new, result_old))
+    print(f"  {'parse the JSON alone':<28} {parse:8.2f} s", flush=True)
 
 
 def main() -> None:

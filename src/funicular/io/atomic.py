@@ -79,8 +79,9 @@ def remove_temporaries() -> list[Path]:
 def write_json_atomic(path: str | os.PathLike, document: Any, *, indent: int | None = 1) -> None:
     """Write ``document`` as JSON to ``path`` through a temporary file and a rename.
 
-    An error while writing never leaves half a file behind. With ``indent`` (the
-    default) the layout is :func:`json_lines`'; ``indent=None`` writes one line.
+    An error while writing never leaves half a file behind. ``indent`` only switches the
+    layout: set (the default) it is :func:`json_lines`' (the number is not a width),
+    ``None`` or 0 writes one line.
     """
     text = json_lines(document) if indent else json.dumps(document, allow_nan=False)
     write_text_atomic(path, text + "\n")

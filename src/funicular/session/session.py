@@ -174,7 +174,6 @@ class Session(Editing):
         self._world = E.World.at_rest(
             model.copy(), check_integrator(integrator), check_dt(dt), check_drag(drag)
         )
-        self._backend = backend
         self._stepper = Integrator(
             self._world.model,
             self._world.integrator,
@@ -324,7 +323,7 @@ class Session(Editing):
         rules = stop if stop is not None else StopRules(max_steps=2**62)
         # the back end's library and the thread pools, found here: the background thread
         # would otherwise search for them while editing threads crowd it out
-        check_backend(self._backend)
+        check_backend(self._stepper.backend)
         look_at_pools()
         self._runner.start(lambda: self._background(rules), realtime)
 
