@@ -49,9 +49,16 @@ class EditQueue:
         self.timeout = float(timeout)
         self._items: deque[Edit] = deque()
         self._in_flight = 0  # edits taken out and being applied
+        # Two locks. ``_lock`` lets one caller at a time check an edit on the shadow (which
+        # takes a model copy and a validation); ``_items_lock`` guards only the deque and
+        # the count in flight, for moments. The applying thread takes just the second:
+        # with one lock for both, callers submitting edits back to back held it nearly
+        # all the time (a lock is not fair), and the applying thread waited tens of
+        # milliseconds for every edit it took.
         self._lock = threading.Lock()
-        self._room = threading.Condition(self._lock)  # an edit left the queue
-        self._drained = threading.Condition(self._lock)  # nothing waits or applies
+        self._items_lock = threading.Lock()
+        self._room = threading.Condition(self._items_lock)  # an edit left the queue
+        self._drained = threading.Condition(self._items_lock)  # nothing waits or applies
         world, history = current()
         self._shadow = world.copy()
         self._shadow_history = history.copy()
@@ -75,23 +82,26 @@ class EditQueue:
         """
         deadline = time.monotonic() + self.timeout
         with self._lock:
-            while len(self._items) >= self.limit and not self._coalescible(edit):
-                if make_room is not None:
-                    self._lock.release()
-                    try:
-                        done = make_room()
-                    finally:
-                        self._lock.acquire()
-                    if done:
+            while self._full(edit):
+                # neither lock is held while waiting: the applying thread may need the
+                # session's lock, which a thread that holds it may hold while it asks
+                # this queue for its undo steps
+                self._lock.release()
+                try:
+                    if make_room is not None and make_room():
                         continue
-                left = deadline - time.monotonic()
-                if left <= 0:
-                    raise FunicularError(
-                        f"{edit.name}: refused after waiting {self.timeout:g} s for room: "
-                        f"{len(self._items)} edits are already waiting (the limit); "
-                        "send edits more slowly or let the session step"
-                    )
-                self._room.wait(min(left, 0.05))
+                    left = deadline - time.monotonic()
+                    if left <= 0:
+                        raise FunicularError(
+                            f"{edit.name}: refused after waiting {self.timeout:g} s for room: "
+                            f"{len(self._items)} edits are already waiting (the limit); "
+                            "send edits more slowly or let the session step"
+                        )
+                    with self._items_lock:
+                        if len(self._items) >= self.limit:
+                            self._room.wait(min(left, 0.05))
+                finally:
+                    self._lock.acquire()
             self._resync()
             if isinstance(edit, (Undo, Redo)):
                 return self._submit_history(edit)
@@ -100,16 +110,19 @@ class EditQueue:
             history = self._shadow_history.copy()
             if edit.undoable:
                 history.record(self._shadow, change, edit)
-            if self._coalescible(edit):
-                self._items[-1] = edit  # the same undo step: the history is unchanged
-            else:
-                self._items.append(edit)
+            with self._items_lock:
+                # only this thread adds (it holds ``_lock``); the applying thread may have
+                # taken the edit this one supersedes meanwhile: then it queues behind it
+                if self._coalescible(edit):
+                    self._items[-1] = edit  # the same undo step: the history is unchanged
+                else:
+                    self._items.append(edit)
             self._shadow, self._shadow_history = trial, history
             return trial
 
     def take(self) -> Edit | None:
         """The next edit to apply (None when none waits); call :meth:`done` after applying it."""
-        with self._lock:
+        with self._items_lock:
             if not self._items:
                 return None
             self._in_flight += 1
@@ -117,7 +130,7 @@ class EditQueue:
 
     def done(self) -> None:
         """The edit :meth:`take` gave has applied (or failed)."""
-        with self._lock:
+        with self._items_lock:
             self._in_flight -= 1
             self._room.notify()
             if not self._items and not self._in_flight:
@@ -126,7 +139,7 @@ class EditQueue:
     def wait_drained(self, timeout: float, alive: Callable[[], bool]) -> bool:
         """Wait until nothing waits or applies (or ``alive()`` turns False); True if drained."""
         deadline = time.monotonic() + timeout
-        with self._lock:
+        with self._items_lock:
             while (self._items or self._in_flight) and alive():
                 left = deadline - time.monotonic()
                 if left <= 0:
@@ -135,9 +148,17 @@ class EditQueue:
             return not (self._items or self._in_flight)
 
     # ----------------------------------------------------------- internals
+    def _full(self, edit: Edit) -> bool:
+        """No room for ``edit``: the limit is reached and it supersedes no waiting edit."""
+        with self._items_lock:
+            return len(self._items) >= self.limit and not self._coalescible(edit)
+
     def _resync(self) -> None:
-        # nothing waits or applies: the shadow is the session's world (caller holds the lock)
-        if not self._items and not self._in_flight:
+        # nothing waits or applies: the shadow is the session's world (caller holds
+        # ``_lock``, so no edit joins; with none waiting, none can be taken either)
+        with self._items_lock:
+            idle = not self._items and not self._in_flight
+        if idle:
             world, history = self._current()
             self._shadow = world.copy()
             self._shadow_history = history.copy()
@@ -159,7 +180,8 @@ class EditQueue:
         step = history.undo if isinstance(edit, Undo) else history.redo
         self._shadow = step(self._shadow)
         self._shadow_history = history
-        self._items.append(edit)
+        with self._items_lock:
+            self._items.append(edit)
         return self._shadow
 
     def _coalescible(self, edit: Edit) -> bool:
