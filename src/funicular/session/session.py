@@ -94,7 +94,7 @@ class Session(Editing):
         Sparse back end for ``implicit``.
     blas_threads, factor_threads : int or None
         Threads of NumPy's BLAS during implicit steps (default 1) and of the sparse
-        factorisation (default: every core); see
+        factorisation (default: one thread for a small net, every core for a large one); see
         :class:`~funicular.solvers.dynamics.Integrator`.
     settle_tolerance : float
         Threshold of ``Frame.settled`` (default 1e-6).

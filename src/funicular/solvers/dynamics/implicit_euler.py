@@ -57,9 +57,11 @@ class ImplicitEulerIntegrator(TimeIntegrator):
         shared machine slow a step down; ``benchmarks/bench_dynamics.py`` compares both.
     factor_threads : int or None
         Threads of the sparse factorisation's pool (and PARDISO's solves, which keep the
-        count they were analysed with) while ``blas_threads`` holds NumPy's; default None,
-        every core. Use 1 beside other busy threads (the live viewer's server and its
-        browser): a parallel solve then waits on a descheduled thread.
+        count they were analysed with) while ``blas_threads`` holds NumPy's; default None:
+        one thread below 4,000 free unknowns (a trajectory is then the same to the last bit
+        from run to run), every core from there on. Use 1 beside other busy threads (the
+        live viewer's server and its browser): a parallel solve then waits on a
+        descheduled thread.
     """
 
     name = "implicit"

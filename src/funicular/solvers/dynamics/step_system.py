@@ -18,7 +18,15 @@ from ...errors import SolverError
 from ...linalg import Factorization, Factorizer, blas_limit
 from ...structure import BlockScatter, Structure
 
-__all__ = ["StepMatrix", "StepSolver", "pcg", "PCG_BUDGETS", "PCG_ITERATIONS", "PCG_TOLERANCE"]
+__all__ = [
+    "PARALLEL_FROM",
+    "PCG_BUDGETS",
+    "PCG_ITERATIONS",
+    "PCG_TOLERANCE",
+    "StepMatrix",
+    "StepSolver",
+    "pcg",
+]
 
 _TINY = 1e-300
 PCG_ITERATIONS = 8
@@ -28,6 +36,10 @@ PCG_BUDGETS = {"pardiso": 8, "cholmod": 16, "superlu": 16}
 of its factorisations costs in triangular solves (PARDISO factorises faster relative to
 its solves than CHOLMOD and SuperLU do, so it rents less before it buys)."""
 PCG_TOLERANCE = 5e-2
+#: Free unknowns from which the step's factorisation runs on every core by default. Below,
+#: one thread: a second one gains nothing there, and PARDISO's parallel factorisation sums
+#: in an order that changes from run to run, so the last bits of a trajectory did too.
+PARALLEL_FROM = 4000
 """Inexact-Newton forcing term: the relative residual a step's linear solve reaches."""
 
 
@@ -224,7 +236,8 @@ class StepSolver:
         Sparse back end (see :class:`funicular.linalg.Factorizer`).
     blas_threads, factor_threads : int or None
         NumPy's BLAS threads during a factorisation, and the factorisation's own pool
-        (None: every core).
+        (None: one thread below :data:`PARALLEL_FROM` free unknowns, the same to the last
+        bit from run to run, and every core from there on).
     """
 
     def __init__(
@@ -253,6 +266,10 @@ class StepSolver:
     def backend(self) -> str:
         """The sparse back end in use."""
         return self._factorizer.backend
+
+    def default_threads(self) -> int:
+        """The factorisation's threads when none were asked for (see :data:`PARALLEL_FROM`)."""
+        return (os.cpu_count() or 1) if self.structure.n_free >= PARALLEL_FROM else 1
 
     def matrix(self, A: StepMatrix):
         """The assembled CSR matrix of ``A`` on the structure's free unknowns."""
@@ -283,7 +300,7 @@ class StepSolver:
                     self._recycled = correction
                 return x
         matrix = self.matrix(A)
-        cores = self.factor_threads or os.cpu_count() or 1
+        cores = self.factor_threads or self.default_threads()
         with blas_limit(self.blas_threads, cores):
             fac = self._factorizer.factor(matrix)
         if not fac.positive_definite:
