@@ -373,6 +373,30 @@ def test_optimise_reaches_the_target_height_and_undo_brings_the_form_back(app):
     np.testing.assert_allclose(app.current_positions(), before, atol=1e-12)
 
 
+def test_the_method_chosen_in_the_page_is_the_one_the_optimiser_runs(app):
+    _hung(app)
+    _height_goal(app, 0.5)
+    g = app.panels.goals
+    assert g.method_dd.value == "auto" and "method" not in g.board.document()["optimizer"]
+    g.method_dd.value = "SLSQP"
+    assert g.board.document()["optimizer"]["method"] == "SLSQP"
+    assert app.messages[-1] == "the optimiser uses SLSQP"
+    _press(g.optimise_button)
+    assert g.optimiser.wait(120) and g.optimiser.error is None
+    assert g.optimiser.result.method == "SLSQP"
+    assert json.loads(g.download())["optimizer"]["method"] == "SLSQP"
+    g.method_dd.value = "auto"
+    assert "method" not in g.board.document()["optimizer"]
+    assert app.messages[-1] == "the optimiser chooses its method"
+    _press(g.optimise_button)
+    assert g.optimiser.wait(120) and g.optimiser.result.method == "L-BFGS-B"
+    # a goals file that names a method shows it in the page
+    doc = json.loads(g.download())
+    doc["optimizer"]["method"] = "trust-constr"
+    g.open_upload(SimpleNamespace(name="g.json", content=json.dumps(doc).encode()))
+    assert g.method_dd.value == "trust-constr"
+
+
 def _slow_design(app):
     g = app.panels.goals
     _height_goal(app, 3.0)

@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from ...design.goals_file import METHODS
 from ...design.parameters import PARAMETER_KINDS
 from ...errors import FunicularError, ModelError
 from ..access import markdown_literal
@@ -29,6 +30,9 @@ __all__ = ["GoalsPanel"]
 
 _TARGET = (40, 160, 255)
 _SCOPES = ("all", "selection")
+#: The *Method* choices: "auto" is the optimiser's own choice (L-BFGS-B without
+#: constraints, SLSQP with them), then SciPy's methods by name.
+_METHODS = ("auto", *METHODS)
 
 
 def _bound(text: str, what: str) -> float | None:
@@ -59,6 +63,8 @@ class GoalsPanel(Panel):
             self.list_md = gui.add_markdown("No goals yet: select particles or springs.")
             self.progress_md = gui.add_markdown("")
             self.iterations_number = gui.add_number("Max iterations", 200, min=1, step=10)
+            self.method_dd = gui.add_dropdown("Method", _METHODS, initial_value="auto")
+            self.method_dd.on_update(self.guard(lambda e: self.choose_method(e.client)))
             self.optimise_button = gui.add_button("Optimise")
             self.optimise_button.on_click(self.guard(lambda e: self.optimise(e.client)))
             self.stop_button = gui.add_button("Stop optimising", disabled=True)
@@ -280,6 +286,21 @@ class GoalsPanel(Panel):
         self.app.note(f"the optimiser keeps {kind.replace('_', ' ')}s")
 
     # ------------------------------------------------------------------ optimiser
+    def choose_method(self, client: Any = None) -> None:
+        """Use the *Method* chosen (for every tab: the goals are the server's)."""
+        chosen = str(self.method_dd.value)
+        method = None if chosen == "auto" else chosen
+        if self.board.document()["optimizer"].get("method") == method:
+            return  # the board already says so (a tab showing what another chose)
+        try:
+            self.board.set_optimizer(method=method)
+        except FunicularError as exc:
+            self.app.refuse(client, str(exc))
+            return
+        self.app.note(
+            "the optimiser chooses its method" if method is None else f"the optimiser uses {method}"
+        )
+
     def optimise(self, client: Any = None) -> None:
         """Start the optimiser from the current form (the goals, the parameters, the budget)."""
         try:
@@ -382,6 +403,9 @@ class GoalsPanel(Panel):
             bounds = f"[{p.get('min', '-∞')}, {p.get('max', '∞')}]"
             params.append(f"{p['kind'].replace('_', ' ')} of {shown} in {bounds}")
         self.params_md.content = "\n\n".join(params) or "Nothing yet: allow rest lengths, say."
+        method = self.board.document()["optimizer"].get("method") or "auto"
+        if self.method_dd.value != method:  # a goals file opened, or another tab's choice
+            self.method_dd.value = method
         self._drawn = (-1, -1.0)
         self.draw_goals()
 
