@@ -10,7 +10,8 @@ Problems (same goals, bounds, start and optimiser — SciPy's L-BFGS-B — for b
    [−20, −0.01]; every free node's position is a goal.
 3. ``elastic``: the same shape matching with elastic springs and rest lengths as
    the parameters (no peer runs this one): a hanging grid, rest lengths from the
-   target's random ones recovered from uniform ones.
+   target's random ones recovered from uniform ones (L-BFGS-B, and from the uniform
+   ones also SciPy's least-squares on the positions' residuals).
 
 Each goal is weighted 1 / (its item count) in jax_fdm, so that its summed squared
 error is funicular's mean squared error: both minimise the same function, and the
@@ -175,6 +176,11 @@ def elastic(n: int, seed: int = 1) -> None:
     ways = [("target-form start", {})]
     if n <= 30:  # from the uniform values alone L-BFGS-B needs its whole budget beyond that
         ways.append(("uniform start", {"target_start": False}))
+        # Gauss-Newton on the positions' residuals: what the ill-conditioned rest-length
+        # matching needs (the goals file's "method": "least-squares")
+        ways.append(
+            ("uniform start, least-squares", {"target_start": False, "method": "least-squares"})
+        )
     for way, options in ways:
         result = optimize(model, goals, **options)
         miss = float(np.abs(result.equilibrium.positions - positions).max()) / span
