@@ -76,10 +76,16 @@ class Factorizer:
     ----------
     backend : {"pardiso", "cholmod", "superlu"}, optional
         Default: the best available.
+    single : bool
+        Factorise in single precision where the back end can (PARDISO; the others always
+        factorise in double): for a factorisation used as a preconditioner, whose solves
+        need not be exact (they are to about 1e-6 of the right-hand side), never for an
+        answer. Default False.
     """
 
-    def __init__(self, backend: str | None = None) -> None:
+    def __init__(self, backend: str | None = None, single: bool = False) -> None:
         self.backend = check_backend(backend)
+        self.single = bool(single) and self.backend == "pardiso"
         self._module = _MODULES[self.backend]
         self._symbolic: Any = None
         self._pattern: tuple[np.ndarray, np.ndarray] | None = None  # read-only or copies
@@ -116,7 +122,10 @@ class Factorizer:
             return Factorization(lambda b: np.zeros(0), True)
         A = _as_csc(A)
         symbolic = self._symbolic if self._same_pattern(A) else None
-        self._symbolic, result = self._module.factor(symbolic, A)
+        if self.single:
+            self._symbolic, result = self._module.factor(symbolic, A, single=True)
+        else:
+            self._symbolic, result = self._module.factor(symbolic, A)
         return result
 
 

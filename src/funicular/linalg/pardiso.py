@@ -2,7 +2,9 @@
 
 The ``mkl`` wheel (x86-64) or a system libmkl_rt provides it: a parallel supernodal
 Cholesky after a nested-dissection ordering (METIS), with the symbolic analysis once per
-sparsity pattern. Each instance pins MKL's thread count for all its phases.
+sparsity pattern. Each instance pins MKL's thread count for all its phases. A
+single-precision instance (``iparm[27]``) factorises and solves in float32, for a
+factorisation used as a preconditioner: its solves are exact to about 1e-6, not 1e-15.
 """
 
 from __future__ import annotations
@@ -160,8 +162,10 @@ class _PardisoHandle:
     first (correct, and never needed by the solvers, which solve with the latest).
     """
 
-    def __init__(self, A: sp.csc_matrix) -> None:
+    def __init__(self, A: sp.csc_matrix, single: bool = False) -> None:
         self._lock = threading.Lock()  # one call into the instance at a time
+        self.single = bool(single)
+        self.dtype = np.float32 if self.single else np.float64
         n = A.shape[0]
         indptr, indices = A.indptr, A.indices
         rows = np.repeat(np.arange(n), np.diff(indptr))
@@ -189,17 +193,20 @@ class _PardisoHandle:
         iparm[1] = 2  # nested-dissection ordering (METIS)
         iparm[7] = 0  # iterative refinement only after perturbed pivots (none for SPD)
         iparm[9] = 8  # pivot perturbation 1e-8 (unused by the SPD Cholesky)
+        iparm[27] = 1 if self.single else 0  # single precision: values, b and x in float32
         iparm[34] = 1  # zero-based indices
         self.generation = 0
         self.current = 0  # generation of the factorisation held now (0: none)
         self.threads = max(1, int(_library()[2]()))  # as MKL's pool is limited now
-        self._call(11, np.ones(len(self.ja)))
-        weakref.finalize(self, _pardiso_release, self.pt, self.iparm, self.n, self.threads)
+        self._call(11, np.ones(len(self.ja), self.dtype))
+        weakref.finalize(
+            self, _pardiso_release, self.pt, self.iparm, self.n, self.threads, self.dtype
+        )
 
     def upper(self, data: np.ndarray) -> np.ndarray:
         if self.pad:
             data = np.append(data, 0.0)
-        return np.ascontiguousarray(data[self.source], dtype=float)
+        return np.ascontiguousarray(data[self.source], dtype=self.dtype)
 
     def _call(self, phase: int, values: np.ndarray, b=None, x=None, nrhs: int = 1) -> int:
         error = _pardiso_phase(
@@ -222,7 +229,7 @@ class _PardisoHandle:
 
     def solve(self, b: np.ndarray, generation: int, upper: np.ndarray) -> np.ndarray:
         b = np.asarray(b, dtype=float)
-        rhs = np.asfortranarray(b.reshape(self.n, -1))
+        rhs = np.asfortranarray(b.reshape(self.n, -1), dtype=self.dtype)
         x = np.zeros_like(rhs, order="F")
         with self._lock:
             if self.current != generation:  # an older factorisation: make it again
@@ -231,7 +238,7 @@ class _PardisoHandle:
                     raise SolverError("the matrix is not positive definite")
                 self.current = generation
             self._call(33, upper, rhs, x, rhs.shape[1])
-        return x.reshape(b.shape)
+        return x.reshape(b.shape).astype(float, copy=False)
 
 
 def _pardiso_phase(pt, iparm, n, threads, phase, values, ia, ja, b=None, x=None, nrhs=1) -> int:
@@ -264,17 +271,24 @@ def _pardiso_phase(pt, iparm, n, threads, phase, values, ia, ja, b=None, x=None,
     return error.value
 
 
-def _pardiso_release(pt: np.ndarray, iparm: np.ndarray, n: int, threads: int) -> None:
+def _pardiso_release(
+    pt: np.ndarray, iparm: np.ndarray, n: int, threads: int, dtype: Any = np.float64
+) -> None:
     """Free a PARDISO instance's memory (phase -1)."""
     if _library()[0] is None or not pt.any():
         return
     index = np.zeros(1, np.int32)
-    _pardiso_phase(pt, iparm, n, threads, -1, np.zeros(1), index, index)
+    _pardiso_phase(pt, iparm, n, threads, -1, np.zeros(1, dtype), index, index)
 
 
-def factor(symbolic: _PardisoHandle | None, A: sp.csc_matrix) -> tuple[Any, Factorization]:
-    """Factorise ``A``; ``symbolic`` is this pattern's PARDISO instance (None: make one)."""
-    handle = _PardisoHandle(A) if symbolic is None else symbolic
+def factor(
+    symbolic: _PardisoHandle | None, A: sp.csc_matrix, single: bool = False
+) -> tuple[Any, Factorization]:
+    """Factorise ``A``; ``symbolic`` is this pattern's PARDISO instance (None: make one).
+
+    ``single`` makes a new instance factorise in single precision (see the module).
+    """
+    handle = _PardisoHandle(A, single) if symbolic is None else symbolic
     upper = handle.upper(A.data)
     if not np.all(np.isfinite(upper)):
         return handle, Factorization(None, False)

@@ -20,6 +20,7 @@ from ...structure import BlockScatter, Structure
 
 __all__ = [
     "PARALLEL_FROM",
+    "SINGLE_FROM",
     "PCG_BUDGETS",
     "PCG_ITERATIONS",
     "PCG_TOLERANCE",
@@ -36,11 +37,17 @@ PCG_BUDGETS = {"pardiso": 8, "cholmod": 16, "superlu": 16}
 of its factorisations costs in triangular solves (PARDISO factorises faster relative to
 its solves than CHOLMOD and SuperLU do, so it rents less before it buys)."""
 PCG_TOLERANCE = 5e-2
-#: Free unknowns from which the step's factorisation runs on every core by default. Below,
-#: one thread: a second one gains nothing there, and PARDISO's parallel factorisation sums
-#: in an order that changes from run to run, so the last bits of a trajectory did too.
-PARALLEL_FROM = 4000
 """Inexact-Newton forcing term: the relative residual a step's linear solve reaches."""
+PARALLEL_FROM = 4000
+"""Free unknowns from which the step's factorisation runs on every core by default. Below,
+one thread: a second one gains nothing there, and PARDISO's parallel factorisation sums
+in an order that changes from run to run, so the last bits of a trajectory did too."""
+SINGLE_FROM = 20_000
+"""Free unknowns from which the step's factorisation is made in single precision where
+the back end can (PARDISO). It only preconditions: the conjugate gradients run in double
+and stop at :data:`PCG_TOLERANCE`, far above its 1e-6 error, and each step's forces and
+potential are evaluated in double, so the trajectory is the double one to within the
+solves' tolerance. A smaller factor is faster to make and to solve with."""
 
 
 class StepMatrix:
@@ -250,7 +257,7 @@ class StepSolver:
         self.structure = structure
         self.blas_threads = blas_threads
         self.factor_threads = factor_threads
-        self._factorizer = Factorizer(backend)
+        self._factorizer = Factorizer(backend, single=structure.n_free >= SINGLE_FROM)
         self._assembly = BlockScatter(structure)
         self._preconditioner: Factorization | None = None
         self._spent = 0
@@ -276,7 +283,7 @@ class StepSolver:
         return self.structure.matrix(self._assembly.data(*A.blocks()))
 
     def solve(self, A: StepMatrix, b: np.ndarray) -> np.ndarray:
-        """x with A x ≈ b to :data:`PCG_TOLERANCE` (exactly, after a fresh factorisation).
+        """x with A x ≈ b to :data:`PCG_TOLERANCE` (after a fresh factorisation, to its precision).
 
         Raises
         ------
