@@ -24,12 +24,16 @@ the median run of that many (by steps/s): on a shared machine single runs scatte
 ``--backends`` the further sparse back ends run beside the first (default BLAS limit),
 and the ratio column says how much faster the first one is. ``--factor-threads`` sets the
 session's ``factor_threads`` (default: every core); ``--kernels`` the spring kernels
-(:mod:`funicular.kernels`: compiled by numba when installed, or NumPy).
+(:mod:`funicular.kernels`: compiled by numba when installed, or NumPy). With PARDISO
+first, a last row per size runs its step factorisation in double precision (the default
+makes it in single precision from ``SINGLE_FROM`` free unknowns: it only preconditions
+the step's conjugate gradients), and its ratio column says how much faster the default is.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
 import os
 import platform
@@ -62,16 +66,44 @@ def session_integrator(session: Session):
 
 
 def measure(
-    particles: int, steps: int, threads: int | None, repeat: int = 1, backend: str | None = None
+    particles: int,
+    steps: int,
+    threads: int | None,
+    repeat: int = 1,
+    backend: str | None = None,
+    double: bool = False,
 ) -> dict | None:
-    """The median (by steps/s) of ``repeat`` runs of :func:`run`."""
-    rows = [run(particles, steps, threads, backend) for _ in range(max(1, repeat))]
+    """The median (by steps/s) of ``repeat`` runs of :func:`run`; ``double``: the step's
+    factorisation in double precision at every size."""
+    rows = []
+    for _ in range(max(1, repeat)):
+        with double_factorisation(double):
+            rows.append(run(particles, steps, threads, backend))
     if rows[0] is None:
         return None
     return sorted(rows, key=lambda row: row["steps_per_s"])[len(rows) // 2]
 
 
 FACTOR_THREADS: int | None = None  # the session's factor_threads (--factor-threads)
+
+
+@contextlib.contextmanager
+def double_factorisation(double: bool):
+    """With ``double``, no step factorisation is made in single precision (none is in
+    releases without ``SINGLE_FROM``)."""
+    try:
+        from funicular.solvers.dynamics import step_system
+    except ImportError:
+        yield
+        return
+    kept = getattr(step_system, "SINGLE_FROM", None)
+    if double and kept is not None:
+        step_system.SINGLE_FROM = 2**62
+    try:
+        yield
+    finally:
+        if kept is not None:
+            step_system.SINGLE_FROM = kept
 
 
 def kernels_in_use(choice: str | None) -> str:
@@ -164,18 +196,26 @@ def main() -> None:
     first = args.backends[0]
     for size, count in zip(args.sizes, steps, strict=True):
         rows = {}
-        runs = [(first, None), (first, 1)] + [(b, 1) for b in args.backends[1:]]
-        for backend, threads in runs:
-            row = measure(size, count, threads, args.repeat, backend)
+        runs = [(first, None, False), (first, 1, False)]
+        runs += [(b, 1, False) for b in args.backends[1:]]
+        if first == "pardiso":
+            runs.append((first, 1, True))
+        for backend, threads, double in runs:
+            row = measure(size, count, threads, args.repeat, backend, double)
             if row is None:
                 print(f"{size:>9} (threadpoolctl not installed: no single-thread run)")
                 continue
-            rows[backend, threads] = row
+            rows[backend, threads, double] = row
             ratio, blas = "", "pool" if threads is None else "1"
-            if backend == first and threads == 1 and (first, None) in rows:
-                ratio = f"{row['steps_per_s'] / rows[first, None]['steps_per_s']:.2f}x of pool"
-            elif backend != first and (first, 1) in rows:
-                ratio = f"{rows[first, 1]['steps_per_s'] / row['steps_per_s']:.2f}x for {first}"
+            mine = rows.get((first, 1, False))
+            if double and mine is not None:
+                ratio = f"{mine['steps_per_s'] / row['steps_per_s']:.2f}x double"
+                blas = "1 d"
+            elif backend == first and threads == 1 and (first, None, False) in rows:
+                pool = rows[first, None, False]["steps_per_s"]
+                ratio = f"{row['steps_per_s'] / pool:.2f}x of pool"
+            elif backend != first and mine is not None:
+                ratio = f"{mine['steps_per_s'] / row['steps_per_s']:.2f}x for {first}"
             print(
                 f"{row['particles']:>9} {row['springs']:>8} {backend:>8} {blas:>5} "
                 f"{row['setup_s']:>8.2f} {row['steps_per_s']:>8.2f} {row['ms_per_step']:>8.1f} "
@@ -185,7 +225,7 @@ def main() -> None:
             )
     print(
         "x paper: particles that run in real time (30 steps/s) at this rate, "
-        f"over the paper's {PAPER_PARTICLES}"
+        f"over the paper's {PAPER_PARTICLES}; BLAS '1 d': the step factorised in double"
     )
 
 
