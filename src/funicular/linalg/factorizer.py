@@ -78,9 +78,10 @@ class Factorizer:
         Default: the best available.
     single : bool
         Factorise in single precision where the back end can (PARDISO; the others always
-        factorise in double): for a factorisation used as a preconditioner, whose solves
-        need not be exact (they are to about 1e-6 of the right-hand side), never for an
-        answer. Default False.
+        factorise in double): for a factorisation used as a preconditioner, or for the
+        steps of an iteration still far from its answer, whose solves need not be exact
+        (they are to about 1e-6 of the right-hand side), never for an answer. Default
+        False; :meth:`factor` may ask for either precision each time.
     """
 
     def __init__(self, backend: str | None = None, single: bool = False) -> None:
@@ -88,18 +89,20 @@ class Factorizer:
         self.single = bool(single) and self.backend == "pardiso"
         self._module = _MODULES[self.backend]
         self._symbolic: Any = None
+        self._symbolic_single: Any = None  # PARDISO's single-precision analysis, when used
         self._pattern: tuple[np.ndarray, np.ndarray] | None = None  # read-only or copies
         self.factorizations = 0
 
     def _same_pattern(self, A: sp.spmatrix) -> bool:
-        """True when ``A`` has the sparsity pattern the symbolic analysis was made for."""
+        """True when ``A`` has the sparsity pattern the kept symbolic analyses were made for
+        (a new pattern drops them)."""
         pattern = self._pattern
         if (
             pattern is not None
             and _same_frozen(A.indptr, pattern[0])
             and _same_frozen(A.indices, pattern[1])
         ):  # the same read-only arrays (a Structure's): the same, sorted pattern
-            return self._symbolic is not None
+            return True
         A.sort_indices()
         same = (
             pattern is not None
@@ -111,20 +114,26 @@ class Factorizer:
         if not same:
             frozen = not (A.indptr.flags.writeable or A.indices.flags.writeable)
             self._pattern = (A.indptr, A.indices) if frozen else (A.indptr.copy(), A.indices.copy())
-            self._symbolic = None
+            self._symbolic = self._symbolic_single = None
             return False
-        return self._symbolic is not None
+        return True
 
-    def factor(self, A: sp.spmatrix) -> Factorization:
-        """Factorise the symmetric matrix ``A`` (CSR or CSC, full storage)."""
+    def factor(self, A: sp.spmatrix, single: bool | None = None) -> Factorization:
+        """Factorise the symmetric matrix ``A`` (CSR or CSC, full storage).
+
+        ``single``: this factorisation in single precision where the back end can (None:
+        the factoriser's own choice); each precision keeps its own symbolic analysis.
+        """
         self.factorizations += 1
         if A.shape[0] == 0:
             return Factorization(lambda b: np.zeros(0), True)
         A = _as_csc(A)
-        symbolic = self._symbolic if self._same_pattern(A) else None
-        if self.single:
-            self._symbolic, result = self._module.factor(symbolic, A, single=True)
+        same = self._same_pattern(A)
+        if self.single if single is None else (bool(single) and self.backend == "pardiso"):
+            symbolic = self._symbolic_single if same else None
+            self._symbolic_single, result = self._module.factor(symbolic, A, single=True)
         else:
+            symbolic = self._symbolic if same else None
             self._symbolic, result = self._module.factor(symbolic, A)
         return result
 

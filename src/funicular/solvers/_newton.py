@@ -42,6 +42,15 @@ from ..structure import BlockScatter, Structure
 __all__ = ["Budget", "DampedNewton", "Outcome", "Problem", "damped_newton", "largest_load"]
 
 _EPS = np.finfo(float).eps
+#: Free degrees of freedom from which the iterations still far from the answer (relative
+#: residual above :data:`ROUGH_ABOVE`) factorise in single precision where the back end
+#: can (PARDISO): a damped step there need not be exact to 1e-15, the factorisation is
+#: smaller and faster, and the last iterations (and the stability check) are double, so
+#: the answer is the double one. Below it, every factorisation is double, and small nets
+#: repeat their iterations to the last bit.
+ROUGH_FROM = 100_000
+#: Relative residual above which a large net's iteration factorises in single precision.
+ROUGH_ABOVE = 1e-4
 
 
 class Problem:
@@ -228,6 +237,7 @@ class DampedNewton:
         self.work_scale = float(
             np.abs(problem.external.ravel()[self.free] * self.x.ravel()[self.free]).sum()
         )
+        self.rough = len(self.free) >= ROUGH_FROM
 
     # -- outcomes --------------------------------------------------------------------
 
@@ -301,15 +311,20 @@ class DampedNewton:
         structure, fac, used = self.structure, None, None
         if h_exact is not None and (attempt == 0 or self.exact_ok):
             used = h_exact
-            fac = self.factorizer.factor(structure.matrix(_shifted(structure, h_exact, self.lam)))
+            fac = self._factor(structure.matrix(_shifted(structure, h_exact, self.lam)))
             self.exact_ok = fac.positive_definite
         if fac is None or not fac.positive_definite:
             if h_pd is None:
                 h_pd = self.problem.hessian(self.cache, "pd", self.n_hat)
             if h_pd is not h_exact or fac is None:
                 used = h_pd
-                fac = self.factorizer.factor(structure.matrix(_shifted(structure, h_pd, self.lam)))
+                fac = self._factor(structure.matrix(_shifted(structure, h_pd, self.lam)))
         return (fac if fac.positive_definite else None), used, h_pd
+
+    def _factor(self, matrix) -> Factorization:
+        """One factorisation: single precision while a large net is far from its answer."""
+        single = self.rough and self.residual > ROUGH_ABOVE * self.scale
+        return self.factorizer.factor(matrix, single=single)
 
     def trial(self, step: np.ndarray, used: np.ndarray) -> _Trial:
         """The full step: its energy against the quadratic model's prediction."""

@@ -25,6 +25,11 @@ compressed spring's negative geometric stiffness outweighs the rest), the
 iteration uses the positive semi-definite variant that keeps only
 max(N, 0) / l of the geometric stiffness, a descent direction in every case.
 
+Precision: from 100 000 free degrees of freedom, the iterations still far from the
+answer (relative residual above 1e-4) factorise in single precision where the back end
+can (PARDISO): a damped step there only has to lower the energy. The last iterations and
+the stability check factorise in double, so the answer is the double one.
+
 Convergence is declared when the largest out-of-balance force on any free
 degree of freedom is at most ``tolerance`` × the total applied load
 Σ|m_i g + P_i|. At the end the exact Hessian is factorised once more: a
