@@ -4,6 +4,7 @@
     python benchmarks/bench_static.py             # + 10⁴ / 10⁵ grids, irregular nets, process
     python benchmarks/bench_static.py --million   # + the 1000×1000 grid (needs ~16 GB free)
     python benchmarks/bench_static.py --plot docs/static_scaling.png
+    python benchmarks/bench_static.py --parts grids --sizes 317 --backends pardiso --double
 
 Every net is solved to relative residual 1e-9 from its flat (drawn) start.
 
@@ -22,6 +23,9 @@ Every net is solved to relative residual 1e-9 from its flat (drawn) start.
   result, on a 10⁵-particle irregular net.
 - ``--million``: the 1000×1000 grid at k = 1e4 (and one irregular net of that size),
   printing one progress line per Newton iteration.
+- ``--double``: beside PARDISO, PARDISO with every factorisation in double precision (by
+  default a large net's iterations still far from the answer factorise in single
+  precision), and the ratio of the two times.
 
 Targets on a 2-core machine: 10⁵ particles under 6 s and 2 GB at every k; 10⁶ under
 3 minutes and 16 GB; the 10⁵ irregular process under 10 s.
@@ -48,6 +52,9 @@ KS = (1e2, 1e4, 1e6)
 #: Side of the --million grid: 10⁶ particles, the most a built-in grid may have.
 MILLION = 1000
 PARTS = ("small", "grids", "irregular", "process")
+#: The --double runs' name: PARDISO with no factorisation in single precision (by default
+#: a large net's iterations far from the answer factorise in single precision).
+DOUBLE = "pardiso-double"
 
 
 def machine() -> str:
@@ -130,10 +137,10 @@ def child(kind: str, n: int, k: float, backend: str, seed: int, progress: bool) 
     spent = {"backend": 0.0}
     factor, solve_of = linalg.Factorizer.factor, linalg.Factorization.solve
 
-    def timed_factor(self, A):
+    def timed_factor(self, A, *args, **kwargs):
         start = time.perf_counter()
         try:
-            return factor(self, A)
+            return factor(self, A, *args, **kwargs)
         finally:
             spent["backend"] += time.perf_counter() - start
 
@@ -145,6 +152,12 @@ def child(kind: str, n: int, k: float, backend: str, seed: int, progress: bool) 
             spent["backend"] += time.perf_counter() - start
 
     linalg.Factorizer.factor, linalg.Factorization.solve = timed_factor, timed_solve
+    if backend == DOUBLE:  # PARDISO with every factorisation in double precision
+        import funicular.solvers._newton as newton
+
+        if hasattr(newton, "ROUGH_FROM"):
+            newton.ROUGH_FROM = 2**62
+        backend = "pardiso"
     model = build(kind, n, k, seed)
     start = time.perf_counter()
 
@@ -213,6 +226,11 @@ def main() -> None:
     parser.add_argument("--ks", type=float, nargs="+", default=list(KS), help="stiffnesses")
     parser.add_argument("--seeds", type=int, default=3, help="irregular nets per size")
     parser.add_argument("--backends", nargs="+", help="default: PARDISO and CHOLMOD")
+    parser.add_argument(
+        "--double",
+        action="store_true",
+        help="beside PARDISO, PARDISO with every factorisation in double precision",
+    )
     parser.add_argument("--plot", help="write a log-log figure of time against particles")
     parser.add_argument("--json", help="write every figure to this JSON file")
     parser.add_argument(
@@ -251,7 +269,10 @@ def main() -> None:
         return
     backends = args.backends or [b for b in available_backends() if b != "superlu"][:2]
     backends = backends or ["superlu"]
+    if args.double and "pardiso" in backends:
+        backends.insert(backends.index("pardiso") + 1, DOUBLE)
     sizes = list(args.sizes) + ([MILLION] if args.million else [])
+    pardiso_seconds: dict[tuple[int, float], float] = {}
     if "grids" in args.parts:
         print(f"\ngrids, flat start, each solve in its own process: {' and '.join(backends)}")
     for n in sizes if "grids" in args.parts else []:
@@ -262,7 +283,13 @@ def main() -> None:
                 if f is None:
                     continue
                 keep({"kind": "grid", "n": n * n, "k": k, "backend": backend, **f})
-                print(row(f"{n * n:>8} particles k={k:<6.0e} {backend:>8}", f), flush=True)
+                label = f"{n * n:>8} particles k={k:<6.0e} {backend:>14}"
+                if backend == DOUBLE and (n * n, k) in pardiso_seconds:
+                    ratio = f["seconds"] / pardiso_seconds[n * n, k]
+                    label = f"{label} ({ratio:.2f}x the default's time)"
+                elif backend == "pardiso":
+                    pardiso_seconds[n * n, k] = f["seconds"]
+                print(row(label, f), flush=True)
     if "irregular" in args.parts:
         print(f"\nirregular nets (k = 3e4, 4-12 random supports), {args.seeds} seeds per size")
     for n in sizes if "irregular" in args.parts else []:
@@ -274,7 +301,7 @@ def main() -> None:
                 if f is None:
                     continue
                 keep({"kind": "irregular", "n": n * n, "seed": seed, "backend": backend, **f})
-                label = f"{n * n:>8} seed {seed} ({f['supports']:2d} supports) {backend:>8}"
+                label = f"{n * n:>8} seed {seed} ({f['supports']:2d} supports) {backend:>14}"
                 print(row(label, f), flush=True)
                 if worst is None or f["seconds"] > worst[1]["seconds"]:
                     worst = (seed, f)
