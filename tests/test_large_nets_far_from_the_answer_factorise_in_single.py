@@ -24,10 +24,9 @@ pytestmark = pytest.mark.skipif(
 )
 
 
-@pytest.fixture
-def everywhere(monkeypatch):
-    monkeypatch.setattr(newton, "ROUGH_FROM", 0)
-    calls = []
+def precisions(monkeypatch) -> list[bool]:
+    """Record, per factorisation from now on, whether it was asked for in single precision."""
+    calls: list[bool] = []
     factor = Factorizer.factor
 
     def counting(self, A, single=None):
@@ -36,6 +35,12 @@ def everywhere(monkeypatch):
 
     monkeypatch.setattr(Factorizer, "factor", counting)
     return calls
+
+
+@pytest.fixture
+def everywhere(monkeypatch):
+    monkeypatch.setattr(newton, "ROUGH_FROM", 0)
+    return precisions(monkeypatch)
 
 
 @pytest.mark.parametrize("name", list(CASES))
@@ -52,14 +57,7 @@ def test_the_reference_nets_end_in_their_double_equilibrium(name, everywhere):
 
 
 def test_below_the_threshold_every_factorisation_is_double(monkeypatch):
-    calls = []
-    factor = Factorizer.factor
-
-    def counting(self, A, single=None):
-        calls.append(bool(single))
-        return factor(self, A, single)
-
-    monkeypatch.setattr(Factorizer, "factor", counting)
+    calls = precisions(monkeypatch)
     solve(CASES["grid26-k1e4"](), backend="pardiso")
     assert calls and not any(calls)
 
