@@ -129,7 +129,8 @@ class Factorizer:
             return Factorization(lambda b: np.zeros(0), True)
         A = _as_csc(A)
         same = self._same_pattern(A)
-        if self.single if single is None else (bool(single) and self.backend == "pardiso"):
+        wanted = self.single if single is None else bool(single)
+        if wanted and self.backend == "pardiso":
             symbolic = self._symbolic_single if same else None
             self._symbolic_single, result = self._module.factor(symbolic, A, single=True)
         else:
