@@ -84,3 +84,21 @@ def test_the_answer_does_not_depend_on_which_back_end_loaded_first():
     assert default_first == all_first  # the same back end, bits and MKL threading layer
     if {"pardiso", "cholmod"} <= set(LIBRARIES):  # one OpenMP runtime: GNU's, CHOLMOD's
         assert layers == ["gnu"]
+
+
+def test_scipy_blas_imported_after_a_limit_looked_is_limited_by_the_next_one():
+    """SciPy's OpenBLAS arrives with scipy.linalg, which the solvers import late (the
+    stability check's eigen-solver): a limit after that import holds it too, although an
+    earlier limit had already looked at the pools without it."""
+    loaded, inside, after = run_fresh(
+        f"{POOLS}import numpy, scipy.sparse\nfrom funicular.linalg import blas_limit\n"
+        "with blas_limit(1):\n    pass\n"
+        "import scipy.sparse.linalg\nloaded = pools()\n"
+        "with blas_limit(1):\n    inside = pools()\n"
+        "import json\nprint(json.dumps([loaded, inside, pools()]))"
+    )
+    scipy_blas = [path for path in inside if "scipy.libs" in path or "scipy/.libs" in path]
+    assert scipy_blas, inside  # it was loaded by the import
+    for path in scipy_blas:
+        assert inside[path] == 1, path
+    assert after == loaded  # and given back when the limit ends

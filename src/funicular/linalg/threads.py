@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import sys
 import threading
 from typing import Any
 
@@ -11,18 +12,31 @@ __all__ = ["blas_limit", "library_loaded", "look_at_pools"]
 _LOCK = threading.RLock()
 _CONTROLLER: list = []  # threadpoolctl's view of the loaded pools (None: not usable), once
 _STALE = [False]  # a back end loaded its library after the controller looked
+#: Modules whose import loads a BLAS of its own after NumPy's: SciPy's OpenBLAS comes with
+#: scipy.linalg (imported late, by scipy.sparse.linalg's eigen-solvers, say).
+_LATE_BLAS = ("scipy.linalg._fblas",)
+_SEEN: list[tuple[bool, ...]] = []  # which of them were imported when the controller looked
+
+
+def _late_blas() -> tuple[bool, ...]:
+    return tuple(name in sys.modules for name in _LATE_BLAS)
+
+
 _OPEN: list[_Limit] = []  # the limits in force now, outermost first
 
 
 def _controller() -> Any:
     """threadpoolctl's controller over the pools loaded now (None without threadpoolctl).
 
-    Made once and made again after a back end has loaded its library, so that the
-    pools of a library loaded late are seen too.
+    Made once and made again after a back end has loaded its library, or a module that
+    brings its own BLAS has been imported, so that the pools of a library loaded late
+    are seen too.
     """
-    if _CONTROLLER and _CONTROLLER[0] is not None and _STALE[0]:
+    late = _late_blas()
+    if _CONTROLLER and _CONTROLLER[0] is not None and (_STALE[0] or _SEEN != [late]):
         _CONTROLLER.clear()
     if not _CONTROLLER:
+        _SEEN[:] = [late]
         try:
             from threadpoolctl import ThreadpoolController
 
