@@ -12,7 +12,10 @@ in one run so that the ratios mean something on a shared machine:
   symbolic analysis, with the BLAS pools at one thread and with the factorisation's pool
   on every core while NumPy's stays at one (median of three), and the entries in L;
 * PARDISO (MKL) through funicular's ``Factorizer`` — the gather of the upper triangle
-  included — on one thread and on every core, and one solve with each back end.
+  included — on one thread and on every core, and one solve with each back end;
+* PARDISO in single precision on every core (``Factorizer(single=True)``, what the
+  implicit step and a large static solve far from its answer use): its factorisation and
+  solve beside the double ones, and its solve's residual.
 
 Needs both fast back ends (``pip install '.[fast]'``).
 """
@@ -113,6 +116,18 @@ def main() -> None:
             f"factorisation: PARDISO, {factor_threads} thread(s): {seconds:.2f} s "
             f"(solve residual {residual:.1e})"
         )
+    with blas_limit(1, cores):
+        single = Factorizer("pardiso", single=True)
+        single.factor(A)  # the symbolic analysis
+        seconds = statistics.median(timed(partial(single.factor, A), 3))
+        fac = single.factor(A)
+        solve = statistics.median(timed(partial(fac.solve, b), 5))
+        residual = np.linalg.norm(A @ fac.solve(b) - b) / np.linalg.norm(b)
+    print(
+        f"single precision: PARDISO, {cores} threads: factorisation {seconds:.2f} s "
+        f"({rows['pardiso', cores] / seconds:.2f}x double), solve {solve:.3f} s "
+        f"({solves['pardiso'] / solve:.2f}x double), solve residual {residual:.1e}"
+    )
     base = rows["amd", 1]
     for key, seconds in rows.items():
         print(f"  {key[0]}, {key[1]} thread(s): {base / seconds:.2f}x the AMD, 1-thread speed")

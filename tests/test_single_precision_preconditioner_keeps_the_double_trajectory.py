@@ -58,16 +58,11 @@ def test_the_other_back_ends_always_factorise_in_double(backend):
 
 
 def test_single_precision_from_the_threshold_on():
-    small, large = grid(30, inset=1), grid(90, inset=1)
-    below = ImplicitEulerIntegrator(small, backend="pardiso" if _has_pardiso() else None)
-    above = ImplicitEulerIntegrator(large, backend="pardiso" if _has_pardiso() else None)
+    below = ImplicitEulerIntegrator(grid(30, inset=1))
+    above = ImplicitEulerIntegrator(grid(90, inset=1))
     assert below.structure.n_free < step_system.SINGLE_FROM <= above.structure.n_free
-    assert not below.solver._factorizer.single
-    assert above.solver._factorizer.single == _has_pardiso()
-
-
-def _has_pardiso() -> bool:
-    return "pardiso" in available_backends()
+    assert not below.solver.single
+    assert above.solver.single == (above.solver.backend == "pardiso")
 
 
 def _fall(model, single: bool, monkeypatch, steps: int):

@@ -80,7 +80,8 @@ class Factorizer:
         Factorise in single precision where the back end can (PARDISO; the others always
         factorise in double): for a factorisation used as a preconditioner, or for the
         steps of an iteration still far from its answer, whose solves need not be exact
-        (they are to about 1e-6 of the right-hand side), never for an answer. Default
+        (their residual is single precision's 1e-7 times the matrix's conditioning,
+        1e-6 to 1e-5 on stiffness matrices), never for an answer. Default
         False; :meth:`factor` may ask for either precision each time.
     """
 

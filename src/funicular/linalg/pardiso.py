@@ -4,7 +4,8 @@ The ``mkl`` wheel (x86-64) or a system libmkl_rt provides it: a parallel superno
 Cholesky after a nested-dissection ordering (METIS), with the symbolic analysis once per
 sparsity pattern. Each instance pins MKL's thread count for all its phases. A
 single-precision instance (``iparm[27]``) factorises and solves in float32, for a
-factorisation used as a preconditioner: its solves are exact to about 1e-6, not 1e-15.
+factorisation used as a preconditioner: its solves leave a residual of 1e-6 to 1e-5 on
+stiffness matrices, not 1e-15.
 """
 
 from __future__ import annotations

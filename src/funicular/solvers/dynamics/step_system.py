@@ -45,7 +45,7 @@ in an order that changes from run to run, so the last bits of a trajectory did t
 SINGLE_FROM = 20_000
 """Free unknowns from which the step's factorisation is made in single precision where
 the back end can (PARDISO). It only preconditions: the conjugate gradients run in double
-and stop at :data:`PCG_TOLERANCE`, far above its 1e-6 error, and each step's forces and
+and stop at :data:`PCG_TOLERANCE`, far above its 1e-6 to 1e-5 error, and each step's forces and
 potential are evaluated in double, so the trajectory is the double one to within the
 solves' tolerance. A smaller factor is faster to make and to solve with."""
 
@@ -273,6 +273,11 @@ class StepSolver:
     def backend(self) -> str:
         """The sparse back end in use."""
         return self._factorizer.backend
+
+    @property
+    def single(self) -> bool:
+        """True when its factorisations are made in single precision (see :data:`SINGLE_FROM`)."""
+        return self._factorizer.single
 
     def default_threads(self) -> int:
         """The factorisation's threads when none were asked for (see :data:`PARALLEL_FROM`)."""
