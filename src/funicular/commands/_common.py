@@ -301,8 +301,10 @@ def load_target(target: str) -> tuple[Model, np.ndarray | None]:
 
 
 def add_solver_options(p: argparse.ArgumentParser) -> None:
-    """``--tolerance``, ``--max-iterations``, ``--backend``, ``--tension-only`` (solve, run)."""
+    """``--tolerance``, ``--max-iterations``, ``--backend``, ``--start``, ``--tension-only``
+    (solve, run)."""
     from ..linalg import BACKENDS
+    from ..solvers.starts import STARTS
 
     p.add_argument(
         "--tolerance", type=positive_float, default=1e-9, help="relative residual (default 1e-9)"
@@ -311,6 +313,14 @@ def add_solver_options(p: argparse.ArgumentParser) -> None:
         "--max-iterations", type=positive_int, default=500, help="iteration bound (default 500)"
     )
     p.add_argument("--backend", choices=BACKENDS, help="sparse solver back end")
+    p.add_argument(
+        "--start",
+        choices=STARTS,
+        default="drawn",
+        help="start from the drawn form (default) or from the drawn plan with the network's "
+        "force-density sag (faster for soft nets; may end in another equilibrium where a "
+        "net has several, and the report says when the answer is provably the lowest)",
+    )
     p.add_argument(
         "--tension-only",
         action="store_true",
@@ -362,6 +372,15 @@ class Progress:
             self.stream.flush()
 
 
+_LEAST_ENERGY = {
+    True: [
+        "least energy: proved — no spring that resists compression is shorter than its rest "
+        "length, where the energy is convex: no form has less energy"
+    ],
+    False: [],
+}
+
+
 def format_summary(model: Model, result) -> str:
     """A few lines an engineer reads first."""
     f = result.forces
@@ -374,6 +393,7 @@ def format_summary(model: Model, result) -> str:
         f"(largest out-of-balance force {result.residual:.3e} {force_unit}), "
         f"time {result.seconds:.3f} s [{result.backend}]",
         f"stability: {result.stability}",
+        *_LEAST_ENERGY[bool(getattr(result, "least_energy", False))],
         f"springs: {int((f > 0).sum())} tension, {int((f < 0).sum())} compression, "
         f"{int((f == 0).sum())} slack; max tension {f.max(initial=0.0):.6g} {force_unit}, "
         f"max compression {max(0.0, -f.min(initial=0.0)):.6g} {force_unit}",
@@ -415,6 +435,7 @@ def solve_and_report(model: Model, args):
             max_iterations=args.max_iterations,
             backend=args.backend,
             progress=progress,
+            start=getattr(args, "start", "drawn"),
         )
     finally:
         progress.close()

@@ -9,6 +9,7 @@ Contract (fields are added, never renamed)::
      "particles": [{"position": [x, y, z], "reaction": [rx, ry, rz]}, ...],
      "springs": [{"force": f, "length": l, "state": "tension"|"compression"|"slack"}, ...],
      "reason": str, "stable": bool, "stability": str, "energy": float,
+     "least_energy": bool,         # the answer is provably the equilibrium of least energy
      "units": {...}, "name": str,
      "model": {...}}               # the model file it came from, so exports need nothing else
 
@@ -100,7 +101,8 @@ def result_document(model: Model, result: Any, **extra: Any) -> dict[str, Any]:
 
     ``result`` needs ``positions``, ``forces``, ``lengths``, ``reactions``,
     ``converged``, ``iterations``, ``residual`` and ``relative_residual``;
-    ``reason``, ``stable``, ``stability`` and ``energy`` are written when present.
+    ``reason``, ``stable``, ``stability``, ``energy`` and ``least_energy`` are written
+    when present.
     """
     positions = np.asarray(result.positions, float)
     forces = np.asarray(result.forces, float)
@@ -122,6 +124,8 @@ def result_document(model: Model, result: Any, **extra: Any) -> dict[str, Any]:
         doc["stable"] = bool(result.stable)
     if hasattr(result, "energy"):
         doc["energy"] = float(result.energy)
+    if hasattr(result, "least_energy"):
+        doc["least_energy"] = bool(result.least_energy)
     doc["particles"] = [
         {"position": p, "reaction": r}
         for p, r in zip(

@@ -463,6 +463,8 @@ def solve_force_density_model(model, *, backend: str | None = None):
             factorizations=sum(f.factorizations for *_, f, _ in system._groups),
             seconds=time.perf_counter() - started,
             backend=system.backend,
+            # all q > 0: the energy is a convex quadratic, its one equilibrium the lowest
+            least_energy=converged and stability == _STABILITY["positive"][1],
         )
 
     unsupported, message = unsupported_particles(model)

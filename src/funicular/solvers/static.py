@@ -53,6 +53,7 @@ from ..linalg import Factorizer, blas_limit
 from ..model import Model
 from ..structure import Structure, build_structure
 from ._newton import Budget, Problem, damped_newton, largest_load
+from .starts import STARTS, least_energy, sag_start
 
 #: Free degrees of freedom from which a factorisation runs on every core by default.
 _PARALLEL_FROM = 100_000
@@ -112,6 +113,14 @@ class Equilibrium(NamedTuple):
         Wall time of the solve.
     backend : str
         Linear solver back end used.
+    least_energy : bool
+        True when the answer is provably the equilibrium of least energy: converged,
+        and no spring that resists compression is shorter than its rest length, where
+        the energy is convex (:func:`funicular.solvers.starts.least_energy`). No form of
+        the model has less energy, so no start can find a lower one (a start near a
+        higher, compressed equilibrium, an arch pushed up, may still end there); where
+        it is False, a net may have several low equilibria (a crumpled flap), and
+        another start may find another one.
     """
 
     positions: np.ndarray
@@ -133,6 +142,7 @@ class Equilibrium(NamedTuple):
     factorizations: int
     seconds: float
     backend: str
+    least_energy: bool = False
 
 
 def connected_parts(n: int, ends: np.ndarray) -> tuple[int, np.ndarray]:
@@ -220,6 +230,7 @@ def solve(
     continuation: bool = True,
     blas_threads: int | None = 1,
     factor_threads: int | None = None,
+    start: str = "drawn",
 ) -> Equilibrium:
     """Find the static equilibrium (the hanging form) of ``model``.
 
@@ -261,6 +272,15 @@ def solve(
         below 100 000 free degrees of freedom, every core from there on: a small
         factorisation gains little from a second thread and loses much when that
         thread has to wait for a busy core).
+    start : {"drawn", "force-density"}
+        Where the iteration starts when no ``positions`` are given: the drawn form
+        (default), or the drawn plan with the sag of the same network at unit force
+        density under the loads, scaled to least energy
+        (:func:`funicular.solvers.starts.sag_start`; one factorisation of the network's
+        Laplacian per set of restraints). From the sag a soft net needs far fewer
+        iterations. Where a net has several equilibria, the two starts may end in
+        different ones; ``least_energy`` in the answer says when it is provably the
+        lowest of them all.
 
     Returns
     -------
@@ -287,6 +307,7 @@ def solve(
     (True, True, True)
     """
     check_settings(tolerance, max_iterations)
+    check_start(start, positions)
     if factor_threads is None:
         free = model.fixed.size - int(np.count_nonzero(model.fixed))
         factor_threads = (os.cpu_count() or 1) if free >= _PARALLEL_FROM else 1
@@ -308,6 +329,18 @@ def solve(
             progress=progress,
             check_stability=check_stability,
             continuation=continuation,
+            start=start,
+        )
+
+
+def check_start(start: str, positions: np.ndarray | None) -> None:
+    """Raise ValueError unless ``start`` names a start (and is not given with ``positions``)."""
+    if not isinstance(start, str) or start not in STARTS:
+        names = " or ".join(repr(name) for name in STARTS)
+        raise ValueError(f"start must be {names}, got {start!r}")
+    if start != "drawn" and positions is not None:
+        raise ValueError(
+            f"start={start!r} and positions are two starts: give one of them, not both"
         )
 
 
@@ -339,6 +372,7 @@ class _Result:
         self.scale = load_scale(model)
         self.history: list[float] = []
         self.iterations = 0
+        self.start_factorizations = 0  # those of the start (not the tangent's)
 
     def equilibrium(
         self,
@@ -357,6 +391,7 @@ class _Result:
         relative = residual / self.scale
         # never "converged" on a residual that is not a finite number within tolerance
         converged = bool(converged) and math.isfinite(residual) and math.isfinite(relative)
+        lowest = converged and least_energy(self.problem, cache[1])
         return Equilibrium(
             positions=x,
             forces=cache[2],
@@ -374,9 +409,10 @@ class _Result:
             energy=float(energy),
             roundoff_limited=bool(roundoff),
             unsupported=tuple(unsupported),
-            factorizations=self.factorizer.factorizations,
+            factorizations=self.factorizer.factorizations + self.start_factorizations,
             seconds=time.perf_counter() - self.started,
             backend=self.factorizer.backend,
+            least_energy=lowest,
         )
 
 
@@ -391,6 +427,7 @@ def _solve(
     progress: Callable[[int, float], None] | None,
     check_stability: bool,
     continuation: bool,
+    start: str = "drawn",
 ) -> Equilibrium:
     if structure is None or not structure.matches(model.springs_ends, model.fixed):
         structure = build_structure(model.springs_ends, model.fixed)
@@ -423,6 +460,8 @@ def _solve(
     _, net0, _ = problem.evaluate(x)
     start_residual = float(np.abs(net0.ravel()[structure.free_dofs]).max(initial=0.0))
     warm, hint = start_residual <= 1e-2 * largest_load(problem), None
+    if start == "force-density" and positions is None and not warm:
+        x, result.start_factorizations = sag_start(problem, x, factorizer.backend)
     if continuation and positions is None and not warm:
         x, warm, hint = _stiffness_stages(problem, x, budget, factorizer, progress, result)
     return _refine_and_verify(
