@@ -244,7 +244,13 @@ class Editing(ABC):
         """
         from ..solvers.static import solve
 
-        names = set(inspect.signature(solve).parameters) - {"model", "positions", "structure"}
+        # it starts from the current state: positions, and so no choice of start
+        names = set(inspect.signature(solve).parameters) - {
+            "model",
+            "positions",
+            "structure",
+            "start",
+        }
         for name in options:
             if name not in names:
                 raise ModelError(
