@@ -26,6 +26,10 @@ Every net is solved to relative residual 1e-9 from its flat (drawn) start.
 - ``--double``: beside PARDISO, PARDISO with every factorisation in double precision (by
   default a large net's iterations still far from the answer factorise in single
   precision), and the ratio of the two times.
+- ``--sag``: beside PARDISO from the flat start, PARDISO from the force-density sag start
+  (``solve(start="force-density")``), the ratio of the two times and the difference of
+  the two energies (a net with several equilibria may end in another one from the sag;
+  "least" marks an answer proved the lowest equilibrium of all).
 
 Targets on a 2-core machine: 10⁵ particles under 6 s and 2 GB at every k; 10⁶ under
 3 minutes and 16 GB; the 10⁵ irregular process under 10 s.
@@ -55,6 +59,8 @@ PARTS = ("small", "grids", "irregular", "process")
 #: The --double runs' name: PARDISO with no factorisation in single precision (by default
 #: a large net's iterations far from the answer factorise in single precision).
 DOUBLE = "pardiso-double"
+#: The --sag runs' name: PARDISO from the force-density sag start.
+SAG = "pardiso-sag"
 
 
 def machine() -> str:
@@ -158,6 +164,9 @@ def child(kind: str, n: int, k: float, backend: str, seed: int, progress: bool) 
         if hasattr(newton, "ROUGH_FROM"):
             newton.ROUGH_FROM = 2**62
         backend = "pardiso"
+    options = {}
+    if backend == SAG:  # PARDISO from the force-density sag start
+        backend, options = "pardiso", {"start": "force-density"}
     model = build(kind, n, k, seed)
     start = time.perf_counter()
 
@@ -168,7 +177,7 @@ def child(kind: str, n: int, k: float, backend: str, seed: int, progress: bool) 
             file=sys.stderr,
         )
 
-    r = funicular.solve(model, backend=backend, progress=report if progress else None)
+    r = funicular.solve(model, backend=backend, progress=report if progress else None, **options)
     seconds = time.perf_counter() - start
     figures = {
         "seconds": seconds,
@@ -179,6 +188,7 @@ def child(kind: str, n: int, k: float, backend: str, seed: int, progress: bool) 
         "relative_residual": r.relative_residual,
         "energy": r.energy,
         "stable": r.stable,
+        "least_energy": bool(getattr(r, "least_energy", False)),
         "supports": int(model.fixed.all(axis=1).sum()),
     }
     print(json.dumps(figures))
@@ -202,7 +212,16 @@ def row(label: str, f: dict) -> str:
         f"{label} {f['seconds']:8.2f} s  peak {f['peak_gb']:5.2f} GB  "
         f"{f['iterations']:4d} it {f['factorizations']:4d} fact  back end {100 * share:3.0f} %  "
         f"residual {f['relative_residual']:.1e}  converged {f['converged']}  stable {f['stable']}"
+        + ("  least" if f.get("least_energy") else "")
     )
+
+
+def compared(label: str, f: dict, base: dict | None) -> str:
+    """``label`` with the time ratio and energy difference against the flat start's run."""
+    if base is None:
+        return label
+    faster = base["seconds"] / f["seconds"] if f["seconds"] else float("inf")
+    return f"{label} ({faster:.2f}x faster, energy {f['energy'] - base['energy']:+.3g})"
 
 
 def small_grid_table() -> None:
@@ -230,6 +249,11 @@ def main() -> None:
         "--double",
         action="store_true",
         help="beside PARDISO, PARDISO with every factorisation in double precision",
+    )
+    parser.add_argument(
+        "--sag",
+        action="store_true",
+        help="beside PARDISO's flat start, PARDISO from the force-density sag start",
     )
     parser.add_argument("--plot", help="write a log-log figure of time against particles")
     parser.add_argument("--json", help="write every figure to this JSON file")
@@ -271,8 +295,11 @@ def main() -> None:
     backends = backends or ["superlu"]
     if args.double and "pardiso" in backends:
         backends.insert(backends.index("pardiso") + 1, DOUBLE)
+    if args.sag and "pardiso" in backends:
+        backends.insert(backends.index("pardiso") + 1, SAG)
     sizes = list(args.sizes) + ([MILLION] if args.million else [])
     pardiso_seconds: dict[tuple[int, float], float] = {}
+    flat: dict[tuple, dict] = {}  # PARDISO's flat-start runs, for the --sag rows
     if "grids" in args.parts:
         print(f"\ngrids, flat start, each solve in its own process: {' and '.join(backends)}")
     for n in sizes if "grids" in args.parts else []:
@@ -287,8 +314,11 @@ def main() -> None:
                 if backend == DOUBLE and (n * n, k) in pardiso_seconds:
                     ratio = f["seconds"] / pardiso_seconds[n * n, k]
                     label = f"{label} ({ratio:.2f}x the default's time)"
+                elif backend == SAG:
+                    label = compared(label, f, flat.get(("grid", n, k)))
                 elif backend == "pardiso":
                     pardiso_seconds[n * n, k] = f["seconds"]
+                    flat["grid", n, k] = f
                 print(row(label, f), flush=True)
     if "irregular" in args.parts:
         print(f"\nirregular nets (k = 3e4, 4-12 random supports), {args.seeds} seeds per size")
@@ -296,12 +326,20 @@ def main() -> None:
         seeds = range(args.seeds) if n < MILLION else range(1)
         worst = None
         for seed in seeds:
-            for backend in backends[:1] if n >= 317 else backends:
+            chosen = backends[:1] if n >= 317 else backends
+            if n >= 317 and SAG in backends and chosen != [SAG]:
+                chosen = chosen + [SAG]
+            for backend in chosen:
                 f = solve_in_child("irregular", n, 3e4, backend, seed, progress=n >= MILLION)
                 if f is None:
                     continue
                 keep({"kind": "irregular", "n": n * n, "seed": seed, "backend": backend, **f})
                 label = f"{n * n:>8} seed {seed} ({f['supports']:2d} supports) {backend:>14}"
+                if backend == SAG:
+                    print(row(compared(label, f, flat.get(("irregular", n, seed))), f), flush=True)
+                    continue
+                if backend == "pardiso":
+                    flat["irregular", n, seed] = f
                 print(row(label, f), flush=True)
                 if worst is None or f["seconds"] > worst[1]["seconds"]:
                     worst = (seed, f)
