@@ -367,6 +367,8 @@ def plot(records: list[dict], path: str) -> None:
     fig, ax = plt.subplots(figsize=(6.4, 4.4))
     series: dict[str, list[tuple[int, float]]] = {}
     for r in records:
+        if r.get("backend") == SAG:  # the figure is the flat start's
+            continue
         if r["kind"] == "grid":
             series.setdefault(f"grid k={r['k']:.0e}, {r['backend']}", []).append(
                 (r["n"], r["seconds"])
