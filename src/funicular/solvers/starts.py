@@ -8,7 +8,8 @@ displacement on the restrained axes:
 
     (Bᵀ B)_ff Φ_f = f_f      per axis, on that axis's free particles,
 
-one factorisation of the network's Laplacian per axis (shared by the axes whose
+the force-density system of :mod:`funicular.solvers.force_density` with every q = 1:
+one factorisation of the network's Laplacian per loaded axis (shared by the axes whose
 restraints agree). The amplitude ``t ≥ 0`` is the one of least total potential
 energy along that line, found by a bracket on a log scale and a golden-section
 search: no choice of force density is needed, and the start is never higher in
@@ -27,7 +28,7 @@ import math
 import numpy as np
 
 from ..assembly import springs_energy
-from ..linalg import Factorization, Factorizer
+from ..errors import SolverError
 from ..model import TENSION_ONLY
 from ._newton import Problem
 
@@ -43,37 +44,29 @@ _REFINE = 40  # golden-section steps: the bracket shrinks by 0.618⁴⁰ ≈ 4e-
 
 def sag_shape(problem: Problem, backend: str | None) -> tuple[np.ndarray | None, int]:
     """Φ (n, 3): the unit-force-density form's displacement under the loads (None when
-    some loaded axis has a part held by nothing along it), and the factorisations made."""
+    some loaded axis has a part held by nothing along it), and the factorisations made.
+
+    The force-density system of :mod:`funicular.solvers.force_density` with every q = 1
+    and the supports at the origin; an axis that carries no load has no sag and is held
+    throughout, so it costs no factorisation and needs no support.
+    """
+    from .force_density import FDSystem
+
     model = problem.model
-    n = model.n_particles
     ends = problem.springs.ends
-    external = problem.external
-    phi = np.zeros((n, 3))
     if len(ends) == 0:
         return None, 0
-    import scipy.sparse as sp
-
-    rows = np.concatenate([ends[:, 0], ends[:, 1], ends[:, 0], ends[:, 1]])
-    cols = np.concatenate([ends[:, 0], ends[:, 1], ends[:, 1], ends[:, 0]])
-    ones = np.ones(len(ends))
-    laplacian = sp.csr_matrix((np.concatenate([ones, ones, -ones, -ones]), (rows, cols)), (n, n))
-    factorizer = Factorizer(backend)
-    factorized: dict[bytes, Factorization] = {}
-    for axis in range(3):
-        free = np.flatnonzero(~model.fixed[:, axis])
-        load = external[free, axis]
-        if not np.any(load):
-            continue
-        key = free.tobytes()
-        if key not in factorized:
-            if len(free) == n:  # nothing holds this axis: no sag to find along it
-                return None, factorizer.factorizations
-            fac = factorizer.factor(laplacian[free][:, free].tocsr())
-            if not fac.positive_definite:  # a part held by nothing along this axis
-                return None, factorizer.factorizations
-            factorized[key] = fac
-        phi[free, axis] = factorized[key].solve(load)
-    return phi, factorizer.factorizations
+    external = problem.external
+    loaded = np.any(external * ~model.fixed, axis=0)
+    system = FDSystem(ends, model.fixed | ~loaded, backend=backend)
+    try:
+        form = system.solve(np.ones(len(ends)), np.zeros_like(external), external)
+    except SolverError:  # a part held by nothing along a loaded axis
+        form = None
+    made = sum(group[3].factorizations for group in system._groups)
+    if form is None or form.factorization.definiteness != "positive":
+        return None, made
+    return form.positions, made
 
 
 def sag_start(problem: Problem, x: np.ndarray, backend: str | None) -> tuple[np.ndarray, int]:

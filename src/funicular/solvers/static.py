@@ -278,9 +278,9 @@ def solve(
         density under the loads, scaled to least energy
         (:func:`funicular.solvers.starts.sag_start`; one factorisation of the network's
         Laplacian per set of restraints). From the sag a soft net needs far fewer
-        iterations, and a net with large flaps outside its supports can need more. Where
-        a net has several equilibria, the two starts may end in different ones; ``least_energy`` in the answer says when it is provably the
-        lowest of them all.
+        iterations, and a large irregular net can need more. Where a net has several
+        equilibria, the two starts may end in different ones; ``least_energy`` in the
+        answer says when it is provably the lowest of them all.
 
     Returns
     -------
