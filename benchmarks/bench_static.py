@@ -220,8 +220,8 @@ def compared(label: str, f: dict, base: dict | None) -> str:
     """``label`` with the time ratio and energy difference against the flat start's run."""
     if base is None:
         return label
-    faster = base["seconds"] / f["seconds"] if f["seconds"] else float("inf")
-    return f"{label} ({faster:.2f}x faster, energy {f['energy'] - base['energy']:+.3g})"
+    speedup = base["seconds"] / f["seconds"] if f["seconds"] else float("inf")
+    return f"{label} (speed-up {speedup:.2f}x, energy {f['energy'] - base['energy']:+.3g})"
 
 
 def small_grid_table() -> None:

@@ -372,15 +372,6 @@ class Progress:
             self.stream.flush()
 
 
-_LEAST_ENERGY = {
-    True: [
-        "least energy: proved — no spring that resists compression is shorter than its rest "
-        "length, where the energy is convex: no form has less energy"
-    ],
-    False: [],
-}
-
-
 def format_summary(model: Model, result) -> str:
     """A few lines an engineer reads first."""
     f = result.forces
@@ -393,7 +384,6 @@ def format_summary(model: Model, result) -> str:
         f"(largest out-of-balance force {result.residual:.3e} {force_unit}), "
         f"time {result.seconds:.3f} s [{result.backend}]",
         f"stability: {result.stability}",
-        *_LEAST_ENERGY[bool(getattr(result, "least_energy", False))],
         f"springs: {int((f > 0).sum())} tension, {int((f < 0).sum())} compression, "
         f"{int((f == 0).sum())} slack; max tension {f.max(initial=0.0):.6g} {force_unit}, "
         f"max compression {max(0.0, -f.min(initial=0.0)):.6g} {force_unit}",
@@ -404,6 +394,12 @@ def format_summary(model: Model, result) -> str:
         + ", ".join(f"{v:.6g}" for v in weight)
         + "]",
     ]
+    if getattr(result, "least_energy", False):
+        lines.insert(
+            3,
+            "least energy: proved — no spring that resists compression is shorter than its "
+            "rest length, where the energy is convex: no form has less energy",
+        )
     return "\n".join(lines)
 
 

@@ -277,10 +277,10 @@ def solve(
         (default), or the drawn plan with the sag of the same network at unit force
         density under the loads, scaled to least energy
         (:func:`funicular.solvers.starts.sag_start`; one factorisation of the network's
-        Laplacian per set of restraints). From the sag a soft net needs far fewer
-        iterations, and a large irregular net can need more. Where a net has several
-        equilibria, the two starts may end in different ones; ``least_energy`` in the
-        answer says when it is provably the lowest of them all.
+        Laplacian per loaded axis, shared where the restraints agree). From the sag a
+        soft net needs far fewer iterations, and a large irregular net can need more.
+        Where a net has several equilibria, the two starts may end in different ones;
+        ``least_energy`` in the answer says when it is provably the lowest of them all.
 
     Returns
     -------
