@@ -3,14 +3,18 @@
 The oracle is the plain textbook assembly: each spring's 6×6 block added entry by entry
 into a dense matrix over all 3n dofs (SciPy's COO sums the duplicates), then the
 restrained rows and columns struck out. Random topologies with supports restrained axis
-by axis, isolated particles and fully fixed springs included.
+by axis, isolated particles and fully fixed springs included. The block scatter's
+compiled path (:mod:`funicular.kernels`) gives its NumPy path's data to the last bit, so
+a solve takes the same iterations with either.
 """
 
 import numpy as np
+import pytest
 import scipy.sparse as sp
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from funicular import kernels
 from funicular.examples import grid
 from funicular.structure import BlockScatter, build_structure
 
@@ -41,6 +45,20 @@ def textbook(ends, fixed, blocks, diagonal):
     return full[np.ix_(free, free)] + np.diag(diagonal)
 
 
+@pytest.fixture(autouse=True)
+def restore_the_kernels():
+    yield
+    kernels.use_kernels(None)
+
+
+def both_paths(scatter, blocks3, diagonal=None):
+    """The block scatter's data with the compiled kernels and with NumPy's."""
+    assert kernels.use_kernels("numba") == "numba"
+    compiled = scatter.data(blocks3, diagonal)
+    assert kernels.use_kernels("numpy") == "numpy"
+    return compiled, scatter.data(blocks3, diagonal)
+
+
 @given(topologies())
 @settings(max_examples=150, deadline=None)
 def test_scatter_and_block_scatter_equal_the_textbook_assembly(case):
@@ -53,9 +71,26 @@ def test_scatter_and_block_scatter_equal_the_textbook_assembly(case):
     diagonal = rng.normal(size=structure.n_free)
     expected = textbook(ends, fixed, blocks, diagonal)
     by_entries = structure.matrix(structure.scatter(blocks, diagonal)).toarray()
-    by_blocks = structure.matrix(BlockScatter(structure).data(b3, diagonal)).toarray()
+    compiled, by_numpy = both_paths(BlockScatter(structure), b3, diagonal)
     np.testing.assert_allclose(by_entries, expected, rtol=0, atol=1e-12)
-    np.testing.assert_allclose(by_blocks, expected, rtol=0, atol=1e-12)
+    for data in (compiled, by_numpy):
+        np.testing.assert_allclose(structure.matrix(data).toarray(), expected, rtol=0, atol=1e-12)
+    assert np.array_equal(compiled, by_numpy)
+
+
+@pytest.mark.parametrize("inset", [1, 4])
+def test_the_compiled_block_scatter_is_the_numpy_one_to_the_last_bit(inset):
+    # a net above the size from which ``auto`` compiles, partial supports included
+    model = grid(60, inset=inset)
+    model.fixed[100] = [False, True, False]
+    structure = build_structure(model.springs_ends, model.fixed)
+    rng = np.random.default_rng(inset)
+    half = rng.normal(size=(model.n_springs, 3, 3)) * 10.0 ** rng.integers(
+        -8, 8, (model.n_springs, 1, 1)
+    )
+    compiled, by_numpy = both_paths(BlockScatter(structure), half + half.transpose(0, 2, 1))
+    assert np.array_equal(compiled, by_numpy)
+    assert np.count_nonzero(by_numpy) > 0.9 * structure.nnz
 
 
 @given(topologies())

@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 
 import numba
+import numpy as np
 
 __all__ = [
     "springs_at",
@@ -24,6 +25,7 @@ __all__ = [
     "measure",
     "start_point",
     "trial_point",
+    "block_scatter",
 ]
 
 _TINY = 1e-300
@@ -293,3 +295,43 @@ def trial_point(y, free, yf, step, alpha, t_yf, trial):
         t_yf[q] = value
         i, axis = divmod(free[q], 3)
         trial[i, axis] = value
+
+
+_UNIQUE = (0, 1, 2, 4, 5, 8)  # entries 00 01 02 11 12 22 of a symmetric 3×3 block
+_SPREAD = (0, 1, 2, 1, 3, 4, 2, 4, 5)  # back to the 9 entries
+
+
+@_jit
+def block_scatter(flat, off_ij, off_ji, own_ptr, own_springs, own_slots, out):
+    """CSR data of spring blocks [[B, −B], [−B, B]] (``flat``: B as (m, 9)) into ``out``.
+
+    ``off_ij``, ``off_ji`` (m, 3, 3): the slots of each spring's two off-diagonal blocks;
+    ``own_ptr``, ``own_springs``: the springs at each particle (CSR, in the order their
+    blocks are summed); ``own_slots`` (n, 9): the slots of each particle's own block; −1
+    marks a restrained entry. Each own entry is summed from 0 over its springs in that
+    order, the order of :class:`funicular.structure.BlockScatter`'s NumPy path, so the
+    two give the same data to the last bit.
+    """
+    out[:] = 0.0
+    for s in range(flat.shape[0]):
+        for r in range(3):
+            for c in range(3):
+                value = -flat[s, 3 * r + c]
+                a = off_ij[s, r, c]
+                if a >= 0:
+                    out[a] = value
+                b = off_ji[s, r, c]
+                if b >= 0:
+                    out[b] = value
+    sums = np.zeros(6)
+    for p in range(own_slots.shape[0]):
+        for u in range(6):
+            sums[u] = 0.0
+        for r in range(own_ptr[p], own_ptr[p + 1]):
+            s = own_springs[r]
+            for u in range(6):
+                sums[u] += flat[s, _UNIQUE[u]]
+        for e in range(9):
+            slot = own_slots[p, e]
+            if slot >= 0:
+                out[slot] += sums[_SPREAD[e]]

@@ -15,6 +15,8 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sp
 
+from . import kernels
+
 __all__ = ["BlockScatter", "Structure", "build_structure"]
 
 
@@ -99,7 +101,9 @@ class BlockScatter:
     particles' own blocks are summed per particle, 6 distinct entries each, by one
     product with the particle–spring incidence. That touches each distinct entry once
     instead of expanding every spring to 6×6 and scattering all 36 entries
-    (``benchmarks/bench_linalg.py`` times both).
+    (``benchmarks/bench_linalg.py`` times both). Where :mod:`funicular.kernels` runs the
+    compiled kernels, one compiled pass does the same, summing each particle's block in
+    the same order, so both paths give the same data to the last bit.
 
     >>> import numpy as np
     >>> fixed = np.array([[1, 1, 1], [0, 0, 0], [0, 0, 0]], bool)
@@ -119,6 +123,12 @@ class BlockScatter:
         self.ends = np.asarray(structure._ends, np.int64).reshape(-1, 2)
         m = len(self.ends)
         slots = structure.spring_slots.reshape(m, 6, 6)
+        index = np.int32 if structure.nnz < 2**31 else np.int64
+        # compact copies for the compiled path: it reads them at every assembly
+        self.off_blocks = tuple(
+            np.ascontiguousarray(block, dtype=index)
+            for block in (slots[:, :3, 3:], slots[:, 3:, :3])
+        )
         self.off = []
         for block in (slots[:, :3, 3:], slots[:, 3:, :3]):
             flat = block.reshape(-1)
@@ -128,6 +138,7 @@ class BlockScatter:
         particle = np.full((self.n, 9), -1, np.int64)
         particle[self.ends[:, 1]] = slots[:, 3:, 3:].reshape(m, 9)
         particle[self.ends[:, 0]] = slots[:, :3, :3].reshape(m, 9)
+        self.particle_slots = particle.astype(index)
         self.own = np.flatnonzero((particle >= 0).ravel())
         self.own_slots = particle.ravel()[self.own]
         # particle × spring incidence (1 at both ends): sums over the springs at each particle
@@ -138,9 +149,20 @@ class BlockScatter:
     def data(self, blocks3: np.ndarray, diagonal: np.ndarray | None = None) -> np.ndarray:
         """CSR data of the symmetric blocks (m, 3, 3), plus ``diagonal`` (nf,) if given."""
         structure = self.structure
-        out = np.zeros(structure.nnz)
         m = len(blocks3)
-        if m:
+        compiled = kernels.compiled(m) if m else None
+        out = np.empty(structure.nnz) if compiled is not None else np.zeros(structure.nnz)
+        if compiled is not None:
+            incidence = self.incidence
+            compiled.block_scatter(
+                np.ascontiguousarray(blocks3, dtype=float).reshape(m, 9),
+                *self.off_blocks,
+                incidence.indptr,
+                incidence.indices,
+                self.particle_slots,
+                out,
+            )
+        elif m:
             flat = blocks3.reshape(m, 9)
             negative = -flat.reshape(-1)
             for slots, source in self.off:
