@@ -77,6 +77,10 @@ class Problem:
         self.external = model.external_forces
         self.free = structure.free_dofs
         self.n = model.n_particles
+        ends = springs.ends.ravel()
+        self._k_max = float(np.max(springs.k, initial=0.0))
+        self._degree_max = int(np.bincount(ends, minlength=1).max(initial=0)) if len(ends) else 0
+        self._load_max = float(np.linalg.norm(self.external, axis=1).max(initial=0.0))
 
     def evaluate(self, x: np.ndarray) -> tuple[float, np.ndarray, tuple]:
         """Energy, net force per particle (n, 3) and the spring data (d, lengths, N, active)."""
@@ -112,6 +116,19 @@ class Problem:
         squares = np.bincount(ends.ravel(), weights=np.repeat(per_spring**2, 2), minlength=self.n)
         squares += (_EPS * np.linalg.norm(self.external, axis=1)) ** 2
         return float(np.sqrt(squares.max(initial=0.0)))
+
+    def noise_bound(self, x: np.ndarray, cache: tuple) -> float:
+        """An upper bound on :meth:`noise` from a few maxima, without its per-spring sums.
+
+        Every spring's share is at most ε (max |N| + max k · max(|x|, l)), a particle has
+        at most the largest degree of them, and its load is at most the largest load: a
+        residual above this bound is above the floor, and :meth:`noise` need not run.
+        """
+        _, lengths, forces, _ = cache
+        size = max(float(np.abs(x).max(initial=0.0)), float(np.max(lengths, initial=0.0)))
+        per_spring = _EPS * (float(np.abs(forces).max(initial=0.0)) + self._k_max * size)
+        squares = self._degree_max * per_spring**2 + (_EPS * self._load_max) ** 2
+        return (1.0 + 1e-9) * math.sqrt(squares)
 
 
 class Budget:
@@ -280,7 +297,11 @@ class DampedNewton:
                 f"the out-of-balance force is not finite ({residual:.3g} against a total load "
                 f"of {self.scale:.3g})",
             )
-        if residual > 0.5 * self.previous and residual <= self.problem.noise(self.x, self.cache):
+        if (
+            residual > 0.5 * self.previous
+            and residual <= self.problem.noise_bound(self.x, self.cache)
+            and residual <= self.problem.noise(self.x, self.cache)
+        ):
             return self.stopped("round-off reached")  # at the floor and no longer improving
         self.previous = residual
         if self.budget.spent:
