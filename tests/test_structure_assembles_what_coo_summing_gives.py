@@ -8,6 +8,10 @@ compiled path (:mod:`funicular.kernels`) gives its NumPy path's data to the last
 a solve takes the same iterations with either.
 """
 
+import subprocess
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
 import scipy.sparse as sp
@@ -121,3 +125,24 @@ def test_a_large_grid_has_the_expected_number_of_entries():
     both_free = free[ends].all(axis=1).sum()
     assert s.nnz == 9 * (free.sum() + 2 * both_free)
     assert s.indices.dtype == np.int32
+
+
+def test_a_static_solve_of_a_mid_size_net_does_not_import_numba_for_the_scatter():
+    # importing numba and its first call cost more than the compiled scatter saves
+    # over a static solve's few dozen assemblies of a net below SCATTER_COMPILED_FROM
+    code = (
+        "import sys\n"
+        "from funicular.examples import grid\n"
+        "from funicular.solvers.static import solve\n"
+        "from funicular.structure import SCATTER_COMPILED_FROM\n"
+        "model = grid(60)\n"
+        "assert 5000 < model.n_springs < SCATTER_COMPILED_FROM\n"
+        "assert solve(model).converged\n"
+        "print('numba' in sys.modules)\n"
+    )
+    src = str(Path(__file__).resolve().parents[1] / "src")
+    env = {"PYTHONPATH": src, "FUNICULAR_KERNELS": "auto", "PATH": "/usr/bin:/bin"}
+    done = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True
+    )
+    assert done.stdout.strip() == "False"

@@ -8,7 +8,9 @@ exists twice: as NumPy expressions over the spring arrays (:mod:`funicular.assem
 (:mod:`funicular._numba_kernels`, ``pip install numba`` or ``'funicular[fast]'``) that
 make one pass over the springs where NumPy makes several, with no temporaries. Both give
 the same numbers to round-off (the compiled loops sum in their own order); the NumPy
-path is the fallback wherever numba is missing.
+path is the fallback wherever numba is missing. The stiffness matrix's block scatter
+(:class:`funicular.structure.BlockScatter`, used by every solver) has a compiled pass
+too, equal to its NumPy path to the last bit (:func:`compiled_if_worth`).
 
 The choice: the environment variable ``FUNICULAR_KERNELS`` (``auto``, the default: numba
 when it imports, for nets of at least :data:`AUTO_MIN_SPRINGS` springs; ``numba``: numba
@@ -22,7 +24,14 @@ from __future__ import annotations
 import os
 from types import ModuleType
 
-__all__ = ["AUTO_MIN_SPRINGS", "KERNELS", "active_kernels", "compiled", "use_kernels"]
+__all__ = [
+    "AUTO_MIN_SPRINGS",
+    "KERNELS",
+    "active_kernels",
+    "compiled",
+    "compiled_if_worth",
+    "use_kernels",
+]
 
 KERNELS = ("auto", "numba", "numpy")
 """The settings :func:`use_kernels` and ``FUNICULAR_KERNELS`` accept."""
@@ -103,6 +112,22 @@ def compiled(springs: int | None = None) -> ModuleType | None:
     ):
         return None
     return _load()
+
+
+def compiled_if_worth(springs: int, worth_from: int) -> ModuleType | None:
+    """The compiled kernels for a few passes over ``springs`` springs, or None for NumPy's.
+
+    As :func:`compiled`, except that under ``auto`` numba is imported for this only on
+    nets of at least ``worth_from`` springs: a job of a few dozen passes (a static solve's
+    assemblies) saves less than numba's import and first call cost on a smaller net. Where
+    numba is imported already (by a time integrator), its kernels run from
+    :data:`AUTO_MIN_SPRINGS` springs, as there.
+    """
+    if _choice is None:
+        _select(None)
+    if _choice == "auto" and springs < worth_from and _module is None:
+        return None
+    return compiled(springs)
 
 
 def active_kernels(springs: int | None = None) -> str:

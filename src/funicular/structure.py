@@ -17,7 +17,13 @@ import scipy.sparse as sp
 
 from . import kernels
 
-__all__ = ["BlockScatter", "Structure", "build_structure"]
+__all__ = ["SCATTER_COMPILED_FROM", "BlockScatter", "Structure", "build_structure"]
+
+SCATTER_COMPILED_FROM = 100_000
+"""Springs from which the block scatter alone is reason to import numba (under the
+kernels' ``auto``): it saves a fraction of a microsecond per spring and assembly, and a
+static solve assembles a few dozen times, so below this importing numba costs more.
+Where numba is imported already, the compiled scatter runs from the kernels' own size."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -102,8 +108,9 @@ class BlockScatter:
     product with the particle–spring incidence. That touches each distinct entry once
     instead of expanding every spring to 6×6 and scattering all 36 entries
     (``benchmarks/bench_linalg.py`` times both). Where :mod:`funicular.kernels` runs the
-    compiled kernels, one compiled pass does the same, summing each particle's block in
-    the same order, so both paths give the same data to the last bit.
+    compiled kernels (see :data:`SCATTER_COMPILED_FROM`), one compiled pass does the
+    same, summing each particle's block in the same order, so both paths give the same
+    data to the last bit.
 
     >>> import numpy as np
     >>> fixed = np.array([[1, 1, 1], [0, 0, 0], [0, 0, 0]], bool)
@@ -150,7 +157,7 @@ class BlockScatter:
         """CSR data of the symmetric blocks (m, 3, 3), plus ``diagonal`` (nf,) if given."""
         structure = self.structure
         m = len(blocks3)
-        compiled = kernels.compiled(m) if m else None
+        compiled = kernels.compiled_if_worth(m, SCATTER_COMPILED_FROM) if m else None
         out = np.empty(structure.nnz) if compiled is not None else np.zeros(structure.nnz)
         if compiled is not None:
             incidence = self.incidence
