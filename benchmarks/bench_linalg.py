@@ -7,7 +7,9 @@ On the tangent stiffness of a rumpled square grid (the static solver's matrix) i
 in one run so that the ratios mean something on a shared machine:
 
 * the assembly: the 6×6 element blocks scattered entry by entry
-  (``Structure.scatter``) against the 3×3 blocks of ``BlockScatter`` (best of five);
+  (``Structure.scatter``) against the 3×3 blocks of ``BlockScatter`` (best of five), and
+  ``BlockScatter``'s NumPy path against its compiled one (numba, where installed; the
+  two give the same data to the last bit) on the blocks alone;
 * CHOLMOD's numerical factorisation after an AMD and after a METIS (nested-dissection)
   symbolic analysis, with the BLAS pools at one thread and with the factorisation's pool
   on every core while NumPy's stays at one (median of three), and the entries in L;
@@ -32,6 +34,7 @@ import numpy as np
 import scipy.sparse as sp
 from bench_static import machine
 
+from funicular import kernels
 from funicular.assembly import (
     springs_axial_forces,
     springs_of,
@@ -80,6 +83,22 @@ def main() -> None:
     assert np.allclose(six(), three(), rtol=1e-12, atol=1e-9)
     old, new = min(timed(six, 5)), min(timed(three, 5))
     print(f"assembly: 6x6 scatter {old:.3f} s, 3x3 BlockScatter {new:.3f} s ({old / new:.2f}x)")
+    blocks3 = springs_tangent_blocks3(d, lengths, forces, active, springs)
+    paths = {}
+    for path in ("numpy", "numba"):
+        try:
+            kernels.use_kernels(path)
+        except ImportError:
+            continue
+        paths[path] = (min(timed(lambda: scatter.data(blocks3), 5)), scatter.data(blocks3))
+    kernels.use_kernels(None)
+    if len(paths) == 2:
+        (numpy_s, numpy_data), (numba_s, numba_data) = paths["numpy"], paths["numba"]
+        same = "same to the last bit" if np.array_equal(numpy_data, numba_data) else "DIFFERENT"
+        print(
+            f"block scatter alone: NumPy {numpy_s:.4f} s, compiled {numba_s:.4f} s "
+            f"({numpy_s / numba_s:.2f}x, {same})"
+        )
 
     blocks = springs_stiffness_blocks(d, lengths, forces, active, springs, treatment="pd")
     A = sp.csc_matrix(structure.matrix(structure.scatter(blocks, np.ones(structure.n_free))))
