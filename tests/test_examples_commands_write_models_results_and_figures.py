@@ -60,8 +60,12 @@ def test_example_writes_the_model_with_converted_parameters(tmp_path, capsys):
         (["example", "grid-25", "--inset"], "--inset needs a value"),
         (["example", "nope"], "unknown example 'nope'; the examples are: chain-40"),
         (["run", "three-bar", "--tolerance", "-1"], "--tolerance must be a finite number > 0"),
+        # a builder's own arithmetic must not overflow before the model's check names it
+        (["example", "three-bar", "--height", "1e300"], "the model's extent = 1e+300 is too"),
+        (["example", "chains", "--span", "1e300"], "the model's extent = 1e+300 is too"),
     ],
 )
+@pytest.mark.filterwarnings("error::RuntimeWarning")
 def test_bad_parameters_exit_2_naming_the_problem(tmp_path, monkeypatch, capsys, argv, message):
     monkeypatch.chdir(tmp_path)
     assert main(argv + ["-o", str(tmp_path / "out.json")]) == 2

@@ -194,7 +194,7 @@ def chains(
         (supports[2], j2, "S2-J2"),
         (supports[3], j2, "S3-J2"),
     ]:
-        drawn = float(np.linalg.norm(net.positions[b] - net.positions[a]))
+        drawn = float(np.hypot.reduce(net.positions[b] - net.positions[a]))  # no overflow
         net.polyline(a, b, segments, slack * drawn, mass, label)
     fixed = np.array(net.fixed)
     fixed[:, 1] = True
@@ -239,7 +239,10 @@ def three_bar(
     fixed = np.ones((4, 3), bool)
     fixed[0] = [False, True, False]
     ends = np.array([[1, 0], [2, 0], [3, 0]])
-    lengths = np.linalg.norm(positions[1:] - positions[0], axis=1)
+    bars = positions[1:] - positions[0]
+    # hypot, not the norm's sum of squares: a huge height must reach the model's own
+    # check (which names it), not overflow here first
+    lengths = np.hypot(bars[:, 0], np.hypot(bars[:, 1], bars[:, 2]))
     rest = lengths.copy()
     rest[1] += float(cd_extra_length)
     if not rest[1] > 0:
