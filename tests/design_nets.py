@@ -51,3 +51,24 @@ def random_net(kind: str, nx: int, ny: int, seed: int) -> Model:
         springs_rest_lengths=rest * scale,
         springs_behavior=[behavior] * m,
     )
+
+
+def settled_differences(central, steps=(1e-4, 1e-5, 1e-6)):
+    """Central differences that resolve a derivative: (numeric, noise, size).
+
+    ``central(h)`` is the central difference at step ``h``. Each step is
+    Richardson-extrapolated with its half (truncation error O(h⁴)), and ``noise`` is
+    how far the two disagree: the equilibrium is solved to a tolerance, which a short
+    step carries over 2h, and a tension-only spring going slack within ±h puts a kink
+    in the function. Steps shorten until the noise is at most 1e-3 of the derivative's
+    size; a derivative at p is then checked against ``numeric`` within ``noise``, and a
+    wrong one fails at every step.
+    """
+    for h in steps:
+        half, full = central(h / 2), central(h)
+        numeric = (4 * half - full) / 3
+        noise = float(np.abs(half - full).max())
+        size = float(np.abs(numeric).max())
+        if noise <= 1e-3 * size:
+            break
+    return numeric, noise, size

@@ -12,7 +12,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from design_nets import random_net
+from design_nets import random_net, settled_differences
 from funicular.design.problem import DesignProblem, compile_design
 
 SPRING_KINDS = {
@@ -75,17 +75,7 @@ def check(model, parameter_entry, goal_entry, shared=False):
             out[i] = (problem.loss(up) - problem.loss(down)) / (2 * h)
         return out
 
-    # the equilibrium is solved to a tolerance, so a short step carries that noise over
-    # 2h, and a tension-only spring going slack within ±h puts a kink in the loss: step
-    # shorter from 1e-4 until two steps agree (the gradient is the derivative at p, so a
-    # wrong one fails at every step)
-    for step in (1e-4, 1e-5, 1e-6):
-        half, full = central(step / 2), central(step)
-        numeric = (4 * half - full) / 3  # Richardson: truncation error O(h⁴)
-        noise = np.abs(half - full).max()
-        size = np.abs(numeric).max()
-        if noise <= 1e-3 * size:
-            break
+    numeric, noise, size = settled_differences(central)
     assert size > 0, "the goal does not depend on the parameter: the check proves nothing"
     assert noise <= 1e-3 * size, "the differences are noise: the check proves nothing"
     assert np.abs(gradient - numeric).max() <= 1e-6 * size + noise, (gradient, numeric)

@@ -15,7 +15,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from design_nets import random_net
+from design_nets import random_net, settled_differences
 from funicular.design.problem import DesignProblem, compile_design
 from test_design_gradient_equals_finite_differences import GOALS, SPRING_KINDS, goal, parameter
 
@@ -50,18 +50,7 @@ def check(problem, seed):
     def central(h):
         return (problem.residuals(p + h * v) - problem.residuals(p - h * v)) / (2 * h)
 
-    # a tension-only spring that goes slack within ±h puts a kink in the residuals, and
-    # differences across it are no derivative: step shorter until two steps agree (the
-    # product is the derivative at p, so a wrong one fails at every step)
-    for h in (1e-4, 1e-5, 1e-6):
-        half, full = central(h / 2), central(h)
-        numeric = (4 * half - full) / 3  # Richardson: truncation error O(h⁴)
-        # what the differences themselves cannot resolve: the equilibrium is solved to a
-        # tolerance, so a residual that barely depends on p carries that noise over 2h
-        noise = np.abs(half - full).max()
-        size = np.abs(numeric).max()
-        if noise <= 1e-3 * size:
-            break
+    numeric, noise, size = settled_differences(central)
     jv = problem.jacobian_product(p, v)
     assert size > 0, "the goal does not depend on the parameter: the check proves nothing"
     assert noise <= 1e-3 * size, "the differences are noise: the check proves nothing"
