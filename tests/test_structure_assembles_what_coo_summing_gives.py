@@ -20,7 +20,7 @@ from hypothesis import strategies as st
 
 from funicular import kernels
 from funicular.examples import grid
-from funicular.structure import BlockScatter, build_structure
+from funicular.structure import SCATTER_COMPILED_FROM, BlockScatter, build_structure
 
 
 @st.composite
@@ -146,3 +146,13 @@ def test_a_static_solve_of_a_mid_size_net_does_not_import_numba_for_the_scatter(
         [sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True
     )
     assert done.stdout.strip() == "False"
+
+
+def test_under_auto_once_numba_is_loaded_the_scatter_compiles_from_the_kernels_size():
+    # (before numba is loaded, a mid-size net keeps NumPy: the subprocess test above)
+    assert kernels.use_kernels("auto") == "numba"  # which loads numba, as an integrator does
+    assert kernels.compiled_if_worth(10_000, SCATTER_COMPILED_FROM) is not None
+    assert kernels.compiled_if_worth(100, SCATTER_COMPILED_FROM) is None  # below its size
+    assert kernels.compiled_if_worth(SCATTER_COMPILED_FROM, SCATTER_COMPILED_FROM) is not None
+    kernels.use_kernels("numpy")
+    assert kernels.compiled_if_worth(SCATTER_COMPILED_FROM, SCATTER_COMPILED_FROM) is None

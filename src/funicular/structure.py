@@ -10,6 +10,7 @@ lengths, loads) change.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -130,12 +131,6 @@ class BlockScatter:
         self.ends = np.asarray(structure._ends, np.int64).reshape(-1, 2)
         m = len(self.ends)
         slots = structure.spring_slots.reshape(m, 6, 6)
-        index = np.int32 if structure.nnz < 2**31 else np.int64
-        # compact copies for the compiled path: it reads them at every assembly
-        self.off_blocks = tuple(
-            np.ascontiguousarray(block, dtype=index)
-            for block in (slots[:, :3, 3:], slots[:, 3:, :3])
-        )
         self.off = []
         for block in (slots[:, :3, 3:], slots[:, 3:, :3]):
             flat = block.reshape(-1)
@@ -145,13 +140,27 @@ class BlockScatter:
         particle = np.full((self.n, 9), -1, np.int64)
         particle[self.ends[:, 1]] = slots[:, 3:, 3:].reshape(m, 9)
         particle[self.ends[:, 0]] = slots[:, :3, :3].reshape(m, 9)
-        self.particle_slots = particle.astype(index)
         self.own = np.flatnonzero((particle >= 0).ravel())
         self.own_slots = particle.ravel()[self.own]
         # particle × spring incidence (1 at both ends): sums over the springs at each particle
         self.incidence = sp.csr_matrix(
             (np.ones(2 * m), (self.ends.T.ravel(), np.tile(np.arange(m), 2))), shape=(self.n, m)
         )
+
+    @functools.cached_property
+    def _compiled_slots(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The compiled path's slots, made on its first use (a net that never takes it
+        never holds them): each spring's two off-diagonal blocks (m, 3, 3) and each
+        particle's own block (n, 9), compact, since that path reads them at every
+        assembly."""
+        structure = self.structure
+        index = np.int32 if structure.nnz < 2**31 else np.int64
+        slots = structure.spring_slots.reshape(len(self.ends), 6, 6)
+        particle = np.full((self.n, 9), -1, index)
+        particle[self.ends[:, 1]] = slots[:, 3:, 3:].reshape(-1, 9)
+        particle[self.ends[:, 0]] = slots[:, :3, :3].reshape(-1, 9)
+        off = [np.ascontiguousarray(b, dtype=index) for b in (slots[:, :3, 3:], slots[:, 3:, :3])]
+        return off[0], off[1], particle
 
     def data(self, blocks3: np.ndarray, diagonal: np.ndarray | None = None) -> np.ndarray:
         """CSR data of the symmetric blocks (m, 3, 3), plus ``diagonal`` (nf,) if given."""
@@ -160,13 +169,15 @@ class BlockScatter:
         compiled = kernels.compiled_if_worth(m, SCATTER_COMPILED_FROM) if m else None
         out = np.empty(structure.nnz) if compiled is not None else np.zeros(structure.nnz)
         if compiled is not None:
+            off_ij, off_ji, own = self._compiled_slots
             incidence = self.incidence
             compiled.block_scatter(
                 np.ascontiguousarray(blocks3, dtype=float).reshape(m, 9),
-                *self.off_blocks,
+                off_ij,
+                off_ji,
                 incidence.indptr,
                 incidence.indices,
-                self.particle_slots,
+                own,
                 out,
             )
         elif m:

@@ -80,7 +80,7 @@ class Problem:
         ends = springs.ends.ravel()
         self._k_max = float(np.max(springs.k, initial=0.0))
         self._degree_max = int(np.bincount(ends, minlength=1).max(initial=0)) if len(ends) else 0
-        self._load_max = float(np.linalg.norm(self.external, axis=1).max(initial=0.0))
+        self._load_max = largest_load(self)
 
     def evaluate(self, x: np.ndarray) -> tuple[float, np.ndarray, tuple]:
         """Energy, net force per particle (n, 3) and the spring data (d, lengths, N, active)."""

@@ -252,6 +252,11 @@ class FDSystem:
                 [[axis], nodes, _Pattern(self.ends, nodes, n), _factorizer(backend), None]
             )
 
+    @property
+    def factorizations(self) -> int:
+        """Factorisations made so far, over every group of axes."""
+        return sum(group[3].factorizations for group in self._groups)
+
     def laplacian_product(self, q: np.ndarray, x: np.ndarray) -> np.ndarray:
         """L x (n, 3) for the q-weighted Laplacian over all particles."""
         return self.incidence.gather(q[:, None] * self.incidence.diff(x))
@@ -460,7 +465,7 @@ def solve_force_density_model(model, *, backend: str | None = None):
             energy=energy,
             roundoff_limited=False,
             unsupported=tuple(unsupported),
-            factorizations=sum(f.factorizations for *_, f, _ in system._groups),
+            factorizations=system.factorizations,
             seconds=time.perf_counter() - started,
             backend=system.backend,
             # all q > 0: the energy is a convex quadratic, its one equilibrium the lowest

@@ -63,7 +63,7 @@ def sag_shape(problem: Problem, backend: str | None) -> tuple[np.ndarray | None,
         form = system.solve(np.ones(len(ends)), np.zeros_like(external), external)
     except SolverError:  # a part held by nothing along a loaded axis
         form = None
-    made = sum(group[3].factorizations for group in system._groups)
+    made = system.factorizations
     if form is None or form.factorization.definiteness != "positive":
         return None, made
     return form.positions, made
