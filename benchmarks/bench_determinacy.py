@@ -2,7 +2,7 @@
 
 For square grids of growing size (hung at four inset nodes, at their
 equilibrium), prints the time of ``solve``, of the dense SVD route and of the
-sparse route of :func:`funicular.determinacy.determinacy` (smallest
+sparse route of :func:`funicular.statics.determinacy.determinacy` (smallest
 eigenvalues of AᵀA by shift-invert Lanczos), the s and m each finds, and the
 ratio dense / sparse. The dense route is skipped above ``--dense-max`` free
 dofs (it grows as n³).

@@ -26,12 +26,12 @@ def test_simulate_with_one_bad_output_writes_none(tmp_path, monkeypatch, capsys,
 
 
 def test_a_writer_that_fails_takes_the_other_outputs_with_it(tmp_path, monkeypatch, capsys):
-    import funicular.animation
+    import funicular.plots.animation
 
     def broken(path, model, frames, **kwargs):
         raise OSError(28, "No space left on device", str(path))
 
-    monkeypatch.setattr(funicular.animation, "render_animation", broken)
+    monkeypatch.setattr(funicular.plots.animation, "render_animation", broken)
     argv = ["simulate", "three-bar", "-o", str(tmp_path / "r.json")]
     argv += ["--record", str(tmp_path / "r.npz"), "--gif", str(tmp_path / "r.gif")]
     assert main(argv) == 2

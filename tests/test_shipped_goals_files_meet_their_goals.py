@@ -6,7 +6,7 @@ import pytest
 from funicular.design import optimize, read_goals
 from funicular.design.goals_file import shipped_goals, shipped_goals_path
 from funicular.examples import build
-from funicular.remedies import tension_only
+from funicular.statics.remedies import tension_only
 
 
 def test_the_three_issue_examples_ship():

@@ -127,9 +127,8 @@ def test_solving_one_spring_imports_only_the_solve_command(tmp_path):
     ]
     for heavy in (*HEAVY, "scipy.sparse.linalg", "scipy.sparse.csgraph", "scipy.linalg"):
         assert under(modules, heavy) == [], heavy
-    # a model file needs no built-in example; the old import paths are not on the way
-    for unneeded in ("funicular.examples", "funicular.determinacy", "funicular.remedies"):
-        assert under(modules, unneeded) == [], unneeded
+    # a model file needs no built-in example
+    assert under(modules, "funicular.examples") == []
 
 
 def test_importing_the_linear_algebra_looks_for_no_back_end_library():

@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 
 from funicular import Model, solve
-from funicular.remedies import _subdivide
 from funicular.session import Session
 from funicular.solvers.dynamics import StopRules, simulate
+from funicular.statics.remedies import _subdivide
 
 K, M, G, L = 100.0, 1.0, 9.81, 1.0
 

@@ -12,9 +12,9 @@ from __future__ import annotations
 import argparse
 import json
 
-from ..buckling import buckling, buckling_colors, parse_section
 from ..errors import ModelError
 from ..solvers.static import solve
+from ..statics.buckling import buckling, buckling_colors, parse_section
 from ._common import FIGURE_SUFFIXES, Outputs, load_target, output_file
 
 NAME = "buckling"

@@ -44,7 +44,7 @@ def run(args: argparse.Namespace) -> int:
     model, positions = load_target(args.target)
     utilisation = None
     if args.section:
-        from ..buckling import buckling, parse_section
+        from ..statics.buckling import buckling, parse_section
 
         sections = dict(parse_section(text) for text in args.section)
         form = model.positions if positions is None else positions

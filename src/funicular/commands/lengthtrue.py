@@ -13,7 +13,7 @@ import math
 
 from ..errors import ModelError
 from ..io.result import write_result
-from ..lengthtrue import design_lengths, length_true
+from ..statics.lengthtrue import design_lengths, length_true
 from ._common import Outputs, load_target, output_file, positive_float, positive_int
 
 NAME = "length-true"

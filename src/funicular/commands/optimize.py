@@ -153,7 +153,7 @@ def run(args: argparse.Namespace) -> int:
     if positions is not None:
         model.positions = positions  # a result file: start from its form
     if args.tension_only:
-        from ..remedies import tension_only
+        from ..statics.remedies import tension_only
 
         model = tension_only(model)
     goals = args.goals
@@ -202,7 +202,7 @@ def run(args: argparse.Namespace) -> int:
         if not args.json:
             print(f"wrote {args.output}")
     if args.figure:
-        from ..figures import save
+        from ..plots.figures import save
         from ..plots.optimize import optimization_figure
 
         paths = save(optimization_figure(model, before, result), args.figure)

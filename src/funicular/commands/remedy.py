@@ -1,7 +1,7 @@
 """``funicular remedy MODEL|RESULT --tension-only|--remove-compression|--subdivide``.
 
 The paper's remedies for compression in a hanging form (see
-:mod:`funicular.remedies`), each reported before / after: counts of tension,
+:mod:`funicular.statics.remedies`), each reported before / after: counts of tension,
 compression and slack members, the largest forces, the height of the form.
 ``--mesh`` only prints the mesh-pattern check. ``-o FILE`` writes the
 remedied model's result file (its model embedded).
@@ -13,7 +13,12 @@ import argparse
 import json
 
 from ..io.result import write_result
-from ..remedies import mesh_pattern, remove_compression, solve_tension_only, subdivide_compression
+from ..statics.remedies import (
+    mesh_pattern,
+    remove_compression,
+    solve_tension_only,
+    subdivide_compression,
+)
 from ._common import Outputs, load_target, output_file, positive_int
 
 NAME = "remedy"

@@ -153,7 +153,7 @@ def _companion_three_bar(model: Model) -> tuple[str, Model]:
 
 def _catenary_figures(model: Model, result: Any, out: Path) -> list[Path]:
     """The hanging chain against the catenary, and the difference printed mass by mass."""
-    from .. import figures
+    from ..plots import figures
 
     study = figures.catenary_study()
     written = figures.save(
@@ -170,7 +170,7 @@ def _catenary_figures(model: Model, result: Any, out: Path) -> list[Path]:
 
 def _three_bar_figures(model: Model, result: Any, out: Path, args) -> list[Path]:
     """The three bars as given and with / without self-stress, and their force polygons."""
-    from .. import figures, statics2d
+    from ..plots import figures, statics
 
     label, other = _companion_three_bar(model)
     other_result = solve(other, tolerance=args.tolerance, max_iterations=args.max_iterations)
@@ -179,7 +179,7 @@ def _three_bar_figures(model: Model, result: Any, out: Path, args) -> list[Path]
     for name, m, r in variants:
         forces = figures.three_bar_forces(m, r.forces)
         print(f"bar forces, {name}: " + ", ".join(f"{k} {v:+.5g}" for k, v in forces.items()))
-    fig = statics2d.force_polygon_figure(
+    fig = statics.force_polygon_figure(
         model,
         result.positions,
         overlays=[(other, other_result.positions)],
@@ -190,7 +190,7 @@ def _three_bar_figures(model: Model, result: Any, out: Path, args) -> list[Path]
 
 def _figures(model: Model, result: Any, kind: str, out: Path, args) -> list[Path]:
     """Every figure that applies to this model, written into ``out``."""
-    from .. import figures
+    from ..plots import figures
 
     written = figures.save(figures.form_figure(model, result, title=model.name), out / "form")
     if args.plot_convergence:
@@ -209,7 +209,7 @@ def _figures(model: Model, result: Any, kind: str, out: Path, args) -> list[Path
 
 
 def _snapshots(model: Model, result: Any, out: Path) -> list[Path]:
-    from .. import figures
+    from ..plots import figures
 
     try:
         from ..solvers.dynamics import StopRules, simulate

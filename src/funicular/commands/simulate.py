@@ -144,7 +144,7 @@ def _plan(args: argparse.Namespace) -> tuple[Outputs, dict[str, Path | None]]:
         "mp4": outputs.file(args.mp4, "--mp4", suffixes=(".mp4",)),
     }
     if args.mp4:
-        from ..animation import mp4_available
+        from ..plots.animation import mp4_available
 
         if not mp4_available():
             raise ModelError(
@@ -222,12 +222,12 @@ def _write(outputs: Outputs, paths: dict, model: Model, run: Simulation, summary
         if run.frames is None:
             return
         if paths["record"] is not None:
-            from ..animation import write_frames
+            from ..plots.animation import write_frames
 
             write_frames(staged(paths["record"]), run.frames, model)
         for key in ("gif", "mp4"):
             if paths[key] is not None:
-                from ..animation import render_animation
+                from ..plots.animation import render_animation
 
                 render_animation(staged(paths[key]), model, run.frames)
 

@@ -21,11 +21,11 @@ import argparse
 import json
 import math
 
-from ..determinacy import determinacy
 from ..errors import ModelError
 from ..model import Model
-from ..remedies import mesh_pattern
 from ..solvers.static import solve
+from ..statics.determinacy import determinacy
+from ..statics.remedies import mesh_pattern
 from ._common import FIGURE_SUFFIXES, Outputs, load_target, output_file
 
 NAME = "statics"
@@ -90,7 +90,7 @@ def _diagram(model: Model, positions, det) -> tuple[object | None, str]:
     """The force diagram of a planar network, or None and why not."""
     if det.dimension != 2:
         return None, "the network is spatial: force diagrams are drawn for planar networks"
-    from ..statics2d import force_diagram
+    from ..statics.graphic import force_diagram
 
     try:
         return force_diagram(model, positions), ""
@@ -119,7 +119,7 @@ def _lengthened(model: Model, positions, diagram, why_none: str, text: str):
     result = solve(other, positions=positions)
     if not result.converged:
         raise ModelError(f"the lengthened network has no equilibrium: {result.reason}")
-    from ..statics2d import force_diagram
+    from ..statics.graphic import force_diagram
 
     return force_diagram(other, result.positions)
 
@@ -135,12 +135,12 @@ def _check_drawings(args, diagram, why_none: str, det) -> None:
 def _draw(outputs: Outputs, args, model: Model, positions, det, diagram, overlay) -> None:
     with outputs.writing() as staged:
         if args.plot:
-            from ..statics2d import plot_statics
+            from ..plots.statics import plot_statics
 
             overlays = [overlay] if overlay else None
             plot_statics(diagram, staged(args.plot), overlays=overlays, title=model.name)
         if args.states:
-            from ..determinacy import plot_states
+            from ..plots.statics import plot_states
 
             plot_states(model, positions, det, staged(args.states))
 

@@ -280,7 +280,7 @@ def _run(args: argparse.Namespace) -> int:
         print(f"best {args.metric} {best[args.metric]:.6g} at variant {best['variant']} ({values})")
     print(f"wrote {report.table}")
     if args.figures:
-        from ..figures_sweep import gallery, metrics_plot
+        from ..plots.sweep import gallery, metrics_plot
 
         g = gallery(output, output / "gallery.png", metric=args.metric)
         m = metrics_plot(output, output / "metrics.png", metrics=metrics, best=args.metric)

@@ -65,7 +65,7 @@ class ExportData(NamedTuple):
     was given), ``behaviors (m,)`` names, ``states (m,)`` names, ``groups (m,)``,
     ``faces``, ``units``, ``name``, ``standing`` and ``utilisation (m,)``: the
     buckling utilisation N / N_Euler of the standing form's compression members
-    (:mod:`funicular.buckling`), NaN where not checked; members over 1 are
+    (:mod:`funicular.statics.buckling`), NaN where not checked; members over 1 are
     flagged (a ``buckling`` layer in DXF and 3dm, a column in CSV, an attribute
     in COMPAS JSON, purple in glTF); ``force_density (m,)``: q of the
     force-density springs (NaN for the others; their ``rest_lengths`` are 0 and
@@ -130,7 +130,7 @@ def prepare(
         Forces of the hanging form at ``positions`` (default: computed from the model).
     utilisation : (m,) float, optional
         Buckling utilisation per spring (NaN where not checked), e.g.
-        ``funicular.buckling.buckling(...).utilisation``.
+        ``funicular.statics.buckling.buckling(...).utilisation``.
 
     Returns
     -------

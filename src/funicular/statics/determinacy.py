@@ -539,13 +539,3 @@ def add_self_stress(
         )
     out.springs_rest_lengths = rest
     return out, new
-
-
-def __getattr__(name: str) -> Any:
-    # the drawing moved to funicular.plots.statics (views import statics, not the reverse);
-    # its old name here stays for one release
-    if name == "plot_states":
-        from ..plots import statics as views
-
-        return views.plot_states
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

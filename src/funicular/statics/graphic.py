@@ -550,13 +550,3 @@ def _components(nv: int, edges: list[tuple[int, int]]) -> int:
         if ru != rv:
             parent[ru] = rv
     return len({root(v) for v in range(nv)})
-
-
-def __getattr__(name: str) -> Any:
-    # the drawings moved to funicular.plots.statics (views import statics, not the reverse);
-    # their old names here stay for one release
-    if name in ("plot_statics", "force_polygon_figure"):
-        from ..plots import statics as views
-
-        return getattr(views, name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
