@@ -49,10 +49,12 @@ from typing import NamedTuple
 import numpy as np
 
 from ..analysis import load_scale
+from ..errors import SolverError
 from ..linalg import Factorizer, blas_limit
 from ..model import Model
 from ..structure import Structure, build_structure
 from ._newton import Budget, Problem, damped_newton, largest_load
+from .force_density import FDSystem
 from .starts import STARTS, least_energy, sag_start
 
 #: Free degrees of freedom from which a factorisation runs on every core by default.
@@ -313,10 +315,8 @@ def solve(
         factor_threads = (os.cpu_count() or 1) if free >= _PARALLEL_FROM else 1
     cores = factor_threads
     if model.is_force_density:  # linear: one factorisation, no start, no iteration
-        from .force_density import solve_force_density_model
-
         with blas_limit(blas_threads, cores):
-            return solve_force_density_model(model, backend=backend)
+            return _solve_force_density(model, backend=backend)
     factorizer = Factorizer(backend)  # its library loaded before the limit: limited alike
     with blas_limit(blas_threads, cores):
         return _solve(
@@ -361,6 +361,105 @@ def check_settings(tolerance: float, max_iterations: int) -> None:
     )
     if not (integer and max_iterations >= 1):
         raise ValueError(f"max_iterations must be an integer >= 1, got {max_iterations!r}")
+
+
+_FD_STABILITY = {
+    "positive": (
+        True,
+        "verified: the q-weighted Laplacian is positive definite (a tension net: the unique "
+        "equilibrium, a strict energy minimum)",
+    ),
+    "negative": (
+        True,
+        "verified as a compression form standing up: every force density is negative and the "
+        "q-weighted Laplacian is negative definite — the form is the unique equilibrium, the "
+        "inversion of the hanging net with −q, whose Laplacian is positive definite (a strict "
+        "energy minimum)",
+    ),
+    "indefinite": (
+        False,
+        "not verified: the force densities have both signs and the q-weighted Laplacian is "
+        "indefinite (the unique equilibrium is a saddle of the energy)",
+    ),
+    "none": (True, "no free degrees of freedom"),
+}
+
+
+def _solve_force_density(model: Model, *, backend: str | None = None) -> Equilibrium:
+    """The :class:`Equilibrium` of a model of force-density springs (:func:`solve`'s route).
+
+    One factorisation of the q-weighted Laplacian (no iteration); the report says so,
+    and a q < 0 form is reported as the compression form standing up that it is.
+    """
+    started = time.perf_counter()
+    q = model.springs_force_density
+    external = model.external_forces
+    scale = load_scale(model)
+    system = FDSystem(model.springs_ends, model.fixed, backend=backend)
+
+    def result(x, forces, lengths, reactions, residuals, converged, reason, stable, stability):
+        residual = float(np.abs(residuals).max(initial=0.0))
+        free = ~model.fixed
+        energy = 0.5 * float(np.sum(q * lengths**2)) - float(np.sum((external * x)[free]))
+        return Equilibrium(
+            positions=x,
+            forces=forces,
+            lengths=lengths,
+            reactions=reactions,
+            residuals=residuals,
+            converged=converged,
+            iterations=0 if not converged else 1,
+            residual=residual,
+            relative_residual=residual / scale,
+            history=(residual / scale,),
+            reason=reason,
+            stable=stable,
+            stability=stability,
+            energy=energy,
+            roundoff_limited=False,
+            unsupported=tuple(unsupported),
+            factorizations=system.factorizations,
+            seconds=time.perf_counter() - started,
+            backend=system.backend,
+            # all q > 0: the energy is a convex quadratic, its one equilibrium the lowest
+            least_energy=converged and stability == _FD_STABILITY["positive"][1],
+        )
+
+    unsupported, message = unsupported_particles(model)
+    x0 = model.positions.copy()
+    if not unsupported:
+        try:
+            form = system.solve(q, model.positions, external)
+        except SolverError as exc:
+            message = f"no equilibrium: {exc}"
+        else:
+            stable, stability = _FD_STABILITY[form.factorization.definiteness]
+            return result(
+                form.positions,
+                form.forces,
+                form.lengths,
+                form.reactions,
+                form.residuals,
+                True,
+                "solved: a force-density network is linear — one factorisation of the "
+                "q-weighted Laplacian",
+                stable,
+                stability,
+            )
+    d = system.incidence.diff(x0)
+    lengths = np.sqrt(np.einsum("ij,ij->i", d, d))
+    net = external - system.laplacian_product(q, x0)
+    return result(
+        x0,
+        q * lengths,
+        lengths,
+        np.where(model.fixed, -net, 0.0),
+        np.where(model.fixed, 0.0, net),
+        False,
+        message,
+        False,
+        "not checked: no equilibrium",
+    )
 
 
 class _Result:
