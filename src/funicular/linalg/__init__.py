@@ -23,6 +23,11 @@ looked for when the back end is first asked about (:func:`available_backends`,
 default is found by asking best first: a command pays only for the library it uses.
 ``benchmarks/bench_linalg.py`` measures them side by side.
 
+Every factorisation of the package is made here: :class:`Factorizer` for the solvers'
+stiffness matrices, :func:`fixed_pattern_factorizer` for the small matrices of one
+pattern refactorised thousands of times (the force-density Laplacians), and
+:func:`pivoting_lu` for a symmetric matrix definite with neither sign.
+
 Examples
 --------
 >>> import numpy as np, scipy.sparse as sp
@@ -33,7 +38,6 @@ Examples
 (True, [0.090909, 0.636364])
 """
 
-from .cholmod import SUPERNODAL_FROM as _SUPERNODAL_FROM  # noqa: F401  (old name, one release)
 from .factorization import Factorization
 from .factorizer import (
     BACKENDS,
@@ -41,7 +45,9 @@ from .factorizer import (
     available_backends,
     check_backend,
     default_backend,
+    fixed_pattern_factorizer,
 )
+from .superlu import pivoting_lu
 from .threads import blas_limit
 
 __all__ = [
@@ -52,4 +58,6 @@ __all__ = [
     "blas_limit",
     "check_backend",
     "default_backend",
+    "fixed_pattern_factorizer",
+    "pivoting_lu",
 ]

@@ -17,7 +17,7 @@ import scipy.sparse as sp
 from .factorization import Factorization
 from .threads import library_loaded
 
-__all__ = ["SUPERNODAL_FROM", "available", "factor"]
+__all__ = ["SUPERNODAL_FROM", "Simplicial", "available", "factor"]
 
 
 @functools.cache
@@ -92,3 +92,45 @@ def _analyze(A: sp.csc_matrix, mode: str) -> Any:
         except cholmod.CholmodError:
             pass
     return cholmod.analyze(A, mode=mode)
+
+
+class Simplicial:
+    """CHOLMOD's simplicial LDLᵀ of matrices of one fixed pattern, called directly.
+
+    For the small matrices an optimiser factorises thousands of times (the force-density
+    Laplacians): the symbolic analysis is made by the first :meth:`factor`, and each call
+    after it only refactorises numerically, in place. :class:`~funicular.linalg.Factorizer`
+    converts and checks its input each time, which at that size costs several times the
+    factorisation itself. The caller keeps the pattern (one CSC matrix whose values it
+    overwrites); each factorisation replaces the last, so a ``solve`` kept from an earlier
+    one solves with the newest matrix.
+
+    Attributes
+    ----------
+    backend : str
+        ``"cholmod"``.
+    factorizations : int
+        Factorisations made so far.
+    """
+
+    backend = "cholmod"
+
+    def __init__(self) -> None:
+        self._symbolic: Any = None
+        self.factorizations = 0
+
+    def factor(self, A: sp.csc_matrix) -> Factorization:
+        """Factorise ``A`` (CSC, full storage, always the same pattern)."""
+        cholmod = _cholmod()
+        assert cholmod is not None
+        self.factorizations += 1
+        if self._symbolic is None:
+            self._symbolic = cholmod.analyze(A, mode="simplicial")
+        try:
+            self._symbolic.cholesky_inplace(A)
+        except cholmod.CholmodNotPositiveDefiniteError:
+            return Factorization(None, False)
+        pivots = self._symbolic.D()  # LDLᵀ without pivoting: the signs of D are the inertia
+        if not np.all(pivots > 0):
+            return Factorization(None, False, int(np.sum(~(pivots > 0))))
+        return Factorization(self._symbolic.solve_A, True)

@@ -17,6 +17,7 @@ __all__ = [
     "available_backends",
     "check_backend",
     "default_backend",
+    "fixed_pattern_factorizer",
 ]
 
 BACKENDS = ("pardiso", "cholmod", "superlu")
@@ -63,6 +64,25 @@ def check_backend(backend: str | None) -> str:
     if not _MODULES[backend].available():
         raise SolverError(f"the {backend} back end needs {_NEEDS[backend]}")
     return backend
+
+
+def fixed_pattern_factorizer(backend: str | None = None) -> Factorizer | cholmod.Simplicial:
+    """A factoriser for the small matrices of one fixed pattern, refactorised again and again.
+
+    CHOLMOD's simplicial LDLᵀ called directly (:class:`.cholmod.Simplicial`) where CHOLMOD
+    is asked for, or by default wherever it is present (even where PARDISO is the best
+    back end); else a :class:`Factorizer` of ``backend``. Either names its ``backend``,
+    counts its ``factorizations`` and returns a :class:`Factorization` from ``factor(A)``.
+
+    Raises
+    ------
+    SolverError
+        As :func:`check_backend`.
+    """
+    if backend == "cholmod" or (backend is None and cholmod.available()):
+        check_backend("cholmod")
+        return cholmod.Simplicial()
+    return Factorizer(backend)
 
 
 class Factorizer:

@@ -7,6 +7,7 @@ pattern is reused for every later one.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -14,7 +15,7 @@ import scipy.sparse as sp
 
 from .factorization import Factorization
 
-__all__ = ["AVAILABLE", "available", "factor"]
+__all__ = ["AVAILABLE", "available", "factor", "pivoting_lu"]
 
 AVAILABLE = True
 
@@ -73,3 +74,22 @@ def _result(lu: Any, perm: np.ndarray | None) -> Factorization:
         return x
 
     return Factorization(solve, True)
+
+
+def pivoting_lu(A: sp.csc_matrix, pivot_floor: float) -> Callable[[np.ndarray], np.ndarray] | None:
+    """The solve of a square matrix ``A`` that may be indefinite, by an LU with pivoting.
+
+    SuperLU with SciPy's default ordering and partial pivoting, for a symmetric matrix
+    that is definite with neither sign, so that neither Cholesky nor the symmetric mode
+    of :func:`factor` applies: no inertia is known. None when ``A`` is singular: exactly,
+    or with a pivot of magnitude at most ``pivot_floor``.
+    """
+    import scipy.sparse.linalg as spla  # here, not at import: only SuperLU needs it
+
+    try:
+        lu = spla.splu(A)
+    except RuntimeError:  # exactly singular
+        return None
+    if not np.all(np.abs(lu.U.diagonal()) > pivot_floor):
+        return None
+    return lu.solve

@@ -38,10 +38,9 @@ from typing import NamedTuple
 
 import numpy as np
 import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 
 from ..errors import SolverError
-from ..linalg import Factorizer
+from ..linalg import fixed_pattern_factorizer, pivoting_lu
 
 __all__ = [
     "FDFactorization",
@@ -223,7 +222,8 @@ class FDSystem:
     ends : (m, 2) int
     fixed : (n, 3) bool
     backend : {"pardiso", "cholmod", "superlu"}, optional
-        Sparse Cholesky back end (default: the best available).
+        Sparse Cholesky back end (default: CHOLMOD where present, else the best available;
+        :func:`~funicular.linalg.fixed_pattern_factorizer`).
     """
 
     def __init__(self, ends: np.ndarray, fixed: np.ndarray, *, backend: str | None = None) -> None:
@@ -232,11 +232,6 @@ class FDSystem:
         n = len(self.fixed)
         self.n = n
         self.incidence = Incidence(self.ends, n)
-        self.backend = (
-            "cholmod"
-            if isinstance(_factorizer(backend), _Cholmod)
-            else (Factorizer(backend).backend)
-        )
         self._groups = []  # [(axes, free nodes, pattern, factorizer, last sign tried)]
         free = ~self.fixed
         seen: dict[bytes, int] = {}
@@ -248,8 +243,15 @@ class FDSystem:
             seen[key] = len(self._groups)
             nodes = np.flatnonzero(free[:, axis])
             self._groups.append(
-                [[axis], nodes, _Pattern(self.ends, nodes, n), _factorizer(backend), None]
+                [
+                    [axis],
+                    nodes,
+                    _Pattern(self.ends, nodes, n),
+                    fixed_pattern_factorizer(backend),
+                    None,
+                ]
             )
+        self.backend = self._groups[0][3].backend
 
     @property
     def factorizations(self) -> int:
@@ -300,68 +302,21 @@ class FDSystem:
         )
 
 
-class _Cholmod:
-    """CHOLMOD on one pattern, called directly: symbolic analysis once, then numeric only.
-
-    The small Laplacians of an optimisation are factorised thousands of times; the
-    general :class:`~funicular.linalg.Factorizer` converts and checks its input each
-    time, which costs several times the factorisation itself at this size.
-    """
-
-    def __init__(self) -> None:
-        self.symbolic = None
-        self.factorizations = 0
-
-    def factor(self, matrix: sp.csc_matrix):
-        from sksparse import cholmod
-
-        self.factorizations += 1
-        if self.symbolic is None:
-            self.symbolic = cholmod.analyze(matrix, mode="simplicial")
-        try:
-            self.symbolic.cholesky_inplace(matrix)
-        except cholmod.CholmodNotPositiveDefiniteError:
-            return None
-        if not np.all(self.symbolic.D() > 0):  # LDLᵀ: the signs of D are the inertia
-            return None
-        return self.symbolic.solve_A
-
-
-def _factorizer(backend: str | None):
-    """The direct CHOLMOD path where CHOLMOD is the back end (or the default and present)."""
-    from ..linalg import available_backends
-
-    if backend == "cholmod" or (backend is None and "cholmod" in available_backends()):
-        return _Cholmod()
-    return Factorizer(backend)
-
-
 def _factor(pattern: _Pattern, data: np.ndarray, factorizer, sign, nodes):
     """A solve with L_FF: Cholesky of ±L_FF when definite, a pivoting LU otherwise."""
     for s in (sign, 1.0, -1.0) if sign in (1.0, -1.0) else (1.0, -1.0):
-        matrix = pattern.matrix(data if s > 0 else -data)
-        if isinstance(factorizer, _Cholmod):
-            solve = factorizer.factor(matrix)
-            if solve is not None:
-                kind = "positive" if s > 0 else "negative"
-                return (solve if s > 0 else (lambda b, f=solve: -f(b))), s, kind
-            continue
-        fac = factorizer.factor(matrix)
+        fac = factorizer.factor(pattern.matrix(data if s > 0 else -data))
         if fac.positive_definite:
             kind = "positive" if s > 0 else "negative"
-            return (lambda b, f=fac, s=s: f.solve(b) * s), s, kind
-    matrix = pattern.matrix(data).copy()
-    try:
-        lu = spla.splu(matrix)
-    except RuntimeError:
-        lu = None
-    if lu is None or not np.all(np.abs(lu.U.diagonal()) > 1e-14 * np.abs(data).max(initial=1)):
+            return (fac.solve if s > 0 else (lambda b, f=fac.solve: -f(b))), s, kind
+    solve = pivoting_lu(pattern.matrix(data).copy(), 1e-14 * np.abs(data).max(initial=1))
+    if solve is None:
         shown = ", ".join(str(int(i)) for i in nodes[:8]) + (", …" if len(nodes) > 8 else "")
         raise SolverError(
             "the force-density system is singular: some free particles (among "
             f"{shown}) are held by no support through springs, or the force densities cancel"
         )
-    return lu.solve, 0.0, "indefinite"
+    return solve, 0.0, "indefinite"
 
 
 def force_density_form(
