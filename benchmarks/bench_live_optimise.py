@@ -21,7 +21,7 @@ import time
 
 import numpy as np
 
-from funicular.live.drawing import grid_net
+from funicular.examples.nets import grid_net
 from funicular.live.goals import GoalBoard, Optimiser
 from funicular.session import Session
 

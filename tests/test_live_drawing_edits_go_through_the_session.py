@@ -5,21 +5,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
-from hypothesis import strategies as st
 
-from funicular.analysis import springs_forces
 from funicular.errors import ModelError
-from funicular.live.drawing import (
-    Drawing,
-    chain_net,
-    empty_model,
-    grid_net,
-    net,
-    plane_point,
-    radial_net,
-    springs_between,
-)
+from funicular.examples.nets import empty_model, net
+from funicular.live.drawing import Drawing, plane_point, springs_between
 from funicular.session import Session
 
 
@@ -33,38 +22,6 @@ def drawing():
 def _now(d: Drawing):
     d.session.flush()
     return d.session.model
-
-
-@given(st.integers(2, 12), st.integers(2, 12), st.floats(0.1, 5.0))
-@settings(max_examples=25, deadline=None)
-def test_grid_has_the_counts_and_spacing_asked_and_starts_unstressed(nx, ny, spacing):
-    m = grid_net(nx, ny, spacing)
-    assert (m.n_particles, m.n_springs) == (nx * ny, ny * (nx - 1) + nx * (ny - 1))
-    lengths = np.linalg.norm(np.diff(m.positions[m.springs_ends], axis=1)[:, 0], axis=1)
-    np.testing.assert_allclose(lengths, spacing)
-    np.testing.assert_allclose(springs_forces(m, m.positions), 0.0, atol=1e-9)
-    assert not m.fixed.any()
-
-
-def test_grid_supports_are_its_corners_or_its_boundary():
-    corners = grid_net(10, 10, supports="corners")
-    assert np.flatnonzero(corners.fixed.all(axis=1)).tolist() == [0, 9, 90, 99]
-    edges = grid_net(4, 3, supports="edges")
-    assert int(edges.fixed.all(axis=1).sum()) == 2 * 4 + 2 * 3 - 4
-
-
-def test_radial_net_rings_lie_on_circles_and_outer_ring_is_supported():
-    m = radial_net(3, 8, 6.0)
-    r = np.linalg.norm(m.positions[:, :2], axis=1)
-    np.testing.assert_allclose(r[1:].reshape(3, 8), [[2.0] * 8, [4.0] * 8, [6.0] * 8])
-    assert np.flatnonzero(m.fixed.all(axis=1)).tolist() == list(range(17, 25))
-    assert m.n_springs == 3 * 8 + 3 * 8  # spokes, rings
-
-
-def test_chain_spans_what_it_is_told_between_two_supports():
-    m = chain_net(5, 8.0)
-    assert m.positions[-1].tolist() == [8.0, 0.0, 0.0]
-    assert np.flatnonzero(m.fixed.all(axis=1)).tolist() == [0, 5]
 
 
 @pytest.mark.parametrize(

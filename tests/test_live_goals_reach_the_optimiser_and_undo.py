@@ -12,7 +12,7 @@ import pytest
 
 from funicular.design import design_from_dict, optimize
 from funicular.errors import ModelError
-from funicular.live.drawing import grid_net
+from funicular.examples.nets import grid_net
 from funicular.live.goals import GoalBoard, Optimiser
 from funicular.session import Session
 from live_page import wait

@@ -5,7 +5,9 @@ position (a straight line, a flat net); the solver finds the hanging form.
 Every builder parameter has the paper's value (or a value that reproduces the
 paper's observation) as its default. :data:`EXAMPLES` maps the command-line
 names to ``(builder, one-line description, defaults)``; :func:`build` makes
-one by name with any builder parameter overridden.
+one by name with any builder parameter overridden. The generated nets to draw
+from (flat grids, radial nets, chains; the live viewer's *Create*) are in
+:mod:`.nets`.
 
 Axes: x horizontal, y horizontal, z up; gravity acts along -z. Planar
 examples lie in the x-z plane and restrain y on their free particles, so a

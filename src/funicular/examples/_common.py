@@ -10,14 +10,14 @@ from .. import _validate
 from ..errors import ModelError
 
 
-def _positive(value: float, what: str) -> float:
-    """``value`` as a float, refused unless it is a finite number > 0 (see :mod:`._validate`)."""
+def _positive(value: float, what: str, zero: bool = False) -> float:
+    """``value`` as a float, refused unless it is a finite number > 0 (``zero``: >= 0)."""
     try:
         number = _validate.number(value, what)
     except ModelError:  # not a number, or not finite: one message for all
         number = math.nan
-    if not number > 0:
-        raise ModelError(f"{what} must be a finite number > 0, got {value!r}")
+    if not (number >= 0 if zero else number > 0):
+        raise ModelError(f"{what} must be a finite number {'>=' if zero else '>'} 0, got {value!r}")
     return number
 
 

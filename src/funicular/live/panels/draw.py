@@ -13,7 +13,8 @@ from typing import Any
 import numpy as np
 
 from ...errors import FunicularError, ModelError
-from ..drawing import NETS, SUPPORTS, Drawing, plane_point, springs_between
+from ...examples.nets import NETS, SUPPORTS
+from ..drawing import Drawing, plane_point, springs_between
 from ..publish import ROOT
 from .base import Panel
 from .selection import parse_vector
