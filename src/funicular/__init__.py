@@ -30,6 +30,13 @@ _LAZY = {
     "optimize": "funicular.design",
     "simulate": "funicular.solvers.dynamics",
 }
+# the goal, parameter and constraint classes optimize takes
+_DESIGN = (
+    "TargetPosition", "TargetHeight", "TargetForce", "TargetLength", "EqualForce", "EqualLength",
+    "TargetReaction", "LoadPath", "RestLength", "ForceDensity", "Stiffness", "SupportPosition",
+    "Load", "ForceConstraint", "LengthConstraint", "PositionConstraint",
+)  # fmt: skip
+_LAZY.update(dict.fromkeys(_DESIGN, "funicular.design"))
 
 
 def __getattr__(name: str):
@@ -67,4 +74,5 @@ __all__ = [
     "simulate",
     "solve",
     "__version__",
+    *_DESIGN,
 ]

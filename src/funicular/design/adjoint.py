@@ -26,13 +26,42 @@ follow. A Gauss–Newton optimiser needs both directions.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 from .forward import DesignState, Forward
 from .goals import Quantities
 from .parameters import Values
 
-__all__ = ["slot_gradients", "slot_tangents"]
+__all__ = ["Pieces", "slot_gradients", "slot_tangents"]
+
+
+class Pieces(NamedTuple):
+    """What every parameter kind's gradient is made of (its :meth:`gradient` reads these).
+
+    Attributes
+    ----------
+    state : DesignState
+    values : Values
+    fixed : (n, 3) bool
+    xbar : (..., n, 3)
+        ∂ℓ/∂x with every path through forces, lengths and reactions.
+    lam : (..., n, 3)
+        The adjoint solution H_FF⁻¹ x̄_F (zero on restrained dofs).
+    w : (..., n, 3)
+        R̄ − λ.
+    factor : (..., m) or None
+        N̄ + uᵀ(w_j − w_i) (None when no spring value is a parameter).
+    """
+
+    state: DesignState
+    values: Values
+    fixed: np.ndarray
+    xbar: np.ndarray
+    lam: np.ndarray
+    w: np.ndarray
+    factor: np.ndarray | None
 
 
 def slot_gradients(
@@ -40,9 +69,9 @@ def slot_gradients(
     state: DesignState,
     values: Values,
     cotangent: Quantities,
-    kinds: set[str],
-) -> dict[str, np.ndarray]:
-    """Gradients of a loss with respect to every model value of the named ``kinds``.
+    kinds: set[type],
+) -> dict[type, np.ndarray]:
+    """Gradients of a loss with respect to every model value of the parameter classes ``kinds``.
 
     Parameters
     ----------
@@ -54,16 +83,15 @@ def slot_gradients(
         The values it was solved for.
     cotangent : Quantities
         ∂ℓ/∂(positions, forces, lengths, reactions), with an optional batch axis.
-    kinds : set of str
-        Which of rest_length, force_density, stiffness, support, load to return.
+    kinds : set of Parameter classes
+        Which kinds to return (each computes its own from the :class:`Pieces`).
 
     Returns
     -------
     dict
-        ``kind -> (..., m)`` for spring values, ``(..., n, 3)`` for support and load.
+        ``class -> (..., m)`` for spring values, ``(..., n, 3)`` for support and load.
     """
     fixed, incidence = forward.fixed, forward.incidence
-    lengths = state.lengths
     u = _unit(state)
     lbar = cotangent.lengths + cotangent.forces * state.dforce_dlength
     xbar = cotangent.positions + incidence.gather(lbar[..., None] * u)
@@ -72,29 +100,19 @@ def slot_gradients(
         xbar = xbar + state.product(rbar)
     lam = state.solve(xbar)
     w = rbar - lam
-    out: dict[str, np.ndarray] = {}
-    if kinds & {"rest_length", "stiffness", "force_density"}:
+    factor = None
+    if any(kind.rank == 1 for kind in kinds):
         along = np.einsum("...sa,sa->...s", incidence.diff(w), u)
         factor = cotangent.forces + along  # N̄ + uᵀ(w_j − w_i)
-        active = state.active
-        if "rest_length" in kinds:
-            out["rest_length"] = _dforce_drest(state, values) * factor
-        if "stiffness" in kinds:
-            out["stiffness"] = np.where(active, lengths - values.rest, 0.0) * factor
-        if "force_density" in kinds:
-            out["force_density"] = lengths * factor
-    if "load" in kinds:
-        out["load"] = -w
-    if "support" in kinds:
-        out["support"] = np.where(fixed, xbar - state.product(lam), 0.0)
-    return out
+    pieces = Pieces(state, values, fixed, xbar, lam, w, factor)
+    return {kind: kind.gradient(pieces) for kind in kinds}
 
 
 def slot_tangents(
     forward: Forward,
     state: DesignState,
     values: Values,
-    tangents: dict[str, np.ndarray],
+    tangents: dict[type, np.ndarray],
 ) -> Quantities:
     """The change of the equilibrium's quantities for a change of the model values.
 
@@ -103,9 +121,8 @@ def slot_tangents(
     forward, state, values
         As for :func:`slot_gradients`.
     tangents : dict
-        ``kind -> change``: (..., m) for rest_length, stiffness, force_density;
-        (..., n, 3) for support (restrained coordinates) and load. Missing kinds do
-        not change.
+        ``parameter class -> change``: (..., m) for spring values, (..., n, 3) for
+        support (restrained coordinates) and load. Missing kinds do not change.
 
     Returns
     -------
@@ -113,30 +130,22 @@ def slot_tangents(
         d(positions, forces, lengths, reactions), with the tangents' leading shape.
     """
     fixed, incidence = forward.fixed, forward.incidence
-    lengths = state.lengths
     u = _unit(state)
-    active = state.active
-    direct = None  # ∂N/∂p δp at the fixed geometry
+    parts: dict[str, np.ndarray | None] = {"force": None, "load": None, "support": None}
     for kind, change in tangents.items():
-        if kind == "rest_length":
-            part = _dforce_drest(state, values) * change
-        elif kind == "stiffness":
-            part = np.where(active, lengths - values.rest, 0.0) * change
-        elif kind == "force_density":
-            part = lengths * change
-        else:
-            continue
-        direct = part if direct is None else direct + part
-    lead = next(iter(tangents.values())).shape if tangents else ()
-    kind0 = next(iter(tangents), "rest_length")
-    lead = lead[:-1] if kind0 in ("rest_length", "stiffness", "force_density") else lead[:-2]
+        kind.tangent(change, state, values, parts)
+    direct = parts["force"]  # ∂N/∂p δp at the fixed geometry
+    lead: tuple[int, ...] = ()
+    if tangents:
+        kind0, change0 = next(iter(tangents.items()))
+        lead = change0.shape[: -kind0.rank]
     n = len(fixed)
     dg = np.zeros(lead + (n, 3))  # ∂g/∂p δp on every dof
     if direct is not None:
         dg = dg + incidence.gather(direct[..., None] * u)
-    if "load" in tangents:
-        dg = dg - tangents["load"]
-    dx0 = np.where(fixed, tangents["support"], 0.0) if "support" in tangents else None
+    if parts["load"] is not None:
+        dg = dg - parts["load"]
+    dx0 = np.where(fixed, parts["support"], 0.0) if parts["support"] is not None else None
     rhs = dg if dx0 is None else dg + state.product(dx0)
     dx = -state.solve(rhs)
     if dx0 is not None:
@@ -151,11 +160,3 @@ def slot_tangents(
 
 def _unit(state: DesignState) -> np.ndarray:
     return state.vectors / np.maximum(state.lengths, 1e-300)[:, None]
-
-
-def _dforce_drest(state: DesignState, values: Values) -> np.ndarray:
-    """∂N/∂L at the fixed geometry: −k, or −EA·l/L² for springs given by EA; 0 when slack."""
-    with np.errstate(divide="ignore", invalid="ignore"):
-        by_ea = values.ea * state.lengths / values.rest**2
-    dn = np.where(np.isnan(values.ea), values.k, by_ea)
-    return np.where(state.active, -dn, 0.0)

@@ -1,8 +1,13 @@
 """Constraints: hard bounds on forces, lengths and positions of the equilibrium.
 
+One class per kind, :class:`ForceConstraint`, :class:`LengthConstraint` and
+:class:`PositionConstraint`; in a goals file::
+
     {"kind": "force", "springs": "all", "min": 0.0}                       # tension only
     {"kind": "length", "springs": {"group": "ribs"}, "max": 1.2}
     {"kind": "position", "particles": "free", "axes": "z", "max": 0.0}
+
+and in Python ``ForceConstraint(springs="all", min=0.0)``.
 
 Each selected item with a finite ``min`` gives a row ``value − min ≥ 0``, with a
 finite ``max`` a row ``max − value ≥ 0``. A constrained optimiser (SLSQP,
@@ -14,53 +19,70 @@ value.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
 from ..errors import ModelError
 from ..model import Model
 from .goals import Quantities, zero_cotangent
-from .selection import axes_of, bounds_of, check_keys, kind_of, particles_of, springs_of_selection
+from .selection import (
+    BoundedItem,
+    Slots,
+    axes_of,
+    bounds_of,
+    check_keys,
+    particles_of,
+    springs_of_selection,
+)
 
-__all__ = ["CONSTRAINT_KINDS", "Constraint", "parse_constraint"]
+__all__ = [
+    "CONSTRAINT_KINDS",
+    "CONSTRAINT_TYPES",
+    "Constraint",
+    "ForceConstraint",
+    "LengthConstraint",
+    "PositionConstraint",
+]
 
-CONSTRAINT_KINDS = ("force", "length", "position")
 
+@dataclass(frozen=True, kw_only=True, eq=False)
+class Constraint(BoundedItem):
+    """One constraint: ``min ≤ value ≤ max`` for every selected item.
 
-@dataclass(frozen=True)
-class Constraint:
-    """One constraint: ``lower ≤ value ≤ upper`` for every selected item.
+    A subclass sets :attr:`kind` and implements the selection (:meth:`_select`),
+    :meth:`values` and :meth:`_mark` (where a row's ±1 goes in a cotangent).
 
     Attributes
     ----------
-    number : int
-    kind : str
-    index : (k,) int
-        Springs (force, length) or particles (position; one row per particle axis).
-    axis : (k,) int
-        The axis of each position item (0 otherwise).
-    lower, upper : float
+    min, max : float, optional
+        At least one of them.
     """
 
-    number: int
-    kind: str
-    index: np.ndarray
-    axis: np.ndarray
-    lower: float
-    upper: float
+    family: ClassVar[str] = "constraint"
 
-    @property
-    def label(self) -> str:
-        return f"constraint {self.number} ({self.kind})"
+    @classmethod
+    def from_entry(cls, number: int, entry: dict, model: Model) -> Constraint:
+        """A bound constraint of this class from a goals-file ``entry`` (its kind read)."""
+        label = f"constraint {number} ({cls.kind})"
+        check_keys(entry, {"kind", "min", "max"} | set(cls.keys), label)
+        constraint = cls.spec(entry)
+        index, axis = constraint._select(entry, model, label)
+        lower, upper = bounds_of(entry, label, need_one=True)
+        object.__setattr__(constraint, "_bound", Slots(number, index, axis, lower, upper))
+        return constraint
+
+    def _select(self, entry: dict, model: Model, label: str) -> tuple[np.ndarray, np.ndarray]:
+        """(index, axis) of the items ``entry`` selects on ``model``."""
+        raise NotImplementedError
 
     def values(self, q: Quantities) -> np.ndarray:
         """The constrained values (k,)."""
-        if self.kind == "force":
-            return q.forces[self.index]
-        if self.kind == "length":
-            return q.lengths[self.index]
-        return q.positions[self.index, self.axis]
+        raise NotImplementedError
+
+    def _mark(self, out: Quantities, rows: np.ndarray, item: np.ndarray, sign: np.ndarray):
+        """Put ``sign`` at each row's item in the batched cotangent ``out``."""
+        raise NotImplementedError
 
     def rows(self, q: Quantities) -> np.ndarray:
         """Rows that must be ≥ 0: value − lower, then upper − value (finite sides only)."""
@@ -87,13 +109,7 @@ class Constraint:
         out = zero_cotangent(n, m, (k * len(signs),))
         rows = np.arange(k * len(signs))
         item = np.tile(np.arange(k), len(signs))
-        sign = np.repeat(signs, k)
-        if self.kind == "force":
-            out.forces[rows, self.index[item]] = sign
-        elif self.kind == "length":
-            out.lengths[rows, self.index[item]] = sign
-        else:
-            out.positions[rows, self.index[item], self.axis[item]] = sign
+        self._mark(out, rows, item, np.repeat(signs, k))
         return out
 
     def report(self, q: Quantities) -> dict[str, Any]:
@@ -122,22 +138,87 @@ class Constraint:
         }
 
 
-def parse_constraint(number: int, entry: Any, model: Model) -> Constraint:
-    """One constraint entry of a goals file, checked against ``model``."""
-    kind = kind_of(entry, f"constraint {number}", CONSTRAINT_KINDS)
-    label = f"constraint {number} ({kind})"
-    if kind == "position":
-        check_keys(entry, {"kind", "particles", "axes", "min", "max"}, label)
+@dataclass(frozen=True, kw_only=True, eq=False)
+class _SpringConstraint(Constraint):
+    keys: ClassVar[frozenset[str]] = frozenset({"springs", "group"})
+    _field: ClassVar[str] = "forces"
+    springs: Any = None
+    group: Any = None
+
+    def _select(self, entry, model, label):
+        index = springs_of_selection(entry, model, label)
+        return index, np.zeros(len(index), np.int64)
+
+    def values(self, q):
+        return getattr(q, self._field)[self.index]
+
+    def _mark(self, out, rows, item, sign):
+        getattr(out, self._field)[rows, self.index[item]] = sign
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class ForceConstraint(_SpringConstraint):
+    """Bounds on the axial forces of springs (``min=0.0``: tension only).
+
+    Parameters
+    ----------
+    springs : selection, optional
+        Indices, ``"all"`` (default) or ``{"group": NAME}``.
+    group : str, optional
+        Short for ``springs={"group": NAME}``.
+    min, max : float, optional
+    """
+
+    kind: ClassVar[str] = "force"
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class LengthConstraint(_SpringConstraint):
+    """Bounds on the lengths of springs; arguments as :class:`ForceConstraint`."""
+
+    kind: ClassVar[str] = "length"
+    _field: ClassVar[str] = "lengths"
+
+    def _select(self, entry, model, label):
+        out = super()._select(entry, model, label)
+        lo, hi = bounds_of(entry, label)
+        if hi < 0:
+            raise ModelError(f"{label}: max must be >= 0 (a length is not negative)")
+        return out
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class PositionConstraint(Constraint):
+    """Bounds on coordinates of particles along axes.
+
+    Parameters
+    ----------
+    particles : selection, optional
+        Default ``"free"``.
+    axes : str, optional
+        Default ``"xyz"``.
+    min, max : float, optional
+    """
+
+    kind: ClassVar[str] = "position"
+    keys: ClassVar[frozenset[str]] = frozenset({"particles", "axes"})
+    particles: Any = None
+    axes: Any = None
+
+    def _select(self, entry, model, label):
         particles = particles_of(entry, model, label)
         axes = axes_of(entry, label)
-        index, axis = np.repeat(particles, len(axes)), np.tile(axes, len(particles))
-    else:
-        check_keys(entry, {"kind", "springs", "group", "min", "max"}, label)
-        index = springs_of_selection(entry, model, label)
-        axis = np.zeros(len(index), np.int64)
-        if kind == "length":
-            lo, hi = bounds_of(entry, label)
-            if hi < 0:
-                raise ModelError(f"{label}: max must be >= 0 (a length is not negative)")
-    lower, upper = bounds_of(entry, label, need_one=True)
-    return Constraint(number, kind, index, axis, lower, upper)
+        return np.repeat(particles, len(axes)), np.tile(axes, len(particles))
+
+    def values(self, q):
+        return q.positions[self.index, self.axis]
+
+    def _mark(self, out, rows, item, sign):
+        out.positions[rows, self.index[item], self.axis[item]] = sign
+
+
+#: The constraint classes a goals file names, in the order its messages list them.
+CONSTRAINT_TYPES: tuple[type[Constraint], ...] = (
+    ForceConstraint, LengthConstraint, PositionConstraint,
+)  # fmt: skip
+CONSTRAINT_KINDS = tuple(t.kind for t in CONSTRAINT_TYPES)

@@ -10,7 +10,14 @@ Contract (fields are added, never renamed)::
                    "max_iterations": N, "tolerance": t}}
 
 A target given as a string names a JSON file in the goals file's folder (or below)
-holding the target array. Every problem is a :class:`ModelError` naming the item.
+holding the target array. Every problem is a
+:class:`ModelError` naming the item.
+
+This is the thin reader: each entry's ``kind`` picks its class once
+(:data:`~funicular.design.goals.GOAL_TYPES`, :data:`~funicular.design.parameters.PARAMETER_TYPES`,
+:data:`~funicular.design.constraints.CONSTRAINT_TYPES`), which checks the entry
+against the model. :func:`design_of` compiles goal, parameter and constraint
+objects built in Python into the same :class:`Design`.
 """
 
 from __future__ import annotations
@@ -25,16 +32,23 @@ from typing import Any
 from .._validate import is_number
 from ..errors import ModelError
 from ..model import Model, read_json
-from .constraints import Constraint, parse_constraint
-from .goals import Goal, parse_goal
-from .parameters import Parameters, parse_parameters
-from .selection import check_keys
+from .constraints import CONSTRAINT_TYPES, Constraint
+from .goals import GOAL_TYPES, Goal, entry_value
+from .parameters import PARAMETER_TYPES, Parameter, Parameters
+from .selection import check_keys, kind_of
 
 __all__ = [
     "GOALS_FORMAT",
     "METHODS",
     "Design",
+    "constraint_of_entry",
+    "constraint_type",
     "design_from_dict",
+    "design_of",
+    "goal_of_entry",
+    "goal_type",
+    "parameter_of_entry",
+    "parameter_type",
     "read_goals",
     "shipped_goals",
     "shipped_goals_path",
@@ -42,6 +56,47 @@ __all__ = [
 
 GOALS_FORMAT, GOALS_VERSION = "funicular-goals", 1
 METHODS = ("L-BFGS-B", "SLSQP", "trust-constr", "least-squares")
+
+_GOALS = {t.kind: t for t in GOAL_TYPES}
+_PARAMETERS = {t.kind: t for t in PARAMETER_TYPES}
+_CONSTRAINTS = {t.kind: t for t in CONSTRAINT_TYPES}
+
+
+def goal_type(kind: str) -> type[Goal]:
+    """The goal class a goals file's ``kind`` names (KeyError for none)."""
+    return _GOALS[kind]
+
+
+def parameter_type(kind: str) -> type[Parameter]:
+    """The parameter class a goals file's ``kind`` names (KeyError for none)."""
+    return _PARAMETERS[kind]
+
+
+def constraint_type(kind: str) -> type[Constraint]:
+    """The constraint class a goals file's ``kind`` names (KeyError for none)."""
+    return _CONSTRAINTS[kind]
+
+
+def goal_of_entry(number: int, entry: Any, model: Model, targets: Any = None) -> Goal:
+    """Goal ``number`` of a goals file, checked against ``model``.
+
+    ``targets`` resolves a target given as a file name (the goals file's folder);
+    None refuses such targets.
+    """
+    kind = kind_of(entry, f"goal {number}", _GOALS)
+    return _GOALS[kind].from_entry(number, entry, model, targets)
+
+
+def parameter_of_entry(number: int, entry: Any, model: Model) -> Parameter:
+    """Parameter ``number`` of a goals file, checked against ``model``."""
+    kind = kind_of(entry, f"parameter {number}", _PARAMETERS)
+    return _PARAMETERS[kind].from_entry(number, entry, model)
+
+
+def constraint_of_entry(number: int, entry: Any, model: Model) -> Constraint:
+    """Constraint ``number`` of a goals file, checked against ``model``."""
+    kind = kind_of(entry, f"constraint {number}", _CONSTRAINTS)
+    return _CONSTRAINTS[kind].from_entry(number, entry, model)
 
 
 @dataclass
@@ -101,19 +156,41 @@ def design_from_dict(doc: Any, model: Model, base: str | os.PathLike | None = No
         {"format", "version", "name", "parameters", "goals", "constraints", "optimizer"},
         "the goals file",
     )
-    parameters = parse_parameters(doc.get("parameters"), model)
+    entries = doc.get("parameters")
+    if not isinstance(entries, list):
+        raise ModelError(f"'parameters' must be a list, got {type(entries).__name__}")
+    if not entries:
+        raise ModelError(_NO_PARAMETERS)
+    parameters = Parameters([parameter_of_entry(i, e, model) for i, e in enumerate(entries)], model)
     goal_entries = doc.get("goals")
     if not isinstance(goal_entries, list):
         raise ModelError(f"'goals' must be a list, got {type(goal_entries).__name__}")
     if not goal_entries:
-        raise ModelError("'goals' is empty: state at least one goal")
+        raise ModelError(_NO_GOALS)
     targets = None if base is None else _TargetFiles(Path(base))
-    goals = [parse_goal(i, g, model, targets) for i, g in enumerate(goal_entries)]
+    goals = [goal_of_entry(i, g, model, targets) for i, g in enumerate(goal_entries)]
     entries = doc.get("constraints", [])
     if not isinstance(entries, list):
         raise ModelError(f"'constraints' must be a list, got {type(entries).__name__}")
-    constraints = [parse_constraint(i, c, model) for i, c in enumerate(entries)]
-    options = doc.get("optimizer", {})
+    constraints = [constraint_of_entry(i, c, model) for i, c in enumerate(entries)]
+    method, iterations, tolerance = optimizer_options(doc.get("optimizer", {}))
+    return Design(
+        parameters=parameters,
+        goals=goals,
+        constraints=constraints,
+        method=method,
+        max_iterations=iterations,
+        tolerance=tolerance,
+        document=doc,
+    )
+
+
+_NO_PARAMETERS = "'parameters' is empty: name at least one value the optimiser may change"
+_NO_GOALS = "'goals' is empty: state at least one goal"
+
+
+def optimizer_options(options: Any) -> tuple[str | None, int, float]:
+    """(method or None, max_iterations, tolerance) of a goals file's ``optimizer`` object."""
     if not isinstance(options, dict):
         raise ModelError(f"'optimizer' must be an object, got {type(options).__name__}")
     check_keys(options, {"method", "max_iterations", "tolerance"}, "'optimizer'")
@@ -132,15 +209,79 @@ def design_from_dict(doc: Any, model: Model, base: str | os.PathLike | None = No
         or not (tolerance > 0 and math.isfinite(tolerance))
     ):
         raise ModelError(f"'optimizer': 'tolerance' must be a number > 0, got {tolerance!r}")
+    return method, int(iterations), float(tolerance)
+
+
+def design_of(
+    model: Model,
+    goals: Any,
+    parameters: Any,
+    constraints: Any = (),
+    *,
+    options: dict | None = None,
+    document: dict | None = None,
+) -> Design:
+    """Compile goal, parameter and constraint objects (or goals-file entries) against ``model``.
+
+    The Python side of :func:`design_from_dict`: each object is bound with its place in
+    its list, so that messages and reports number it as a goals file would; a dict
+    item is read as a goals-file entry. ``options`` is a goals file's ``optimizer``
+    object; ``document`` what a result file records (default: the entries of the
+    objects).
+    """
+    parameters = _listed(parameters, "parameters", Parameter, "a parameter", _NO_PARAMETERS)
+    bound_parameters = [
+        parameter_of_entry(i, p, model) if isinstance(p, dict) else p.bind(model, i)
+        for i, p in enumerate(parameters)
+    ]
+    bound = Parameters(bound_parameters, model)
+    goals = _listed(goals, "goals", Goal, "a goal", _NO_GOALS)
+    bound_goals = [
+        goal_of_entry(i, g, model) if isinstance(g, dict) else g.bind(model, i)
+        for i, g in enumerate(goals)
+    ]
+    constraints = _listed(constraints, "constraints", Constraint, "a constraint", None)
+    bound_constraints = [
+        constraint_of_entry(i, c, model) if isinstance(c, dict) else c.bind(model, i)
+        for i, c in enumerate(constraints)
+    ]
+    method, iterations, tolerance = optimizer_options({} if options is None else options)
+    if document is None:
+        document = {"format": GOALS_FORMAT, "version": GOALS_VERSION}
+        document["parameters"] = [_entry_of(p) for p in parameters]
+        document["goals"] = [_entry_of(g) for g in goals]
+        if constraints:
+            document["constraints"] = [_entry_of(c) for c in constraints]
+        if options:
+            document["optimizer"] = dict(options)
     return Design(
-        parameters=parameters,
-        goals=goals,
-        constraints=constraints,
+        parameters=bound,
+        goals=bound_goals,
+        constraints=bound_constraints,
         method=method,
-        max_iterations=int(iterations),
-        tolerance=float(tolerance),
-        document=doc,
+        max_iterations=iterations,
+        tolerance=tolerance,
+        document=document,
     )
+
+
+def _listed(items: Any, name: str, kind: type, what: str, empty: str | None) -> list:
+    """``items`` as a list of objects of ``kind`` (or entries); refused ones named."""
+    if isinstance(items, (kind, dict)) or not isinstance(items, (list, tuple)):
+        raise ModelError(f"{name!r} must be a list, got {type(items).__name__}")
+    items = list(items)
+    if not items and empty is not None:
+        raise ModelError(empty)
+    for i, item in enumerate(items):
+        if not isinstance(item, (kind, dict)):
+            raise ModelError(
+                f"{name[:-1]} {i}: expected {what} object or entry, got {type(item).__name__}"
+            )
+    return items
+
+
+def _entry_of(item: Any) -> dict:
+    return {k: entry_value(v) for k, v in item.items()} if isinstance(item, dict) else item.entry()
 
 
 def read_goals(path: str | os.PathLike, model: Model) -> Design:

@@ -39,6 +39,7 @@ import scipy.sparse.linalg as spla
 from ..errors import ModelError, SolverError
 from ..linalg import blas_limit
 from ..model import Model
+from .goals import TargetPosition
 from .goals_file import Design, method_name
 from .parameters import model_with
 from .problem import DesignProblem, Evaluation, compile_design
@@ -170,7 +171,13 @@ class _Stop(Exception):
 
 
 def loss_and_gradient(
-    model: Model, goals: Any, params: np.ndarray | None = None, *, backend: str | None = None
+    model: Model,
+    goals: Any,
+    params: np.ndarray | None = None,
+    *,
+    parameters: Any = None,
+    constraints: Any = None,
+    backend: str | None = None,
 ) -> tuple[float, np.ndarray]:
     """The loss of ``goals`` at parameters ``params`` and its exact gradient.
 
@@ -181,16 +188,20 @@ def loss_and_gradient(
     Parameters
     ----------
     model : Model
-    goals : Design, dict or path
-        A compiled design, a ``funicular-goals`` document or a goals file.
+    goals : list of Goal, Design, dict or path
+        Goal objects (with ``parameters``), a compiled design, a ``funicular-goals``
+        document or a goals file.
     params : (P,) float, optional
+    parameters, constraints : list, optional
+        With a list of goals: the parameter and constraint objects.
     backend : str, optional
 
     Returns
     -------
     (float, (P,) ndarray)
     """
-    problem = DesignProblem(model, compile_design(model, goals), backend=backend)
+    design = compile_design(model, goals, parameters, constraints)
+    problem = DesignProblem(model, design, backend=backend)
     p = problem.initial() if params is None else np.asarray(params, float)
     if p.shape != (problem.size,):
         raise ModelError(f"params must have shape ({problem.size},), got {p.shape}")
@@ -198,32 +209,23 @@ def loss_and_gradient(
 
 
 def _worst(design: Design, e: Evaluation) -> float:
-    scored = [g.worst(e.quantities) for g in design.goals if g.kind != "load_path"]
+    scored = [g.worst(e.quantities) for g in design.goals if g.measures_error]
     return max(scored, default=0.0)
 
 
 def _goal_report(design: Design, first: Evaluation, last: Evaluation) -> list[dict[str, Any]]:
-    out = []
-    for g, t0, t in zip(design.goals, first.terms, last.terms, strict=True):
-        out.append(
-            {
-                "goal": g.number,
-                "kind": g.kind,
-                "weight": g.weight,
-                "items": int(len(g.index)),
-                "loss_initial": float(t0),
-                "loss": float(t),
-                "worst_initial": g.worst(first.quantities),
-                "worst": g.worst(last.quantities),
-            }
-        )
-    return out
+    return [
+        g.report(first.quantities, last.quantities, t0, t)
+        for g, t0, t in zip(design.goals, first.terms, last.terms, strict=True)
+    ]
 
 
 def optimize(
     model: Model,
     goals: Any,
     *,
+    parameters: Any = None,
+    constraints: Any = None,
     method: str | None = None,
     max_iterations: int | None = None,
     tolerance: float | None = None,
@@ -240,9 +242,16 @@ def optimize(
     ----------
     model : Model
         The model as drawn; its values are the parameters' start.
-    goals : Design, dict or path
-        What to reach (a ``funicular-goals`` document, a goals file or a compiled
-        :class:`~funicular.design.goals_file.Design`).
+    goals : list of Goal, Design, dict or path
+        What to reach: goal objects (:class:`~funicular.design.goals.TargetHeight`,
+        :class:`~funicular.design.goals.TargetForce` ...), a ``funicular-goals``
+        document, a goals file or a compiled :class:`~funicular.design.goals_file.Design`.
+    parameters : list of Parameter, optional
+        With a list of goals: what the optimiser may change
+        (:class:`~funicular.design.parameters.RestLength` ...), each with its bounds.
+    constraints : list of Constraint, optional
+        With a list of goals: hard bounds
+        (:class:`~funicular.design.constraints.ForceConstraint` ...).
     method : {"L-BFGS-B", "SLSQP", "trust-constr", "least-squares"}, optional
         Default: the goals' choice, else L-BFGS-B without constraints and SLSQP with.
         ``least-squares`` (Gauss–Newton with matrix-free Jacobian products) takes
@@ -276,15 +285,15 @@ def optimize(
     Optimization
     """
     with blas_limit(blas_threads, os.cpu_count() or 1):
-        return _optimize(model, goals, method, max_iterations, tolerance, callback, stop, start,
-                         backend, target_start)  # fmt: skip
+        return _optimize(model, (goals, parameters, constraints), method, max_iterations,
+                         tolerance, callback, stop, start, backend, target_start)  # fmt: skip
 
 
 def _optimize(
-    model, goals, method, max_iterations, tolerance, callback, stop, start, backend, targeted
+    model, what, method, max_iterations, tolerance, callback, stop, start, backend, targeted
 ):
     started = time.perf_counter()
-    design = compile_design(model, goals)
+    design = compile_design(model, *what)  # (goals, parameters, constraints)
     method = method_name(method or design.method or _default_method(design), "method")
     if design.constraints and method in ("L-BFGS-B", "least-squares"):
         raise ModelError(
@@ -373,7 +382,7 @@ class _Run:
             self.start_kind == "target form"
             and self.imbalance is not None
             and self.imbalance <= 1e-9
-            and all(g.kind == "position" for g in self.design.goals)
+            and all(isinstance(g, TargetPosition) for g in self.design.goals)
         )
 
     def take_target_start(self, p0: np.ndarray) -> np.ndarray:

@@ -1,6 +1,9 @@
 """Design parameters: which model values the optimiser may change, and their bounds.
 
-A parameter entry of a goals file names a kind and a selection::
+One class per kind: :class:`RestLength`, :class:`ForceDensity`, :class:`Stiffness`
+(springs), :class:`SupportPosition` and :class:`Load` (particle axes), each with its
+bounds ``min`` and ``max``. A goals file's parameter entry names a kind and a
+selection::
 
     {"kind": "rest_length", "springs": "all", "min": 0.5, "max": 2.0}
     {"kind": "force_density", "springs": [0, 1, 2], "min": -20.0, "max": -0.01}
@@ -8,27 +11,53 @@ A parameter entry of a goals file names a kind and a selection::
     {"kind": "support", "particles": [0, 12], "axes": "z", "min": -1.0, "max": 1.0}
     {"kind": "load", "particles": "free", "axes": "z", "min": -5.0, "max": 0.0}
 
+and in Python::
+
+    RestLength(springs="all", min=0.5, max=2.0)
+    SupportPosition(particles=[0, 12], axes="z", min=-1.0, max=1.0)
+
 Each selected spring (or particle axis) is one *slot*; a shared entry ties all its
 slots to one value. The optimiser sees only the flat vector ``p`` of the entries'
-values, in file order; :class:`Parameters` maps it onto the model's arrays
+values, in order; :class:`Parameters` maps it onto the model's arrays
 (:class:`Values`) and pulls gradients with respect to the slots back onto ``p``.
+Each class knows which model array it changes (:meth:`Parameter.read`,
+:meth:`Parameter.write`) and how the equilibrium's forces depend on it (its
+hooks for the adjoint, :mod:`funicular.design.adjoint`).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, NamedTuple
+from typing import Any, ClassVar, NamedTuple
 
 import numpy as np
 
 from ..errors import ModelError
 from ..model import Model
-from .selection import axes_of, bounds_of, check_keys, kind_of, particles_of, springs_of_selection
+from .selection import (
+    BoundedItem,
+    Slots,
+    axes_of,
+    bounds_of,
+    check_keys,
+    particles_of,
+    springs_of_selection,
+)
 
-__all__ = ["PARAMETER_KINDS", "Parameter", "Parameters", "Values", "values_of", "model_with"]
-
-PARAMETER_KINDS = ("rest_length", "force_density", "stiffness", "support", "load")
-_SPRING_KINDS = ("rest_length", "force_density", "stiffness")
+__all__ = [
+    "PARAMETER_KINDS",
+    "PARAMETER_TYPES",
+    "ForceDensity",
+    "Load",
+    "Parameter",
+    "Parameters",
+    "RestLength",
+    "Stiffness",
+    "SupportPosition",
+    "Values",
+    "model_with",
+    "values_of",
+]
 
 
 class Values(NamedTuple):
@@ -92,47 +121,394 @@ def model_with(model: Model, values: Values, positions: np.ndarray | None = None
     return new
 
 
-@dataclass(frozen=True)
-class Parameter:
-    """One parameter entry: its kind, slots and bounds.
+@dataclass(frozen=True, kw_only=True, eq=False)
+class Parameter(BoundedItem):
+    """One parameter entry: the model values of its selection, within bounds.
+
+    A subclass sets :attr:`kind` (the goals file's name) and implements the
+    selection (:meth:`_select`), :meth:`read`, :meth:`write`, and the adjoint's
+    hooks :meth:`gradient` and :meth:`tangent`.
 
     Attributes
     ----------
-    number : int
-        Position of the entry in the goals file (for messages).
-    kind : str
-    index : (k,) int
-        The springs (spring kinds) or particles (support, load) of the slots.
-    axis : (k,) int
-        The axis of each slot (support, load); 0 for spring kinds.
+    min, max : float, optional
+        Bounds (none when not given).
     shared : bool
         One value for every slot.
-    lower, upper : float
-        Bounds (−inf / +inf when not given).
     """
 
-    number: int
-    kind: str
-    index: np.ndarray
-    axis: np.ndarray
-    shared: bool
-    lower: float
-    upper: float
+    family: ClassVar[str] = "parameter"
+    #: Dimensions of a slot's model array after the leading batch axes (m,) or (n, 3).
+    rank: ClassVar[int] = 1
+    shared: Any = False
+
+    # ---------------------------------------------------------- building
+    def entry(self) -> dict[str, Any]:
+        """This parameter as a ``funicular-goals`` entry (fields left at None left out)."""
+        out = super().entry()
+        if self.shared is not False:
+            out["shared"] = self.shared
+        return out
+
+    @classmethod
+    def from_entry(cls, number: int, entry: dict, model: Model) -> Parameter:
+        """A bound parameter of this class from a goals-file ``entry`` (its kind read)."""
+        label = f"parameter {number} ({cls.kind})"
+        check_keys(entry, {"kind", "min", "max", "shared"} | set(cls.keys), label)
+        parameter = cls.spec(entry)
+        index, axis = parameter._select(entry, model, label)
+        lower, upper = bounds_of(entry, label)
+        lower = parameter._floor(model, index, lower, upper, label)
+        shared = entry.get("shared", False)
+        if not isinstance(shared, bool):
+            raise ModelError(f"{label}: 'shared' must be true or false, got {shared!r}")
+        bound = Slots(number, index, axis, float(lower), float(upper))
+        object.__setattr__(parameter, "_bound", bound)
+        return parameter
+
+    def _select(self, entry: dict, model: Model, label: str) -> tuple[np.ndarray, np.ndarray]:
+        """(index, axis) of the slots ``entry`` selects on ``model``."""
+        raise NotImplementedError
+
+    def _floor(self, model: Model, index: np.ndarray, lower: float, upper: float, label: str):
+        """The lower bound the kind takes (a positive value keeps it above 0)."""
+        return lower
 
     @property
     def size(self) -> int:
         """Number of entries of ``p`` this parameter holds."""
         return 1 if self.shared else len(self.index)
 
-    @property
-    def label(self) -> str:
-        return f"parameter {self.number} ({self.kind})"
+    # ------------------------------------------------------------ values
+    def read(self, values: Values) -> np.ndarray:
+        """The slots' current values (k,)."""
+        raise NotImplementedError
+
+    def write(self, arrays: dict[str, np.ndarray], v: np.ndarray) -> None:
+        """Set the slots to ``v`` in ``arrays`` (the fields of :class:`Values`, copies)."""
+        raise NotImplementedError
+
+    def take(self, g: np.ndarray) -> np.ndarray:
+        """The slots' part (..., k) of an array over the model's values (..., m) or (..., n, 3)."""
+        raise NotImplementedError
+
+    def put(self, out: np.ndarray, v: np.ndarray) -> None:
+        """Add ``v`` (k,) onto the slots of ``out``, an array over the model's values."""
+        raise NotImplementedError
+
+    @classmethod
+    def zeros(cls, n: int, m: int) -> np.ndarray:
+        """A zero array over the model's values of this kind."""
+        raise NotImplementedError
+
+    def where(self, i: int, a: int) -> str:
+        """A slot in words (``spring 3``, ``particle 5 along z``)."""
+        raise NotImplementedError
+
+    def selection(self) -> dict[str, Any]:
+        """The slots as a result file lists them."""
+        raise NotImplementedError
+
+    # ------------------------------------------------------- the adjoint
+    @classmethod
+    def gradient(cls, adjoint: Any) -> np.ndarray:
+        """A loss's gradient by every model value of this kind, from the adjoint's pieces.
+
+        ``adjoint`` is :class:`funicular.design.adjoint.Pieces`: the equilibrium, its
+        values, the adjoint solution and the force factor N̄ + uᵀ(w_j − w_i).
+        """
+        raise NotImplementedError
+
+    @classmethod
+    def tangent(cls, change: np.ndarray, state: Any, values: Values, parts: dict) -> None:
+        """Add a change of this kind's values to the linearised equilibrium's ``parts``.
+
+        ``parts`` holds ``"force"`` (∂N/∂p δp at the fixed geometry, (..., m)),
+        ``"load"`` ((..., n, 3)) and ``"support"`` (moved restrained coordinates).
+        """
+        raise NotImplementedError
+
+
+# ------------------------------------------------------------------ springs
+@dataclass(frozen=True, kw_only=True, eq=False)
+class _SpringParameter(Parameter):
+    """A value of each selected spring."""
+
+    keys: ClassVar[frozenset[str]] = frozenset({"springs", "group"})
+    springs: Any = None
+    group: Any = None
+
+    def _select(self, entry, model, label):
+        springs = springs_of_selection(entry, model, label)
+        self._check(model, springs, label)
+        return springs, np.zeros(len(springs), np.int64)
+
+    def _check(self, model: Model, springs: np.ndarray, label: str) -> None:
+        fd = model.springs_is_force_density[springs]
+        if fd.any():
+            s = int(springs[np.argmax(fd)])
+            raise ModelError(
+                f"{label}: spring {s} is a force-density spring (it has no "
+                f"{self.kind.replace('_', ' ')}; use 'force_density')"
+            )
+
+    def take(self, g):
+        return g[..., self.index]
+
+    def put(self, out, v):
+        out[self.index] += v
+
+    @classmethod
+    def zeros(cls, n, m):
+        return np.zeros((m,))
+
+    def where(self, i, a):
+        return f"spring {i}"
+
+    def selection(self):
+        return {"springs": self.index.tolist()}
+
+    @staticmethod
+    def force_derivative(state: Any, values: Values) -> np.ndarray:
+        """∂N/∂(value) of every spring at the fixed geometry (m,)."""
+        raise NotImplementedError
+
+    @classmethod
+    def gradient(cls, adjoint):
+        return cls.force_derivative(adjoint.state, adjoint.values) * adjoint.factor
+
+    @classmethod
+    def tangent(cls, change, state, values, parts):
+        part = cls.force_derivative(state, values) * change
+        parts["force"] = part if parts.get("force") is None else parts["force"] + part
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class _PositiveSpringParameter(_SpringParameter):
+    """A spring value that must stay positive: an open lower bound is a small floor."""
+
+    def _floor(self, model, index, lower, upper, label):
+        if upper <= 0:
+            raise ModelError(
+                f"{label}: max must be > 0 (a {self.kind.replace('_', ' ')} is positive)"
+            )
+        if not np.isfinite(lower) or lower <= 0:
+            now = self.read(values_of(model), index)
+            floor = 1e-6 * float(np.min(now, initial=np.inf)) if len(now) else 1e-12
+            lower = max(lower, floor) if np.isfinite(lower) else floor
+        return lower
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class RestLength(_PositiveSpringParameter):
+    """The rest lengths of springs (given by k or EA).
+
+    Parameters
+    ----------
+    springs : selection, optional
+        Indices, ``"all"`` (default) or ``{"group": NAME}``.
+    group : str, optional
+        Short for ``springs={"group": NAME}``.
+    min, max : float, optional
+        Bounds (an open or non-positive ``min`` becomes 1e-6 × the smallest rest length).
+    shared : bool
+        One rest length for every selected spring.
+    """
+
+    kind: ClassVar[str] = "rest_length"
+
+    def read(self, values, index=None):
+        return values.rest[self.index if index is None else index]
+
+    def write(self, arrays, v):
+        arrays["rest"][self.index] = v
+
+    @staticmethod
+    def force_derivative(state, values):
+        """−k, or −EA·l/L² for springs given by EA; 0 when slack."""
+        with np.errstate(divide="ignore", invalid="ignore"):
+            by_ea = values.ea * state.lengths / values.rest**2
+        dn = np.where(np.isnan(values.ea), values.k, by_ea)
+        return np.where(state.active, -dn, 0.0)
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class Stiffness(_PositiveSpringParameter):
+    """The stiffnesses k of springs (a spring given by EA is written back as EA = k·L).
+
+    Arguments as :class:`RestLength` (the floor from the smallest stiffness).
+    """
+
+    kind: ClassVar[str] = "stiffness"
+
+    def read(self, values, index=None):
+        return values.k[self.index if index is None else index]
+
+    def write(self, arrays, v):
+        arrays["stiffness"][self.index] = v
+        arrays["ea"][self.index] = np.nan
+
+    @staticmethod
+    def force_derivative(state, values):
+        """The extension l − L of active springs."""
+        return np.where(state.active, state.lengths - values.rest, 0.0)
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class ForceDensity(_SpringParameter):
+    """The force densities q = N / l of force-density springs.
+
+    Arguments as :class:`RestLength` (no floor: a force density may have any sign).
+    """
+
+    kind: ClassVar[str] = "force_density"
+
+    def _check(self, model, springs, label):
+        fd = model.springs_is_force_density[springs]
+        if not fd.all():
+            s = int(springs[np.argmin(fd)])
+            raise ModelError(
+                f"{label}: spring {s} is not a force-density spring (the model gives it "
+                "a stiffness or EA; a force-density parameter needs 'force_density' there)"
+            )
+
+    def read(self, values, index=None):
+        return values.q[self.index if index is None else index]
+
+    def write(self, arrays, v):
+        arrays["q"][self.index] = v
+
+    @staticmethod
+    def force_derivative(state, values):
+        """The lengths l."""
+        return state.lengths
+
+
+# ---------------------------------------------------------------- particles
+@dataclass(frozen=True, kw_only=True, eq=False)
+class _ParticleParameter(Parameter):
+    """A value of each selected particle along each named axis."""
+
+    keys: ClassVar[frozenset[str]] = frozenset({"particles", "axes"})
+    rank: ClassVar[int] = 2
+    particles: Any = None
+    axes: Any = None
+
+    def _select(self, entry, model, label):
+        particles = particles_of(entry, model, label)
+        axes = axes_of(entry, label)
+        index, axis = np.repeat(particles, len(axes)), np.tile(axes, len(particles))
+        self._check(model, index, axis, label)
+        return index, axis
+
+    def _check(self, model: Model, index: np.ndarray, axis: np.ndarray, label: str) -> None:
+        """Refuse slots the kind cannot change (none for loads)."""
+
+    def take(self, g):
+        return g[..., self.index, self.axis]
+
+    def put(self, out, v):
+        out[self.index, self.axis] += v
+
+    @classmethod
+    def zeros(cls, n, m):
+        return np.zeros((n, 3))
+
+    def where(self, i, a):
+        return f"particle {i} along {'xyz'[a]}"
+
+    def selection(self):
+        return {"particles": self.index.tolist(), "axes": ["xyz"[a] for a in self.axis.tolist()]}
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class SupportPosition(_ParticleParameter):
+    """Restrained coordinates of supports: the optimiser moves them.
+
+    Parameters
+    ----------
+    particles : selection, optional
+        Supports (default ``"free"``, which a support parameter refuses: name them).
+    axes : str, optional
+        Each must be restrained at each particle (default ``"xyz"``).
+    min, max : float, optional
+    shared : bool
+    """
+
+    kind: ClassVar[str] = "support"
+
+    def _check(self, model, index, axis, label):
+        held = model.fixed[index, axis]
+        if not held.all():
+            bad = int(np.argmin(held))
+            raise ModelError(
+                f"{label}: particle {int(index[bad])} is not restrained along "
+                f"{'xyz'[int(axis[bad])]} (a support parameter moves a restrained coordinate)"
+            )
+
+    def read(self, values):
+        return values.positions[self.index, self.axis]
+
+    def write(self, arrays, v):
+        arrays["positions"][self.index, self.axis] = v
+
+    @classmethod
+    def gradient(cls, adjoint):
+        state, fixed = adjoint.state, adjoint.fixed
+        return np.where(fixed, adjoint.xbar - state.product(adjoint.lam), 0.0)
+
+    @classmethod
+    def tangent(cls, change, state, values, parts):
+        parts["support"] = change
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class Load(_ParticleParameter):
+    """Point loads on particles along axes.
+
+    Parameters
+    ----------
+    particles : selection, optional
+        Default ``"free"``.
+    axes : str, optional
+        Default ``"xyz"``.
+    min, max : float, optional
+    shared : bool
+    """
+
+    kind: ClassVar[str] = "load"
+
+    def read(self, values):
+        return values.loads[self.index, self.axis]
+
+    def write(self, arrays, v):
+        arrays["loads"][self.index, self.axis] = v
+
+    @classmethod
+    def gradient(cls, adjoint):
+        return -adjoint.w
+
+    @classmethod
+    def tangent(cls, change, state, values, parts):
+        parts["load"] = change
+
+
+#: The parameter classes a goals file names, in the order its messages list them.
+PARAMETER_TYPES: tuple[type[Parameter], ...] = (
+    RestLength, ForceDensity, Stiffness, SupportPosition, Load,
+)  # fmt: skip
+PARAMETER_KINDS = tuple(t.kind for t in PARAMETER_TYPES)
 
 
 class Parameters:
-    """All parameter entries of a design, and the map between ``p`` and the model values."""
+    """All parameter entries of a design, and the map between ``p`` and the model values.
+
+    ``entries`` are bound parameters (:meth:`Parameter.bind`); no slot may be named
+    twice.
+    """
 
     def __init__(self, entries: list[Parameter], model: Model) -> None:
+        _check_distinct(entries)
         self.entries = entries
         self.n_particles = model.n_particles
         self.n_springs = model.n_springs
@@ -149,7 +525,7 @@ class Parameters:
         base = values_of(model)
         p = np.empty(self.size)
         for e, owner in zip(self.entries, self._owner, strict=True):
-            current = self._read(base, e)
+            current = e.read(base)
             if e.shared:
                 p[owner[0]] = float(np.mean(current))
             else:
@@ -173,22 +549,10 @@ class Parameters:
 
     def apply(self, base: Values, p: np.ndarray) -> Values:
         """``base`` with every slot set from ``p``."""
-        rest, stiffness, ea = base.rest.copy(), base.stiffness.copy(), base.ea.copy()
-        q, positions, loads = base.q.copy(), base.positions.copy(), base.loads.copy()
+        arrays = {name: a.copy() for name, a in base._asdict().items()}
         for e, owner in zip(self.entries, self._owner, strict=True):
-            v = p[owner]
-            if e.kind == "rest_length":
-                rest[e.index] = v
-            elif e.kind == "force_density":
-                q[e.index] = v
-            elif e.kind == "stiffness":
-                stiffness[e.index] = v
-                ea[e.index] = np.nan
-            elif e.kind == "support":
-                positions[e.index, e.axis] = v
-            else:
-                loads[e.index, e.axis] = v
-        return Values(rest, stiffness, ea, q, positions, loads)
+            e.write(arrays, p[owner])
+        return Values(**arrays)
 
     def written(self, model: Model, values: Values) -> Values:
         """``values`` as the model file stores them: a stiffness on an EA spring as EA = k·L."""
@@ -197,56 +561,45 @@ class Parameters:
         stiffness = np.where(on_ea, np.nan, values.stiffness)
         return values._replace(stiffness=stiffness, ea=ea)
 
-    def pull(self, slot_gradients: dict[str, np.ndarray]) -> np.ndarray:
+    def pull(self, slot_gradients: dict[type, np.ndarray]) -> np.ndarray:
         """Gradient on ``p`` from gradients on the model values.
 
-        ``slot_gradients`` maps ``"rest_length"``, ``"force_density"``,
-        ``"stiffness"`` to (..., m) arrays and ``"support"``, ``"load"`` to
-        (..., n, 3) arrays; a leading batch shape is kept.
+        ``slot_gradients`` maps each parameter class present to its gradient over the
+        model's values, (..., m) or (..., n, 3); a leading batch shape is kept.
         """
-        key, first = next(iter(slot_gradients.items()))
-        lead = first.shape[:-1] if key in _SPRING_KINDS else first.shape[:-2]
-        out = np.zeros(lead + (self.size,))
+        kind, first = next(iter(slot_gradients.items()))
+        out = np.zeros(first.shape[: -kind.rank] + (self.size,))
         for e, owner in zip(self.entries, self._owner, strict=True):
-            g = slot_gradients[e.kind]
-            part = g[..., e.index] if e.kind in _SPRING_KINDS else g[..., e.index, e.axis]
+            part = e.take(slot_gradients[type(e)])
             if e.shared:
                 out[..., owner[0]] = part.sum(axis=-1)
             else:
                 out[..., owner] = part
         return out
 
-    def push(self, v: np.ndarray) -> dict[str, np.ndarray]:
+    def push(self, v: np.ndarray) -> dict[type, np.ndarray]:
         """Changes of the model values for a change ``v`` of ``p``: the transpose of :meth:`pull`.
 
-        Returns ``kind -> (m,)`` for spring kinds and ``kind -> (n, 3)`` for support and
-        load, for the kinds present (zero on slots no entry names).
+        Returns ``class -> (m,)`` for spring kinds and ``class -> (n, 3)`` for support
+        and load, for the kinds present in order (zero on slots no entry names).
         """
         v = np.asarray(v, float)
-        out: dict[str, np.ndarray] = {}
+        out: dict[type, np.ndarray] = {}
         for e, owner in zip(self.entries, self._owner, strict=True):
-            if e.kind not in out:
-                shape = (self.n_springs,) if e.kind in _SPRING_KINDS else (self.n_particles, 3)
-                out[e.kind] = np.zeros(shape)
-            if e.kind in _SPRING_KINDS:  # no slot is named twice (parse_parameters)
-                out[e.kind][e.index] += v[owner]
-            else:
-                out[e.kind][e.index, e.axis] += v[owner]
+            if type(e) not in out:
+                out[type(e)] = e.zeros(self.n_particles, self.n_springs)
+            e.put(out[type(e)], v[owner])  # no slot is named twice (checked on building)
         return out
 
-    def kinds(self) -> set[str]:
-        """The parameter kinds present (the adjoint computes only those)."""
-        return {e.kind for e in self.entries}
+    def kinds(self) -> set[type]:
+        """The parameter classes present (the adjoint computes only those)."""
+        return {type(e) for e in self.entries}
 
     def table(self, p: np.ndarray) -> list[dict[str, Any]]:
         """Per entry: its kind, selection and values (for reports and result files)."""
         out = []
         for e, owner in zip(self.entries, self._owner, strict=True):
-            item: dict[str, Any] = {"kind": e.kind}
-            key = "springs" if e.kind in _SPRING_KINDS else "particles"
-            item[key] = e.index.tolist()
-            if e.kind in ("support", "load"):
-                item["axes"] = ["xyz"[a] for a in e.axis.tolist()]
+            item: dict[str, Any] = {"kind": e.kind, **e.selection()}
             item["values"] = p[owner[:1]].tolist() if e.shared else p[owner].tolist()
             if e.shared:
                 item["shared"] = True
@@ -261,89 +614,17 @@ class Parameters:
             out.append(item)
         return out
 
-    @staticmethod
-    def _read(values: Values, e: Parameter) -> np.ndarray:
-        if e.kind == "rest_length":
-            return values.rest[e.index]
-        if e.kind == "force_density":
-            return values.q[e.index]
-        if e.kind == "stiffness":
-            return values.k[e.index]
-        if e.kind == "support":
-            return values.positions[e.index, e.axis]
-        return values.loads[e.index, e.axis]
 
-
-def parse_parameter(number: int, entry: Any, model: Model) -> Parameter:
-    """One parameter entry of a goals file, checked against ``model``."""
-    kind = kind_of(entry, f"parameter {number}", PARAMETER_KINDS)
-    label = f"parameter {number} ({kind})"
-    common = {"kind", "min", "max", "shared"}
-    if kind in _SPRING_KINDS:
-        check_keys(entry, common | {"springs", "group"}, label)
-        springs = springs_of_selection(entry, model, label)
-        fd = model.springs_is_force_density[springs]
-        if kind == "force_density" and not fd.all():
-            s = int(springs[np.argmin(fd)])
-            raise ModelError(
-                f"{label}: spring {s} is not a force-density spring (the model gives it "
-                "a stiffness or EA; a force-density parameter needs 'force_density' there)"
-            )
-        if kind != "force_density" and fd.any():
-            s = int(springs[np.argmax(fd)])
-            raise ModelError(
-                f"{label}: spring {s} is a force-density spring (it has no "
-                f"{'rest length' if kind == 'rest_length' else 'stiffness'}; use "
-                "'force_density')"
-            )
-        index, axis = springs, np.zeros(len(springs), np.int64)
-    else:
-        check_keys(entry, common | {"particles", "axes"}, label)
-        particles = particles_of(entry, model, label)
-        axes = axes_of(entry, label)
-        index = np.repeat(particles, len(axes))
-        axis = np.tile(axes, len(particles))
-        if kind == "support":
-            held = model.fixed[index, axis]
-            if not held.all():
-                bad = int(np.argmin(held))
-                raise ModelError(
-                    f"{label}: particle {int(index[bad])} is not restrained along "
-                    f"{'xyz'[int(axis[bad])]} (a support parameter moves a restrained coordinate)"
-                )
-    lower, upper = bounds_of(entry, label)
-    if kind in ("rest_length", "stiffness"):
-        if upper <= 0:
-            raise ModelError(f"{label}: max must be > 0 (a {kind.replace('_', ' ')} is positive)")
-        if not np.isfinite(lower) or lower <= 0:
-            current = values_of(model)
-            now = current.rest[index] if kind == "rest_length" else current.k[index]
-            floor = 1e-6 * float(np.min(now, initial=np.inf)) if len(now) else 1e-12
-            lower = max(lower, floor) if np.isfinite(lower) else floor
-    shared = entry.get("shared", False)
-    if not isinstance(shared, bool):
-        raise ModelError(f"{label}: 'shared' must be true or false, got {shared!r}")
-    return Parameter(number, kind, index, axis, shared, float(lower), float(upper))
-
-
-def parse_parameters(entries: Any, model: Model) -> Parameters:
-    """The ``parameters`` list of a goals file; no slot may be named twice."""
-    if not isinstance(entries, list):
-        raise ModelError(f"'parameters' must be a list, got {type(entries).__name__}")
-    if not entries:
-        raise ModelError("'parameters' is empty: name at least one value the optimiser may change")
-    parsed = [parse_parameter(i, e, model) for i, e in enumerate(entries)]
+def _check_distinct(entries: list[Parameter]) -> None:
+    """No slot of one kind is named twice (within an entry or across entries)."""
     seen: dict[tuple, int] = {}
-    for e in parsed:
-        family = "spring" if e.kind in _SPRING_KINDS else "particle"
+    for e in entries:
         for i, a in zip(e.index.tolist(), e.axis.tolist(), strict=True):
-            key = (e.kind, i, a)
+            key = (type(e), i, a)
             if key in seen:
-                where = f"{family} {i}" + (f" along {'xyz'[a]}" if family == "particle" else "")
                 first = seen[key]
                 raise ModelError(
-                    f"{e.label}: {where} is already a parameter"
+                    f"{e.label}: {e.where(i, a)} is already a parameter"
                     + (f" of parameter {first}" if first != e.number else " (listed twice)")
                 )
             seen[key] = e.number
-    return Parameters(parsed, model)

@@ -14,11 +14,12 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from ..errors import ModelError
 from ..model import Model
 from .adjoint import slot_gradients, slot_tangents
 from .forward import DesignState, Forward
 from .goals import Quantities, zero_cotangent
-from .goals_file import Design, design_from_dict, read_goals
+from .goals_file import Design, design_from_dict, design_of, read_goals
 from .parameters import Values, values_of
 
 __all__ = ["DesignProblem", "Evaluation", "compile_design"]
@@ -46,15 +47,34 @@ class Evaluation(NamedTuple):
     terms: np.ndarray
 
 
-def compile_design(model: Model, goals: Any) -> Design:
-    """A :class:`Design` from a Design, a goals document (dict) or a goals file path."""
+def compile_design(
+    model: Model, goals: Any, parameters: Any = None, constraints: Any = None
+) -> Design:
+    """A :class:`Design` from a Design, a goals document (dict), a goals file path, or a
+    list of goal objects with ``parameters`` (and ``constraints``) beside it.
+    """
+    if isinstance(goals, (list, tuple)):
+        if parameters is None:
+            raise ModelError(
+                "parameters: a list of goals needs parameters=[...] beside it, naming at "
+                "least one value the optimiser may change"
+            )
+        return design_of(model, goals, parameters, () if constraints is None else constraints)
+    if parameters is not None or constraints is not None:
+        raise ModelError(
+            "parameters and constraints go with a list of goal objects; a goals file or "
+            "document names its own"
+        )
     if isinstance(goals, Design):
         return goals
     if isinstance(goals, dict):
         return design_from_dict(goals, model)
     if isinstance(goals, (str, os.PathLike)):
         return read_goals(goals, model)
-    raise TypeError(f"goals must be a Design, a goals document or a file path, got {goals!r}")
+    raise TypeError(
+        "goals must be a list of goal objects, a Design, a goals document or a file path, "
+        f"got {goals!r}"
+    )
 
 
 class DesignProblem:

@@ -11,7 +11,8 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable
-from typing import Any
+from dataclasses import dataclass, field, fields
+from typing import Any, ClassVar, NamedTuple
 
 import numpy as np
 
@@ -20,9 +21,13 @@ from ..errors import ModelError
 from ..model import Model
 
 __all__ = [
+    "BoundedItem",
+    "Item",
+    "Slots",
     "axes_of",
     "bounds_of",
     "check_keys",
+    "entry_value",
     "kind_of",
     "particles_of",
     "springs_of_selection",
@@ -198,3 +203,118 @@ def _shown(value: Any) -> str:
     """A short, safe rendering of a value from a file (repr, cut)."""
     text = repr(value)
     return text if len(text) <= 60 else text[:57] + "..."
+
+
+def entry_value(value: Any) -> Any:
+    """A value given in Python as a goals file holds it (arrays and tuples as lists)."""
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, (list, tuple)):
+        return [entry_value(v) for v in value]
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class Item:
+    """An entry of a goals file as an object: a goal, a parameter or a constraint.
+
+    A subclass sets :attr:`kind` (the file's name for it), :attr:`family` and
+    :attr:`keys` (the entry keys it takes, its fields of the same names). Built in
+    Python it holds what was given; *bound* to a model (its ``bind``) it is a copy
+    checked against the model, holding the arrays it reads.
+    """
+
+    kind: ClassVar[str] = ""
+    family: ClassVar[str] = ""
+    keys: ClassVar[frozenset[str]] = frozenset()
+    _bound: Any = field(default=None, init=False, repr=False)
+
+    @classmethod
+    def spec(cls, entry: dict) -> Item:
+        """The unbound object of a goals-file ``entry``, its values as they stand (unchecked)."""
+        names = {f.name for f in fields(cls) if f.init}
+        return cls(**{k: v for k, v in entry.items() if k in names})
+
+    def _given(self, extra: tuple[str, ...] = ()) -> dict[str, Any]:
+        """``kind`` and the fields named by :attr:`keys` and ``extra`` that are not None."""
+        out: dict[str, Any] = {"kind": self.kind}
+        names = [f.name for f in fields(self) if f.name in self.keys] + list(extra)
+        for name in names:
+            if getattr(self, name) is not None:
+                out[name] = entry_value(getattr(self, name))
+        return out
+
+    def _need(self) -> Any:
+        if self._bound is None:
+            raise ModelError(
+                f"{type(self).__name__}: bind the {self.family} to a model first "
+                f"({self.family}.bind(model))"
+            )
+        return self._bound
+
+    @property
+    def bound(self) -> bool:
+        """Whether it was checked against a model (``bind``)."""
+        return self._bound is not None
+
+    @property
+    def number(self) -> int:
+        """Its place in its list (for messages and reports)."""
+        return self._need().number
+
+    @property
+    def index(self) -> np.ndarray:
+        """(k,) int: the springs or particles of its items."""
+        return self._need().index
+
+    @property
+    def label(self) -> str:
+        return f"{self.family} {self.number} ({self.kind})"
+
+
+class Slots(NamedTuple):
+    """What binding gives a parameter or constraint: its items and bounds."""
+
+    number: int
+    index: np.ndarray
+    axis: np.ndarray
+    lower: float
+    upper: float
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class BoundedItem(Item):
+    """An item with bounds ``min`` and ``max`` on the model values it selects."""
+
+    min: Any = None
+    max: Any = None
+
+    def entry(self) -> dict[str, Any]:
+        """This object as a ``funicular-goals`` entry (fields left at None left out)."""
+        return self._given(("min", "max"))
+
+    def bind(self, model: Model, number: int = 0) -> BoundedItem:
+        """This object checked against ``model``: a copy holding its items and bounds."""
+        return type(self).from_entry(number, self.entry(), model)
+
+    @classmethod
+    def from_entry(cls, number: int, entry: dict, model: Model) -> BoundedItem:
+        """A bound object of this class from a goals-file ``entry`` (its kind read)."""
+        raise NotImplementedError
+
+    @property
+    def axis(self) -> np.ndarray:
+        """(k,) int: the axis of each particle item (0 for springs)."""
+        return self._need().axis
+
+    @property
+    def lower(self) -> float:
+        """Lower bound (−inf when none)."""
+        return self._need().lower
+
+    @property
+    def upper(self) -> float:
+        """Upper bound (+inf when none)."""
+        return self._need().upper

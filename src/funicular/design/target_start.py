@@ -22,16 +22,19 @@ equilibrium it reaches from x̂ has a lower loss than the designer's start.
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from collections.abc import Callable
+from typing import Any, NamedTuple
 
 import numpy as np
 import scipy.optimize as so
 import scipy.sparse as sp
 
 from ..assembly import COMPRESSION_ONLY, TENSION_ONLY, springs_axial_forces
+from .goals import TargetPosition
+from .parameters import ForceDensity, Load, Parameter, RestLength, Stiffness
 from .problem import DesignProblem
 
-__all__ = ["TargetStart", "target_form", "target_start"]
+__all__ = ["COLUMNS", "TargetStart", "target_form", "target_start"]
 
 _REFINEMENTS = 8
 _ACTIVE_SET_ROUNDS = 6
@@ -67,16 +70,136 @@ def target_form(problem: DesignProblem) -> np.ndarray | None:
     total = np.zeros((model.n_particles, 3))
     weight = np.zeros((model.n_particles, 3))
     for g in problem.design.goals:
-        if g.kind != "position" or g.weight <= 0:
+        if not isinstance(g, TargetPosition) or g.weight <= 0:
             continue
         w = g.weight / len(g.index)
-        rows, cols = g.index[:, None], g.axes[None, :]
+        rows, cols = g.index[:, None], g.axis_index[None, :]
         np.add.at(total, (rows, cols), w * g.target)
         np.add.at(weight, (rows, cols), w)
     if not np.all(weight[free] > 0):
         return None
     x = np.where(free, total / np.where(weight > 0, weight, 1.0), problem.base.positions)
     return x
+
+
+class _Form(NamedTuple):
+    """The target form and what every column builder reads of it."""
+
+    problem: DesignProblem
+    values: Any  # Values at the current parameters
+    lengths: np.ndarray
+    u: np.ndarray
+    behavior: np.ndarray
+    ea_spring: np.ndarray
+    size: int  # rows of a column: 3 n
+
+
+class _Column(NamedTuple):
+    """One parameter's unknowns: their columns, bounds and which are 1/L (EA springs)."""
+
+    matrix: sp.csc_matrix
+    lower: np.ndarray
+    upper: np.ndarray
+    on_ea: np.ndarray | None  # None: the unknowns are the values themselves (loads)
+    external: np.ndarray  # the external forces once this parameter's part is taken out
+    springs: np.ndarray  # springs whose force the column carries (not constants)
+
+
+def _load_column(form: _Form, e: Parameter, external: np.ndarray) -> _Column | None:
+    """A load component is its own unknown: −1 on its dof."""
+    external = external.copy()
+    external[e.index, e.axis] -= form.values.loads[e.index, e.axis]
+    dofs = 3 * e.index + e.axis
+    col = sp.csc_matrix(
+        (
+            -np.ones(len(dofs)),
+            (dofs, np.zeros(len(dofs), np.int64) if e.shared else np.arange(len(dofs))),
+        ),  # fmt: skip
+        shape=(form.size, e.size),
+    )
+    lower, upper = np.full(e.size, e.lower), np.full(e.size, e.upper)
+    return _Column(col, lower, upper, None, external, np.zeros(0, np.int64))
+
+
+def _rest_length_column(form: _Form, e: Parameter, external: np.ndarray) -> _Column | None:
+    """N = b θ + a: θ = L (b = −k, a = k l) or θ = 1/L on EA springs (b = EA l, a = −EA)."""
+    s, values, lengths = e.index, form.values, form.lengths
+    on_ea = form.ea_spring[s]
+    if e.shared and on_ea.any() and not on_ea.all():
+        return None
+    lo, hi = np.full(len(s), e.lower), np.full(len(s), e.upper)
+    ten, comp = form.behavior[s] == TENSION_ONLY, form.behavior[s] == COMPRESSION_ONLY
+    cap = lengths[s]
+    k = values.k[s]
+    b = np.where(on_ea, values.ea[s] * lengths[s], -k)
+    a = np.where(on_ea, -values.ea[s], k * lengths[s])
+    # a tension-only spring whose every allowed rest length exceeds l is slack at
+    # the target whatever its value (no force, no unknown); any other may not push
+    # (L ≤ l, so 1/L ≥ 1/l on EA); compression-only likewise the other way round
+    slack = (ten & (lo > cap)) | (comp & (hi < cap))
+    b, a = np.where(slack, 0.0, b), np.where(slack, 0.0, a)
+    ten, comp = ten & ~slack, comp & ~slack
+    lo = np.where(on_ea, 1.0 / hi, np.where(comp, np.maximum(lo, cap), lo))
+    hi = np.where(on_ea, 1.0 / e.lower, np.where(ten, np.minimum(hi, cap), hi))
+    lo = np.where(on_ea & ten, np.maximum(lo, 1.0 / cap), lo)
+    hi = np.where(on_ea & comp, np.minimum(hi, 1.0 / cap), hi)
+    return _spring_column(form, e, external, b, a, lo, hi, on_ea)
+
+
+def _stiffness_column(form: _Form, e: Parameter, external: np.ndarray) -> _Column | None:
+    """N = k (l − L): b = l − L, a = 0; a cable slack at the target carries nothing."""
+    s = e.index
+    lo, hi = np.full(len(s), e.lower), np.full(len(s), e.upper)
+    ten, comp = form.behavior[s] == TENSION_ONLY, form.behavior[s] == COMPRESSION_ONLY
+    extension = form.lengths[s] - form.values.rest[s]
+    slack = (ten & (extension < 0)) | (comp & (extension > 0))
+    b, a = np.where(slack, 0.0, extension), np.zeros(len(s))
+    return _spring_column(form, e, external, b, a, lo, hi, np.zeros(len(s), bool))
+
+
+def _force_density_column(form: _Form, e: Parameter, external: np.ndarray) -> _Column | None:
+    """N = q l: b = l, a = 0."""
+    s = e.index
+    lo, hi = np.full(len(s), e.lower), np.full(len(s), e.upper)
+    b, a = form.lengths[s], np.zeros(len(s))
+    return _spring_column(form, e, external, b, a, lo, hi, np.zeros(len(s), bool))
+
+
+def _spring_column(form, e, external, b, a, lo, hi, on_ea) -> _Column | None:
+    """The column of springs whose force is N = b θ + a, θ within [lo, hi]."""
+    s, u, forward = e.index, form.u, form.problem.forward
+    if e.shared:
+        lo, hi = np.array([lo.max()]), np.array([hi.min()])
+    if np.any(lo > hi):
+        return None
+    constant = np.zeros((len(form.lengths), 1))
+    constant[s, 0] = a
+    external = external - forward.incidence.gather(constant * u)
+    owner = np.zeros(len(s), np.int64) if e.shared else np.arange(len(s))
+    pull = b[:, None] * u[s]  # spring s's column: −pull at its end i, +pull at its end j
+    i, j = forward.ends[s, 0], forward.ends[s, 1]
+    rows = np.concatenate([3 * i[:, None] + np.arange(3), 3 * j[:, None] + np.arange(3)])
+    data = np.concatenate([-pull, pull])
+    cols = np.concatenate([np.repeat(owner, 3), np.repeat(owner, 3)])
+    col = sp.csc_matrix((data.ravel(), (rows.ravel(), cols)), shape=(form.size, e.size))
+    return _Column(col, lo, hi, on_ea, external, s)
+
+
+#: One column builder per parameter class that is linear at a fixed geometry (a support
+#: moves the geometry, so it has none and keeps its value).
+COLUMNS: dict[type, Callable[[_Form, Parameter, np.ndarray], _Column | None]] = {
+    RestLength: _rest_length_column,
+    Stiffness: _stiffness_column,
+    ForceDensity: _force_density_column,
+    Load: _load_column,
+}
+
+
+def _builder(e: Parameter):
+    for kind in type(e).__mro__:
+        if kind in COLUMNS:
+            return COLUMNS[kind]
+    return None
 
 
 def target_start(problem: DesignProblem, p: np.ndarray) -> TargetStart | None:
@@ -90,8 +213,7 @@ def target_start(problem: DesignProblem, p: np.ndarray) -> TargetStart | None:
     if x is None:
         return None
     parameters = problem.parameters
-    kinds = {"rest_length", "stiffness", "force_density", "load"}
-    if not any(e.kind in kinds for e in parameters.entries):
+    if not any(_builder(e) is not None for e in parameters.entries):
         return None
     forward = problem.forward
     values = parameters.apply(problem.base, p)
@@ -99,81 +221,28 @@ def target_start(problem: DesignProblem, p: np.ndarray) -> TargetStart | None:
     d = forward.incidence.diff(x)
     lengths = np.linalg.norm(d, axis=1)
     u = d / np.maximum(lengths, 1e-300)[:, None]
-    behavior = problem.model.springs_behavior
-    ea_spring = ~np.isnan(values.ea)
+    form = _Form(
+        problem, values, lengths, u, problem.model.springs_behavior, ~np.isnan(values.ea),
+        3 * len(x),
+    )  # fmt: skip
 
     # the springs and loads that are not parameters: their forces at x are constants
     fixed_spring = np.ones(problem.model.n_springs, bool)
     external = forward.weights + values.loads
     columns, lower, upper, slots = [], [], [], []
     for e, start in zip(parameters.entries, parameters.offsets[:-1], strict=True):
-        if e.kind == "support":
+        builder = _builder(e)
+        if builder is None:
             continue
-        if e.kind == "load":
-            external = external.copy()
-            external[e.index, e.axis] -= values.loads[e.index, e.axis]
-            dofs = 3 * e.index + e.axis
-            col = sp.csc_matrix(
-                (
-                    -np.ones(len(dofs)),
-                    (dofs, np.zeros(len(dofs), np.int64) if e.shared else np.arange(len(dofs))),
-                ),  # fmt: skip
-                shape=(3 * len(x), e.size),
-            )
-            columns.append(col)
-            lower.append(np.full(e.size, e.lower))
-            upper.append(np.full(e.size, e.upper))
-            slots.append((e, start, None))
-            continue
-        s = e.index
-        fixed_spring[s] = False
-        on_ea = ea_spring[s] if e.kind == "rest_length" else np.zeros(len(s), bool)
-        if e.shared and on_ea.any() and not on_ea.all():
+        column = builder(form, e, external)
+        if column is None:
             return None
-        lo, hi = np.full(len(s), e.lower), np.full(len(s), e.upper)
-        ten, comp = behavior[s] == TENSION_ONLY, behavior[s] == COMPRESSION_ONLY
-        cap = lengths[s]
-        if e.kind == "rest_length":
-            k = values.k[s]
-            # N = b θ + a: θ = L (b = −k, a = k l) or θ = 1/L on EA springs (b = EA l, a = −EA)
-            b = np.where(on_ea, values.ea[s] * lengths[s], -k)
-            a = np.where(on_ea, -values.ea[s], k * lengths[s])
-            # a tension-only spring whose every allowed rest length exceeds l is slack at
-            # the target whatever its value (no force, no unknown); any other may not push
-            # (L ≤ l, so 1/L ≥ 1/l on EA); compression-only likewise the other way round
-            slack = (ten & (lo > cap)) | (comp & (hi < cap))
-            b, a = np.where(slack, 0.0, b), np.where(slack, 0.0, a)
-            ten, comp = ten & ~slack, comp & ~slack
-            lo = np.where(on_ea, 1.0 / hi, np.where(comp, np.maximum(lo, cap), lo))
-            hi = np.where(on_ea, 1.0 / e.lower, np.where(ten, np.minimum(hi, cap), hi))
-            lo = np.where(on_ea & ten, np.maximum(lo, 1.0 / cap), lo)
-            hi = np.where(on_ea & comp, np.minimum(hi, 1.0 / cap), hi)
-        elif e.kind == "stiffness":
-            # a cable slack at the target carries nothing whatever its stiffness
-            extension = lengths[s] - values.rest[s]
-            slack = (ten & (extension < 0)) | (comp & (extension > 0))
-            b, a = np.where(slack, 0.0, extension), np.zeros(len(s))
-        else:  # force_density
-            b, a = lengths[s], np.zeros(len(s))
-        if e.shared:
-            lo, hi = np.array([lo.max()]), np.array([hi.min()])
-        if np.any(lo > hi):
-            return None
-        constant = np.zeros((len(lengths), 1))
-        constant[s, 0] = a
-        external = external - forward.incidence.gather(constant * u)
-        owner = np.zeros(len(s), np.int64) if e.shared else np.arange(len(s))
-        pull = b[:, None] * u[s]  # spring s's column: −pull at its end i, +pull at its end j
-        i, j = forward.ends[s, 0], forward.ends[s, 1]
-        rows = np.concatenate([3 * i[:, None] + np.arange(3), 3 * j[:, None] + np.arange(3)])
-        data = np.concatenate([-pull, pull])
-        cols = np.concatenate([np.repeat(owner, 3), np.repeat(owner, 3)])
-        columns.append(
-            sp.csc_matrix((data.ravel(), (rows.ravel(), cols)), shape=(3 * len(x), e.size))
-        )
-        lower.append(lo)
-        upper.append(hi)
-        slots.append((e, start, on_ea))
+        external = column.external
+        fixed_spring[column.springs] = False
+        columns.append(column.matrix)
+        lower.append(column.lower)
+        upper.append(column.upper)
+        slots.append((e, start, column.on_ea))
 
     springs = forward.springs(values)
     forces, _ = springs_axial_forces(lengths, springs)

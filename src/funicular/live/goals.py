@@ -4,7 +4,10 @@
 selection (target height, pin, target force or length, equal forces or lengths,
 reaction) or from the whole model (minimise load path, the tension-only
 constraint), the parameters the optimiser may change with their bounds, and the
-optimiser's settings. It reads and writes the ``funicular-goals`` v1 contract
+optimiser's settings. Each is one of :mod:`funicular.design`'s objects
+(:class:`~funicular.design.TargetHeight`, :class:`~funicular.design.RestLength`
+...), which the board builds and compiles as a Python user would. It reads and
+writes the ``funicular-goals`` v1 contract
 (:mod:`funicular.design.goals_file`), so the file *Download goals JSON* writes
 runs as ``funicular optimize`` and *Open goals file* loads one. Every addition
 is checked against the model at once; a refused one raises
@@ -26,16 +29,44 @@ import math
 import threading
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, NamedTuple
 
 import numpy as np
 
 from .._validate import is_number
 from ..analysis import particles_reactions, springs_forces, springs_lengths
-from ..design.goals import Quantities, parse_goal
-from ..design.goals_file import GOALS_FORMAT, GOALS_VERSION, METHODS, Design, design_from_dict
-from ..design.parameters import PARAMETER_KINDS, model_with, parse_parameter, values_of
+from ..design.constraints import Constraint, ForceConstraint
+from ..design.goals import (
+    EqualForce,
+    EqualLength,
+    Goal,
+    LoadPath,
+    Quantities,
+    TargetForce,
+    TargetHeight,
+    TargetLength,
+    TargetPosition,
+    TargetReaction,
+)
+from ..design.goals_file import (
+    GOALS_FORMAT,
+    GOALS_VERSION,
+    METHODS,
+    Design,
+    constraint_type,
+    design_from_dict,
+    design_of,
+    goal_type,
+    parameter_type,
+)
+from ..design.parameters import (
+    PARAMETER_KINDS,
+    Parameter,
+    SupportPosition,
+    model_with,
+    values_of,
+)
 from ..errors import FunicularError, ModelError
 from ..model import Model
 from .drawing import selected
@@ -57,11 +88,14 @@ class GoalRow:
         What it asks, in words.
     entry : dict
         Its ``funicular-goals`` entry.
+    goal : Goal
+        The goal object (not bound to a model).
     """
 
     id: int
     label: str
     entry: dict
+    goal: Goal
 
 
 def _number(value: Any, what: str, low: float | None = None) -> float:
@@ -108,8 +142,8 @@ class GoalBoard:
         self._lock = threading.RLock()
         self._ids = itertools.count(1)
         self._goals: list[GoalRow] = []
-        self._parameters: list[dict] = []
-        self._constraints: list[dict] = []
+        self._parameters: list[tuple[dict, Parameter]] = []  # (entry, object)
+        self._constraints: list[tuple[dict, Constraint]] = []
         self._optimizer: dict = {"max_iterations": 200}
         self._listeners: list[Callable[[GoalBoard], Any]] = []
         self.version = 0
@@ -123,12 +157,12 @@ class GoalBoard:
     @property
     def parameters(self) -> list[dict]:
         with self._lock:
-            return [dict(p) for p in self._parameters]
+            return [dict(p) for p, _ in self._parameters]
 
     @property
     def tension_only(self) -> bool:
         with self._lock:
-            return any(_is_tension_only(c) for c in self._constraints)
+            return any(_is_tension_only(c) for c, _ in self._constraints)
 
     def subscribe(self, callback: Callable[[GoalBoard], Any]) -> Callable[[], None]:
         """Call ``callback(board)`` after every change; returns the function that unsubscribes."""
@@ -146,10 +180,10 @@ class GoalBoard:
         """The design as a ``funicular-goals`` v1 document (what *Download goals JSON* writes)."""
         with self._lock:
             doc: dict[str, Any] = {"format": GOALS_FORMAT, "version": GOALS_VERSION}
-            doc["parameters"] = [dict(p) for p in self._parameters]
+            doc["parameters"] = [dict(p) for p, _ in self._parameters]
             doc["goals"] = [dict(g.entry) for g in self._goals]
             if self._constraints:
-                doc["constraints"] = [dict(c) for c in self._constraints]
+                doc["constraints"] = [dict(c) for c, _ in self._constraints]
             doc["optimizer"] = dict(self._optimizer)
             return doc
 
@@ -160,7 +194,14 @@ class GoalBoard:
                 raise ModelError("optimise: add a goal first")
             if not self._parameters:
                 raise ModelError("optimise: choose what the optimiser may change first")
-            return design_from_dict(self.document(), model)
+            return design_of(
+                model,
+                [row.goal for row in self._goals],
+                [p for _, p in self._parameters],
+                [c for _, c in self._constraints],
+                options=self._optimizer,
+                document=self.document(),
+            )
 
     def errors(self, model: Model, positions: np.ndarray) -> list[tuple[GoalRow, float]]:
         """Each goal with its worst error at ``positions`` (NaN where it no longer fits)."""
@@ -168,7 +209,7 @@ class GoalBoard:
         out = []
         for row in self.goals:
             try:
-                worst = parse_goal(row.id, row.entry, model).worst(q)
+                worst = row.goal.bind(model, row.id).worst(q)
             except (FunicularError, ValueError, IndexError):
                 worst = math.nan
             out.append((row, worst))
@@ -188,35 +229,35 @@ class GoalBoard:
             h = _number(height, "target height")
             target = [[h] for _ in chosen]
             words = f"z = {h:g}"
-        entry = {"kind": "position", "particles": chosen, "axes": "z", "target": target}
-        return self._add(model, entry, f"height of {_list('particle', chosen)}: {words}")
+        goal = TargetHeight(particles=chosen, target=target)
+        return self._add(model, goal, f"height of {_list('particle', chosen)}: {words}")
 
     def pin(self, model: Model, positions: np.ndarray, particles: Any) -> GoalRow:
         """The particles stay where they are now (all three coordinates)."""
         chosen = _indices(particles, "pin position")
         x = np.asarray(positions, float)[self._particles(model, chosen, "pin position")]
-        entry = {"kind": "position", "particles": chosen, "target": x.tolist()}
-        return self._add(model, entry, f"pin {_list('particle', chosen)} where they are")
+        goal = TargetPosition(particles=chosen, target=x.tolist())
+        return self._add(model, goal, f"pin {_list('particle', chosen)} where they are")
 
     def target_force(self, model: Model, springs: Any, force: float) -> GoalRow:
         """The axial force of each spring is ``force`` (+ tension)."""
         chosen = _indices(springs, "target force: springs")
         f = _number(force, "target force")
-        entry = {"kind": "force", "springs": chosen, "target": f}
-        return self._add(model, entry, f"force of {_list('spring', chosen)}: {f:g}")
+        goal = TargetForce(springs=chosen, target=f)
+        return self._add(model, goal, f"force of {_list('spring', chosen)}: {f:g}")
 
     def target_length(self, model: Model, springs: Any, length: float) -> GoalRow:
         """The length of each spring is ``length``."""
         chosen = _indices(springs, "target length: springs")
         v = _number(length, "target length", 0.0)
-        entry = {"kind": "length", "springs": chosen, "target": v}
-        return self._add(model, entry, f"length of {_list('spring', chosen)}: {v:g}")
+        goal = TargetLength(springs=chosen, target=v)
+        return self._add(model, goal, f"length of {_list('spring', chosen)}: {v:g}")
 
     def equal_forces(self, model: Model, springs: Any) -> GoalRow:
         """The springs carry one force (each its offset from their mean)."""
         chosen = _indices(springs, "equal forces: springs")
-        entry = {"kind": "equal_force", "springs": chosen}
-        return self._add(model, entry, f"equal forces in {_list('spring', chosen)}")
+        goal = EqualForce(springs=chosen)
+        return self._add(model, goal, f"equal forces in {_list('spring', chosen)}")
 
     def equal_lengths(self, model: Model, positions: np.ndarray, springs: Any) -> GoalRow:
         """The springs reach one length, whichever it is (each its offset from their mean)."""
@@ -224,8 +265,8 @@ class GoalBoard:
         if len(chosen) < 2:
             raise ModelError("equal lengths: select two or more springs")
         self._springs(model, chosen, "equal lengths")
-        entry = {"kind": "equal_length", "springs": chosen}
-        return self._add(model, entry, f"equal lengths in {_list('spring', chosen)}")
+        goal = EqualLength(springs=chosen)
+        return self._add(model, goal, f"equal lengths in {_list('spring', chosen)}")
 
     def reaction(self, model: Model, particles: Any, value: float, axes: str = "z") -> GoalRow:
         """The supports' reaction along ``axes`` is ``value`` (each axis)."""
@@ -233,24 +274,23 @@ class GoalBoard:
         v = _number(value, "reaction")
         if not isinstance(axes, str) or not axes or set(axes) - set("xyz"):
             raise ModelError(f"reaction: axes must be letters among 'xyz', got {axes!r}")
-        entry = {"kind": "reaction", "particles": chosen, "axes": axes, "target": v}
-        return self._add(model, entry, f"reaction {axes} at {_list('particle', chosen)}: {v:g}")
+        goal = TargetReaction(particles=chosen, axes=axes, target=v)
+        return self._add(model, goal, f"reaction {axes} at {_list('particle', chosen)}: {v:g}")
 
     # ------------------------------------------------------- whole model
     def minimise_load_path(self, model: Model, weight: float = 1e-3) -> GoalRow:
         """Add weight × Σ |N| l over every spring to the loss."""
         w = _number(weight, "load path: weight", 0.0)
-        return self._add(model, {"kind": "load_path", "weight": w}, "minimise the load path")
+        return self._add(model, LoadPath(weight=w), "minimise the load path")
 
     def set_tension_only(self, on: bool) -> None:
         """With ``on``, every spring's force must end >= 0 (a constraint: SLSQP runs)."""
         if not isinstance(on, bool):
             raise ModelError(f"tension only: give true or false, got {on!r}")
+        tension = ForceConstraint(springs="all", min=0.0)
         with self._lock:
-            kept = [c for c in self._constraints if not _is_tension_only(c)]
-            self._constraints = kept + (
-                [{"kind": "force", "springs": "all", "min": 0.0}] if on else []
-            )
+            kept = [c for c in self._constraints if not _is_tension_only(c[0])]
+            self._constraints = kept + ([(tension.entry(), tension)] if on else [])
         self._changed()
 
     # -------------------------------------------------------------- edit
@@ -260,7 +300,8 @@ class GoalBoard:
         with self._lock:
             i = self._find(goal)
             row = self._goals[i]
-            self._goals[i] = GoalRow(row.id, row.label, {**row.entry, "weight": w})
+            goal = replace(row.goal, weight=w)
+            self._goals[i] = GoalRow(row.id, row.label, {**row.entry, "weight": w}, goal)
         self._changed()
 
     def remove(self, goal: int) -> None:
@@ -297,38 +338,41 @@ class GoalBoard:
                 f"parameter: unknown kind {kind!r}; expected one of "
                 + ", ".join(repr(k) for k in PARAMETER_KINDS)
             )
-        entry: dict[str, Any] = {"kind": kind}
-        spring_kind = kind in ("rest_length", "stiffness", "force_density")
+        cls = parameter_type(kind)
+        spring_kind = cls.rank == 1  # a value per spring, not per particle axis
         key = "springs" if spring_kind else "particles"
+        given: dict[str, Any] = {}
         if selection == "all":
-            if kind == "support":
+            if cls is SupportPosition:
                 a = [_AXES.get(c, -1) for c in axes] if isinstance(axes, str) else []
                 held = model.fixed[:, [x for x in a if x >= 0]].all(axis=1) if a else None
                 chosen = [] if held is None else np.flatnonzero(held).tolist()
                 if not chosen and held is not None:
                     raise ModelError(f"parameter (support): no support is restrained along {axes}")
-                entry[key] = chosen
+                given[key] = chosen
             else:
-                entry[key] = "all" if spring_kind else "free"
+                given[key] = "all" if spring_kind else "free"
         else:
-            entry[key] = _indices(selection, f"parameter ({kind})")
+            given[key] = _indices(selection, f"parameter ({kind})")
         if not spring_kind:
-            entry["axes"] = axes
+            given["axes"] = axes
         for name, v in (("min", low), ("max", high)):
             if v is not None:
-                entry[name] = _number(v, f"parameter ({kind}): {name}")
+                given[name] = _number(v, f"parameter ({kind}): {name}")
+        parameter = cls(**given)
+        entry = parameter.entry()
         with self._lock:
-            kept = [p for p in self._parameters if p["kind"] != kind]
-        parse_parameter(len(kept), entry, model)  # refuse what does not fit, changing nothing
+            kept = [p for p in self._parameters if p[0]["kind"] != kind]
+        parameter.bind(model, len(kept))  # refuse what does not fit, changing nothing
         with self._lock:
-            self._parameters = kept + [entry]
+            self._parameters = kept + [(entry, parameter)]
         self._changed()
         return dict(entry)
 
     def clear_parameter(self, kind: str) -> None:
         """The optimiser no longer changes ``kind`` values."""
         with self._lock:
-            self._parameters = [p for p in self._parameters if p["kind"] != kind]
+            self._parameters = [p for p in self._parameters if p[0]["kind"] != kind]
         self._changed()
 
     def set_optimizer(self, method: str | None = None, max_iterations: int | None = None) -> None:
@@ -360,19 +404,26 @@ class GoalBoard:
         The document is compiled against ``model`` first: a bad one changes nothing.
         """
         design_from_dict(doc, model)  # raises ModelError naming the item
-        rows = [GoalRow(next(self._ids), _label_of(g), dict(g)) for g in doc["goals"]]
+        rows = [
+            GoalRow(next(self._ids), _label_of(g), dict(g), goal_type(g["kind"]).spec(g))
+            for g in doc["goals"]
+        ]
+        parameters = [(dict(p), parameter_type(p["kind"]).spec(p)) for p in doc["parameters"]]
+        constraints = [
+            (dict(c), constraint_type(c["kind"]).spec(c)) for c in doc.get("constraints", [])
+        ]
         with self._lock:
             self._goals = rows
-            self._parameters = [dict(p) for p in doc.get("parameters", [])]
-            self._constraints = [dict(c) for c in doc.get("constraints", [])]
+            self._parameters = parameters
+            self._constraints = constraints
             self._optimizer = dict(doc.get("optimizer", {}))
         self._changed()
 
     # ------------------------------------------------------------ inside
-    def _add(self, model: Model, entry: dict, label: str) -> GoalRow:
-        parse_goal(len(self._goals), entry, model)  # refuse what does not fit, changing nothing
+    def _add(self, model: Model, goal: Goal, label: str) -> GoalRow:
+        goal.bind(model, len(self._goals))  # refuse what does not fit, changing nothing
         with self._lock:
-            row = GoalRow(next(self._ids), label, entry)
+            row = GoalRow(next(self._ids), label, goal.entry(), goal)
             self._goals.append(row)
         self._changed()
         return row
@@ -586,7 +637,8 @@ class Optimiser:
             result = optimize(model, design, callback=callback, stop=self._stop)
             publish(result.parameters, result.model.positions)
             self.result = result
-            worst = max((g["worst"] for g in result.goals if g["kind"] != "load_path"), default=0.0)
+            lines = zip(result.goals, design.goals, strict=True)
+            worst = max((line["worst"] for line, g in lines if g.measures_error), default=0.0)
             done = Progress(
                 result.iterations, result.loss, worst, result.seconds, False, result.reason
             )
