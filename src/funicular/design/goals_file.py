@@ -9,8 +9,8 @@ Contract (fields are added, never renamed)::
      "optimizer": {"method": "L-BFGS-B" | "SLSQP" | "trust-constr" | "least-squares",
                    "max_iterations": N, "tolerance": t}}
 
-A target given as a string names a JSON file in the goals file's folder (or below)
-holding the target array. Every problem is a
+A target given as a string names a JSON file in the goals file's folder (or below,
+once links are resolved) holding the target array. Every problem is a
 :class:`ModelError` naming the item.
 
 This is the thin reader: each entry's ``kind`` picks its class once
@@ -321,7 +321,13 @@ class _TargetFiles:
                 f"{label}: target file {name!r} must be a relative name inside the goals "
                 "file's folder"
             )
-        value = read_json(self.base / Path(*pure.parts), f"{label} target")
+        path = self.base / Path(*pure.parts)
+        if not path.resolve().is_relative_to(self.base.resolve()):
+            raise ModelError(
+                f"{label}: target file {name!r} leads outside the goals file's folder "
+                "(through a link); it must lie inside it"
+            )
+        value = read_json(path, f"{label} target")
         if isinstance(value, dict) and "target" in value:
             value = value["target"]
         return value
