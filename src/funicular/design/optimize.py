@@ -220,6 +220,16 @@ def _goal_report(design: Design, first: Evaluation, last: Evaluation) -> list[di
     ]
 
 
+def _check_finite(design: Design, e: Evaluation, where: str) -> None:
+    """Refuse a loss that overflows: name the goal whose term is not a finite number."""
+    for g, term in zip(design.goals, e.terms, strict=True):
+        if not np.isfinite(term):
+            raise ModelError(
+                f"{g.label}: its loss term overflows {where} (weight {g.weight:g}); "
+                "give it a smaller weight or a nearer target"
+            )
+
+
 def optimize(
     model: Model,
     goals: Any,
@@ -325,6 +335,7 @@ def _optimize(
             raise ModelError(f"start must have shape ({problem.size},), got {p0.shape}")
         p0 = np.clip(p0, problem.parameters.lower, problem.parameters.upper)
     first = problem.evaluate(p0)
+    _check_finite(design, first, "at the start")
     run = _Run(problem, design, first, callback, stop, started)
     if targeted and start is None:
         p0 = run.take_target_start(p0)
@@ -636,6 +647,7 @@ def _finish(model, design, problem, run, method, reason, success, started) -> Op
 
     best = run.best
     last = problem.evaluate(best.p)
+    _check_finite(design, last, "at the result")
     values = design.parameters.written(model, last.values)
     optimised = model_with(model, values, last.state.positions)
     equilibrium = solve(optimised, positions=last.state.positions, backend=problem.forward.backend)

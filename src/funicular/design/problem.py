@@ -119,7 +119,8 @@ class DesignProblem:
         values = self.parameters.apply(self.base, p)
         state = self.forward.solve(values)
         q = Quantities(state.positions, state.forces, state.lengths, state.reactions)
-        terms = np.array([g.loss(q) for g in self.design.goals])
+        with np.errstate(over="ignore"):  # an overflowing term is inf, which optimize refuses
+            terms = np.array([g.loss(q) for g in self.design.goals])
         self.evaluations += 1
         self._last = Evaluation(p.copy(), values, state, q, float(terms.sum()), terms)
         self._last_gradient = None
