@@ -61,12 +61,25 @@ def test_period_matches_two_pi_root_m_over_k(integrator, steps_per_period):
 
 
 def test_backward_euler_damps_as_its_amplification_factor_says():
+    """Energy falls by exactly 1 / (1 + (ωh)²) a step, to round-off.
+
+    The step is fully implicit: v' = v − h ω² x', x' = x + h v' (force at the new
+    position, position moved with the new velocity; no drag, no spring damping). In
+    (ω x, v) that is (I + ωh J) (ω x', v') = (ω x, v) with J a quarter turn, and
+    I + ωh J is √(1 + (ωh)²) times a rotation: each step scales E = ½ k x² + ½ m v²
+    by exactly 1 / (1 + (ωh)²) (the eigenvalues 1 / (1 ∓ iωh) have |λ|² that value).
+    The spring stays on the x axis, where its energy ½ k (l − L)² is exactly quadratic,
+    so the step's one Newton solve is exact.
+    """
     dt = PERIOD / 100
     t, x, e = run("implicit", dt, 2.0)
     e0 = 0.5 * K * AMPLITUDE**2
-    assert np.all(np.diff(e) < 0)  # energy falls at every step
-    expected = e0 * (1 + (OMEGA * dt) ** 2) ** -len(e)  # |z|^(2n)
-    assert e[-1] == pytest.approx(expected, rel=0.05)
+    h = np.diff(t, prepend=0.0)  # each step's length (the last one may be cut to max_time)
+    factors = 1.0 / (1.0 + (OMEGA * h) ** 2)
+    before = np.concatenate([[e0], e[:-1]])
+    np.testing.assert_allclose(e / before, factors, rtol=1e-12, atol=0)
+    np.testing.assert_allclose(e, e0 * np.cumprod(factors), rtol=1e-11, atol=0)
+    assert len(e) == 200 and t[-1] == pytest.approx(2.0 * PERIOD, rel=1e-12)
 
 
 def test_rk4_energy_drifts_slowly_downwards():
