@@ -10,6 +10,7 @@ could act on is written as ``\\xNN`` / ``\\uNNNN``.
 import json
 import re
 
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -69,4 +70,13 @@ def test_json_output_is_unchanged_by_the_escaping(tmp_path, capfd):
     assert main(["statics", str(path), "--json"]) == 0
     out, _ = capfd.readouterr()
     assert not ACTING.search(out)
-    assert isinstance(json.loads(out), dict)  # still JSON: json.dumps escapes controls itself
+    doc = json.loads(out)  # still JSON: json.dumps escapes controls itself
+    # one bar holding one unit mass under g = 9.81: it carries the weight, in tension
+    assert (doc["bars"], doc["joints"], doc["determinate"]) == (1, 2, True)
+    (member,) = doc["force_diagram"]["members"]
+    assert member["label"] == "AB" and member["force"] == pytest.approx(9.81, rel=1e-9)
+    # the same report as for a model with plain names: the escaping changed no value
+    plain = tmp_path / "plain"
+    plain.mkdir()
+    assert main(["statics", str(hostile_model(plain, "v", "kN")), "--json"]) == 0
+    assert json.loads(capfd.readouterr().out) == doc
