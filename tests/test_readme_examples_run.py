@@ -1,22 +1,52 @@
-"""The Python snippets of the README run as written (in a scratch folder)."""
+"""The README's Python blocks run as written and print what the README says they print.
 
-import os
+The blocks run in order, in one namespace, in a scratch folder. The comment lines right
+after a ``print(...)`` line are that print's output, to the digit: what a block prints
+must be exactly those comments, in order.
+"""
+
+import contextlib
+import io
 import re
 from pathlib import Path
 
+import numpy as np
+
+from funicular import Model
+
 README = Path(__file__).resolve().parents[1] / "README.md"
+BLOCKS = re.findall(r"```python\n(.*?)```", README.read_text(encoding="utf-8"), re.S)
 
 
-def test_every_python_block_of_the_readme_runs(tmp_path):
-    blocks = re.findall(r"```python\n(.*?)```", README.read_text(encoding="utf-8"), re.S)
-    assert len(blocks) >= 2
-    here = os.getcwd()
-    os.chdir(tmp_path)
-    try:
-        namespace: dict = {}
-        for block in blocks:
-            exec(compile(block, str(README), "exec"), namespace)
-    finally:
-        os.chdir(here)
-    assert (tmp_path / "two-masses.json").exists()
-    assert namespace["result"].converged
+def documented_output(block: str) -> str:
+    """The comment lines that follow each ``print`` call, less their ``# ``."""
+    shown, after_print = [], False
+    for line in block.splitlines():
+        if after_print and line.startswith("#"):
+            shown.append(line.removeprefix("#").removeprefix(" ") + "\n")
+            continue
+        after_print = line.startswith("print(")
+    return "".join(shown)
+
+
+def test_every_main_use_has_an_example_that_shows_its_output():
+    assert len(BLOCKS) == 7
+    for block in BLOCKS:
+        assert documented_output(block).count("\n") >= block.count("\nprint(") >= 1
+
+
+def test_every_python_block_prints_what_the_readme_shows(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    namespace: dict = {}
+    with np.printoptions(precision=8, suppress=False, linewidth=75, legacy=False):
+        for number, block in enumerate(BLOCKS):
+            printed = io.StringIO()
+            with contextlib.redirect_stdout(printed):
+                exec(compile(block, f"README.md, Python block {number + 1}", "exec"), namespace)
+            assert printed.getvalue() == documented_output(block), f"block {number + 1}"
+    # what the examples wrote: the model file (the model itself unchanged by the
+    # examples after it) and the exports
+    again = Model.from_file(tmp_path / "two-masses.json")
+    assert again.to_dict() == namespace["model"].to_dict()
+    names = {"two-masses.json", "hanging.obj", "standing.csv", "standing-particles.csv"}
+    assert names <= {p.name for p in tmp_path.iterdir()}
