@@ -5,9 +5,15 @@ a hidden temporary file beside it (same folder, so the final rename is atomic);
 the writer fills the temporaries; only when the writer finished are they
 flushed to disk (``fsync``) and renamed onto their targets, and the folder is
 synced so that the renames survive a crash. Before any temporary is made,
-every target is checked (its folder exists, it is not a folder itself), so a
-multi-file output never stops half-way on a target that cannot be written; if
-a rename still fails, the targets already renamed are put back as they were.
+every target is checked (its folder exists, it is not a folder itself, and the
+user may write it: :func:`not_writable`), so a multi-file output never stops
+half-way on a target that cannot be written; if a rename still fails, the
+targets already renamed are put back as they were. A file that is replaced
+keeps its permission bits (a rename would otherwise put a new file's in their
+place, and go around a read-only one).
+
+The commands plan their outputs in :class:`funicular.commands._common.Outputs`,
+which decides what may be replaced and commits through :func:`replace_all`.
 
 On any exception, ``KeyboardInterrupt`` and ``SystemExit`` included, the
 temporaries are removed. A process killed by a signal runs no ``finally``
@@ -27,6 +33,7 @@ from __future__ import annotations
 import contextlib
 import json
 import os
+import stat
 import tempfile
 import threading
 from collections.abc import Iterator, Sequence
@@ -40,7 +47,10 @@ __all__ = [
     "atomic_paths",
     "check_targets",
     "json_lines",
+    "keep_mode",
+    "not_writable",
     "remove_temporaries",
+    "replace_all",
     "temporaries",
     "write_json_atomic",
     "write_text_atomic",
@@ -167,11 +177,80 @@ def atomic_output(path: str | os.PathLike, suffix: str | None = None) -> Iterato
         yield str(temps[0])
 
 
+def not_writable(path: str | os.PathLike) -> str | None:
+    """Why the user may not write the existing file or folder ``path``; None when they may.
+
+    The words follow the path: ``is read-only (mode 0444)``. The mode bits are
+    read as they are, so that a file without any write bit is read-only for
+    every user, the superuser included (for whom :func:`os.access` says yes to
+    everything); a folder must also be enterable. A path that does not exist
+    gives None (its folder is what counts then).
+
+    >>> import tempfile
+    >>> folder = tempfile.mkdtemp()
+    >>> not_writable(folder) is None
+    True
+    >>> os.chmod(folder, 0o555)
+    >>> not_writable(folder)
+    'is read-only (mode 0555)'
+    """
+    try:
+        st = os.stat(path)
+    except OSError:
+        return None
+    mode = stat.S_IMODE(st.st_mode)
+    if not mode & 0o222:
+        return f"is read-only (mode {mode:04o})"
+    with contextlib.suppress(OSError, AttributeError):
+        if os.statvfs(path).f_flag & os.ST_RDONLY:
+            return "is on a read-only file system"
+    need = os.W_OK | (os.X_OK if stat.S_ISDIR(st.st_mode) else 0)
+    if not os.access(path, need):
+        return f"is not writable by you (mode {mode:04o})"
+    return None
+
+
+def keep_mode(staged: str | os.PathLike, target: str | os.PathLike) -> None:
+    """Give the ``staged`` file the permissions ``target`` has, before it replaces it.
+
+    A new target gets a normal file's permissions (``0666`` less the umask):
+    :func:`tempfile.mkstemp` makes its files private. The superuser also keeps
+    the owner of a file it replaces.
+    """
+    try:
+        st = os.stat(target)
+    except OSError:
+        os.chmod(staged, 0o666 & ~_UMASK)
+        return
+    os.chmod(staged, stat.S_IMODE(st.st_mode))
+    if hasattr(os, "geteuid") and os.geteuid() == 0:
+        with contextlib.suppress(OSError):
+            os.chown(staged, st.st_uid, st.st_gid)
+
+
+def replace_all(sources: Sequence[Path], targets: Sequence[Path]) -> None:
+    """Rename every finished ``sources[i]`` onto ``targets[i]``: all of them, or none.
+
+    Each source is given its target's permissions (:func:`keep_mode`) and
+    synced to disk first; if a rename fails, the targets renamed before are put
+    back; the folders are synced after.
+    """
+    sources, targets = [Path(s) for s in sources], [Path(t) for t in targets]
+    for source, target in zip(sources, targets, strict=True):
+        keep_mode(source, target)
+        _fsync(source)
+    if sources:
+        _rename_all(sources, targets)
+    for folder in {t.parent for t in targets}:
+        _fsync_folder(folder)
+
+
 def check_targets(*paths: str | os.PathLike) -> list[Path]:
     """Raise :class:`ModelError` unless every path can become a file; return them.
 
     A target must be a new name or an existing file (not a folder) in an existing
-    folder, and no two targets may be the same file.
+    folder, the user must be allowed to write it (and its folder:
+    :func:`not_writable`), and no two targets may be the same file.
     """
     targets = [Path(p) for p in paths]
     seen: set[str] = set()
@@ -183,6 +262,14 @@ def check_targets(*paths: str | os.PathLike) -> list[Path]:
             raise ModelError(f"cannot write {str(target)!r}: folder {str(folder)!r} does not exist")
         if target.is_dir():
             raise ModelError(f"cannot write {str(target)!r}: it is a folder")
+        why = not_writable(target)
+        if why is None:
+            why = not_writable(folder)
+            why = why and f"its folder {str(folder)!r} {why}"
+        else:
+            why = f"it {why}"
+        if why:
+            raise ModelError(f"cannot write {str(target)!r}: {why}")
         key = os.path.normcase(os.path.abspath(target))
         if key in seen:
             raise ModelError(f"cannot write {str(target)!r} twice in one output")
@@ -199,7 +286,8 @@ def atomic_paths(
     Every target is checked first (:func:`check_targets`). On an error every
     temporary file is removed and no target is touched. A temporary file keeps
     its target's suffix (writers that look at it still work) unless ``suffixes``
-    says otherwise, and gets a normal file's permissions.
+    says otherwise, and gets its target's permissions (a normal file's for a new
+    target).
     """
     targets = check_targets(*paths)
     temps: list[Path] = []
@@ -214,12 +302,7 @@ def atomic_paths(
                 _IN_FLIGHT.add(Path(tmp))
             os.close(fd)
         yield temps
-        for tmp in temps:
-            os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes it private
-            _fsync(tmp)
-        _rename_all(temps, targets)
-        for folder in {t.parent for t in targets}:
-            _fsync_folder(folder)
+        replace_all(temps, targets)
     finally:
         with _LOCK:
             _IN_FLIGHT.difference_update(temps)
