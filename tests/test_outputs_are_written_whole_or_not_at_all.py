@@ -40,7 +40,7 @@ def test_a_csv_pair_whose_second_file_is_a_folder_writes_nothing(result_file, tm
     (tmp_path / "x.csv").write_text("old springs\n")
     assert main(["export", str(result_file), "-o", str(tmp_path / "x.csv")]) == 2
     err = capsys.readouterr().err
-    assert f"cannot write {str(tmp_path / 'x-particles.csv')!r}: it is a folder" in err
+    assert f"-o must name a file, but {str(tmp_path / 'x-particles.csv')!r} is a folder" in err
     assert "Traceback" not in err
     assert (tmp_path / "x.csv").read_text() == "old springs\n"
     assert _names(tmp_path) == ["x-particles.csv", "x.csv"]

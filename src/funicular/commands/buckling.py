@@ -15,7 +15,7 @@ import json
 from ..buckling import buckling, buckling_colors, parse_section
 from ..errors import ModelError
 from ..solvers.static import solve
-from ._common import FIGURE_SUFFIXES, Outputs, load_target, output_file
+from ._common import FIGURE_SUFFIXES, Outputs, add_overwrite_option, load_target, output_file
 
 NAME = "buckling"
 HELP = "Euler loads and utilisation of the compression members of the standing form"
@@ -35,6 +35,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="draw the form coloured by utilisation (png, svg, pdf)",
     )
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    add_overwrite_option(p)
 
 
 def _figure(model, positions, report, hanging: bool):
@@ -74,8 +75,9 @@ def _print_report(model, report, doc: dict) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    outputs = Outputs()
-    target = outputs.file(args.plot, "--plot", suffixes=FIGURE_SUFFIXES)
+    outputs = Outputs(overwrite=args.overwrite)
+    outputs.input(args.target)
+    target = outputs.file(args.plot, "--plot", suffixes=FIGURE_SUFFIXES, kind="figure")
     model, positions = load_target(args.target)
     sections = dict(parse_section(text) for text in args.section)
     if positions is None:

@@ -20,7 +20,7 @@ from typing import Any
 
 from ..errors import ModelError
 from ..examples import EXAMPLES, build, parameters
-from ._common import Outputs, output_file
+from ._common import Outputs, add_overwrite_option, output_file
 
 NAME = "example"
 HELP = "write the model file of a built-in example (with any builder parameter changed)"
@@ -44,6 +44,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         type=output_file(".json"),
         help="model file to write (JSON); default: print it",
     )
+    add_overwrite_option(p)
 
 
 class _Expected(Exception):
@@ -204,9 +205,11 @@ def run(args: argparse.Namespace) -> int:
     if wants_help(tokens):
         print(example_help(name))
         return 0
+    overwrite = args.overwrite or "--overwrite" in tokens
+    tokens = [token for token in tokens if token != "--overwrite"]
     output = found.get("-o", found.get("--output", args.output))
-    outputs = Outputs()
-    target = outputs.file(output, "-o", suffixes=(".json",))
+    outputs = Outputs(overwrite=overwrite)
+    target = outputs.file(output, "-o", suffixes=(".json",), kind="model")
     model = build(name, **parse_params(name, tokens))
     if target is None:
         print(json.dumps(model.to_dict(), indent=1, allow_nan=False))

@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 from ..errors import FunicularError
 from ..io.exporters import FORMATS, export, format_for
-from ._common import format_option, load_target
+from ._common import Outputs, add_overwrite_option, format_option, load_target
 
 NAME = "export"
 HELP = "export a result (or model) file to DXF, 3dm, OBJ, glTF/GLB, CSV, COMPAS JSON or OpenSees"
@@ -34,6 +35,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="check the standing form's compression members for buckling with these sections "
         "(as for `funicular buckling`; repeatable) and flag those over 1 in the export",
     )
+    add_overwrite_option(p)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -41,6 +43,13 @@ def run(args: argparse.Namespace) -> int:
         fmt = format_for(args.format, args.output)
     except FunicularError as exc:
         raise format_option(exc) from None
+    outputs = Outputs(overwrite=args.overwrite)
+    outputs.input(args.target)
+    if fmt.name == "csv":  # the particles table beside the springs one
+        from ..io.tables import particles_path
+
+        outputs.file(particles_path(Path(args.output)), "-o", kind="csv")
+    target = outputs.file(args.output, "-o", kind=fmt.name)
     model, positions = load_target(args.target)
     utilisation = None
     if args.section:
@@ -54,9 +63,16 @@ def run(args: argparse.Namespace) -> int:
             f"buckling: {len(report.flagged)} member(s) over utilisation 1"
             + (f": {', '.join(str(s) for s in report.flagged[:20])}" if report.flagged else "")
         )
-    written = export(
-        fmt.name, args.output, model, positions, standing=args.standing, utilisation=utilisation
-    )
+    with outputs.writing() as staged:
+        export(
+            fmt.name,
+            staged(target),
+            model,
+            positions,
+            standing=args.standing,
+            utilisation=utilisation,
+        )
+    written = sorted(outputs.written, key=lambda path: path != target)  # the named one first
     form = (
         "standing form" if args.standing else ("result" if positions is not None else "drawn model")
     )

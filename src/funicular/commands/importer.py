@@ -7,7 +7,7 @@ import argparse
 from ..errors import FunicularError
 from ..io.importers import SUPPORT_MODES, import_model
 from ..model import BEHAVIORS, write_json_atomic
-from ._common import format_option
+from ._common import Outputs, add_overwrite_option, format_option, output_file
 
 NAME = "import"
 HELP = "make a model file from an OBJ, DXF or COMPAS JSON drawing of lines and faces"
@@ -16,7 +16,14 @@ ORDER = 61
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("drawing", help="OBJ, DXF or COMPAS Graph/Mesh JSON file")
-    p.add_argument("-o", "--output", required=True, help="model file to write (JSON)")
+    p.add_argument(
+        "-o",
+        "--output",
+        required=True,
+        type=output_file(".json"),
+        help="model file to write (JSON)",
+    )
+    add_overwrite_option(p)
     p.add_argument("--format", choices=["obj", "dxf", "compas"], help="default: from the suffix")
     p.add_argument(
         "--tolerance", type=float, default=1e-6, help="merge distance for line ends (default 1e-6)"
@@ -41,11 +48,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    outputs = Outputs(overwrite=args.overwrite)
+    outputs.input(args.drawing, "drawing")
+    target = outputs.file(args.output, "-o", suffixes=(".json",), kind="model")
     try:
         model = _import(args)
     except FunicularError as exc:
         raise format_option(exc) from None
-    write_json_atomic(args.output, model.to_dict())
+    with outputs.writing() as staged:
+        write_json_atomic(staged(target), model.to_dict())
     supports = int(model.fixed.any(axis=1).sum())
     print(
         f"wrote {args.output}: {model.n_particles} particles, {model.n_springs} springs, "

@@ -14,7 +14,14 @@ import math
 from ..errors import ModelError
 from ..io.result import write_result
 from ..lengthtrue import design_lengths, length_true
-from ._common import Outputs, load_target, output_file, positive_float, positive_int
+from ._common import (
+    Outputs,
+    add_overwrite_option,
+    load_target,
+    output_file,
+    positive_float,
+    positive_int,
+)
 
 NAME = "length-true"
 HELP = "find rest lengths so that every spring hangs at its design length (length-true form)"
@@ -36,6 +43,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--method", choices=["auto", "newton", "update"], default="auto", help="route (auto)"
     )
     p.add_argument("-o", "--output", type=output_file(".json"), help="result file to write (JSON)")
+    add_overwrite_option(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
 
@@ -61,8 +69,9 @@ def _print_report(lt) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    outputs = Outputs()
-    target = outputs.file(args.output, "-o", suffixes=(".json",))
+    outputs = Outputs(overwrite=args.overwrite)
+    outputs.input(args.target)
+    target = outputs.file(args.output, "-o", suffixes=(".json",), kind="result")
     model, _ = load_target(args.target)
     lt = length_true(
         model,

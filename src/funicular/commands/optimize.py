@@ -22,12 +22,13 @@ import argparse
 import json
 import sys
 import time
+from pathlib import Path
 
 from ..errors import ModelError
 from ..io.result import result_document
 from ..linalg import BACKENDS
 from ..model import write_json_atomic
-from ._common import load_target
+from ._common import Outputs, add_overwrite_option, load_target, output_file
 
 NAME = "optimize"
 HELP = "design by goals: find rest lengths, force densities, supports or loads meeting a goals file"
@@ -51,7 +52,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="goals file (funicular-goals JSON) or the name of a shipped one "
         "(grid-25-rise, cathedral-crowns, cable-net)",
     )
-    p.add_argument("-o", "--output", help="result file to write (JSON)")
+    p.add_argument("-o", "--output", type=output_file(".json"), help="result file to write (JSON)")
     p.add_argument(
         "--method",
         type=str.lower,
@@ -73,6 +74,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--figure", metavar="BASE", help="write BASE.png / BASE.svg: before and after")
     p.add_argument("--json", action="store_true", help="print the report as JSON")
+    add_overwrite_option(p)
 
 
 def _unit(model, kind: str) -> str:
@@ -144,11 +146,13 @@ class _Progress:
 
 
 def run(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
     from ..design import optimize, read_goals
     from ..design.goals_file import shipped_goals_path
 
+    goals = args.goals
+    if not Path(goals).exists() and not goals.endswith(".json"):
+        goals = shipped_goals_path(goals)
+    outputs, result_file, figure = _plan(args, goals)
     model, positions = load_target(args.model)
     if positions is not None:
         model.positions = positions  # a result file: start from its form
@@ -156,16 +160,9 @@ def run(args: argparse.Namespace) -> int:
         from ..remedies import tension_only
 
         model = tension_only(model)
-    goals = args.goals
-    if not Path(goals).exists() and not goals.endswith(".json"):
-        goals = shipped_goals_path(goals)
     if args.max_iterations is not None and args.max_iterations < 1:
         raise ModelError(f"--max-iterations must be >= 1, got {args.max_iterations}")
     design = read_goals(goals, model)
-    for target in (args.output, args.figure):
-        folder = Path(target).parent if target else Path(".")
-        if str(folder) and not folder.is_dir():
-            raise ModelError(f"cannot write {target!r}: folder {str(folder)!r} does not exist")
     before = None
     if args.figure:
         from ..solvers.static import solve
@@ -196,16 +193,38 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps(report, indent=1, allow_nan=False))
     else:
         print("\n".join(_report_lines(model, result)))
-    if args.output:
-        doc = result_document(result.model, result.equilibrium, optimization=result.to_dict())
-        write_json_atomic(args.output, doc)
-        if not args.json:
-            print(f"wrote {args.output}")
-    if args.figure:
-        from ..figures import save
-        from ..plots.optimize import optimization_figure
+    with outputs.writing() as staged:
+        if result_file is not None:
+            doc = result_document(result.model, result.equilibrium, optimization=result.to_dict())
+            write_json_atomic(staged(result_file), doc)
+        if figure is not None:
+            from ..figures import save
+            from ..plots.optimize import optimization_figure
 
-        paths = save(optimization_figure(model, before, result), args.figure)
-        if not args.json:
-            print("wrote " + ", ".join(str(p) for p in paths))
+            base = staged(figure).with_name(Path(args.figure).name)
+            save(optimization_figure(model, before, result), base)
+    if not args.json:
+        if result_file is not None:
+            print(f"wrote {args.output}")
+        if figure is not None:
+            print("wrote " + ", ".join(str(p) for p in outputs.written if p != result_file))
     return 0 if result.converged else 1
+
+
+def _plan(args: argparse.Namespace, goals) -> tuple[Outputs, Path | None, Path | None]:
+    """Check every output before any work: ``-o`` and the two files of ``--figure``.
+
+    Returns the plan, the result file and the figure's PNG (its SVG is beside it).
+    """
+    outputs = Outputs(overwrite=args.overwrite)
+    outputs.input(args.model)
+    outputs.input(goals)
+    result_file = outputs.file(args.output, "-o", suffixes=(".json",), kind="result")
+    figure = None
+    if args.figure is not None:
+        if not args.figure.strip():
+            raise ModelError("--figure must name a file, got an empty string")
+        png = outputs.file(f"{args.figure}.png", "--figure", kind="figure")
+        outputs.file(f"{args.figure}.svg", "--figure", kind="figure")
+        figure = png
+    return outputs, result_file, figure

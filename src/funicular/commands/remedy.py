@@ -14,7 +14,7 @@ import json
 
 from ..io.result import write_result
 from ..remedies import mesh_pattern, remove_compression, solve_tension_only, subdivide_compression
-from ._common import Outputs, load_target, output_file, positive_int
+from ._common import Outputs, add_overwrite_option, load_target, output_file, positive_int
 
 NAME = "remedy"
 HELP = "make a hanging form tension-only: cables, removal or subdivision of compression members"
@@ -38,6 +38,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "-o", "--output", type=output_file(".json"), help="result file of the remedied form (JSON)"
     )
+    add_overwrite_option(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
 
@@ -86,8 +87,9 @@ def _print_report(remedy, what: str, pattern: dict) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    outputs = Outputs()
-    target = outputs.file(args.output, "-o", suffixes=(".json",))
+    outputs = Outputs(overwrite=args.overwrite)
+    outputs.input(args.target)
+    target = outputs.file(args.output, "-o", suffixes=(".json",), kind="result")
     model, _ = load_target(args.target)
     pattern = mesh_pattern(model)
     if args.mesh:

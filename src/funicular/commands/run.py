@@ -36,6 +36,7 @@ from ..model import Model
 from ..solvers.static import solve
 from ._common import (
     Outputs,
+    add_overwrite_option,
     add_solver_options,
     load_target,
     option_message,
@@ -64,6 +65,7 @@ def _add_options(p: argparse.ArgumentParser) -> None:
         help="comma-separated export formats written beside the results for both forms "
         "(dxf, 3dm, obj, gltf, glb, csv, compas, opensees)",
     )
+    add_overwrite_option(p)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -238,6 +240,27 @@ def _export_formats(value: str | None) -> list[str]:
     return [format_for(name.strip()).name for name in value.split(",") if name.strip()]
 
 
+def planned_files(model: Model, kind: str, args, exports: list[str]) -> dict[str, str]:
+    """Every file :func:`_write` may write into the folder, and its kind (before solving)."""
+    from ..io.exporters import FORMATS
+
+    files = {"result.json": "result", "standing.json": "result"}
+    for stem in ("result", "standing"):
+        for name in exports:
+            suffix = FORMATS[name].suffix
+            files[f"{stem}-compas.json" if name == "compas" else f"{stem}{suffix}"] = name
+            if name == "csv":
+                files[f"{stem}-particles.csv"] = name
+    if not args.no_figures:
+        bases = ["form", "convergence", "shell"]
+        bases += {"catenary-7": ["catenary"], "three-bar": ["three-bar", "force-polygon"]}.get(
+            kind, []
+        )
+        bases += ["snapshots"] if kind == "chain-40" else []
+        files.update((f"{base}.{ext}", "figure") for base in bases for ext in ("png", "svg"))
+    return files
+
+
 def _write(out: Path, model: Model, result: Any, kind: str, args, exports: list[str]) -> list:
     """Write the results, the standing form, the exports and the figures into ``out``."""
     write_result(out / "result.json", model, result)
@@ -264,8 +287,10 @@ def run(args: argparse.Namespace) -> int:
     exports = _export_formats(args.export)
     model, stem = _load(args, tokens)
     kind = model.name if model.name in EXAMPLES else ""
-    outputs = Outputs()
-    out = outputs.folder(args.output or f"{stem}-run", "-o")
+    outputs = Outputs(overwrite=args.overwrite)
+    outputs.input(args.target)
+    files = planned_files(model, kind, args, exports)
+    out = outputs.folder(args.output or f"{stem}-run", "-o", files=files)
     model, result = solve_and_report(model, args)
     with outputs.writing() as staged:
         written = _write(staged(out), model, result, kind, args, exports)

@@ -38,6 +38,7 @@ from ..solvers.dynamics import simulate as integrate
 from ..state import State
 from ._common import (
     Outputs,
+    add_overwrite_option,
     load_target,
     nonnegative_float,
     output_file,
@@ -108,6 +109,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="result file to write (JSON, as `funicular solve`)",
     )
     p.add_argument("--json", action="store_true", help="print a JSON summary only")
+    add_overwrite_option(p)
 
 
 class _Progress:
@@ -136,12 +138,13 @@ class _Progress:
 
 def _plan(args: argparse.Namespace) -> tuple[Outputs, dict[str, Path | None]]:
     """Check every output before any work: the files, and that ffmpeg is there for --mp4."""
-    outputs = Outputs()
+    outputs = Outputs(overwrite=args.overwrite)
+    outputs.input(args.model)
     paths = {
-        "output": outputs.file(args.output, "-o", suffixes=(".json",)),
-        "record": outputs.file(args.record, "--record", suffixes=(".npz",)),
-        "gif": outputs.file(args.gif, "--gif", suffixes=(".gif",)),
-        "mp4": outputs.file(args.mp4, "--mp4", suffixes=(".mp4",)),
+        "output": outputs.file(args.output, "-o", suffixes=(".json",), kind="result"),
+        "record": outputs.file(args.record, "--record", suffixes=(".npz",), kind="frames"),
+        "gif": outputs.file(args.gif, "--gif", suffixes=(".gif",), kind="gif"),
+        "mp4": outputs.file(args.mp4, "--mp4", suffixes=(".mp4",), kind="mp4"),
     }
     if args.mp4:
         from ..animation import mp4_available

@@ -5,7 +5,14 @@ from __future__ import annotations
 import argparse
 
 from ..io.result import write_result
-from ._common import Outputs, add_solver_options, load_target, output_file, solve_and_report
+from ._common import (
+    Outputs,
+    add_overwrite_option,
+    add_solver_options,
+    load_target,
+    output_file,
+    solve_and_report,
+)
 
 NAME = "solve"
 HELP = "find the equilibrium form of a model file (or built-in example) and write the result"
@@ -15,6 +22,7 @@ ORDER = 10
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("model", help="model file (JSON) or the name of a built-in example")
     p.add_argument("-o", "--output", type=output_file(".json"), help="result file to write (JSON)")
+    add_overwrite_option(p)
     add_solver_options(p)
     p.add_argument(
         "--progress",
@@ -24,8 +32,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    outputs = Outputs()
-    target = outputs.file(args.output, "-o", suffixes=(".json",))
+    outputs = Outputs(overwrite=args.overwrite)
+    outputs.input(args.model)
+    target = outputs.file(args.output, "-o", suffixes=(".json",), kind="result")
     model, _ = load_target(args.model)
     model, result = solve_and_report(model, args)
     if target is not None:

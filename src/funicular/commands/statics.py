@@ -26,7 +26,7 @@ from ..errors import ModelError
 from ..model import Model
 from ..remedies import mesh_pattern
 from ..solvers.static import solve
-from ._common import FIGURE_SUFFIXES, Outputs, load_target, output_file
+from ._common import FIGURE_SUFFIXES, Outputs, add_overwrite_option, load_target, output_file
 
 NAME = "statics"
 HELP = "determinacy (states of self-stress, mechanisms) and the force diagram of a model or result"
@@ -56,6 +56,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--drawn", action="store_true", help="analyse the drawn geometry instead of the equilibrium"
     )
+    add_overwrite_option(p)
 
 
 def _member(model: Model, name: str, labels: list[str] | None) -> int:
@@ -190,9 +191,10 @@ def _print_report(args, model: Model, det, pattern, diagram, why_none, overlay) 
 
 
 def run(args: argparse.Namespace) -> int:
-    outputs = Outputs()
-    outputs.file(args.plot, "--plot", suffixes=FIGURE_SUFFIXES)
-    outputs.file(args.states, "--states", suffixes=FIGURE_SUFFIXES)
+    outputs = Outputs(overwrite=args.overwrite)
+    outputs.input(args.target)
+    outputs.file(args.plot, "--plot", suffixes=FIGURE_SUFFIXES, kind="figure")
+    outputs.file(args.states, "--states", suffixes=FIGURE_SUFFIXES, kind="figure")
     model, positions = load_target(args.target)
     positions = _positions(model, positions, args)
     det = determinacy(model, positions)
