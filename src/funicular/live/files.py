@@ -148,8 +148,14 @@ class ModelFiles:
         """Write the edited model to the file it was opened from (atomically).
 
         Only the file the *current* model came from: after opening an example or
-        an upload there is none, and nothing is written.
+        an upload there is none, and nothing is written. The write goes through
+        the commands' output plan (:class:`funicular.commands._common.Outputs`):
+        a file that has become read-only, or that now holds something other
+        than a model file, is refused with the reason, and a replaced file
+        keeps its permission bits.
         """
+        from ..commands._common import OutputRefused, Outputs
+
         app = self.app
         if self.source is None:
             app.refuse(
@@ -159,9 +165,13 @@ class ModelFiles:
             )
             return None
         try:
-            write_json_atomic(self.source, app.session.model.to_dict())
-        except (OSError, FunicularError) as exc:  # the writer refuses a folder in the way
+            outputs = Outputs()
+            target = outputs.file(self.source, "Save to file", kind="model")
+            with outputs.writing() as staged:
+                write_json_atomic(staged(target), app.session.model.to_dict())
+        except (OSError, FunicularError) as exc:  # the plan refuses a folder in the way
             reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else exc
+            reason = exc.reason if isinstance(exc, OutputRefused) else reason
             app.refuse(client, f"saving {self.source}: {reason}")
             return None
         app.note(f"saved to {self.source}")
