@@ -171,7 +171,7 @@ def output_file(*suffixes: str) -> Callable[[str], Path]:
 
     >>> output_file(".json")("")
     Traceback (most recent call last):
-    argparse.ArgumentTypeError: must name a file, got an empty string
+    funicular.commands._common.PathRefused: must name a file, got an empty string
     """
     allowed = tuple(s.lower() for s in suffixes) or None
 
