@@ -379,7 +379,9 @@ class Outputs:
         for name in planned.files if names is None else names:
             self._check_file(planned, planned.target / name, planned.files.get(name), name)
 
-    def _check_file(self, planned: _Planned, path: Path, kind: str | None, inside: str | None):
+    def _check_file(
+        self, planned: _Planned, path: Path, kind: str | None, inside: str | None
+    ) -> None:
         flag, given = planned.flag, planned.shown
 
         def refuse(what: str, reason: str) -> None:  # what: a predicate of the file
@@ -451,10 +453,18 @@ class Outputs:
                 if source.exists():
                     self._check(planned)
                     moves.append((source, planned.target))
+        made = []
         for key, planned in self._planned.items():
             if planned.folder and key in stages and not key.exists():
                 os.mkdir(planned.target)  # its parent exists: checked when planned
-        replace_all([source for source, _ in moves], [target for _, target in moves])
+                made.append(planned.target)
+        try:
+            replace_all([source for source, _ in moves], [target for _, target in moves])
+        except BaseException:
+            for folder in made:  # empty again: every rename into it was undone
+                with contextlib.suppress(OSError):
+                    os.rmdir(folder)
+            raise
         return [target for _, target in moves]
 
 
