@@ -19,7 +19,7 @@ from ..statics.remedies import (
     solve_tension_only,
     subdivide_compression,
 )
-from ._common import Outputs, load_target, output_file, positive_int
+from ._common import Outputs, add_overwrite_option, load_target, output_file, positive_int
 
 NAME = "remedy"
 HELP = "make a hanging form tension-only: cables, removal or subdivision of compression members"
@@ -43,6 +43,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "-o", "--output", type=output_file(".json"), help="result file of the remedied form (JSON)"
     )
+    add_overwrite_option(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
 
@@ -91,8 +92,9 @@ def _print_report(remedy, what: str, pattern: dict) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    outputs = Outputs()
-    target = outputs.file(args.output, "-o", suffixes=(".json",))
+    outputs = Outputs(overwrite=args.overwrite)
+    outputs.input(args.target)
+    target = outputs.file(args.output, "-o", suffixes=(".json",), kind="result")
     model, _ = load_target(args.target)
     pattern = mesh_pattern(model)
     if args.mesh:
