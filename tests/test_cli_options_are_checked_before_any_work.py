@@ -108,15 +108,23 @@ MISSING = "must be in an existing folder, but 'missing' does not exist"
         (["example", "grid-25", "-o", "m.txt"], "-o must end in .json, got 'm.txt'"),
         (
             ["example", "grid-25", "--n", "1e9"],
-            f"a grid's particles per side n must be at most 1000 (models are bounded to about "
-            f"{MAX_PARTICLES:,} particles), got 1000000000",
+            "the example would have more than 1,000,000,000,000 particles and more than "
+            f"1,000,000,000,000 springs; examples are bounded to {MAX_PARTICLES:,} particles",
         ),
         (
             ["example", "chain-40", "--n", "1e7"],
-            f"a chain's spring count n must be at most {MAX_PARTICLES}",
+            "the example would have 10,000,001 particles and 10,000,000 springs; "
+            f"examples are bounded to {MAX_PARTICLES:,} particles",
         ),
-        (["example", "cone-dome", "--rings", "100000"], "rings must be at most 1000"),
-        (["example", "cathedral", "--segments", "100000"], "segments must be at most 1000"),
+        (
+            ["example", "cone-dome", "--rings", "100000"],
+            "the example would have 1,600,001 particles and 3,199,984 springs",
+        ),
+        (
+            ["example", "cathedral", "--segments", "1000000"],
+            "the example would have 5,000,005 particles and 5,000,000 springs; examples are "
+            f"bounded to {MAX_PARTICLES:,} particles and 4,000,000 springs",
+        ),
         (
             ["run", "three-bar", "--max-iterations", "0"],
             "--max-iterations must be a whole number >= 1, got 0",

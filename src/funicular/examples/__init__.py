@@ -27,7 +27,7 @@ from typing import Any
 
 from ..errors import ModelError
 from ..model import Model
-from ._common import MAX_PARTICLES
+from ._common import MAX_PARTICLES, MAX_SPRINGS, check_size
 from .force_density import cable_net, compression_grid
 from .paper import (
     GRIDSHELL_SUPPORTS,
@@ -45,6 +45,8 @@ from .paper import (
 __all__ = [
     "EXAMPLES",
     "MAX_PARTICLES",
+    "MAX_SPRINGS",
+    "check_size",
     "build",
     "parameters",
     "chain",

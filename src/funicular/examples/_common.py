@@ -1,4 +1,4 @@
-"""Checks shared by the builders: positive sizes and bounded counts."""
+"""Checks shared by the builders: positive sizes, whole counts and the one size rule."""
 
 from __future__ import annotations
 
@@ -21,22 +21,45 @@ def _positive(value: float, what: str) -> float:
     return number
 
 
-#: The largest model a builder makes: every count that sizes a model is bounded so
-#: that the particles stay below this (a typing slip such as ``n=1e9`` is refused
-#: with a message instead of exhausting the memory).
+#: The size rule of every builder: a model of more particles or more springs than these
+#: is refused by :func:`check_size`, which each builder calls with the counts its
+#: parameters give before it allocates anything (a slip such as ``n=1e9`` is refused
+#: with one message, whichever builder and parameter it was). The same bounds as a
+#: sweep's variants (:data:`funicular.sweep.MAX_PARTICLES`).
 MAX_PARTICLES = 1_000_000
+MAX_SPRINGS = 4_000_000
 
 
-def _count(value: int, low: int, what: str, high: int = MAX_PARTICLES) -> int:
-    """``value`` as an int, refused unless it is a whole number from ``low`` to ``high``."""
+def _amount(count: int) -> str:
+    return f"{count:,}" if count <= 10**12 else f"more than {10**12:,}"
+
+
+def check_size(particles: int, springs: int) -> None:
+    """Refuse a model of more than :data:`MAX_PARTICLES` particles or :data:`MAX_SPRINGS` springs.
+
+    >>> check_size(1002001, 2002000)
+    Traceback (most recent call last):
+    ...
+    funicular.errors.ModelError: the example would have 1,002,001 particles and 2,002,000 \
+springs; examples are bounded to 1,000,000 particles and 4,000,000 springs
+    """
+    if particles > MAX_PARTICLES or springs > MAX_SPRINGS:
+        raise ModelError(
+            f"the example would have {_amount(particles)} particles and {_amount(springs)} "
+            f"springs; examples are bounded to {MAX_PARTICLES:,} particles and "
+            f"{MAX_SPRINGS:,} springs"
+        )
+
+
+def _count(value: int, low: int, what: str) -> int:
+    """``value`` as an int, refused unless it is a whole number >= ``low``.
+
+    How large it may be is the size rule's to say (:func:`check_size`), from the
+    counts of the model it makes.
+    """
     whole = _validate.is_number(value) and (
         isinstance(value, (int, np.integer)) or float(value).is_integer()
     )
     if not whole or int(value) < low:
         raise ModelError(f"{what} must be an integer >= {low}, got {value!r}")
-    if int(value) > high:
-        raise ModelError(
-            f"{what} must be at most {high} (models are bounded to about "
-            f"{MAX_PARTICLES:,} particles), got {value!r}"
-        )
     return int(value)

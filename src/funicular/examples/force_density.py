@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..model import Model
-from ._common import _count, _positive
+from ._common import _count, _positive, check_size
 
 
 def _square_grid(n: int, size: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, list]:
@@ -55,6 +55,7 @@ def cable_net(
     (121, 220, True)
     """
     n = _count(n, 3, "a cable net's nodes per side n")
+    check_size(n * n, 2 * n * (n - 1))
     size = _positive(size, "size")
     positions, ends, index, faces = _square_grid(n, size)
     corners = [index[0, 0], index[0, -1], index[-1, 0], index[-1, -1]]
@@ -97,6 +98,7 @@ def compression_grid(
     (25, 16, True)
     """
     n = _count(n, 3, "a compression grid's nodes per side n")
+    check_size(n * n, 2 * n * (n - 1))
     size = _positive(size, "size")
     positions, ends, index, faces = _square_grid(n, size)
     fixed = np.zeros((n * n, 3), bool)

@@ -14,7 +14,7 @@ import numpy as np
 
 from ..errors import ModelError
 from ..model import Model
-from ._common import MAX_PARTICLES, _count, _positive
+from ._common import _count, _positive, check_size
 
 
 def chain(
@@ -38,6 +38,7 @@ def chain(
     (5, 4)
     """
     n = _count(n, 1, "a chain's spring count n")
+    check_size(n + 1, n)
     t = np.linspace(0.0, 1.0, n + 1)
     positions = np.zeros((n + 1, 3))
     positions[:, 0] = t * span
@@ -179,7 +180,8 @@ def chains(
     [2, 3]
     """
     span, drop, slack = _positive(span, "span"), _positive(drop, "drop"), float(slack)
-    segments = _count(segments, 1, "segments", MAX_PARTICLES // 5)
+    segments = _count(segments, 1, "segments")
+    check_size(6 + 5 * (segments - 1), 5 * segments)
     if not slack > 0:
         raise ModelError(f"slack must be > 0, got {slack!r}")
     net = _Net()
@@ -229,6 +231,7 @@ def three_bar(
     >>> [str(g) for g in m.springs_groups], round(float(m.springs_rest_lengths[1]), 6)
     (['BC', 'CD', 'AD'], 3.051381)
     """
+    check_size(4, 3)  # a fixed size, under the same rule as every builder
     xs = [float(v) for v in supports_x]
     if len(xs) != 3:
         raise ModelError(f"supports_x must be 3 numbers (left, middle, right), got {supports_x!r}")
@@ -310,7 +313,8 @@ def cone_dome(
     if shape not in ("dome", "cone"):
         raise ModelError(f"shape must be 'dome' or 'cone', got {shape!r}")
     radius, rise = _positive(radius, "radius"), _positive(rise, "rise")
-    rings, radials = _count(rings, 2, "rings", 1000), _count(radials, 3, "radials", 1000)
+    rings, radials = _count(rings, 2, "rings"), _count(radials, 3, "radials")
+    check_size(1 + rings * radials, (2 * rings - 1) * radials)
     density, stiffness = _positive(density, "density"), _positive(stiffness, "stiffness")
     g = float(gravity)
     r = radius * np.arange(rings + 1) / rings
@@ -409,7 +413,8 @@ def grid(
     >>> m.n_particles, m.n_springs, int(m.fixed.all(axis=1).sum())
     (25, 40, 4)
     """
-    n = _count(n, 2, "a grid's particles per side n", 1000)
+    n = _count(n, 2, "a grid's particles per side n")
+    check_size(n * n, 2 * n * (n - 1))
     ij = np.stack(np.meshgrid(np.arange(n), np.arange(n), indexing="ij"), axis=-1).reshape(-1, 2)
     positions = np.zeros((n * n, 3))
     positions[:, :2] = ij * float(spacing)
@@ -488,12 +493,19 @@ def cathedral(
     >>> m.n_particles, m.n_springs
     (85, 80)
     """
-    bays = _count(bays, 1, "bays", 1000)
-    segments = _count(segments, 2, "segments", 1000)
+    bays = _count(bays, 1, "bays")
+    segments = _count(segments, 2, "segments")
     if segments % 2:
         raise ModelError(
             f"segments must be even (each arch needs a crown particle), got {segments}"
         )
+    half = segments // 2
+    check_size(
+        (bays + 1) * (segments + 1)
+        + bool(longitudinal) * bays * (half - 1)
+        + bool(towers) * 2 * (4 * half + 1),
+        (bays + 1) * segments + bool(longitudinal) * bays * half + bool(towers) * 8 * half,
+    )
     span, bay_length = _positive(span, "span"), _positive(bay_length, "bay_length")
     slack = _positive(slack, "slack")
     net = _Net()
