@@ -17,8 +17,16 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ._validate import BEHAVIORS, LARGEST, array, force_density_exclusive, norms, text
-from .errors import ModelError
+from ._validate import (
+    BEHAVIORS,
+    LARGEST,
+    SMALLEST,
+    array,
+    force_density_exclusive,
+    norms,
+    text,
+)
+from .errors import ModelError, quote
 
 if TYPE_CHECKING:
     from .model import Model
@@ -130,6 +138,15 @@ def _check_force_densities(model: Model, sl: slice, offset: int) -> None:
         raise ModelError(
             f"spring {s + offset}: force density must be finite and nonzero, got {q[s]}"
         )
+    ends = model.springs_ends[sl]
+    same = by_q & (model.positions[ends[:, 0]] == model.positions[ends[:, 1]]).all(axis=1)
+    if same.any():
+        s = _first(same)
+        i, j = (int(v) for v in ends[s])
+        raise ModelError(
+            f"spring {s + offset}: its ends coincide (particles {i} and {j} are both at "
+            f"{model.positions[i].tolist()}): a force-density member needs a length"
+        )
     behavior = model.springs_behavior[sl]
     bad = by_q & (behavior != _ELASTIC)
     if bad.any():
@@ -162,8 +179,16 @@ def _check_laws(model: Model, sl: slice, offset: int) -> None:
 
 
 def _check_rest_lengths(model: Model, sl: slice, offset: int) -> None:
+    """Finite and > 0, and not below :data:`SMALLEST`: the strain l / L - 1 stays finite."""
     by_q = ~np.isnan(model.springs_force_density[sl])
     rest = model.springs_rest_lengths[sl]
+    tiny = ~by_q & (rest > 0) & (rest < SMALLEST)
+    if tiny.any():
+        s = _first(tiny)
+        raise ModelError(
+            f"spring {s + offset}: rest length {rest[s]:.6g} is below {SMALLEST:.3g}, the "
+            f"smallest a length may be (a length up to {LARGEST:.3g} divided by it overflows)"
+        )
     bad = ~by_q & ~(np.isfinite(rest) & (rest > 0))
     if bad.any():
         s = _first(bad)
@@ -229,10 +254,10 @@ def _check_texts(model: Model) -> None:
     """The name, units and group names are text every file format can hold."""
     text(model.name, "'name'")
     if not isinstance(model.units, dict):
-        raise ModelError(f"'units' must map quantity names to unit names, got {model.units!r}")
+        raise ModelError(f"'units' must map quantity names to unit names, got {quote(model.units)}")
     for key, value in model.units.items():
         text(key, "'units'")
-        text(value, f"'units' {key!r}")
+        text(value, f"'units' {quote(key)}")
     groups = model.springs_groups
     if len(groups) and not all(type(g) is str and g.isascii() for g in groups):
         for s, g in enumerate(groups):

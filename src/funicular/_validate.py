@@ -15,12 +15,13 @@ from typing import Any
 
 import numpy as np
 
-from .errors import ModelError
+from .errors import ModelError, quote
 
 __all__ = [
     "AXES",
     "BEHAVIORS",
     "LARGEST",
+    "SMALLEST",
     "add_load",
     "array",
     "axes_mask",
@@ -48,14 +49,16 @@ def axes_mask(axes: bool | str | Sequence[bool] | None, what: str) -> np.ndarray
         mask = np.zeros(3, bool)
         for ch in axes.lower():
             if ch not in AXES:
-                raise ModelError(f"{what}: unknown axis {ch!r} in {axes!r}; use x, y and z")
+                raise ModelError(
+                    f"{what}: unknown axis {quote(ch)} in {quote(axes)}; use x, y and z"
+                )
             mask[AXES[ch]] = True
         return mask
     if not isinstance(axes, (list, tuple, np.ndarray)):
-        raise ModelError(f"{what}: 'fixed' must be true/false or 3 booleans, got {axes!r}")
+        raise ModelError(f"{what}: 'fixed' must be true/false or 3 booleans, got {quote(axes)}")
     values = list(axes)
     if len(values) != 3 or not all(isinstance(v, (bool, np.bool_)) for v in values):
-        raise ModelError(f"{what}: 'fixed' must be true/false or 3 booleans, got {axes!r}")
+        raise ModelError(f"{what}: 'fixed' must be true/false or 3 booleans, got {quote(axes)}")
     return np.array(values, bool)
 
 
@@ -66,13 +69,8 @@ def array(values: Any, dtype: type, what: str) -> np.ndarray:
     except (TypeError, ValueError, OverflowError):
         kind = "integers" if dtype is np.int64 else "booleans" if dtype is bool else "numbers"
         raise ModelError(
-            f"{what} must be an array of {kind}, got {type(values).__name__} {_short(values)}"
+            f"{what} must be an array of {kind}, got {type(values).__name__} {quote(values)}"
         ) from None
-
-
-def _short(value: Any) -> str:
-    text = repr(value)
-    return text if len(text) <= 60 else text[:57] + "..."
 
 
 def column(values: Any, n: int, default: float, dtype: type, what: str) -> np.ndarray:
@@ -111,13 +109,13 @@ def behaviors(values: Any, m: int) -> np.ndarray:
         if isinstance(v, str):
             if v not in BEHAVIORS:
                 raise ModelError(
-                    f"spring {s}: unknown behavior {v!r}; expected one of "
+                    f"spring {s}: unknown behavior {quote(v)}; expected one of "
                     + ", ".join(repr(b) for b in BEHAVIORS)
                 )
             out[s] = BEHAVIORS.index(v)
         else:
             if int(v) not in (0, 1, 2):
-                raise ModelError(f"spring {s}: unknown behavior code {v!r}")
+                raise ModelError(f"spring {s}: unknown behavior code {quote(v)}")
             out[s] = int(v)
     return out
 
@@ -130,13 +128,13 @@ def is_number(value: Any) -> bool:
 
 def number(value: Any, what: str) -> float:
     if not is_number(value):
-        raise ModelError(f"{what} must be a number, got {value!r}")
+        raise ModelError(f"{what} must be a number, got {quote(value)}")
     try:
         x = float(value)
     except OverflowError:
-        raise ModelError(f"{what} must be a finite number, got {value!r}") from None
+        raise ModelError(f"{what} must be a finite number, got {quote(value)}") from None
     if not math.isfinite(x):
-        raise ModelError(f"{what} must be a finite number, got {value!r}")
+        raise ModelError(f"{what} must be a finite number, got {quote(value)}")
     return x
 
 
@@ -144,18 +142,18 @@ def vec3(value: Any, what: str) -> np.ndarray:
     if isinstance(value, np.ndarray):
         value = value.tolist()
     if not isinstance(value, (list, tuple)) or len(value) != 3:
-        raise ModelError(f"{what} must be 3 finite numbers, got {value!r}")
+        raise ModelError(f"{what} must be 3 finite numbers, got {quote(value)}")
     try:
         return np.array([number(v, what) for v in value], float)
     except ModelError:
-        raise ModelError(f"{what} must be 3 finite numbers, got {value!r}") from None
+        raise ModelError(f"{what} must be 3 finite numbers, got {quote(value)}") from None
 
 
 def index(value: Any, what: str) -> int:
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
         if isinstance(value, float) and value.is_integer():
             return int(value)
-        raise ModelError(f"{what} must be an integer index, got {value!r}")
+        raise ModelError(f"{what} must be an integer index, got {quote(value)}")
     return int(value)
 
 
@@ -165,11 +163,11 @@ def text(value: Any, what: str) -> str:
     The string is data, kept as it is; each writer escapes it for its format.
     """
     if not isinstance(value, str):
-        raise ModelError(f"{what} must be a string, got {value!r}")
+        raise ModelError(f"{what} must be a string, got {quote(value)}")
     try:
         value.encode("utf-8")
     except UnicodeEncodeError:
-        raise ModelError(f"{what} must be valid Unicode text, got {value!r}") from None
+        raise ModelError(f"{what} must be valid Unicode text, got {quote(value)}") from None
     return value
 
 
@@ -177,6 +175,9 @@ def text(value: Any, what: str) -> str:
 #: solver squares lengths and forces (norms, energies), and the square of anything
 #: larger overflows to infinity.
 LARGEST = float(np.sqrt(np.finfo(float).max))
+#: The smallest length a rest length may be: a length up to :data:`LARGEST` divided by
+#: it (a strain, a stiffness EA / L) stays below the float range.
+SMALLEST = 1.0 / LARGEST
 
 
 def norms(vectors: np.ndarray) -> np.ndarray:
@@ -211,5 +212,6 @@ def force_density_exclusive(s: int, given: dict[str, Any]) -> None:
         if value is not None:
             raise ModelError(
                 f"spring {s}: 'force_density' is exclusive with {key!r} "
-                f"(a force-density spring has force q·l and no rest length), got {key}={value!r}"
+                f"(a force-density spring has force q·l and no rest length), "
+                f"got {key}={quote(value)}"
             )

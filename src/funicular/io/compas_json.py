@@ -24,9 +24,9 @@ from typing import Any
 import numpy as np
 
 from .._validate import axes_mask, is_number, number, text, vec3
-from ..errors import ModelError
+from ..errors import QUOTE_LIMIT, ModelError, quote
 from .exporters import ExportData, atomic_paths, provenance, spring_law
-from .importers import Drawing
+from .importers import Drawing, vertex_coordinates
 from .model_file import read_json
 
 __all__ = ["write", "read", "document"]
@@ -122,11 +122,17 @@ def write(path: Path, data: ExportData) -> list[Path]:
     return [path]
 
 
+def _name(key: Any) -> str:
+    """A node, face or edge key for a message: as it is when short, else quoted and cut."""
+    text = str(key)
+    return text if len(text) <= QUOTE_LIMIT else quote(text)
+
+
 def _xyz(attrs: dict[str, Any], defaults: dict[str, Any], key: str) -> list[float]:
     values = [attrs.get(c, defaults.get(c, 0.0)) for c in "xyz"]
     if not all(is_number(v) for v in values):
         raise ModelError(f"node {key}: x, y and z must be numbers")
-    return vec3(values, f"node {key}: x, y and z").tolist()
+    return vertex_coordinates(vec3(values, f"node {key}: x, y and z"), f"node {key}")
 
 
 def _table(body: dict[str, Any], key: str, what: str) -> dict[str, Any]:
@@ -160,7 +166,7 @@ def _edge_key(key: str) -> tuple[str, str]:
     inner = key.strip().strip("()[]")
     parts = [p.strip().strip("'\"") for p in inner.split(",")]
     if len(parts) != 2:
-        raise ModelError(f"edge key {key!r} is not a pair of vertices")
+        raise ModelError(f"edge key {quote(key)} is not a pair of vertices")
     return parts[0], parts[1]
 
 
@@ -179,7 +185,8 @@ def read(path: Path) -> Drawing:
     if not isinstance(doc, dict) or doc.get("dtype") not in (GRAPH, MESH):
         got = doc.get("dtype") if isinstance(doc, dict) else type(doc).__name__
         raise ModelError(
-            f"expected a COMPAS Graph or Mesh document ('dtype' {GRAPH!r} or {MESH!r}), got {got!r}"
+            f"expected a COMPAS Graph or Mesh document ('dtype' {GRAPH!r} or {MESH!r}), "
+            f"got {quote(got)}"
         )
     body = doc.get("data")
     if not isinstance(body, dict):
@@ -202,15 +209,15 @@ def read(path: Path) -> Drawing:
     for t, key in enumerate(keys):
         attrs = node_table[key] or {}
         if not isinstance(attrs, dict):
-            raise ModelError(f"node {key}: attributes must be an object")
-        vertices.append(_xyz(attrs, defaults, key))
-        va = _node_attributes(attrs, key)
+            raise ModelError(f"node {_name(key)}: attributes must be an object")
+        vertices.append(_xyz(attrs, defaults, _name(key)))
+        va = _node_attributes(attrs, _name(key))
         if va:
             drawing.vertices_attributes[t] = va
 
     def node(key: Any, where: str) -> int:
         if not isinstance(key, (str, int)) or str(key) not in index:
-            raise ModelError(f"{where} refers to node {key!r}, which does not exist")
+            raise ModelError(f"{where} refers to node {quote(key)}, which does not exist")
         return index[str(key)]
 
     edge_attrs: list[tuple[int, int, dict[str, Any]]] = []
@@ -218,19 +225,18 @@ def read(path: Path) -> Drawing:
         faces = _table(body, "face", "'face'")
         for fkey, face in faces.items():
             if not isinstance(face, list) or len(face) < 3:
-                raise ModelError(f"face {fkey}: needs 3 or more vertices")
-            drawing.faces.append(tuple(node(v, f"face {fkey}") for v in face))
+                raise ModelError(f"face {_name(fkey)}: needs 3 or more vertices")
+            drawing.faces.append(tuple(node(v, f"face {_name(fkey)}") for v in face))
         for ekey, attrs in _table(body, "edgedata", "'edgedata'").items():
             u, v = _edge_key(ekey)
-            edge_attrs.append(
-                (node(u, f"edge {ekey}"), node(v, f"edge {ekey}"), _edge(attrs, f"edge {ekey}"))
-            )
+            where = f"edge {_name(ekey)}"
+            edge_attrs.append((node(u, where), node(v, where), _edge(attrs, where)))
     else:
         for u, row in _table(body, "edge", "'edge'").items():
             if not isinstance(row, dict):
-                raise ModelError(f"edges of node {u}: must be an object")
+                raise ModelError(f"edges of node {_name(u)}: must be an object")
             for v, attrs in row.items():
-                where = f"edge ({u}, {v})"
+                where = f"edge ({_name(u)}, {_name(v)})"
                 edge_attrs.append((node(u, where), node(v, where), _edge(attrs, where)))
         faces = _table(body, "attributes", "'attributes'").get("faces") or []
         if not isinstance(faces, list):
@@ -255,7 +261,7 @@ def read(path: Path) -> Drawing:
             u, v, attrs = edge_attrs[e]
             drawing.lines.append((u, v))
             drawing.lines_layers.append("")
-            drawing.lines_labels.append(f"edge ({keys[u]}, {keys[v]})")
+            drawing.lines_labels.append(f"edge ({_name(keys[u])}, {_name(keys[v])})")
             drawing.lines_attributes.append(
                 {
                     k: attrs[k]
@@ -274,7 +280,8 @@ def read(path: Path) -> Drawing:
     attributes = _table(body, "attributes", "'attributes'")
     if isinstance(attributes.get("units"), dict):
         drawing.units = {
-            text(k, "'units'"): text(v, f"'units' {k!r}") for k, v in attributes["units"].items()
+            text(k, "'units'"): text(v, f"'units' {quote(k)}")
+            for k, v in attributes["units"].items()
         }
     drawing.name = text(attributes.get("name") or "", "'name'")
     if not drawing.lines and not drawing.faces:

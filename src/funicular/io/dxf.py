@@ -17,15 +17,18 @@ behaviours and restrained axes back.
 
 from __future__ import annotations
 
+import codecs
+import io
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from ..errors import ModelError
+from ..errors import ModelError, quote
 from .escape import one_line
 from .exporters import ExportData, atomic_paths, buckled, provenance, require, spring_law
-from .importers import Drawing
+from .importers import Drawing, vertex_coordinates
+from .reading import read_bytes
 
 __all__ = ["write", "read", "INSUNITS", "APPID"]
 
@@ -128,25 +131,53 @@ def xdata_dict(entity: Any) -> dict[str, Any]:
     return out
 
 
+_BINARY = b"AutoCAD Binary DXF\r\n\x1a\x00"
+
+
+def _parse(data: bytes) -> Any:
+    """The ezdxf document of a DXF file's bytes (binary or text, in its encoding)."""
+    from ezdxf.document import Drawing as Document
+    from ezdxf.filemanagement import dxf_stream_info, read
+    from ezdxf.lldxf.tagger import binary_tags_loader
+    from ezdxf.lldxf.validator import is_dxf_stream
+
+    if data.startswith(_BINARY):
+        return Document.load(binary_tags_loader(data, errors="surrogateescape"))
+    text = data.decode("utf-8", errors="surrogateescape")  # the header is ASCII
+    if not is_dxf_stream(io.StringIO(text)):
+        raise ModelError("not a readable DXF file: it has no DXF section")
+    encoding = dxf_stream_info(io.StringIO(text)).encoding
+    if codecs.lookup(encoding).name != "utf-8":
+        text = data.decode(encoding, errors="surrogateescape")
+    return read(io.StringIO(text))
+
+
 def read(path: Path) -> Drawing:
-    """Read a DXF file into a :class:`~funicular.io.importers.Drawing`."""
-    ezdxf = require("ezdxf", "DXF", "cad")
+    """Read a DXF file into a :class:`~funicular.io.importers.Drawing`.
+
+    The file is read by :func:`~funicular.io.reading.read_bytes` (a regular file of
+    bounded size) and parsed from memory.
+    """
+    require("ezdxf", "DXF", "cad")
+    data = read_bytes(path, "DXF")
     try:
-        doc = ezdxf.readfile(str(path))
-    except OSError as exc:
-        raise ModelError(f"not a readable DXF file: {exc}") from None
+        doc = _parse(data)
+    except ModelError:
+        raise
     except Exception as exc:  # ezdxf's parser raises many kinds on a corrupt file
-        raise ModelError(f"not a readable DXF file ({type(exc).__name__}: {exc})") from None
-    vertices: list[tuple[float, float, float]] = []
+        raise ModelError(
+            f"not a readable DXF file ({type(exc).__name__}: {quote(str(exc), 80)})"
+        ) from None
+    vertices: list[list[float]] = []
     drawing = Drawing(vertices=np.zeros((0, 3)))
     found: dict[str, int] = {}
 
-    def vertex(p: Any) -> int:
-        vertices.append((float(p[0]), float(p[1]), float(p[2])))
+    def vertex(p: Any, where: str) -> int:
+        vertices.append(vertex_coordinates((p[0], p[1], p[2]), where))
         return len(vertices) - 1
 
     def add_line(a: Any, b: Any, layer: str, label: str, attributes: dict[str, Any]) -> None:
-        drawing.lines.append((vertex(a), vertex(b)))
+        drawing.lines.append((vertex(a, label), vertex(b, label)))
         drawing.lines_layers.append(layer)
         drawing.lines_labels.append(label)
         drawing.lines_attributes.append(attributes)
@@ -155,7 +186,8 @@ def read(path: Path) -> Drawing:
         kind = entity.dxftype()
         found[kind] = found.get(kind, 0) + 1
         layer = entity.dxf.get("layer", "0")
-        label = f"{kind} #{entity.dxf.handle} on layer {layer!r}"
+        handle = str(entity.dxf.handle)[:16]  # a handle is at most 16 hex digits
+        label = f"{kind} #{handle} on layer {quote(layer)}"
         if kind == "LINE":
             attrs = {}
             xd = xdata_dict(entity)
@@ -181,9 +213,9 @@ def read(path: Path) -> Drawing:
             corners = list(entity.wcs_vertices())
             if len(corners) == 4 and np.allclose(corners[3], corners[2], rtol=0, atol=0):
                 corners = corners[:3]
-            drawing.faces.append(tuple(vertex(c) for c in corners))
+            drawing.faces.append(tuple(vertex(c, label) for c in corners))
         elif kind == "POINT":
-            v = vertex(entity.dxf.location)
+            v = vertex(entity.dxf.location, label)
             drawing.support_marks.append(v)
             drawing.marks_layers.append(layer)
             xd = xdata_dict(entity)

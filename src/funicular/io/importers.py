@@ -35,21 +35,49 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from .._validate import axes_mask, index, is_number, number, text, vec3
-from ..errors import ModelError
+from ..errors import ModelError, quote
 from ..model import BEHAVIORS, DEFAULT_UNITS, Model
+from .reading import Unreadable
 
 __all__ = [
+    "COORDINATE_BOUND",
     "Drawing",
     "SUPPORT_MODES",
     "IMPORT_FORMATS",
     "model_from_drawing",
     "read_drawing",
     "import_model",
+    "vertex_coordinates",
     "faces_tributary_areas",
 ]
 
 SUPPORT_MODES = ("auto", "layer", "lowest", "boundary", "none")
 DEFAULT_STIFFNESS = 1e4
+#: The largest magnitude a drawing's vertex coordinate may have: the vertices are
+#: merged by distance, and differences and squared distances of coordinates up to this
+#: stay finite (a model this large is refused later anyway, by its extent).
+COORDINATE_BOUND = 1e150
+
+
+def vertex_coordinates(values: Any, where: str) -> list[float]:
+    """``values`` as a vertex's 3 coordinates, refused unless finite and within the bound.
+
+    ``where`` names the vertex in the message (``"line 12"``, ``"node 7"``); the
+    readers call this on every vertex they read, before the vertices are merged.
+
+    >>> vertex_coordinates([1e308, 0, 0], "line 2")
+    Traceback (most recent call last):
+    ...
+    funicular.errors.ModelError: line 2: vertex coordinates must be finite numbers \
+within ±1e+150, got [1e+308, 0.0, 0.0]
+    """
+    xyz = [float(v) for v in values]
+    if not all(abs(v) <= COORDINATE_BOUND for v in xyz):  # NaN fails too
+        raise ModelError(
+            f"{where}: vertex coordinates must be finite numbers within "
+            f"±{COORDINATE_BOUND:g}, got {quote(xyz)}"
+        )
+    return xyz
 
 
 @dataclass
@@ -241,32 +269,37 @@ def _check_options(
     """Refuse an unknown support mode or behaviour and numbers out of their range."""
     if supports not in SUPPORT_MODES:
         raise ModelError(
-            f"unknown support mode {supports!r}; use one of {', '.join(SUPPORT_MODES)}"
+            f"unknown support mode {quote(supports)}; use one of {', '.join(SUPPORT_MODES)}"
         )
     if not (is_number(tolerance) and np.isfinite(tolerance) and tolerance >= 0):
-        raise ModelError(f"the merge tolerance must be a finite number >= 0, got {tolerance!r}")
+        raise ModelError(
+            f"the merge tolerance must be a finite number >= 0, got {quote(tolerance)}"
+        )
     for value, label in (
         (line_weight, "line weight"),
         (surface_weight, "surface weight"),
         (mass, "mass"),
     ):
         if value is not None and not (is_number(value) and np.isfinite(value) and value >= 0):
-            raise ModelError(f"the {label} must be a finite number >= 0, got {value!r}")
+            raise ModelError(f"the {label} must be a finite number >= 0, got {quote(value)}")
     for value, label in ((stiffness, "stiffness"), (EA, "EA")):
         if value is not None and not (is_number(value) and np.isfinite(value) and value > 0):
-            raise ModelError(f"{label} must be a finite number > 0, got {value!r}")
+            raise ModelError(f"{label} must be a finite number > 0, got {quote(value)}")
     if stiffness is not None and EA is not None:
         raise ModelError("give the stiffness or EA, not both")
     if behavior is not None and behavior not in BEHAVIORS:
-        raise ModelError(f"unknown behavior {behavior!r}; expected one of {', '.join(BEHAVIORS)}")
+        raise ModelError(
+            f"unknown behavior {quote(behavior)}; expected one of {', '.join(BEHAVIORS)}"
+        )
 
 
 def _drawn_vertices(drawing: Drawing) -> np.ndarray:
     """The drawing's vertices (p, 3), finite, with lines or faces to make springs of."""
     vertices = np.asarray(drawing.vertices, float).reshape(-1, 3)
-    if not np.isfinite(vertices).all():
-        bad = int(np.argmax(~np.isfinite(vertices).all(axis=1)))
-        raise ModelError(f"vertex {bad} has a coordinate that is not a finite number")
+    inside = np.abs(vertices) <= COORDINATE_BOUND  # False for NaN
+    if not inside.all():
+        bad = int(np.argmax(~inside.all(axis=1)))
+        vertex_coordinates(vertices[bad], f"vertex {bad}")
     if not drawing.lines and not drawing.faces:
         raise ModelError("the drawing has no lines, polylines or faces to make springs of")
     return vertices
@@ -359,7 +392,7 @@ def _springs_values(
         chosen = behavior if behavior is not None else a.get("behavior", "elastic")
         if chosen not in BEHAVIORS:
             raise ModelError(
-                f"{label}: unknown behavior {chosen!r}; expected one of "
+                f"{label}: unknown behavior {quote(chosen)}; expected one of "
                 + ", ".join(repr(b) for b in BEHAVIORS)
             )
         behaviors.append(chosen)
@@ -417,7 +450,7 @@ def _pick_supports(
         mode = "layer" if marks or fixed.any() else "lowest"
     if mode == "layer":
         if not marks and not fixed.any():
-            raise ModelError(f"no support points on layer {supports_layer!r} in the drawing")
+            raise ModelError(f"no support points on layer {quote(supports_layer)} in the drawing")
         if marks:
             _fix_marks(drawing, marks, tolerance, vertices, positions, fixed)
     elif mode == "lowest":
@@ -505,21 +538,25 @@ IMPORT_FORMATS = {".obj": "obj", ".dxf": "dxf", ".json": "compas"}
 
 
 def read_drawing(path: str | os.PathLike, fmt: str | None = None) -> Drawing:
-    """Read ``path`` (OBJ, DXF or COMPAS JSON, by ``fmt`` or suffix) into a :class:`Drawing`."""
-    path = Path(path)
-    key = (fmt or IMPORT_FORMATS.get(path.suffix.lower(), "")).lower()
+    """Read ``path`` (OBJ, DXF or COMPAS JSON, by ``fmt`` or suffix) into a :class:`Drawing`.
+
+    Each reader reads the file through :mod:`funicular.io.reading` (a regular file
+    of bounded size) and checks every vertex with :func:`vertex_coordinates`.
+    """
+    name = os.fspath(path)  # as given: Path("") would be the current folder
+    key = (fmt or IMPORT_FORMATS.get(Path(name).suffix.lower(), "")).lower()
     if key not in ("obj", "dxf", "compas"):
         raise ModelError(
-            f"cannot import {str(path)!r}: give fmt obj, dxf or compas "
+            f"cannot import {quote(str(name), 200)}: give fmt obj, dxf or compas "
             "(or a file ending .obj, .dxf or .json)"
         )
-    if not path.is_file():
-        raise ModelError(f"cannot read {str(path)!r}: no such file")
     from importlib import import_module
 
     module = import_module(f"{__package__}.{'compas_json' if key == 'compas' else key}")
     try:
-        return module.read(path)
+        return module.read(name)
+    except Unreadable:
+        raise  # its message names the file
     except ModelError as exc:
         raise ModelError(f"{path}: {exc}") from None
 

@@ -21,7 +21,6 @@ from __future__ import annotations
 import json
 import os
 from collections.abc import Callable
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -36,15 +35,17 @@ from .._validate import (
     text,
     vec3,
 )
-from ..errors import ModelError
+from ..errors import ModelError, quote
 from ..model import BEHAVIORS, DEFAULT_GRAVITY, DEFAULT_UNITS, Model
 from .atomic import write_json_atomic
+from .reading import MODEL_LIMIT, read_text
 
 __all__ = [
     "MODEL_FORMAT",
     "MODEL_VERSION",
     "model_document",
     "model_from_document",
+    "loaded",
     "read_json",
     "read_model",
     "write_model",
@@ -53,13 +54,13 @@ __all__ = [
 MODEL_FORMAT, MODEL_VERSION = "funicular-model", 1
 
 
-def read_json(path: str | os.PathLike, what: str) -> Any:
-    """Read a JSON file, turning every failure into a :class:`ModelError`."""
-    try:
-        content = Path(path).read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
-        raise ModelError(f"cannot read {what} file {str(path)!r}: {reason}") from None
+def read_json(path: str | os.PathLike, what: str, limit: int = MODEL_LIMIT) -> Any:
+    """Read a JSON file, turning every failure into a :class:`ModelError`.
+
+    The file is read by :func:`~funicular.io.reading.read_text`: a regular file of
+    at most ``limit`` bytes (``what`` names its kind in messages).
+    """
+    content = read_text(path, what, limit)
     try:
         return json.loads(content, parse_constant=_reject_constant)
     except json.JSONDecodeError as exc:
@@ -75,12 +76,28 @@ def _reject_constant(name: str) -> Any:
 
 
 def read_model(path: str | os.PathLike) -> Model:
-    """Read a model file; every problem is a :class:`ModelError` naming the file and item."""
+    """Read a model file; every problem is a :class:`ModelError` naming the file and item.
+
+    A model file with no particles is refused (see :func:`loaded`).
+    """
     doc = read_json(path, "model")
     try:
-        return model_from_document(doc)
+        return loaded(model_from_document(doc))
     except ModelError as exc:
         raise ModelError(f"{path}: {exc}") from None
+
+
+def loaded(model: Model) -> Model:
+    """``model`` as read from a file, refused when it has no particles.
+
+    A file is read to be solved, simulated, exported or changed, and none of
+    these has anything to do without particles: every command refuses such a
+    file the same way, at load. (A model built in code, or a drawing in the live
+    viewer, may start empty.)
+    """
+    if model.n_particles == 0:
+        raise ModelError("the model has no particles")
+    return model
 
 
 def write_model(path: str | os.PathLike, model: Model) -> None:
@@ -170,11 +187,11 @@ def model_from_document(doc: Any) -> Model:
 def _header(doc: dict[str, Any], _: dict[str, Any]) -> dict[str, Any]:
     fmt = doc.get("format")
     if fmt != MODEL_FORMAT:
-        raise ModelError(f"'format' must be {MODEL_FORMAT!r}, got {fmt!r}")
+        raise ModelError(f"'format' must be {MODEL_FORMAT!r}, got {quote(fmt)}")
     version = doc.get("version")
     if not is_number(version) or version != MODEL_VERSION:
         raise ModelError(
-            f"unsupported model file version {version!r}; this funicular reads version 1"
+            f"unsupported model file version {quote(version)}; this funicular reads version 1"
         )
     name = doc.get("name", "")
     return {"name": text("" if name is None else name, "'name'")}
@@ -185,7 +202,7 @@ def _units(doc: dict[str, Any], _: dict[str, Any]) -> dict[str, Any]:
     if not isinstance(units, dict) or not all(
         isinstance(k, str) and isinstance(v, str) for k, v in units.items()
     ):
-        raise ModelError(f"'units' must map quantity names to unit names, got {units!r}")
+        raise ModelError(f"'units' must map quantity names to unit names, got {quote(units)}")
     return {"units": {**DEFAULT_UNITS, **units}}
 
 
@@ -196,13 +213,13 @@ def _gravity(doc: dict[str, Any], _: dict[str, Any]) -> dict[str, Any]:
 def _list(doc: dict[str, Any], key: str, default: Any) -> list[Any]:
     value = doc.get(key, default)
     if not isinstance(value, list):
-        raise ModelError(f"{key!r} must be a list, got {type(value).__name__}")
+        raise ModelError(f"{quote(key)} must be a list, got {type(value).__name__}")
     return value
 
 
 def _entry(value: Any, what: str) -> dict[str, Any]:
     if not isinstance(value, dict):
-        raise ModelError(f"{what}: must be an object, got {value!r}")
+        raise ModelError(f"{what}: must be an object, got {quote(value)}")
     return value
 
 
@@ -276,7 +293,7 @@ def _particles(doc: dict[str, Any], _: dict[str, Any]) -> dict[str, Any]:
         mass = number(p.get("mass", 1.0), f"particle {i}: mass")
         if mass < 0:
             raise ModelError(
-                f"particle {i}: mass must be a finite number >= 0, got {p.get('mass')!r}"
+                f"particle {i}: mass must be a finite number >= 0, got {quote(p.get('mass'))}"
             )
         masses[i] = mass
         fixed[i] = axes_mask(p.get("fixed", False), f"particle {i}")
@@ -364,13 +381,13 @@ def _springs(doc: dict[str, Any], so_far: dict[str, Any]) -> dict[str, Any]:
         b = sp.get("behavior", "elastic")
         if not isinstance(b, str) or b not in BEHAVIORS:
             raise ModelError(
-                f"spring {s}: unknown behavior {b!r}; expected one of "
+                f"spring {s}: unknown behavior {quote(b)}; expected one of "
                 + ", ".join(repr(x) for x in BEHAVIORS)
             )
         out["springs_behavior"][s] = BEHAVIORS.index(b)
         g = sp.get("group", "")
         if not isinstance(g, str):
-            raise ModelError(f"spring {s}: 'group' must be a string, got {g!r}")
+            raise ModelError(f"spring {s}: 'group' must be a string, got {quote(g)}")
         out["springs_groups"][s] = g
     return out
 
@@ -378,7 +395,7 @@ def _springs(doc: dict[str, Any], so_far: dict[str, Any]) -> dict[str, Any]:
 def _spring_ends(sp: dict[str, Any], s: int, n: int) -> list[int]:
     e = sp.get("ends")
     if not isinstance(e, list) or len(e) != 2:
-        raise ModelError(f"spring {s}: 'ends' must be two particle indices, got {e!r}")
+        raise ModelError(f"spring {s}: 'ends' must be two particle indices, got {quote(e)}")
     ends = []
     for v in e:
         i = index(v, f"spring {s}: end")
@@ -432,7 +449,7 @@ def _faces(doc: dict[str, Any], _: dict[str, Any]) -> dict[str, Any]:
     faces = []
     for f, face in enumerate(listed):
         if not isinstance(face, list):
-            raise ModelError(f"face {f}: must be a list of particle indices, got {face!r}")
+            raise ModelError(f"face {f}: must be a list of particle indices, got {quote(face)}")
         faces.append(tuple(index(v, f"face {f}: index") for v in face))
     return {"faces": faces}
 

@@ -22,10 +22,11 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import ModelError
+from ..errors import ModelError, quote
 from .escape import one_line, token, untoken
 from .exporters import ExportData, atomic_paths, provenance
-from .importers import Drawing
+from .importers import Drawing, vertex_coordinates
+from .reading import read_text
 
 __all__ = ["write", "read"]
 
@@ -66,7 +67,7 @@ def _index(token: str, count: int, lineno: int) -> int:
     try:
         k = int(head)
     except ValueError:
-        raise ModelError(f"line {lineno}: {token!r} is not a vertex index") from None
+        raise ModelError(f"line {lineno}: {quote(token)} is not a vertex index") from None
     i = k - 1 if k > 0 else count + k
     if k == 0 or not 0 <= i < count:
         raise ModelError(
@@ -76,11 +77,12 @@ def _index(token: str, count: int, lineno: int) -> int:
 
 
 def read(path: Path) -> Drawing:
-    """Read an OBJ file into a :class:`~funicular.io.importers.Drawing`."""
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ModelError(f"cannot read the OBJ file: {exc}") from None
+    """Read an OBJ file into a :class:`~funicular.io.importers.Drawing`.
+
+    The file is read by :func:`~funicular.io.reading.read_text` (a regular file of
+    bounded size); a message quotes at most the start of a bad line.
+    """
+    text = read_text(path, "OBJ")
     vertices: list[list[float]] = []
     drawing = Drawing(vertices=np.zeros((0, 3)))
     layer = ""
@@ -104,11 +106,9 @@ def read(path: Path) -> Drawing:
                 xyz = [float(t) for t in rest[:3]]
             except ValueError:
                 raise ModelError(
-                    f"line {lineno}: vertex coordinates must be numbers: {line!r}"
+                    f"line {lineno}: vertex coordinates must be numbers: {quote(line)}"
                 ) from None
-            if not np.isfinite(xyz).all():
-                raise ModelError(f"line {lineno}: vertex coordinates must be finite: {line!r}")
-            vertices.append(xyz)
+            vertices.append(vertex_coordinates(xyz, f"line {lineno}"))
         elif tag == "l":
             idx = [_index(t, len(vertices), lineno) for t in rest]
             if len(idx) < 2:

@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..errors import ModelError
 from .escape import python_text
 from .exporters import ExportData, atomic_paths, provenance
 
@@ -131,9 +132,20 @@ def _rows(rows: list) -> str:
 
 
 def script(data: ExportData, filename: str = "model.py") -> str:
-    """The openseespy script of ``data`` as text."""
+    """The openseespy script of ``data`` as text.
+
+    A truss needs a length: a spring whose ends coincide in the exported form is
+    refused (its initial strain would be 0 / 0), naming it.
+    """
     x = data.positions
     k, lengths = data.stiffness, data.lengths
+    if len(lengths) and not (lengths > 0).all():
+        s = int(np.argmax(~(lengths > 0)))
+        i, j = (int(v) for v in data.ends[s])
+        raise ModelError(
+            f"OpenSees trusses need a length: spring {s} has its ends (particles {i} and {j}) "
+            "at the same point in the exported form"
+        )
     e = k * lengths
     with np.errstate(divide="ignore", invalid="ignore"):
         from_force = data.forces / e

@@ -19,7 +19,6 @@ Particles and springs are in the model's order.
 from __future__ import annotations
 
 import os
-from pathlib import Path
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -33,10 +32,10 @@ from ..analysis import (
     springs_lengths,
     springs_states,
 )
-from ..errors import ModelError
+from ..errors import ModelError, quote
 from ..model import Model, check_positions
 from .atomic import write_json_atomic
-from .model_file import read_json
+from .model_file import loaded, read_json
 
 __all__ = [
     "RESULT_FORMAT",
@@ -160,14 +159,14 @@ def read_result(path: str | os.PathLike) -> tuple[Model, np.ndarray, dict[str, A
 def _from_result_document(doc: Any) -> tuple[Model, np.ndarray, dict[str, Any]]:
     if not isinstance(doc, dict) or doc.get("format") != RESULT_FORMAT:
         got = doc.get("format") if isinstance(doc, dict) else type(doc).__name__
-        raise ModelError(f"'format' must be {RESULT_FORMAT!r}, got {got!r}")
+        raise ModelError(f"'format' must be {RESULT_FORMAT!r}, got {quote(got)}")
     if doc.get("version") != RESULT_VERSION:
         raise ModelError(
-            f"unsupported result file version {doc.get('version')!r}; this funicular reads 1"
+            f"unsupported result file version {quote(doc.get('version'))}; this funicular reads 1"
         )
     if "model" not in doc:
         raise ModelError("the result file does not embed its model ('model' is missing)")
-    model = Model.from_dict(doc["model"])
+    model = loaded(Model.from_dict(doc["model"]))
     particles = doc.get("particles")
     if not isinstance(particles, list) or len(particles) != model.n_particles:
         raise ModelError("'particles' must list one entry per particle of the model")
@@ -187,7 +186,7 @@ def _positions(particles: list[Any]) -> np.ndarray:
         return positions
     for i, (p, r) in enumerate(zip(particles, raw, strict=True)):
         if not isinstance(p, dict):
-            raise ModelError(f"result particle {i}: must be an object, got {p!r}")
+            raise ModelError(f"result particle {i}: must be an object, got {quote(p)}")
         vec3(r, f"result particle {i}: position")
     raise ModelError("'particles' must give every particle a position of 3 numbers")
 
@@ -204,7 +203,7 @@ def load_model_or_result(
             raise ModelError(f"{path}: {exc}") from None
         return model, positions, doc
     try:
-        return Model.from_dict(doc), None, None
+        return loaded(Model.from_dict(doc)), None, None
     except ModelError as exc:
         raise ModelError(f"{path}: {exc}") from None
 
@@ -215,19 +214,25 @@ def load_target(target: str | os.PathLike) -> tuple[Model, np.ndarray | None, st
     A built-in example's name (when no file of that name exists) builds it with its
     defaults; a result file gives its model and its positions; a model file gives
     positions ``None``. ``example`` is the example's name, or ``None`` for a file.
+    Files are read as :func:`read_result` and :func:`~.model_file.read_model` read
+    them (a regular file, of bounded size, with particles); an empty ``target`` is
+    refused before anything is looked up.
 
     >>> model, positions, example = load_target("three-bar")
     >>> model.n_springs, positions, example
     (3, None, 'three-bar')
     """
     label = str(target)
-    if not Path(label).is_file():  # a file is read as such: the examples stay unimported
+    if not label:
+        raise ModelError("MODEL must name a file, got an empty string")
+    # os.path's tests say False for a name the system refuses (too long, say)
+    if not os.path.isfile(label):  # a file is read as such: the examples stay unimported
         from ..examples import EXAMPLES, build
 
         if label in EXAMPLES:
             return build(label), None, label
-        if not Path(label).exists() and not label.endswith(".json"):
+        if not os.path.exists(label) and not label.endswith(".json"):
             known = ", ".join(sorted(EXAMPLES))
-            raise ModelError(f"{label!r} is neither a model file nor an example ({known})")
+            raise ModelError(f"{quote(label)} is neither a model file nor an example ({known})")
     model, positions, _ = load_model_or_result(label)
     return model, positions, None
