@@ -133,3 +133,12 @@ def test_the_smallest_rest_length_is_accepted_and_its_strain_stays_finite():
         warnings.simplefilter("error")
         strains = springs_strains(model, model.positions)
     assert np.isfinite(strains).all() and strains[0] > LARGEST
+
+
+def test_the_remedies_of_a_model_built_empty_in_code_report_no_sag():
+    from funicular.statics.remedies import subdivide_compression
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        remedy = subdivide_compression(Model())
+    assert (remedy.before["height"], remedy.before["particles"]) == (0.0, 0)

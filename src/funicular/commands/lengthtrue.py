@@ -13,7 +13,7 @@ import math
 
 from ..errors import ModelError
 from ..io.result import write_result
-from ..lengthtrue import design_lengths, length_true
+from ..lengthtrue import length_true, scaled_lengths
 from ._common import Outputs, load_target, output_file, positive_float, positive_int
 
 NAME = "length-true"
@@ -49,7 +49,7 @@ def _lengths(model, text: str) -> object:
         raise ModelError(f"--lengths scale:F needs a number, got {text!r}") from None
     if not (math.isfinite(factor) and factor > 0):
         raise ModelError(f"--lengths scale:F needs a finite number > 0, got {text!r}")
-    return factor * design_lengths(model, "drawn")
+    return scaled_lengths(model, factor)
 
 
 def _print_report(lt) -> None:

@@ -9,7 +9,8 @@ One node (rotated so the model's z-up becomes glTF's y-up) holding one mesh:
 - a ``POINTS`` primitive at the supports;
 - a ``TRIANGLES`` primitive of the faces for a faced net (fan triangles).
 
-glTF stores vertex data as 32-bit floats; the exact (64-bit) positions,
+glTF stores vertex data as 32-bit floats (a form beyond their range, ±3.4e38, is
+refused before anything is written: :func:`check_float32`); the exact (64-bit) positions,
 spring ends, forces, rest lengths and reactions are in the node's ``extras``
 under ``funicular``, with the units and provenance.
 """
@@ -21,9 +22,20 @@ from pathlib import Path
 
 import numpy as np
 
+from ..errors import ModelError
 from .exporters import ExportData, atomic_paths, buckled, provenance, require
 
-__all__ = ["write_gltf", "write_glb", "force_colours", "Z_UP_TO_Y_UP"]
+__all__ = [
+    "FLOAT32_MAX",
+    "check_float32",
+    "write_gltf",
+    "write_glb",
+    "force_colours",
+    "Z_UP_TO_Y_UP",
+]
+
+#: The largest magnitude glTF's 32-bit floats hold (about 3.4e38).
+FLOAT32_MAX = float(np.finfo(np.float32).max)
 
 # quaternion (x, y, z, w): -90 degrees about x turns +z up into +y up
 Z_UP_TO_Y_UP = [-math.sqrt(0.5), 0.0, 0.0, math.sqrt(0.5)]
@@ -50,8 +62,37 @@ def force_colours(forces: np.ndarray) -> np.ndarray:
     return np.column_stack([rgb, np.ones(len(f))])
 
 
+def check_float32(data: ExportData) -> None:
+    """Refuse a form whose coordinates or forces 32-bit floats cannot hold, naming the first.
+
+    >>> from funicular.examples import chain
+    >>> from funicular.io.exporters import prepare
+    >>> model = chain(2)
+    >>> model.positions[1, 0] = 1e150
+    >>> check_float32(prepare(model))
+    Traceback (most recent call last):
+    ...
+    funicular.errors.ModelError: glTF stores float32 coordinates: particle 1 at \
+[1e+150, 0, 0] is beyond ±3.4e+38
+    """
+    for values, kind, item in (
+        (data.positions, "coordinates", "particle"),
+        (data.forces, "forces", "spring"),
+    ):
+        rows = np.asarray(values, float).reshape(len(values), -1)
+        outside = ~(np.abs(rows) <= FLOAT32_MAX).all(axis=1)
+        if outside.any():
+            i = int(np.argmax(outside))
+            shown = ", ".join(f"{v:.6g}" for v in rows[i])
+            at = f"at [{shown}]" if rows.shape[1] > 1 else f"carries {shown}"
+            raise ModelError(
+                f"glTF stores float32 {kind}: {item} {i} {at} is beyond ±{FLOAT32_MAX:.2g}"
+            )
+
+
 def _document(data: ExportData):
     g = require("pygltflib", "glTF", "gltf")
+    check_float32(data)
     blob = bytearray()
     views: list = []
     accessors: list = []

@@ -38,11 +38,12 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from ..errors import ModelError
+from .._validate import LARGEST, SMALLEST
+from ..errors import ModelError, quote
 from ..model import COMPRESSION_ONLY, TENSION_ONLY, Model
 from ..solvers.static import solve
 
-__all__ = ["LengthTrue", "design_lengths", "length_true"]
+__all__ = ["LengthTrue", "design_lengths", "length_true", "scaled_lengths"]
 
 NEWTON_FROM = 1e-3  # "auto" switches to Newton once the length error is this small
 
@@ -79,7 +80,11 @@ class LengthTrue(NamedTuple):
 
 
 def design_lengths(model: Model, lengths: Any = "drawn") -> np.ndarray:
-    """The design lengths: ``"drawn"`` (distances in the model), ``"rest"`` or an array (m,)."""
+    """The design lengths: ``"drawn"`` (distances in the model), ``"rest"`` or an array (m,).
+
+    Each must lie from :data:`~funicular._validate.SMALLEST` to
+    :data:`~funicular._validate.LARGEST` (the range of a rest length).
+    """
     if isinstance(lengths, str):
         if lengths == "drawn":
             x = model.positions
@@ -87,7 +92,7 @@ def design_lengths(model: Model, lengths: Any = "drawn") -> np.ndarray:
         elif lengths == "rest":
             out = np.array(model.springs_rest_lengths, float)
         else:
-            raise ModelError(f"lengths must be 'drawn', 'rest' or an array, got {lengths!r}")
+            raise ModelError(f"lengths must be 'drawn', 'rest' or an array, got {quote(lengths)}")
     else:
         out = np.array(lengths, float).reshape(-1)
         if out.shape != (model.n_springs,):
@@ -96,6 +101,44 @@ def design_lengths(model: Model, lengths: Any = "drawn") -> np.ndarray:
     if bad.any():
         s = int(np.flatnonzero(bad)[0])
         raise ModelError(f"spring {s} has design length {out[s]!r}; it must be positive")
+    s = _outside(out)
+    if s is not None:
+        raise ModelError(f"spring {s} has design length {out[s]:.6g}; {_RANGE}")
+    return out
+
+
+_RANGE = f"a length must be from {SMALLEST:.3g} to {LARGEST:.3g}"
+
+
+def _outside(lengths: np.ndarray) -> int | None:
+    """The first of ``lengths`` outside the range of a rest length, or None."""
+    bad = ~((lengths >= SMALLEST) & (lengths <= LARGEST))
+    return int(np.argmax(bad)) if bad.any() else None
+
+
+def scaled_lengths(model: Model, factor: float) -> np.ndarray:
+    """``factor`` times the drawn lengths as design lengths, refused unless each is in range.
+
+    A factor that makes a length underflow or overflow (or leave the range of
+    :func:`design_lengths`) is refused naming the spring, with no floating-point
+    warning.
+
+    >>> from funicular.examples import catenary
+    >>> scaled_lengths(catenary(7), 1e-300)
+    Traceback (most recent call last):
+    ...
+    funicular.errors.ModelError: scale 1e-300 gives spring 0 the design length 1.25e-300 \
+(1.25 × 1e-300); a length must be from 7.46e-155 to 1.34e+154
+    """
+    drawn = design_lengths(model, "drawn")
+    with np.errstate(over="ignore", under="ignore"):
+        out = float(factor) * drawn
+    s = _outside(out)
+    if s is not None:
+        raise ModelError(
+            f"scale {factor:g} gives spring {s} the design length {out[s]:.6g} "
+            f"({drawn[s]:.6g} × {factor:g}); {_RANGE}"
+        )
     return out
 
 

@@ -96,7 +96,8 @@ def form_report(model: Model, result: Any) -> dict[str, Any]:
     """Counts and extremes of a solved form: tension / compression / slack, forces, height.
 
     ``height`` is the lowest particle's level along gravity relative to the
-    supports' mean level (negative below them): the sag of a hanging form.
+    supports' mean level (negative below them): the sag of a hanging form (0
+    for a model of no particles).
     """
     axis = vertical_axis(model)
     up = -np.sign(model.gravity[axis]) if model.gravity[axis] else 1.0
@@ -108,7 +109,7 @@ def form_report(model: Model, result: Any) -> dict[str, Any]:
         {
             "springs": int(model.n_springs),
             "particles": int(model.n_particles),
-            "height": float(z.min() - level),
+            "height": float(z.min() - level) if len(z) else 0.0,  # no particles: no sag
             "converged": bool(result.converged),
         }
     )
