@@ -25,7 +25,7 @@ import typing
 from collections.abc import Callable
 from typing import Any
 
-from ..errors import ModelError
+from ..errors import ModelError, quote
 from ..model import Model
 from ._common import MAX_PARTICLES, MAX_SPRINGS, check_size
 from .force_density import cable_net, compression_grid
@@ -142,7 +142,7 @@ def parameters(name: str) -> dict[str, tuple[Any, Any]]:
 def _entry(name: str) -> tuple[Callable[..., Model], str, dict[str, Any]]:
     if name not in EXAMPLES:
         known = ", ".join(sorted(EXAMPLES))
-        raise ModelError(f"unknown example {name!r}; the examples are: {known}")
+        raise ModelError(f"unknown example {quote(name)}; the examples are: {known}")
     return EXAMPLES[name]
 
 
@@ -160,7 +160,7 @@ def build(name: str, **params: Any) -> Model:
     unknown = [p for p in params if p not in known]
     if unknown:
         raise ModelError(
-            f"example {name!r} has no parameter {unknown[0]!r}; its parameters are: "
+            f"example {quote(name)} has no parameter {quote(unknown[0])}; its parameters are: "
             + ", ".join(known)
         )
     model = builder(**{**defaults, **params})

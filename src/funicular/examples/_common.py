@@ -7,7 +7,7 @@ import math
 import numpy as np
 
 from .. import _validate
-from ..errors import ModelError
+from ..errors import ModelError, quote
 
 
 def _positive(value: float, what: str) -> float:
@@ -17,7 +17,7 @@ def _positive(value: float, what: str) -> float:
     except ModelError:  # not a number, or not finite: one message for all
         number = math.nan
     if not number > 0:
-        raise ModelError(f"{what} must be a finite number > 0, got {value!r}")
+        raise ModelError(f"{what} must be a finite number > 0, got {quote(value)}")
     return number
 
 
@@ -61,5 +61,5 @@ def _count(value: int, low: int, what: str) -> int:
         isinstance(value, (int, np.integer)) or float(value).is_integer()
     )
     if not whole or int(value) < low:
-        raise ModelError(f"{what} must be an integer >= {low}, got {value!r}")
+        raise ModelError(f"{what} must be an integer >= {low}, got {quote(value)}")
     return int(value)

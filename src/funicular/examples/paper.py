@@ -12,7 +12,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from ..errors import ModelError
+from ..errors import ModelError, quote
 from ..model import Model
 from ._common import _count, _positive, check_size
 
@@ -183,7 +183,7 @@ def chains(
     segments = _count(segments, 1, "segments")
     check_size(6 + 5 * (segments - 1), 5 * segments)
     if not slack > 0:
-        raise ModelError(f"slack must be > 0, got {slack!r}")
+        raise ModelError(f"slack must be > 0, got {quote(slack)}")
     net = _Net()
     supports = [net.particle([span * f, 0.0, 0.0], fixed=True) for f in (0, 1 / 3, 2 / 3, 1)]
     planar = [False, True, False]  # free particles: restrain y only
@@ -234,9 +234,11 @@ def three_bar(
     check_size(4, 3)  # a fixed size, under the same rule as every builder
     xs = [float(v) for v in supports_x]
     if len(xs) != 3:
-        raise ModelError(f"supports_x must be 3 numbers (left, middle, right), got {supports_x!r}")
+        raise ModelError(
+            f"supports_x must be 3 numbers (left, middle, right), got {quote(supports_x)}"
+        )
     if not xs[0] < xs[1] < xs[2]:
-        raise ModelError(f"supports_x must increase from left to right, got {xs}")
+        raise ModelError(f"supports_x must increase from left to right, got {quote(xs)}")
     height = _positive(height, "height")
     positions = np.array([[0.0, 0.0, 0.0]] + [[x, 0.0, height] for x in xs])
     fixed = np.ones((4, 3), bool)
@@ -249,7 +251,9 @@ def three_bar(
     rest = lengths.copy()
     rest[1] += float(cd_extra_length)
     if not rest[1] > 0:
-        raise ModelError(f"cd_extra_length {cd_extra_length!r} leaves CD no positive rest length")
+        raise ModelError(
+            f"cd_extra_length {quote(cd_extra_length)} leaves CD no positive rest length"
+        )
     loads = np.zeros((4, 3))
     loads[0, 2] = -float(load)
     return Model(
@@ -311,7 +315,7 @@ def cone_dome(
     (129, 240, 16)
     """
     if shape not in ("dome", "cone"):
-        raise ModelError(f"shape must be 'dome' or 'cone', got {shape!r}")
+        raise ModelError(f"shape must be 'dome' or 'cone', got {quote(shape)}")
     radius, rise = _positive(radius, "radius"), _positive(rise, "rise")
     rings, radials = _count(rings, 2, "rings"), _count(radials, 3, "radials")
     check_size(1 + rings * radials, (2 * rings - 1) * radials)
@@ -428,14 +432,14 @@ def grid(
     if supports is None:
         a, b = int(inset), n - 1 - int(inset)
         if not 0 <= a <= b:
-            raise ModelError(f"inset {inset!r} does not fit a grid of {n} particles per side")
+            raise ModelError(f"inset {quote(inset)} does not fit a grid of {n} particles per side")
         supports = [(a, a), (a, b), (b, a), (b, b)]
     fixed = np.zeros((n * n, 3), bool)
     for item in supports:
         try:
             r, c = (int(v) for v in item)
         except (TypeError, ValueError):
-            raise ModelError(f"a support must be a (row, column) pair, got {item!r}") from None
+            raise ModelError(f"a support must be a (row, column) pair, got {quote(item)}") from None
         if not (0 <= r < n and 0 <= c < n):
             raise ModelError(f"support node ({r}, {c}) is outside the {n}×{n} grid")
         fixed[index[r, c]] = True

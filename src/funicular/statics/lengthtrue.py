@@ -327,11 +327,11 @@ def length_true(
         length is the wrong side of what it can carry.
     """
     if not tolerance > 0:
-        raise ModelError(f"tolerance must be > 0, got {tolerance!r}")
+        raise ModelError(f"tolerance must be > 0, got {quote(tolerance)}")
     if int(max_iterations) < 0:
-        raise ModelError(f"max_iterations must be >= 0, got {max_iterations!r}")
+        raise ModelError(f"max_iterations must be >= 0, got {quote(max_iterations)}")
     if method not in ("auto", "newton", "update"):
-        raise ModelError(f"method must be 'auto', 'newton' or 'update', got {method!r}")
+        raise ModelError(f"method must be 'auto', 'newton' or 'update', got {quote(method)}")
     target = design_lengths(model, lengths)
     solve_tol = max(tolerance / 100.0, 1e-13) if solve_tolerance is None else solve_tolerance
     current = model.copy()
