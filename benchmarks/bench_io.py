@@ -38,6 +38,7 @@ from bench_static import irregular_net  # noqa: E402
 
 from funicular.io import model_file  # noqa: E402
 from funicular.io.atomic import write_text_atomic  # noqa: E402
+from funicular.io.model_file import write_model  # noqa: E402
 from funicular.io.result import StateResult, result_document, write_result  # noqa: E402
 from funicular.model import Model  # noqa: E402
 
@@ -116,9 +117,9 @@ def measure(n: int, repeat: int) -> None:
         def indented(doc, target):
             write_text_atomic(target, json.dumps(doc, indent=1, allow_nan=False) + "\n")
 
-        write_new = best(lambda: model.to_file(path), repeat)
+        write_new = best(lambda: write_model(path, model), repeat)
         write_old = best(lambda: indented(model_file.model_document(model), path), repeat)
-        model.to_file(path)
+        write_model(path, model)
         size = os.path.getsize(path) / 1e6
         read_new = best(lambda: model_file.read_model(path), repeat)
         read_old = best(lambda: entry_by_entry(path), repeat)

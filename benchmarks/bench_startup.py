@@ -35,15 +35,16 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
 
-from funicular import Model  # noqa: E402
+from funicular import ModelBuilder  # noqa: E402
+from funicular.io.model_file import write_model  # noqa: E402
 
 
 def one_spring(path: str) -> None:
-    model = Model()
-    a = model.add_particle([0, 0, 0], fixed=True)
-    b = model.add_particle([1, 0, 0])
-    model.add_spring(a, b, stiffness=100.0)
-    model.to_file(path)
+    builder = ModelBuilder()
+    a = builder.add_particle([0, 0, 0], fixed=True)
+    b = builder.add_particle([1, 0, 0])
+    builder.add_spring(a, b, stiffness=100.0)
+    write_model(path, builder.build())
 
 
 def wall(command: list[str], env: dict) -> float:

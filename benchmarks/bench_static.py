@@ -50,6 +50,7 @@ import numpy as np
 
 import funicular
 from funicular.examples import grid
+from funicular.io.model_file import write_model
 from funicular.linalg import available_backends, default_backend
 
 KS = (1e2, 1e4, 1e6)
@@ -129,7 +130,7 @@ def whole_process(model, extra: list[str] = ()) -> tuple[float, float, str]:
     """Wall time, peak memory (GB) and summary of ``funicular solve`` on the model's file."""
     with tempfile.TemporaryDirectory() as tmp:
         path = os.path.join(tmp, "model.json")
-        model.to_file(path)
+        write_model(path, model)
         command = [sys.executable, "-m", "funicular", "solve", path, "-o"]
         wall, peak, out = run_child([*command, os.path.join(tmp, "r.json"), *extra])
     summary = next((line for line in out.splitlines() if line.startswith("iterations")), "")

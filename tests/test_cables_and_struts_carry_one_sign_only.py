@@ -2,18 +2,18 @@
 
 import numpy as np
 
-from funicular import Model, solve
+from funicular import ModelBuilder, solve
 from funicular.model import TENSION_ONLY
 
 
 def hanger(behavior, rest=1.5):
-    m = Model()
-    top = m.add_particle([0, 0, 1], mass=0.0, fixed=True)
-    mid = m.add_particle([0, 0, 0], mass=1.0)
-    low = m.add_particle([0, 0, -1.0], mass=0.0, fixed=True)
-    m.add_spring(top, mid, stiffness=1e3)
-    m.add_spring(mid, low, stiffness=1e3, rest_length=rest, behavior=behavior)
-    return m
+    b = ModelBuilder()
+    top = b.add_particle([0, 0, 1], mass=0.0, fixed=True)
+    mid = b.add_particle([0, 0, 0], mass=1.0)
+    low = b.add_particle([0, 0, -1.0], mass=0.0, fixed=True)
+    b.add_spring(top, mid, stiffness=1e3)
+    b.add_spring(mid, low, stiffness=1e3, rest_length=rest, behavior=behavior)
+    return b.build()
 
 
 def test_a_long_cable_below_a_mass_goes_slack():
@@ -37,8 +37,10 @@ def test_a_tension_only_net_in_equilibrium_has_no_compression():
     from funicular.examples import grid
 
     model = grid(9, inset=2, stiffness=200.0)
-    model.springs_behavior[:] = TENSION_ONLY
-    model.springs_rest_lengths *= 1.05
+    model = model.replace(
+        springs_behavior=np.full(model.n_springs, TENSION_ONLY),
+        springs_rest_lengths=model.springs_rest_lengths * 1.05,
+    )
     result = solve(model)
     assert result.converged
     assert result.forces.min() >= 0.0

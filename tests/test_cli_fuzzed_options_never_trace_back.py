@@ -27,6 +27,7 @@ from hypothesis import strategies as st
 
 from funicular.cli import build_parser, command_modules, main
 from funicular.examples import build, parameters
+from funicular.io.model_file import write_model
 
 #: Commands that run until they are stopped (a server), not fuzzed here.
 SERVES_UNTIL_STOPPED = {"live"}
@@ -130,7 +131,7 @@ def _workspace() -> Path:
     """A fresh folder with a tiny model, its result, an empty output folder and a folder."""
     folder = Path(tempfile.mkdtemp(prefix="funicular-fuzz-"))
     small = build("chain-40", **SMALL_EXAMPLES["chain-40"])
-    small.to_file(folder / "model.json")
+    write_model(folder / "model.json", small)
     from funicular.io.result import write_result
     from funicular.solvers.static import solve
 

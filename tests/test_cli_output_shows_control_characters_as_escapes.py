@@ -13,22 +13,22 @@ import re
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from funicular.builder import ModelBuilder
 from funicular.cli import main
 from funicular.io.escape import terminal_text
 from funicular.io.model_file import write_model
-from funicular.model import Model
 
 # what a terminal may act on: C0 but tab/newline/CR, DEL, C1, and format characters
 ACTING = re.compile("[\x00-\x08\x0b\x0c\x0e-\x1f\x7f-\x9f\u200b-\u200f\u202a-\u202e\u2066-\u2069]")
 
 
 def hostile_model(tmp_path, name, unit):
-    m = Model(name=name, units={"force": unit, "length": unit})
+    m = ModelBuilder(name=name, units={"force": unit, "length": unit})
     a = m.add_particle([0.0, 0.0, 0.0], fixed=True)
     b = m.add_particle([1.0, 0.0, -1.0], mass=1.0)
     m.add_spring(a, b, stiffness=1e3, rest_length=1.2, group=name)
     path = tmp_path / "m.json"
-    write_model(path, m)
+    write_model(path, m.build())
     return path
 
 

@@ -2,6 +2,7 @@
 
 from funicular import examples
 from funicular.cli import main
+from funicular.io.model_file import write_model
 
 
 def test_import_without_a_known_suffix_asks_for_the_format_option(tmp_path, capsys):
@@ -16,7 +17,7 @@ def test_import_without_a_known_suffix_asks_for_the_format_option(tmp_path, caps
 
 def test_export_without_a_known_suffix_asks_for_the_format_option(tmp_path, capsys):
     model = tmp_path / "m.json"
-    examples.build("chain-40").to_file(model)
+    write_model(model, examples.build("chain-40"))
     assert main(["export", str(model), "-o", str(tmp_path / "x.zzz")]) == 2
     err = capsys.readouterr().err
     assert "cannot tell the export format from" in err and "give --format (" in err

@@ -77,7 +77,9 @@ def test_the_start_holds_loads_and_stiffnesses_too():
     target_model = model.copy()
     target_model.springs_stiffness = rng.uniform(100.0, 300.0, model.n_springs)
     free = np.flatnonzero(~model.fixed.all(axis=1))
-    target_model.loads[free, 2] = rng.uniform(-2.0, 0.0, len(free))
+    loads = target_model.loads.copy()
+    loads[free, 2] = rng.uniform(-2.0, 0.0, len(free))
+    target_model.loads = loads
     target = solve(target_model)
     parameters = [{"kind": "stiffness", "springs": "all", "min": 10.0, "max": 1e3},
                   {"kind": "load", "particles": free.tolist(), "axes": "z", "min": -5.0,

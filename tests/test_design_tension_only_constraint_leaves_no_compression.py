@@ -13,7 +13,9 @@ def test_no_member_is_left_in_compression(method):
     model = grid(6, inset=0, stiffness=60.0)
     # long members are pushed into compression as the net hangs; the goal asks for a deeper
     # sag, which compressed members would also give
-    model.springs_rest_lengths[::3] *= 1.6
+    rest = model.springs_rest_lengths.copy()
+    rest[::3] *= 1.6
+    model = model.replace(springs_rest_lengths=rest)
     before = solve(model)
     assert (before.forces < 0).sum() >= 3
     free = np.flatnonzero(~model.fixed.any(axis=1))

@@ -61,7 +61,7 @@ def random_net(seed: int):
     m = model.n_springs
     model.springs_behavior = rng.integers(0, 3, size=m)
     model.springs_damping = rng.uniform(0.0, 3.0, size=m) * (rng.random(m) < 0.5)
-    model.fixed[7] = [False, True, False]
+    model = model.with_released(7).with_fixed(7, "y")
     x = model.positions + 0.3 * rng.normal(size=model.positions.shape)
     v = np.where(model.fixed, 0.0, rng.normal(size=x.shape))
     return model, x, v, rng

@@ -21,8 +21,7 @@ def static_form():
 @pytest.mark.parametrize("integrator", INTEGRATORS)
 def test_damped_chain_settles_to_the_static_solvers_form(static_form, integrator):
     model, expected = static_form
-    model = model.copy()
-    model.springs_damping[:] = 5.0  # along the springs, on relative velocity
+    model = model.replace(springs_damping=5.0)  # along the springs, on relative velocity
     run = simulate(
         model,
         integrator=integrator,

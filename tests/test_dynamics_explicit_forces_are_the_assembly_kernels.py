@@ -30,7 +30,7 @@ def test_accelerations_equal_the_per_spring_formulas(seed, drag):
         rng.random(model.n_springs) < 0.5
     )
     model.springs_behavior = rng.integers(0, 3, size=model.n_springs)
-    model.fixed[3] = [False, True, False]  # a partial support
+    model = model.with_released(3).with_fixed(3, "y")  # a partial support
     x = model.positions + 0.3 * rng.normal(size=model.positions.shape)
     v = rng.normal(size=x.shape)
     system = MotionSystem(model, drag=drag)

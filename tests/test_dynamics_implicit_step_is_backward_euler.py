@@ -25,9 +25,9 @@ from funicular.structure import BlockScatter, build_structure
 @settings(max_examples=20, deadline=None)
 @given(st.integers(0, 2**32 - 1), st.integers(0, 8))
 def test_block_assembly_equals_the_core_scatter(seed, fixed_axis_particle):
-    model = grid(4, inset=1)
-    model.fixed[fixed_axis_particle] = [True, False, True]  # partial supports too
-    model.add_particle([9.0, 9.0, 9.0])  # one with no spring
+    model = grid(4, inset=1).with_released(fixed_axis_particle)
+    model = model.with_fixed(fixed_axis_particle, "xz")  # partial supports too
+    model = model.with_particle([9.0, 9.0, 9.0])  # one with no spring
     structure = build_structure(model.springs_ends, model.fixed)
     rng = np.random.default_rng(seed)
     b = rng.normal(size=(model.n_springs, 3, 3))
@@ -40,8 +40,7 @@ def test_block_assembly_equals_the_core_scatter(seed, fixed_axis_particle):
 
 
 def test_one_step_equals_the_dense_baraff_witkin_step():
-    model = grid(4, inset=1)
-    model.springs_damping[:] = 3.0
+    model = grid(4, inset=1).replace(springs_damping=3.0)
     rng = np.random.default_rng(7)
     x = model.positions + 0.05 * rng.normal(size=model.positions.shape)
     x[model.fixed] = model.positions[model.fixed]
@@ -83,8 +82,7 @@ def test_one_step_equals_the_dense_baraff_witkin_step():
 @settings(max_examples=20, deadline=None)
 @given(st.integers(0, 2**32 - 1), st.booleans())
 def test_matrix_free_products_equal_the_assembled_matrix(seed, damped):
-    model = grid(5, inset=1)
-    model.fixed[7] = [False, True, False]  # a partial support too
+    model = grid(5, inset=1).with_released(7).with_fixed(7, "y")  # a partial support too
     rng = np.random.default_rng(seed)
     x = model.positions + 0.2 * rng.normal(size=model.positions.shape)
     integrator = ImplicitEulerIntegrator(model, drag=0.7)

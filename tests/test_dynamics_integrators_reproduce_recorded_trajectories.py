@@ -31,9 +31,10 @@ STEPS = {"implicit": 1 / 30, "rk4": 1 / 15, "semi-implicit": 1 / 30}
 
 def net():
     model = grid(5, inset=1, stiffness=200.0)
-    model.springs_damping[::3] = 1.5
-    model.springs_behavior[::4] = 1  # tension-only
-    return model
+    damping, behavior = model.springs_damping.copy(), model.springs_behavior.copy()
+    damping[::3] = 1.5
+    behavior[::4] = 1  # tension-only
+    return model.replace(springs_damping=damping, springs_behavior=behavior)
 
 
 def start(model):

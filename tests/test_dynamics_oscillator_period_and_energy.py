@@ -10,7 +10,7 @@ import math
 import numpy as np
 import pytest
 
-from funicular import Model
+from funicular import Model, ModelBuilder
 from funicular.solvers.dynamics import StopRules, simulate
 
 M, K, AMPLITUDE = 2.0, 200.0, 0.1
@@ -19,11 +19,11 @@ PERIOD = 2 * math.pi / OMEGA
 
 
 def oscillator() -> Model:
-    model = Model(gravity=(0.0, 0.0, 0.0))
-    model.add_particle([0.0, 0.0, 0.0], fixed=True, mass=0.0)
-    model.add_particle([1.0 + AMPLITUDE, 0.0, 0.0], mass=M)
-    model.add_spring(0, 1, stiffness=K, rest_length=1.0)
-    return model
+    builder = ModelBuilder(gravity=(0.0, 0.0, 0.0))
+    builder.add_particle([0.0, 0.0, 0.0], fixed=True, mass=0.0)
+    builder.add_particle([1.0 + AMPLITUDE, 0.0, 0.0], mass=M)
+    builder.add_spring(0, 1, stiffness=K, rest_length=1.0)
+    return builder.build()
 
 
 def run(integrator, dt, periods):

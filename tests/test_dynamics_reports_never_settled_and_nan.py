@@ -3,15 +3,13 @@
 import numpy as np
 import pytest
 
-from funicular import Model
+from funicular import Model, ModelBuilder
 from funicular.examples import chain
 from funicular.solvers.dynamics import INTEGRATORS, StopRules, simulate
 
 
 def loose_particle_model() -> Model:
-    model = chain(4)
-    model.add_particle([2.0, 1.0, 0.0], mass=1.0)  # held by nothing
-    return model
+    return chain(4).with_particle([2.0, 1.0, 0.0], mass=1.0)  # held by nothing
 
 
 @pytest.mark.parametrize("integrator", INTEGRATORS)
@@ -30,8 +28,7 @@ def test_unsupported_model_ends_on_its_limit_saying_never_settled(integrator):
 
 
 def test_free_fall_is_exact_with_rk4():
-    model = Model()
-    model.add_particle([0.0, 0.0, 0.0])
+    model = Model(positions=[[0.0, 0.0, 0.0]])
     run = simulate(model, integrator="rk4", dt=0.1, stop=StopRules(max_steps=10))
     assert run.state.positions[0, 2] == pytest.approx(-0.5 * 9.81 * 1.0**2, rel=1e-12)
     assert run.stopped_by == "max_steps"
@@ -40,8 +37,9 @@ def test_free_fall_is_exact_with_rk4():
 
 @pytest.mark.parametrize("integrator", INTEGRATORS)
 def test_an_overflow_is_caught_at_the_step_it_appears(integrator):
-    model = Model()  # a speck of dust under a huge load: its acceleration overflows
-    model.add_particle([0.0, 0.0, 0.0], mass=1e-200, load=[0.0, 0.0, -1e150])
+    builder = ModelBuilder()  # a speck of dust under a huge load: its acceleration overflows
+    builder.add_particle([0.0, 0.0, 0.0], mass=1e-200, load=[0.0, 0.0, -1e150])
+    model = builder.build()
     seen = []
     run = simulate(
         model,

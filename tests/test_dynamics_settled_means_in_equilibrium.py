@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from funicular import Model
+from funicular import ModelBuilder
 from funicular.examples import chain
 from funicular.solvers.dynamics import INTEGRATORS, StopRules, simulate
 
@@ -39,10 +39,11 @@ def test_a_settled_run_reports_its_residual_and_is_in_equilibrium():
 def test_a_turning_point_does_not_stop_the_run():
     # one mass on a spring released from rest bobs: at the bottom turning point its speed
     # passes through zero while the spring pulls 2 m g, far from balancing its weight
-    model = Model()
-    model.add_particle([0.0, 0.0, 0.0], fixed=True)
-    model.add_particle([0.0, 0.0, -1.0])
-    model.add_spring(0, 1, stiffness=50.0, rest_length=1.0)
+    builder = ModelBuilder()
+    builder.add_particle([0.0, 0.0, 0.0], fixed=True)
+    builder.add_particle([0.0, 0.0, -1.0])
+    builder.add_spring(0, 1, stiffness=50.0, rest_length=1.0)
+    model = builder.build()
     speeds = []
     run = simulate(
         model,
@@ -60,8 +61,7 @@ def test_a_turning_point_does_not_stop_the_run():
 
 @pytest.mark.parametrize("integrator", ["rk4", "semi-implicit"])
 def test_an_explicit_run_with_only_axial_dampers_says_what_to_add(integrator):
-    model = chain(6)
-    model.springs_damping[:] = 5.0
+    model = chain(6).replace(springs_damping=5.0)
     run = simulate(model, integrator=integrator, stop=StopRules(max_speed=1e-4, max_time=10.0))
     assert not run.settled
     assert run.stop_reason == (
@@ -81,8 +81,7 @@ def test_an_explicit_run_with_no_damping_at_all_says_so():
 
 @pytest.mark.parametrize("fix", [{"drag": 2.0}, {"kinetic_damping": True}])
 def test_the_advice_given_is_what_settles_it(fix):
-    model = chain(6)
-    model.springs_damping[:] = 5.0
+    model = chain(6).replace(springs_damping=5.0)
     run = simulate(model, integrator="rk4", stop=StopRules(max_speed=1e-4, max_time=120.0), **fix)
     assert run.settled, run.stop_reason
     assert run.relative_residual <= 1e-3
@@ -94,8 +93,7 @@ def test_no_damping_advice_when_something_damps_or_it_falls(integrator):
         chain(6), integrator=integrator, drag=0.01, stop=StopRules(max_speed=1e-9, max_time=0.5)
     )
     assert damped.stop_reason.endswith("; never settled")
-    falling = chain(4)
-    falling.fixed[:] = False
+    falling = chain(4).replace(fixed=None)
     run = simulate(falling, integrator=integrator, stop=StopRules(max_speed=1e-4, max_time=0.5))
     assert "free-falling" in run.stop_reason and "add drag" not in run.stop_reason
 

@@ -8,12 +8,13 @@ import pytest
 from funicular import solve
 from funicular.cli import main
 from funicular.examples import chain
+from funicular.io.model_file import write_model
 from funicular.io.result import read_result
 from funicular.plots.animation import read_frames
 
 
 def test_simulate_settles_and_writes_the_result_like_solve(tmp_path, capsys):
-    chain(8).to_file(tmp_path / "m.json")
+    write_model(tmp_path / "m.json", chain(8))
     code = main(
         [
             "simulate",
@@ -46,9 +47,8 @@ def test_simulate_settles_and_writes_the_result_like_solve(tmp_path, capsys):
 
 
 def test_a_model_that_never_settles_exits_1(tmp_path, capsys):
-    model = chain(3)
-    model.add_particle([1.0, 1.0, 0.0])
-    model.to_file(tmp_path / "loose.json")
+    model = chain(3).with_particle([1.0, 1.0, 0.0])
+    write_model(tmp_path / "loose.json", model)
     code = main(["simulate", str(tmp_path / "loose.json"), "--max-time", "0.5"])
     out, _ = capsys.readouterr()
     assert code == 1

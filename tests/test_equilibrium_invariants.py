@@ -4,7 +4,7 @@ import numpy as np
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from funicular import Model, solve
+from funicular import ModelBuilder, solve
 from funicular.analysis import load_scale, particles_reactions, reactions_balance
 from funicular.examples import chain, grid
 
@@ -79,9 +79,12 @@ def test_moving_the_whole_model_moves_the_answer_and_changes_no_force(shift, k, 
 def test_reactions_balance_loads_for_any_masses_and_point_loads(masses, loads):
     n = len(masses) + 1
     model = chain(n, rest_length=1.1, span=n * 0.9, stiffness=1e4)
-    model.masses[1:-1] = masses[: n - 1]
+    weights = model.masses.copy()
+    weights[1:-1] = masses[: n - 1]
+    builder = ModelBuilder.from_model(model.replace(masses=weights))
     for i, p in enumerate(loads[: n - 1]):
-        model.load(i + 1, [p, 0.0, -abs(p)])
+        builder.add_load(i + 1, [p, 0.0, -abs(p)])
+    model = builder.build()
     # Σ reactions + Σ loads = Σ out-of-balance forces, exactly (the springs' forces cancel):
     # reactions balance the loads to the solver's tolerance summed over the free dofs, so
     # solve to round-off
@@ -97,14 +100,14 @@ def test_reactions_balance_loads_for_any_masses_and_point_loads(masses, loads):
 
 
 def test_supports_restrained_on_one_axis_only_react_on_that_axis():
-    m = Model()
+    m = ModelBuilder()
     a = m.add_particle([0, 0, 0], fixed=True)
     b = m.add_particle([1, 0, 0])
     c = m.add_particle([2, 0, 0], fixed="xz")
     m.add_spring(a, b, stiffness=1e3, rest_length=1.2)
     m.add_spring(b, c, stiffness=1e3, rest_length=1.2)
     m.fix(b, "y")
-    result = solve(m)
+    result = solve(m.build())
     assert result.converged
     assert result.reactions[c, 1] == 0.0 and result.reactions[b, 0] == 0.0
     assert abs(result.reactions[b, 1]) < 1e-12  # planar: no out-of-plane force

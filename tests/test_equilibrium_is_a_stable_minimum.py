@@ -74,9 +74,11 @@ def test_an_arch_drawn_in_unstable_equilibrium_is_left_for_the_hanging_form():
     hanging = solve(chain(10, rest_length=1.3, span=10.0, stiffness=1e3))
     model = chain(10, rest_length=1.3, span=10.0, stiffness=1e3)
     # rest lengths that make the mirrored (standing) form an exact compression equilibrium
-    model.springs_rest_lengths[:] = hanging.lengths + hanging.forces / model.springs_k
-    model.positions = standing_positions(model, hanging.positions)
-    model.fixed[:, 1] = True  # keep it planar
+    model = model.replace(
+        springs_rest_lengths=hanging.lengths + hanging.forces / model.springs_k,
+        positions=standing_positions(model, hanging.positions),
+    )
+    model = model.with_fixed(list(range(model.n_particles)), "y")  # keep it planar
     drawn = np.abs(particles_residuals(model, model.positions)).max() / load_scale(model)
     assert drawn < 1e-9  # the drawn arch is in equilibrium ...
     result = solve(model)
@@ -90,8 +92,10 @@ def test_an_arch_drawn_in_unstable_equilibrium_is_left_for_the_hanging_form():
 def test_a_saddle_is_reported_when_escape_is_not_allowed():
     hanging = solve(chain(6, rest_length=1.3, span=5.0, stiffness=1e3))
     model = chain(6, rest_length=1.3, span=5.0, stiffness=1e3)
-    model.springs_rest_lengths[:] = hanging.lengths + hanging.forces / model.springs_k
-    model.positions = standing_positions(model, hanging.positions)
+    model = model.replace(
+        springs_rest_lengths=hanging.lengths + hanging.forces / model.springs_k,
+        positions=standing_positions(model, hanging.positions),
+    )
     from funicular.solvers import static
 
     structure = static.build_structure(model.springs_ends, model.fixed)

@@ -10,8 +10,8 @@ import pytest
 from funicular.analysis import particles_residuals
 from funicular.cli import main
 from funicular.examples import EXAMPLES, build
+from funicular.io.model_file import read_model
 from funicular.io.result import read_result
-from funicular.model import Model
 
 PNG = b"\x89PNG\r\n\x1a\n"
 
@@ -38,14 +38,14 @@ def test_example_writes_the_model_with_converted_parameters(tmp_path, capsys):
     )  # fmt: skip
     assert code == 0
     assert "wrote" in capsys.readouterr().out
-    model = Model.from_file(out)
+    model = read_model(out)
     expected = build("gridshell", n=12, stiffness=30.0, supports=[(0, 0), (0, 11), (11, 0),
                                                                    (11, 11), (5, 6)])  # fmt: skip
     assert np.array_equal(model.positions, expected.positions)
     assert np.array_equal(model.fixed, expected.fixed)
     assert np.allclose(model.springs_k, 30.0)
     assert main(["example", "cathedral", "--towers", "yes", "--bays", "2", "-o", str(out)]) == 0
-    assert Model.from_file(out).n_particles == build("cathedral", towers=True, bays=2).n_particles
+    assert read_model(out).n_particles == build("cathedral", towers=True, bays=2).n_particles
 
 
 @pytest.mark.parametrize(

@@ -37,9 +37,11 @@ def net():
 def slack_chain():
     """A chain with cables that go slack and a strut: all three states and behaviours."""
     model = chain(6, rest_length=1.0, span=10.0)
-    model.springs_behavior[[1, 4]] = 1  # tension only, shorter than its rest length: slack
-    model.springs_behavior[2] = 2  # compression only, shorter than its rest length: a strut
-    model.springs_rest_lengths[[1, 2, 4]] = 3.0
+    behavior, rest = model.springs_behavior.copy(), model.springs_rest_lengths.copy()
+    behavior[[1, 4]] = 1  # tension only, shorter than its rest length: slack
+    behavior[2] = 2  # compression only, shorter than its rest length: a strut
+    rest[[1, 2, 4]] = 3.0
+    model = model.replace(springs_behavior=behavior, springs_rest_lengths=rest)
     positions = model.positions.copy()
     positions[1:-1, 2] = -np.array([1.0, 1.5, 1.7, 1.5, 1.0])
     return model, positions

@@ -21,6 +21,7 @@ from funicular import Model, solve
 from funicular.cli import main
 from funicular.errors import ModelError
 from funicular.io.exporters import FORMATS, export
+from funicular.io.model_file import model_document, model_from_document, read_model, write_model
 from funicular.io.result import read_result, write_result
 
 ezdxf = pytest.importorskip("ezdxf", reason="the cad extra (ezdxf) is not installed")
@@ -186,8 +187,8 @@ def test_compas_json_keeps_the_strings_exactly(forms, tmp_path):
 
 def test_model_and_result_files_keep_the_strings_exactly(forms, tmp_path):
     hostile, _, x = forms
-    hostile.to_file(tmp_path / "m.json")
-    back = Model.from_file(tmp_path / "m.json")
+    write_model(tmp_path / "m.json", hostile)
+    back = read_model(tmp_path / "m.json")
     assert back.name == HOSTILE_NAME and back.units == HOSTILE_UNITS
     assert back.springs_groups.tolist() == HOSTILE_GROUPS
     result = solve(hostile)
@@ -200,7 +201,7 @@ def test_model_and_result_files_keep_the_strings_exactly(forms, tmp_path):
 @pytest.mark.parametrize("fmt", sorted(FORMATS))
 def test_the_export_command_writes_every_format_of_a_hostile_model(forms, tmp_path, fmt):
     hostile, _, _ = forms
-    hostile.to_file(tmp_path / "m.json")
+    write_model(tmp_path / "m.json", hostile)
     target = tmp_path / f"out{FORMATS[fmt].suffix}"
     assert main(["export", str(tmp_path / "m.json"), "--format", fmt, "-o", str(target)]) == 0
     assert target.stat().st_size > 0
@@ -216,7 +217,7 @@ def test_the_export_command_writes_every_format_of_a_hostile_model(forms, tmp_pa
     ],
 )
 def test_a_string_no_file_can_hold_is_refused_when_the_model_is_read(forms, where, message):
-    doc = forms[1].to_dict()
+    doc = model_document(forms[1])
     if where == "name":
         doc["name"] = "\ud800"
     elif where == "group":
@@ -224,13 +225,13 @@ def test_a_string_no_file_can_hold_is_refused_when_the_model_is_read(forms, wher
     else:
         doc["units"]["force"] = "\ud800"
     with pytest.raises(ModelError) as info:
-        Model.from_dict(doc)
+        model_from_document(doc)
     assert str(info.value) == message
 
 
 def test_run_export_writes_scripts_that_execute_nothing_from_the_model(forms, tmp_path):
     hostile, _, _ = forms
-    hostile.to_file(tmp_path / "m.json")
+    write_model(tmp_path / "m.json", hostile)
     out = tmp_path / "run"
     argv = ["run", str(tmp_path / "m.json"), "-o", str(out), "--no-figures"]
     assert main([*argv, "--export", "opensees,obj"]) == 0

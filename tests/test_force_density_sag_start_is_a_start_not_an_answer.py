@@ -13,7 +13,7 @@ import json
 import numpy as np
 import pytest
 
-from funicular import Model, solve
+from funicular import Model, ModelBuilder, solve
 from funicular.cli import main
 from funicular.examples import build, grid
 from funicular.solvers._newton import Problem
@@ -27,7 +27,7 @@ def problem_of(model: Model) -> Problem:
 
 
 def chain(segments: int, weight: float, ends=True, loads=None) -> Model:
-    m = Model(gravity=(0.0, 0.0, -1.0))
+    m = ModelBuilder(gravity=(0.0, 0.0, -1.0))
     ids = [
         m.add_particle(
             [i, 0, 0],
@@ -39,7 +39,7 @@ def chain(segments: int, weight: float, ends=True, loads=None) -> Model:
     ]
     for a, b in zip(ids, ids[1:], strict=False):
         m.add_spring(a, b, stiffness=100.0)
-    return m
+    return m.build()
 
 
 @pytest.mark.parametrize("segments", [2, 5, 12])

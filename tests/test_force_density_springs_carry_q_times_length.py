@@ -16,20 +16,21 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from funicular import Model, solve
+from funicular import Model, ModelBuilder, solve
 from funicular.analysis import particles_residuals, springs_forces, springs_lengths
 from funicular.errors import ModelError
+from funicular.io.model_file import model_document, model_from_document, read_model, write_model
 
 
 def _chain(qs: list[float], masses: list[float]) -> Model:
-    model = Model(name="force-density chain")
+    builder = ModelBuilder(name="force-density chain")
     n = len(qs) + 1
     for i in range(n):
         end = i in (0, n - 1)
-        model.add_particle([float(i), 0.0, 0.0], mass=0.0 if end else masses[i - 1], fixed=end)
+        builder.add_particle([float(i), 0.0, 0.0], mass=0.0 if end else masses[i - 1], fixed=end)
     for s, q in enumerate(qs):
-        model.add_spring(s, s + 1, force_density=q)
-    return model
+        builder.add_spring(s, s + 1, force_density=q)
+    return builder.build()
 
 
 def _force_density_equilibrium(model: Model) -> np.ndarray:
@@ -59,9 +60,10 @@ def test_a_force_density_spring_has_zero_rest_length_and_stiffness_q():
 
 def test_is_force_density_needs_every_spring_and_at_least_one():
     assert not Model().is_force_density
-    model = _chain([10.0, 10.0], [1.0])
-    model.add_particle([0.0, 1.0, 0.0])
-    model.add_spring(1, 3, stiffness=5.0)
+    builder = ModelBuilder.from_model(_chain([10.0, 10.0], [1.0]))
+    builder.add_particle([0.0, 1.0, 0.0])
+    builder.add_spring(1, 3, stiffness=5.0)
+    model = builder.build()
     assert model.springs_is_force_density.tolist() == [True, True, False]
     assert not model.is_force_density
     assert np.isnan(model.springs_force_density[2])
@@ -81,19 +83,20 @@ def test_forces_are_q_times_length_at_the_force_density_equilibrium():
 
 def test_a_negative_force_density_is_a_strut_that_pushes():
     model = _chain([-3.0], [])
-    model.positions[1] = [2.0, 0.0, 0.0]
+    model = model.replace(positions=[model.positions[0], [2.0, 0.0, 0.0]])
     assert springs_forces(model, model.positions).tolist() == [-6.0]
 
 
 def test_newton_solves_a_mixed_chain_with_the_force_density_spring_at_q_times_length():
-    model = Model(name="mixed")
+    builder = ModelBuilder(name="mixed")
     for i in range(4):
-        model.add_particle(
+        builder.add_particle(
             [float(i), 0.0, 0.0], mass=0.0 if i in (0, 3) else 1.0, fixed=i in (0, 3)
         )
-    model.add_spring(0, 1, stiffness=1e3)
-    model.add_spring(1, 2, force_density=10.0)
-    model.add_spring(2, 3, stiffness=1e3)
+    builder.add_spring(0, 1, stiffness=1e3)
+    builder.add_spring(1, 2, force_density=10.0)
+    builder.add_spring(2, 3, stiffness=1e3)
+    model = builder.build()
     result = solve(model)
     assert result.converged
     x = result.positions
@@ -107,8 +110,8 @@ def test_newton_solves_a_mixed_chain_with_the_force_density_spring_at_q_times_le
 
 def test_the_file_round_trip_keeps_force_densities(tmp_path):
     model = _chain([10.0, -4.0, 2.5], [1.0, 3.0])
-    model.springs_damping[1] = 0.5
-    doc = model.to_dict()
+    model = model.replace(springs_damping=[0.0, 0.5, 0.0])
+    doc = model_document(model)
     assert doc["springs"][1] == {
         "ends": [1, 2],
         "force_density": -4.0,
@@ -116,9 +119,9 @@ def test_the_file_round_trip_keeps_force_densities(tmp_path):
         "behavior": "elastic",
     }
     path = tmp_path / "fd.json"
-    model.to_file(path)
-    back = Model.from_file(path)
-    assert back.to_dict() == doc
+    write_model(path, model)
+    back = read_model(path)
+    assert model_document(back) == doc
     np.testing.assert_array_equal(back.springs_force_density, model.springs_force_density)
     assert back.springs_rest_lengths.tolist() == [0.0, 0.0, 0.0]
     assert json.loads(path.read_text())["springs"][0]["force_density"] == 10.0
@@ -126,8 +129,9 @@ def test_the_file_round_trip_keeps_force_densities(tmp_path):
 
 def test_copy_carries_force_densities_and_is_independent():
     model = _chain([10.0, 10.0], [1.0])
-    twin = model.copy()
-    twin.springs_force_density[0] = 99.0
+    with pytest.raises(ValueError, match="read-only"):
+        model.copy().springs_force_density[0] = 99.0
+    twin = model.replace(springs_force_density=[99.0, 10.0])
     assert model.springs_force_density.tolist() == [10.0, 10.0]
     assert twin.springs_k.tolist() == [99.0, 10.0]
 
@@ -173,12 +177,12 @@ def test_the_vectorised_constructor_takes_force_densities():
 )
 def test_force_density_is_exclusive_with_stiffness_ea_and_rest_length(tmp_path, extra, message):
     model = _chain([10.0, 10.0], [1.0])
-    doc = model.to_dict()
+    doc = model_document(model)
     doc["springs"][0].update(extra)
     with pytest.raises(ModelError) as info:
-        Model.from_dict(doc)
+        model_from_document(doc)
     assert str(info.value) == message
-    builder = Model()
+    builder = ModelBuilder()
     builder.add_particle([0, 0, 0])
     builder.add_particle([1, 0, 0])
     with pytest.raises(ModelError) as info:
@@ -209,26 +213,26 @@ def test_force_density_is_exclusive_with_stiffness_ea_and_rest_length(tmp_path, 
     ],
 )
 def test_a_force_density_must_be_a_finite_nonzero_number(value, message):
-    doc = _chain([10.0, 10.0], [1.0]).to_dict()
+    doc = model_document(_chain([10.0, 10.0], [1.0]))
     doc["springs"][0]["force_density"] = value
     with pytest.raises(ModelError) as info:
-        Model.from_dict(doc)
+        model_from_document(doc)
     assert str(info.value) == message
 
 
 def test_a_nan_force_density_in_the_file_is_refused(tmp_path):
     path = tmp_path / "nan.json"
-    text = json.dumps(_chain([10.0, 10.0], [1.0]).to_dict()).replace("10.0", "NaN", 1)
+    text = json.dumps(model_document(_chain([10.0, 10.0], [1.0]))).replace("10.0", "NaN", 1)
     path.write_text(text)
     with pytest.raises(ModelError, match="is not valid JSON: NaN is not a number"):
-        Model.from_file(path)
+        read_model(path)
 
 
 def test_a_force_density_spring_takes_no_cable_or_strut_behaviour():
-    doc = _chain([10.0, 10.0], [1.0]).to_dict()
+    doc = model_document(_chain([10.0, 10.0], [1.0]))
     doc["springs"][1]["behavior"] = "tension_only"
     with pytest.raises(ModelError) as info:
-        Model.from_dict(doc)
+        model_from_document(doc)
     assert str(info.value) == (
         "spring 1: a force-density spring is elastic (the sign of q makes it a tie or a "
         "strut), got behavior 'tension_only'"
@@ -236,12 +240,12 @@ def test_a_force_density_spring_takes_no_cable_or_strut_behaviour():
 
 
 def test_negative_stiffness_stays_an_error_for_ordinary_springs():
-    doc = _chain([10.0, 10.0], [1.0]).to_dict()
+    doc = model_document(_chain([10.0, 10.0], [1.0]))
     doc["springs"][0] = {"ends": [0, 1], "stiffness": -10.0}
     with pytest.raises(
         ModelError, match=r"^spring 0: stiffness must be finite and > 0, got -10.0$"
     ):
-        Model.from_dict(doc)
+        model_from_document(doc)
 
 
 @settings(max_examples=60, deadline=None)
@@ -254,7 +258,7 @@ def test_negative_stiffness_stays_an_error_for_ordinary_springs():
 )
 def test_any_nonzero_force_densities_survive_the_round_trip(qs):
     model = _chain(qs, [1.0] * (len(qs) - 1))
-    back = Model.from_dict(json.loads(json.dumps(model.to_dict())))
+    back = model_from_document(json.loads(json.dumps(model_document(model))))
     assert back.springs_force_density.tolist() == [float(q) for q in qs]
     assert back.springs_k.tolist() == [float(q) for q in qs]
     assert back.is_force_density

@@ -25,6 +25,7 @@ from funicular import solve
 from funicular.cli import main
 from funicular.examples import chain
 from funicular.io.exporters import export
+from funicular.io.model_file import model_document
 from funicular.io.result import write_result
 
 pytest.importorskip("ezdxf", reason="the cad extra (ezdxf) is not installed")
@@ -114,7 +115,7 @@ def _fresh(tmp_path_factory) -> Path:
 
 
 _DRAWINGS: dict[str, bytes] = {}
-MODEL = chain(4).to_dict()
+MODEL = model_document(chain(4))
 MODEL["springs"][1]["group"] = "ribs"
 MODEL["loads"] = [{"particle": 2, "force": [0.0, 0.0, -1.0]}]
 MODEL["faces"] = [[0, 1, 2]]

@@ -15,8 +15,9 @@ from funicular.examples import build, cable_net, grid
 @pytest.fixture(scope="module")
 def net():
     model = grid(4, inset=0)
-    model.springs_groups[:6] = "ribs"
-    return model
+    groups = model.springs_groups.copy()
+    groups[:6] = "ribs"
+    return model.replace(springs_groups=groups)
 
 
 def doc(parameters=None, goals=None, constraints=None, **extra):
@@ -112,7 +113,9 @@ def test_target_files_are_read_beside_the_goals_file_only(tmp_path, net):
 def test_the_issue_example_reads(tmp_path):
     """The goals file of the contract, on a model that can take every kind in it."""
     model = build("grid-25", n=14, inset=0)
-    model.springs_groups[40:60] = "ribs"
+    groups = model.springs_groups.copy()
+    groups[40:60] = "ribs"
+    model = model.replace(springs_groups=groups)
     n = model.n_particles
     q_model = model.copy()
     del q_model

@@ -13,6 +13,7 @@ from funicular.cli import main
 from funicular.examples import build, chain
 from funicular.io.exporters import export
 from funicular.io.importers import Drawing, import_model, model_from_drawing
+from funicular.io.model_file import read_model
 
 pytest.importorskip("ezdxf", reason="the cad extra (ezdxf) is not installed")
 
@@ -108,8 +109,8 @@ def test_supports_lowest_and_boundary(tmp_path):
     on_edge = (model.positions[:, :2] == 0).any(axis=1) | (model.positions[:, :2] == 25).any(axis=1)
     np.testing.assert_array_equal(boundary.fixed.all(axis=1), on_edge)
     c = chain(5)
-    c.fixed[:] = False
-    c.positions[:, 2] = [0, -1, -2, -1.5, -1, 0.5]
+    heights = np.array([0, -1, -2, -1.5, -1, 0.5])
+    c = c.replace(fixed=None, positions=np.column_stack([c.positions[:, :2], heights]))
     export("obj", tmp_path / "c.obj", c)
     ends = import_model(tmp_path / "c.obj", supports="boundary")
     assert np.flatnonzero(ends.fixed.all(axis=1)).tolist() == [0, 5]
@@ -161,7 +162,7 @@ def test_import_command_writes_a_model_that_solves(tmp_path, capsys):
     out = tmp_path / "imported.json"
     assert main(["import", str(tmp_path / "g.dxf"), "-o", str(out), "--EA", "5e3"]) == 0
     assert "256 particles, 480 springs, 225 faces, 9 supports" in capsys.readouterr().out
-    model = Model.from_file(out)
+    model = read_model(out)
     assert np.isfinite(model.springs_EA).all()
     assert solve(model).converged
 

@@ -14,7 +14,7 @@ import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
-from funicular import Model, solve
+from funicular import Model, ModelBuilder, solve
 from funicular.examples import build
 from funicular.solvers._newton import Problem
 from funicular.structure import build_structure
@@ -26,19 +26,19 @@ def arch(z: float, stiffness: float = 1e3) -> Model:
     It has two stable equilibria: hanging below (tension) and standing above (a
     compressed shallow arch that has not snapped through).
     """
-    m = Model()
+    m = ModelBuilder()
     a = m.add_particle([-1, 0, 0], fixed=True)
     b = m.add_particle([1, 0, 0], fixed=True)
     c = m.add_particle([0, 0, z], mass=1.0, fixed=[False, True, False])
     for i, j in ((a, c), (c, b)):
         m.add_spring(i, j, stiffness=stiffness, rest_length=np.sqrt(2.0))
-    return m
+    return m.build()
 
 
 def membrane(n: int, seed: int) -> Model:
     """An n×n net held along its whole edge, pre-stretched, random stiffnesses and masses."""
     rng = np.random.default_rng(seed)
-    m = Model()
+    m = ModelBuilder()
     ids = {}
     for i in range(n):
         for j in range(n):
@@ -54,7 +54,7 @@ def membrane(n: int, seed: int) -> Model:
                         stiffness=float(10 ** rng.uniform(1, 4)),
                         rest_length=0.8,
                     )
-    return m
+    return m.build()
 
 
 def energy_at(model: Model, x: np.ndarray) -> float:
@@ -87,15 +87,15 @@ def test_the_standing_arch_is_a_higher_equilibrium_and_not_marked():
 
 
 def test_cables_may_be_slack_and_struts_must_be():
-    m = arch(-1.0)
+    m = ModelBuilder.from_model(arch(-1.0))
     slack = m.add_particle([0, 0, -3], fixed=True)
     m.add_spring(2, slack, stiffness=1e3, rest_length=5.0, behavior="tension_only")
-    r = solve(m)
+    r = solve(m.build())
     assert r.converged and r.forces[2] == 0 and r.least_energy
-    strut = arch(-1.0)
+    strut = ModelBuilder.from_model(arch(-1.0))
     below = strut.add_particle([0, 0, -1.5], fixed=True)
     strut.add_spring(2, below, stiffness=1e3, rest_length=1.0, behavior="compression_only")
-    r = solve(strut)
+    r = solve(strut.build())
     assert r.converged and r.forces[2] < 0  # the strut props the mass up
     assert not r.least_energy
 
@@ -121,13 +121,13 @@ def test_a_net_marked_lowest_is_found_from_any_start_and_nothing_is_lower(n, see
 
 def test_force_density_nets_are_marked_when_every_q_is_positive():
     def net(q):
-        m = Model()
+        m = ModelBuilder()
         a = m.add_particle([0, 0, 0], fixed=True)
         b = m.add_particle([1, 0, 0], mass=1.0)
         c = m.add_particle([2, 0, 0], fixed=True)
         m.add_spring(a, b, force_density=q)
         m.add_spring(b, c, force_density=q)
-        return m
+        return m.build()
 
     assert solve(net(10.0)).least_energy
     assert not solve(net(-10.0)).least_energy

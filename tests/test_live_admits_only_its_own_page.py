@@ -22,6 +22,7 @@ from websockets.exceptions import ConnectionClosed  # noqa: E402 - after the imp
 from websockets.sync.client import connect  # noqa: E402
 
 from funicular.examples import chain  # noqa: E402
+from funicular.io.model_file import model_document  # noqa: E402
 from funicular.live.access import markdown_literal, refusal  # noqa: E402
 from funicular.live.app import LiveApp  # noqa: E402
 from live_page import wait as _wait  # noqa: E402
@@ -153,11 +154,11 @@ def _send(port, messages, origin):
 
 def test_a_foreign_page_cannot_open_another_model_but_the_own_page_can():
     with LiveApp(chain(6), port=0, start=False) as live:
-        before = live.session.model.to_dict()
+        before = model_document(live.session.model)
         data = _open_example_messages(live, "chain-40")
         _send(live.port, data, origin="https://evil.example")
         assert not _wait(lambda: live.session.model.n_particles != 7, timeout=1.5)
-        assert live.session.model.to_dict() == before
+        assert model_document(live.session.model) == before
         _send(live.port, data, origin=f"http://127.0.0.1:{live.port}")  # the same, admitted
         assert _wait(lambda: live.session.model.n_particles == 42)
 

@@ -20,6 +20,7 @@ playwright_api = pytest.importorskip(
 )
 
 from funicular.examples import chain  # noqa: E402
+from funicular.io.model_file import model_document  # noqa: E402
 from funicular.live.app import LiveApp  # noqa: E402
 from live_page import chromium, field, press, type_into  # noqa: E402
 from live_page import wait as _poll  # noqa: E402
@@ -172,7 +173,7 @@ def test_clicking_the_net_selects_the_particle_under_the_pointer(browser, paused
 
 def test_bad_input_in_the_page_shows_an_error_and_changes_nothing(browser, paused_app):
     page = _open(browser, paused_app)
-    before = paused_app.session.model.to_dict()
+    before = model_document(paused_app.session.model)
     page.wait_for_timeout(500)
     _click_center(page)
     assert _wait(lambda: paused_app.selection.particles == [5])
@@ -192,7 +193,7 @@ def test_bad_input_in_the_page_shows_an_error_and_changes_nothing(browser, pause
     press(page, "Apply stiffness")
     page.get_by_text("must be finite and > 0").first.wait_for(timeout=10_000)
     paused_app.session.flush()
-    assert paused_app.session.model.to_dict() == before
+    assert model_document(paused_app.session.model) == before
     page.close()
 
 

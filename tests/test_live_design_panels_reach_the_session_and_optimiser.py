@@ -18,6 +18,7 @@ from websockets.sync.client import connect  # noqa: E402
 
 from funicular.design import design_from_dict  # noqa: E402
 from funicular.examples import grid  # noqa: E402
+from funicular.io.model_file import model_document  # noqa: E402
 from funicular.live.app import LiveApp  # noqa: E402
 from live_page import wait  # noqa: E402
 
@@ -87,13 +88,13 @@ def test_create_makes_the_net_the_panel_describes_in_one_undo_step(app, net, cou
 
 
 def test_a_bad_net_parameter_is_refused_and_the_model_stays(app):
-    before = app.session.model.to_dict()
+    before = model_document(app.session.model)
     app.panels.draw.net_dd.value = "grid"
     app.panels.draw.spacing_number.value = -1.0
     _press(app.panels.draw.create_button)
     assert _refused(app, "new grid net: grid: spacing must be a finite number > 0, got -1.0")
     app.session.flush()
-    assert app.session.model.to_dict() == before
+    assert model_document(app.session.model) == before
 
 
 def test_the_four_corners_fixed_from_the_panel_hold_the_hanging_net(app):
@@ -167,7 +168,7 @@ def test_draw_chain_subdivide_and_delete_reach_the_session(app):
 def test_bad_drawing_input_is_refused_in_the_page_and_changes_nothing(app, act, message):
     _grid(app)
     d = app.panels.draw
-    before, version = app.session.model.to_dict(), app.session.model_version
+    before, version = model_document(app.session.model), app.session.model_version
     if act == "chain":
         app.selection.select(3)
         _press(d.chain_button)
@@ -191,7 +192,7 @@ def test_bad_drawing_input_is_refused_in_the_page_and_changes_nothing(app, act, 
         _press(d.k_button)
     assert _refused(app, message)
     app.session.flush()
-    assert app.session.model.to_dict() == before and app.session.model_version == version
+    assert model_document(app.session.model) == before and app.session.model_version == version
 
 
 def test_edits_of_several_selected_items_change_them_all_in_one_undo_step(app):

@@ -16,9 +16,9 @@ pytest.importorskip("viser", reason="the live viewer needs the 'live' extra (vis
 from viser import UploadedFile  # noqa: E402
 
 from funicular.examples import chain  # noqa: E402
+from funicular.io.model_file import model_document, read_model, write_model
 from funicular.live.access import markdown_literal  # noqa: E402
 from funicular.live.app import LiveApp  # noqa: E402
-from funicular.model import Model  # noqa: E402
 
 
 def _press(button):
@@ -28,8 +28,8 @@ def _press(button):
 @pytest.fixture
 def opened(tmp_path):
     path = tmp_path / "net.json"
-    chain(6).to_file(path)
-    live = LiveApp(Model.from_file(path), port=0, start=False, source=path)
+    write_model(path, chain(6))
+    live = LiveApp(read_model(path), port=0, start=False, source=path)
     yield live, path
     live.stop()
 
@@ -46,7 +46,7 @@ def test_save_writes_the_edited_model_and_says_where(opened):
     assert markdown_literal(str(path.resolve())) in live.panels.model.source_md.content
     _set_mass(live, 3, 9.0)
     _press(live.panels.model.save_button)
-    assert Model.from_file(path).masses[3] == 9.0
+    assert read_model(path).masses[3] == 9.0
     assert live.messages[-1] == f"saved to {path.resolve()}"
 
 
@@ -58,7 +58,7 @@ def test_after_opening_another_model_save_writes_nothing(opened, how):
         live.panels.model.model_dd.value = "chain-40"
         label = "example chain-40"
     else:
-        doc = json.dumps(chain(9).to_dict()).encode()
+        doc = json.dumps(model_document(chain(9))).encode()
         live.files.open_upload(UploadedFile("other.json", doc))
         label = "other.json"
     assert live.session.model.n_springs != 6

@@ -20,6 +20,7 @@ from websockets.exceptions import ConnectionClosed  # noqa: E402 - after the imp
 from websockets.sync.client import connect  # noqa: E402
 
 from funicular.examples import chain, grid  # noqa: E402
+from funicular.io.model_file import model_document, read_model, write_model  # noqa: E402
 from funicular.io.result import _from_result_document  # noqa: E402
 from funicular.live.app import LiveApp  # noqa: E402
 from live_page import wait as _wait  # noqa: E402
@@ -123,7 +124,7 @@ def test_two_picked_particles_are_connected_by_a_new_spring(app):
     ],
 )
 def test_bad_input_is_reported_and_changes_nothing(app, action, message):
-    before = app.session.model.to_dict()
+    before = model_document(app.session.model)
     version = app.session.model.n_springs
     if action == "load":
         app.selection.select(7)
@@ -144,7 +145,7 @@ def test_bad_input_is_reported_and_changes_nothing(app, action, message):
     assert app.messages[-1].startswith("error: ") and message in app.messages[-1]
     assert app.message_md.content.startswith("**Not applied:**")
     app.session.flush()
-    assert app.session.model.to_dict() == before and app.session.model.n_springs == version
+    assert model_document(app.session.model) == before and app.session.model.n_springs == version
 
 
 def test_pause_stops_time_and_play_resumes_it(app):
@@ -191,15 +192,14 @@ def test_downloads_are_a_result_file_and_a_model_file(app):
 
 def test_save_writes_the_edited_model_to_its_file(tmp_path):
     path = tmp_path / "net.json"
-    chain(6).to_file(path)
-    from funicular.model import Model
+    write_model(path, chain(6))
 
-    with LiveApp(Model.from_file(path), port=0, start=False, source=path) as live:
+    with LiveApp(read_model(path), port=0, start=False, source=path) as live:
         live.selection.select(3)
         live.panels.selection.mass_number.value = 9.0
         _press(live.panels.selection.mass_button)
         _press(live.panels.model.save_button)
-    assert Model.from_file(path).masses[3] == 9.0
+    assert read_model(path).masses[3] == 9.0
 
 
 def test_the_example_dropdown_opens_another_model(app):
@@ -211,7 +211,7 @@ def test_the_example_dropdown_opens_another_model(app):
 def test_an_uploaded_model_file_opens_and_a_broken_one_is_reported(app):
     from viser import UploadedFile
 
-    doc = json.dumps(chain(5).to_dict()).encode()
+    doc = json.dumps(model_document(chain(5))).encode()
     app.files.open_upload(UploadedFile("five.json", doc))
     assert app.session.model.n_springs == 5
     app.files.open_upload(UploadedFile("broken.json", b"{not json"))

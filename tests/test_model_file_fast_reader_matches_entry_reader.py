@@ -20,7 +20,7 @@ from hypothesis import strategies as st
 from funicular.errors import ModelError
 from funicular.examples import grid
 from funicular.io import atomic, model_file
-from funicular.io.model_file import model_document, model_from_document
+from funicular.io.model_file import model_document, model_from_document, write_model
 from funicular.model import SPRING_ARRAYS
 
 # every per-particle array, and every per-spring one but the groups (compared as lists)
@@ -195,11 +195,14 @@ def test_each_kind_of_odd_entry_reads_as_the_entry_reader_reads_it(what: str) ->
 
 def test_a_written_net_reads_back_through_the_fast_path(tmp_path, monkeypatch) -> None:
     model = grid(12, stiffness=3e4, mass=0.1)
-    model.springs_groups[:5] = "edge"
-    model.springs_behavior[::7] = 1
-    model.faces = [(0, 1, 13, 12), (1, 2, 14)]
+    groups, behavior = model.springs_groups.copy(), model.springs_behavior.copy()
+    groups[:5] = "edge"
+    behavior[::7] = 1
+    model = model.replace(
+        springs_groups=groups, springs_behavior=behavior, faces=[(0, 1, 13, 12), (1, 2, 14)]
+    )
     path = tmp_path / "net.json"
-    model.to_file(path)
+    write_model(path, model)
     calls = []
     for name in ("_particles_fast", "_springs_fast", "_faces_fast"):
         real = getattr(model_file, name)
@@ -219,7 +222,7 @@ def test_a_written_net_reads_back_through_the_fast_path(tmp_path, monkeypatch) -
 def test_the_file_has_one_entry_per_line(tmp_path) -> None:
     model = grid(3, inset=0)
     path = tmp_path / "m.json"
-    model.to_file(path)
+    write_model(path, model)
     lines = path.read_text().splitlines()
     assert json.loads(path.read_text()) == json.loads(json.dumps(model_document(model)))
     particle_lines = [line for line in lines if line.startswith('  {"position"')]

@@ -15,12 +15,13 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from funicular import Model
+from funicular import Model, ModelBuilder
 from funicular.cli import main
 from funicular.errors import ModelError
 from funicular.examples import chain
+from funicular.io.model_file import model_document, model_from_document
 
-BASE = chain(4).to_dict()
+BASE = model_document(chain(4))
 LIMIT = "beyond 1.34e+154 that overflows"
 
 
@@ -78,7 +79,7 @@ def _doc(path: tuple, value):
 )  # fmt: skip
 def test_a_value_of_the_wrong_type_is_named(path, value, message):
     with pytest.raises(ModelError) as info:
-        Model.from_dict(_doc(path, value))
+        model_from_document(_doc(path, value))
     assert str(info.value) == message
 
 
@@ -136,7 +137,7 @@ def test_a_value_of_the_wrong_type_is_named(path, value, message):
 )
 def test_what_the_solver_computes_with_must_not_overflow(path, value, message):
     with pytest.raises(ModelError) as info:
-        Model.from_dict(_doc(path, value))
+        model_from_document(_doc(path, value))
     assert str(info.value) == message
 
 
@@ -146,18 +147,18 @@ def test_ends_far_apart_are_not_said_to_coincide():
     doc["particles"][1]["position"] = [1e308, 0.0, 0.0]
     del doc["springs"][0]["rest_length"]
     with pytest.raises(ModelError) as info:
-        Model.from_dict(doc)
+        model_from_document(doc)
     assert "coincide" not in str(info.value)
     assert str(info.value).startswith("the model's extent overflows (x from -1e+308 to 1e+308)")
 
 
 def test_the_largest_acceptable_values_still_make_a_model():
     doc = _doc(("particles", 1, "mass"), 1e150)
-    assert Model.from_dict(doc).masses[1] == 1e150
+    assert model_from_document(doc).masses[1] == 1e150
 
 
 def test_the_builder_api_names_wrong_types_too():
-    model = Model()
+    model = ModelBuilder()
     model.add_particle([0, 0, 0])
     model.add_particle([1, 0, 0])
     with pytest.raises(ModelError, match=r"^spring 0: stiffness must be a number, got 'stiff'$"):
@@ -166,9 +167,9 @@ def test_the_builder_api_names_wrong_types_too():
         model.add_spring(0, 1, stiffness=1.0, group=3)
     with pytest.raises(ModelError, match=r"^positions must be an array of numbers, got str 'ab'$"):
         Model(positions="ab")
-    with pytest.raises(ModelError, match=r"^load: the loads on particle 1 add up to more than"):
-        model.load(1, [1e308, 0, 0])
-        model.load(1, [1e308, 0, 0])
+    with pytest.raises(ModelError, match=r"^add_load: the loads on particle 1 add up to more than"):
+        model.add_load(1, [1e308, 0, 0])
+        model.add_load(1, [1e308, 0, 0])
     assert model.n_springs == 0
 
 
@@ -226,7 +227,7 @@ _PATHS = [
 @given(st.sampled_from(_PATHS), _VALUES)
 def test_any_value_anywhere_makes_a_model_or_a_model_error(path, value):
     try:
-        model = Model.from_dict(_doc(path, value))
+        model = model_from_document(_doc(path, value))
     except ModelError as exc:
         assert str(exc)
         return

@@ -8,7 +8,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from funicular import Model, ModelError
+from funicular import ModelError
+from funicular.io.model_file import model_document, model_from_document, read_model, write_model
 
 GOOD = {
     "format": "funicular-model",
@@ -48,7 +49,7 @@ def variant(path, value):
 
 
 def test_the_documented_example_loads_with_its_defaults():
-    m = Model.from_dict(GOOD)
+    m = model_from_document(GOOD)
     assert m.n_particles == 3 and m.n_springs == 2
     assert m.masses.tolist() == [1.0, 1.0, 1.0]
     assert m.fixed.tolist() == [[True] * 3, [False, True, False], [True] * 3]
@@ -58,10 +59,10 @@ def test_the_documented_example_loads_with_its_defaults():
 
 
 def test_a_model_survives_a_round_trip_through_its_file(tmp_path):
-    m = Model.from_dict(GOOD)
-    m.to_file(tmp_path / "m.json")
-    again = Model.from_file(tmp_path / "m.json")
-    assert again.to_dict() == m.to_dict()
+    m = model_from_document(GOOD)
+    write_model(tmp_path / "m.json", m)
+    again = read_model(tmp_path / "m.json")
+    assert model_document(again) == model_document(m)
 
 
 CASES = [
@@ -111,7 +112,7 @@ CASES = [
 @pytest.mark.parametrize("path, value, message", CASES)
 def test_bad_items_are_named_exactly(path, value, message):
     with pytest.raises(ModelError) as info:
-        Model.from_dict(variant(path, value))
+        model_from_document(variant(path, value))
     assert str(info.value) == message
 
 
@@ -121,7 +122,7 @@ def test_coincident_ends_without_rest_length_say_so():
         ModelError,
         match=r"spring 1: rest length must be finite and > 0, got 0.0 \(its ends coincide",
     ):
-        Model.from_dict(doc)
+        model_from_document(doc)
 
 
 @pytest.mark.parametrize(
@@ -139,12 +140,12 @@ def test_unreadable_files_are_model_errors(tmp_path, text, message):
     path = tmp_path / "m.json"
     path.write_text(text)
     with pytest.raises(ModelError, match=message):
-        Model.from_file(path)
+        read_model(path)
 
 
 def test_a_missing_file_is_a_model_error(tmp_path):
     with pytest.raises(ModelError, match="cannot read model file .*No such file or directory"):
-        Model.from_file(tmp_path / "nope.json")
+        read_model(tmp_path / "nope.json")
 
 
 def test_cli_exits_2_and_writes_nothing_on_bad_input(tmp_path):
@@ -200,7 +201,7 @@ def mutate(doc, data):
 def test_the_loader_only_ever_raises_model_error(data):
     doc = mutate(GOOD, data)
     try:
-        Model.from_dict(doc)
+        model_from_document(doc)
     except ModelError:
         pass
 
@@ -209,6 +210,6 @@ def test_the_loader_only_ever_raises_model_error(data):
 @given(json_values)
 def test_arbitrary_json_is_rejected_with_model_error(value):
     try:
-        Model.from_dict(value)
+        model_from_document(value)
     except ModelError:
         pass

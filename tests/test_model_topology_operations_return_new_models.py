@@ -8,6 +8,7 @@ from hypothesis import strategies as st
 
 from funicular import Model, ModelError
 from funicular.examples import grid
+from funicular.io.model_file import model_document
 
 
 def edges(model):
@@ -20,10 +21,10 @@ def edges(model):
 @given(st.integers(0, 15))
 def test_without_particle_drops_it_and_its_springs_and_shifts_the_rest(i):
     model = grid(4, inset=1)
-    before = model.to_dict()
+    before = model_document(model)
     out = model.without_particle(i)
     out.validate()
-    assert model.to_dict() == before
+    assert model_document(model) == before
     assert out.n_particles == model.n_particles - 1
     kept = ~(model.springs_ends == i).any(axis=1)
     assert out.n_springs == int(kept.sum())
@@ -60,7 +61,8 @@ def test_with_spring_and_with_particle_append_and_copy():
     assert (out.springs_damping[-1], out.springs_groups[-1]) == (0.5, "d")
     more = out.with_particle([5.0, 5.0, 0.0], mass=2.0, fixed="z")
     assert more.n_particles == 10 and more.fixed[-1].tolist() == [False, False, True]
-    more.positions[0] = 99.0  # independent arrays
+    with pytest.raises(ValueError, match="read-only"):  # nothing writes into a shared array
+        more.positions[0] = 99.0
     assert out.positions[0, 0] != 99.0 and model.positions[0, 0] != 99.0
 
 
@@ -74,10 +76,14 @@ def test_with_spring_and_with_particle_append_and_copy():
 )
 def test_pieces_in_series_add_up_to_the_spring(s, n, mass, use_ea, damping):
     model = grid(3, inset=0, stiffness=300.0)
+    k, ea = model.springs_stiffness.copy(), model.springs_EA.copy()
     if use_ea:
-        model.springs_EA[s], model.springs_stiffness[s] = 450.0, np.nan
-    model.springs_damping[s] = damping
-    model.springs_groups[s] = "rib"
+        ea[s], k[s] = 450.0, np.nan
+    c, groups = model.springs_damping.copy(), model.springs_groups.copy()
+    c[s], groups[s] = damping, "rib"
+    model = model.replace(
+        springs_stiffness=k, springs_EA=ea, springs_damping=c, springs_groups=groups
+    )
     out = model.subdivided(s, n, mass=mass)
     out.validate()
     pieces = [s, *range(model.n_springs, model.n_springs + n - 1)]
@@ -133,11 +139,11 @@ BAD = [
 @pytest.mark.parametrize(("operation", "message"), BAD)
 def test_bad_operations_name_the_item_and_change_nothing(operation, message):
     model = grid(3, inset=0)
-    before = model.to_dict()
+    before = model_document(model)
     with pytest.raises(ModelError) as caught:
         operation(model)
     assert str(caught.value) == message
-    assert model.to_dict() == before
+    assert model_document(model) == before
 
 
 def test_an_empty_model_has_nothing_to_remove():

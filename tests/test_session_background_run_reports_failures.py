@@ -5,16 +5,16 @@ import time
 import numpy as np
 import pytest
 
-from funicular import Model, SolverError
+from funicular import ModelBuilder, SolverError
 from funicular.examples import chain
 from funicular.session import Session
 from funicular.solvers.dynamics import StopRules
 
 
 def test_a_nan_stops_the_background_run_and_is_reported():
-    model = Model()
-    model.add_particle([0.0, 0.0, 0.0], mass=1e-200, load=[0.0, 0.0, -1e150])
-    s = Session(model)
+    builder = ModelBuilder()
+    builder.add_particle([0.0, 0.0, 0.0], mass=1e-200, load=[0.0, 0.0, -1e150])
+    s = Session(builder.build())
     s.start(StopRules(max_steps=10), realtime=False)
     assert s.wait(10)
     assert s.last_report.stopped_by == "non_finite"

@@ -7,6 +7,7 @@ import time
 import numpy as np
 
 from funicular.examples import grid
+from funicular.io.model_file import model_document
 from funicular.session import Session
 from funicular.solvers.dynamics import StopRules
 
@@ -54,7 +55,7 @@ def test_edits_from_another_thread_equal_the_same_edits_on_a_stopped_session():
         stopped.flush()
     stopped.step(STEPS - stopped.steps)
     assert [(s, n) for s, _, n in stopped.log] == [(s, n) for s, _, n in applied]
-    assert stopped.model.to_dict() == running.model.to_dict()
+    assert model_document(stopped.model) == model_document(running.model)
     np.testing.assert_allclose(stopped.state.positions, running.state.positions, rtol=0, atol=1e-12)
     np.testing.assert_allclose(
         stopped.state.velocities, running.state.velocities, rtol=0, atol=1e-10

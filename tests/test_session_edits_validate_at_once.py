@@ -5,6 +5,7 @@ import pytest
 
 from funicular import FunicularError, ModelError, solve
 from funicular.examples import chain, grid
+from funicular.io.model_file import model_document
 from funicular.session import Session
 from funicular.solvers.dynamics import StopRules
 
@@ -97,14 +98,14 @@ BAD = [
 
 @pytest.mark.parametrize(("edit", "message"), BAD)
 def test_a_bad_edit_raises_and_changes_nothing(session, edit, message):
-    before = session.model.to_dict()
+    before = model_document(session.model)
     with pytest.raises(ModelError) as caught:
         edit(session)
     assert str(caught.value) == message
     assert session.pending == 0
     session.flush()
     assert session.model_version == 0
-    assert session.model.to_dict() == before
+    assert model_document(session.model) == before
 
 
 def test_indices_returned_by_queued_edits_can_be_used_at_once(session):
@@ -142,7 +143,7 @@ def test_undo_and_reset_bring_the_model_back():
     assert np.array_equal(s.state.positions[3], moving[3])
     s.reset()
     s.flush()
-    assert s.time == 0.0 and s.model.to_dict() == model.to_dict()
+    assert s.time == 0.0 and model_document(s.model) == model_document(model)
     assert np.array_equal(s.state.positions, model.positions)
 
 
@@ -236,12 +237,12 @@ def test_a_force_density_spring_takes_no_stiffness_or_rest_length(edit, message)
     from funicular.examples import cable_net
 
     s = Session(cable_net(5))
-    before = s.model.to_dict()
+    before = model_document(s.model)
     with pytest.raises(ModelError) as caught:
         edit(s)
     assert str(caught.value) == message
     s.flush()
-    assert s.model.to_dict() == before
+    assert model_document(s.model) == before
     s.set_damping(0.5, springs=[3])  # damping along the spring stays allowed
     s.flush()
     assert s.model.springs_damping[3] == 0.5

@@ -3,6 +3,7 @@
 import numpy as np
 
 from funicular.examples import grid
+from funicular.io.model_file import model_document
 from funicular.session import Session
 
 
@@ -27,7 +28,7 @@ def test_fix_load_mass_and_group_of_a_selection():
     for _ in range(5):
         s.undo()
     s.flush()
-    assert s.model.to_dict() == model.to_dict()
+    assert model_document(s.model) == model_document(model)
 
 
 def test_a_slider_on_one_value_is_one_undo_step():

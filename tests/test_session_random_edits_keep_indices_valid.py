@@ -7,6 +7,7 @@ from hypothesis import strategies as st
 
 from funicular import ModelError
 from funicular.examples import grid
+from funicular.io.model_file import model_document
 from funicular.session import Session
 
 index = st.integers(min_value=-2, max_value=20)
@@ -93,4 +94,4 @@ def test_random_edit_sequences_never_corrupt_the_model(ops):
     assert session.moving_supports == ()
     check(session)
     # the applied edits, replayed on the initial model without stepping, give the same model
-    assert session.replay().to_dict() == session.model.to_dict()
+    assert model_document(session.replay()) == model_document(session.model)

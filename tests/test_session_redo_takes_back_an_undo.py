@@ -5,6 +5,7 @@ import pytest
 
 from funicular import ModelError
 from funicular.examples import chain
+from funicular.io.model_file import model_document
 from funicular.session import Session
 
 
@@ -17,16 +18,16 @@ def test_undo_then_redo_restores_the_model_after_each_kind_of_edit():
     s.subdivide_spring(0, n=3)
     s.set_rest_lengths(2.0, springs=1)
     s.flush()
-    after = s.model.to_dict()
+    after = model_document(s.model)
     for _ in range(4):
         s.undo()
     s.flush()
-    assert s.model.to_dict() == model.to_dict()
+    assert model_document(s.model) == model_document(model)
     s.step(2)
     for _ in range(4):
         s.redo()
     s.flush()
-    assert s.model.to_dict() == after
+    assert model_document(s.model) == after
     # particles that stayed keep their motion; supports sit where the model says
     fixed = s.model.fixed
     np.testing.assert_array_equal(

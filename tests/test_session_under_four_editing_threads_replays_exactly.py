@@ -11,6 +11,7 @@ import pytest
 from funicular import FunicularError, ModelError
 from funicular.analysis import springs_forces
 from funicular.examples import grid
+from funicular.io.model_file import model_document
 from funicular.session import Session
 
 N = 8  # an 8 × 8 grid hung from its inset corners
@@ -85,7 +86,7 @@ def hammer(seconds):
     # batch rebuilds the structure, five threads share the interpreter) steps come often
     # enough for "steps keep coming" to be measured, not drawn by chance
     session = Session(grid(N, inset=1, stiffness=1e3), dt=0.01, drag=1.0, journal=True, batch=8)
-    initial = session.model.to_dict()
+    initial = model_document(session.model)
     session.start()
     failures, counts, reads = [], [], []
     stop_reading = threading.Event()
@@ -129,8 +130,8 @@ def hammer(seconds):
     assert 0 < len(session.journal) <= accepted
     assert session.model_version == len(session.journal)
     # the final model is the initial one with the applied edits replayed in order
-    assert session.replay().to_dict() == session.model.to_dict()
-    assert session.model.to_dict() != initial
+    assert model_document(session.replay()) == model_document(session.model)
+    assert model_document(session.model) != initial
 
 
 def test_four_editing_threads_for_three_seconds():

@@ -5,6 +5,7 @@ import subprocess
 import sys
 
 from funicular.examples import chain, grid
+from funicular.io.model_file import model_document, write_model
 from funicular.io.result import read_result
 
 
@@ -16,7 +17,7 @@ def run(*args):
 
 def test_solve_writes_the_result_file_in_the_model_order(tmp_path):
     model = grid(6, inset=1, stiffness=1e3)
-    model.to_file(tmp_path / "m.json")
+    write_model(tmp_path / "m.json", model)
     proc = run("solve", str(tmp_path / "m.json"), "-o", str(tmp_path / "r.json"))
     assert proc.returncode == 0, proc.stderr
     first, second = proc.stdout.splitlines()[:2]
@@ -34,12 +35,12 @@ def test_solve_writes_the_result_file_in_the_model_order(tmp_path):
     assert set(doc["springs"][0]) >= {"force", "length", "state"}
     assert {s["state"] for s in doc["springs"]} <= {"tension", "compression", "slack"}
     again, positions, _ = read_result(tmp_path / "r.json")
-    assert again.to_dict() == model.to_dict()
+    assert model_document(again) == model_document(model)
     assert positions.shape == (36, 3)
 
 
 def test_a_model_that_does_not_converge_exits_1_and_marks_the_result(tmp_path):
-    chain(30, stiffness=1e4).to_file(tmp_path / "m.json")
+    write_model(tmp_path / "m.json", chain(30, stiffness=1e4))
     proc = run(
         "solve", str(tmp_path / "m.json"), "-o", str(tmp_path / "r.json"), "--max-iterations", "2"
     )

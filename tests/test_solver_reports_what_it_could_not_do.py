@@ -3,17 +3,18 @@
 import numpy as np
 import pytest
 
-from funicular import Model, solve
+from funicular import ModelBuilder, solve
 from funicular.examples import chain, grid
+from funicular.io.model_file import write_model
 
 
 def test_an_unsupported_part_is_named_and_nothing_is_iterated():
-    m = chain(4, rest_length=1.0, span=4.0, stiffness=1e3)
+    m = ModelBuilder.from_model(chain(4, rest_length=1.0, span=4.0, stiffness=1e3))
     # a second chain hanging from nothing
     a = m.add_particle([0, 5, 0])
     b = m.add_particle([1, 5, 0])
     m.add_spring(a, b, stiffness=1e3)
-    result = solve(m)
+    result = solve(m.build())
     assert not result.converged
     assert result.iterations == 0
     assert result.unsupported == (a, b)
@@ -24,11 +25,11 @@ def test_an_unsupported_part_is_named_and_nothing_is_iterated():
 
 
 def test_a_part_held_sideways_only_still_falls():
-    m = Model()
+    m = ModelBuilder()
     a = m.add_particle([0, 0, 0], fixed="xy")
     b = m.add_particle([1, 0, 0])
     m.add_spring(a, b, stiffness=10.0)
-    result = solve(m)
+    result = solve(m.build())
     assert not result.converged and result.unsupported == (0, 1)
     assert "restrained in no z direction" in result.reason
 
@@ -66,7 +67,7 @@ def test_grids_converge_for_stiffness_over_weight_up_to_1e6(ratio):
     n = 8
     model = grid(n, inset=1)
     weight = 9.81 * n * n
-    model.springs_stiffness[:] = ratio * weight
+    model = model.replace(springs_stiffness=ratio * weight)
     result = solve(model)
     assert result.converged or result.roundoff_limited, result.reason
     assert result.relative_residual < 1e-8
@@ -134,7 +135,7 @@ def test_solve_command_refuses_unusable_bounds_and_writes_nothing(
     from funicular.cli import main
 
     model_file, out = tmp_path / "m.json", tmp_path / "r.json"
-    chain(3).to_file(model_file)
+    write_model(model_file, chain(3))
     assert main(["solve", str(model_file), "-o", str(out), option, value]) == 2
     assert capsys.readouterr().err == f"funicular: error: {message}\n"
     assert not out.exists()
@@ -147,7 +148,7 @@ def test_solve_progress_prints_one_line_per_iteration_with_residual_and_time(tmp
 
     model = grid(8, inset=1)
     model_file, out = tmp_path / "m.json", tmp_path / "r.json"
-    model.to_file(model_file)
+    write_model(model_file, model)
     assert main(["solve", str(model_file), "-o", str(out), "--progress"]) == 0
     lines = capsys.readouterr().err.splitlines()
     pattern = re.compile(r"solving: iteration +(\d+)  residual (\S+)  time +(\d+\.\d\d) s")

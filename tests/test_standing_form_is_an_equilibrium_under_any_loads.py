@@ -15,7 +15,7 @@ from funicular.io.exporters import prepare
 
 def test_a_chain_pulled_sideways_stands_as_an_arch_pushed_the_other_way():
     model = chain(8, rest_length=1.4, span=10.0, stiffness=1e4)
-    model.load(3, [40.0, 0.0, -5.0])  # a horizontal pull as well as weight
+    model = model.with_added_load(3, [40.0, 0.0, -5.0])  # a horizontal pull as well as weight
     hanging = solve(model)
     assert hanging.converged
     up = standing_model(model, hanging.positions)
@@ -38,7 +38,7 @@ def test_gravity_loads_are_unchanged_by_the_inversion():
 
 def test_the_exported_standing_form_has_reactions_that_balance_its_loads():
     model = chain(6, rest_length=1.3, span=6.0, stiffness=1e3)
-    model.load(2, [10.0, 0.0, 0.0])
+    model = model.with_added_load(2, [10.0, 0.0, 0.0])
     result = solve(model)
     data = prepare(model, result.positions, standing=True)
     total = data.reactions.sum(axis=0) + data.loads.sum(axis=0)

@@ -17,8 +17,9 @@ from pathlib import Path
 
 import pytest
 
-from funicular import Model
+from funicular import ModelBuilder
 from funicular.cli import build_parser, command_modules
+from funicular.io.model_file import write_model
 from funicular.linalg import BACKENDS, available_backends, default_backend
 
 SRC = str(Path(__file__).resolve().parents[1] / "src")
@@ -101,12 +102,12 @@ def test_import_funicular_loads_no_numerics_until_a_name_is_used():
 
 def one_spring_solve(tmp_path: Path, *options: str) -> tuple[str, Path]:
     """Code that runs ``funicular solve`` of a one-spring model file, and its result file."""
-    model = Model()
-    a = model.add_particle([0, 0, 0], fixed=True)
-    b = model.add_particle([1, 0, 0])
-    model.add_spring(a, b, stiffness=100.0)
+    builder = ModelBuilder()
+    a = builder.add_particle([0, 0, 0], fixed=True)
+    b = builder.add_particle([1, 0, 0])
+    builder.add_spring(a, b, stiffness=100.0)
     path, out = tmp_path / "one.json", tmp_path / "r.json"
-    model.to_file(path)
+    write_model(path, builder.build())
     argv = ["solve", str(path), "-o", str(out), *options]
     code = (
         "import contextlib, io\nfrom funicular.cli import main\n"

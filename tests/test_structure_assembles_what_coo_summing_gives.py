@@ -85,8 +85,7 @@ def test_scatter_and_block_scatter_equal_the_textbook_assembly(case):
 @pytest.mark.parametrize("inset", [1, 4])
 def test_the_compiled_block_scatter_is_the_numpy_one_to_the_last_bit(inset):
     # a net above the size from which ``auto`` compiles, partial supports included
-    model = grid(60, inset=inset)
-    model.fixed[100] = [False, True, False]
+    model = grid(60, inset=inset).with_released(100).with_fixed(100, "y")
     structure = build_structure(model.springs_ends, model.fixed)
     rng = np.random.default_rng(inset)
     half = rng.normal(size=(model.n_springs, 3, 3)) * 10.0 ** rng.integers(

@@ -4,7 +4,8 @@ and damps its fall as the spring did; the session, the remedies and Model.subdiv
 import numpy as np
 import pytest
 
-from funicular import Model, solve
+from funicular import ModelBuilder, solve
+from funicular.io.model_file import model_document
 from funicular.remedies import _subdivide
 from funicular.session import Session
 from funicular.solvers.dynamics import StopRules, simulate
@@ -14,12 +15,12 @@ K, M, G, L = 100.0, 1.0, 9.81, 1.0
 
 def hanging(stiffness=K, EA=None, damping=0.0, stretch=0.0):
     """A mass M hung from a support by one vertical spring of rest length L."""
-    model = Model(gravity=[0.0, 0.0, -G])
-    top = model.add_particle([0.0, 0.0, 0.0], mass=0.0, fixed=True)
-    bottom = model.add_particle([0.0, 0.0, -(L + stretch)], mass=M)
+    builder = ModelBuilder(gravity=[0.0, 0.0, -G])
+    top = builder.add_particle([0.0, 0.0, 0.0], mass=0.0, fixed=True)
+    bottom = builder.add_particle([0.0, 0.0, -(L + stretch)], mass=M)
     kw = {"stiffness": stiffness} if EA is None else {"EA": EA}
-    model.add_spring(top, bottom, rest_length=L, damping=damping, **kw)
-    return model
+    builder.add_spring(top, bottom, rest_length=L, damping=damping, **kw)
+    return builder.build()
 
 
 @pytest.mark.parametrize("n", [2, 3, 5])
@@ -53,20 +54,22 @@ def test_the_damped_fall_is_the_same_and_the_old_rule_damps_half_as_much():
         # the joints carry the dynamics' mass floor (1e-3 of the mean mass): nearly massless
         assert np.abs(split - reference).max() < 0.005 * amplitude
     old = model.subdivided(0, 2)
-    old.springs_damping[:] = c  # damping kept per piece: the pair damps with c / 2
+    old = old.replace(springs_damping=np.full(old.n_springs, c))  # damping kept per piece:
+    # the pair damps with c / 2
     assert np.abs(trajectory(old) - reference).max() > 0.1 * amplitude
 
 
 def test_session_remedies_and_model_subdivide_alike():
-    model = hanging(damping=3.0)
-    model.add_particle([1.0, 0.0, -1.0], mass=0.0, fixed=True)
-    model.add_spring(1, 2, EA=50.0, damping=1.5, behavior="tension_only", group="g")
+    builder = ModelBuilder.from_model(hanging(damping=3.0))
+    builder.add_particle([1.0, 0.0, -1.0], mass=0.0, fixed=True)
+    builder.add_spring(1, 2, EA=50.0, damping=1.5, behavior="tension_only", group="g")
+    model = builder.build()
     session = Session(model)
     j = session.subdivide_spring(1, mass=0.25)
     session.flush()
     assert j == 3
     expected = model.subdivided(1, 2, mass=0.25)
-    assert session.model.to_dict() == expected.to_dict()
+    assert model_document(session.model) == model_document(expected)
     remedied = _subdivide(model, 1, 0.0, 0.25)  # mass 0.25 × the mean positive mass (1)
-    assert remedied.to_dict() == expected.to_dict()
+    assert model_document(remedied) == model_document(expected)
     assert session.model.springs_damping[[1, 2]].tolist() == [3.0, 3.0]

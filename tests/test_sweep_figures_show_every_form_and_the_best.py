@@ -7,6 +7,7 @@ from matplotlib.image import imread
 from funicular.cli import main
 from funicular.errors import ModelError
 from funicular.examples import chain
+from funicular.io.model_file import write_model
 from funicular.plots.sweep import gallery, gallery_rows, metrics_plot
 from funicular.sweep import best_variant, plan_sweep, run_sweep
 
@@ -62,7 +63,7 @@ def test_figures_refuse_a_folder_that_is_not_a_sweep(tmp_path):
 
 def test_command_draws_both_figures(tmp_path, capsys):
     model = tmp_path / "chain.json"
-    chain(6, rest_length=2.0).to_file(model)
+    write_model(model, chain(6, rest_length=2.0))
     out = tmp_path / "s"
     code = main(
         [

@@ -7,6 +7,7 @@ import pytest
 
 from funicular.analysis import load_path, springs_forces
 from funicular.cli import main
+from funicular.io.model_file import write_model
 from funicular.io.result import read_result
 from funicular.sweep import METRICS, plan_sweep, run_sweep, variant_model
 from oracles import discrete_elastic_chain
@@ -26,7 +27,7 @@ def grid_sweep(tmp_path_factory):
 def solve_with_the_command(plan, variant, directory):
     model_file = directory / f"variant-{variant}.json"
     result_file = directory / f"variant-{variant}-result.json"
-    variant_model(plan, variant).to_file(model_file)
+    write_model(model_file, variant_model(plan, variant))
     assert main(["solve", str(model_file), "-o", str(result_file)]) == 0
     return read_result(result_file)
 

@@ -5,6 +5,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from funicular.builder import ModelBuilder
 from funicular.errors import ModelError
 from funicular.model import Model
 from funicular.sweep import parse_vary, plan_sweep, variant_model
@@ -12,12 +13,12 @@ from funicular.sweep import parse_vary, plan_sweep, variant_model
 
 def tagged_chain() -> Model:
     """Two supports, three masses, springs in groups 'a' and 'b', a point load on particle 2."""
-    m = Model(name="tagged")
+    m = ModelBuilder(name="tagged")
     ids = [m.add_particle([float(i), 0.0, 0.0], fixed=i in (0, 4)) for i in range(5)]
     for i in range(4):
         m.add_spring(ids[i], ids[i + 1], stiffness=1e3, rest_length=1.1, group="ab"[i % 2])
-    m.load(2, [0.0, 0.0, -4.0])
-    return m
+    m.add_load(2, [0.0, 0.0, -4.0])
+    return m.build()
 
 
 def test_range_gives_count_evenly_spaced_values_with_exact_ends():

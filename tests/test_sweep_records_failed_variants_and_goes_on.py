@@ -4,14 +4,14 @@ import numpy as np
 
 from funicular.cli import main
 from funicular.examples import chain
+from funicular.io.model_file import write_model
 from funicular.sweep import plan_sweep, read_table, run_sweep
 
 
 def strut_chain():
     """Compression-only springs: unloaded it rests; under gravity it has no equilibrium."""
     m = chain(6, rest_length=2.0)
-    m.springs_behavior[:] = 2
-    return m
+    return m.replace(springs_behavior=["compression_only"] * m.n_springs)
 
 
 def test_a_variant_with_no_equilibrium_is_recorded_and_the_next_still_solved(tmp_path):
@@ -46,7 +46,7 @@ def test_a_builder_value_out_of_range_fails_only_its_variant(tmp_path):
 
 def test_command_exits_1_when_some_variant_failed_and_names_it(tmp_path, capsys):
     model = tmp_path / "struts.json"
-    strut_chain().to_file(model)
+    write_model(model, strut_chain())
     out = tmp_path / "s"
     code = main(
         ["sweep", str(model), "--vary", "gravity=0,9.81", "-o", str(out), "--format", "csv"]

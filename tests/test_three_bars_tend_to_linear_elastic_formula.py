@@ -3,12 +3,12 @@
 import numpy as np
 import pytest
 
-from funicular import Model, solve
+from funicular import ModelBuilder, solve
 
 
 def three_bars(P, EA, theta_deg=40.0, L=1.0, cd_extra=0.0):
     theta = np.radians(theta_deg)
-    m = Model(gravity=(0, 0, 0))
+    m = ModelBuilder(gravity=(0, 0, 0))
     side = L / np.cos(theta)
     tops = [(-side * np.sin(theta), 0, L), (0, 0, L), (side * np.sin(theta), 0, L)]
     node = m.add_particle([0, 0, 0], mass=0.0, fixed="y")
@@ -17,8 +17,8 @@ def three_bars(P, EA, theta_deg=40.0, L=1.0, cd_extra=0.0):
     for b in (1, 2, 3):
         rest = None if b != 2 else L + cd_extra
         m.add_spring(b, node, EA=EA, rest_length=rest)
-    m.load(node, [0, 0, -P])
-    return m, theta
+    m.add_load(node, [0, 0, -P])
+    return m.build(), theta
 
 
 @pytest.mark.parametrize("theta", [25.0, 40.0, 60.0])

@@ -19,13 +19,17 @@ __version__ = "0.1.0"
 _SUBMODULES = ("analysis", "examples")
 _LAZY = {
     "BEHAVIORS": "funicular.model",
+    "Behavior": "funicular.operations",
     "Equilibrium": "funicular.solvers.static",
     "Model": "funicular.model",
+    "ModelBuilder": "funicular.builder",
     "State": "funicular.state",
     "solve": "funicular.solvers.static",
     "Optimization": "funicular.design",
     "Session": "funicular.session",
     "StopRules": "funicular.solvers.dynamics",
+    "read_model": "funicular.io.model_file",
+    "write_model": "funicular.io.model_file",
     "loss_and_gradient": "funicular.design",
     "optimize": "funicular.design",
     "simulate": "funicular.solvers.dynamics",
@@ -51,9 +55,11 @@ def __dir__() -> list[str]:
 
 __all__ = [
     "BEHAVIORS",
+    "Behavior",
     "Equilibrium",
     "FunicularError",
     "Model",
+    "ModelBuilder",
     "ModelError",
     "Optimization",
     "Session",
@@ -64,7 +70,9 @@ __all__ = [
     "examples",
     "loss_and_gradient",
     "optimize",
+    "read_model",
     "simulate",
     "solve",
+    "write_model",
     "__version__",
 ]

@@ -176,8 +176,7 @@ def standing_loads(model: Model, axis: int | None = None) -> tuple[np.ndarray, n
     pushed to the left. For loads along gravity (the usual case) nothing changes.
 
     >>> from funicular.examples import chain
-    >>> m = chain(4)
-    >>> m.load(2, [1.0, 0.0, -2.0])
+    >>> m = chain(4).with_added_load(2, [1.0, 0.0, -2.0])
     >>> g, p = standing_loads(m)
     >>> g.tolist(), p[2].tolist()
     ([0.0, 0.0, -9.81], [-1.0, 0.0, -2.0])

@@ -1,54 +1,56 @@
-"""The model: what the designer draws.
+"""The model: what the designer draws, frozen.
 
-Particles, springs and loads held as flat numpy arrays (structure of arrays),
-with a small builder API on top and the JSON model file.
+Particles, springs and loads held as flat, read-only numpy arrays (structure
+of arrays). Build one with :class:`~funicular.builder.ModelBuilder` (or give
+the arrays at once); change one by its copying operations (``with_*``,
+``without_particle``, ``subdivided``, ``replace``), which return a new model.
+Reading and writing model files is :mod:`funicular.io.model_file`.
 
 Examples
 --------
 Two supports and one hanging mass:
 
->>> from funicular import Model, solve
->>> m = Model(name="one mass")
->>> a = m.add_particle([0, 0, 0], mass=0.0, fixed=True)
->>> b = m.add_particle([1, 0, 0], mass=2.0)
->>> c = m.add_particle([2, 0, 0], mass=0.0, fixed=True)
->>> m.add_spring(a, b, stiffness=1e4)
+>>> from funicular import ModelBuilder, solve
+>>> b = ModelBuilder(name="one mass")
+>>> a = b.add_particle([0, 0, 0], mass=0.0, fixed=True)
+>>> m = b.add_particle([1, 0, 0], mass=2.0)
+>>> c = b.add_particle([2, 0, 0], mass=0.0, fixed=True)
+>>> b.add_spring(a, m, stiffness=1e4)
 0
->>> m.add_spring(b, c, stiffness=1e4)
+>>> b.add_spring(m, c, stiffness=1e4)
 1
->>> r = solve(m)
+>>> model = b.build()
+>>> r = solve(model)
 >>> bool(r.converged), round(float(r.reactions[[a, c], 2].sum()), 6)
 (True, 19.62)
+>>> model.positions.flags.writeable
+False
 """
 
 from __future__ import annotations
 
-import os
 from collections.abc import Iterable, Sequence
 from typing import Any
 
 import numpy as np
 
-from ._model_checks import check_model, check_positions, check_springs
+from . import operations as _ops
+from ._model_checks import check_model, check_positions
 from ._validate import BEHAVIORS, LARGEST
-from ._validate import add_load as _add_load
 from ._validate import array as _array
-from ._validate import axes_mask as _axes_mask
 from ._validate import behaviors as _behaviors
 from ._validate import block as _block
 from ._validate import column as _column
-from ._validate import force_density_exclusive as _force_density_exclusive
 from ._validate import index as _index_value
 from ._validate import norms as _norms
-from ._validate import number as _number_value
-from ._validate import text as _text
-from ._validate import vec3 as _vec3_value
 from .errors import ModelError
 from .io.atomic import atomic_output, atomic_paths, write_json_atomic, write_text_atomic
+from .operations import Axes, Behavior
 from .topology import TopologyOperations
 
 __all__ = [
     "BEHAVIORS",
+    "Behavior",
     "ELASTIC",
     "TENSION_ONLY",
     "COMPRESSION_ONLY",
@@ -63,7 +65,11 @@ __all__ = [
     "atomic_paths",
 ]
 
-ELASTIC, TENSION_ONLY, COMPRESSION_ONLY = 0, 1, 2
+ELASTIC, TENSION_ONLY, COMPRESSION_ONLY = (
+    Behavior.ELASTIC,
+    Behavior.TENSION_ONLY,
+    Behavior.COMPRESSION_ONLY,
+)
 DEFAULT_UNITS = {"length": "m", "force": "kN", "mass": "t"}
 DEFAULT_GRAVITY = (0.0, 0.0, -9.81)
 #: The per-spring arrays of a :class:`Model`, each of length m (what an edit that keeps,
@@ -78,12 +84,25 @@ SPRING_ARRAYS = (
     "springs_behavior",
     "springs_groups",
 )
+#: What :meth:`Model.replace` carries over (the constructor's arguments but ``validate``).
+_ARGUMENTS = (
+    "positions",
+    "masses",
+    "fixed",
+    "loads",
+    *SPRING_ARRAYS,
+    "gravity",
+    "faces",
+    "name",
+    "units",
+)
 
 
 class Model(TopologyOperations):
-    """A particle-spring model (structure of arrays).
+    """A particle-spring model (structure of arrays), frozen: its arrays are read-only.
 
     Parameters are keyword-only arrays; every one may be omitted to start empty.
+    To build one item by item use :class:`~funicular.builder.ModelBuilder`.
 
     Parameters
     ----------
@@ -199,6 +218,10 @@ class Model(TopologyOperations):
         self.name = str(name)
         self.units = dict(DEFAULT_UNITS if units is None else units)
         self._fill_rest_lengths()
+        for value in self.__dict__.values():
+            if isinstance(value, np.ndarray):
+                value.flags.writeable = False  # each array is the model's own (made above)
+        self.__dict__["_frozen"] = True
         if validate:
             self.validate()
 
@@ -246,130 +269,92 @@ class Model(TopologyOperations):
             f"{int(self.fixed.any(axis=1).sum())} supports>"
         )
 
-    # ---------------------------------------------------------------- builder
-    def add_particle(
-        self,
-        position: Sequence[float],
-        *,
-        mass: float = 1.0,
-        fixed: bool | str | Sequence[bool] = False,
-        load: Sequence[float] | None = None,
-    ) -> int:
-        """Append a particle and return its index."""
-        i = self.n_particles
-        p = _vec3_value(position, f"particle {i}: position")
-        mass_value = _number_value(mass, f"particle {i}: mass")
-        if not mass_value >= 0:
-            raise ModelError(f"particle {i}: mass must be a finite number >= 0, got {mass!r}")
-        self.positions = np.vstack([self.positions, p[None, :]])
-        self.masses = np.append(self.masses, mass_value)
-        self.fixed = np.vstack([self.fixed, _axes_mask(fixed, f"particle {i}")[None, :]])
-        self.loads = np.vstack([self.loads, np.zeros((1, 3))])
-        if load is not None:
-            self.load(i, load)
-        return i
-
-    def add_spring(
-        self,
-        i: int,
-        j: int,
-        *,
-        stiffness: float | None = None,
-        EA: float | None = None,
-        rest_length: float | None = None,
-        force_density: float | None = None,
-        damping: float = 0.0,
-        behavior: str | int = "elastic",
-        group: str = "",
-    ) -> int:
-        """Append a spring from particle ``i`` to ``j`` and return its index.
-
-        Give exactly one of ``stiffness`` (k, force per unit extension), ``EA``
-        (axial rigidity, k = EA / rest length) and ``force_density`` (q: axial force
-        q·l, tension for q > 0, compression for q < 0; no rest length, elastic).
-        ``rest_length`` defaults to the current distance between the particles.
-        """
-        s = self.n_springs
-        if force_density is not None:
-            _force_density_exclusive(
-                s, {"stiffness": stiffness, "EA": EA, "rest_length": rest_length}
-            )
-        elif (stiffness is None) == (EA is None):
-            which = "neither" if stiffness is None else "both"
-            raise ModelError(f"spring {s}: give exactly one of 'stiffness' and 'EA', got {which}")
-        if isinstance(behavior, (int, np.integer)) and not isinstance(behavior, bool):
-            if not 0 <= int(behavior) < len(BEHAVIORS):
-                raise ModelError(f"spring {s}: unknown behavior code {behavior!r}")
-            behavior = BEHAVIORS[int(behavior)]
-        if behavior not in BEHAVIORS:
-            raise ModelError(
-                f"spring {s}: unknown behavior {behavior!r}; expected one of "
-                + ", ".join(repr(b) for b in BEHAVIORS)
-            )
-        ends = np.array(
-            [[_index_value(i, f"spring {s}: end"), _index_value(j, f"spring {s}: end")]]
-        )
-        candidate = self.copy()
-        candidate.springs_ends = np.vstack([self.springs_ends, ends])
-        candidate.springs_stiffness = np.append(
-            self.springs_stiffness,
-            np.nan if stiffness is None else _number_value(stiffness, f"spring {s}: stiffness"),
-        )
-        candidate.springs_EA = np.append(
-            self.springs_EA, np.nan if EA is None else _number_value(EA, f"spring {s}: EA")
-        )
-        candidate.springs_force_density = np.append(
-            self.springs_force_density,
-            np.nan
-            if force_density is None
-            else _number_value(force_density, f"spring {s}: force density"),
-        )
-        candidate.springs_rest_lengths = np.append(
-            self.springs_rest_lengths,
-            np.nan
-            if rest_length is None
-            else _number_value(rest_length, f"spring {s}: rest length"),
-        )
-        candidate.springs_damping = np.append(
-            self.springs_damping, _number_value(damping, f"spring {s}: damping")
-        )
-        candidate.springs_behavior = np.append(
-            self.springs_behavior, np.int8(BEHAVIORS.index(behavior))
-        )
-        candidate.springs_groups = np.append(
-            self.springs_groups, np.array([_text(group, f"spring {s}: 'group'")], object)
-        )
-        candidate._fill_rest_lengths()
-        check_springs(candidate, only=slice(s, s + 1))
-        self.__dict__.update(candidate.__dict__)
-        return s
-
-    def fix(self, i: int, axes: bool | str | Sequence[bool] = True) -> None:
-        """Restrain particle ``i`` on ``axes`` (``True`` = all, ``"xz"``, or 3 booleans)."""
-        self._check_particle(i)
-        self.fixed[i] |= _axes_mask(axes, f"particle {i}")
-
-    def release(self, i: int, axes: bool | str | Sequence[bool] = True) -> None:
-        """Free particle ``i`` on ``axes``."""
-        self._check_particle(i)
-        self.fixed[i] &= ~_axes_mask(axes, f"particle {i}")
-
-    def load(self, i: int, force: Sequence[float]) -> None:
-        """Add the point load ``force`` (3 numbers) to particle ``i``."""
-        self._check_particle(i)
-        _add_load(self.loads, i, _vec3_value(force, f"load on particle {i}: force"), "load")
-
+    # ------------------------------------------------------- copying edits
     def copy(self) -> Model:
-        """A deep copy (arrays are copied)."""
+        """A copy: the arrays are read-only, so the two share them; faces and units are copied."""
         new = Model.__new__(Model)
-        for key, value in self.__dict__.items():
-            if isinstance(value, np.ndarray):
-                new.__dict__[key] = value.copy()
-            elif isinstance(value, (list, dict)):
-                new.__dict__[key] = type(value)(value)
-            else:
-                new.__dict__[key] = value
+        new.__dict__.update(self.__dict__)
+        new.__dict__["faces"] = list(self.faces)
+        new.__dict__["units"] = dict(self.units)
         return new
+
+    def replace(self, *, validate: bool = True, **changes: Any) -> Model:
+        """A new model with the arrays (or name, units, gravity, faces) in ``changes`` replaced.
+
+        Keyword arguments as the constructor's; the new model is checked unless
+        ``validate`` is False.
+
+        >>> from funicular.examples import chain
+        >>> m = chain(3)
+        >>> damped = m.replace(springs_damping=[2.0, 2.0, 2.0])
+        >>> damped.springs_damping.tolist(), m.springs_damping.tolist()
+        ([2.0, 2.0, 2.0], [0.0, 0.0, 0.0])
+        """
+        unknown = sorted(set(changes) - set(_ARGUMENTS))
+        if unknown:
+            raise ModelError(
+                f"replace: unknown argument {unknown[0]!r}; use "
+                + ", ".join(repr(a) for a in _ARGUMENTS)
+            )
+        arguments = {name: getattr(self, name) for name in _ARGUMENTS}
+        arguments["faces"] = list(self.faces)
+        arguments["units"] = dict(self.units)
+        arguments.update(changes)
+        return Model(**arguments, validate=validate)
+
+    def with_fixed(self, i: int | Sequence[int], axes: Axes = True) -> Model:
+        """A copy with particle ``i`` (or each of several) restrained on ``axes`` as well.
+
+        ``axes``: ``True`` (all), a string such as ``"xz"``, or 3 booleans.
+        """
+        rows = _ops.rows(self.n_particles, i)
+        fixed = self.fixed.copy()
+        _ops.fix_rows(fixed, rows, _ops.axes(rows, axes))
+        return self._with(fixed=fixed)
+
+    def with_released(self, i: int | Sequence[int], axes: Axes = True) -> Model:
+        """A copy with particle ``i`` (or each of several) freed on ``axes``."""
+        rows = _ops.rows(self.n_particles, i)
+        fixed = self.fixed.copy()
+        _ops.release_rows(fixed, rows, _ops.axes(rows, axes))
+        return self._with(fixed=fixed)
+
+    def with_load(self, i: int | Sequence[int], force: Sequence[float]) -> Model:
+        """A copy in which the point load on particle ``i`` (or each of several) is ``force``."""
+        rows = _ops.rows(self.n_particles, i)
+        loads = self.loads.copy()
+        _ops.set_load_rows(loads, rows, _ops.load_vector(rows, force))
+        return self._with(loads=loads)
+
+    def with_added_load(self, i: int | Sequence[int], force: Sequence[float]) -> Model:
+        """A copy in which ``force`` is added to the point load on particle ``i`` (or each)."""
+        rows = _ops.rows(self.n_particles, i)
+        loads = self.loads.copy()
+        _ops.add_load_rows(loads, rows, _ops.load_vector(rows, force))
+        return self._with(loads=loads)
+
+    def _with(self, **arrays: np.ndarray) -> Model:
+        """A checked copy with ``arrays`` (owned by the copy) in place of its own."""
+        out = self.copy()
+        for name, value in arrays.items():
+            value.flags.writeable = False
+            out.__dict__[name] = value
+        out.validate()
+        return out
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        # a model's arrays are read-only: an array handed in is kept as a read-only copy
+        frozen = self.__dict__.get("_frozen", False)
+        if frozen and isinstance(value, np.ndarray) and value.flags.writeable:
+            value = value.copy()
+            value.flags.writeable = False
+        object.__setattr__(self, name, value)
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        for value in state.values():
+            if isinstance(value, np.ndarray):
+                value.flags.writeable = False
+        self.__dict__.update(state)
 
     # Arrays per spring and per particle, in the order the topology operations
     # (funicular.topology) carry them.
@@ -403,39 +388,3 @@ class Model(TopologyOperations):
     def validate(self) -> None:
         """Raise :class:`ModelError` naming the first offending item, if any."""
         check_model(self)
-
-    # ---------------------------------------------------------------- file I/O
-    def to_dict(self) -> dict[str, Any]:
-        """The model as a ``funicular-model`` version 1 document (see :mod:`.io.model_file`)."""
-        from .io.model_file import model_document
-
-        return model_document(self)
-
-    @classmethod
-    def from_dict(cls, doc: Any) -> Model:
-        """Build a model from a ``funicular-model`` document; raise :class:`ModelError`."""
-        from .io.model_file import model_from_document
-
-        return model_from_document(doc)
-
-    @classmethod
-    def from_file(cls, path: str | os.PathLike) -> Model:
-        """Read a model file (JSON); every problem is a :class:`ModelError` naming the item."""
-        from .io.model_file import read_model
-
-        return read_model(path)
-
-    def to_file(self, path: str | os.PathLike) -> None:
-        """Write the model file atomically (temporary file, then rename)."""
-        from .io.model_file import write_model
-
-        write_model(path, self)
-
-
-def __getattr__(name: str) -> Any:
-    """``read_json`` and the file format's name, from :mod:`funicular.io.model_file`."""
-    if name in ("read_json", "MODEL_FORMAT", "MODEL_VERSION"):
-        from .io import model_file
-
-        return getattr(model_file, name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -13,9 +13,12 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ._model_checks import check_model, check_springs
 from ._validate import index as _index_value
+from ._validate import norms
 from ._validate import number as _number_value
 from .errors import ModelError
+from .operations import Axes, Behavior, particle_values, spring_values
 
 if TYPE_CHECKING:
     from .model import Model
@@ -87,12 +90,23 @@ class TopologyOperations:
         position: Sequence[float],
         *,
         mass: float = 1.0,
-        fixed: bool | str | Sequence[bool] = False,
+        fixed: Axes = False,
         load: Sequence[float] | None = None,
     ) -> Model:
-        """A copy with one more particle (the last); arguments as :meth:`add_particle`."""
+        """A copy with one more particle (the last); arguments as
+        :meth:`ModelBuilder.add_particle <funicular.builder.ModelBuilder.add_particle>`.
+
+        >>> from funicular.examples import chain
+        >>> chain(4).with_particle([0, 1, 0], fixed="z").fixed[-1].tolist()
+        [False, False, True]
+        """
+        p = particle_values(self.n_particles, position, mass=mass, fixed=fixed, load=load)
         out = self.copy()
-        out.add_particle(position, mass=mass, fixed=fixed, load=load)
+        out.positions = np.vstack([self.positions, p.position[None, :]])
+        out.masses = np.append(self.masses, p.mass)
+        out.fixed = np.vstack([self.fixed, p.fixed[None, :]])
+        out.loads = np.vstack([self.loads, p.load[None, :]])
+        check_model(out)  # its extent, weight and load
         return out
 
     def with_spring(
@@ -105,17 +119,19 @@ class TopologyOperations:
         rest_length: float | None = None,
         force_density: float | None = None,
         damping: float = 0.0,
-        behavior: str | int = "elastic",
+        behavior: Behavior | str | int = "elastic",
         group: str = "",
     ) -> Model:
-        """A copy with one more spring (the last); arguments as :meth:`add_spring`.
+        """A copy with one more spring (the last); arguments as
+        :meth:`ModelBuilder.add_spring <funicular.builder.ModelBuilder.add_spring>`.
 
         >>> from funicular.examples import chain
         >>> chain(4).with_spring(0, 2, stiffness=10.0).springs_ends[-1].tolist()
         [0, 2]
         """
-        out = self.copy()
-        out.add_spring(
+        s = self.n_springs
+        v = spring_values(
+            s,
             i,
             j,
             stiffness=stiffness,
@@ -126,6 +142,29 @@ class TopologyOperations:
             behavior=behavior,
             group=group,
         )
+        out = self.copy()
+        rest = v.rest_length
+        defaulted = bool(np.isnan(rest))
+        if defaulted and all(0 <= e < self.n_particles for e in v.ends):
+            a, b = v.ends
+            with np.errstate(over="ignore", invalid="ignore"):  # the check says which
+                rest = float(norms((self.positions[b] - self.positions[a])[None])[0])
+        out.springs_ends = np.vstack([self.springs_ends, np.array([v.ends], np.int64)])
+        row = {
+            "springs_stiffness": v.stiffness,
+            "springs_EA": v.EA,
+            "springs_force_density": v.force_density,
+            "springs_rest_lengths": rest,
+            "springs_damping": v.damping,
+            "springs_behavior": v.behavior,
+            "springs_groups": v.group,
+        }
+        for name, value in row.items():
+            column = getattr(self, name)
+            setattr(out, name, np.append(column, np.array([value], column.dtype)))
+        before = getattr(self, "_rest_defaulted", np.zeros(s, bool))
+        out._rest_defaulted = np.append(before, defaulted)
+        check_springs(out, only=slice(s, s + 1))
         return out
 
     def subdivided(

@@ -20,6 +20,7 @@ from typing import Any
 
 from ..errors import ModelError
 from ..examples import EXAMPLES, build, parameters
+from ..io.model_file import model_document, write_model
 from ._common import Outputs, output_file
 
 NAME = "example"
@@ -209,10 +210,10 @@ def run(args: argparse.Namespace) -> int:
     target = outputs.file(output, "-o", suffixes=(".json",))
     model = build(name, **parse_params(name, tokens))
     if target is None:
-        print(json.dumps(model.to_dict(), indent=1, allow_nan=False))
+        print(json.dumps(model_document(model), indent=1, allow_nan=False))
         return 0
     with outputs.writing() as staged:
-        model.to_file(staged(target))
+        write_model(staged(target), model)
     print(
         f"wrote {target}: {model.n_particles} particles, {model.n_springs} springs, "
         f"{int(model.fixed.all(axis=1).sum())} supports"

@@ -6,6 +6,7 @@ import argparse
 
 from ..errors import FunicularError
 from ..io.importers import SUPPORT_MODES, import_model
+from ..io.model_file import model_document
 from ..model import BEHAVIORS, write_json_atomic
 from ._common import format_option
 
@@ -45,7 +46,7 @@ def run(args: argparse.Namespace) -> int:
         model = _import(args)
     except FunicularError as exc:
         raise format_option(exc) from None
-    write_json_atomic(args.output, model.to_dict())
+    write_json_atomic(args.output, model_document(model))
     supports = int(model.fixed.any(axis=1).sum())
     print(
         f"wrote {args.output}: {model.n_particles} particles, {model.n_springs} springs, "

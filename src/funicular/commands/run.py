@@ -139,15 +139,17 @@ def _companion_three_bar(model: Model) -> tuple[str, Model]:
     ends = model.springs_ends[cd]
     geometric = float(np.linalg.norm(model.positions[ends[1]] - model.positions[ends[0]]))
     extra = float(model.springs_rest_lengths[cd]) - geometric
-    other = model.copy()
+    rest = model.springs_rest_lengths.copy()
     if abs(extra) > 1e-12 * geometric:
-        other.springs_rest_lengths[cd] = geometric
+        rest[cd] = geometric
+        other = model.replace(springs_rest_lengths=rest)
         return "no self-stress (CD at its drawn length)", other
     # a misfit whose self-stress is of the order of the load
     load = float(np.linalg.norm(model.external_forces.sum(axis=0))) or 1.0
     k = float(model.springs_k[cd])
     delta = 3.0 * load / k
-    other.springs_rest_lengths[cd] = geometric + delta
+    rest[cd] = geometric + delta
+    other = model.replace(springs_rest_lengths=rest)
     return f"CD {delta:.3g} {model.units.get('length', '')} too long (self-stress)", other
 
 

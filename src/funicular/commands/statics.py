@@ -112,8 +112,9 @@ def _lengthened(model: Model, positions, diagram, why_none: str, text: str):
     if not math.isfinite(delta):
         raise ModelError(f"--lengthen wants MEMBER=DL with DL a finite number, got {text!r}")
     s = _member(model, name.strip(), diagram.member_labels)
-    other = model.copy()
-    other.springs_rest_lengths[s] += delta
+    rest = model.springs_rest_lengths.copy()
+    rest[s] += delta
+    other = model.replace(springs_rest_lengths=rest, validate=False)
     if not other.springs_rest_lengths[s] > 0:
         raise ModelError(f"--lengthen leaves spring {s} no positive rest length")
     result = solve(other, positions=positions)

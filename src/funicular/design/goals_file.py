@@ -24,7 +24,8 @@ from typing import Any
 
 from .._validate import is_number
 from ..errors import ModelError
-from ..model import Model, read_json
+from ..io.model_file import read_json
+from ..model import Model
 from .constraints import Constraint, parse_constraint
 from .goals import Goal, parse_goal
 from .parameters import Parameters, parse_parameters

@@ -568,8 +568,8 @@ def gridshell(
         n, spacing=spacing, mass=mass, stiffness=stiffness, supports=supports, gravity=gravity
     )
     n = int(n)
+    positions = model.positions.copy()
     for r, c in supports:
         if 0 < int(r) < n - 1 and 0 < int(c) < n - 1:
-            model.positions[int(r) * n + int(c), 2] = -float(drop)
-    model.name = "free-form grid shell"
-    return model
+            positions[int(r) * n + int(c), 2] = -float(drop)
+    return model.replace(positions=positions, name="free-form grid shell")

@@ -36,7 +36,7 @@ from ..analysis import (
 from ..errors import ModelError
 from ..model import Model, check_positions
 from .atomic import write_json_atomic
-from .model_file import read_json
+from .model_file import model_document, model_from_document, read_json
 
 __all__ = [
     "RESULT_FORMAT",
@@ -139,7 +139,7 @@ def result_document(model: Model, result: Any, **extra: Any) -> dict[str, Any]:
         )
     ]
     doc.update(extra)
-    doc["model"] = model.to_dict()
+    doc["model"] = model_document(model)
     return doc
 
 
@@ -167,7 +167,7 @@ def _from_result_document(doc: Any) -> tuple[Model, np.ndarray, dict[str, Any]]:
         )
     if "model" not in doc:
         raise ModelError("the result file does not embed its model ('model' is missing)")
-    model = Model.from_dict(doc["model"])
+    model = model_from_document(doc["model"])
     particles = doc.get("particles")
     if not isinstance(particles, list) or len(particles) != model.n_particles:
         raise ModelError("'particles' must list one entry per particle of the model")
@@ -204,7 +204,7 @@ def load_model_or_result(
             raise ModelError(f"{path}: {exc}") from None
         return model, positions, doc
     try:
-        return Model.from_dict(doc), None, None
+        return model_from_document(doc), None, None
     except ModelError as exc:
         raise ModelError(f"{path}: {exc}") from None
 

@@ -14,8 +14,9 @@ from typing import TYPE_CHECKING, Any
 
 from ..errors import FunicularError, ModelError
 from ..examples import build
+from ..io.model_file import model_document, model_from_document
 from ..io.result import result_document
-from ..model import Model, write_json_atomic
+from ..model import write_json_atomic
 from . import scene
 
 if TYPE_CHECKING:
@@ -67,7 +68,7 @@ class ModelFiles:
             if isinstance(doc, dict) and doc.get("format") == RESULT_FORMAT:
                 model, positions, _ = _from_result_document(doc)
             else:
-                model, positions = Model.from_dict(doc), None
+                model, positions = model_from_document(doc), None
             self.app.open_model(model, positions=positions, label=name)
         except FunicularError as exc:
             self.app.refuse(client, f"opening {name}: {exc}")
@@ -104,7 +105,7 @@ class ModelFiles:
     def download_model(self, client: Any = None) -> bytes:
         """Send the edited model file to ``client`` (returns the bytes)."""
         model = self.app.session.model
-        data = (json.dumps(model.to_dict(), indent=1, allow_nan=False) + "\n").encode()
+        data = (json.dumps(model_document(model), indent=1, allow_nan=False) + "\n").encode()
         if client is not None:
             client.send_file_download(f"{self.file_stem()}.json", data)
         self.app.note("model JSON sent")
@@ -159,7 +160,7 @@ class ModelFiles:
             )
             return None
         try:
-            write_json_atomic(self.source, app.session.model.to_dict())
+            write_json_atomic(self.source, model_document(app.session.model))
         except (OSError, FunicularError) as exc:  # the writer refuses a folder in the way
             reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else exc
             app.refuse(client, f"saving {self.source}: {reason}")

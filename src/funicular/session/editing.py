@@ -1,58 +1,91 @@
 """The edits a session offers: each checks its arguments in the caller's thread and submits
 one pure edit (:mod:`funicular.session.edits`) to the session's queue.
 
-:class:`Editing` is the vocabulary of :class:`~funicular.session.Session` (which
-adds the queue, the stepping and the thread); it is kept apart so that what a
-user can change reads in one place, beside the checks of what they may give.
+An :class:`Editor` is what :attr:`Session.edits <funicular.session.Session.edits>`
+holds (the session forwards its edit methods to it, and adds the queue, the
+stepping and the thread); it is kept apart so that what a user can change reads
+in one place. The model's operations check the arguments of each edit
+(:mod:`funicular.operations`: the same words as the builder's), against the model
+as it will be once the edits queued before it have applied.
 """
 
 from __future__ import annotations
 
 import inspect
-from abc import ABC, abstractmethod
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
 
-from .._validate import BEHAVIORS
-from .._validate import axes_mask as _axes_mask
 from .._validate import index as _index
 from .._validate import number as _number
 from .._validate import vec3 as _vec3
 from ..errors import ModelError
 from ..model import Model
+from ..operations import Axes, Behavior, label
 from ..solvers.dynamics import check_drag, check_dt, check_integrator
 from . import edits as E
+from . import whole as W
 
-__all__ = ["Editing"]
+__all__ = ["EDITS", "Editor"]
 
-Axes = bool | str | Sequence[bool]
 Particles = int | Sequence[int]
 
+#: The edit methods a :class:`~funicular.session.Session` forwards to its editor.
+EDITS = (
+    "move_support",
+    "drag_support",
+    "fix",
+    "release",
+    "set_gravity",
+    "set_load",
+    "add_load",
+    "set_mass",
+    "set_rest_lengths",
+    "set_stiffness",
+    "set_damping",
+    "set_group",
+    "set_drag",
+    "set_integrator",
+    "add_particle",
+    "remove_particle",
+    "add_spring",
+    "remove_spring",
+    "subdivide_spring",
+    "replace_model",
+    "reset",
+    "undo",
+    "redo",
+    "solve_static",
+)
 
-class Editing(ABC):
-    """The edit methods of a session (a mixin: the session supplies the three hooks below).
+
+class Editor:
+    """The edit methods of a session.
 
     Every method raises :class:`~funicular.errors.ModelError` at once for a bad
     argument or an item that will not exist when the edit applies, and changes
     nothing then; otherwise the edit is queued and applies between steps.
+
+    Parameters
+    ----------
+    submit : callable
+        Queues an edit; returns the world as it will be once it has applied.
+    initial : callable
+        The model the session started from (what :meth:`reset` goes back to).
+    stopping : callable
+        True while the session is being stopped (a long edit then gives up).
     """
 
-    @abstractmethod
-    def _submit(self, edit: E.Edit) -> E.World:
-        """Queue ``edit``; return the world as it will be once it has applied."""
-        ...
-
-    @abstractmethod
-    def _initial_model(self) -> Model:
-        """The model the session started from (what :meth:`reset` goes back to)."""
-        ...
-
-    @abstractmethod
-    def _stopping(self) -> bool:
-        """True while the session is being stopped (a long edit then gives up)."""
-        ...
+    def __init__(
+        self,
+        submit: Callable[[E.Edit], E.World],
+        initial: Callable[[], Model],
+        stopping: Callable[[], bool],
+    ) -> None:
+        self._submit = submit
+        self._initial_model = initial
+        self._stopping = stopping
 
     def move_support(self, i: int, position: Sequence[float]) -> None:
         """Set the restrained coordinates of support ``i`` to ``position`` (free ones move on)."""
@@ -71,11 +104,11 @@ class Editing(ABC):
 
         ``axes``: True (all), a string such as "xz", or 3 booleans.
         """
-        self._submit(E.Fix(_which(i), _axes_mask(axes, _label(i))))
+        self._submit(E.Fix(_which(i), _copied(axes)))
 
     def release(self, i: Particles, axes: Axes = True) -> None:
         """Free particle ``i`` (or each of several) on ``axes``; it keeps its current velocity."""
-        self._submit(E.Release(_which(i), _axes_mask(axes, _label(i))))
+        self._submit(E.Release(_which(i), _copied(axes)))
 
     def set_gravity(self, vector: Sequence[float]) -> None:
         """Set the gravitational acceleration (3 numbers)."""
@@ -83,14 +116,17 @@ class Editing(ABC):
 
     def set_load(self, i: Particles, force: Sequence[float]) -> None:
         """Set (replace) the point load on particle ``i`` (or on each of several)."""
-        f = _vec3(force, f"load on {_label(i)}: force")
-        self._submit(E.SetParticles("loads", _which(i), f, "set_load"))
+        self._submit(E.Load(_which(i), _copied(force)))
+
+    def add_load(self, i: Particles, force: Sequence[float]) -> None:
+        """Add ``force`` to the point load on particle ``i`` (or on each of several)."""
+        self._submit(E.Load(_which(i), _copied(force), add=True))
 
     def set_mass(self, i: Particles, mass: float) -> None:
         """Set the mass of particle ``i`` (or of each of several) (>= 0)."""
-        m = _number(mass, f"{_label(i)}: mass")
+        m = _number(mass, f"{label(i)}: mass")
         if m < 0:
-            raise ModelError(f"{_label(i)}: mass must be a finite number >= 0, got {mass!r}")
+            raise ModelError(f"{label(i)}: mass must be a finite number >= 0, got {mass!r}")
         self._submit(E.SetParticles("masses", _which(i), m, "set_mass"))
 
     def set_rest_lengths(
@@ -145,14 +181,20 @@ class Editing(ABC):
         self._submit(E.SetIntegrator(name, None if dt is None else check_dt(dt)))
 
     def add_particle(
-        self, position: Sequence[float], mass: float = 1.0, fixed: Axes = False
+        self,
+        position: Sequence[float],
+        *,
+        mass: float = 1.0,
+        fixed: Axes = False,
+        load: Sequence[float] | None = None,
     ) -> int:
-        """Add a particle at rest at ``position``; return its index."""
-        p = _vec3(position, "new particle: position")
-        m = _number(mass, "new particle: mass")
-        if m < 0:
-            raise ModelError(f"new particle: mass must be a finite number >= 0, got {mass!r}")
-        edit = E.AddParticle(p, m, _axes_mask(fixed, "new particle"))
+        """Add a particle at rest at ``position``; return its index.
+
+        Arguments as :meth:`ModelBuilder.add_particle
+        <funicular.builder.ModelBuilder.add_particle>`.
+        """
+        options = {"mass": mass, "fixed": _copied(fixed), "load": _copied(load)}
+        edit = E.AddParticle(_copied(position), options)
         return self._submit(edit).model.n_particles - 1
 
     def remove_particle(self, i: int) -> None:
@@ -167,21 +209,19 @@ class Editing(ABC):
         stiffness: float | None = None,
         EA: float | None = None,
         rest_length: float | None = None,
+        force_density: float | None = None,
         damping: float = 0.0,
-        behavior: str = "elastic",
+        behavior: Behavior | str | int = "elastic",
         group: str = "",
     ) -> int:
         """Add a spring from ``i`` to ``j``; return its index.
 
-        ``rest_length`` defaults to the particles' distance when the edit applies.
+        Arguments as :meth:`ModelBuilder.add_spring
+        <funicular.builder.ModelBuilder.add_spring>`; ``rest_length`` defaults to
+        the particles' distance when the edit applies.
         """
-        if behavior not in BEHAVIORS:
-            raise ModelError(
-                f"new spring: unknown behavior {behavior!r}; expected one of "
-                + ", ".join(repr(b) for b in BEHAVIORS)
-            )
-        options = {"stiffness": stiffness, "EA": EA, "damping": damping}
-        options.update(behavior=behavior, group=group)
+        options = {"stiffness": stiffness, "EA": EA, "force_density": force_density}
+        options.update(damping=damping, behavior=behavior, group=group)
         edit = E.AddSpring(i, j, options, rest_length)
         return self._submit(edit).model.n_springs - 1
 
@@ -220,11 +260,11 @@ class Editing(ABC):
             hash(token)
         except TypeError:
             raise ModelError(f"replace_model: token must be hashable, got {token!r}") from None
-        self._submit(E.ReplaceModel(model.copy(), token))
+        self._submit(W.ReplaceModel(model.copy(), token))
 
     def reset(self) -> None:
         """Back to the initial model, at rest in its drawn positions, at t = 0."""
-        self._submit(E.Reset(self._initial_model()))
+        self._submit(W.Reset(self._initial_model()))
 
     def undo(self) -> None:
         """Undo the last applied (or queued) edit; particles that stay keep their motion."""
@@ -257,7 +297,7 @@ class Editing(ABC):
                     f"solve_static: unknown option {name!r}; use "
                     + ", ".join(repr(n) for n in sorted(names))
                 )
-        self._submit(E.SolveStatic(dict(options), self._stopping))
+        self._submit(W.SolveStatic(dict(options), self._stopping))
 
     def _spring_values(self, what, attribute, value, scale, springs, group) -> None:
         if (value is None) == (scale is None):
@@ -281,8 +321,10 @@ def _which(i: Any, what: str = "particle") -> int | tuple[int, ...]:
     return _index(i, what)
 
 
-def _label(i: Any) -> str:
-    """How a message names particle ``i`` or the particles ``i``."""
-    if isinstance(i, (list, tuple, np.ndarray)):
-        return "particles " + ", ".join(str(v) for v in np.asarray(i).ravel().tolist())
-    return f"particle {i}"
+def _copied(value: Any) -> Any:
+    """``value`` as the edit keeps it: a list or array given is copied (the caller may reuse it)."""
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, list):
+        return list(value)
+    return value

@@ -1,11 +1,14 @@
 """Session edits: pure operations on a :class:`World` (a model and the state moving with it).
 
-Each edit is a small frozen object holding its (already validated) arguments.
-``apply(world, t)`` changes a *copy* of the world by replacing the arrays it
-changes, never writing into one, so the worlds an undo history keeps share
-the unchanged arrays; topology edits go through the model's own operations
-(:meth:`~funicular.model.Model.without_particle`, :meth:`~funicular.model.Model.with_spring`,
-:meth:`~funicular.model.Model.subdivided`, :meth:`~funicular.model.Model.select_springs`).
+Each edit is a small frozen object holding its arguments; the model's
+operations check them when the edit is first applied, to the queue's shadow
+(:mod:`funicular.session.queue`), so a session's edit raises what the builder
+raises. ``apply(world, t)`` changes a *copy* of the world by replacing the
+arrays it changes, never writing into one, so the worlds an undo history keeps
+share the unchanged arrays; edits of the supports, loads and topology go
+through the model's own copying operations (``with_fixed``, ``with_load``,
+``with_particle``, ``with_spring``, ``without_particle``, ``subdivided``,
+``select_springs``).
 ``apply`` returns a :class:`Change`: which particle each new one was before
 (for undo) and the edit *as applied*, with whatever it read from the moving
 state written in, so that replaying the applied edits on the initial model
@@ -13,26 +16,28 @@ gives the same model without stepping.
 
 Edits with a ``key`` set one value of one set of items (a support's position,
 a load, a rest length): consecutive ones with the same key are one undo step
-(a drag, a slider), and one still waiting is superseded by the next.
+(a drag, a slider), and one still waiting is superseded by the next. The edits
+of the whole world (reset, a new model, a jump to equilibrium) are in
+:mod:`funicular.session.whole`.
 """
 
 from __future__ import annotations
 
 import copy
-import threading
-from collections.abc import Callable, Hashable
+from collections.abc import Hashable
 from dataclasses import dataclass, field, replace
 from typing import Any, ClassVar, NamedTuple
 
 import numpy as np
 
+from .. import operations as _ops
 from .._validate import index as _index
-from ..errors import FunicularError, ModelError
+from .._validate import norms
+from ..errors import ModelError
 from ..model import Model
 from .items import frozen, particle, particles, replace_rows, selection, spring, support
 
 ALL = "*"  # the target set of an edit on every item
-_INTERRUPTED = "solve_static: interrupted because the session is stopping"
 
 
 @dataclass
@@ -76,10 +81,6 @@ class Change(NamedTuple):
 
     mapping: np.ndarray | None  # each particle after: its index before (-1: new); None: the same
     record: Edit  # the edit as applied (what it read from the state written in)
-
-
-class Interrupted(FunicularError):
-    """An edit gave up because the session is stopping."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -247,6 +248,30 @@ class SetParticles(Edit):
 
 
 @dataclass(frozen=True, eq=False)
+class Load(Edit):
+    """Set (or with ``add``, add to) the point load on ``particles`` (one index or several)."""
+
+    particles: int | tuple[int, ...]
+    force: Any
+    add: bool = False
+
+    @property
+    def name(self) -> str:  # type: ignore[override]
+        return "add_load" if self.add else "set_load"
+
+    @property
+    def key(self):
+        if self.add:
+            return None  # additions compound: none supersedes another
+        return ("loads", frozenset(np.atleast_1d(self.particles).tolist()))
+
+    def apply(self, w: World, t: float) -> Change:
+        edit = w.model.with_added_load if self.add else w.model.with_load
+        w.model = edit(self.particles, self.force)
+        return Change(None, replace(self, force=_ops.load_vector(self.particles, self.force)))
+
+
+@dataclass(frozen=True, eq=False)
 class SetDrag(Edit):
     c: float
     name: ClassVar[str] = "set_drag"
@@ -361,58 +386,69 @@ class SetGroup(Edit):
 # ---------------------------------------------------------------- topology
 @dataclass(frozen=True, eq=False)
 class Fix(Edit):
-    """Restrain ``particles`` on ``mask`` where they are (``at``: their positions, once applied)."""
+    """Restrain ``particles`` on ``axes`` where they are (``at``: their positions, once applied)."""
 
     particles: int | tuple[int, ...]
-    mask: np.ndarray
+    axes: Any
     at: np.ndarray | None = None
     name: ClassVar[str] = "fix"
     kind: ClassVar[str] = "topology"
 
     def apply(self, w: World, t: float) -> Change:
-        rows = particles(w.model, self.particles)
+        w.model = model = w.model.with_fixed(self.particles, self.axes)
+        rows = _ops.rows(model.n_particles, self.particles)
+        mask = _ops.axes(self.particles, self.axes)
         at = w.positions[rows] if self.at is None else self.at
-        model = w.model
-        model.fixed = replace_rows(model.fixed, rows, model.fixed[rows] | self.mask)
         model.positions = replace_rows(
-            model.positions, rows, np.where(self.mask, at, model.positions[rows])
+            model.positions, rows, np.where(mask, at, model.positions[rows])
         )
         w.velocities = frozen(
-            replace_rows(w.velocities, rows, np.where(self.mask, 0.0, w.velocities[rows]))
+            replace_rows(w.velocities, rows, np.where(mask, 0.0, w.velocities[rows]))
         )
-        return Change(None, replace(self, at=np.array(at)))
+        return Change(None, replace(self, axes=mask, at=np.array(at)))
 
 
 @dataclass(frozen=True, eq=False)
 class Release(Edit):
     particles: int | tuple[int, ...]
-    mask: np.ndarray
+    axes: Any
     name: ClassVar[str] = "release"
     kind: ClassVar[str] = "topology"
 
     def apply(self, w: World, t: float) -> Change:
-        rows = particles(w.model, self.particles)
-        w.model.fixed = replace_rows(w.model.fixed, rows, w.model.fixed[rows] & ~self.mask)
+        w.model = w.model.with_released(self.particles, self.axes)
+        rows = _ops.rows(w.model.n_particles, self.particles)
+        mask = _ops.axes(self.particles, self.axes)
         for i in np.atleast_1d(rows).tolist():
             if i in w.motions and not w.model.fixed[i].any():
                 w.motions.pop(i)
-        return Change(None, self)
+        return Change(None, replace(self, axes=mask))
 
 
 @dataclass(frozen=True, eq=False)
 class AddParticle(Edit):
-    position: np.ndarray
-    mass: float
-    mask: np.ndarray
+    """A new particle at rest at ``position``; ``options``: ``add_particle``'s keywords."""
+
+    position: Any
+    options: dict
     name: ClassVar[str] = "add_particle"
     kind: ClassVar[str] = "topology"
 
     def apply(self, w: World, t: float) -> Change:
         n = w.model.n_particles
-        w.model = w.model.with_particle(self.position, mass=self.mass, fixed=self.mask.tolist())
-        w.positions = frozen(np.vstack([w.positions, self.position[None]]))
+        w.model = w.model.with_particle(self.position, **self.options)
+        p = w.model.positions[-1]
+        w.positions = frozen(np.vstack([w.positions, p[None]]))
         w.velocities = frozen(np.vstack([w.velocities, np.zeros((1, 3))]))
-        return Change(np.append(np.arange(n), -1), self)
+        model = w.model
+        options = {"mass": float(model.masses[-1]), "fixed": model.fixed[-1].tolist()}
+        options["load"] = model.loads[-1].tolist()
+        return Change(
+            np.append(np.arange(n), -1), replace(self, position=p.tolist(), options=options)
+        )
+
+    def checked(self, change: Change) -> Edit:
+        return change.record  # the values as checked: the caller's lists may change later
 
 
 @dataclass(frozen=True, eq=False)
@@ -448,15 +484,20 @@ class AddSpring(Edit):
 
     def apply(self, w: World, t: float) -> Change:
         rest = self.rest_length
-        if rest is None:
-            a, b = _index(self.i, "spring end"), _index(self.j, "spring end")
+        by_distance = rest is None and self.options.get("force_density") is None
+        if by_distance:  # the distance in the moving state, not in the drawing
+            try:
+                a, b = _index(self.i, "spring end"), _index(self.j, "spring end")
+            except ModelError:
+                a = b = -1  # with_spring names the bad end
             n = w.model.n_particles
             if 0 <= a < n and 0 <= b < n:
-                rest = float(np.linalg.norm(w.positions[b] - w.positions[a]))
-                if rest == 0 and self.fallback is not None:
-                    rest = self.fallback  # the ends met since the edit was checked
+                rest = float(norms((w.positions[b] - w.positions[a])[None])[0])
+                if rest == 0:  # the ends met since the edit was checked, or coincide
+                    rest = self.fallback
         w.model = w.model.with_spring(self.i, self.j, rest_length=rest, **self.options)
-        return Change(None, replace(self, rest_length=float(w.model.springs_rest_lengths[-1])))
+        applied = float(w.model.springs_rest_lengths[-1]) if by_distance else self.rest_length
+        return Change(None, replace(self, rest_length=applied))
 
     def checked(self, change: Change) -> Edit:
         return replace(self, fallback=change.record.rest_length)  # type: ignore[attr-defined]
@@ -503,118 +544,6 @@ class Subdivide(Edit):
         w.velocities = frozen(np.vstack([w.velocities, speeds]))
         mapping = np.concatenate([np.arange(n), np.full(self.n - 1, -1)])
         return Change(mapping, replace(self, points=np.array(points), speeds=np.array(speeds)))
-
-
-# ------------------------------------------------------------------- whole
-@dataclass(frozen=True, eq=False)
-class Reset(Edit):
-    initial: Model
-    name: ClassVar[str] = "reset"
-    kind: ClassVar[str] = "reset"
-    whole: ClassVar[bool] = True
-
-    def apply(self, w: World, t: float) -> Change:
-        _at_rest(w, self.initial)
-        return Change(None, self)
-
-
-@dataclass(frozen=True, eq=False)
-class ReplaceModel(Edit):
-    """The whole model replaced by ``model``, at rest in its positions (the time goes on).
-
-    Edits sharing a ``token`` (the frames of one optimisation) supersede each other
-    while they wait and are one undo step: undo brings the world before the first back.
-    """
-
-    model: Model
-    token: Hashable | None = None
-    name: ClassVar[str] = "replace_model"
-    kind: ClassVar[str] = "topology"
-    whole: ClassVar[bool] = True
-
-    @property
-    def key(self):
-        return None if self.token is None else ("replace_model", self.token)
-
-    def apply(self, w: World, t: float) -> Change:
-        _at_rest(w, self.model)
-        return Change(None, self)
-
-
-def _at_rest(w: World, model: Model) -> None:
-    """``w`` holds a copy of ``model``, at rest in its drawn positions."""
-    fresh = model.copy()
-    w.model = fresh
-    w.positions = frozen(fresh.positions)
-    w.velocities = frozen(np.zeros_like(fresh.positions))
-    w.motions = {}
-
-
-@dataclass(frozen=True, eq=False)
-class SolveStatic(Edit):
-    """Jump to the static equilibrium (``funicular.solve``) from the current positions.
-
-    ``interrupt`` is polled while it solves: when it returns True the edit gives up
-    (:class:`Interrupted`) and the world stays as it was. Once applied,
-    ``result`` holds the :class:`~funicular.Equilibrium`.
-    """
-
-    options: dict
-    interrupt: Callable[[], bool] | None = None
-    result: Any = None
-    name: ClassVar[str] = "solve_static"
-    whole: ClassVar[bool] = True
-
-    def apply(self, w: World, t: float) -> Change:
-        result = self.result if self.result is not None else self._solve(w)
-        if np.isfinite(result.positions).all():
-            w.positions = frozen(result.positions)
-            w.velocities = frozen(np.zeros_like(result.positions))
-            w.motions = {}
-        return Change(None, replace(self, interrupt=None, result=result))
-
-    def check(self, w: World, t: float) -> Change:
-        return Change(None, self)  # the solve runs once, when it applies
-
-    def _solve(self, w: World) -> Any:
-        """Solve in a helper thread, polling ``interrupt``: a stop never waits for the solve.
-
-        Newton's iterations end at the next one; a step that cannot be cut short
-        (the stability check's eigen-solve) is left to finish in its thread, unused.
-        """
-        from ..solvers.static import solve
-
-        given = self.options.get("progress")
-        outcome: dict[str, Any] = {}
-
-        def progress(iteration: int, residual: float) -> None:
-            if self._stopping():
-                raise Interrupted(_INTERRUPTED)
-            if given is not None:
-                given(iteration, residual)
-
-        def work() -> None:
-            try:
-                outcome["result"] = solve(
-                    w.model,
-                    positions=np.array(w.positions),
-                    **{**self.options, "progress": progress},
-                )
-            except BaseException as exc:  # handed to the session's thread below
-                outcome["error"] = exc
-
-        worker = threading.Thread(target=work, name="funicular-solve", daemon=True)
-        worker.start()
-        while worker.is_alive():
-            worker.join(0.05)
-            if worker.is_alive() and self._stopping():
-                raise Interrupted(_INTERRUPTED)
-        if "error" in outcome:
-            raise outcome["error"]
-        return outcome["result"]
-
-    def _stopping(self) -> bool:
-        return self.interrupt is not None and bool(self.interrupt())
 
 
 @dataclass(frozen=True, eq=False)

@@ -26,9 +26,10 @@ def frozen(array: Any) -> np.ndarray:
 
 
 def replace_rows(array: np.ndarray, rows: Any, values: Any) -> np.ndarray:
-    """A copy of ``array`` with ``rows`` set to ``values``."""
+    """A read-only copy of ``array`` with ``rows`` set to ``values``."""
     out = array.copy()
     out[rows] = values
+    out.setflags(write=False)
     return out
 
 

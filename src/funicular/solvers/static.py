@@ -294,15 +294,15 @@ def solve(
     --------
     A mass hung by three springs (the paper's Fig. 1 family):
 
-    >>> from funicular import Model, solve
-    >>> m = Model()
+    >>> from funicular import ModelBuilder, solve
+    >>> m = ModelBuilder()
     >>> a = m.add_particle([0, 0, 0], fixed=True)
     >>> b = m.add_particle([1, 0, 0])
     >>> c = m.add_particle([2, 0, 0], mass=3.0)
     >>> d = m.add_particle([3, 0, 0], fixed=True)
     >>> for i, j in [(a, b), (b, c), (c, d)]:
     ...     _ = m.add_spring(i, j, stiffness=1e3)
-    >>> r = solve(m)
+    >>> r = solve(m.build())
     >>> r.converged, r.stable, r.relative_residual < 1e-9
     (True, True, True)
     """

@@ -14,6 +14,7 @@ import numpy as np
 
 from .. import _validate
 from ..errors import FunicularError, ModelError
+from ..io.model_file import model_document, model_from_document
 from ..model import Model
 from .parameters import (
     MAX_VARIANTS,
@@ -147,7 +148,7 @@ class SweepPlan:
 
                 self._cache["base"] = build(self.example, **self.fixed)
             else:
-                self._cache["base"] = Model.from_dict(self.base)
+                self._cache["base"] = model_from_document(self.base)
         return self._cache["base"]
 
 
@@ -229,7 +230,7 @@ def plan_sweep(
         target=label,
         example=example,
         fixed=fixed,
-        base={} if example is not None else model.to_dict(),
+        base={} if example is not None else model_document(model),
         model_sha1=_fingerprint(model),
         parameters=parameters,
         variants=variants,
@@ -492,7 +493,7 @@ def _random(parameters: Sequence[Parameter], samples: int, seed: int):
 
 
 def _fingerprint(model: Model) -> str:
-    text = json.dumps(model.to_dict(), sort_keys=True, allow_nan=True)
+    text = json.dumps(model_document(model), sort_keys=True, allow_nan=True)
     return hashlib.sha1(text.encode()).hexdigest()
 
 
@@ -531,19 +532,25 @@ def variant_model(plan: SweepPlan, variant: int) -> Model:
             if not v > 0:
                 raise ModelError(f"{what}: a scale must be > 0")
             mask = slice(None) if p.group is None else (model.springs_groups == p.group)
-            if p.kind == "rest_length_scale":
-                model.springs_rest_lengths[mask] *= v
-            else:
-                model.springs_stiffness[mask] *= v
-                model.springs_EA[mask] *= v
+            names = ["springs_rest_lengths"]
+            if p.kind != "rest_length_scale":
+                names = ["springs_stiffness", "springs_EA"]
+            for name in names:  # the model's arrays are read-only: scale a copy
+                scaled = getattr(model, name).copy()
+                scaled[mask] *= v
+                setattr(model, name, scaled)
         elif p.kind == "gravity":
             model.gravity = float(v) * down
         elif p.kind == "support":
             resolved = model_parameter(p.name, model, what)
-            model.positions[resolved["index"], resolved["axis"]] = float(v)
+            positions = model.positions.copy()
+            positions[resolved["index"], resolved["axis"]] = float(v)
+            model.positions = positions
         elif p.kind == "load":
             index = model_parameter(p.name, model, what)["index"]
-            model.loads[index] = float(v) * _direction(model.loads[index], down)
+            loads = model.loads.copy()
+            loads[index] = float(v) * _direction(model.loads[index], down)
+            model.loads = loads
     model.validate()
     described = ", ".join(f"{k}={v!r}" for k, v in zip(plan.names, values, strict=True))
     model.name = f"{model.name or plan.target} [{described}]"
