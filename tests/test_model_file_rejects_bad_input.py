@@ -12,7 +12,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from funicular import Model, ModelError
+from funicular import ModelError
+from funicular.io.model_file import model_document, model_from_document, read_model, write_model
 
 GOOD = {
     "format": "funicular-model",
@@ -52,7 +53,7 @@ def variant(path, value):
 
 
 def test_the_documented_example_loads_with_its_defaults():
-    m = Model.from_dict(GOOD)
+    m = model_from_document(GOOD)
     assert m.n_particles == 3 and m.n_springs == 2
     assert m.masses.tolist() == [1.0, 1.0, 1.0]
     assert m.fixed.tolist() == [[True] * 3, [False, True, False], [True] * 3]
@@ -62,10 +63,10 @@ def test_the_documented_example_loads_with_its_defaults():
 
 
 def test_a_model_survives_a_round_trip_through_its_file(tmp_path):
-    m = Model.from_dict(GOOD)
-    m.to_file(tmp_path / "m.json")
-    again = Model.from_file(tmp_path / "m.json")
-    assert again.to_dict() == m.to_dict()
+    m = model_from_document(GOOD)
+    write_model(tmp_path / "m.json", m)
+    again = read_model(tmp_path / "m.json")
+    assert model_document(again) == model_document(m)
 
 
 CASES = [
@@ -115,7 +116,7 @@ CASES = [
 @pytest.mark.parametrize("path, value, message", CASES)
 def test_bad_items_are_named_exactly(path, value, message):
     with pytest.raises(ModelError) as info:
-        Model.from_dict(variant(path, value))
+        model_from_document(variant(path, value))
     assert str(info.value) == message
 
 
@@ -125,7 +126,7 @@ def test_coincident_ends_without_rest_length_say_so():
         ModelError,
         match=r"spring 1: rest length must be finite and > 0, got 0.0 \(its ends coincide",
     ):
-        Model.from_dict(doc)
+        model_from_document(doc)
 
 
 @pytest.mark.parametrize(
@@ -143,12 +144,12 @@ def test_unreadable_files_are_model_errors(tmp_path, text, message):
     path = tmp_path / "m.json"
     path.write_text(text)
     with pytest.raises(ModelError, match=message):
-        Model.from_file(path)
+        read_model(path)
 
 
 def test_a_missing_file_is_a_model_error(tmp_path):
     with pytest.raises(ModelError, match="cannot read model file .*No such file or directory"):
-        Model.from_file(tmp_path / "nope.json")
+        read_model(tmp_path / "nope.json")
 
 
 def test_cli_exits_2_and_writes_nothing_on_bad_input(tmp_path):
@@ -374,7 +375,7 @@ def read_as_documented(doc):
     """
     broken = faults(doc)
     try:
-        model = Model.from_dict(doc)
+        model = model_from_document(doc)
     except ModelError as exc:
         message = str(exc)
         assert broken, f"refused a valid model: {message}"
@@ -399,8 +400,8 @@ def read_as_documented(doc):
         loads[int(ld["particle"])] += [float(c) for c in ld["force"]]
     assert model.loads.tolist() == loads.tolist()
     model.validate()
-    again = Model.from_dict(json.loads(json.dumps(model.to_dict())))
-    assert again.to_dict() == model.to_dict()
+    again = model_from_document(json.loads(json.dumps(model_document(model))))
+    assert again.to_dict() == model_document(model)
     return model
 
 
@@ -439,5 +440,5 @@ def test_arbitrary_json_is_refused_naming_what_is_wrong(value):
     else:
         expected = f"a model file must hold a JSON object, got {type(value).__name__}"
     with pytest.raises(ModelError) as info:
-        Model.from_dict(value)
+        model_from_document(value)
     assert str(info.value) == expected

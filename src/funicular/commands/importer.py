@@ -6,6 +6,7 @@ import argparse
 
 from ..errors import FunicularError
 from ..io.importers import SUPPORT_MODES, import_model
+from ..io.model_file import model_document
 from ..model import BEHAVIORS, write_json_atomic
 from ._common import Outputs, add_overwrite_option, format_option, output_file
 
@@ -56,7 +57,7 @@ def run(args: argparse.Namespace) -> int:
     except FunicularError as exc:
         raise format_option(exc) from None
     with outputs.writing() as staged:
-        write_json_atomic(staged(target), model.to_dict())
+        write_json_atomic(staged(target), model_document(model))
     supports = int(model.fixed.any(axis=1).sum())
     print(
         f"wrote {args.output}: {model.n_particles} particles, {model.n_springs} springs, "

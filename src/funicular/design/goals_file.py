@@ -31,7 +31,8 @@ from typing import Any
 
 from .._validate import is_number
 from ..errors import ModelError
-from ..model import Model, read_json
+from ..io.model_file import read_json
+from ..model import Model
 from .constraints import CONSTRAINT_TYPES, Constraint
 from .goals import GOAL_TYPES, Goal, entry_value
 from .parameters import PARAMETER_TYPES, Parameter, Parameters
