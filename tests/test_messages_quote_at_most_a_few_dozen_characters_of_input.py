@@ -19,6 +19,7 @@ from cli_process import funicular
 from funicular.cli import main
 from funicular.errors import QUOTE_LIMIT, quote
 from funicular.examples import chain
+from funicular.io.model_file import model_document
 
 _HUGE = "x" * 5_000_000
 _CUT = f"'{'x' * QUOTE_LIMIT}…' (5000000 characters)"
@@ -62,7 +63,7 @@ def test_a_5_mb_obj_line_gives_one_short_line_of_stderr(tmp_path):
 
 
 def _model(**changes):
-    doc = chain(2).to_dict()
+    doc = model_document(chain(2))
     for path, value in changes.items():
         where = doc
         *keys, last = path.split(".")

@@ -401,7 +401,7 @@ def read_as_documented(doc):
     assert model.loads.tolist() == loads.tolist()
     model.validate()
     again = model_from_document(json.loads(json.dumps(model_document(model))))
-    assert again.to_dict() == model_document(model)
+    assert model_document(again) == model_document(model)
     return model
 
 

@@ -26,6 +26,7 @@ from funicular.cli import main
 from funicular.errors import ModelError
 from funicular.examples import cable_net, chain
 from funicular.io.exporters import export
+from funicular.io.model_file import model_document, model_from_document
 from funicular.model import Model
 
 _EMPTY = {"format": "funicular-model", "version": 1, "particles": []}
@@ -68,7 +69,7 @@ def test_a_result_file_whose_model_has_no_particles_is_refused_too(tmp_path, cap
 
 
 def _fd_with_coincident_ends() -> dict:
-    doc = cable_net(3).to_dict()
+    doc = model_document(cable_net(3))
     doc["particles"][4]["position"] = list(doc["particles"][1]["position"])
     return doc
 
@@ -106,7 +107,7 @@ def test_an_opensees_export_of_a_form_where_a_spring_has_no_length_is_refused(tm
     spring=st.integers(0, 2),
 )
 def test_a_rest_length_too_small_to_divide_by_is_refused_naming_the_spring(rest, law, spring):
-    doc = chain(3).to_dict()
+    doc = model_document(chain(3))
     for sp in doc["springs"]:
         sp.pop("stiffness", None)
         sp[law] = 100.0
@@ -114,7 +115,7 @@ def test_a_rest_length_too_small_to_divide_by_is_refused_naming_the_spring(rest,
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         with pytest.raises(ModelError) as caught:
-            Model.from_dict(doc)
+            model_from_document(doc)
     assert str(caught.value) == (
         f"spring {spring}: rest length {rest:.6g} is below 7.46e-155, the smallest a length "
         "may be (a length up to 1.34e+154 divided by it overflows)"

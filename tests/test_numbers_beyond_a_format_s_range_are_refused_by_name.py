@@ -25,6 +25,7 @@ from cli_process import funicular
 from funicular.cli import main
 from funicular.errors import ModelError
 from funicular.examples import build, chain
+from funicular.io.model_file import write_model
 from funicular.statics.lengthtrue import scaled_lengths
 
 ezdxf = pytest.importorskip("ezdxf", reason="the cad extra (ezdxf) is not installed")
@@ -33,8 +34,10 @@ pytest.importorskip("pygltflib", reason="the gltf extra (pygltflib) is not insta
 
 def test_a_gltf_export_beyond_float32_says_so_and_writes_nothing(tmp_path):
     model = chain(3, stiffness=1.0)
-    model.positions[3, 0] = 1e150
-    model.to_file(tmp_path / "m.json")
+    positions = model.positions.copy()
+    positions[3, 0] = 1e150
+    model = model.replace(positions=positions)
+    write_model(tmp_path / "m.json", model)
     code, err = funicular(["export", "m.json", "-o", "far.gltf"], tmp_path)
     assert (code, err) == (
         2,
@@ -56,9 +59,11 @@ def test_every_coordinate_beyond_float32_is_refused_in_both_gltf_forms(
 ):
     folder = tmp_path_factory.mktemp("gltf")
     model = chain(3, stiffness=1e-10)  # forces k·l stay small for any drawn length
-    model.positions[particle, axis] = value
+    positions = model.positions.copy()
+    positions[particle, axis] = value
+    model = model.replace(positions=positions)
     path = folder / "m.json"
-    model.to_file(path)
+    write_model(path, model)
     err = _run_main(["export", str(path), "-o", str(folder / f"x{suffix}")])
     shown = ", ".join(f"{v:.6g}" for v in model.positions[particle])
     assert err == (

@@ -17,13 +17,14 @@ import pytest
 
 from funicular.cli import main
 from funicular.examples import build
+from funicular.io.model_file import write_model
 from output_inputs import GOALS_TEXT
 
 
 @pytest.fixture
 def folder(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    build("three-bar").to_file(tmp_path / "m.json")
+    write_model(tmp_path / "m.json", build("three-bar"))
     (tmp_path / "goals.json").write_text(GOALS_TEXT)
     return tmp_path
 

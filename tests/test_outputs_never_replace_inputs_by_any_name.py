@@ -25,6 +25,7 @@ from hypothesis import strategies as st
 
 from funicular.cli import main
 from funicular.examples import build
+from funicular.io.model_file import write_model
 from funicular.io.result import write_result
 from funicular.solvers.static import solve
 from output_inputs import GOALS_TEXT
@@ -35,7 +36,7 @@ def _template() -> dict[str, bytes]:
     """The inputs every case reads: a model, a result, goals, a COMPAS drawing."""
     folder = Path(tempfile.mkdtemp())
     model = build("three-bar")
-    model.to_file(folder / "m.json")
+    write_model(folder / "m.json", model)
     write_result(folder / "result.json", model, solve(model))
     (folder / "goals.json").write_text(GOALS_TEXT)
     assert _run(["export", str(folder / "m.json"), "-o", str(folder / "d.json")])[0] == 0

@@ -17,6 +17,7 @@ import pytest
 from funicular.cli import main
 from funicular.examples import build
 from funicular.io.kinds import kind_of
+from funicular.io.model_file import write_model
 from funicular.io.result import write_result
 from funicular.solvers.static import solve
 from output_inputs import GOALS_TEXT
@@ -27,8 +28,8 @@ def folder(tmp_path, monkeypatch):
     """A model, its result, goals, a drawing of one's own and notes, in the current folder."""
     monkeypatch.chdir(tmp_path)
     model = build("three-bar")
-    model.to_file(tmp_path / "m.json")
-    model.to_file(tmp_path / "other-model.json")
+    write_model(tmp_path / "m.json", model)
+    write_model(tmp_path / "other-model.json", model)
     write_result(tmp_path / "r.json", model, solve(model))
     (tmp_path / "goals.json").write_text(GOALS_TEXT)
     (tmp_path / "drawing.obj").write_text("v 0 0 0\nv 1 0 0\nl 1 2\n")

@@ -19,6 +19,7 @@ import pytest
 from funicular.cli import main
 from funicular.errors import ModelError
 from funicular.examples import build
+from funicular.io.model_file import read_model, write_model
 from funicular.model import write_json_atomic
 
 
@@ -29,7 +30,7 @@ def _mode(path: Path) -> int:
 @pytest.fixture
 def folder(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    build("three-bar").to_file(tmp_path / "m.json")
+    write_model(tmp_path / "m.json", build("three-bar"))
     assert main(["solve", "m.json", "-o", "r.json"]) == 0
     assert main(["example", "three-bar", "-o", "model.json"]) == 0
     return tmp_path
@@ -144,11 +145,10 @@ def opened(tmp_path):
     pytest.importorskip("viser", reason="the live viewer needs the 'live' extra (viser)")
     from funicular.examples import chain
     from funicular.live.app import LiveApp
-    from funicular.model import Model
 
     path = tmp_path / "net.json"
-    chain(6).to_file(path)
-    live = LiveApp(Model.from_file(path), port=0, start=False, source=path)
+    write_model(path, chain(6))
+    live = LiveApp(read_model(path), port=0, start=False, source=path)
     yield live, path
     live.stop()
 
@@ -166,7 +166,8 @@ def test_save_refuses_a_read_only_model_file_and_says_why(opened):
 def test_save_keeps_the_model_file_s_permissions(opened):
     live, path = opened
     os.chmod(path, 0o600)
-    live.session.model.masses[2] = 7.0
+    live.session.set_mass(2, 7.0)
+    live.session.flush()
     assert live.files.save_model() == path.resolve()
     assert _mode(path) == 0o600
     assert b"7.0" in path.read_bytes()

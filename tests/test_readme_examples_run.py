@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from funicular import Model
+from funicular.io.model_file import model_document, read_model
 
 README = Path(__file__).resolve().parents[1] / "README.md"
 BLOCKS = re.findall(r"```python\n(.*?)```", README.read_text(encoding="utf-8"), re.S)
@@ -46,7 +46,7 @@ def test_every_python_block_prints_what_the_readme_shows(tmp_path, monkeypatch):
             assert printed.getvalue() == documented_output(block), f"block {number + 1}"
     # what the examples wrote: the model file (the model itself unchanged by the
     # examples after it) and the exports
-    again = Model.from_file(tmp_path / "two-masses.json")
-    assert again.to_dict() == namespace["model"].to_dict()
+    again = read_model(tmp_path / "two-masses.json")
+    assert model_document(again) == model_document(namespace["model"])
     names = {"two-masses.json", "hanging.obj", "standing.csv", "standing-particles.csv"}
     assert names <= {p.name for p in tmp_path.iterdir()}

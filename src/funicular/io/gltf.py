@@ -68,7 +68,9 @@ def check_float32(data: ExportData) -> None:
     >>> from funicular.examples import chain
     >>> from funicular.io.exporters import prepare
     >>> model = chain(2)
-    >>> model.positions[1, 0] = 1e150
+    >>> positions = model.positions.copy()
+    >>> positions[1, 0] = 1e150
+    >>> model = model.replace(positions=positions)
     >>> check_float32(prepare(model))
     Traceback (most recent call last):
     ...
