@@ -1,4 +1,5 @@
-"""What the live viewer's tests share: headless Chromium, the page's widgets, polling.
+"""What the live viewer's tests share: headless Chromium, the page's widgets, polling,
+websocket tabs, the ``app`` fixture.
 
 Debian's chromium is driven through Playwright (it cannot download its own
 browser here); the flags keep it off the GPU and the network.
@@ -7,8 +8,10 @@ browser here); the flags keep it off the GPU and the network.
 from __future__ import annotations
 
 import shutil
+import threading
 import time
 from collections.abc import Callable, Iterator
+from typing import Any
 
 import pytest
 
@@ -54,11 +57,93 @@ def press(page, name) -> None:
     page.get_by_role("button", name=name, exact=True).click()
 
 
-def wait(predicate: Callable[[], bool], timeout: float = 10.0) -> bool:
-    """Poll ``predicate`` until it holds (True) or ``timeout`` seconds pass (False)."""
+def wait(predicate: Callable[[], bool], timeout: float = 60.0) -> bool:
+    """Poll ``predicate`` until it holds (True) or ``timeout`` seconds pass (False).
+
+    The timeout only bounds a test that fails: one that passes goes on as soon
+    as the state it waits for holds, so it is generous (a loaded machine).
+    """
     end = time.monotonic() + timeout
     while time.monotonic() < end:
         if predicate():
             return True
         time.sleep(0.02)
     return False
+
+
+def app_fixture(make_model: Callable[[], Any], scope: str = "function", **options: Any):
+    """An ``app`` fixture: a paused :class:`LiveApp` of ``make_model()`` on a free port.
+
+    ``app = app_fixture(lambda: grid(6, inset=1))`` in a test module; ``options``
+    go to the LiveApp (``token=...``).
+    """
+
+    @pytest.fixture(scope=scope)
+    def app():
+        from funicular.live.app import LiveApp
+
+        live = LiveApp(make_model(), port=0, start=False, **options)
+        yield live
+        live.stop()
+
+    return app
+
+
+class Tab(threading.Thread):
+    """A websocket client standing in for a browser tab of the viewer at ``port``.
+
+    It connects as the viewer's own page does and hands every message it reads to
+    ``on_message`` until :meth:`close` (or the server closes the connection);
+    :attr:`count` is how many it read.
+    """
+
+    def __init__(self, port: int, on_message: Callable[[Any], None] = lambda m: None) -> None:
+        super().__init__(daemon=True)
+        self.port = port
+        self.on_message = on_message
+        self.count = 0
+        self.stopping = threading.Event()
+
+    def run(self) -> None:
+        import viser
+        from websockets.exceptions import ConnectionClosed
+        from websockets.sync.client import connect
+
+        with connect(
+            f"ws://127.0.0.1:{self.port}",
+            subprotocols=[f"viser-v{viser.__version__}"],
+            max_size=None,
+            origin=f"http://127.0.0.1:{self.port}",  # what the viewer's own page sends
+        ) as ws:
+            while not self.stopping.is_set():
+                try:
+                    message = ws.recv(timeout=0.2)  # a poll: close() is seen within 0.2 s
+                except TimeoutError:
+                    continue
+                except ConnectionClosed:
+                    return
+                self.on_message(message)
+                self.count += 1
+
+    def close(self) -> None:
+        """Disconnect, and wait for the thread to end."""
+        self.stopping.set()
+        self.join(timeout=60)
+        assert not self.is_alive(), "the websocket tab did not end"
+
+
+def connected(live: Any) -> int:
+    """How many websocket clients ``live``'s server holds open now.
+
+    A bare :class:`Tab` never announces itself as a viser client (no camera), so
+    ``server.get_clients()`` does not count it; the connections do.
+    """
+    return len(live.server._websock_server._live_connections)
+
+
+def window_payload(message: bytes) -> bytes:
+    """The msgpack of one viser window (sizes, then zstd-compressed msgpack)."""
+    import zstandard
+
+    size = int.from_bytes(message[8:16], "little")
+    return zstandard.ZstdDecompressor().decompress(message[16 : 16 + size])

@@ -9,6 +9,9 @@ An uploaded file is parsed as data and validated like any model file.
 from __future__ import annotations
 
 import json
+import logging
+import re
+import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -21,7 +24,90 @@ from . import scene
 if TYPE_CHECKING:
     from .app import LiveApp
 
-__all__ = ["ModelFiles"]
+__all__ = ["ModelFiles", "brief", "failure", "read_upload", "safe_stem", "upload_name"]
+
+_log = logging.getLogger("funicular.live")
+
+#: The most characters of an uploaded file's name, and of a reason, the page is shown.
+NAME_CHARS, REASON_CHARS = 40, 160
+#: The most characters of a download's file name stem (the model's name, made safe).
+STEM_CHARS = 64
+
+
+def brief(text: str, limit: int) -> str:
+    """``text`` cut to at most ``limit`` characters, a cut marked by an ellipsis.
+
+    >>> brief("hanging chain", 40), brief("x" * 50, 8)
+    ('hanging chain', 'xxxxxxx…')
+    """
+    return text if len(text) <= limit else text[: limit - 1] + "…"
+
+
+def upload_name(uploaded: Any) -> str:
+    """The name of an uploaded file as the page is shown it (at most :data:`NAME_CHARS`)."""
+    name = getattr(uploaded, "name", None)
+    return brief(name, NAME_CHARS) if isinstance(name, str) and name else "upload"
+
+
+def read_upload(uploaded: Any) -> Any:
+    """The JSON document of an uploaded file.
+
+    Raises
+    ------
+    ModelError
+        The file is not UTF-8 JSON that Python reads: undecodable bytes, a syntax
+        error, nesting too deep for the parser, a number with too many digits, or
+        a file too big for the memory (the message quotes none of the file).
+    """
+    try:
+        text = bytes(uploaded.content).decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ModelError(f"not a JSON file (not UTF-8 text: byte {exc.start})") from None
+    except (AttributeError, TypeError):
+        raise ModelError("the upload carried no file content") from None
+    except MemoryError:
+        raise ModelError("the file is too big for this machine's memory") from None
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise ModelError(f"not a JSON file ({exc})") from None
+    except Exception as exc:  # RecursionError, a huge integer's ValueError, MemoryError
+        raise ModelError(f"not a JSON file funicular reads: {failure(exc, 'reading')}") from None
+
+
+def failure(exc: BaseException, what: str) -> str:
+    """What the page is told about ``exc``, raised while ``what`` (at most :data:`REASON_CHARS`).
+
+    An error about the input (funicular's own, a value error, nesting too deep, a
+    file too big) is described; any other exception is a bug: it is logged with
+    its traceback on the server, and the page hears that ``what`` failed.
+
+    >>> failure(RecursionError("maximum recursion depth exceeded"), "opening a.json")
+    'nested too deeply'
+    """
+    if isinstance(exc, RecursionError):
+        return "nested too deeply"
+    if isinstance(exc, MemoryError):
+        return "too big for this machine's memory"
+    if isinstance(exc, (FunicularError, ValueError, OverflowError)):
+        text = str(exc)
+        if isinstance(exc, ValueError) and "integer string conversion" in text:
+            return f"a number has more than {sys.get_int_max_str_digits()} digits"
+        return brief(text, REASON_CHARS)
+    _log.error("%s failed", what, exc_info=exc)
+    return f"an internal error ({type(exc).__name__}; the server's log has the details)"
+
+
+def safe_stem(name: str | None) -> str:
+    """A file name stem for ``name``: ``[A-Za-z0-9_.-]``, no leading dot, short.
+
+    >>> safe_stem("Hanging net (v2)"), safe_stem("../../etc"), safe_stem("Æ" * 5000)
+    ('Hanging-net-v2', 'etc', 'model')
+    >>> len(safe_stem("x" * 5000)) == STEM_CHARS
+    True
+    """
+    stem = re.sub(r"[^A-Za-z0-9_.]+", "-", name or "")[:STEM_CHARS]
+    return stem.strip("-.") or "model"
 
 
 class ModelFiles:
@@ -55,22 +141,22 @@ class ModelFiles:
             self.app.refuse(client, f"opening {name}: {exc}")
 
     def open_upload(self, uploaded: Any, client: Any = None) -> None:
-        """Open an uploaded model or result file."""
+        """Open an uploaded model or result file; a bad one changes nothing and says why.
+
+        Whatever opening it raises reaches the page (see :func:`failure`).
+        """
         from ..io.result import RESULT_FORMAT, _from_result_document
 
-        name = getattr(uploaded, "name", "upload")
+        name = upload_name(uploaded)
         try:
-            try:
-                doc = json.loads(bytes(uploaded.content).decode("utf-8"))
-            except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-                raise ModelError(f"not a JSON file ({exc})") from None
+            doc = read_upload(uploaded)
             if isinstance(doc, dict) and doc.get("format") == RESULT_FORMAT:
                 model, positions, _ = _from_result_document(doc)
             else:
                 model, positions = Model.from_dict(doc), None
             self.app.open_model(model, positions=positions, label=name)
-        except FunicularError as exc:
-            self.app.refuse(client, f"opening {name}: {exc}")
+        except Exception as exc:  # noqa: BLE001 - every failure is the page's to hear
+            self.app.refuse(client, f"opening {name}: {failure(exc, f'opening {name}')}")
 
     # ------------------------------------------------------------------ download
     def result_document(self) -> dict[str, Any]:
@@ -89,9 +175,12 @@ class ModelFiles:
         return result_document(model, res)
 
     def file_stem(self) -> str:
-        """A safe file name stem from the model's name."""
-        name = self.app.session.model.name or "model"
-        return "".join(c if c.isalnum() or c in "-_." else "-" for c in name).strip("-") or "model"
+        """A file name stem from the model's name: safe anywhere, at most :data:`STEM_CHARS`.
+
+        ASCII letters, digits, ``_`` and inner dots are kept; every run of other
+        characters becomes one ``-``.
+        """
+        return safe_stem(self.app.session.model.name)
 
     def download_result(self, client: Any = None) -> bytes:
         """Send the result JSON to ``client`` (returns the bytes)."""
@@ -114,7 +203,8 @@ class ModelFiles:
         """Send the current form in export format ``fmt`` (standing when the view is).
 
         Returns ``{file name: bytes}`` of what was sent (CSV sends two files);
-        a format whose optional dependency is missing is reported in the page.
+        a format whose optional dependency is missing, or any other failure, is
+        reported in the page and sends nothing.
         """
         import tempfile
 
@@ -134,8 +224,12 @@ class ModelFiles:
                     standing=app.standing,
                 )
                 files = {path.name: path.read_bytes() for path in paths}
-        except FunicularError as exc:
-            app.refuse(client, f"export {fmt}: {exc}")
+        except OSError as exc:
+            app.refuse(client, f"export {brief(fmt, 20)}: {exc.strerror or exc}")
+            return {}
+        except Exception as exc:  # noqa: BLE001 - every failure is the page's to hear
+            what = f"export {brief(fmt, 20)}"
+            app.refuse(client, f"{what}: {failure(exc, what)}")
             return {}
         if client is not None:
             for name, data in files.items():

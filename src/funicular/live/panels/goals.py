@@ -22,6 +22,7 @@ from ...design.parameters import PARAMETER_KINDS
 from ...errors import FunicularError, ModelError
 from ..access import markdown_literal
 from ..drawing import springs_between
+from ..files import failure, read_upload, upload_name
 from ..goals import GoalBoard, Optimiser, Progress
 from ..publish import ROOT
 from .base import Panel
@@ -353,17 +354,19 @@ class GoalsPanel(Panel):
         return data
 
     def open_upload(self, uploaded: Any, client: Any = None) -> None:
-        """Load a goals file; a bad one changes nothing and says why."""
-        name = getattr(uploaded, "name", "upload")
+        """Load a goals file; a bad one changes nothing and says why.
+
+        Whatever loading it raises reaches the page (see
+        :func:`funicular.live.files.failure`).
+        """
+        name = upload_name(uploaded)
         try:
-            try:
-                doc = json.loads(bytes(uploaded.content).decode("utf-8"))
-            except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-                raise ModelError(f"not a JSON file ({exc})") from None
+            doc = read_upload(uploaded)
             model, _ = self._state()
             self.board.load(doc, model)
-        except FunicularError as exc:
-            self.app.refuse(client, f"opening goals {name}: {exc}")
+        except Exception as exc:  # noqa: BLE001 - every failure is the page's to hear
+            what = f"opening goals {name}"
+            self.app.refuse(client, f"{what}: {failure(exc, what)}")
             return
         self.app.note(f"goals from {name}")
 
