@@ -22,7 +22,10 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import errno
+import socket
 import threading
+import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
@@ -37,7 +40,12 @@ from .files import ModelFiles
 from .publish import ScenePublisher
 from .selection import Selection
 
-__all__ = ["LiveApp", "INTEGRATORS"]
+__all__ = ["LiveApp", "INTEGRATORS", "check_listen", "RESOLVE_SECONDS", "START_SECONDS"]
+
+#: Seconds the host name may take to resolve before :func:`check_listen` gives up.
+RESOLVE_SECONDS = 10.0
+#: Seconds the server may take to start listening before :class:`LiveApp` gives up.
+START_SECONDS = 60.0
 
 
 def _viser():
@@ -46,6 +54,107 @@ def _viser():
     except ImportError:  # pragma: no cover - depends on the environment
         raise FunicularError("the live viewer needs viser: pip install 'funicular[live]'") from None
     return viser
+
+
+def _where(host: str, port: int) -> str:
+    return f"[{host}]:{port}" if ":" in host else f"{host}:{port}"
+
+
+def _resolve(host: str, port: int, timeout: float) -> list[tuple]:
+    """The addresses a server on ``host``:``port`` binds (as asyncio resolves them).
+
+    The lookup runs in a thread of its own so that a name server that does not
+    answer costs ``timeout`` seconds, not the resolver's own retries.
+    """
+    found: dict[str, Any] = {}
+    done = threading.Event()
+
+    def lookup() -> None:
+        try:
+            found["addresses"] = socket.getaddrinfo(
+                host or None, port, type=socket.SOCK_STREAM, flags=socket.AI_PASSIVE
+            )
+        except (OSError, UnicodeError, ValueError) as exc:  # IDNA refuses a long label
+            found["error"] = exc
+        finally:
+            done.set()
+
+    threading.Thread(target=lookup, name="funicular-live-resolve", daemon=True).start()
+    if not done.wait(timeout):
+        raise ModelError(
+            f"cannot listen on {_where(host, port)}: the name did not resolve within {timeout:g} s"
+        )
+    if "error" in found:
+        exc = found["error"]
+        reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
+        raise ModelError(f"cannot listen on {_where(host, port)}: {reason}")
+    return found["addresses"]
+
+
+def check_listen(host: str, port: int, *, timeout: float = RESOLVE_SECONDS) -> None:
+    """Raise :class:`~funicular.errors.ModelError` unless a server can listen on ``host``.
+
+    ``host`` must resolve (within ``timeout`` seconds) and each of its addresses
+    must take a socket bound to ``port``; a port in use is no obstacle (the
+    server moves on to the next free one).
+
+    >>> check_listen("127.0.0.1", 0)
+    >>> check_listen("999.1.1.1", 8080)
+    Traceback (most recent call last):
+    ...
+    funicular.errors.ModelError: cannot listen on 999.1.1.1:8080: Name or service not known
+    """
+    for family, kind, proto, _, address in _resolve(host, port, timeout):
+        with socket.socket(family, kind, proto) as probe:
+            probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)  # as asyncio does
+            if family == socket.AF_INET6:
+                probe.setsockopt(socket.IPPROTO_IPV6, socket.IPV6_V6ONLY, 1)
+            try:
+                probe.bind(address)
+            except OSError as exc:
+                if exc.errno != errno.EADDRINUSE:
+                    reason = exc.strerror or str(exc)
+                    raise ModelError(f"cannot listen on {_where(host, port)}: {reason}") from None
+
+
+def _start_server(viser: Any, host: str, port: int) -> Any:
+    """A started viser server on ``host``:``port``, or an error within :data:`START_SECONDS`.
+
+    viser binds in a thread of its own and, when no port binds, ends that thread
+    while its constructor waits for it for ever: the constructor runs in a helper
+    thread here, watched until it returns, the server thread ends, or time is up.
+    """
+    server = viser.ViserServer.__new__(viser.ViserServer)
+    outcome: dict[str, BaseException] = {}
+    done = threading.Event()
+
+    def construct() -> None:
+        try:
+            server.__init__(host=host, port=port, verbose=False)
+        except BaseException as exc:  # noqa: BLE001 - handed to the waiting thread
+            outcome["error"] = exc
+        finally:
+            done.set()
+
+    threading.Thread(target=construct, name="funicular-live-start", daemon=True).start()
+    deadline = time.monotonic() + START_SECONDS
+    while not done.wait(0.05):
+        websock = vars(server).get("_websock_server")  # set before viser starts its thread
+        thread = getattr(websock, "_server_thread", None)
+        if thread is not None and thread.ident is not None and not thread.is_alive():
+            if done.is_set():
+                break
+            raise ModelError(
+                f"cannot listen on {_where(host, port)}: no port from {port} on could be bound"
+            )
+        if time.monotonic() > deadline:
+            raise FunicularError(
+                f"cannot listen on {_where(host, port)}: the server did not start within "
+                f"{START_SECONDS:g} s"
+            )
+    if "error" in outcome:
+        raise outcome["error"]
+    return server
 
 
 class LiveApp:
@@ -78,7 +187,13 @@ class LiveApp:
         page's origin alone and clients without an ``Origin`` not at all (see
         :mod:`funicular.live.access`).
     stop_timeout : float
-        Seconds :meth:`stop` waits for the session's thread.
+        Seconds :meth:`stop` waits in all for the publisher, the session's
+        thread and the server.
+
+    Raises
+    ------
+    ModelError
+        The server cannot listen on ``host`` (see :func:`check_listen`).
 
     Attributes
     ----------
@@ -141,21 +256,34 @@ class LiveApp:
         self.messages: list[str] = []
         self._subscription = None
         self._stopped = False
+        self._server_stopper: threading.Thread | None = None
 
-        self.server = viser.ViserServer(host=host, port=port, verbose=False)
-        self._guard_connections()
-        self.server.scene.set_up_direction("+z")
-        gui = self.server.gui
-        gui.configure_theme(control_width="large", dark_mode=False)
-        self.message_md = gui.add_markdown("Drag a support, click a particle or a spring.")
-        self.files = ModelFiles(self)
-        self.panels = panels.build(self)
-        self.publisher = ScenePublisher(
-            self, rate=rate, byte_rate=byte_rate, max_springs=max_springs, max_points=max_points
-        )
-        self.selection = Selection(self)
-        self.server.on_client_connect(self.frame_client)
-        self.open_model(model, positions=positions, label=None, source=source)
+        check_listen(host, port)
+        self.server = _start_server(viser, host, port)
+        try:
+            self._guard_connections()
+            self.server.scene.set_up_direction("+z")
+            gui = self.server.gui
+            gui.configure_theme(control_width="large", dark_mode=False)
+            self.message_md = gui.add_markdown("Drag a support, click a particle or a spring.")
+            self.files = ModelFiles(self)
+            self.panels = panels.build(self)
+            self.publisher = ScenePublisher(
+                self,
+                rate=rate,
+                byte_rate=byte_rate,
+                max_springs=max_springs,
+                max_points=max_points,
+            )
+            self.selection = Selection(self)
+            self.server.on_client_connect(self.frame_client)
+            self.open_model(model, positions=positions, label=None, source=source)
+        except BaseException:  # a model that does not open leaves no server listening
+            if self.session is not None:
+                with contextlib.suppress(FunicularError):
+                    self.session.stop(timeout=self.stop_timeout)
+            self.server.stop()
+            raise
         self.publisher.start()
 
     # ------------------------------------------------------------------ the server
@@ -186,7 +314,6 @@ class LiveApp:
         ws = self.server._websock_server
         connections = getattr(ws, "_live_connections", None)
         if not isinstance(connections, dict):  # pragma: no cover - another viser
-            self.server.stop()
             raise FunicularError(
                 "this viser version offers no hook to check a client's origin; "
                 "install the version funicular's 'live' extra names"
@@ -239,18 +366,39 @@ class LiveApp:
 
     # ------------------------------------------------------------------ life cycle
     def stop(self) -> bool:
-        """Stop the session, the publisher and the server (idempotent).
+        """Stop the publisher, the session and the server within ``stop_timeout`` s (idempotent).
 
-        Returns True when the session's thread ended within ``stop_timeout``
-        seconds (else it is left to die with the process: it is a daemon).
+        The three share one deadline. Returns True when all of them ended by it;
+        what is still running then is left to end with the process (the threads
+        are daemons, and nothing of theirs writes a file).
         """
         if not self._stopped:
             self._stopped = True
-            self.publisher.stop(timeout=5.0)
-            self._close_session()
-            self.server.stop()
+            deadline = time.monotonic() + self.stop_timeout
+
+            def left() -> float:
+                return max(deadline - time.monotonic(), 0.0)
+
+            self.publisher.stop(timeout=left())
+            if self._subscription is not None:
+                self._subscription.remove()
+                self._subscription = None
+            if self.session is not None:
+                with contextlib.suppress(FunicularError):  # still stepping: reported below
+                    self.session.stop(timeout=left())
+            stopper = threading.Thread(
+                target=self.server.stop, name="funicular-live-stop", daemon=True
+            )
+            stopper.start()
+            stopper.join(left())
+            self._server_stopper = stopper
         s = self.session
-        return s is None or not (s.running or s.paused)
+        session_ended = s is None or not (s.running or s.paused)
+        return (
+            session_ended
+            and not self.publisher.thread.is_alive()
+            and not self._server_stopper.is_alive()
+        )
 
     def __enter__(self) -> LiveApp:
         return self
