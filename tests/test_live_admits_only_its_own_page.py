@@ -24,16 +24,12 @@ from websockets.sync.client import connect  # noqa: E402
 from funicular.examples import chain  # noqa: E402
 from funicular.live.access import markdown_literal, refusal  # noqa: E402
 from funicular.live.app import LiveApp  # noqa: E402
+from live_page import app_fixture, connected  # noqa: E402
 from live_page import wait as _wait  # noqa: E402
 
 PROTOCOL = f"viser-v{viser.__version__}"
 
-
-@pytest.fixture(scope="module")
-def app():
-    live = LiveApp(chain(6), port=0, start=False, token="s3cret-token")
-    yield live
-    live.stop()
+app = app_fixture(lambda: chain(6), scope="module", token="s3cret-token")
 
 
 def _session(port, *, origin=None, path="/", max_messages=1, timeout=5.0):
@@ -155,8 +151,10 @@ def test_a_foreign_page_cannot_open_another_model_but_the_own_page_can():
     with LiveApp(chain(6), port=0, start=False) as live:
         before = live.session.model.to_dict()
         data = _open_example_messages(live, "chain-40")
-        _send(live.port, data, origin="https://evil.example")
-        assert not _wait(lambda: live.session.model.n_particles != 7, timeout=1.5)
+        _send(live.port, data, origin="https://evil.example")  # returns once it is closed
+        assert live.refused == ["origin 'https://evil.example' is not this viewer's page"]
+        assert _wait(lambda: connected(live) == 0)  # viser's handler ended, nothing read
+        live.session.flush()
         assert live.session.model.to_dict() == before
         _send(live.port, data, origin=f"http://127.0.0.1:{live.port}")  # the same, admitted
         assert _wait(lambda: live.session.model.n_particles == 42)
@@ -272,9 +270,9 @@ def test_frames_sent_with_the_handshake_by_a_refused_client_are_never_read(app):
     with socket.create_connection(("127.0.0.1", app.port), timeout=5) as raw:
         raw.sendall(request + frames)
         assert _wait(lambda: len(app.refused) > before)
-    # the socket is gone: viser's handler goes on to read what is queued, then ends
-    changed = _wait(lambda: app.panels.model.model_dd.value != "(current)", 3.0)
-    assert not changed and not app.server.get_clients()
+    # the socket is gone: viser's handler would read what is queued, then end
+    assert _wait(lambda: connected(app) == 0)
+    assert app.panels.model.model_dd.value == "(current)" and not app.server.get_clients()
     assert app.refused[-1] == "wrong or missing token"
     app.session.flush()
     assert app.session.model.n_particles == 7

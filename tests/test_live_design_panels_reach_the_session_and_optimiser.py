@@ -13,23 +13,15 @@ import pytest
 
 viser = pytest.importorskip("viser", reason="the live viewer needs the 'live' extra (viser)")
 
-from websockets.exceptions import ConnectionClosed  # noqa: E402 - after the importorskip
-from websockets.sync.client import connect  # noqa: E402
-
-from funicular.design import design_from_dict  # noqa: E402
+from funicular.design import design_from_dict  # noqa: E402 - after the importorskip
 from funicular.examples import grid  # noqa: E402
 from funicular.live.app import LiveApp  # noqa: E402
-from live_page import wait  # noqa: E402
+from live_page import Tab, app_fixture, connected, wait, window_payload  # noqa: E402
 
 CORNERS = [0, 9, 90, 99]
 CENTRE = 44
 
-
-@pytest.fixture
-def app():
-    live = LiveApp(grid(5, inset=1), port=0, start=False)
-    yield live
-    live.stop()
+app = app_fixture(lambda: grid(5, inset=1))
 
 
 def _press(button):
@@ -407,31 +399,9 @@ def _slow_design(app):
     g.iterations_number.value = 60
 
 
-def _payload(message: bytes) -> bytes:
-    """The msgpack of one viser window (sizes, then zstd-compressed msgpack)."""
-    import zstandard
-
-    size = int.from_bytes(message[8:16], "little")
-    return zstandard.ZstdDecompressor().decompress(message[16 : 16 + size])
-
-
-def _client(port, stop, seen, key):
-    """A bare websocket client that keeps what a tab would draw (each window's msgpack)."""
-    protocol = f"viser-v{viser.__version__}"
-    origin = f"http://127.0.0.1:{port}"  # what the viewer's own page sends
-    with connect(
-        f"ws://127.0.0.1:{port}", subprotocols=[protocol], max_size=None, origin=origin
-    ) as ws:
-        while not stop.is_set():
-            try:
-                message = ws.recv(timeout=0.2)
-            except TimeoutError:
-                continue
-            except ConnectionClosed:
-                return
-            seen.setdefault(key, []).append(
-                _payload(message) if isinstance(message, bytes) else b""
-            )
+def _tab(port, seen):
+    """A websocket tab that keeps what it would draw (each window's msgpack) in ``seen``."""
+    return Tab(port, lambda m: seen.append(window_payload(m) if isinstance(m, bytes) else b""))
 
 
 def test_an_optimisation_goes_on_when_the_tab_that_started_it_closes():
@@ -447,17 +417,16 @@ def test_an_optimisation_goes_on_when_the_tab_that_started_it_closes():
                 gate.wait(60)
 
         g.optimiser.subscribe(hold)
-        seen: dict = {}
-        stop = threading.Event()
-        tab = threading.Thread(target=_client, args=(live.port, stop, seen, 0), daemon=True)
+        seen: list = []
+        tab = _tab(live.port, seen)
         tab.start()
-        assert _wait(lambda: len(seen.get(0, [])) > 3)
+        assert _wait(lambda: len(seen) > 3)
         _press(g.optimise_button)
         assert _wait(inside.is_set, 60)
         at = g.optimiser.progress.iteration
-        stop.set()  # the tab goes away mid-run
-        tab.join(timeout=5)
-        assert _wait(lambda: not live.server.get_clients())
+        assert connected(live) == 1
+        tab.close()  # the tab goes away mid-run
+        assert _wait(lambda: connected(live) == 0)
         assert g.optimiser.running and live.session.paused
         gate.set()
         assert _wait(lambda: not g.optimiser.running, 120)
@@ -469,20 +438,15 @@ def test_an_optimisation_goes_on_when_the_tab_that_started_it_closes():
 
 def test_two_tabs_see_the_same_goal_list():
     with LiveApp(grid(5, inset=1), port=0, start=False) as live:
-        seen: dict = {}
-        stop = threading.Event()
-        tabs = [
-            threading.Thread(target=_client, args=(live.port, stop, seen, k), daemon=True)
-            for k in range(2)
-        ]
+        seen: list[list] = [[], []]
+        tabs = [_tab(live.port, seen[k]) for k in range(2)]
         for t in tabs:
             t.start()
-        assert _wait(lambda: len(seen.get(0, [])) >= 1 and len(seen.get(1, [])) >= 1)
+        assert _wait(lambda: seen[0] and seen[1])
         _select(live, "6")
         live.panels.goals.height_number.value = -0.25
         _press(live.panels.goals.height_button)
         shown = b"height of particle 6"
-        assert _wait(lambda: all(any(shown in m for m in seen.get(k, [])) for k in range(2)))
-        stop.set()
+        assert _wait(lambda: all(any(shown in m for m in seen[k]) for k in range(2)))
         for t in tabs:
-            t.join(timeout=5)
+            t.close()

@@ -8,28 +8,19 @@ session's model and form; websocket clients stand in for browser tabs.
 from __future__ import annotations
 
 import json
-import threading
-import time
 
 import numpy as np
 import pytest
 
 viser = pytest.importorskip("viser", reason="the live viewer needs the 'live' extra (viser)")
 
-from websockets.exceptions import ConnectionClosed  # noqa: E402 - after the importorskip
-from websockets.sync.client import connect  # noqa: E402
-
-from funicular.examples import chain, grid  # noqa: E402
+from funicular.examples import chain, grid  # noqa: E402 - after the importorskip
 from funicular.io.result import _from_result_document  # noqa: E402
 from funicular.live.app import LiveApp  # noqa: E402
+from live_page import Tab, app_fixture, connected  # noqa: E402
 from live_page import wait as _wait  # noqa: E402
 
-
-@pytest.fixture
-def app():
-    live = LiveApp(grid(6, inset=1), port=0, start=False)
-    yield live
-    live.stop()
+app = app_fixture(lambda: grid(6, inset=1))
 
 
 def _press(button):
@@ -150,12 +141,13 @@ def test_bad_input_is_reported_and_changes_nothing(app, action, message):
 def test_pause_stops_time_and_play_resumes_it(app):
     _press(app.panels.run.play_button)  # the app was opened paused: Play
     assert _wait(lambda: app.session.time > 0.1)
-    _press(app.panels.run.play_button)  # Pause
-    assert app.panels.run.play_button.label == "Play"
-    time.sleep(0.1)
-    t = app.session.time
-    time.sleep(0.3)
-    assert app.session.time == t
+    _press(app.panels.run.play_button)  # Pause: returns once the step in progress ended
+    assert app.panels.run.play_button.label == "Play" and app.session.paused
+    t, steps = app.session.time, app.session.steps
+    app.panels.loads.gravity_slider.value = 12.0  # an edit wakes the paused thread ...
+    app.session.flush()  # ... which applies it, and takes no step
+    np.testing.assert_allclose(app.session.model.gravity, [0.0, 0.0, -12.0])
+    assert app.session.time == t and app.session.steps == steps
     _press(app.panels.run.play_button)
     assert _wait(lambda: app.session.time > t)
 
@@ -186,7 +178,7 @@ def test_downloads_are_a_result_file_and_a_model_file(app):
     np.testing.assert_allclose(positions, app.current_positions())
     assert "live session" in doc["reason"]
     saved = json.loads(app.files.download_model())
-    assert saved["springs"] if "springs" in saved else saved
+    assert saved == app.session.model.to_dict()
 
 
 def test_save_writes_the_edited_model_to_its_file(tmp_path):
@@ -204,7 +196,7 @@ def test_save_writes_the_edited_model_to_its_file(tmp_path):
 
 def test_the_example_dropdown_opens_another_model(app):
     app.panels.model.model_dd.value = "chain-40"
-    assert app.session.model.n_particles == 42 or app.session.model.n_springs == 41
+    assert (app.session.model.n_particles, app.session.model.n_springs) == (42, 41)
     assert app.messages[-1] == "opened example chain-40"
 
 
@@ -228,41 +220,19 @@ def test_standing_toggle_draws_the_inverted_form(app):
     assert shown[:, 2].max() > 0.1 and app.current_positions()[:, 2].max() < 1e-9
 
 
-def _client(port, stop, counts, key):
-    """A bare websocket client that reads (and drops) what a tab would draw."""
-    protocol = f"viser-v{viser.__version__}"
-    origin = f"http://127.0.0.1:{port}"  # what the viewer's own page sends
-    with connect(
-        f"ws://127.0.0.1:{port}", subprotocols=[protocol], max_size=None, origin=origin
-    ) as ws:
-        while not stop.is_set():
-            try:
-                ws.recv(timeout=0.2)
-            except TimeoutError:
-                continue
-            except ConnectionClosed:
-                return
-            counts[key] = counts.get(key, 0) + 1
-
-
 def test_two_clients_at_once_and_a_disconnect_leaves_the_session_running():
     with LiveApp(grid(8, inset=1), port=0) as live:
-        counts: dict = {}
-        stops = [threading.Event(), threading.Event()]
-        threads = [
-            threading.Thread(target=_client, args=(live.port, stops[k], counts, k), daemon=True)
-            for k in range(2)
-        ]
-        for t in threads:
-            t.start()
-        assert _wait(lambda: counts.get(0, 0) > 5 and counts.get(1, 0) > 5)
-        stops[0].set()  # the first tab goes away mid-stream
-        threads[0].join(timeout=5)
-        t, seen = live.session.time, counts[1]
-        assert _wait(lambda: live.session.time > t + 0.2 and counts[1] > seen + 5)
+        tabs = [Tab(live.port), Tab(live.port)]
+        for tab in tabs:
+            tab.start()
+        assert _wait(lambda: tabs[0].count > 5 and tabs[1].count > 5)
+        assert connected(live) == 2
+        tabs[0].close()  # the first tab goes away mid-stream
+        assert _wait(lambda: connected(live) == 1)
+        t, seen = live.session.time, tabs[1].count
+        assert _wait(lambda: live.session.time > t + 0.2 and tabs[1].count > seen + 5)
         assert live.session.running
-        stops[1].set()
-        threads[1].join(timeout=5)
+        tabs[1].close()
 
 
 def test_export_downloads_the_current_form_in_the_chosen_format(app):
@@ -338,4 +308,35 @@ def test_stop_waits_for_the_session_a_bounded_time():
 
     session.stop = stop
     assert live.stop() is True
-    assert asked == [3.0] and not session.running and not session.paused
+    assert len(asked) == 1 and 0 < asked[0] <= 3.0  # what is left of the one deadline
+    assert not session.running and not session.paused
+
+
+def test_a_session_that_does_not_stop_is_given_up_on_and_the_server_still_stops():
+    import socket
+    import threading
+
+    live = LiveApp(grid(4, inset=1), port=0, start=True, stop_timeout=1.0)
+    gate, inside = threading.Event(), threading.Event()
+
+    def hold(frame):  # the session's thread, stuck in a frame callback
+        inside.set()
+        gate.wait(120)
+
+    live.session.subscribe(hold, rate=1000.0)
+    port = live.port
+
+    def refused():
+        try:
+            socket.create_connection(("127.0.0.1", port), timeout=5).close()
+        except ConnectionRefusedError:
+            return True
+        return False
+
+    try:
+        assert _wait(inside.is_set)
+        assert live.stop() is False  # the deadline passed with the session still stepping
+        assert _wait(refused)  # the server was stopped all the same
+    finally:
+        gate.set()
+    assert _wait(lambda: not live.session.running)

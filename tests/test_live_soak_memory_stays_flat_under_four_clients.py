@@ -13,7 +13,6 @@ is bounded, and the warm-up makes the bound part of the baseline.
 
 from __future__ import annotations
 
-import threading
 import time
 
 import numpy as np
@@ -21,11 +20,9 @@ import pytest
 
 viser = pytest.importorskip("viser", reason="the live viewer needs the 'live' extra (viser)")
 
-from websockets.exceptions import ConnectionClosed  # noqa: E402
-from websockets.sync.client import connect  # noqa: E402
-
 from funicular.examples import grid  # noqa: E402
 from funicular.live.app import LiveApp  # noqa: E402
+from live_page import Tab  # noqa: E402
 
 SOAK_SECONDS = 60.0
 WARM_UP = 30.0
@@ -41,21 +38,6 @@ def _rss_mb() -> float:
     return pages * os.sysconf("SC_PAGE_SIZE") / 2**20
 
 
-def _reader(port, stop, received, k):
-    protocol = f"viser-v{viser.__version__}"
-    origin = f"http://127.0.0.1:{port}"  # what the viewer's own page sends
-    with connect(
-        f"ws://127.0.0.1:{port}", subprotocols=[protocol], max_size=None, origin=origin
-    ) as ws:
-        while not stop.is_set():
-            try:
-                received[k] += len(ws.recv(timeout=0.5))
-            except TimeoutError:
-                continue
-            except ConnectionClosed:
-                return
-
-
 @pytest.mark.slow
 def test_four_clients_for_a_minute_keep_memory_flat_and_stop_cleanly():
     try:
@@ -65,12 +47,15 @@ def test_four_clients_for_a_minute_keep_memory_flat_and_stop_cleanly():
     model = grid(100, inset=16)
     assert model.n_particles == 10_000
     app = LiveApp(model, port=0)
-    stop = threading.Event()
     received = [0, 0, 0, 0]
-    readers = [
-        threading.Thread(target=_reader, args=(app.port, stop, received, k), daemon=True)
-        for k in range(4)
-    ]
+
+    def counter(k):
+        def add(message):
+            received[k] += len(message)
+
+        return add
+
+    readers = [Tab(app.port, counter(k)) for k in range(4)]
     support = int(np.flatnonzero(model.fixed.all(axis=1))[0])
     home = model.positions[support].copy()
     samples: list[tuple[float, float]] = []
@@ -90,9 +75,10 @@ def test_four_clients_for_a_minute_keep_memory_flat_and_stop_cleanly():
         steps = app.session.steps
         assert tick > app.session.undo_depth  # the warm-up filled the undo history
     finally:
-        stop.set()
         for r in readers:
-            r.join(timeout=10)
+            r.stopping.set()
+        for r in readers:
+            r.join(timeout=60)
         app.stop()
     assert not any(r.is_alive() for r in readers)
     assert not app.session.running and not app.publisher.thread.is_alive()
