@@ -201,6 +201,18 @@ def test_a_host_it_cannot_listen_on_is_an_input_error_at_once(host):
     assert done.stdout == ""  # no server started, so none "stopped"
 
 
+def test_a_server_thread_that_binds_nothing_is_an_error_not_a_hang(monkeypatch):
+    """viser's thread tries its ports, fails and ends: the viewer sees it and says so."""
+    from funicular.errors import ModelError
+    from funicular.examples import chain
+    from funicular.live import app as live_app
+
+    monkeypatch.setattr(live_app, "check_listen", lambda host, port: None)  # let viser try
+    message = "cannot listen on 10.255.255.1:0: the server's thread ended without binding a port"
+    with pytest.raises(ModelError, match=f"^{re.escape(message)}$"):
+        live_app.LiveApp(chain(3), host="10.255.255.1", port=0, start=False)
+
+
 def test_binding_beyond_loopback_is_warned_about():
     assert exposure_warning("127.0.0.1") is None and exposure_warning("::1") is None
     assert exposure_warning("localhost") is None

@@ -145,7 +145,8 @@ def _start_server(viser: Any, host: str, port: int) -> Any:
             if done.is_set():
                 break
             raise ModelError(
-                f"cannot listen on {_where(host, port)}: no port from {port} on could be bound"
+                f"cannot listen on {_where(host, port)}: the server's thread ended without "
+                "binding a port"
             )
         if time.monotonic() > deadline:
             raise FunicularError(
