@@ -147,3 +147,18 @@ def window_payload(message: bytes) -> bytes:
 
     size = int.from_bytes(message[8:16], "little")
     return zstandard.ZstdDecompressor().decompress(message[16 : 16 + size])
+
+
+def retry(action: Callable[[], None], done: Callable[[], bool], timeout: float = 60.0) -> bool:
+    """Do ``action`` until ``done()`` holds (True), or ``timeout`` seconds pass (False).
+
+    For an action on the page whose effect depends on a state the test cannot
+    observe (a click on the canvas before the tab has drawn with the framed
+    camera): each try waits up to a second for ``done``, then acts again.
+    """
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        action()
+        if wait(done, min(1.0, max(end - time.monotonic(), 0.0))):
+            return True
+    return False

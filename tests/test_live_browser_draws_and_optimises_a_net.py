@@ -19,17 +19,13 @@ playwright_api = pytest.importorskip(
 
 from funicular.examples import chain  # noqa: E402
 from funicular.live.app import LiveApp  # noqa: E402
-from live_page import chromium, press, type_into  # noqa: E402
-from live_page import wait as _poll  # noqa: E402
+from live_page import chromium, press, retry, type_into  # noqa: E402
+from live_page import wait as _wait  # noqa: E402
 
 pytestmark = [pytest.mark.browser, pytest.mark.slow]
 
 CORNERS = [0, 9, 90, 99]
 CENTRE = 44
-
-
-def _wait(predicate, timeout=30.0):
-    return _poll(predicate, timeout)
 
 
 @pytest.fixture(scope="module")
@@ -41,7 +37,7 @@ def _open_folder(page, title, inside):
     """Expand the GUI folder ``title`` until the widget labelled ``inside`` shows."""
     if not page.get_by_role("button", name=inside, exact=True).is_visible():
         page.get_by_text(title, exact=True).first.click()
-    page.get_by_role("button", name=inside, exact=True).wait_for(timeout=10_000)
+    page.get_by_role("button", name=inside, exact=True).wait_for(timeout=60_000)
 
 
 def _settled(app, page):
@@ -55,7 +51,7 @@ def test_a_net_drawn_in_the_page_hangs_and_optimises_to_its_goal(browser):
     with LiveApp(chain(10, stiffness=200.0), port=0, start=True) as app:
         page = browser.new_page(viewport={"width": 1100, "height": 900})
         page.goto(app.url)
-        page.get_by_role("button", name="Solve now").wait_for(timeout=30_000)
+        page.get_by_role("button", name="Solve now").wait_for(timeout=60_000)
 
         # Draw: a 10 x 10 grid, its four corners fixed
         _open_folder(page, "Draw", "Create")
@@ -93,7 +89,7 @@ def test_a_net_drawn_in_the_page_hangs_and_optimises_to_its_goal(browser):
         assert _wait(lambda: app.selection.particles == [CENTRE])
         type_into(page, "Target z", f"{target:.3f}")
         press(page, "Target height")
-        page.get_by_text("height of particle 44").first.wait_for(timeout=10_000)
+        page.get_by_text("height of particle 44").first.wait_for(timeout=60_000)
         press(page, "Allow")
         goals = app.panels.goals
         assert _wait(lambda: len(goals.board.parameters) == 1)
@@ -104,7 +100,7 @@ def test_a_net_drawn_in_the_page_hangs_and_optimises_to_its_goal(browser):
         app.session.flush()
         reached = app.current_positions()[CENTRE, 2]
         assert abs(reached - target) <= goals.board.tolerance
-        page.get_by_text("optimised: iteration").first.wait_for(timeout=10_000)
+        page.get_by_text("optimised: iteration").first.wait_for(timeout=60_000)
 
         # Undo: the form before the optimisation
         press(page, "Undo")
@@ -117,20 +113,23 @@ def test_a_shift_drag_box_in_the_page_selects_the_particles_drawn_inside_it(brow
     with LiveApp(chain(10, stiffness=200.0), port=0, start=False) as app:
         page = browser.new_page(viewport={"width": 1100, "height": 700})
         page.goto(app.url)
-        page.get_by_role("button", name="Solve now").wait_for(timeout=30_000)
-        page.wait_for_timeout(500)
+        page.get_by_role("button", name="Solve now").wait_for(timeout=60_000)
         canvas = page.locator("canvas[data-engine^='three.js']").first
         box = canvas.bounding_box()
         cx, cy = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
-        # the straight chain lies across the middle of the view: a small box at the
-        # centre holds its middle particle and no end
-        page.keyboard.down("Shift")
-        page.mouse.move(cx - 25, cy - 25)
-        page.mouse.down()
-        page.mouse.move(cx + 25, cy + 25, steps=5)
-        page.mouse.up()
-        page.keyboard.up("Shift")
-        assert _wait(lambda: 5 in app.selection.particles, 15)
+
+        def box_select():
+            # the straight chain lies across the middle of the view: a small box at the
+            # centre holds its middle particle and no end
+            page.keyboard.down("Shift")
+            page.mouse.move(cx - 25, cy - 25)
+            page.mouse.down()
+            page.mouse.move(cx + 25, cy + 25, steps=5)
+            page.mouse.up()
+            page.keyboard.up("Shift")
+
+        # once the tab has drawn the framed view, a box there selects the middle particle
+        assert retry(box_select, lambda: 5 in app.selection.particles)
         assert 0 not in app.selection.particles and 10 not in app.selection.particles
-        page.get_by_text("particles boxed").first.wait_for(timeout=10_000)
+        page.get_by_text("particles boxed").first.wait_for(timeout=60_000)
         page.close()

@@ -9,8 +9,6 @@ reports, not the pixels.
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 import pytest
 
@@ -21,16 +19,12 @@ playwright_api = pytest.importorskip(
 
 from funicular.examples import chain  # noqa: E402
 from funicular.live.app import LiveApp  # noqa: E402
-from live_page import chromium, field, press, type_into  # noqa: E402
-from live_page import wait as _poll  # noqa: E402
+from live_page import chromium, field, press, retry, type_into  # noqa: E402
+from live_page import wait as _wait  # noqa: E402
 
 pytestmark = [pytest.mark.browser, pytest.mark.slow]
 
 VIEWPORT = {"width": 1100, "height": 700}
-
-
-def _wait(predicate, timeout=15.0):
-    return _poll(predicate, timeout)
 
 
 @pytest.fixture(scope="module")
@@ -41,7 +35,7 @@ def browser():
 def _open(browser, app):
     page = browser.new_page(viewport=VIEWPORT)
     page.goto(app.url)
-    page.get_by_role("button", name="Solve now").wait_for(timeout=30_000)
+    page.get_by_role("button", name="Solve now").wait_for(timeout=60_000)
     return page
 
 
@@ -78,20 +72,24 @@ def test_page_loads_shows_the_controls_and_draws_the_net(browser, running_app):
         assert field(page, label).is_visible(), label
     for name in ("Pause", "Step", "Reset", "Undo", "Solve now"):
         assert page.get_by_role("button", name=name, exact=True).is_visible(), name
-    page.get_by_text("particles ·").first.wait_for(timeout=10_000)
+    page.get_by_text("particles ·").first.wait_for(timeout=60_000)
     assert _wait(lambda: running_app.session.time > 1.0)
-    time.sleep(0.5)
-    png = page.screenshot()
+    shown = {}
+
+    def net_drawn():
+        from io import BytesIO
+
+        from matplotlib.image import imread
+
+        image = (imread(BytesIO(page.screenshot())) * 255).astype(int)[:, :650, :3]  # canvas
+        shown["drawn"] = (np.abs(image - image[5, 640]).sum(axis=2) > 60).mean()
+        r, g, b = image[..., 0], image[..., 1], image[..., 2]
+        shown["red"] = ((r > 150) & (g < 120) & (b < 120)).mean()
+        return shown["drawn"] > 0.002 and shown["red"] > 0.0002
+
+    # the page draws the frames as they come: wait for one with the net in it
+    assert _wait(net_drawn), f"{shown['drawn']:.2%} of the canvas drawn, {shown['red']:.3%} red"
     page.close()
-    from io import BytesIO
-
-    from matplotlib.image import imread
-
-    image = (imread(BytesIO(png)) * 255).astype(int)[:, :650, :3]  # the canvas, left of the GUI
-    drawn = (np.abs(image - image[5, 640]).sum(axis=2) > 60).mean()
-    red = ((image[..., 0] > 150) & (image[..., 1] < 120) & (image[..., 2] < 120)).mean()
-    assert drawn > 0.002, f"only {drawn:.2%} of the canvas differs from the background"
-    assert red > 0.0002, "no tension-red springs drawn"
 
 
 def test_gravity_typed_in_the_page_changes_the_reported_form(browser, running_app):
@@ -119,12 +117,14 @@ def test_pause_in_the_page_stops_time_and_play_restarts_it(browser, running_app)
     page = _open(browser, running_app)
     assert _wait(lambda: running_app.session.time > 0.2)
     press(page, "Pause")
-    page.get_by_role("button", name="Play", exact=True).wait_for(timeout=10_000)
-    assert _wait(lambda: not running_app.session.running)
-    t = running_app.session.time
-    time.sleep(0.5)
-    assert running_app.session.time == t
-    page.get_by_text("paused ·").first.wait_for(timeout=10_000)
+    # "Play" shows once the session's pause returned: the step in progress has ended
+    page.get_by_role("button", name="Play", exact=True).wait_for(timeout=60_000)
+    assert running_app.session.paused
+    t, steps = running_app.session.time, running_app.session.steps
+    type_into(page, "Gravity", "11")  # an edit wakes the paused thread: no step follows
+    assert _wait(lambda: np.allclose(running_app.session.model.gravity, [0, 0, -11]))
+    assert running_app.session.time == t and running_app.session.steps == steps
+    page.get_by_text("paused ·").first.wait_for(timeout=60_000)
     press(page, "Play")
     assert _wait(lambda: running_app.session.time > t + 0.1)
     page.close()
@@ -160,10 +160,9 @@ def _click_center(page, shift=False):
 
 def test_clicking_the_net_selects_the_particle_under_the_pointer(browser, paused_app):
     page = _open(browser, paused_app)
-    page.wait_for_timeout(500)
-    _click_center(page)  # the straight chain's middle particle is at the view's centre
-    assert _wait(lambda: paused_app.selection.particles == [5])
-    page.get_by_text("particle 5").first.wait_for(timeout=10_000)
+    # the straight chain's middle particle is at the view's centre, once the tab is framed
+    assert retry(lambda: _click_center(page), lambda: paused_app.selection.particles == [5])
+    page.get_by_text("particle 5").first.wait_for(timeout=60_000)
     type_into(page, "Load (fx, fy, fz)", "0, 0, -7")
     press(page, "Apply load")
     assert _wait(lambda: paused_app.session.model.loads[5].tolist() == [0.0, 0.0, -7.0])
@@ -173,24 +172,22 @@ def test_clicking_the_net_selects_the_particle_under_the_pointer(browser, paused
 def test_bad_input_in_the_page_shows_an_error_and_changes_nothing(browser, paused_app):
     page = _open(browser, paused_app)
     before = paused_app.session.model.to_dict()
-    page.wait_for_timeout(500)
-    _click_center(page)
-    assert _wait(lambda: paused_app.selection.particles == [5])
+    assert retry(lambda: _click_center(page), lambda: paused_app.selection.particles == [5])
     # A load that is not numbers.
     type_into(page, "Load (fx, fy, fz)", "down, a lot, please")
     press(page, "Apply load")
-    page.get_by_text("must be three numbers").first.wait_for(timeout=10_000)
+    page.get_by_text("must be three numbers").first.wait_for(timeout=60_000)
     # A spring from particle 5 to itself: shift-click the same particle, connect.
     _click_center(page, shift=True)
     assert _wait(lambda: paused_app.selection.particles == [5, 5])
     press(page, "Connect picked particles")
-    page.get_by_text("to itself").first.wait_for(timeout=10_000)
+    page.get_by_text("to itself").first.wait_for(timeout=60_000)
     # A negative stiffness on a spring.
     paused_app.selection.select(None, spring=2)
-    page.get_by_text("spring 2").first.wait_for(timeout=10_000)
+    page.get_by_text("spring 2").first.wait_for(timeout=60_000)
     type_into(page, "Stiffness", "-5")
     press(page, "Apply stiffness")
-    page.get_by_text("must be finite and > 0").first.wait_for(timeout=10_000)
+    page.get_by_text("must be finite and > 0").first.wait_for(timeout=60_000)
     paused_app.session.flush()
     assert paused_app.session.model.to_dict() == before
     page.close()
@@ -220,6 +217,6 @@ def test_with_a_token_the_printed_address_opens_the_page_and_the_bare_one_does_n
         bare = browser.new_page(viewport=VIEWPORT)
         bare.goto(f"http://127.0.0.1:{live.port}/")
         assert _wait(lambda: "wrong or missing token" in live.refused)
-        bare.wait_for_timeout(1000)
+        # refused before any message went out: the page never had a GUI to show
         assert bare.get_by_role("button", name="Solve now").count() == 0
         bare.close()

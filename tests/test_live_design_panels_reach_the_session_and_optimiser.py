@@ -16,7 +16,8 @@ viser = pytest.importorskip("viser", reason="the live viewer needs the 'live' ex
 from funicular.design import design_from_dict  # noqa: E402 - after the importorskip
 from funicular.examples import grid  # noqa: E402
 from funicular.live.app import LiveApp  # noqa: E402
-from live_page import Tab, app_fixture, connected, wait, window_payload  # noqa: E402
+from live_page import Tab, app_fixture, connected, window_payload  # noqa: E402
+from live_page import wait as _wait  # noqa: E402
 
 CORNERS = [0, 9, 90, 99]
 CENTRE = 44
@@ -26,10 +27,6 @@ app = app_fixture(lambda: grid(5, inset=1))
 
 def _press(button):
     button.value = True  # what a click in the page does
-
-
-def _wait(predicate, timeout=30.0):
-    return wait(predicate, timeout)
 
 
 def _grid(app, nx=10, ny=10, supports="none"):

@@ -15,7 +15,7 @@ from funicular.errors import ModelError
 from funicular.live.drawing import grid_net
 from funicular.live.goals import GoalBoard, Optimiser
 from funicular.session import Session
-from live_page import wait
+from live_page import wait as _wait
 
 CENTRE = 44  # a 10 x 10 grid's particle next to its centre
 
@@ -246,10 +246,6 @@ def test_stop_keeps_the_best_form_so_far_and_the_session_steps_again(net):
         run.start()
         run.start()
     run.stop(60)
-
-
-def _wait(predicate, timeout=30.0):
-    return wait(predicate, timeout)
 
 
 def test_optimise_without_goals_or_parameters_says_what_is_missing(net):
