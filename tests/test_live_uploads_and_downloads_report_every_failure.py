@@ -22,7 +22,9 @@ from hypothesis import strategies as st
 
 pytest.importorskip("viser", reason="the live viewer needs the 'live' extra (viser)")
 
-from funicular.examples import chain  # noqa: E402 - after the importorskip
+from funicular.errors import ModelError  # noqa: E402 - after the importorskip
+from funicular.examples import chain  # noqa: E402
+from funicular.io.model_file import model_document, model_from_document  # noqa: E402
 from funicular.live.files import STEM_CHARS, safe_stem  # noqa: E402
 from live_page import app_fixture  # noqa: E402
 
@@ -91,12 +93,12 @@ def _clean(capsys, caplog):
 def test_an_unreadable_upload_is_one_short_message_and_changes_nothing(
     app, panel, name, content, reason, capsys, caplog
 ):
-    before, goals = app.session.model.to_dict(), app.panels.goals.board.document()
+    before, goals = model_document(app.session.model), app.panels.goals.board.document()
     page = Page()
     prefix = _open(app, panel, Upload(name, content), page)
     assert page.notes == [("Not applied", f"{prefix}{name}: {reason}")]
     assert app.messages[-1] == f"error: {prefix}{name}: {reason}"
-    assert app.session.model.to_dict() == before
+    assert model_document(app.session.model) == before
     assert app.panels.goals.board.document() == goals
     _clean(capsys, caplog)
 
@@ -111,14 +113,19 @@ def test_a_long_file_name_is_quoted_short(app, panel, capsys, caplog):
 
 
 def test_a_model_error_from_a_valid_json_file_is_shown_cut_short(app, capsys, caplog):
-    doc = chain(3).to_dict()
-    doc["name"] = ["y" * 5000]  # quoted whole by the model's check: cut short in the page
+    from funicular.live.files import failure
+
+    doc = model_document(chain(3))
+    doc["name"] = ["y" * 5000]  # the model's check quotes a few dozen characters of it
     page = Page()
     app.files.open_upload(Upload("k.json", json.dumps(doc).encode()), page)
     ((_, body),) = page.notes
-    shown = "'name' must be a string, got ['" + "y" * 128 + "…"
-    assert body == f"opening k.json: {shown}" and len(shown) == 160
+    with pytest.raises(ModelError) as info:
+        model_from_document(doc)
+    assert body == f"opening k.json: {info.value}" and len(str(info.value)) < 80
     assert app.session.model.n_springs == 5
+    # a longer message of the model's is cut to what the page shows
+    assert failure(ModelError("z" * 5000), "opening k.json") == "z" * 159 + "…"
     _clean(capsys, caplog)
 
 
@@ -130,9 +137,9 @@ def test_a_bug_while_opening_an_upload_is_logged_and_the_page_hears_it_failed(
     def broken(doc):
         raise KeyError("springs")
 
-    monkeypatch.setattr(files.Model, "from_dict", staticmethod(broken))
+    monkeypatch.setattr(files, "model_from_document", broken)
     page = Page()
-    app.files.open_upload(Upload("m.json", json.dumps(chain(3).to_dict()).encode()), page)
+    app.files.open_upload(Upload("m.json", json.dumps(model_document(chain(3))).encode()), page)
     assert page.notes == [
         (
             "Not applied",
