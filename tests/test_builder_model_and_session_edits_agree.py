@@ -4,7 +4,8 @@ For the same arguments, good or bad, ``ModelBuilder.add_spring`` (then ``build``
 ``Model.with_spring`` and ``Session.add_spring`` (then ``flush``) give the same
 model or raise the same :class:`ModelError`; likewise for adding a particle,
 fixing, releasing and setting or adding a load. The session's edits take every
-keyword the builder takes.
+keyword the builder takes. (The builder checks what each call is given at once
+and the whole model when it is built, so each case here ends on the edit drawn.)
 """
 
 from __future__ import annotations
@@ -148,17 +149,20 @@ def test_fix_and_release_are_one_operation(which, given_axes, release):
 @SETTINGS
 @given(which=particles, force=vector, add=st.booleans())
 def test_set_load_and_add_load_are_one_operation(which, force, add):
+    # a sound load first, then the one drawn: added to it, or replacing it (the builder
+    # checks the model once, when built: the drawn load is the last edit, as for the others)
+    then = [0.5, -1.0, 2.0]
     if add:
         ways = (
-            lambda b: (b.add_load(which, force), b.add_load(which, force)),
-            lambda m: m.with_added_load(which, force).with_added_load(which, force),
-            lambda s: (s.add_load(which, force), s.add_load(which, force)),
+            lambda b: (b.add_load(which, then), b.add_load(which, force)),
+            lambda m: m.with_added_load(which, then).with_added_load(which, force),
+            lambda s: (s.add_load(which, then), s.add_load(which, force)),
         )
     else:
         ways = (
-            lambda b: (b.set_load(which, force), b.set_load(which, force)),
-            lambda m: m.with_load(which, force).with_load(which, force),
-            lambda s: (s.set_load(which, force), s.set_load(which, force)),
+            lambda b: (b.set_load(which, then), b.set_load(which, force)),
+            lambda m: m.with_load(which, then).with_load(which, force),
+            lambda s: (s.set_load(which, then), s.set_load(which, force)),
         )
     by_builder, by_model, by_session = three_ways(*ways)
     assert by_builder == by_model == by_session
