@@ -20,9 +20,12 @@ stays. When nothing is stepping, edits apply at the next step or at
 Edits that change topology or supports (add / remove particles and springs,
 subdivide, fix / release) rebuild the structure; value edits (loads, masses,
 gravity, rest lengths, stiffness, damping, support positions) keep it.
-Every applied edit increments ``model_version``. The edits themselves are
-pure operations on a model and its state (:mod:`funicular.session.edits`);
-undo and redo are in :mod:`funicular.session.history`.
+Every applied edit increments ``model_version``. The edit methods are those
+of ``session.edits`` (an :class:`~funicular.session.editing.Editor`); the edits
+themselves are pure operations on a model and its state
+(:mod:`funicular.session.edits`); the queue, the batches of edits and the steps
+are the session's :class:`~funicular.session.loop.Loop`; undo and redo are in
+:mod:`funicular.session.history`.
 
 Supports move with the velocity the state gives their restrained axes
 (zero for still supports, the drag speed during :meth:`drag_support`).
@@ -134,11 +137,9 @@ class Session:
         world = E.World.at_rest(
             model.copy(), check_integrator(integrator), check_dt(dt), check_drag(drag)
         )
-        stepper = {"backend": backend, "blas_threads": blas_threads}
-        stepper["factor_threads"] = factor_threads
         self._loop = Loop(
             world,
-            stepper,
+            dict(backend=backend, blas_threads=blas_threads, factor_threads=factor_threads),
             undo_depth=undo_depth,
             max_pending=max_pending,
             edit_timeout=edit_timeout,
