@@ -19,7 +19,7 @@ from funicular.design import (
     TargetReaction,
     design_from_dict,
 )
-from funicular.live.drawing import grid_net
+from funicular.examples.nets import grid_net
 from funicular.live.goals import GoalBoard
 
 

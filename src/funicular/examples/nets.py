@@ -3,8 +3,8 @@
 Each net starts unstressed: every rest length is the drawn length times
 ``rest_scale``; gravity acts along -z. :func:`net` makes one by kind
 (:data:`NETS`), as the live viewer's *Create* does. Sizes are checked like the
-other builders' (whole counts, bounded so that a net stays within
-:data:`~funicular.examples.MAX_PARTICLES` particles; finite positive lengths).
+other builders' (whole counts, and the one size rule of every builder,
+:func:`~funicular.examples._common.check_size`; finite positive lengths).
 
 >>> m = net("grid", nx=3, ny=2, spacing=1.0)
 >>> m.n_particles, m.n_springs
@@ -20,7 +20,7 @@ import numpy as np
 
 from ..errors import ModelError
 from ..model import Model
-from ._common import MAX_PARTICLES, _count, _positive
+from ._common import _count, _positive, check_size
 
 __all__ = [
     "NETS",
@@ -36,7 +36,6 @@ __all__ = [
 NETS = ("empty", "grid", "radial", "chain")
 SUPPORTS = ("none", "corners", "edges", "ends")
 _GRAVITY = (0.0, 0.0, -9.81)
-_SIDE = 1000  # particles along a side (or rings, spokes): a net stays within MAX_PARTICLES
 
 
 def empty_model() -> Model:
@@ -88,8 +87,9 @@ def grid_net(
     >>> m.n_particles, m.n_springs
     (100, 180)
     """
-    nx = _count(nx, 2, "grid: nx", _SIDE)
-    ny = _count(ny, 2, "grid: ny", _SIDE)
+    nx = _count(nx, 2, "grid: nx")
+    ny = _count(ny, 2, "grid: ny")
+    check_size(nx * ny, ny * (nx - 1) + nx * (ny - 1))
     spacing = _positive(spacing, "grid: spacing")
     _supports(supports, ("none", "corners", "edges"), "grid")
     index = np.arange(nx * ny).reshape(ny, nx)
@@ -135,8 +135,9 @@ def radial_net(
     >>> m.n_particles, m.n_springs
     (25, 48)
     """
-    rings = _count(rings, 1, "radial net: rings", _SIDE)
-    spokes = _count(spokes, 3, "radial net: spokes", _SIDE)
+    rings = _count(rings, 1, "radial net: rings")
+    spokes = _count(spokes, 3, "radial net: spokes")
+    check_size(1 + rings * spokes, 2 * rings * spokes)
     radius = _positive(radius, "radial net: radius")
     _supports(supports, ("none", "edges"), "radial net")
     angle = 2 * np.pi * np.arange(spokes) / spokes
@@ -171,7 +172,8 @@ def chain_net(
     >>> chain_net(4).n_particles, chain_net(4).n_springs
     (5, 4)
     """
-    n = _count(n, 1, "chain: n", MAX_PARTICLES - 1)
+    n = _count(n, 1, "chain: n")
+    check_size(n + 1, n)
     span = _positive(span, "chain: span")
     _supports(supports, ("none", "ends"), "chain")
     positions = np.column_stack([np.linspace(0, span, n + 1), np.zeros((n + 1, 2))])
