@@ -300,6 +300,29 @@ def load_target(target: str) -> tuple[Model, np.ndarray | None]:
     return model, positions
 
 
+def bounded_tolerance(
+    meaning: str = "a relative residual above that is not an equilibrium",
+) -> Callable[[str], float]:
+    """An option type for a tolerance: a finite number > 0, at most 1e-2.
+
+    ``meaning`` says, in the refusal, why a larger one means nothing.
+
+    >>> bounded_tolerance()("1e308")
+    Traceback (most recent call last):
+    argparse.ArgumentTypeError: must be at most 0.01 (a relative residual above that is not an equilibrium), got 1e+308
+    """  # noqa: E501
+    from ..solvers.static import MAX_TOLERANCE, tolerance_bound_message
+
+    def checked(text: str) -> float:
+        value = positive_float(text)
+        if value > MAX_TOLERANCE:
+            raise argparse.ArgumentTypeError(tolerance_bound_message(value, meaning))
+        return value
+
+    checked.__name__ = "tolerance"
+    return checked
+
+
 def add_solver_options(p: argparse.ArgumentParser) -> None:
     """``--tolerance``, ``--max-iterations``, ``--backend``, ``--start``, ``--tension-only``
     (solve, run)."""
@@ -307,7 +330,10 @@ def add_solver_options(p: argparse.ArgumentParser) -> None:
     from ..solvers.starts import STARTS
 
     p.add_argument(
-        "--tolerance", type=positive_float, default=1e-9, help="relative residual (default 1e-9)"
+        "--tolerance",
+        type=bounded_tolerance(),
+        default=1e-9,
+        help="relative residual, at most 1e-2 (default 1e-9)",
     )
     p.add_argument(
         "--max-iterations", type=positive_int, default=500, help="iteration bound (default 500)"
@@ -374,6 +400,9 @@ class Progress:
 
 def format_summary(model: Model, result) -> str:
     """A few lines an engineer reads first."""
+    from ..solvers.static import within_bound
+
+    result = within_bound(result)  # no claim of equilibrium for a residual above the bound
     f = result.forces
     force_unit = model.units.get("force", "")
     reactions = result.reactions.sum(axis=0)

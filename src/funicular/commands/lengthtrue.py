@@ -14,7 +14,8 @@ import math
 from ..errors import ModelError
 from ..io.result import write_result
 from ..lengthtrue import design_lengths, length_true
-from ._common import Outputs, load_target, output_file, positive_float, positive_int
+from ..statics.lengthtrue import LENGTH_ERROR_MEANING
+from ._common import Outputs, bounded_tolerance, load_target, output_file, positive_int
 
 NAME = "length-true"
 HELP = "find rest lengths so that every spring hangs at its design length (length-true form)"
@@ -27,7 +28,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--lengths", default="drawn", help="drawn (default), rest, or scale:F (F × drawn)"
     )
     p.add_argument(
-        "--tolerance", type=positive_float, default=1e-9, help="relative length error (1e-9)"
+        "--tolerance",
+        type=bounded_tolerance(LENGTH_ERROR_MEANING),
+        default=1e-9,
+        help="relative length error, at most 1e-2 (1e-9)",
     )
     p.add_argument(
         "--max-iterations", type=positive_int, default=100, help="bound on the updates (100)"

@@ -32,8 +32,11 @@ the stability check factorise in double, so the answer is the double one.
 
 Convergence is declared when the largest out-of-balance force on any free
 degree of freedom is at most ``tolerance`` × the total applied load
-Σ|m_i g + P_i|. At the end the exact Hessian is factorised once more: a
-successful Cholesky proves a strict local minimum (a stable equilibrium).
+Σ|m_i g + P_i|. A tolerance above :data:`MAX_TOLERANCE` (1e-2) is refused: a relative
+residual above it is not an equilibrium, and whatever the route, an answer whose
+relative residual is above it is never reported converged, stable or of least energy.
+At the end the exact Hessian is factorised once more: a successful Cholesky proves a
+strict local minimum (a stable equilibrium).
 At a saddle the solver steps along the direction of negative curvature and
 goes on, so the answer is never a saddle it could see.
 """
@@ -49,6 +52,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ..analysis import load_scale
+from ..errors import ModelError
 from ..linalg import Factorizer, blas_limit
 from ..model import Model
 from ..structure import Structure, build_structure
@@ -58,12 +62,19 @@ from .starts import STARTS, least_energy, sag_start
 #: Free degrees of freedom from which a factorisation runs on every core by default.
 _PARALLEL_FROM = 100_000
 
+#: The largest relative residual that can still mean equilibrium. A tolerance above it is
+#: refused, and no answer above it is reported converged, stable or of least energy.
+MAX_TOLERANCE = 1e-2
+
 __all__ = [
+    "MAX_TOLERANCE",
     "Equilibrium",
     "check_settings",
     "connected_parts",
     "solve",
+    "tolerance_bound_message",
     "unsupported_particles",
+    "within_bound",
 ]
 
 
@@ -239,7 +250,7 @@ def solve(
     model : Model
     tolerance : float
         Relative residual to reach: largest out-of-balance force over the
-        total applied load (default 1e-9).
+        total applied load (default 1e-9), at most :data:`MAX_TOLERANCE`.
     max_iterations : int
         Bound on Newton iterations, all stages together (default 500). The
         solver never runs longer.
@@ -316,7 +327,7 @@ def solve(
         from .force_density import solve_force_density_model
 
         with blas_limit(blas_threads, cores):
-            return solve_force_density_model(model, backend=backend)
+            return within_bound(solve_force_density_model(model, backend=backend))
     factorizer = Factorizer(backend)  # its library loaded before the limit: limited alike
     with blas_limit(blas_threads, cores):
         return _solve(
@@ -345,22 +356,65 @@ def check_start(start: str, positions: np.ndarray | None) -> None:
 
 
 def check_settings(tolerance: float, max_iterations: int) -> None:
-    """Raise ValueError naming the parameter unless the solve's bounds are usable.
+    """Raise ModelError (a ValueError) naming the parameter unless the solve's bounds are usable.
 
-    ``tolerance`` must be a finite number > 0 and ``max_iterations`` an integer
-    >= 1: a zero or NaN tolerance can never be met, and a bound below one runs no
-    iteration at all.
+    ``tolerance`` must be a finite number > 0 and at most :data:`MAX_TOLERANCE`, and
+    ``max_iterations`` an integer >= 1: a zero or NaN tolerance can never be met, one
+    above the bound would call a form with a large out-of-balance force an equilibrium,
+    and a bound below one runs no iteration at all.
+
+    >>> check_settings(1e308, 10)  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    funicular.errors.ModelError: tolerance must be at most 0.01 (...), got 1e+308
     """
     number = isinstance(tolerance, (int, float, np.integer, np.floating)) and not isinstance(
         tolerance, (bool, np.bool_)
     )
     if not (number and math.isfinite(tolerance) and tolerance > 0):
-        raise ValueError(f"tolerance must be a positive number, got {tolerance!r}")
+        raise ModelError(f"tolerance must be a positive number, got {tolerance!r}")
+    if tolerance > MAX_TOLERANCE:
+        raise ModelError(f"tolerance {tolerance_bound_message(float(tolerance))}")
     integer = isinstance(max_iterations, (int, np.integer)) and not isinstance(
         max_iterations, (bool, np.bool_)
     )
     if not (integer and max_iterations >= 1):
-        raise ValueError(f"max_iterations must be an integer >= 1, got {max_iterations!r}")
+        raise ModelError(f"max_iterations must be an integer >= 1, got {max_iterations!r}")
+
+
+def tolerance_bound_message(
+    tolerance: float, meaning: str = "a relative residual above that is not an equilibrium"
+) -> str:
+    """``must be at most 0.01 (MEANING), got 1e+308``: the refusal, worded after a name.
+
+    >>> tolerance_bound_message(0.5)
+    'must be at most 0.01 (a relative residual above that is not an equilibrium), got 0.5'
+    """
+    return f"must be at most {MAX_TOLERANCE:g} ({meaning}), got {tolerance:g}"
+
+
+def within_bound(result: Equilibrium) -> Equilibrium:
+    """``result``, claiming no equilibrium, stability nor least energy above the bound.
+
+    Whatever route found it, an answer whose relative residual is above
+    :data:`MAX_TOLERANCE` (or not a number) is not an equilibrium: it is reported
+    not converged, not verified stable and not of least energy, and its reason (for
+    a claimed convergence) and stability (for a claimed minimum) say why. An answer
+    within the bound, or one that claims none of these, is returned as it is.
+    """
+    relative = result.relative_residual
+    claims = result.converged or result.stable or result.least_energy
+    if relative <= MAX_TOLERANCE or not claims:
+        return result
+    words = f"relative residual {relative:.3g} is above {MAX_TOLERANCE:g}"
+    return result._replace(
+        converged=False,
+        stable=False,
+        stability=f"not verified: not an equilibrium ({words})"
+        if result.stable
+        else result.stability,
+        least_energy=False,
+        reason=f"not an equilibrium: {words}" if result.converged else result.reason,
+    )
 
 
 class _Result:
@@ -392,7 +446,7 @@ class _Result:
         # never "converged" on a residual that is not a finite number within tolerance
         converged = bool(converged) and math.isfinite(residual) and math.isfinite(relative)
         lowest = converged and least_energy(self.problem, cache[1])
-        return Equilibrium(
+        answer = Equilibrium(
             positions=x,
             forces=cache[2],
             lengths=cache[1],
@@ -414,6 +468,7 @@ class _Result:
             backend=self.factorizer.backend,
             least_energy=lowest,
         )
+        return within_bound(answer)
 
 
 def _solve(

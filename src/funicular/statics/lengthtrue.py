@@ -18,7 +18,8 @@ and re-solves from the previous form. The new forces differ from the old ones
 only by the small change of shape, so the length error shrinks by about the
 ratio of the springs' strain to one at each step (fast for stiff springs).
 The loop stops when the largest relative length error |l - L_d| / L_d is at
-most ``tolerance`` (default 1e-9), or after ``max_iterations`` updates.
+most ``tolerance`` (default 1e-9, at most 1e-2: a spring further from its design
+length than that is not length-true), or after ``max_iterations`` updates.
 
 Examples
 --------
@@ -40,9 +41,12 @@ import scipy.sparse.linalg as spla
 
 from ..errors import ModelError
 from ..model import COMPRESSION_ONLY, TENSION_ONLY, Model
-from ..solvers.static import solve
+from ..solvers.static import MAX_TOLERANCE, solve, tolerance_bound_message
 
-__all__ = ["LengthTrue", "design_lengths", "length_true"]
+__all__ = ["LENGTH_ERROR_MEANING", "LengthTrue", "design_lengths", "length_true"]
+
+#: Why a length tolerance above :data:`funicular.solvers.static.MAX_TOLERANCE` is refused.
+LENGTH_ERROR_MEANING = "a relative length error above that is not length-true"
 
 NEWTON_FROM = 1e-3  # "auto" switches to Newton once the length error is this small
 
@@ -254,7 +258,7 @@ def length_true(
     lengths : "drawn", "rest" or (m,) float
         The design lengths (default: the lengths as drawn).
     tolerance : float
-        Largest relative length error accepted (default 1e-9).
+        Largest relative length error accepted (default 1e-9, at most 1e-2).
     max_iterations : int
         Bound on the rest-length updates (default 100).
     solve_tolerance : float, optional
@@ -285,6 +289,10 @@ def length_true(
     """
     if not tolerance > 0:
         raise ModelError(f"tolerance must be > 0, got {tolerance!r}")
+    if tolerance > MAX_TOLERANCE:
+        raise ModelError(
+            f"tolerance {tolerance_bound_message(float(tolerance), LENGTH_ERROR_MEANING)}"
+        )
     if int(max_iterations) < 0:
         raise ModelError(f"max_iterations must be >= 0, got {max_iterations!r}")
     if method not in ("auto", "newton", "update"):
