@@ -80,9 +80,23 @@ def plot_states(
                     scale=1.0,
                 )
         if not spatial:
-            ax.set_aspect("equal")
+            _frame(ax, x[:, axes], size)
         ax.set_title(f"{kind} {k + 1}")
     return _finish(fig, path)
+
+
+def _frame(ax: Any, points: np.ndarray, size: float) -> None:
+    """Equal axes round ``points``, with a margin: never an empty extent.
+
+    A form with no width along an axis (a chain hanging straight down from two
+    coincident supports) would leave matplotlib an empty view, whose transform
+    cannot be inverted (arrows are drawn through it).
+    """
+    low, high = points.min(axis=0), points.max(axis=0)
+    centre, half = (low + high) / 2, max(float((high - low).max()), size) * 0.6
+    ax.set_xlim(centre[0] - half, centre[0] + half)
+    ax.set_ylim(centre[1] - half, centre[1] + half)
+    ax.set_aspect("equal")
 
 
 def plot_statics(

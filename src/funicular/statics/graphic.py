@@ -166,10 +166,10 @@ def force_diagram(
     """The reciprocal force diagram of a planar network in equilibrium.
 
     Made in named steps, each refusing what it cannot draw: the form in its
-    plane, no crossing members, the faces of the member graph, a ray per
-    external force into the outer face, the graph closed by the rays, the
-    spaces lettered in Bow's notation, the points of the force diagram, and
-    the diagram itself (see the module notes).
+    plane, no two particles at one point, no crossing members, the faces of the
+    member graph, a ray per external force into the outer face, the graph closed
+    by the rays, the spaces lettered in Bow's notation, the points of the force
+    diagram, and the diagram itself (see the module notes).
 
     Parameters
     ----------
@@ -188,9 +188,11 @@ def force_diagram(
     Raises
     ------
     ModelError
-        When the network is not planar or cannot be drawn without crossings.
+        When the network is not planar, has two particles at one point (coincident
+        supports) or cannot be drawn without crossings.
     """
     d = _plane_form(model, positions, forces, reactions)
+    _refuse_coincident(d)
     _refuse_crossings(d)
     _member_faces(d)
     _external_rays(d)
@@ -231,6 +233,29 @@ def _plane_form(model, positions, forces, reactions) -> _Drawing:
         raise ModelError(f"member {s} has zero length in the plane: no direction to draw")
     return _Drawing(axes=axes, n=n, ends=ends, p=p, t=t, external=external, size=size, eps=eps,
                     scale=scale, lengths=lengths, fixed=model.fixed)  # fmt: skip
+
+
+def _refuse_coincident(d: _Drawing) -> None:
+    """Two particles at one point of the plane make no form diagram: refuse the first pair.
+
+    Their members meet at a point that is no particle (so they cross there), and a
+    polygon of forces cannot be drawn round a point that is two particles.
+    """
+    if d.n < 2:
+        return
+    order = np.lexsort((d.p[:, 1], d.p[:, 0]))
+    same = np.all(np.abs(np.diff(d.p[order], axis=0)) <= d.eps, axis=1)
+    if not same.any():
+        return
+    k = int(np.argmax(same))
+    i, j = sorted((int(order[k]), int(order[k + 1])))
+    names = "".join("xyz"[a] for a in d.axes)
+    at = ", ".join(f"{names[a]} = {d.p[i, a]:.6g}" for a in range(2))
+    both = " (both supports)" if d.fixed[i].any() and d.fixed[j].any() else ""
+    raise ModelError(
+        f"particles {i} and {j}{both} coincide at {at}: a form diagram needs every "
+        "particle at a point of its own"
+    )
 
 
 def _refuse_crossings(d: _Drawing) -> None:
