@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import re
 import sys
@@ -20,6 +21,7 @@ from ..sweep import (
     plan_sweep,
     run_sweep,
 )
+from ._common import bounded_tolerance
 
 NAME = "sweep"
 HELP = "solve a family of variants of a model (parameter sweep) and tabulate their metrics"
@@ -63,7 +65,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     how = p.add_mutually_exclusive_group()
     how.add_argument("--grid", action="store_true", help="every combination (default)")
     how.add_argument("--random", type=int, metavar="N", help="N random draws within the ranges")
-    p.add_argument("--seed", type=int, default=0, help="seed of the random draws (default 0)")
+    p.add_argument(
+        "--seed", type=seed_value, default=0, help="seed of the random draws (default 0)"
+    )
     p.add_argument("-o", "--output", help="output folder (default sweep-NAME)")
     p.add_argument("--workers", type=int, help="local processes (or LocalCluster workers)")
     p.add_argument(
@@ -95,7 +99,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "(default 8; 1 solves every variant from its drawn form)",
     )
     p.add_argument("--format", choices=["parquet", "csv"], help="table format")
-    p.add_argument("--tolerance", type=float, default=1e-9, help="relative residual (default 1e-9)")
+    p.add_argument(
+        "--tolerance",
+        type=bounded_tolerance(),
+        default=1e-9,
+        help="relative residual, at most 1e-2 (default 1e-9)",
+    )
     p.add_argument("--max-iterations", type=int, default=500, help="per variant (default 500)")
     p.add_argument(
         "--max-variants",
@@ -119,6 +128,22 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         metavar="N",
         help=f"refuse a variant of more springs, estimated before building (default {MAX_SPRINGS})",
     )
+
+
+def seed_value(text: str) -> int:
+    """A seed of random draws: a whole number >= 0 (``1e3`` is 1000).
+
+    >>> seed_value("-1")
+    Traceback (most recent call last):
+    argparse.ArgumentTypeError: must be a whole number >= 0, got -1
+    """
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a whole number >= 0, got {text!r}") from None
+    if not (math.isfinite(value) and value.is_integer() and value >= 0):
+        raise argparse.ArgumentTypeError(f"must be a whole number >= 0, got {text}")
+    return int(value)
 
 
 #: The sweep library's parameter names and the options of this command that set them.
@@ -211,6 +236,8 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
+    if args.output is not None and not args.output.strip():  # a typing error, not the default
+        raise ModelError("-o must name a folder, got an empty string")
     fixed = dict(parse_setting(s) for s in args.set)
     plan = plan_sweep(
         args.model,
@@ -233,6 +260,10 @@ def _run(args: argparse.Namespace) -> int:
         if m not in METRICS or METRICS[m][0] not in ("float", "int"):
             raise ModelError(f"--plot {m}: not a numeric metric")
     output = Path(args.output or f"sweep-{Path(plan.target).stem}")
+    if args.figures and args.resume:  # the forms kept are drawn: refuse a corrupt one now
+        from ..plots.sweep import check_forms
+
+        check_forms(output)
     if args.scheduler:
         where = f"Dask ({args.scheduler})"
     elif args.workers and args.workers > 1:

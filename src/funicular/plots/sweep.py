@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 import os
 import textwrap
+import zipfile
 from pathlib import Path
 from typing import Any
 
@@ -18,7 +19,7 @@ import numpy as np
 from ..errors import ModelError
 from ..sweep.table import best_variant, read_journal, read_spec
 
-__all__ = ["gallery", "gallery_rows", "metrics_plot", "project"]
+__all__ = ["check_forms", "gallery", "gallery_rows", "metrics_plot", "project", "read_form"]
 
 
 def _load(directory: str | os.PathLike) -> tuple[Path, dict[str, Any], list[dict[str, Any]]]:
@@ -65,8 +66,73 @@ def _form(directory: Path, variant: int) -> dict[str, np.ndarray] | None:
     path = directory / "forms" / f"variant-{variant:05d}.npz"
     if not path.exists():
         return None
-    with np.load(path) as data:
-        return {k: data[k] for k in ("positions", "forces", "ends")}
+    return read_form(path)
+
+
+def read_form(path: str | os.PathLike) -> dict[str, np.ndarray]:
+    """A variant's form file (``forms/variant-NNNNN.npz``), checked before it is drawn.
+
+    The arrays are read without unpickling anything (a form holds numbers only):
+    ``positions`` (n, 3) and ``forces`` (m,) finite-or-NaN floats, ``ends`` (m, 2)
+    particle indices below n.
+
+    Raises
+    ------
+    ModelError
+        Naming the file, when it is not such a form (not an npz archive, pickled
+        objects, a missing array, wrong shapes).
+    """
+    path = Path(path)
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            if not hasattr(data, "files"):
+                raise ValueError("it holds one array, not a form's archive")
+            missing = [k for k in _FORM_ARRAYS if k not in data.files]
+            if missing:
+                raise ValueError(f"it has no {', '.join(missing)}")
+            form = {k: np.asarray(data[k]) for k in _FORM_ARRAYS}
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
+        raise ModelError(f"{path}: not a variant's form: {_reason(exc)}") from None
+    positions, forces, ends = form["positions"], form["forces"], form["ends"]
+    numbers = all(a.dtype.kind in "fiu" for a in form.values())
+    if not (numbers and positions.ndim == 2 and positions.shape[1:] == (3,)):
+        raise ModelError(f"{path}: not a variant's form: positions are not (n, 3) numbers")
+    if not (ends.ndim == 2 and ends.shape[1:] == (2,) and forces.shape == (len(ends),)):
+        raise ModelError(f"{path}: not a variant's form: ends and forces do not match")
+    if ends.dtype.kind not in "iu" or (
+        ends.size and not 0 <= ends.min() <= ends.max() < len(positions)
+    ):
+        raise ModelError(f"{path}: not a variant's form: ends are not particle indices")
+    return form
+
+
+_FORM_ARRAYS = ("positions", "forces", "ends")
+
+
+def _reason(exc: BaseException) -> str:
+    text = str(exc).strip()
+    if isinstance(exc, zipfile.BadZipFile):
+        return "it is not a whole .npz (zip) archive"
+    if isinstance(exc, EOFError):
+        return "it is empty or cut short"
+    if "Object arrays" in text:
+        return "it holds Python objects, and a form holds numbers only"
+    if "pickle" in text:
+        return "it is not an .npz archive of arrays (reading it would unpickle Python objects)"
+    return text or type(exc).__name__
+
+
+def check_forms(directory: str | os.PathLike) -> int:
+    """Read every form in a sweep folder's ``forms/`` (:func:`read_form`); return how many.
+
+    Run before a resumed sweep draws its figures, so that a corrupt form is refused
+    before anything is written.
+    """
+    forms = Path(directory) / "forms"
+    paths = sorted(forms.glob("*.npz")) if forms.is_dir() else []
+    for path in paths:
+        read_form(path)
+    return len(paths)
 
 
 def _label(row: dict[str, Any], names: list[str]) -> str:
@@ -250,7 +316,7 @@ def metrics_plot(
                     color="0.6" if many else None,
                     label=None if (many or not label) else label,
                 )
-            if others and not many:
+            if others and not many and series:  # no line, no legend (matplotlib warns)
                 ax.legend(fontsize=7)
         if winner is not None:
             ax.plot(

@@ -266,6 +266,13 @@ def _check_options(mode, vary, samples, seed, chain, tolerance, max_iterations, 
     _positive_count(max_iterations, "max_iterations")
     if not (_validate.is_number(tolerance) and math.isfinite(tolerance) and tolerance > 0):
         raise ModelError(f"tolerance must be > 0, got {tolerance!r}")
+    from ..solvers.static import MAX_TOLERANCE, tolerance_bound_message
+
+    if tolerance > MAX_TOLERANCE:
+        raise ModelError(f"tolerance {tolerance_bound_message(float(tolerance))}")
+    whole = _validate.is_number(seed) and math.isfinite(seed) and seed == int(seed)
+    if seed is not None and not (whole and seed >= 0):
+        raise ModelError(f"seed must be a whole number >= 0, got {seed!r}")
     if mode == "grid":
         if samples is not None:
             raise ModelError("samples are for random sweeps; a grid sweep takes every combination")
@@ -477,6 +484,12 @@ def _grid(parameters: Sequence[Parameter], chain: int, max_variants: int):
 
 def _random(parameters: Sequence[Parameter], samples: int, seed: int):
     """``samples`` draws with ``seed``: among listed values, or uniform in the range."""
+    for p in parameters:
+        if not (p.listed or p.integer) and not math.isfinite(p.high - p.low):
+            raise ModelError(
+                f"vary {p.name}: the range from {p.low:g} to {p.high:g} is wider than a "
+                "floating-point number holds: random draws need a finite width"
+            )
     rng = np.random.default_rng(seed)
     columns = []
     for p in parameters:
@@ -500,6 +513,34 @@ def _fingerprint(model: Model) -> str:
 def _direction(vector: np.ndarray, fallback: np.ndarray) -> np.ndarray:
     norm = float(np.linalg.norm(vector))
     return vector / norm if norm > 0 else fallback
+
+
+def _refuse_overflowing_form(plan: SweepPlan, values: tuple, model: Model) -> None:
+    """Refuse a variant whose hanging form could overflow, naming its parameter values.
+
+    The model's checks bound what it is drawn with (extent, stiffness, the force
+    scale k·L); but the form it hangs in can be far larger: each spring
+    reaches its rest length plus its stretch, at most about the total load over its
+    stiffness. When the drawn extent plus all of that is beyond where the solver's
+    squares overflow, the variant has no form the solver can compute.
+    """
+    from .._validate import LARGEST
+    from ..analysis import load_scale
+
+    elastic = np.isnan(model.springs_force_density)  # a force-density spring has no stiffness
+    with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+        rest = float(np.sum(model.springs_rest_lengths[elastic]))
+        stretch = float(np.sum(load_scale(model) / np.abs(model.springs_k[elastic])))
+        extent = float(np.ptp(model.positions, axis=0).max(initial=0.0))
+        reach = extent + rest + stretch
+    if reach <= LARGEST:
+        return
+    what = ", ".join(f"{p.name}={v!r}" for p, v in zip(plan.parameters, values, strict=True))
+    raise ModelError(
+        f"{what}: its hanging form could reach {reach:.3g} (rest lengths {rest:.3g} in all, "
+        f"stretch under the load up to {stretch:.3g}): the solver squares it, and beyond "
+        f"{LARGEST:.3g} that overflows"
+    )
 
 
 def variant_model(plan: SweepPlan, variant: int) -> Model:
@@ -545,6 +586,7 @@ def variant_model(plan: SweepPlan, variant: int) -> Model:
             index = model_parameter(p.name, model, what)["index"]
             model.loads[index] = float(v) * _direction(model.loads[index], down)
     model.validate()
+    _refuse_overflowing_form(plan, values, model)
     described = ", ".join(f"{k}={v!r}" for k, v in zip(plan.names, values, strict=True))
     model.name = f"{model.name or plan.target} [{described}]"
     return model
