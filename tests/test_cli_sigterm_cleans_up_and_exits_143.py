@@ -52,7 +52,9 @@ def _wait_for_line(process: subprocess.Popen, start: str, timeout: float = 120.0
 
 
 def _terminate(process: subprocess.Popen) -> tuple[int, str]:
-    time.sleep(0.3)  # inside the long work, past the line printed before it
+    # the line waited for is printed inside the command, after the SIGTERM handler is in
+    # place and before its long work (seconds of CPU at the least): no sleep is needed
+    assert process.poll() is None, "the command ended before it could be terminated"
     process.send_signal(signal.SIGTERM)
     _, err = process.communicate(timeout=120)
     return process.returncode, err

@@ -77,21 +77,24 @@ def test_ctrl_c_on_the_command_keeps_rows_and_resume_completes_it(tmp_path):
     subprocess.run([*command, "-o", str(reference)], check=True, env=env, capture_output=True)
 
     out = tmp_path / "cut"
+    # held after its first task until a file appears (never, here): the signal provably
+    # reaches a sweep still running, however loaded the machine
+    held = {**env, "FUNICULAR_SWEEP_HOLD": str(tmp_path / "go")}
     proc = subprocess.Popen(
-        [*command, "-o", str(out)], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE
+        [*command, "-o", str(out)], env=held, stdout=subprocess.PIPE, stderr=subprocess.PIPE
     )
     journal = out / "rows.jsonl"
     deadline = time.monotonic() + 120
-    while time.monotonic() < deadline and proc.poll() is None:
-        if journal.exists() and journal.read_text().count("\n") >= 2:
-            break
-        time.sleep(0.005)
+    while not (journal.exists() and journal.read_bytes().count(b"\n") >= 1):
+        assert proc.poll() is None and time.monotonic() < deadline, "no row journalled"
+        time.sleep(0.01)
+    assert proc.poll() is None
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err.decode()
     assert "run the same command with --resume" in err.decode()
     kept = read_journal(journal)
-    assert 2 <= len(kept) < 20
+    assert len(kept) == 1  # the first task's row, and none after the hold
     reference_rows = {r["variant"]: r for r in read_table(reference / "table.csv")}
     assert read_table(out / "table.csv") == [reference_rows[k] for k in sorted(kept)]
 

@@ -42,8 +42,13 @@ def descendants(pid: int) -> set[int]:
 
 
 def start_sweep(out: Path) -> tuple[subprocess.Popen, set[int]]:
-    """A sweep on two pool workers, once they have finished a task; with its processes."""
-    env = {**os.environ, "FUNICULAR_QUIET": "1"}
+    """A sweep on two pool workers, once they have finished a task; with its processes.
+
+    The sweep is held after its first task until a file appears (never, here: see
+    ``FUNICULAR_SWEEP_HOLD`` in :mod:`funicular.sweep.run`), so that it is provably
+    still running when the test signals it, however loaded the machine.
+    """
+    env = {**os.environ, "FUNICULAR_QUIET": "1", "FUNICULAR_SWEEP_HOLD": str(out) + ".go"}
     proc = subprocess.Popen(
         [sys.executable, "-m", "funicular", "sweep", *ARGS, "-o", str(out)],
         env=env,
@@ -53,14 +58,15 @@ def start_sweep(out: Path) -> tuple[subprocess.Popen, set[int]]:
     journal = out / "rows.jsonl"
     deadline = time.monotonic() + 120
     below: set[int] = set()
-    while time.monotonic() < deadline and proc.poll() is None:
+    while True:
+        assert proc.poll() is None, "the sweep ended before it could be interrupted"
         below = descendants(proc.pid)
         # the pool's workers are the fork server's children: grandchildren of the sweep
-        if journal.exists() and journal.read_text().count("\n") >= 1 and len(below) >= 4:
+        if journal.exists() and journal.read_bytes().count(b"\n") >= 1 and len(below) >= 4:
             break
+        missing = f"no row, or not a fork server, a resource tracker and 2 workers: {below}"
+        assert time.monotonic() < deadline, missing
         time.sleep(0.01)
-    assert proc.poll() is None, "the sweep ended before it could be interrupted"
-    assert len(below) >= 4, f"expected a fork server, a resource tracker and 2 workers: {below}"
     return proc, below
 
 

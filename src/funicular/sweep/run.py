@@ -1,4 +1,10 @@
-"""Run a sweep into its output folder: check, open the runner, journal every task, tabulate."""
+"""Run a sweep into its output folder: check, open the runner, journal every task, tabulate.
+
+For tests of interruption only: with the environment variable ``FUNICULAR_SWEEP_HOLD``
+naming a file, the sweep holds after it has journalled its first task until that file
+exists (at most :data:`HOLD_LIMIT` seconds), so that a signal sent then provably reaches a
+sweep still running, however loaded the machine.
+"""
 
 from __future__ import annotations
 
@@ -18,6 +24,10 @@ from .runners import make_runner
 from .table import _json_line, read_journal, read_spec, table_format, write_table
 
 __all__ = ["SweepReport", "run_sweep"]
+
+#: The environment variable of the test hold (see the module notes) and its bound.
+HOLD_ENV = "FUNICULAR_SWEEP_HOLD"
+HOLD_LIMIT = 600.0
 
 
 # --------------------------------------------------------------------- sweep
@@ -208,6 +218,13 @@ def _check_folder(
     return read_journal(directory / "rows.jsonl", spec, plan.variants)
 
 
+def _hold(path: str) -> None:
+    """Wait until ``path`` exists, at most :data:`HOLD_LIMIT` seconds (the test hold)."""
+    deadline = time.monotonic() + HOLD_LIMIT
+    while not os.path.exists(path) and time.monotonic() < deadline:
+        time.sleep(0.01)
+
+
 class _Folder:
     """The output folder of one run: journal, forms, results and table."""
 
@@ -245,6 +262,8 @@ class _Folder:
                     progress(len(done), total)
                 if on_task:
                     on_task(outputs)
+                if solved == len(outputs) and os.environ.get(HOLD_ENV):
+                    _hold(os.environ[HOLD_ENV])
                 if time.monotonic() - last_table >= table_interval:
                     write_table(self.table, done.values(), self.spec)
                     last_table = time.monotonic()

@@ -11,7 +11,7 @@ import signal
 import sys
 import threading
 import time
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
 import numpy as np
@@ -154,8 +154,48 @@ _WORKER_PLAN: SweepPlan | None = None
 
 def _pool_init(plan: SweepPlan, sweep_pid: int) -> None:
     global _WORKER_PLAN
+    # Ctrl-C reaches the whole process group; the sweep's process handles it (and ends
+    # the workers): a worker's own KeyboardInterrupt would only print its traceback
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     _WORKER_PLAN = plan
     die_with(sweep_pid)
+
+
+def _start_uninterrupted(start: Callable[[], Any]) -> Any:
+    """``start()``, a step that starts processes, with Ctrl-C and SIGTERM held until it ends.
+
+    Two things make a process started while the sweep is interrupted print a
+    traceback. One: Ctrl-C reaches the whole process group, so a fork server that
+    sees it while it imports prints its KeyboardInterrupt. SIGINT is blocked in this
+    thread meanwhile, and a process started inherits the block (across fork and
+    exec): the fork server and the workers forked from it never see it. Two: a
+    start interrupted half-way leaves a worker the pool does not know of, and so
+    does not end; it reads its start after the sweep has gone and fails. So a SIGINT
+    or SIGTERM that arrives meanwhile is recorded, and acted on (by the handler it
+    had) once ``start`` has returned: the workers are then known and stopped.
+    """
+    signals = [signal.SIGINT, signal.SIGTERM]
+    came: list[int] = []
+    handlers: dict[int, Any] = {}
+    if threading.current_thread() is threading.main_thread():
+        handlers = {
+            s: signal.signal(s, lambda signum, _frame: came.append(signum)) for s in signals
+        }
+    blocked = hasattr(signal, "pthread_sigmask")
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT}) if blocked else None
+    try:
+        return start()
+    finally:
+        if blocked:
+            signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+        for signum, handler in handlers.items():
+            signal.signal(signum, handler)
+        for signum in dict.fromkeys(came):  # each signal once, in the order it came
+            handler = handlers[signum]
+            if callable(handler):
+                handler(signum, None)
+            elif handler == signal.SIG_DFL:
+                signal.raise_signal(signum)
 
 
 def _pool_task(task: tuple, forms: bool, results: bool) -> list[dict[str, Any]]:
@@ -234,8 +274,13 @@ class PoolRunner(Runner):
 
         # workers fork from a server that has the solver imported (spawn where fork is missing)
         if "forkserver" in multiprocessing.get_all_start_methods():
+            from multiprocessing import forkserver, resource_tracker
+
             self._context = multiprocessing.get_context("forkserver")
             self._context.set_forkserver_preload(["funicular.sweep", "funicular.solvers.static"])
+            # the resource tracker first: starting it unblocks SIGINT in this thread
+            resource_tracker.ensure_running()
+            _start_uninterrupted(forkserver.ensure_running)  # its workers inherit the block
         else:
             self._context = multiprocessing.get_context("spawn")
 
@@ -257,9 +302,13 @@ class PoolRunner(Runner):
         remaining = list(tasks)
         for _ in range(self.restarts + 1):
             pool = self._start_pool()
-            futures = {
-                pool.submit(_pool_task, task, self.forms, self.results): task for task in remaining
-            }
+            # submitting starts the workers (spawned ones inherit the blocked SIGINT too)
+            futures = _start_uninterrupted(
+                lambda pool=pool: {
+                    pool.submit(_pool_task, task, self.forms, self.results): task
+                    for task in remaining
+                }
+            )
             broken = False
             for future in as_completed(futures):
                 try:
