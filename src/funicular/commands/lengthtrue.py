@@ -13,13 +13,13 @@ import math
 
 from ..errors import ModelError
 from ..io.result import write_result
-from ..statics.lengthtrue import length_true, scaled_lengths
+from ..statics.lengthtrue import LENGTH_ERROR_MEANING, length_true, scaled_lengths
 from ._common import (
     Outputs,
     add_overwrite_option,
+    bounded_tolerance,
     load_target,
     output_file,
-    positive_float,
     positive_int,
 )
 
@@ -34,7 +34,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--lengths", default="drawn", help="drawn (default), rest, or scale:F (F × drawn)"
     )
     p.add_argument(
-        "--tolerance", type=positive_float, default=1e-9, help="relative length error (1e-9)"
+        "--tolerance",
+        type=bounded_tolerance(LENGTH_ERROR_MEANING),
+        default=1e-9,
+        help="relative length error, at most 1e-2 (1e-9)",
     )
     p.add_argument(
         "--max-iterations", type=positive_int, default=100, help="bound on the updates (100)"

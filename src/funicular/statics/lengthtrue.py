@@ -18,7 +18,8 @@ and re-solves from the previous form. The new forces differ from the old ones
 only by the small change of shape, so the length error shrinks by about the
 ratio of the springs' strain to one at each step (fast for stiff springs).
 The loop stops when the largest relative length error |l - L_d| / L_d is at
-most ``tolerance`` (default 1e-9), or after ``max_iterations`` updates.
+most ``tolerance`` (default 1e-9, at most 1e-2: a spring further from its design
+length than that is not length-true), or after ``max_iterations`` updates.
 
 Examples
 --------
@@ -41,9 +42,12 @@ import scipy.sparse.linalg as spla
 from .._validate import LARGEST, SMALLEST
 from ..errors import ModelError, quote
 from ..model import COMPRESSION_ONLY, TENSION_ONLY, Model
-from ..solvers.static import solve
+from ..solvers.static import MAX_TOLERANCE, solve, tolerance_bound_message
 
-__all__ = ["LengthTrue", "design_lengths", "length_true", "scaled_lengths"]
+__all__ = ["LENGTH_ERROR_MEANING", "LengthTrue", "design_lengths", "length_true", "scaled_lengths"]
+
+#: Why a length tolerance above :data:`funicular.solvers.static.MAX_TOLERANCE` is refused.
+LENGTH_ERROR_MEANING = "a relative length error above that is not length-true"
 
 NEWTON_FROM = 1e-3  # "auto" switches to Newton once the length error is this small
 
@@ -297,7 +301,7 @@ def length_true(
     lengths : "drawn", "rest" or (m,) float
         The design lengths (default: the lengths as drawn).
     tolerance : float
-        Largest relative length error accepted (default 1e-9).
+        Largest relative length error accepted (default 1e-9, at most 1e-2).
     max_iterations : int
         Bound on the rest-length updates (default 100).
     solve_tolerance : float, optional
@@ -328,6 +332,10 @@ def length_true(
     """
     if not tolerance > 0:
         raise ModelError(f"tolerance must be > 0, got {quote(tolerance)}")
+    if tolerance > MAX_TOLERANCE:
+        raise ModelError(
+            f"tolerance {tolerance_bound_message(float(tolerance), LENGTH_ERROR_MEANING)}"
+        )
     if int(max_iterations) < 0:
         raise ModelError(f"max_iterations must be >= 0, got {quote(max_iterations)}")
     if method not in ("auto", "newton", "update"):
