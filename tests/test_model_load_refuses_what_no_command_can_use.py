@@ -127,9 +127,9 @@ def test_the_smallest_rest_length_is_accepted_and_its_strain_stays_finite():
     from funicular.analysis import springs_strains
 
     model = chain(3, stiffness=1.0)
-    model.positions[1:, 0] *= 1e150
-    model.springs_rest_lengths = np.array([SMALLEST, 1.0, 1.0])
-    model.validate()
+    positions = model.positions.copy()
+    positions[1:, 0] *= 1e150
+    model = model.replace(positions=positions, springs_rest_lengths=np.array([SMALLEST, 1.0, 1.0]))
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         strains = springs_strains(model, model.positions)

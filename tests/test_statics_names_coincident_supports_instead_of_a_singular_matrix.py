@@ -52,7 +52,9 @@ def test_the_report_says_why_there_is_no_force_diagram(tmp_path, capsys):
 
 def test_force_diagram_refuses_two_particles_at_one_point():
     model = build("catenary-7")
-    model.positions[8] = model.positions[0]
+    positions = model.positions.copy()
+    positions[8] = positions[0]
+    model = model.replace(positions=positions)
     with pytest.raises(ModelError) as refused:
         force_diagram(model)
     assert str(refused.value) == COINCIDE
