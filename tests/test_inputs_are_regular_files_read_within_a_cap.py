@@ -19,7 +19,7 @@ from hypothesis import strategies as st
 from cli_process import funicular
 from funicular.cli import main
 from funicular.errors import ModelError
-from funicular.io.reading import MODEL_LIMIT, read_bytes, read_text
+from funicular.io.reading import GOALS_LIMIT, MODEL_LIMIT, read_bytes, read_text
 
 
 def _refused(argv: list[str], folder: Path, message: str) -> None:
@@ -68,6 +68,17 @@ def test_a_model_file_over_the_limit_is_refused_from_its_size(tmp_path):
         tmp_path,
         "cannot read model or result file 'huge.json': it holds 1,073,741,825 bytes, more "
         "than the 1 GiB a model or result file may hold",
+    )
+
+
+def test_a_goals_file_over_its_smaller_limit_is_refused_from_its_size(tmp_path):
+    with open(tmp_path / "huge-goals.json", "wb") as fh:  # sparse: no byte of it is stored
+        fh.truncate(GOALS_LIMIT + 1)
+    _refused(
+        ["optimize", "three-bar", "--goals", "huge-goals.json", "-o", "r.json"],
+        tmp_path,
+        "cannot read goals file 'huge-goals.json': it holds 67,108,865 bytes, more than the "
+        "64 MiB a goals file may hold",
     )
 
 

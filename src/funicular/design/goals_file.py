@@ -32,6 +32,7 @@ from typing import Any
 from .._validate import is_number
 from ..errors import ModelError
 from ..io.model_file import read_json
+from ..io.reading import GOALS_LIMIT
 from ..model import Model
 from .constraints import CONSTRAINT_TYPES, Constraint
 from .goals import GOAL_TYPES, Goal, entry_value
@@ -287,7 +288,7 @@ def _entry_of(item: Any) -> dict:
 
 def read_goals(path: str | os.PathLike, model: Model) -> Design:
     """Read a goals file and compile it against ``model``; errors name the file and item."""
-    doc = read_json(path, "goals")
+    doc = read_json(path, "goals", GOALS_LIMIT)
     try:
         return design_from_dict(doc, model, base=Path(path).parent)
     except ModelError as exc:
