@@ -4,6 +4,9 @@ import json
 import subprocess
 import sys
 
+import numpy as np
+
+from funicular import solve
 from funicular.examples import chain, grid
 from funicular.io.model_file import model_document, write_model
 from funicular.io.result import read_result
@@ -28,7 +31,8 @@ def test_solve_writes_the_result_file_in_the_model_order(tmp_path):
     assert proc.stderr == ""  # no progress display when piped
     doc = json.loads((tmp_path / "r.json").read_text())
     assert doc["format"] == "funicular-result" and doc["version"] == 1
-    assert doc["converged"] is True and isinstance(doc["iterations"], int)
+    library = solve(model)  # the command reports the library's own solve of the file
+    assert doc["converged"] is True and doc["iterations"] == library.iterations
     assert doc["relative_residual"] <= 1e-9
     assert len(doc["particles"]) == 36 and len(doc["springs"]) == 60
     assert set(doc["particles"][0]) >= {"position", "reaction"}
@@ -37,6 +41,7 @@ def test_solve_writes_the_result_file_in_the_model_order(tmp_path):
     again, positions, _ = read_result(tmp_path / "r.json")
     assert model_document(again) == model_document(model)
     assert positions.shape == (36, 3)
+    assert np.array_equal(positions, library.positions)
 
 
 def test_a_model_that_does_not_converge_exits_1_and_marks_the_result(tmp_path):
