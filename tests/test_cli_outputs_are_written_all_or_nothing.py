@@ -13,8 +13,8 @@ import json
 import pytest
 
 from funicular.cli import main
-from funicular.commands._common import Outputs
 from funicular.errors import ModelError
+from funicular.io.outputs import Outputs
 
 
 @pytest.mark.parametrize("bad", [["--gif", "missing/x.gif"], ["--record", "missing/x.npz"]])

@@ -92,7 +92,7 @@ def test_in_process_sigterm_is_a_keyboard_interrupt_and_the_handler_is_restored(
 ):
     """A command that SIGTERM interrupts while it writes exits 143 and leaves no staged file."""
     from funicular.commands import solve as solve_command
-    from funicular.commands._common import Outputs
+    from funicular.io.outputs import Outputs
 
     def write_then_get_killed(args):
         outputs = Outputs()

@@ -13,9 +13,10 @@ import argparse
 import json
 
 from ..errors import ModelError
+from ..io.outputs import Outputs
 from ..solvers.static import solve
 from ..statics.buckling import buckling, buckling_colors, parse_section
-from ._common import FIGURE_SUFFIXES, Outputs, add_overwrite_option, load_target, output_file
+from ._common import FIGURE_SUFFIXES, add_overwrite_option, load_target, output_file
 
 NAME = "buckling"
 HELP = "Euler loads and utilisation of the compression members of the standing form"

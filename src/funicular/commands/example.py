@@ -21,7 +21,8 @@ from typing import Any
 from ..errors import ModelError
 from ..examples import EXAMPLES, build, parameters
 from ..io.model_file import model_document, write_model
-from ._common import Outputs, add_overwrite_option, output_file
+from ..io.outputs import Outputs
+from ._common import add_overwrite_option, output_file
 
 NAME = "example"
 HELP = "write the model file of a built-in example (with any builder parameter changed)"

@@ -7,7 +7,8 @@ from pathlib import Path
 
 from ..errors import FunicularError
 from ..io.exporters import FORMATS, export, format_for
-from ._common import Outputs, add_overwrite_option, format_option, load_target
+from ..io.outputs import Outputs
+from ._common import add_overwrite_option, format_option, load_target
 
 NAME = "export"
 HELP = "export a result (or model) file to DXF, 3dm, OBJ, glTF/GLB, CSV, COMPAS JSON or OpenSees"

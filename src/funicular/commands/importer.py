@@ -7,8 +7,9 @@ import argparse
 from ..errors import FunicularError
 from ..io.importers import SUPPORT_MODES, import_model
 from ..io.model_file import model_document
+from ..io.outputs import Outputs
 from ..model import BEHAVIORS, write_json_atomic
-from ._common import Outputs, add_overwrite_option, format_option, output_file
+from ._common import add_overwrite_option, format_option, output_file
 
 NAME = "import"
 HELP = "make a model file from an OBJ, DXF or COMPAS JSON drawing of lines and faces"

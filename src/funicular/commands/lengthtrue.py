@@ -12,16 +12,10 @@ import json
 import math
 
 from ..errors import ModelError
+from ..io.outputs import Outputs
 from ..io.result import write_result
 from ..statics.lengthtrue import LENGTH_ERROR_MEANING, length_true, scaled_lengths
-from ._common import (
-    Outputs,
-    add_overwrite_option,
-    bounded_tolerance,
-    load_target,
-    output_file,
-    positive_int,
-)
+from ._common import add_overwrite_option, bounded_tolerance, load_target, output_file, positive_int
 
 NAME = "length-true"
 HELP = "find rest lengths so that every spring hangs at its design length (length-true form)"

@@ -25,10 +25,11 @@ import time
 from pathlib import Path
 
 from ..errors import ModelError
+from ..io.outputs import Outputs
 from ..io.result import result_document
 from ..linalg import BACKENDS
 from ..model import write_json_atomic
-from ._common import Outputs, add_overwrite_option, load_target, output_file
+from ._common import add_overwrite_option, load_target, output_file
 
 NAME = "optimize"
 HELP = "design by goals: find rest lengths, force densities, supports or loads meeting a goals file"

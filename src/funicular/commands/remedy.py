@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import json
 
+from ..io.outputs import Outputs
 from ..io.result import write_result
 from ..statics.remedies import (
     mesh_pattern,
@@ -19,7 +20,7 @@ from ..statics.remedies import (
     solve_tension_only,
     subdivide_compression,
 )
-from ._common import Outputs, add_overwrite_option, load_target, output_file, positive_int
+from ._common import add_overwrite_option, load_target, output_file, positive_int
 
 NAME = "remedy"
 HELP = "make a hanging form tension-only: cables, removal or subdivision of compression members"

@@ -31,11 +31,11 @@ from ..analysis import (
 )
 from ..errors import ModelError
 from ..examples import EXAMPLES, build
+from ..io.outputs import Outputs
 from ..io.result import write_result
 from ..model import Model
 from ..solvers.static import solve
 from ._common import (
-    Outputs,
     add_overwrite_option,
     add_solver_options,
     load_target,

@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ModelError
+from ..io.outputs import Outputs
 from ..io.result import StateResult, state_result, write_result
 from ..model import Model
 from ..solvers.dynamics import (
@@ -37,7 +38,6 @@ from ..solvers.dynamics import (
 from ..solvers.dynamics import simulate as integrate
 from ..state import State
 from ._common import (
-    Outputs,
     add_overwrite_option,
     load_target,
     nonnegative_float,

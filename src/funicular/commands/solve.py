@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import argparse
 
+from ..io.outputs import Outputs
 from ..io.result import write_result
 from ._common import (
-    Outputs,
     add_overwrite_option,
     add_solver_options,
     load_target,

@@ -22,11 +22,12 @@ import json
 import math
 
 from ..errors import ModelError
+from ..io.outputs import Outputs
 from ..model import Model
 from ..solvers.static import solve
 from ..statics.determinacy import determinacy
 from ..statics.remedies import mesh_pattern
-from ._common import FIGURE_SUFFIXES, Outputs, add_overwrite_option, load_target, output_file
+from ._common import FIGURE_SUFFIXES, add_overwrite_option, load_target, output_file
 
 NAME = "statics"
 HELP = "determinacy (states of self-stress, mechanisms) and the force diagram of a model or result"

@@ -12,7 +12,7 @@ targets already renamed are put back as they were. A file that is replaced
 keeps its permission bits (a rename would otherwise put a new file's in their
 place, and go around a read-only one).
 
-The commands plan their outputs in :class:`funicular.commands._common.Outputs`,
+The commands plan their outputs in :class:`funicular.io.outputs.Outputs`,
 which decides what may be replaced and commits through :func:`replace_all`.
 
 On any exception, ``KeyboardInterrupt`` and ``SystemExit`` included, the

@@ -6,7 +6,7 @@ funicular model, result, goals or sweep file (their JSON carries
 of the exports (whose files carry funicular's provenance line). A file of
 another kind, or one funicular did not write (a drawing, notes, a table of
 one's own), is not replaced unless the user says so (``--overwrite``): see
-:class:`funicular.commands._common.Outputs`.
+:class:`funicular.io.outputs.Outputs`.
 
 :func:`kind_of` reads the first :data:`HEAD` bytes of the file only, where
 every writer of funicular puts its marker.

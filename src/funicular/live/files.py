@@ -244,12 +244,12 @@ class ModelFiles:
 
         Only the file the *current* model came from: after opening an example or
         an upload there is none, and nothing is written. The write goes through
-        the commands' output plan (:class:`funicular.commands._common.Outputs`):
+        the output plan (:class:`funicular.io.outputs.Outputs`):
         a file that has become read-only, or that now holds something other
         than a model file, is refused with the reason, and a replaced file
         keeps its permission bits.
         """
-        from ..commands._common import OutputRefused, Outputs
+        from ..io.outputs import OutputRefused, Outputs
 
         app = self.app
         if self.source is None:
