@@ -76,6 +76,33 @@ def test_ctrl_c_exits_130(monkeypatch, capsys):
     assert capsys.readouterr().err == "funicular: interrupted\n"
 
 
+def test_ctrl_c_while_the_command_is_still_being_imported_exits_130(monkeypatch, capsys):
+    import funicular.cli as cli
+
+    def interrupted(only=None):  # Ctrl-C lands while the command's module is imported
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(cli, "build_parser", interrupted)
+    assert main(["examples"]) == 130
+    assert capsys.readouterr() == ("", "funicular: interrupted\n")
+
+
+def test_ctrl_c_while_python_imports_the_command_line_exits_130():
+    import subprocess
+
+    # the package imported, its command line not yet: an interrupt raised by that import
+    code = (
+        "import sys, builtins; real = builtins.__import__\n"
+        "def imp(name, *a, **k):\n"
+        "    if name == 'cli' or name.endswith('.cli'): raise KeyboardInterrupt\n"
+        "    return real(name, *a, **k)\n"
+        "builtins.__import__ = imp\n"
+        "import runpy; runpy.run_module('funicular', run_name='__main__')\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert (proc.returncode, proc.stdout, proc.stderr) == (130, "", "funicular: interrupted\n")
+
+
 def test_a_closed_pipe_exits_0_quietly(monkeypatch):
     stderr = io.StringIO()  # main closes stderr so that Python's exit says nothing more
     monkeypatch.setattr(sys, "stderr", stderr)

@@ -268,7 +268,11 @@ def _terminal_safe_output():
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; return the exit code (see the module notes)."""
-    args = _parse(argv)
+    try:
+        args = _parse(argv)  # imports the command's module: Ctrl-C may come meanwhile
+    except KeyboardInterrupt:
+        print("funicular: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
     if isinstance(args, int):
         return args
     with _sigterm_interrupts() as terminated, _terminal_safe_output():
