@@ -18,7 +18,14 @@ import scipy.sparse as sp
 
 from . import kernels
 
-__all__ = ["SCATTER_COMPILED_FROM", "BlockScatter", "Structure", "build_structure"]
+__all__ = [
+    "SCATTER_COMPILED_FROM",
+    "BlockScatter",
+    "Structure",
+    "build_structure",
+    "element_tuples",
+    "structure_of",
+]
 
 SCATTER_COMPILED_FROM = 100_000
 """Springs from which the block scatter alone is reason to import numba (under the
@@ -47,6 +54,10 @@ class Structure:
         lands in the CSR data array; -1 for entries on restrained dofs.
     diagonal_slots : (nf,) int
         Where each free unknown's diagonal lands in the CSR data array.
+    tuple_slots : tuple of (m_t, (3 a_t)²) int
+        For each set of particle tuples (m_t, a_t) the pattern was built with besides the
+        springs (elements over other particle tuples), where each entry of an element's
+        block lands; -1 on restrained dofs.
     """
 
     n_particles: int
@@ -59,6 +70,7 @@ class Structure:
     spring_slots: np.ndarray
     diagonal_slots: np.ndarray
     key: tuple = field(default=())
+    tuple_slots: tuple = field(default=())
 
     @property
     def n_free(self) -> int:
@@ -85,13 +97,23 @@ class Structure:
             data[self.diagonal_slots] += diagonal
         return data
 
-    def matches(self, springs_ends: np.ndarray, fixed: np.ndarray) -> bool:
-        """True when this structure still describes the given topology and supports."""
+    def scatter_tuples(self, t: int, blocks: np.ndarray) -> np.ndarray:
+        """CSR data of the blocks (m_t, 3a, 3a) of the ``t``-th set of particle tuples."""
+        slots = self.tuple_slots[t].ravel()
+        keep = slots >= 0
+        values = np.asarray(blocks, float).reshape(-1)[keep]
+        return np.bincount(slots[keep], weights=values, minlength=self.nnz).astype(float)
+
+    def matches(self, springs_ends: np.ndarray, fixed: np.ndarray, tuples: tuple = ()) -> bool:
+        """True when this structure still describes the given topology and supports
+        (and the same further particle ``tuples``, a sequence of (m_t, a_t) arrays)."""
         return (
             self.n_particles == len(fixed)
             and self.n_springs == len(springs_ends)
             and np.array_equal(self.free, ~np.asarray(fixed, bool))
             and np.array_equal(self._ends, springs_ends)
+            and len(self.key) - 1 == len(tuples)
+            and all(np.array_equal(a, b) for a, b in zip(self.key[1:], tuples, strict=True))
         )
 
     @property
@@ -192,13 +214,37 @@ class BlockScatter:
         return out
 
 
-def build_structure(springs_ends: np.ndarray, fixed: np.ndarray) -> Structure:
+def element_tuples(model) -> tuple[np.ndarray, ...]:
+    """The particle tuples (m_t, a_t) of ``model``'s element sets beyond its spring table:
+    what its stiffness pattern holds besides the springs."""
+    from .elements import element_sets, general_sets
+
+    return tuple(
+        np.asarray(s.particles, np.int64).reshape(len(s), s.arity)
+        for s in general_sets(element_sets(model))
+    )
+
+
+def structure_of(model, structure: Structure | None = None) -> Structure:
+    """``structure`` where it still describes ``model`` (its springs, supports and every
+    element set's particle tuples), else the model's own :func:`build_structure`."""
+    tuples = element_tuples(model)
+    if structure is not None and structure.matches(model.springs_ends, model.fixed, tuples):
+        return structure
+    return build_structure(model.springs_ends, model.fixed, tuples)
+
+
+def build_structure(springs_ends: np.ndarray, fixed: np.ndarray, tuples: tuple = ()) -> Structure:
     """Build the :class:`Structure` of a topology.
 
     Parameters
     ----------
     springs_ends : (m, 2) int
     fixed : (n, 3) bool
+    tuples : sequence of (m_t, a_t) int
+        Further elements' particle tuples: every pair of particles in one tuple is
+        coupled in the pattern, and each set gets its block slots
+        (:attr:`Structure.tuple_slots`).
 
     Examples
     --------
@@ -225,8 +271,12 @@ def build_structure(springs_ends: np.ndarray, fixed: np.ndarray) -> Structure:
     n_free_of = free.sum(axis=1)  # free axes per particle
     rank = np.cumsum(free, axis=1) - 1  # rank of each free axis among its particle's
     base = max(n, 1)  # key of the particle pair (I, J): I * base + J
+    tuples = tuple(np.asarray(t, np.int64).reshape(len(t), -1) for t in tuples)
     pairs_i = np.concatenate([ends[:, 0], ends[:, 1], np.arange(n)])
     pairs_j = np.concatenate([ends[:, 1], ends[:, 0], np.arange(n)])
+    for t in tuples:  # every ordered pair of particles within each tuple
+        pairs_i = np.concatenate([pairs_i, np.repeat(t, t.shape[1], axis=1).ravel()])
+        pairs_j = np.concatenate([pairs_j, np.tile(t, (1, t.shape[1])).ravel()])
     block_keys = np.unique(pairs_i * base + pairs_j)  # sorted by (I, J)
     block_i, block_j = block_keys // base, block_keys % base
     width = n_free_of[block_j]  # columns each block contributes to a row of I
@@ -252,18 +302,24 @@ def build_structure(springs_ends: np.ndarray, fixed: np.ndarray) -> Structure:
     def block_of(row_particles, col_particles):
         return np.searchsorted(block_keys, row_particles * base + col_particles)
 
-    # each spring's 6×6 block, rows and columns i_x, i_y, i_z, j_x, j_y, j_z, as
-    # (spring, row end, row axis, column end, column axis): the slot is the row's start,
-    # plus the particle block's offset in it, plus the column axis's rank in its particle
-    row = dof_index[3 * ends[:, :, None] + np.arange(3)]  # (m, 2, 3)
-    blocks = block_of(ends[:, :, None], ends[:, None, :])  # (m, 2, 2)
-    slots = (
-        indptr[np.maximum(row, 0)][:, :, :, None, None]
-        + offset[blocks][:, :, None, :, None]
-        + rank[ends][:, None, None, :, :]
-    )
-    valid = (row >= 0)[:, :, :, None, None] & free[ends][:, None, None, :, :]
-    slots = np.where(valid, slots, -1).reshape(m, 36)
+    def slots_of(tuples_: np.ndarray) -> np.ndarray:
+        # each element's block, rows and columns p0_x, p0_y, p0_z, p1_x, ..., as
+        # (element, row particle, row axis, column particle, column axis): the slot is
+        # the row's start, plus the particle block's offset in it, plus the column
+        # axis's rank in its particle
+        count, arity = tuples_.shape
+        row = dof_index[3 * tuples_[:, :, None] + np.arange(3)]  # (m, a, 3)
+        blocks = block_of(tuples_[:, :, None], tuples_[:, None, :])  # (m, a, a)
+        slots = (
+            indptr[np.maximum(row, 0)][:, :, :, None, None]
+            + offset[blocks][:, :, None, :, None]
+            + rank[tuples_][:, None, None, :, :]
+        )
+        valid = (row >= 0)[:, :, :, None, None] & free[tuples_][:, None, None, :, :]
+        return np.where(valid, slots, -1).reshape(count, 9 * arity * arity)
+
+    slots = slots_of(ends)
+    tuple_slots = tuple(slots_of(t).astype(np.int64) for t in tuples)
     axis = free_dofs % 3
     diagonal_slots = (
         indptr[:-1] + offset[block_of(row_particle, row_particle)] + rank[row_particle, axis]
@@ -286,5 +342,6 @@ def build_structure(springs_ends: np.ndarray, fixed: np.ndarray) -> Structure:
         indices=indices,
         spring_slots=slots.astype(np.int64),
         diagonal_slots=diagonal_slots.astype(np.int64),
-        key=(ends.copy(),),
+        key=(ends.copy(), *(t.copy() for t in tuples)),
+        tuple_slots=tuple_slots,
     )

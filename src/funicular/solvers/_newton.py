@@ -31,15 +31,23 @@ from ..assembly import (
     Springs,
     particles_spring_forces,
     springs_axial_forces,
-    springs_of,
     springs_tangent_blocks3,
     springs_vectors,
 )
+from ..elements import axial_part, element_sets, general_sets
 from ..linalg import Factorization, Factorizer
 from ..model import Model
 from ..structure import BlockScatter, Structure
 
-__all__ = ["Budget", "DampedNewton", "Outcome", "Problem", "damped_newton", "largest_load"]
+__all__ = [
+    "Budget",
+    "DampedNewton",
+    "Evaluation",
+    "Outcome",
+    "Problem",
+    "damped_newton",
+    "largest_load",
+]
 
 _EPS = np.finfo(float).eps
 #: Free degrees of freedom from which the iterations still far from the answer (relative
@@ -53,11 +61,27 @@ ROUGH_FROM = 100_000
 ROUGH_ABOVE = 1e-4
 
 
-class Problem:
-    """Energy, gradient and Hessian of one model over its free dofs.
+class Evaluation(NamedTuple):
+    """What :meth:`Problem.evaluate` found at ``x``: the spring table's vectors (m, 3),
+    lengths, axial forces and active mask, and the positions (for the other sets)."""
 
-    ``stiffness_factor`` scales every spring's stiffness (a continuation stage);
-    ``scatter`` reuses the block scatter of another problem on the same structure.
+    vectors: np.ndarray
+    lengths: np.ndarray
+    forces: np.ndarray
+    active: np.ndarray
+    x: np.ndarray
+
+
+class Problem:
+    """Energy, gradient and Hessian of one model over its free dofs: the sum over the
+    model's element sets (:func:`funicular.elements.element_sets`).
+
+    The two-particle axial sets are evaluated together as one spring table by the spring
+    kernels (:mod:`funicular.assembly`) and scattered by :class:`BlockScatter`; every
+    other set through its protocol (energy, forces, Hessian blocks over its particle
+    tuples, scattered into the structure's slots for them). ``stiffness_factor`` scales
+    every set's stiffness (a continuation stage); ``scatter`` reuses the block scatter of
+    another problem on the same structure.
     """
 
     def __init__(
@@ -70,10 +94,19 @@ class Problem:
         self.model = model
         self.structure = structure
         self.scatter = BlockScatter(structure) if scatter is None else scatter
-        springs = springs_of(model)
+        sets = element_sets(model)
+        springs = axial_part(sets, model.n_springs)
+        others = general_sets(sets)
         if stiffness_factor != 1.0:
             springs = springs._replace(k=springs.k * stiffness_factor)
+            others = tuple(s.scaled(stiffness_factor) for s in others)
         self.springs: Springs = springs
+        self.others = others
+        if len(structure.tuple_slots) != len(others):
+            raise ValueError(
+                f"the structure has slots for {len(structure.tuple_slots)} further element "
+                f"sets, the model has {len(others)}: build it with structure_of(model)"
+            )
         self.external = model.external_forces
         self.free = structure.free_dofs
         self.n = model.n_particles
@@ -82,24 +115,31 @@ class Problem:
         self._degree_max = int(np.bincount(ends, minlength=1).max(initial=0)) if len(ends) else 0
         self._load_max = largest_load(self)
 
-    def evaluate(self, x: np.ndarray) -> tuple[float, np.ndarray, tuple]:
-        """Energy, net force per particle (n, 3) and the spring data (d, lengths, N, active)."""
+    def evaluate(self, x: np.ndarray) -> tuple[float, np.ndarray, Evaluation]:
+        """Energy, net force per particle (n, 3) and the :class:`Evaluation` at ``x``."""
         d, lengths = springs_vectors(x, self.springs.ends)
         forces, active = springs_axial_forces(lengths, self.springs)
         e = lengths - self.springs.rest_lengths
         energy = 0.5 * float(np.sum(np.where(active, self.springs.k * e * e, 0.0)))
+        for s in self.others:
+            energy += float(s.energy(x))
         energy -= float(np.sum(self.external.ravel()[self.free] * x.ravel()[self.free]))
         net = particles_spring_forces(self.n, self.springs.ends, d, lengths, forces) + self.external
-        return energy, net, (d, lengths, forces, active)
+        for s in self.others:
+            net = net + s.forces(x)
+        return energy, net, Evaluation(d, lengths, forces, active, x)
 
     def hessian(self, cache: tuple, treatment: str, forces: np.ndarray | None = None) -> np.ndarray:
         """Tangent stiffness data; ``forces`` replaces N in the geometric stiffness if given."""
-        d, lengths, actual, active = cache
+        d, lengths, actual, active, x = cache
         forces = actual if forces is None else forces
         blocks = springs_tangent_blocks3(
             d, lengths, forces, active, self.springs, treatment=treatment
         )
-        return self.scatter.data(blocks)
+        data = self.scatter.data(blocks)
+        for t, s in enumerate(self.others):
+            data += self.structure.scatter_tuples(t, s.hessian_blocks(x, treatment))
+        return data
 
     def noise(self, x: np.ndarray, cache: tuple) -> float:
         """Round-off floor of the out-of-balance force on the worst dof.
@@ -108,7 +148,7 @@ class Problem:
         size and a force k (l − L) one of k·ε·|x|; the springs meeting at a particle
         add theirs like independent errors (root of the sum of squares).
         """
-        d, lengths, forces, active = cache
+        d, lengths, forces, active, _ = cache
         ends = self.springs.ends
         size = np.maximum(np.abs(x[ends[:, 0]]).max(axis=1), np.abs(x[ends[:, 1]]).max(axis=1))
         size = np.maximum(size, lengths)
@@ -124,7 +164,7 @@ class Problem:
         at most the largest degree of them, and its load is at most the largest load: a
         residual above this bound is above the floor, and :meth:`noise` need not run.
         """
-        _, lengths, forces, _ = cache
+        _, lengths, forces, _, _ = cache
         size = max(float(np.abs(x).max(initial=0.0)), float(np.max(lengths, initial=0.0)))
         per_spring = _EPS * (float(np.abs(forces).max(initial=0.0)) + self._k_max * size)
         squares = self._degree_max * per_spring**2 + (_EPS * self._load_max) ** 2
@@ -437,7 +477,7 @@ def _linearised_forces(
     problem: Problem, x: np.ndarray, cache: tuple, step: np.ndarray, free: np.ndarray
 ) -> np.ndarray:
     """Spring forces k (l + u·Δ − L) predicted by the linearisation of the step just taken."""
-    d, lengths, _, _ = cache
+    d, lengths, _, _, _ = cache
     delta = np.zeros(x.size)
     delta[free] = step
     delta = delta.reshape(-1, 3)

@@ -52,7 +52,7 @@ from ..analysis import load_scale
 from ..errors import SolverError
 from ..linalg import Factorizer, blas_limit
 from ..model import Model
-from ..structure import Structure, build_structure
+from ..structure import Structure, build_structure, element_tuples, structure_of  # noqa: F401
 from ._newton import Budget, Problem, damped_newton, largest_load
 from .force_density import FDSystem
 from .starts import STARTS, least_energy, sag_start
@@ -314,7 +314,7 @@ def solve(
         free = model.fixed.size - int(np.count_nonzero(model.fixed))
         factor_threads = (os.cpu_count() or 1) if free >= _PARALLEL_FROM else 1
     cores = factor_threads
-    if model.is_force_density:  # linear: one factorisation, no start, no iteration
+    if model.is_force_density and not element_tuples(model):  # linear: one factorisation
         with blas_limit(blas_threads, cores):
             return _solve_force_density(model, backend=backend)
     factorizer = Factorizer(backend)  # its library loaded before the limit: limited alike
@@ -528,8 +528,7 @@ def _solve(
     continuation: bool,
     start: str = "drawn",
 ) -> Equilibrium:
-    if structure is None or not structure.matches(model.springs_ends, model.fixed):
-        structure = build_structure(model.springs_ends, model.fixed)
+    structure = structure_of(model, structure)
     problem = Problem(model, structure)
     x = np.array(model.positions if positions is None else positions, dtype=float, copy=True)
     if x.shape != model.positions.shape:
