@@ -38,6 +38,7 @@ __all__ = [
     "element_sets",
     "general_sets",
     "internal_forces",
+    "joined_pairs",
     "member_forces",
     "psd_part",
     "with_elements",
@@ -101,6 +102,16 @@ def axial_part(sets: tuple[ElementSet, ...], m: int | None = None) -> Springs:
 def general_sets(sets: tuple[ElementSet, ...]) -> tuple[ElementSet, ...]:
     """The sets the spring kernels do not cover: evaluated through the protocol."""
     return tuple(s for s in sets if not isinstance(s, AxialMembers))
+
+
+def joined_pairs(model: Model) -> np.ndarray:
+    """(k, 2) particle pairs the elements join: the spring table's ends, then each further
+    set's tuples as chains (p0–p1, p1–p2, ...). What connectivity is computed over."""
+    pairs = [model.springs_ends]
+    for s in general_sets(element_sets(model)):
+        p = np.asarray(s.particles, np.int64).reshape(len(s), s.arity)
+        pairs.extend(p[:, [a, a + 1]] for a in range(s.arity - 1))
+    return pairs[0] if len(pairs) == 1 else np.concatenate(pairs)
 
 
 def internal_forces(model: Model, x: np.ndarray) -> np.ndarray:

@@ -49,6 +49,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ..analysis import load_scale
+from ..elements import joined_pairs
 from ..errors import SolverError
 from ..linalg import Factorizer, blas_limit
 from ..model import Model
@@ -193,7 +194,7 @@ def unsupported_particles(model: Model) -> tuple[list[int], str]:
     n = model.n_particles
     if n == 0:
         return [], ""
-    n_parts, labels = connected_parts(n, model.springs_ends)
+    n_parts, labels = connected_parts(n, joined_pairs(model))
     forces = model.external_forces
     scale = load_scale(model)
     restrained = np.zeros((n_parts, 3), bool)
