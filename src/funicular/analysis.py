@@ -19,7 +19,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .assembly import particles_spring_forces, springs_axial_forces, springs_of, springs_vectors
+from .assembly import springs_vectors
+from .elements import element_sets, internal_forces
 from .model import Model
 
 __all__ = [
@@ -61,8 +62,13 @@ def springs_strains(model: Model, positions: np.ndarray) -> np.ndarray:
 
 
 def springs_forces(model: Model, positions: np.ndarray) -> np.ndarray:
-    """(m,) axial forces, + tension, - compression, 0 for slack cables / struts."""
-    return springs_axial_forces(springs_lengths(model, positions), springs_of(model))[0]
+    """(m,) axial forces, + tension, - compression, 0 for slack cables / struts: each
+    element set stored in the spring table reports its members' forces."""
+    out = np.zeros(model.n_springs)
+    for elements in element_sets(model):
+        if elements.index is not None:
+            out[elements.index] = elements.member_forces(positions)
+    return out
 
 
 def springs_states(
@@ -82,10 +88,7 @@ def springs_states(
 
 
 def _net_forces(model: Model, positions: np.ndarray) -> np.ndarray:
-    d, lengths = springs_vectors(positions, model.springs_ends)
-    forces = springs_axial_forces(lengths, springs_of(model))[0]
-    internal = particles_spring_forces(model.n_particles, model.springs_ends, d, lengths, forces)
-    return internal + model.external_forces
+    return internal_forces(model, positions) + model.external_forces
 
 
 def particles_residuals(model: Model, positions: np.ndarray) -> np.ndarray:

@@ -36,6 +36,7 @@ import numpy as np
 
 from ..analysis import springs_forces, springs_states, standing_loads, standing_positions
 from ..assembly import particles_spring_forces, springs_vectors
+from ..elements import element_sets
 from ..errors import ModelError
 from ..model import BEHAVIORS, COMPRESSION_ONLY, TENSION_ONLY, Model, check_positions
 from .atomic import atomic_paths
@@ -70,7 +71,10 @@ class ExportData(NamedTuple):
     in COMPAS JSON, purple in glTF); ``force_density (m,)``: q of the
     force-density springs (NaN for the others; their ``rest_lengths`` are 0 and
     ``stiffness`` is q), written instead of rest length and stiffness where the
-    format carries spring attributes (DXF, 3dm, COMPAS JSON).
+    format carries spring attributes (DXF, 3dm, COMPAS JSON); ``element_sets``: the
+    exported form's element sets stored in the spring table (their laws as written, the
+    standing form's included) and ``owner (m, 2)``: each spring's set and row in it,
+    what :func:`spring_law` asks.
     """
 
     def is_force_density(self, s: int) -> bool:
@@ -99,6 +103,8 @@ class ExportData(NamedTuple):
     standing: bool
     utilisation: np.ndarray | None = None
     force_density: np.ndarray | None = None
+    element_sets: tuple = ()
+    owner: np.ndarray | None = None
 
     @property
     def span(self) -> float:
@@ -171,6 +177,11 @@ def prepare(
         loads = model.masses[:, None] * gravity[None, :] + point
     reactions = np.where(model.fixed, -(internal + loads), 0.0)
     names = np.array([BEHAVIORS[int(b)] for b in behaviors], dtype=object)
+    # the standing form's force-density springs carry -q l: their q changes sign
+    q = np.array(model.springs_force_density, dtype=float) * (-1 if standing else 1)
+    stiffness = np.where(np.isnan(ea), k, np.nan)  # a spring writes its k or its EA
+    columns = {"rest_length": rest, "stiffness": stiffness, "EA": ea, "force_density": q}
+    sets, owner = _laws(model, columns)
     return ExportData(
         model=model,
         positions=x,
@@ -193,9 +204,24 @@ def prepare(
         name=model.name,
         standing=bool(standing),
         utilisation=_utilisation(utilisation, model.n_springs),
-        # the standing form's force-density springs carry -q l: their q changes sign
-        force_density=np.array(model.springs_force_density, dtype=float) * (-1 if standing else 1),
+        force_density=q,
+        element_sets=sets,
+        owner=owner,
     )
+
+
+def _laws(model: Model, columns: dict[str, np.ndarray]) -> tuple[tuple, np.ndarray]:
+    """The model's element sets in its spring table, with their laws read from
+    ``columns`` (the exported values), and each spring's (set, row) in them."""
+    sets, owner = [], np.zeros((model.n_springs, 2), np.int64)
+    for elements in element_sets(model):
+        if elements.index is None:
+            continue
+        owner[elements.index, 0] = len(sets)
+        owner[elements.index, 1] = np.arange(len(elements))
+        law = {name: columns[name][elements.index] for name in elements.law}
+        sets.append(type(elements)(elements.springs, elements.index, law))
+    return tuple(sets), owner
 
 
 def _utilisation(values: np.ndarray | None, m: int) -> np.ndarray:
@@ -214,12 +240,11 @@ def buckled(data: ExportData) -> np.ndarray:
 
 
 def spring_law(data: ExportData, s: int) -> list[tuple[str, float]]:
-    """What defines spring ``s``, as (attribute, value) pairs a reader gives back:
-    ``force_density``, or ``rest_length`` and one of ``stiffness`` and ``EA``."""
-    if data.is_force_density(s):
-        return [("force_density", float(data.force_density[s]))]
-    law = ("stiffness", data.stiffness[s]) if np.isnan(data.EA[s]) else ("EA", data.EA[s])
-    return [("rest_length", float(data.rest_lengths[s])), (law[0], float(law[1]))]
+    """What defines spring ``s``, as (attribute, value) pairs a reader gives back: the
+    attributes its element set declares (a spring: ``rest_length`` and one of
+    ``stiffness`` and ``EA``; a force-density member: ``force_density``)."""
+    elements, row = data.owner[s]
+    return data.element_sets[elements].attributes(int(row))
 
 
 def provenance(data: ExportData) -> str:
