@@ -27,6 +27,7 @@ from ..assembly import (
     springs_tangent_blocks3,
     springs_vectors,
 )
+from ..elements import is_linear, spring_table
 from ..errors import SolverError
 from ..linalg import Factorizer
 from ..model import Model
@@ -119,7 +120,8 @@ class Forward:
         self.backend = backend
         self.tolerance = float(tolerance)
         self.max_iterations = int(max_iterations)
-        self.linear = model.is_force_density
+        spring_table(model, "design by goals")  # refuses kinds it does not evaluate
+        self.linear = is_linear(model)
         self.ends = model.springs_ends
         self.fixed = model.fixed
         self.weights = model.masses[:, None] * model.gravity[None, :]

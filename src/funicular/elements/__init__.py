@@ -38,7 +38,9 @@ __all__ = [
     "element_sets",
     "general_sets",
     "internal_forces",
+    "is_linear",
     "joined_pairs",
+    "spring_table",
     "member_forces",
     "psd_part",
     "with_elements",
@@ -97,6 +99,32 @@ def axial_part(sets: tuple[ElementSet, ...], m: int | None = None) -> Springs:
     """The two-particle axial sets as one spring table, in the model's order: what the
     spring kernels (compiled or NumPy) evaluate in one pass."""
     return combined_springs(tuple(s for s in sets if isinstance(s, AxialMembers)), m)
+
+
+def spring_table(model: Model, what: str) -> Springs:
+    """The model's axial sets as one spring table, for ``what`` (a solver that evaluates
+    the spring table alone: the time integrators, the design's forward solve).
+
+    Raises
+    ------
+    ModelError
+        The model holds elements of another kind, which ``what`` does not evaluate.
+    """
+    sets = element_sets(model)
+    others = general_sets(sets)
+    if others:
+        raise ModelError(
+            f"{what} cannot evaluate the model's {len(others[0])} {others[0].kind!r} elements "
+            "(only springs and force-density members)"
+        )
+    return axial_part(sets, model.n_springs)
+
+
+def is_linear(model: Model) -> bool:
+    """True when the model has elements and every set is ``linear`` (a force linear in
+    the positions): its equilibrium solves one linear system."""
+    sets = element_sets(model)
+    return bool(sets) and all(getattr(s, "linear", False) for s in sets)
 
 
 def general_sets(sets: tuple[ElementSet, ...]) -> tuple[ElementSet, ...]:

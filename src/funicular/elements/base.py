@@ -124,6 +124,7 @@ class AxialMembers:
     file_block: ClassVar[str] = "springs"
     arity: ClassVar[int] = 2
     convex: bool = False
+    linear: ClassVar[bool] = False  # True where each member's force is linear in x
 
     def __init__(
         self,

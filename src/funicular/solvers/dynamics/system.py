@@ -22,9 +22,9 @@ from ...assembly import (
     SpringsAt,
     particles_moving_spring_forces,
     springs_axial_forces,
-    springs_of,
     springs_vectors,
 )
+from ...elements import spring_table
 from ...errors import ModelError
 from ...model import Model
 from ...structure import Structure, build_structure
@@ -159,7 +159,7 @@ class MotionSystem:
         ``topology=None`` checks; ``False`` promises they did not change.
         """
         self.model = model
-        self.springs = springs_of(model)
+        self.springs = spring_table(model, "the time integrators")
         self.masses = dynamic_masses(model.masses)
         self.free = ~model.fixed
         with np.errstate(over="ignore", invalid="ignore"):
