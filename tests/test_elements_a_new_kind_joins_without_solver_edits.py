@@ -17,7 +17,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from funicular import ModelBuilder, solve
-from funicular.elements import ElementSet, element_sets, with_elements
+from funicular.elements import ElementSet, element_sets, psd_part, with_elements
 from funicular.errors import ModelError
 from funicular.solvers._newton import Problem
 from funicular.structure import structure_of
@@ -231,3 +231,108 @@ def test_the_time_integrators_and_the_design_refuse_a_kind_they_do_not_evaluate(
         "design by goals cannot evaluate the model's 2 'midpoint_spring' elements "
         "(only springs and force-density members)"
     )
+
+
+class TwoPointSprings:
+    """Springs of rest length L written through the protocol alone (not the spring table):
+    energy ½ k (|x_j − x_i| − L)², not convex shorter than the rest length."""
+
+    kind = "two_point_spring"
+    file_block = "two_point_springs"
+    arity = 2
+    convex = False
+    index = None
+
+    def __init__(self, particles, k, rest) -> None:
+        self.particles = np.asarray(particles, np.int64).reshape(-1, 2)
+        self.k, self.rest = np.asarray(k, float), np.asarray(rest, float)
+
+    def __len__(self) -> int:
+        return len(self.particles)
+
+    def _d(self, x):
+        d = x[self.particles[:, 1]] - x[self.particles[:, 0]]
+        return d, np.linalg.norm(d, axis=1)
+
+    def energy(self, x):
+        _, length = self._d(x)
+        return 0.5 * float(np.sum(self.k * (length - self.rest) ** 2))
+
+    def forces(self, x):
+        d, length = self._d(x)
+        pull = (self.k * (length - self.rest) / length)[:, None] * d
+        out = np.zeros((len(x), 3))
+        np.add.at(out, self.particles[:, 0], pull)
+        np.add.at(out, self.particles[:, 1], -pull)
+        return out
+
+    def hessian_blocks(self, x, treatment="exact"):
+        d, length = self._d(x)
+        u = d / length[:, None]
+        uu = u[:, :, None] * u[:, None, :]
+        tension = (self.k * (length - self.rest) / length)[:, None, None]
+        b = self.k[:, None, None] * uu + tension * (np.eye(3) - uu)
+        blocks = np.block([[b, -b], [-b, b]])
+        return blocks if treatment == "exact" else psd_part(blocks)
+
+    def member_forces(self, x):
+        return self.k * (self._d(x)[1] - self.rest)
+
+    def scaled(self, factor):
+        return TwoPointSprings(self.particles, self.k * factor, self.rest)
+
+    def attributes(self, j):
+        return [("stiffness", float(self.k[j])), ("rest_length", float(self.rest[j]))]
+
+
+@given(
+    k=st.floats(10.0, 1e3),
+    rest=st.floats(0.5, 2.0),
+    mass=st.floats(0.1, 5.0),
+    inside=st.floats(0.1, 0.9),
+)
+@settings(max_examples=20, deadline=None)
+def test_a_compressed_non_convex_kind_still_finds_the_hand_calculated_hanging_point(
+    k, rest, mass, inside
+):
+    # drawn inside its rest length (compressed, the exact Hessian indefinite), the particle
+    # comes to rest straight below the support at a distance L + m g / k
+    b = ModelBuilder()
+    top = b.add_particle([0.0, 0.0, 0.0], mass=0.0, fixed=True)
+    p = b.add_particle([0.3 * inside * rest, 0.0, -inside * rest], mass=mass)
+    model = with_elements(b.build(), TwoPointSprings([[top, p]], [k], [rest]))
+    result = solve(model)
+    assert result.converged
+    expected = [0.0, 0.0, -(rest + mass * G / k)]
+    np.testing.assert_allclose(result.positions[p], expected, rtol=0, atol=1e-8 * (1 + rest))
+
+
+@given(seed=st.integers(0, 2**32 - 1))
+@settings(max_examples=50, deadline=None)
+def test_the_psd_part_is_positive_semi_definite_and_keeps_what_already_is(seed):
+    rng = np.random.default_rng(seed)
+    a = rng.normal(size=(4, 6, 6))
+    symmetric = a + a.transpose(0, 2, 1)
+    part = psd_part(symmetric)
+    assert np.linalg.eigvalsh(part).min() >= -1e-12 * np.abs(symmetric).max()
+    square = np.einsum("mij,mkj->mik", a, a)
+    np.testing.assert_allclose(psd_part(square), square, rtol=0, atol=1e-10 * np.abs(square).max())
+
+
+def test_a_kind_that_is_not_convex_never_passes_its_exact_hessian_off_as_semi_definite():
+    # a compressed two-point spring: its exact Hessian is indefinite, so the Newton step
+    # must not offer it as the "pd" fallback (the springs' own test is their compression)
+    from funicular.linalg import Factorizer
+    from funicular.solvers._newton import Budget, DampedNewton
+
+    b = ModelBuilder()
+    top = b.add_particle([0.0, 0.0, 0.0], mass=0.0, fixed=True)
+    p = b.add_particle([0.2, 0.0, -0.5], mass=1.0)
+    model = with_elements(b.build(), TwoPointSprings([[top, p]], [10.0], [1.0]))
+    problem = Problem(model, structure_of(model))
+    run = DampedNewton(
+        problem, model.positions, 1e-9, Budget(10), Factorizer(), None, [], False, None
+    )
+    h_exact, h_pd = run.hessians()
+    assert np.linalg.eigvalsh(problem.structure.matrix(h_exact).toarray()).min() < 0
+    assert h_pd is None  # made with treatment "pd" when the exact one fails

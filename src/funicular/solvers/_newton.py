@@ -102,6 +102,9 @@ class Problem:
             others = tuple(s.scaled(stiffness_factor) for s in others)
         self.springs: Springs = springs
         self.others = others
+        #: whether every set beyond the spring table has a convex energy (an exact Hessian
+        #: that may be indefinite otherwise, as with compressed springs)
+        self.others_convex = all(s.convex for s in others)
         if len(structure.tuple_slots) != len(others):
             raise ValueError(
                 f"the structure has slots for {len(structure.tuple_slots)} further element "
@@ -355,7 +358,7 @@ class DampedNewton:
         compression the two are the same; after a failure the exact one is tried
         only every fourth iteration until near the end.
         """
-        compressed = bool(np.any(self.n_hat < 0))
+        compressed = bool(np.any(self.n_hat < 0)) or not self.problem.others_convex
         rel = self.residual / self.scale
         try_exact = not compressed or self.exact_ok or rel < 1e-3 or self.budget.iterations % 4 == 0
         h_exact = self.problem.hessian(self.cache, "exact", self.n_hat) if try_exact else None
