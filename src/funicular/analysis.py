@@ -64,10 +64,12 @@ def springs_strains(model: Model, positions: np.ndarray) -> np.ndarray:
 def springs_forces(model: Model, positions: np.ndarray) -> np.ndarray:
     """(m,) axial forces, + tension, - compression, 0 for slack cables / struts: each
     element set stored in the spring table reports its members' forces."""
+    stored = [s for s in element_sets(model) if s.index is not None]
+    if len(stored) == 1 and len(stored[0]) == model.n_springs:
+        return stored[0].member_forces(positions)  # one kind: the whole table in order
     out = np.zeros(model.n_springs)
-    for elements in element_sets(model):
-        if elements.index is not None:
-            out[elements.index] = elements.member_forces(positions)
+    for elements in stored:
+        out[elements.index] = elements.member_forces(positions)
     return out
 
 

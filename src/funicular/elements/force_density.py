@@ -15,7 +15,7 @@ from typing import ClassVar
 import numpy as np
 
 from .base import AxialMembers
-from .springs import _springs
+from .springs import _at, _springs
 
 __all__ = ["ForceDensityMembers", "force_density_set"]
 
@@ -37,5 +37,5 @@ class ForceDensityMembers(AxialMembers):
 
 def force_density_set(model, rows: np.ndarray) -> ForceDensityMembers:
     """The force-density members at ``rows`` of ``model``'s spring table."""
-    law = {"force_density": model.springs_force_density[rows]}
+    law = {"force_density": _at(model.springs_force_density, rows, model)}
     return ForceDensityMembers(_springs(model, rows), rows, law)

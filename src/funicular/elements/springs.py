@@ -30,18 +30,25 @@ class AxialSprings(AxialMembers):
 def springs_set(model, rows: np.ndarray) -> AxialSprings:
     """The springs at ``rows`` of ``model``'s spring table, as an element set."""
     law = {
-        "rest_length": model.springs_rest_lengths[rows],
-        "stiffness": model.springs_stiffness[rows],  # NaN where EA gives it
-        "EA": model.springs_EA[rows],
+        "rest_length": _at(model.springs_rest_lengths, rows, model),
+        "stiffness": _at(model.springs_stiffness, rows, model),  # NaN where EA gives it
+        "EA": _at(model.springs_EA, rows, model),
     }
     return AxialSprings(_springs(model, rows), rows, law)
 
 
+def _at(values: np.ndarray, rows: np.ndarray, model) -> np.ndarray:
+    """``values[rows]``, contiguous: the model's own (read-only) array where ``rows`` are
+    all of its springs (ascending, as a mask's rows are), no copy."""
+    return np.ascontiguousarray(values if len(rows) == model.n_springs else values[rows])
+
+
 def _springs(model, rows: np.ndarray) -> Springs:
+    """The spring-kernel arrays (:class:`~funicular.assembly.Springs`) of ``rows``."""
     return Springs(
-        ends=np.ascontiguousarray(model.springs_ends[rows]),
-        k=np.ascontiguousarray(model.springs_k[rows]),
-        rest_lengths=np.ascontiguousarray(model.springs_rest_lengths[rows]),
-        behavior=np.ascontiguousarray(model.springs_behavior[rows]),
-        damping=np.ascontiguousarray(model.springs_damping[rows]),
+        ends=_at(model.springs_ends, rows, model),
+        k=_at(model.springs_k, rows, model),
+        rest_lengths=_at(model.springs_rest_lengths, rows, model),
+        behavior=_at(model.springs_behavior, rows, model),
+        damping=_at(model.springs_damping, rows, model),
     )
