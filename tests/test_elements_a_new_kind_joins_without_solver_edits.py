@@ -100,7 +100,7 @@ def test_the_static_solver_finds_the_hand_calculated_equilibrium(k1, k2, mass):
     a = np.array([2.0, 0.0, -r1])
     c = 0.5 * (a + np.array([4.0, 0.0, 0.0])) + np.array([0.0, 0.0, -r2])
     result = solve(two_levels(k1, k2, mass))
-    assert result.converged
+    assert result.converged and result.least_energy  # a convex energy: its one minimum
     scale = 1.0 + r1 + r2
     np.testing.assert_allclose(result.positions[2], a, rtol=0, atol=1e-8 * scale)
     np.testing.assert_allclose(result.positions[3], c, rtol=0, atol=1e-8 * scale)
@@ -302,7 +302,7 @@ def test_a_compressed_non_convex_kind_still_finds_the_hand_calculated_hanging_po
     p = b.add_particle([0.3 * inside * rest, 0.0, -inside * rest], mass=mass)
     model = with_elements(b.build(), TwoPointSprings([[top, p]], [k], [rest]))
     result = solve(model)
-    assert result.converged
+    assert result.converged and not result.least_energy  # the relaxation does not cover it
     expected = [0.0, 0.0, -(rest + mass * G / k)]
     np.testing.assert_allclose(result.positions[p], expected, rtol=0, atol=1e-8 * (1 + rest))
 

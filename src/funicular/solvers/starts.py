@@ -139,9 +139,12 @@ def least_energy(problem: Problem, lengths: np.ndarray) -> bool:
     An equilibrium there is a stationary point of the convex relaxation, so its minimum,
     and no form of the model has less energy. Cables (tension-only springs) may be
     slack; a strut (compression-only) must be slack; force-density springs (rest length
-    0) are convex as they are. The equilibrium is to the solver's tolerance, and so is
-    the claim.
+    0) are convex as they are, and so must every element set beyond the spring table be
+    (:attr:`Problem.others_convex`). The equilibrium is to the solver's tolerance, and so
+    is the claim.
     """
+    if not problem.others_convex:
+        return False
     springs = problem.springs
     short = lengths < springs.rest_lengths * (1.0 - 1e-12)
     compressed = short & (springs.behavior != TENSION_ONLY) & (springs.k > 0)
