@@ -3,9 +3,11 @@
 A :class:`Structure` maps particles' degrees of freedom (3 per particle) to
 the free unknowns of the linear systems, holds the sparsity pattern (CSR) of
 the stiffness matrix over the free unknowns, and the scatter that adds each
-spring's 6×6 block and each particle's diagonal into that pattern. It is built
-once per topology and reused while only values (positions, stiffness, rest
-lengths, loads) change.
+spring's 6×6 block and each particle's diagonal into that pattern. Element sets
+beyond the spring table (:mod:`funicular.elements`) add their particle tuples: the
+pattern couples every pair of particles within a tuple, and each set gets the slots of
+its blocks (:func:`structure_of`). It is built once per topology and reused while
+only values (positions, stiffness, rest lengths, loads) change.
 """
 
 from __future__ import annotations
