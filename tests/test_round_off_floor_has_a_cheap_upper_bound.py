@@ -29,12 +29,16 @@ def test_the_bound_is_at_least_the_floor(n, seed, log_k, spread):
     rng = np.random.default_rng(seed)
     model = grid(n, inset=1 if n > 2 else 0, stiffness=10.0**log_k)
     m = model.n_springs
-    model.springs_stiffness = model.springs_stiffness * 10.0 ** rng.uniform(-spread, spread, m)
-    model.springs_behavior = rng.integers(0, 3, size=m)
-    model.loads = rng.normal(size=model.positions.shape) * 10.0 ** rng.uniform(-2, 4)
-    free = np.flatnonzero(~model.fixed.all(axis=1))
+    fixed = model.fixed.copy()
+    free = np.flatnonzero(~fixed.all(axis=1))
     if free.size:
-        model.fixed[free[0]] = [False, True, False]
+        fixed[free[0]] = [False, True, False]
+    model = model.replace(
+        springs_stiffness=model.springs_stiffness * 10.0 ** rng.uniform(-spread, spread, m),
+        springs_behavior=rng.integers(0, 3, size=m),
+        loads=rng.normal(size=model.positions.shape) * 10.0 ** rng.uniform(-2, 4),
+        fixed=fixed,
+    )
     problem = Problem(model, build_structure(model.springs_ends, model.fixed))
     x = model.positions * 10.0 ** rng.uniform(-1, 3) + rng.normal(size=model.positions.shape)
     _, _, cache = problem.evaluate(x)
