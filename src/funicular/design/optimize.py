@@ -650,7 +650,8 @@ def _finish(model, design, problem, run, method, reason, success, started) -> Op
     _check_finite(design, last, "at the result")
     values = design.parameters.written(model, last.values)
     optimised = model_with(model, values, last.state.positions)
-    equilibrium = solve(optimised, positions=last.state.positions, backend=problem.forward.backend)
+    warm = None if optimised.is_force_density else last.state.positions  # linear: no start
+    equilibrium = solve(optimised, positions=warm, backend=problem.forward.backend)
     constraints = [c.report(last.quantities) for c in design.constraints]
     met = all(c["met"] for c in constraints)
     if run.state_changes:

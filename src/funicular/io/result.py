@@ -10,10 +10,14 @@ Contract (fields are added, never renamed)::
      "springs": [{"force": f, "length": l, "state": "tension"|"compression"|"slack"}, ...],
      "reason": str, "stable": bool, "stability": str, "energy": float,
      "least_energy": bool,         # the answer is provably the equilibrium of least energy
+     "stopped_by": str, "seconds": float, "backend": str, ...   # the rest of the report
      "units": {...}, "name": str,
      "model": {...}}               # the model file it came from, so exports need nothing else
 
-Particles and springs are in the model's order.
+Particles and springs are in the model's order. A solver's result
+(:class:`funicular.results.Result`) writes its report's fields
+(:meth:`~funicular.results.Result.to_dict`) at the top level and its state as the
+particles and springs.
 """
 
 from __future__ import annotations
@@ -98,11 +102,18 @@ def state_result(
 def result_document(model: Model, result: Any, **extra: Any) -> dict[str, Any]:
     """The result file document of ``result`` (an :class:`~funicular.Equilibrium` or alike).
 
-    ``result`` needs ``positions``, ``forces``, ``lengths``, ``reactions``,
-    ``converged``, ``iterations``, ``residual`` and ``relative_residual``;
-    ``reason``, ``stable``, ``stability``, ``energy`` and ``least_energy`` are written
-    when present.
+    A :class:`~funicular.results.Result` writes what its ``to_dict`` gives: the report's
+    fields at the top level, the state as particles and springs. Anything else needs
+    ``positions``, ``forces``, ``lengths``, ``reactions``, ``converged``, ``iterations``,
+    ``residual`` and ``relative_residual``; ``reason``, ``stable``, ``stability``,
+    ``energy`` and ``least_energy`` are written when present.
     """
+    from ..results import Result
+
+    report: dict[str, Any] = {}
+    if isinstance(result, Result):
+        report = result.to_dict()
+        report.pop("state")
     positions = np.asarray(result.positions, float)
     forces = np.asarray(result.forces, float)
     states = springs_states(model, positions, forces)
@@ -125,6 +136,7 @@ def result_document(model: Model, result: Any, **extra: Any) -> dict[str, Any]:
         doc["energy"] = float(result.energy)
     if hasattr(result, "least_energy"):
         doc["least_energy"] = bool(result.least_energy)
+    doc.update((key, _json_ready(value)) for key, value in report.items() if key not in doc)
     doc["particles"] = [
         {"position": p, "reaction": r}
         for p, r in zip(
@@ -140,6 +152,17 @@ def result_document(model: Model, result: Any, **extra: Any) -> dict[str, Any]:
     doc.update(extra)
     doc["model"] = model_document(model)
     return doc
+
+
+def _json_ready(value: Any) -> Any:
+    """A report value as JSON holds it: a number that is not finite as None."""
+    if isinstance(value, float) and not np.isfinite(value):
+        return None
+    if isinstance(value, list):
+        return [_json_ready(v) for v in value]
+    if isinstance(value, dict):
+        return {k: _json_ready(v) for k, v in value.items()}
+    return value
 
 
 def write_result(path: str | os.PathLike, model: Model, result: Any, **extra: Any) -> None:

@@ -119,7 +119,8 @@ class SolveStatic(Edit):
             try:
                 outcome["result"] = solve(
                     w.model,
-                    positions=np.array(w.positions),
+                    # a force-density model is linear: it takes no start
+                    positions=None if w.model.is_force_density else np.array(w.positions),
                     **{**self.options, "progress": progress},
                 )
             except BaseException as exc:  # handed to the session's thread below

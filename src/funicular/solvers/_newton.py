@@ -39,7 +39,15 @@ from ..linalg import Factorization, Factorizer
 from ..model import Model
 from ..structure import BlockScatter, Structure
 
-__all__ = ["Budget", "DampedNewton", "Outcome", "Problem", "damped_newton", "largest_load"]
+__all__ = [
+    "Budget",
+    "DampedNewton",
+    "NewtonRun",
+    "Outcome",
+    "Problem",
+    "damped_newton",
+    "largest_load",
+]
 
 _EPS = np.finfo(float).eps
 #: Free degrees of freedom from which the iterations still far from the answer (relative
@@ -143,6 +151,22 @@ class Budget:
         return self.iterations >= self.max_iterations
 
 
+class NewtonRun(NamedTuple):
+    """What every damped Newton run of one solve shares, passed down as one.
+
+    ``tolerance`` is the relative residual to reach (a continuation stage replaces it
+    with its own), ``budget`` the iterations left to all runs, ``progress`` the
+    per-iteration callback and ``history`` the list each iteration's relative residual
+    joins.
+    """
+
+    tolerance: float
+    budget: Budget
+    factorizer: Factorizer
+    progress: Callable[[int, float], None] | None
+    history: list[float]
+
+
 class Outcome(NamedTuple):
     """How one run of :func:`damped_newton` ended."""
 
@@ -178,15 +202,11 @@ def largest_load(problem: Problem) -> float:
 def damped_newton(
     problem: Problem,
     x: np.ndarray,
-    tolerance: float,
-    budget: Budget,
-    factorizer: Factorizer,
-    progress: Callable[[int, float], None] | None,
-    history: list[float],
+    run: NewtonRun,
     warm: bool = False,
     hint: np.ndarray | None = None,
 ) -> Outcome:
-    """Levenberg–Marquardt-damped Newton iterations until ``tolerance`` or the budget.
+    """Levenberg–Marquardt-damped Newton iterations until ``run.tolerance`` or the budget.
 
     The geometric stiffness uses the spring forces of the *linearised* previous
     step (a mixed, force-and-displacement linearisation) rather than k (l − L)
@@ -197,16 +217,16 @@ def damped_newton(
     those forces (e.g. with the physical forces of a previous continuation stage).
     A ``warm`` start (near an equilibrium) tries Newton's full step first.
     """
-    run = DampedNewton(problem, x, tolerance, budget, factorizer, progress, history, warm, hint)
+    newton = DampedNewton(problem, x, run, warm, hint)
     while True:
-        done = run.stop()
+        done = newton.stop()
         if done is not None:
             return done
-        accepted = run.iterate()
-        budget.iterations += 1
+        accepted = newton.iterate()
+        run.budget.iterations += 1
         if not accepted:
-            return run.stopped("no step decreases the energy any more (stalled)")
-        done = run.runaway()
+            return newton.stopped("no step decreases the energy any more (stalled)")
+        done = newton.runaway()
         if done is not None:
             return done
 
@@ -218,16 +238,12 @@ class DampedNewton:
         self,
         problem: Problem,
         x: np.ndarray,
-        tolerance: float,
-        budget: Budget,
-        factorizer: Factorizer,
-        progress: Callable[[int, float], None] | None,
-        history: list[float],
+        run: NewtonRun,
         warm: bool,
         hint: np.ndarray | None,
     ) -> None:
-        self.problem, self.tolerance, self.budget = problem, tolerance, budget
-        self.factorizer, self.progress, self.history = factorizer, progress, history
+        self.problem, self.tolerance, self.budget = problem, run.tolerance, run.budget
+        self.factorizer, self.progress, self.history = run.factorizer, run.progress, run.history
         self.structure = problem.structure
         self.free = problem.free
         self.scale = load_scale(problem.model)

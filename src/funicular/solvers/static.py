@@ -44,60 +44,49 @@ import math
 import os
 import time
 from collections.abc import Callable, Sequence
-from typing import NamedTuple
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from ..analysis import load_scale
-from ..errors import SolverError
+from ..errors import ModelError, SolverError
 from ..linalg import Factorizer, blas_limit
 from ..model import Model
+from ..options import DEFAULT, NewtonOptions, options_from
+from ..results import FormState, Result, StaticReport, _from
 from ..structure import Structure, build_structure
-from ._newton import Budget, Problem, damped_newton, largest_load
+from ._newton import Budget, NewtonRun, Problem, damped_newton, largest_load
 from .force_density import FDSystem
-from .starts import STARTS, least_energy, sag_start
+from .starts import least_energy, sag_start
 
 #: Free degrees of freedom from which a factorisation runs on every core by default.
 _PARALLEL_FROM = 100_000
 
 __all__ = [
     "Equilibrium",
-    "check_settings",
     "connected_parts",
     "solve",
     "unsupported_particles",
 ]
 
 
-class Equilibrium(NamedTuple):
-    """What :func:`solve` returns.
+@dataclass(frozen=True)
+class Equilibrium(Result):
+    """What :func:`solve` returns: the form (:attr:`state`) and the :attr:`report`.
+
+    ``state`` is a :class:`~funicular.results.FormState` (positions, forces, lengths,
+    reactions, residuals; no velocities), ``report`` a
+    :class:`~funicular.results.StaticReport`. Besides the fields every result reads
+    straight off (:class:`~funicular.results.Result`), the report's own read off too:
 
     Attributes
     ----------
-    positions : (n, 3) float
-        The equilibrium (hanging) form.
-    forces : (m,) float
-        Axial spring forces, + tension, − compression, 0 slack.
-    lengths : (m,) float
-        Spring lengths at equilibrium.
-    reactions : (n, 3) float
-        Support reactions per restrained axis (zero on free axes).
-    residuals : (n, 3) float
-        Out-of-balance forces on free axes (zero on restrained ones).
-    converged : bool
-    iterations : int
-        Newton iterations taken (factorisations may be more: rejected steps).
-    residual : float
-        Largest out-of-balance force on any free dof.
-    relative_residual : float
-        ``residual`` / total applied load.
     history : tuple of float
         Relative residual at the start of each iteration, and at the end of each
         stage. With stiffness continuation the first stages are the softened
         model's residuals; the jump where a stage hands over to a stiffer one is
         the stiffer springs feeling the stretch of the softer ones.
-    reason : str
-        Why the iteration stopped, in words.
     stable : bool
         True when a Cholesky factorisation of the exact Hessian succeeded at
         the answer: a verified strict minimum of the energy.
@@ -111,10 +100,6 @@ class Equilibrium(NamedTuple):
     unsupported : tuple of int
         Particles found to have no equilibrium (they fall), if any.
     factorizations : int
-    seconds : float
-        Wall time of the solve.
-    backend : str
-        Linear solver back end used.
     least_energy : bool
         True when the answer is provably the equilibrium of least energy: converged,
         and no spring that resists compression is shorter than its rest length, where
@@ -125,26 +110,49 @@ class Equilibrium(NamedTuple):
         another start may find another one.
     """
 
-    positions: np.ndarray
-    forces: np.ndarray
-    lengths: np.ndarray
-    reactions: np.ndarray
-    residuals: np.ndarray
-    converged: bool
-    iterations: int
-    residual: float
-    relative_residual: float
-    history: tuple
-    reason: str
-    stable: bool
-    stability: str
-    energy: float
-    roundoff_limited: bool
-    unsupported: tuple
-    factorizations: int
-    seconds: float
-    backend: str
-    least_energy: bool = False
+    state: FormState
+    report: StaticReport
+
+    history = _from("report", "history", "Relative residual of each iteration.")
+    stable = _from("report", "stable", "The answer is a verified strict energy minimum.")
+    stability = _from("report", "stability", "How stability was checked, in words.")
+    energy = _from("report", "energy", "Total potential energy at the answer.")
+    roundoff_limited = _from("report", "roundoff_limited", "Round-off limits the residual.")
+    unsupported = _from("report", "unsupported", "Particles with no equilibrium.")
+    factorizations = _from("report", "factorizations", "Factorisations made.")
+    least_energy = _from("report", "least_energy", "Provably the least-energy equilibrium.")
+
+
+def _stopped_by(converged: bool, reason: str) -> str:
+    """The machine-readable word for how a static solve ended."""
+    if converged:
+        return "converged"
+    if reason.startswith("no equilibrium") or reason.startswith("the applied loads"):
+        return "no_equilibrium"
+    if reason.startswith("diverged") or "not finite" in reason:
+        return "diverged"
+    if reason.startswith("not converged within"):
+        return "max_iterations"
+    return "stalled"
+
+
+def _equilibrium(
+    *,
+    positions: np.ndarray,
+    forces: np.ndarray,
+    lengths: np.ndarray,
+    reactions: np.ndarray,
+    residuals: np.ndarray,
+    converged: bool,
+    reason: str,
+    **report: Any,
+) -> Equilibrium:
+    """An :class:`Equilibrium` from the form's arrays and the report's fields."""
+    state = FormState(positions, forces, lengths, reactions, residuals)
+    by = _stopped_by(converged, reason)
+    return Equilibrium(
+        state, StaticReport(converged=converged, reason=reason, stopped_by=by, **report)
+    )
 
 
 def connected_parts(n: int, ends: np.ndarray) -> tuple[int, np.ndarray]:
@@ -222,19 +230,27 @@ def unsupported_particles(model: Model) -> tuple[list[int], str]:
 def solve(
     model: Model,
     *,
-    tolerance: float = 1e-9,
-    max_iterations: int = 500,
+    tolerance: float = DEFAULT,
+    max_iterations: int = DEFAULT,
     positions: np.ndarray | None = None,
     structure: Structure | None = None,
-    backend: str | None = None,
+    backend: str | None = DEFAULT,
     progress: Callable[[int, float], None] | None = None,
-    check_stability: bool = True,
-    continuation: bool = True,
-    blas_threads: int | None = 1,
-    factor_threads: int | None = None,
-    start: str = "drawn",
+    check_stability: bool = DEFAULT,
+    continuation: bool = DEFAULT,
+    blas_threads: int | None = DEFAULT,
+    factor_threads: int | None = DEFAULT,
+    start: str = DEFAULT,
+    options: NewtonOptions | None = None,
 ) -> Equilibrium:
     """Find the static equilibrium (the hanging form) of ``model``.
+
+    The settings are those of :class:`~funicular.options.NewtonOptions` (where each
+    default is defined): give them as keywords or as ``options``, not both. A model
+    whose springs are all force-density springs is linear, and the settings of the
+    iteration do not apply to it: ``positions``, ``tolerance``, ``max_iterations``,
+    ``check_stability``, ``continuation`` and ``start`` other than their defaults are
+    refused by name.
 
     Parameters
     ----------
@@ -283,14 +299,22 @@ def solve(
         soft net needs far fewer iterations, and a large irregular net can need more.
         Where a net has several equilibria, the two starts may end in different ones;
         ``least_energy`` in the answer says when it is provably the lowest of them all.
+    options : NewtonOptions, optional
+        All the settings at once (instead of the keywords).
 
     Returns
     -------
     Equilibrium
-        A model whose springs are all force-density springs is linear: it is solved
-        by one factorisation of the q-weighted Laplacian
-        (:mod:`funicular.solvers.force_density`), whatever the start, and the report
-        says so.
+        The form (``state``) and the :class:`~funicular.results.StaticReport`. A model
+        whose springs are all force-density springs is linear: it is solved by one
+        factorisation of the q-weighted Laplacian (:mod:`funicular.solvers.force_density`),
+        and the report says so.
+
+    Raises
+    ------
+    ModelError
+        A setting is out of range or does not apply to the model (the message names
+        it), or ``positions`` are not a form of the model.
 
     Examples
     --------
@@ -308,59 +332,80 @@ def solve(
     >>> r.converged, r.stable, r.relative_residual < 1e-9
     (True, True, True)
     """
-    check_settings(tolerance, max_iterations)
-    check_start(start, positions)
+    settings = options_from(
+        NewtonOptions,
+        options,
+        tolerance=tolerance,
+        max_iterations=max_iterations,
+        check_stability=check_stability,
+        continuation=continuation,
+        start=start,
+        backend=backend,
+        blas_threads=blas_threads,
+        factor_threads=factor_threads,
+    )
+    if positions is not None:
+        positions = _checked_positions(model, positions)
+        if settings.start != "drawn":
+            raise ModelError(
+                f"start={settings.start!r} and positions are two starts: give one of them, not both"
+            )
+    factor_threads = settings.factor_threads
     if factor_threads is None:
         free = model.fixed.size - int(np.count_nonzero(model.fixed))
         factor_threads = (os.cpu_count() or 1) if free >= _PARALLEL_FROM else 1
     cores = factor_threads
     if model.is_force_density:  # linear: one factorisation, no start, no iteration
-        with blas_limit(blas_threads, cores):
-            return _solve_force_density(model, backend=backend)
-    factorizer = Factorizer(backend)  # its library loaded before the limit: limited alike
-    with blas_limit(blas_threads, cores):
+        _refuse_iteration_settings(settings, positions)
+        with blas_limit(settings.blas_threads, cores):
+            return _solve_force_density(model, backend=settings.backend)
+    factorizer = Factorizer(settings.backend)  # its library loaded before the limit: limited alike
+    with blas_limit(settings.blas_threads, cores):
         return _solve(
             model,
-            tolerance=tolerance,
-            max_iterations=max_iterations,
+            settings,
             positions=positions,
             structure=structure,
             factorizer=factorizer,
             progress=progress,
-            check_stability=check_stability,
-            continuation=continuation,
-            start=start,
         )
 
 
-def check_start(start: str, positions: np.ndarray | None) -> None:
-    """Raise ValueError unless ``start`` names a start (and is not given with ``positions``)."""
-    if not isinstance(start, str) or start not in STARTS:
-        names = " or ".join(repr(name) for name in STARTS)
-        raise ValueError(f"start must be {names}, got {start!r}")
-    if start != "drawn" and positions is not None:
-        raise ValueError(
-            f"start={start!r} and positions are two starts: give one of them, not both"
+def _checked_positions(model: Model, positions: np.ndarray) -> np.ndarray:
+    """``positions`` as a float copy of shape (n, 3), or :class:`ModelError` (every model kind)."""
+    try:
+        x = np.array(positions, dtype=float, copy=True)
+    except (TypeError, ValueError):
+        raise ModelError(f"positions must be numbers, got {type(positions).__name__}") from None
+    if x.shape != model.positions.shape:
+        raise ModelError(f"positions must have shape {model.positions.shape}, got {x.shape}")
+    if not np.isfinite(x).all():
+        i = int(np.argmax(~np.isfinite(x).all(axis=1)))
+        raise ModelError(f"positions: particle {i} has a non-finite position")
+    return x
+
+
+#: Why each setting of the iteration does not apply to a force-density model.
+_NOT_FOR_FORCE_DENSITY = {
+    "positions": "it is linear, and one factorisation finds its form from any start",
+    "tolerance": "one factorisation solves it to round-off, with no iterations to stop",
+    "max_iterations": "one factorisation solves it, with no iterations to bound",
+    "check_stability": "its stability is read off the one factorisation it takes",
+    "continuation": "it has no stiffness to soften: its springs are force densities",
+    "start": "it is linear, and one factorisation finds its form from any start",
+}
+
+
+def _refuse_iteration_settings(settings: NewtonOptions, positions: np.ndarray | None) -> None:
+    """Refuse, by name, a setting the linear force-density solve would ignore."""
+    given = [name for name in settings.changed() if name in _NOT_FOR_FORCE_DENSITY]
+    if positions is not None:
+        given.insert(0, "positions")
+    if given:
+        name = given[0]
+        raise ModelError(
+            f"{name} does not apply to a force-density model: {_NOT_FOR_FORCE_DENSITY[name]}"
         )
-
-
-def check_settings(tolerance: float, max_iterations: int) -> None:
-    """Raise ValueError naming the parameter unless the solve's bounds are usable.
-
-    ``tolerance`` must be a finite number > 0 and ``max_iterations`` an integer
-    >= 1: a zero or NaN tolerance can never be met, and a bound below one runs no
-    iteration at all.
-    """
-    number = isinstance(tolerance, (int, float, np.integer, np.floating)) and not isinstance(
-        tolerance, (bool, np.bool_)
-    )
-    if not (number and math.isfinite(tolerance) and tolerance > 0):
-        raise ValueError(f"tolerance must be a positive number, got {tolerance!r}")
-    integer = isinstance(max_iterations, (int, np.integer)) and not isinstance(
-        max_iterations, (bool, np.bool_)
-    )
-    if not (integer and max_iterations >= 1):
-        raise ValueError(f"max_iterations must be an integer >= 1, got {max_iterations!r}")
 
 
 _FD_STABILITY = {
@@ -401,7 +446,7 @@ def _solve_force_density(model: Model, *, backend: str | None = None) -> Equilib
         residual = float(np.abs(residuals).max(initial=0.0))
         free = ~model.fixed
         energy = 0.5 * float(np.sum(q * lengths**2)) - float(np.sum((external * x)[free]))
-        return Equilibrium(
+        return _equilibrium(
             positions=x,
             forces=forces,
             lengths=lengths,
@@ -491,7 +536,7 @@ class _Result:
         # never "converged" on a residual that is not a finite number within tolerance
         converged = bool(converged) and math.isfinite(residual) and math.isfinite(relative)
         lowest = converged and least_energy(self.problem, cache[1])
-        return Equilibrium(
+        return _equilibrium(
             positions=x,
             forces=cache[2],
             lengths=cache[1],
@@ -517,23 +562,17 @@ class _Result:
 
 def _solve(
     model: Model,
+    settings: NewtonOptions,
     *,
-    tolerance: float,
-    max_iterations: int,
     positions: np.ndarray | None,
     structure: Structure | None,
     factorizer: Factorizer,
     progress: Callable[[int, float], None] | None,
-    check_stability: bool,
-    continuation: bool,
-    start: str = "drawn",
 ) -> Equilibrium:
     if structure is None or not structure.matches(model.springs_ends, model.fixed):
         structure = build_structure(model.springs_ends, model.fixed)
     problem = Problem(model, structure)
     x = np.array(model.positions if positions is None else positions, dtype=float, copy=True)
-    if x.shape != model.positions.shape:
-        raise ValueError(f"positions must have shape {model.positions.shape}, got {x.shape}")
     result = _Result(model, problem, factorizer)
 
     loads = model.external_forces
@@ -553,27 +592,25 @@ def _solve(
         result.history.append(0.0)
         return result.equilibrium(x, True, "converged", True, "no free degrees of freedom")
 
-    budget = Budget(max_iterations)
+    run = NewtonRun(
+        settings.tolerance, Budget(settings.max_iterations), factorizer, progress, result.history
+    )
     # a start already near equilibrium (a found form read back, a re-solve) is refined
     # directly, Newton first; a drawn start far from it goes through the stages
     _, net0, _ = problem.evaluate(x)
     start_residual = float(np.abs(net0.ravel()[structure.free_dofs]).max(initial=0.0))
     warm, hint = start_residual <= 1e-2 * largest_load(problem), None
-    if start == "force-density" and positions is None and not warm:
+    if settings.start == "force-density" and positions is None and not warm:
         x, result.start_factorizations = sag_start(problem, x, factorizer.backend)
-    if continuation and positions is None and not warm:
-        x, warm, hint = _stiffness_stages(problem, x, budget, factorizer, progress, result)
-    return _refine_and_verify(
-        problem, x, tolerance, budget, factorizer, progress, result, warm, hint, check_stability
-    )
+    if settings.continuation and positions is None and not warm:
+        x, warm, hint = _stiffness_stages(problem, x, run, result)
+    return _refine_and_verify(problem, x, run, result, warm, hint, settings.check_stability)
 
 
 def _stiffness_stages(
     problem: Problem,
     x: np.ndarray,
-    budget: Budget,
-    factorizer: Factorizer,
-    progress: Callable[[int, float], None] | None,
+    run: NewtonRun,
     result: _Result,
 ) -> tuple[np.ndarray, bool, np.ndarray | None]:
     """Stiffness continuation: the form with softer springs, stiffened stage by stage.
@@ -590,17 +627,7 @@ def _stiffness_stages(
         # each stage to 1 % of the largest particle load (not of the total load, which
         # for a big net would let a stage stop before it started)
         stage_tolerance = 1e-2 * largest_load(stage) / result.scale
-        out = damped_newton(
-            stage,
-            x,
-            stage_tolerance,
-            budget,
-            factorizer,
-            progress,
-            result.history,
-            warm=warm,
-            hint=hint,
-        )
+        out = damped_newton(stage, x, run._replace(tolerance=stage_tolerance), warm, hint)
         if out.status == "diverged":
             break  # let the real problem report it
         x, warm, hint = out.x, True, out.cache[2]
@@ -615,32 +642,27 @@ def _stiffness_stages(
 def _refine_and_verify(
     problem: Problem,
     x: np.ndarray,
-    tolerance: float,
-    budget: Budget,
-    factorizer: Factorizer,
-    progress: Callable[[int, float], None] | None,
+    run: NewtonRun,
     result: _Result,
     warm: bool,
     hint: np.ndarray | None,
     check_stability: bool,
 ) -> Equilibrium:
-    """Newton on the model itself to ``tolerance``, then the stability check.
+    """Newton on the model itself to ``run.tolerance``, then the stability check.
 
     At a saddle the form steps off along the negative curvature and Newton goes
     on, at most three times.
     """
     escapes = 0
     while True:
-        out = damped_newton(
-            problem, x, tolerance, budget, factorizer, progress, result.history, warm, hint
-        )
+        out = damped_newton(problem, x, run, warm, hint)
         hint = None
         x = out.x
-        result.iterations = budget.iterations
+        result.iterations = run.budget.iterations
         if out.status != "converged":
             stable, stability = False, "not checked"
             if out.roundoff and check_stability:  # an equilibrium to working precision
-                stable, stability, _ = _stability(problem, out.cache, factorizer)
+                stable, stability, _ = _stability(problem, out.cache, run.factorizer)
             return result.equilibrium(
                 x,
                 False,
@@ -652,7 +674,7 @@ def _refine_and_verify(
             )
         if not check_stability:
             return result.equilibrium(x, True, "converged")
-        stable, stability, direction = _stability(problem, out.cache, factorizer)
+        stable, stability, direction = _stability(problem, out.cache, run.factorizer)
         if stable or direction is None or escapes >= 3:
             return result.equilibrium(x, True, "converged", stable, stability)
         escapes += 1  # a saddle: step along the negative curvature and carry on

@@ -72,7 +72,7 @@ def _solve_task(plan: SweepPlan, task: Sequence[int], forms: bool, results: bool
             continue
         try:
             start = None
-            if previous is not None:
+            if previous is not None and not model.is_force_density:  # linear: no start
                 pm, pr = previous
                 if np.array_equal(pm.springs_ends, model.springs_ends) and np.array_equal(
                     pm.fixed, model.fixed
