@@ -28,7 +28,7 @@ def test_damped_chain_settles_to_the_static_solvers_form(static_form, integrator
         drag=3.0,
         stop=StopRules(relative_residual=1e-11, max_speed=1e-9, max_time=120.0),
     )
-    assert run.settled, run.stop_reason
+    assert run.settled, run.reason
     assert run.stopped_by == "max_speed+relative_residual"
     assert np.abs(run.state.positions - expected).max() <= 1e-6 * SPAN
 
@@ -38,7 +38,7 @@ def test_kinetic_damping_settles_sooner_than_free_motion(static_form):
     rules = StopRules(relative_residual=1e-10, max_time=300.0)
     free = simulate(model, stop=rules)
     kinetic = simulate(model, kinetic_damping=True, stop=rules)
-    assert kinetic.settled, kinetic.stop_reason
+    assert kinetic.settled, kinetic.reason
     assert np.abs(kinetic.state.positions - expected).max() <= 1e-6 * SPAN
     assert kinetic.steps < free.steps / 2
 

@@ -22,9 +22,9 @@ def test_unsupported_model_ends_on_its_limit_saying_never_settled(integrator):
     assert not run.settled
     assert run.stopped_by == "max_time"
     assert run.time == pytest.approx(1.0)
-    assert "never settled" in run.stop_reason
+    assert "never settled" in run.reason
     assert run.free_falling == (5,)
-    assert "free-falling (no support holds them): particles 5" in run.stop_reason
+    assert "free-falling (no support holds them): particles 5" in run.reason
 
 
 def test_free_fall_is_exact_with_rk4():
@@ -32,7 +32,7 @@ def test_free_fall_is_exact_with_rk4():
     run = simulate(model, integrator="rk4", dt=0.1, stop=StopRules(max_steps=10))
     assert run.state.positions[0, 2] == pytest.approx(-0.5 * 9.81 * 1.0**2, rel=1e-12)
     assert run.stopped_by == "max_steps"
-    assert run.stop_reason == "step limit of 10 steps reached at t = 1 s"
+    assert run.reason == "step limit of 10 steps reached at t = 1 s"
 
 
 @pytest.mark.parametrize("integrator", INTEGRATORS)
@@ -50,10 +50,10 @@ def test_an_overflow_is_caught_at_the_step_it_appears(integrator):
     assert run.stopped_by == "non_finite"
     assert not run.settled
     assert run.steps < 50 and len(seen) == run.steps and all(seen)
-    assert run.stop_reason.startswith(
+    assert run.reason.startswith(
         f"non-finite values (NaN or infinity) appeared at step {run.steps + 1} "
     )
-    assert "on particle 0;" in run.stop_reason
+    assert "on particle 0;" in run.reason
     assert np.isfinite(run.state.positions).all() and np.isfinite(run.state.velocities).all()
     assert run.steps == 0  # the first step overflows
     assert np.array_equal(run.state.positions, model.positions)

@@ -20,7 +20,7 @@ def stiff_chain():
 
 def test_implicit_is_stable_and_settles_at_display_rate(stiff_chain):
     run = simulate(stiff_chain, dt=DT, drag=2.0, stop=StopRules(max_speed=1e-6, max_time=60.0))
-    assert run.settled, run.stop_reason
+    assert run.settled, run.reason
     x = run.state.positions
     assert np.isfinite(x).all()
     expected = solve(stiff_chain).positions

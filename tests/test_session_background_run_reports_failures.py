@@ -52,4 +52,4 @@ def test_a_static_solve_the_solver_refuses_is_reported_and_the_run_goes_on():
         assert s.running and s.steps > steps
     finally:
         s.stop()
-    assert s.errors == ["solve_static: ValueError: tolerance must be a positive number, got nan"]
+    assert s.errors == ["solve_static: tolerance must be a positive number, got nan"]

@@ -193,7 +193,7 @@ def test_background_thread_start_pause_resume_stop():
     finally:
         report = s.stop()
     assert not s.running and not s.paused
-    assert report.stopped_by == "stopped" and report.stop_reason.startswith("stopped at t = ")
+    assert report.stopped_by == "stopped" and report.reason.startswith("stopped at t = ")
     s.step(1)  # a stopped session steps again
     assert s.errors == []
 

@@ -92,7 +92,7 @@ def test_the_settled_form_with_the_single_precision_factor_is_the_static_answer(
         backend="pardiso",
         stop=StopRules(max_speed=1e-9, relative_residual=1e-10, max_steps=20_000),
     )
-    assert run.settled, run.stop_reason
+    assert run.settled, run.reason
     static = solve(model)
     span = float(np.ptp(static.positions, axis=0).max())
     assert np.abs(run.state.positions - static.positions).max() <= 1e-8 * span

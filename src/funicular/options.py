@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, TypeVar
 
@@ -273,13 +274,15 @@ class OptimizerOptions(_Options):
         }
 
 
-def options_from(cls: type[_T], options: _T | None, **given: Any) -> _T:
-    """``options`` (or the defaults of ``cls``) with the keywords that were ``given``.
+def options_from(cls: type[_T], options: _T | None, keywords: Mapping[str, Any]) -> _T:
+    """``options`` (or the defaults of ``cls``) with the settings given in ``keywords``.
 
-    A keyword left at :data:`DEFAULT` was not given. Giving both ``options`` and a
-    keyword is refused, naming the keyword: two places would set one setting.
+    ``keywords`` maps names to values (a solver passes its ``locals()``): those that are
+    settings of ``cls`` and not :data:`DEFAULT` were given. Giving both ``options`` and
+    a keyword is refused, naming the keyword: two places would set one setting.
     """
-    given = {name: value for name, value in given.items() if value is not DEFAULT}
+    names = [f.name for f in dataclasses.fields(cls)]
+    given = {n: keywords[n] for n in names if n in keywords and keywords[n] is not DEFAULT}
     if options is None:
         return cls(**given)
     if not isinstance(options, cls):

@@ -26,6 +26,7 @@ import numpy as np
 from ..errors import ModelError
 from ..io.result import StateResult, state_result, write_result
 from ..model import Model
+from ..options import DynamicsOptions
 from ..solvers.dynamics import (
     DEFAULT_MAX_STEPS,
     EQUILIBRIUM_RESIDUAL,
@@ -169,7 +170,7 @@ def result_of(model: Model, run: Simulation) -> StateResult:
         run.state.positions,
         converged=run.settled,
         iterations=run.steps,
-        reason=run.stop_reason,
+        reason=run.reason,
         stability="not checked (time integration; run `funicular solve` on the result)",
     )
 
@@ -185,15 +186,18 @@ def _integrate(model: Model, positions, args: argparse.Namespace) -> Simulation:
     recording = bool(args.record or args.gif or args.mp4)
     progress = _Progress(not args.json)
     try:
-        return integrate(
-            model,
+        options = DynamicsOptions(
             integrator=args.integrator,
             dt=args.dt,
             drag=args.drag,
-            kinetic_damping=args.kinetic_damping,
+            kinetic_damping=bool(args.kinetic_damping),
+        )
+        return integrate(
+            model,
+            options=options,
             stop=stop,
             record_every=args.record_every if recording else None,
-            state=None if positions is None else State.of(positions),
+            warm_start=None if positions is None else State.of(positions),
             progress=progress,
         )
     finally:
@@ -202,7 +206,7 @@ def _integrate(model: Model, positions, args: argparse.Namespace) -> Simulation:
 
 def _summary(run: Simulation, args: argparse.Namespace) -> dict[str, Any]:
     return {
-        "stop_reason": run.stop_reason,
+        "stop_reason": run.reason,
         "stopped_by": run.stopped_by,
         "settled": run.settled,
         "in_equilibrium": in_equilibrium(run, args),
@@ -238,7 +242,7 @@ def _write(outputs: Outputs, paths: dict, model: Model, run: Simulation, summary
 def headline(run: Simulation) -> str:
     """How the run ended, in one line (an unsettled reason says whether it stopped moving)."""
     # a settled reason says so itself ("settled: max speed ...")
-    return run.stop_reason if run.settled else f"NOT settled: {run.stop_reason}"
+    return run.reason if run.settled else f"NOT settled: {run.reason}"
 
 
 def _report(run: Simulation, args: argparse.Namespace, written: list) -> None:

@@ -34,6 +34,7 @@ import numpy as np
 
 from ..errors import FunicularError, ModelError
 from ..model import Model
+from ..options import DynamicsOptions
 from ..solvers.dynamics import INTEGRATORS
 from . import access, panels, scene
 from .files import ModelFiles
@@ -241,7 +242,7 @@ class LiveApp:
         # the session shares the cores with this server and the browser: a parallel sparse
         # solve would wait on a descheduled thread, so the step runs on one (see
         # Integrator's factor_threads)
-        self.session_options: dict[str, Any] = dict(
+        self.dynamics = DynamicsOptions(
             integrator=integrator,
             dt=dt,
             drag=drag,
@@ -439,7 +440,7 @@ class LiveApp:
                 )
             model.positions = positions.copy()
         model.validate()
-        session = Session(model, **self.session_options)
+        session = Session(model, options=self.dynamics)
         with self.lock:
             self._close_session()
             self.session = session

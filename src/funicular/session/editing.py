@@ -290,6 +290,7 @@ class Editor:
             "positions",
             "structure",
             "start",
+            "options",
         }
         for name in options:
             if name not in names:

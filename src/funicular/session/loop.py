@@ -252,7 +252,7 @@ class Loop:
         )
         self.last_report = report
         if report.stopped_by == "non_finite":
-            self.errors.append(report.stop_reason)
+            self.errors.append(report.reason)
         self.publish(force=True)
         return report
 

@@ -57,13 +57,8 @@ import numpy as np
 
 from ..errors import FunicularError, ModelError
 from ..model import Model
-from ..solvers.dynamics import (
-    Simulation,
-    StopRules,
-    check_drag,
-    check_dt,
-    check_integrator,
-)
+from ..options import DEFAULT, DynamicsOptions, options_from
+from ..solvers.dynamics import Simulation, StopRules
 from ..state import State
 from . import edits as E
 from .editing import EDITS, Editor
@@ -81,19 +76,13 @@ class Session:
     ----------
     model : Model
         Copied; the session never changes the caller's model.
-    integrator : {"implicit", "rk4", "semi-implicit"}
-    dt : float
-        Time step (s).
-    drag : float
-        Viscous drag on every particle (force per unit speed).
-    kinetic_damping : bool
-        Reset velocities at peaks of kinetic energy.
-    backend : str, optional
-        Sparse back end for ``implicit``.
-    blas_threads, factor_threads : int or None
-        Threads of NumPy's BLAS during implicit steps (default 1) and of the sparse
-        factorisation (default: one thread for a small net, every core for a large one); see
-        :class:`~funicular.solvers.dynamics.Integrator`.
+    integrator, dt, drag, kinetic_damping, backend, blas_threads, factor_threads
+        The settings of :class:`~funicular.options.DynamicsOptions` (where each default
+        is defined): the integrator, the time step (s), the viscous drag on every
+        particle, velocity resets at peaks of kinetic energy, the sparse back end of
+        ``implicit`` and its threads. Give them as keywords or as ``options``.
+    options : DynamicsOptions, optional
+        All those settings at once (its ``max_substeps`` is the explicit integrators').
     settle_tolerance : float
         Threshold of ``Frame.settled`` (default 1e-6).
     undo_depth : int
@@ -113,13 +102,14 @@ class Session:
         self,
         model: Model,
         *,
-        integrator: str = "implicit",
-        dt: float = 1 / 30,
-        drag: float = 0.0,
-        kinetic_damping: bool = False,
-        backend: str | None = None,
-        blas_threads: int | None = 1,
-        factor_threads: int | None = None,
+        integrator: str = DEFAULT,
+        dt: float = DEFAULT,
+        drag: float = DEFAULT,
+        kinetic_damping: bool = DEFAULT,
+        backend: str | None = DEFAULT,
+        blas_threads: int | None = DEFAULT,
+        factor_threads: int | None = DEFAULT,
+        options: DynamicsOptions | None = None,
         settle_tolerance: float = 1e-6,
         undo_depth: int = 100,
         max_pending: int = 1000,
@@ -130,12 +120,17 @@ class Session:
         if not isinstance(model, Model):
             raise ModelError(f"a session needs a Model, got {type(model).__name__}")
         model.validate()
+        settings = options_from(DynamicsOptions, options, locals())
+        #: The dynamics settings the session was made with (edits may change dt and drag).
+        self.options = settings
         self._initial = model.copy()
-        world = E.World.at_rest(
-            model.copy(), check_integrator(integrator), check_dt(dt), check_drag(drag)
-        )
-        stepper = {"backend": backend, "blas_threads": blas_threads}
-        stepper["factor_threads"] = factor_threads
+        world = E.World.at_rest(model.copy(), settings.integrator, settings.dt, settings.drag)
+        stepper = {
+            "backend": settings.backend,
+            "blas_threads": settings.blas_threads,
+            "factor_threads": settings.factor_threads,
+            "max_substeps": settings.max_substeps,
+        }
         self._loop = Loop(
             world,
             stepper,
@@ -144,7 +139,7 @@ class Session:
             edit_timeout=edit_timeout,
             batch=batch,
             journal=bool(journal),
-            kinetic_damping=bool(kinetic_damping),
+            kinetic_damping=settings.kinetic_damping,
             frame=lambda: self.last_frame,
         )
         self.settle_tolerance = float(settle_tolerance)

@@ -332,18 +332,7 @@ def solve(
     >>> r.converged, r.stable, r.relative_residual < 1e-9
     (True, True, True)
     """
-    settings = options_from(
-        NewtonOptions,
-        options,
-        tolerance=tolerance,
-        max_iterations=max_iterations,
-        check_stability=check_stability,
-        continuation=continuation,
-        start=start,
-        backend=backend,
-        blas_threads=blas_threads,
-        factor_threads=factor_threads,
-    )
+    settings = options_from(NewtonOptions, options, locals())
     if positions is not None:
         positions = _checked_positions(model, positions)
         if settings.start != "drawn":

@@ -76,7 +76,7 @@ class LoadsPanel(Panel):
             self.length_slider.value = 1.0
             self.stiffness_number.value = 1.0
             self.damping_number.value = 0.0
-            self.drag_number.value = float(self.app.session_options["drag"])
+            self.drag_number.value = float(self.app.dynamics.drag)
 
     def set_gravity(self, magnitude: float, client: Any = None) -> None:
         """Gravity of ``magnitude`` along the model's gravity direction."""
@@ -120,4 +120,4 @@ class LoadsPanel(Panel):
         """Viscous drag on every particle."""
         ok, _ = self.app.edit(f"drag {float(c):g}", client, self.app.session.set_drag, float(c))
         if ok:
-            self.app.session_options["drag"] = float(c)
+            self.app.dynamics = self.app.dynamics.replace(drag=float(c))

@@ -48,9 +48,8 @@ class RunPanel(Panel):
         app = self.app
         running = app.autostart if running is None else running
         with app.quiet_widgets():
-            options = app.session_options
-            self.integrator_dd.value = options["integrator"]
-            self.dt_number.value = float(options["dt"])
+            self.integrator_dd.value = app.dynamics.integrator
+            self.dt_number.value = float(app.dynamics.dt)
             self.play_button.label = "Pause" if running else "Play"
 
     def toggle_play(self, client: Any = None) -> None:
@@ -100,4 +99,4 @@ class RunPanel(Panel):
             f"integrator {name}, dt {dt:g}", client, session.set_integrator, name, dt=dt
         )
         if ok:
-            self.app.session_options.update(integrator=name, dt=dt)
+            self.app.dynamics = self.app.dynamics.replace(integrator=name, dt=dt)

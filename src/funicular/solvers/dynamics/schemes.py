@@ -14,13 +14,14 @@ from typing import Any
 from ...errors import ModelError
 from ...linalg import check_backend
 from ...model import Model
+from ...options import DEFAULT, DynamicsOptions, options_from
 from ...state import State
 from .base import TimeIntegrator
 from .explicit import ExplicitIntegrator
 from .implicit_euler import ImplicitEulerIntegrator
 from .rk4 import RK4Integrator
 from .semi_implicit import SemiImplicitEulerIntegrator
-from .system import MotionSystem, StepInfo, check_count, check_threads
+from .system import MotionSystem, StepInfo
 
 __all__ = [
     "INTEGRATORS",
@@ -55,20 +56,24 @@ def integrator_class(name: str) -> type[TimeIntegrator]:
 
 def make_integrator(
     model: Model | MotionSystem,
-    name: str = "implicit",
+    name: str = DEFAULT,
     *,
-    drag: float | None = 0.0,
-    backend: str | None = None,
-    max_substeps: int = 1000,
-    blas_threads: int | None = 1,
-    factor_threads: int | None = None,
+    drag: float | None = DEFAULT,
+    backend: str | None = DEFAULT,
+    max_substeps: int = DEFAULT,
+    blas_threads: int | None = DEFAULT,
+    factor_threads: int | None = DEFAULT,
+    options: DynamicsOptions | None = None,
 ) -> TimeIntegrator:
     """Build the integrator called ``name`` for ``model`` (or a shared :class:`MotionSystem`).
 
-    Every option is checked whichever scheme uses it, so that a bad value is refused the
-    same way for all; each scheme receives the options it takes (``backend``,
-    ``blas_threads`` and ``factor_threads`` the implicit one, ``max_substeps`` the
-    explicit ones).
+    The settings are those of :class:`~funicular.options.DynamicsOptions` (its
+    ``integrator`` is ``name``; ``dt`` and ``kinetic_damping`` belong to the run, not the
+    integrator), as keywords or ``options``. Every option is checked whichever scheme
+    uses it, so that a bad value is refused the same way for all; each scheme receives
+    the options it takes (``backend``, ``blas_threads`` and ``factor_threads`` the
+    implicit one, ``max_substeps`` the explicit ones). ``drag=None`` keeps a shared
+    system's drag.
 
     Examples
     --------
@@ -76,21 +81,22 @@ def make_integrator(
     >>> make_integrator(chain(4), "rk4").name
     'rk4'
     """
-    cls = integrator_class(name)
-    max_substeps = check_count(max_substeps, "max_substeps")
-    blas_threads = check_threads(blas_threads, "blas_threads")
-    factor_threads = check_threads(factor_threads, "factor_threads")
-    backend = None if backend is None else check_backend(backend)
+    keep_drag = drag is None
+    given = {**locals(), "integrator": name, "drag": DEFAULT if keep_drag else drag}
+    settings = options_from(DynamicsOptions, options, given)
+    cls = integrator_class(settings.integrator)
+    backend = None if settings.backend is None else check_backend(settings.backend)
+    drag = None if keep_drag else settings.drag
     if issubclass(cls, ImplicitEulerIntegrator):
         return cls(
             model,
             drag=drag,
             backend=backend,
-            blas_threads=blas_threads,
-            factor_threads=factor_threads,
+            blas_threads=settings.blas_threads,
+            factor_threads=settings.factor_threads,
         )
     assert issubclass(cls, ExplicitIntegrator)
-    return cls(model, drag=drag, max_substeps=max_substeps)
+    return cls(model, drag=drag, max_substeps=settings.max_substeps)
 
 
 def stable_step(model: Model, integrator: str = "rk4", *, drag: float = 0.0) -> float:
@@ -129,31 +135,27 @@ class Integrator:
     def __init__(
         self,
         model: Model,
-        integrator: str = "implicit",
+        integrator: str = DEFAULT,
         *,
-        drag: float = 0.0,
-        backend: str | None = None,
-        max_substeps: int = 1000,
-        blas_threads: int | None = 1,
-        factor_threads: int | None = None,
+        drag: float = DEFAULT,
+        backend: str | None = DEFAULT,
+        max_substeps: int = DEFAULT,
+        blas_threads: int | None = DEFAULT,
+        factor_threads: int | None = DEFAULT,
+        options: DynamicsOptions | None = None,
     ) -> None:
-        self._options = {
-            "backend": backend,
-            "max_substeps": max_substeps,
-            "blas_threads": blas_threads,
-            "factor_threads": factor_threads,
-        }
-        check_integrator(integrator)
+        settings = options_from(DynamicsOptions, options, locals())
+        self._settings = settings
         self._schemes: dict[str, TimeIntegrator] = {}
-        first = make_integrator(model, integrator, drag=drag, **self._options)
+        first = make_integrator(model, options=settings)
         self.system = first.system
         self._schemes[first.name] = first
         self._scheme = first
         # every scheme's options (checked by make_integrator), whichever is current
-        self.backend = backend
-        self.max_substeps = int(max_substeps)
-        self.blas_threads = blas_threads
-        self.factor_threads = factor_threads
+        self.backend = settings.backend
+        self.max_substeps = settings.max_substeps
+        self.blas_threads = settings.blas_threads
+        self.factor_threads = settings.factor_threads
 
     @property
     def name(self) -> str:
@@ -169,7 +171,8 @@ class Integrator:
         """Switch the scheme (structure kept)."""
         name = check_integrator(name)
         if name not in self._schemes:
-            self._schemes[name] = make_integrator(self.system, name, drag=None, **self._options)
+            shared = self._settings.replace(integrator=name)
+            self._schemes[name] = make_integrator(self.system, drag=None, options=shared)
         self._scheme = self._schemes[name]
 
     def step(self, state: State, dt: float) -> tuple[State, StepInfo]:
@@ -177,6 +180,6 @@ class Integrator:
         return self._scheme.step(state, dt)
 
     def __getattr__(self, attribute: str) -> Any:
-        if attribute.startswith("__") or attribute in ("_scheme", "_schemes", "_options"):
+        if attribute.startswith("__") or attribute in ("_scheme", "_schemes", "_settings"):
             raise AttributeError(attribute)
         return getattr(self._scheme, attribute)

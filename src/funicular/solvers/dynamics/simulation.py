@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 import time as _time
+import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any, NamedTuple
@@ -22,6 +23,8 @@ import numpy as np
 from ... import _validate
 from ...errors import ModelError
 from ...model import Model
+from ...options import DEFAULT, DynamicsOptions, options_from
+from ...results import DynamicsReport, FormState, Result, _from, form_state
 from ...state import State
 from .schemes import make_integrator
 from .system import NonFinite, StepInfo, check_count, check_dt
@@ -126,55 +129,50 @@ class Frames(NamedTuple):
     positions: np.ndarray
 
 
-class Simulation(NamedTuple):
+@dataclass(frozen=True)
+class Simulation(Result):
     """What :func:`simulate` (and :meth:`funicular.session.Session.run`) return.
+
+    ``state`` is the last (finite) state as a :class:`~funicular.results.FormState`
+    (positions, velocities, time, and the spring forces and reactions there),
+    ``report`` a :class:`~funicular.results.DynamicsReport`: ``converged`` is whether
+    the run settled, ``reason`` why it stopped in words, ``stopped_by`` which rule
+    stopped it, ``iterations`` the steps taken. Besides the fields every result reads
+    straight off (:class:`~funicular.results.Result`), these do too:
 
     Attributes
     ----------
-    state : State
-        The last (finite) state.
-    stop_reason : str
-        Why the run stopped, in words.
+    frames : Frames or None
+        Recorded snapshots, when recording was asked for.
     settled : bool
         True when the settle limits of the :class:`StopRules` were met in equilibrium.
     steps : int
         Steps taken (sub-steps not counted).
     time : float
         Simulated time at the end (s).
-    max_speed : float
-        Largest particle speed at the end.
-    relative_residual : float
-        Largest out-of-balance force over the total applied load at the end.
-    frames : Frames or None
-        Recorded snapshots, when recording was asked for.
+    max_speed, kinetic_energy : float
+        Largest particle speed and kinetic energy at the end.
     free_falling : tuple of int
         Particles no support holds against a net load (they fall forever).
-    stopped_by : str
-        Which rule stopped the run: ``"max_speed"``, ``"max_displacement"``,
-        ``"relative_residual"`` (the settle limits that held, joined by ``+``),
-        ``"max_time"``, ``"max_steps"``, ``"non_finite"`` or ``"stopped"``
-        (a session stopped from outside).
-    kinetic_energy : float
-        Kinetic energy at the end.
     substeps : int
         Largest number of sub-steps an explicit integrator split a step into.
-    seconds : float
-        Wall time of the run.
     """
 
-    state: State
-    stop_reason: str
-    settled: bool
-    steps: int
-    time: float
-    max_speed: float
-    relative_residual: float
-    frames: Frames | None
-    free_falling: tuple
-    stopped_by: str = ""
-    kinetic_energy: float = 0.0
-    substeps: int = 1
-    seconds: float = 0.0
+    state: FormState
+    report: DynamicsReport
+    frames: Frames | None = None
+
+    settled = _from("report", "converged", "The run settled (the same as ``converged``).")
+    steps = _from("report", "iterations", "Steps taken (the same as ``iterations``).")
+    time = _from("report", "time", "Simulated time at the end (s).")
+    max_speed = _from("report", "max_speed", "Largest particle speed at the end.")
+    kinetic_energy = _from("report", "kinetic_energy", "Kinetic energy at the end.")
+    substeps = _from("report", "substeps", "Most sub-steps of one step.")
+    free_falling = _from("report", "free_falling", "Particles that fall forever.")
+
+    def to_state(self) -> State:
+        """The last state as a :class:`~funicular.state.State` (to go on from)."""
+        return State.of(self.state.positions, self.state.velocities, self.state.time)
 
 
 class Recorder:
@@ -342,21 +340,23 @@ def run_steps(
         reason += _unsettled_reason(stop, still, falling, integrator, kinetic_damping)
     recorder.offer(state, steps, final=True)
     final = integrator.measure(np.asarray(state.positions), np.asarray(state.velocities))
-    return Simulation(
-        state=state,
-        stop_reason=reason,
-        settled=by not in ("max_steps", "max_time", "non_finite", "stopped"),
-        steps=steps,
+    form = form_state(integrator.system.model, state.positions, state.velocities, state.time)
+    report = DynamicsReport(
+        converged=by not in ("max_steps", "max_time", "non_finite", "stopped"),
+        reason=reason,
+        iterations=steps,
+        residual=float(np.abs(form.residuals).max(initial=0.0)),
+        relative_residual=final.relative_residual,
+        seconds=_time.perf_counter() - started,
+        backend=getattr(integrator, "backend", None),
+        stopped_by=by,
         time=float(state.time),
         max_speed=final.max_speed,
-        relative_residual=final.relative_residual,
-        frames=recorder.frames(),
-        free_falling=tuple(falling),
-        stopped_by=by,
         kinetic_energy=final.kinetic_energy,
         substeps=substeps,
-        seconds=_time.perf_counter() - started,
+        free_falling=tuple(falling),
     )
+    return Simulation(form, report, recorder.frames())
 
 
 def _bound_reached(
@@ -420,21 +420,26 @@ def _unsettled_reason(
 def simulate(
     model: Model,
     *,
-    integrator: str = "implicit",
-    dt: float = 1 / 30,
-    drag: float = 0.0,
-    kinetic_damping: bool = False,
+    integrator: str = DEFAULT,
+    dt: float = DEFAULT,
+    drag: float = DEFAULT,
+    kinetic_damping: bool = DEFAULT,
     stop: StopRules | None = None,
     record_every: int | None = None,
     record_times: Sequence[float] | None = None,
-    state: State | None = None,
+    warm_start: State | Simulation | None = None,
     progress: Callable[[State, StepInfo], None] | None = None,
-    backend: str | None = None,
-    max_substeps: int = 1000,
-    blas_threads: int | None = 1,
-    factor_threads: int | None = None,
+    backend: str | None = DEFAULT,
+    max_substeps: int = DEFAULT,
+    blas_threads: int | None = DEFAULT,
+    factor_threads: int | None = DEFAULT,
+    options: DynamicsOptions | None = None,
+    state: State | None = None,
 ) -> Simulation:
-    """Integrate the motion of ``model`` from rest (or ``state``) until a stop rule holds.
+    """Integrate the motion of ``model`` from rest (or ``warm_start``) until a stop rule holds.
+
+    The settings are those of :class:`~funicular.options.DynamicsOptions` (where each
+    default is defined): give them as keywords or as ``options``, not both.
 
     Parameters
     ----------
@@ -455,8 +460,9 @@ def simulate(
         Keep a frame every this many steps (and the first and last).
     record_times : sequence of float, optional
         Keep frames at exactly these times (steps are shortened to land on them).
-    state : State, optional
-        Start here (default: the drawn positions at rest, t = 0).
+    warm_start : State or Simulation, optional
+        Go on from here: a state, or the last state of an earlier run (default: the
+        drawn positions at rest, t = 0).
     progress : callable(state, info), optional
         Called after every step.
     backend : str, optional
@@ -466,6 +472,10 @@ def simulate(
     blas_threads, factor_threads : int or None
         BLAS threads during implicit steps, and the factorisation's (see
         :class:`~funicular.solvers.dynamics.ImplicitEulerIntegrator`).
+    options : DynamicsOptions, optional
+        All the settings at once (instead of the keywords).
+    state : State, optional
+        The old name of ``warm_start`` (deprecated).
 
     Returns
     -------
@@ -486,38 +496,49 @@ def simulate(
     stop = StopRules() if stop is None else stop
     if not isinstance(stop, StopRules):
         raise ModelError(f"stop must be a StopRules, got {type(stop).__name__}")
-    if not isinstance(kinetic_damping, (bool, np.bool_)):
-        raise ModelError(f"kinetic_damping must be true or false, got {kinetic_damping!r}")
+    settings = options_from(DynamicsOptions, options, locals())
+    warm_start = _renamed(warm_start, state)
     if progress is not None and not callable(progress):
         raise ModelError(f"progress must be callable, got {type(progress).__name__}")
     if not isinstance(model, Model):
         raise ModelError(f"model must be a Model, got {type(model).__name__}")
     model.validate()
-    dt = check_dt(dt)
     recorder = Recorder(record_every, record_times)
-    scheme = make_integrator(
-        model,
-        integrator,
-        drag=drag,
-        backend=backend,
-        max_substeps=max_substeps,
-        blas_threads=blas_threads,
-        factor_threads=factor_threads,
-    )
-    state = State.of(model.positions) if state is None else check_state(state, model)
+    scheme = make_integrator(model, options=settings)
+    state = State.of(model.positions) if warm_start is None else check_state(warm_start, model)
     return run_steps(
         scheme,
         state,
-        dt=dt,
+        dt=settings.dt,
         stop=stop,
-        kinetic_damping=bool(kinetic_damping),
+        kinetic_damping=settings.kinetic_damping,
         recorder=recorder,
         progress=progress,
     )
 
 
-def check_state(state: State, model: Model) -> State:
-    """``state`` as a read-only State of ``model``'s shape, or :class:`ModelError`."""
+def _renamed(warm_start: Any, state: Any) -> Any:
+    """``warm_start``, or ``state`` (its old name) with a deprecation warning."""
+    if state is None:
+        return warm_start
+    if warm_start is not None:
+        raise ModelError("warm_start and state are one setting: give warm_start only")
+    warnings.warn(
+        "simulate(state=...) is now simulate(warm_start=...)", DeprecationWarning, stacklevel=3
+    )
+    return state
+
+
+def check_state(state: State | Simulation | FormState, model: Model) -> State:
+    """``state`` as a read-only State of ``model``'s shape, or :class:`ModelError`.
+
+    A :class:`Simulation` gives its last state; a :class:`~funicular.results.FormState`
+    with velocities and a time is one as well.
+    """
+    if isinstance(state, Simulation):
+        state = state.state
+    if isinstance(state, FormState) and state.velocities is not None and state.time is not None:
+        state = State(state.positions, state.velocities, state.time)
     if not isinstance(state, State):
         raise ModelError(f"state must be a State, got {type(state).__name__}")
     x = np.asarray(state.positions, float)
