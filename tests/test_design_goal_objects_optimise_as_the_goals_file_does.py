@@ -132,7 +132,7 @@ def test_shape_matching_takes_the_same_target_start(elastic):
     a = optimize(elastic, goals, parameters=parameters, max_iterations=20)
     b = optimize(elastic, document(goals, parameters), max_iterations=20)
     same_run(a, b)
-    assert a.start_kind == "target form"
+    assert a.report.start == "target form"
 
 
 def test_cathedral_crowns_from_goal_objects_match_the_shipped_file():

@@ -44,7 +44,7 @@ def recover(model, target_model, parameters, way):
         "optimizer": {"tolerance": 1e-16, "max_iterations": 5000},
     }
     result = optimize(model, goals, **WAYS[way])
-    assert result.start_kind == ("target form" if way == "target-form start" else "model")
+    assert result.report.start == ("target form" if way == "target-form start" else "model")
     if way == "target-form start":
         assert result.start_imbalance <= 1e-9
     span = float(np.ptp(target.positions, axis=0).max())

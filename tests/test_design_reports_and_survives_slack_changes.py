@@ -83,4 +83,4 @@ def test_a_stall_without_a_change_of_state_is_not_restarted(monkeypatch):
     monkeypatch.setattr(optimize_module.so, "minimize", stalls)
     result = optimize(model, goals, max_iterations=100)
     assert result.restarts == 0 and result.state_changes == 0
-    assert not result.converged and result.reason.startswith("ABNORMAL")
+    assert not result.converged and result.report.optimizer_message.startswith("ABNORMAL")

@@ -67,7 +67,7 @@ def test_a_reachable_target_is_balanced_exactly_before_any_iteration():
     from_target.forward.last = proposal.positions
     assert from_target.loss(proposal.parameters) < 1e-22 * span**2
     result = optimize(model, shape_goals(model, target.positions, REST))
-    assert result.start_kind == "target form" and result.converged, result.reason
+    assert result.report.start == "target form" and result.converged, result.reason
     assert result.history[1] < 1e-16 * result.history[0]
 
 
@@ -85,7 +85,7 @@ def test_the_start_holds_loads_and_stiffnesses_too():
                   {"kind": "load", "particles": free.tolist(), "axes": "z", "min": -5.0,
                    "max": 0.0}]  # fmt: skip
     result = optimize(model, shape_goals(model, target.positions, parameters))
-    assert result.start_kind == "target form" and result.converged, result.reason
+    assert result.report.start == "target form" and result.converged, result.reason
     span = float(np.ptp(target.positions, axis=0).max())
     assert np.abs(result.equilibrium.positions - target.positions).max() < 1e-8 * span
 
@@ -98,7 +98,7 @@ def test_goals_on_some_coordinates_only_start_from_the_model():
     problem = DesignProblem(model, compile_design(model, goals))
     assert target_start(problem, problem.initial()) is None
     result = optimize(model, goals, max_iterations=3)
-    assert result.start_kind == "model" and result.start_imbalance is None
+    assert result.report.start == "model" and result.start_imbalance is None
 
 
 def test_an_unreachable_target_is_balanced_as_well_as_it_can_be_and_reported():
@@ -108,12 +108,12 @@ def test_an_unreachable_target_is_balanced_as_well_as_it_can_be_and_reported():
     free = ~model.fixed.all(axis=1)
     target[free, :2] += rng.normal(scale=0.05, size=(int(free.sum()), 2))  # no values hold it
     result = optimize(model, shape_goals(model, target, REST), max_iterations=50)
-    if result.start_kind == "target form":
+    if result.report.start == "target form":
         assert result.start_imbalance > 1e-6
         assert result.history[1] < result.history[0]
     assert result.loss <= result.history[0]
     off = optimize(model, shape_goals(model, target, REST), max_iterations=50, target_start=False)
-    assert off.start_kind == "model"
+    assert off.report.start == "model"
 
 
 def test_least_squares_refuses_what_it_cannot_take():
@@ -195,7 +195,7 @@ def test_cables_slack_in_the_target_stay_slack(kind):
         )
         parameters = [{"kind": kind, "springs": "all", "min": 1.0, "max": 500.0}]
     result = optimize(model, shape_goals(model, target.positions, parameters))
-    assert result.start_kind == "target form" and result.start_imbalance < 1e-9
+    assert result.report.start == "target form" and result.start_imbalance < 1e-9
     span = float(np.ptp(target.positions, axis=0).max())
     assert np.abs(result.equilibrium.positions - target.positions).max() < 1e-8 * span
     assert result.converged, result.reason

@@ -59,7 +59,7 @@ def test_a_stop_flag_from_another_thread_keeps_the_best_so_far():
 def test_warm_start_continues_where_the_last_run_stopped():
     model = cable_net(7)
     first = optimize(model, GOALS, max_iterations=15)
-    resumed = optimize(model, GOALS, start=first, max_iterations=5)
+    resumed = optimize(model, GOALS, warm_start=first, max_iterations=5)
     assert np.isclose(resumed.loss_initial, first.loss, rtol=1e-12)
     assert resumed.loss <= first.loss
     cold = optimize(first.model, GOALS, max_iterations=5)  # the optimised model is a start too

@@ -244,8 +244,6 @@ class OptimizationReport(Report):
         then after each iteration.
     evaluations : int
         Forward solves.
-    stopped : bool
-        Stopped by the caller; the result is the best point so far.
     optimizer_message : str
         The optimiser's (SciPy's) own message, as it gave it.
     state_changes : int
@@ -265,12 +263,16 @@ class OptimizationReport(Report):
     loss: float = 0.0
     history: tuple = ()
     evaluations: int = 0
-    stopped: bool = False
     optimizer_message: str = ""
     state_changes: int = 0
     restarts: int = 0
     start: str = "model"
     start_imbalance: float | None = None
+
+    @property
+    def stopped(self) -> bool:
+        """Stopped by the caller; the result is the best point so far."""
+        return self.stopped_by == "caller"
 
 
 def _from(part: str, name: str, doc: str) -> property:

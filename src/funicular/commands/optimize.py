@@ -28,6 +28,7 @@ from ..errors import ModelError
 from ..io.result import result_document
 from ..linalg import BACKENDS
 from ..model import write_json_atomic
+from ..options import OptimizerOptions
 from ._common import Outputs, add_overwrite_option, load_target, output_file
 
 NAME = "optimize"
@@ -89,7 +90,7 @@ def _report_lines(model, result) -> list[str]:
         f"loss {result.loss_initial:.6g} -> {result.loss:.6g} in {result.iterations} "
         f"iterations ({result.evaluations} equilibrium solves), {result.method}",
     ]
-    if result.start_kind == "target form":
+    if result.report.start == "target form":
         lines.append(
             "start: the values that balance the target form (out of balance by "
             f"{result.start_imbalance:.3g} of the load scale), loss {result.history[1]:.6g}"
@@ -175,17 +176,17 @@ def run(args: argparse.Namespace) -> int:
             f"{len(design.goals)} goal(s) and {len(design.constraints)} constraint(s)",
             flush=True,
         )
-    result = optimize(
-        model,
-        design,
+    options = OptimizerOptions(
         method=args.method,
         max_iterations=args.max_iterations,
         backend=args.backend,
-        callback=_Progress(not args.json),
         target_start=not args.no_target_start,
     )
+    result = optimize(model, design, options=options, callback=_Progress(not args.json))
+    block = result.to_dict()
+    del block["state"]  # the result file's particles and springs hold it
     if args.json:
-        report = result.to_dict()
+        report = dict(block)
         report["equilibrium"] = {
             "converged": bool(result.equilibrium.converged),
             "reason": result.equilibrium.reason,
@@ -195,7 +196,7 @@ def run(args: argparse.Namespace) -> int:
         print("\n".join(_report_lines(model, result)))
     with outputs.writing() as staged:
         if result_file is not None:
-            doc = result_document(result.model, result.equilibrium, optimization=result.to_dict())
+            doc = result_document(result.model, result.equilibrium, optimization=block)
             write_json_atomic(staged(result_file), doc)
         if figure is not None:
             from ..plots.figures import save

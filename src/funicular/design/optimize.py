@@ -28,6 +28,7 @@ from __future__ import annotations
 import os
 import threading
 import time
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple
@@ -39,6 +40,8 @@ import scipy.sparse.linalg as spla
 from ..errors import ModelError, SolverError
 from ..linalg import blas_limit
 from ..model import Model
+from ..options import DEFAULT, OptimizerOptions, options_from
+from ..results import FormState, OptimizationReport, Result, _from
 from .goals import TargetPosition
 from .goals_file import Design, method_name
 from .parameters import model_with
@@ -78,9 +81,19 @@ class Step(NamedTuple):
     state_changes: int
 
 
-@dataclass
-class Optimization:
+@dataclass(frozen=True)
+class Optimization(Result):
     """What :func:`optimize` returns.
+
+    ``state`` is the optimised model's equilibrium form (a
+    :class:`~funicular.results.FormState`), ``report`` an
+    :class:`~funicular.results.OptimizationReport`: ``converged`` (the optimiser met
+    its tolerance and every constraint is met), ``reason`` in words, ``stopped_by``,
+    ``iterations`` (optimiser iterations), and SciPy's own message as
+    ``optimizer_message``. Besides the fields every result reads straight off
+    (:class:`~funicular.results.Result`) and the report's own (``loss``,
+    ``loss_initial``, ``history``, ``evaluations``, ``method``, ``stopped``,
+    ``state_changes``, ``restarts``, ``start_imbalance``), it holds:
 
     Attributes
     ----------
@@ -93,73 +106,36 @@ class Optimization:
         The parameter vector found (the goals file's order).
     parameter_table : list of dict
         Per parameter entry: kind, selection, values, how many sit at a bound.
-    loss_initial, loss : float
-        Loss of the starting and of the final parameters.
-    history : tuple of float
-        Loss of the model's values, then of the target-form start when it was
-        taken, then after each iteration.
     goals : list of dict
         Per goal: kind, weight, loss term, worst error before and after (model units).
     constraints : list of dict
         Per constraint: met or violated, worst item and value, violation.
-    iterations, evaluations : int
-        Optimiser iterations; forward solves.
-    converged : bool
-        The optimiser met its tolerance and every constraint is met.
-    stopped : bool
-        Stopped by the caller (callback or stop flag); the result is the best so far.
-    reason : str
-    method : str
-    seconds : float
-    state_changes : int
-    restarts : int
-        Restarts after a change of state stalled the optimiser.
-    start_kind : str
-        ``"model"`` (the model's values) or ``"target form"`` (the parameters that
-        balance the shape goals' target form, see ``target_start``).
-    start_imbalance : float or None
-        For a target-form start: the out-of-balance force left at the target form,
-        over the load scale (0 when the target is reachable).
     """
 
+    state: FormState
+    report: OptimizationReport
     model: Model
     equilibrium: Any
     parameters: np.ndarray
     parameter_table: list
-    loss_initial: float
-    loss: float
-    history: tuple
     goals: list
     constraints: list
-    iterations: int
-    evaluations: int
-    converged: bool
-    stopped: bool
-    reason: str
-    method: str
-    seconds: float
-    state_changes: int = 0
-    restarts: int = 0
-    start_kind: str = "model"
-    start_imbalance: float | None = None
     design: Design | None = field(default=None, repr=False)
 
-    def to_dict(self) -> dict[str, Any]:
-        """The ``optimization`` block of a result file."""
+    method = _from("report", "method", "The optimiser.")
+    loss_initial = _from("report", "loss_initial", "Loss of the starting parameters.")
+    loss = _from("report", "loss", "Loss of the final parameters.")
+    history = _from("report", "history", "Loss at the start(s) and after each iteration.")
+    evaluations = _from("report", "evaluations", "Forward solves.")
+    stopped = _from("report", "stopped", "Stopped by the caller (the best point so far).")
+    state_changes = _from("report", "state_changes", "Iterations that changed slack springs.")
+    restarts = _from("report", "restarts", "Restarts after a change of state stalled it.")
+    start_imbalance = _from("report", "start_imbalance", "Imbalance of a target-form start.")
+
+    def _details(self) -> dict[str, Any]:
+        """The ``optimization`` block of a result file: the report, and these."""
         return {
-            "method": self.method,
-            "loss_initial": self.loss_initial,
-            "loss": self.loss,
-            "iterations": self.iterations,
-            "evaluations": self.evaluations,
-            "converged": self.converged,
             "stopped": self.stopped,
-            "reason": self.reason,
-            "seconds": self.seconds,
-            "state_changes": self.state_changes,
-            "start": self.start_kind,
-            "start_imbalance": self.start_imbalance,
-            "history": list(self.history),
             "goals": self.goals,
             "constraints": self.constraints,
             "parameters": self.parameter_table,
@@ -236,17 +212,22 @@ def optimize(
     *,
     parameters: Any = None,
     constraints: Any = None,
-    method: str | None = None,
-    max_iterations: int | None = None,
-    tolerance: float | None = None,
+    method: str | None = DEFAULT,
+    max_iterations: int | None = DEFAULT,
+    tolerance: float | None = DEFAULT,
     callback: Callable[[Step], Any] | None = None,
     stop: threading.Event | Callable[[], bool] | None = None,
+    warm_start: Optimization | np.ndarray | None = None,
+    backend: str | None = DEFAULT,
+    blas_threads: int | None = DEFAULT,
+    target_start: bool = DEFAULT,
+    options: OptimizerOptions | None = None,
     start: Optimization | np.ndarray | None = None,
-    backend: str | None = None,
-    blas_threads: int | None = 1,
-    target_start: bool = True,
 ) -> Optimization:
     """Find the parameters whose equilibrium best meets ``goals``.
+
+    The settings are those of :class:`~funicular.options.OptimizerOptions` (where each
+    default is defined): give them as keywords or as ``options``, not both.
 
     Parameters
     ----------
@@ -275,8 +256,8 @@ def optimize(
     stop : threading.Event or callable, optional
         Checked at every evaluation; when set the optimisation ends with the best
         point so far (``stopped`` is True).
-    start : Optimization or (P,) array, optional
-        Warm start: the parameters (and equilibrium) of an earlier optimisation.
+    warm_start : Optimization or (P,) array, optional
+        Go on from here: the parameters (and equilibrium) of an earlier optimisation.
     backend : str, optional
         Sparse back end.
     blas_threads : int or None
@@ -288,23 +269,34 @@ def optimize(
         solve for the parameters that hold that target form in equilibrium — one
         linear least-squares problem (:mod:`funicular.design.target_start`) — and
         start there if its equilibrium has a lower loss than the model's values
-        (``start_kind`` says which start was taken). Ignored with ``start``.
+        (``report.start`` says which start was taken). Ignored with ``warm_start``.
+    options : OptimizerOptions, optional
+        All the settings at once (instead of the keywords).
+    start : Optimization or (P,) array, optional
+        The old name of ``warm_start`` (deprecated).
 
     Returns
     -------
     Optimization
     """
-    with blas_limit(blas_threads, os.cpu_count() or 1):
-        return _optimize(model, (goals, parameters, constraints), method, max_iterations,
-                         tolerance, callback, stop, start, backend, target_start)  # fmt: skip
+    settings = options_from(OptimizerOptions, options, locals())
+    if start is not None:
+        if warm_start is not None:
+            raise ModelError("warm_start and start are one setting: give warm_start only")
+        warnings.warn(
+            "optimize(start=...) is now optimize(warm_start=...)", DeprecationWarning, stacklevel=2
+        )
+        warm_start = start
+    with blas_limit(settings.blas_threads, os.cpu_count() or 1):
+        what = (goals, parameters, constraints)
+        return _optimize(model, what, settings, callback, stop, warm_start)
 
 
-def _optimize(
-    model, what, method, max_iterations, tolerance, callback, stop, start, backend, targeted
-):
+def _optimize(model, what, settings, callback, stop, start):
     started = time.perf_counter()
     design = compile_design(model, *what)  # (goals, parameters, constraints)
-    method = method_name(method or design.method or _default_method(design), "method")
+    method = settings.method or design.method or _default_method(design)
+    method = method_name(method, "method")
     if design.constraints and method in ("L-BFGS-B", "least-squares"):
         raise ModelError(
             "constraints need a constrained optimiser (SLSQP or trust-constr); "
@@ -317,13 +309,10 @@ def _optimize(
                     f"{g.label}: the least-squares method needs every goal to be a sum of "
                     "squares, and a load path is not (use L-BFGS-B)"
                 )
-    iterations = int(design.max_iterations if max_iterations is None else max_iterations)
-    if iterations < 1:
-        raise ModelError(f"max_iterations must be >= 1, got {iterations}")
-    tol = float(design.tolerance if tolerance is None else tolerance)
-    if not tol > 0:
-        raise ModelError(f"tolerance must be > 0, got {tolerance}")
-    problem = DesignProblem(model, design, backend=backend)
+    iterations = settings.max_iterations
+    iterations = int(design.max_iterations if iterations is None else iterations)
+    tol = float(design.tolerance if settings.tolerance is None else settings.tolerance)
+    problem = DesignProblem(model, design, backend=settings.backend)
     p0 = problem.initial()
     if isinstance(start, Optimization):
         if start.equilibrium is not None:
@@ -332,15 +321,17 @@ def _optimize(
     if start is not None:
         p0 = np.asarray(start, float)
         if p0.shape != (problem.size,):
-            raise ModelError(f"start must have shape ({problem.size},), got {p0.shape}")
+            raise ModelError(f"warm_start must have shape ({problem.size},), got {p0.shape}")
         p0 = np.clip(p0, problem.parameters.lower, problem.parameters.upper)
     first = problem.evaluate(p0)
     _check_finite(design, first, "at the start")
     run = _Run(problem, design, first, callback, stop, started)
-    if targeted and start is None:
+    if start is not None:
+        run.start_kind = "warm start"
+    elif settings.target_start:
         p0 = run.take_target_start(p0)
-    reason, success = run.minimize(method, p0, iterations, tol)
-    return _finish(model, design, problem, run, method, reason, success, started)
+    ending = run.minimize(method, p0, iterations, tol)
+    return _finish(model, design, problem, run, method, ending, started)
 
 
 def _default_method(design: Design) -> str:
@@ -496,11 +487,10 @@ class _Run:
             raise StopIteration  # after an iteration: SciPy's own way to end it
 
     # the optimiser ----------------------------------------------------
-    def minimize(self, method: str, p0: np.ndarray, iterations: int, tol: float):
+    def minimize(self, method: str, p0: np.ndarray, iterations: int, tol: float) -> _Ending:
         z = p0 / self.scale
         lower, upper = self.problem.parameters.lower, self.problem.parameters.upper
         bounds = so.Bounds(lower / self.scale, upper / self.scale)
-        reason, success = "", False
         while True:
             budget = iterations - self.iterations
             changes_before = self.state_changes
@@ -511,21 +501,23 @@ class _Run:
             try:
                 res = self._call(method, z, bounds, budget, tol, callback)
             except _Stop:
-                return "stopped by the caller; the result is the best point so far", False
+                return _STOPPED
             if self.stopped:
-                return "stopped by the caller; the result is the best point so far", False
+                return _STOPPED
             z = self.best.p / self.scale
-            reason, success = str(res.message), bool(res.success)
+            message, success = str(res.message), bool(res.success)
             if method == "trust-constr" and res.status in (1, 2):
                 success = True
-            upper_reason = reason.upper()
+            upper_reason = message.upper()
             stalled = not success and ("ABNORMAL" in upper_reason or "LINE SEARCH" in upper_reason)
             if stalled and self.target_met():
-                return (
+                return _Ending(
                     "the target form is an equilibrium of the parameters found (out of balance "
                     f"by {self.imbalance:.1e} of the load scale): every goal is met, and no "
                     "step lowers the loss further",
                     True,
+                    "target_met",
+                    message,
                 )
             if (
                 stalled
@@ -535,7 +527,7 @@ class _Run:
             ):
                 self.restarts += 1  # a change of state broke the curvature model: start afresh
                 continue
-            return reason, success
+            return _ending(message, success, stalled, self.iterations >= iterations, iterations)
 
     def _call(self, method, z, bounds, budget, tol, callback):
         self.problem.evaluate(self.p(z))
@@ -632,6 +624,49 @@ class _Run:
         return _Result(str(res.message), bool(res.status > 0), int(res.status))
 
 
+class _Ending(NamedTuple):
+    """How the optimiser ended: our words, success, the rule, and SciPy's own message."""
+
+    reason: str
+    success: bool
+    stopped_by: str
+    message: str
+
+
+_STOPPED = _Ending(
+    "stopped by the caller; the result is the best point so far", False, "caller", ""
+)
+
+
+def _ending(message: str, success: bool, stalled: bool, spent: bool, bound: int) -> _Ending:
+    """The :class:`_Ending` of an optimiser that returned ``message``, in our words."""
+    if success:
+        return _Ending(
+            "converged: the loss, its gradient or the step fell below the tolerance",
+            True,
+            "converged",
+            message,
+        )
+    if spent:
+        return _Ending(
+            f"not converged within max_iterations ({bound})", False, "max_iterations", message
+        )
+    if stalled:
+        return _Ending(
+            "stalled: the line search found no lower loss (the loss is not smooth there, or "
+            "the tolerance is below its round-off)",
+            False,
+            "optimizer",
+            message,
+        )
+    return _Ending(
+        "the optimiser gave up short of its tolerance (its message says why)",
+        False,
+        "optimizer",
+        message,
+    )
+
+
 class _Budget(Exception):
     """The least-squares iterations reached their bound."""
 
@@ -642,7 +677,7 @@ class _Result(NamedTuple):
     status: int
 
 
-def _finish(model, design, problem, run, method, reason, success, started) -> Optimization:
+def _finish(model, design, problem, run, method, ending, started) -> Optimization:
     from ..solvers.static import solve
 
     best = run.best
@@ -654,6 +689,7 @@ def _finish(model, design, problem, run, method, reason, success, started) -> Op
     equilibrium = solve(optimised, positions=warm, backend=problem.forward.backend)
     constraints = [c.report(last.quantities) for c in design.constraints]
     met = all(c["met"] for c in constraints)
+    reason = ending.reason
     if run.state_changes:
         reason += (
             f" ({run.state_changes} iteration(s) changed which springs are slack"
@@ -663,26 +699,34 @@ def _finish(model, design, problem, run, method, reason, success, started) -> Op
     if not met:
         bad = [str(c["constraint"]) for c in constraints if not c["met"]]
         reason += "; constraint(s) violated: " + ", ".join(bad)
+    report = OptimizationReport(
+        converged=bool(ending.success and met and not run.stopped),
+        reason=reason,
+        iterations=run.iterations,
+        residual=equilibrium.residual,
+        relative_residual=equilibrium.relative_residual,
+        seconds=time.perf_counter() - started,
+        backend=equilibrium.backend,
+        stopped_by="caller" if run.stopped else ending.stopped_by,
+        method=method,
+        loss_initial=run.first.loss,
+        loss=last.loss,
+        history=tuple(run.history),
+        evaluations=problem.evaluations,
+        optimizer_message=ending.message,
+        state_changes=run.state_changes,
+        restarts=run.restarts,
+        start=run.start_kind,
+        start_imbalance=run.imbalance,
+    )
     return Optimization(
+        state=equilibrium.state,
+        report=report,
         model=optimised,
         equilibrium=equilibrium,
         parameters=best.p.copy(),
         parameter_table=design.parameters.table(best.p),
-        loss_initial=run.first.loss,
-        loss=last.loss,
-        history=tuple(run.history),
         goals=_goal_report(design, run.first, last),
         constraints=constraints,
-        iterations=run.iterations,
-        evaluations=problem.evaluations,
-        converged=bool(success and met and not run.stopped),
-        stopped=run.stopped,
-        reason=reason,
-        method=method,
-        seconds=time.perf_counter() - started,
-        state_changes=run.state_changes,
-        restarts=run.restarts,
-        start_kind=run.start_kind,
-        start_imbalance=run.imbalance,
         design=design,
     )
