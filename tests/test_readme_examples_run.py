@@ -30,7 +30,7 @@ def documented_output(block: str) -> str:
 
 
 def test_every_main_use_has_an_example_that_shows_its_output():
-    assert len(BLOCKS) == 7
+    assert len(BLOCKS) == 8
     for block in BLOCKS:
         assert documented_output(block).count("\n") >= block.count("\nprint(") >= 1
 

@@ -33,6 +33,12 @@ _LAZY = {
     "loss_and_gradient": "funicular.design",
     "optimize": "funicular.design",
     "simulate": "funicular.solvers.dynamics",
+    "Simulation": "funicular.solvers.dynamics",
+    "Result": "funicular.results",
+    "Report": "funicular.results",
+    "NewtonOptions": "funicular.options",
+    "DynamicsOptions": "funicular.options",
+    "OptimizerOptions": "funicular.options",
 }
 # the goal, parameter and constraint classes optimize takes
 _DESIGN = (

@@ -496,19 +496,27 @@ def add_solver_options(p: argparse.ArgumentParser) -> None:
     """``--tolerance``, ``--max-iterations``, ``--backend``, ``--start``, ``--tension-only``
     (solve, run)."""
     from ..linalg import BACKENDS
+    from ..options import NewtonOptions
     from ..solvers.starts import STARTS
 
+    default = NewtonOptions()
     p.add_argument(
-        "--tolerance", type=positive_float, default=1e-9, help="relative residual (default 1e-9)"
+        "--tolerance",
+        type=positive_float,
+        default=default.tolerance,
+        help=f"relative residual (default {default.tolerance:g})",
     )
     p.add_argument(
-        "--max-iterations", type=positive_int, default=500, help="iteration bound (default 500)"
+        "--max-iterations",
+        type=positive_int,
+        default=default.max_iterations,
+        help=f"iteration bound (default {default.max_iterations})",
     )
     p.add_argument("--backend", choices=BACKENDS, help="sparse solver back end")
     p.add_argument(
         "--start",
         choices=STARTS,
-        default="drawn",
+        default=default.start,
         help="start from the drawn form (default) or from the drawn plan with the network's "
         "force-density sag (faster for soft nets; may end in another equilibrium where a "
         "net has several, and the report says when the answer is provably the lowest)",
@@ -604,6 +612,7 @@ def solve_and_report(model: Model, args):
     printed before solving, the summary after. The options were checked by
     their types (:func:`add_solver_options`).
     """
+    from ..options import NewtonOptions
     from ..solvers.static import solve
     from ..statics.determinacy import determinacy_summary
 
@@ -617,14 +626,13 @@ def solve_and_report(model: Model, args):
     print(f"as drawn, {line}" + (f"\n{warning}" if warning else ""), flush=True)
     progress = Progress("solving", lines=bool(getattr(args, "progress", False)))
     try:
-        result = solve(
-            model,
+        options = NewtonOptions(
             tolerance=args.tolerance,
             max_iterations=args.max_iterations,
             backend=args.backend,
-            progress=progress,
-            start=getattr(args, "start", "drawn"),
+            start=getattr(args, "start", NewtonOptions.start),
         )
+        result = solve(model, options=options, progress=progress)
     finally:
         progress.close()
     print(format_summary(model, result))
