@@ -116,12 +116,13 @@ def standing_result(model: Model, result: Any) -> tuple[Model, Any]:
     energy = 0.5 * float(np.sum(k * (lengths - up.springs_rest_lengths) ** 2))
     energy -= float(np.sum(np.where(up.fixed, 0.0, up.external_forces * x)))
     residual = float(np.abs(residuals).max(initial=0.0))
-    record = result._replace(
-        positions=x,
-        forces=forces,
-        lengths=lengths,
-        reactions=particles_reactions(up, x),
-        residuals=residuals,
+    from dataclasses import replace
+
+    from ..results import FormState
+
+    state = FormState(x, forces, lengths, particles_reactions(up, x), residuals)
+    report = replace(
+        result.report,
         residual=residual,
         relative_residual=residual / load_scale(up),
         stable=False,
@@ -131,7 +132,7 @@ def standing_result(model: Model, result: Any) -> tuple[Model, Any]:
         ),
         energy=energy,
     )
-    return up, record
+    return up, replace(result, state=state, report=report)
 
 
 def _companion_three_bar(model: Model) -> tuple[str, Model]:
