@@ -42,7 +42,10 @@ from funicular.solvers.dynamics import (
         ({"kinetic_damping": "yes"}, "kinetic_damping must be true or false, got 'yes'"),
         ({"progress": 3}, "progress must be callable, got int"),
         ({"stop": {"max_time": 1}}, "stop must be a StopRules, got dict"),
-        ({"state": (np.zeros((7, 3)),) * 2}, "state must be a State, got tuple"),
+        (
+            {"warm_start": (np.zeros((7, 3)),) * 2},
+            "warm_start must be a State or a Simulation, got tuple",
+        ),
         ({"dt": 1e300}, "dt must be at most 1e+30 (its square enters the step), got 1e+300"),
         ({"blas_threads": 0}, "blas_threads must be an integer >= 1 or None, got 0"),
         ({"factor_threads": 1.5}, "factor_threads must be an integer >= 1 or None, got 1.5"),

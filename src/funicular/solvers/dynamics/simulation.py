@@ -505,7 +505,10 @@ def simulate(
     model.validate()
     recorder = Recorder(record_every, record_times)
     scheme = make_integrator(model, options=settings)
-    state = State.of(model.positions) if warm_start is None else check_state(warm_start, model)
+    if warm_start is None:
+        state = State.of(model.positions)
+    else:
+        state = check_state(warm_start, model, "warm_start")
     return run_steps(
         scheme,
         state,
@@ -529,30 +532,30 @@ def _renamed(warm_start: Any, state: Any) -> Any:
     return state
 
 
-def check_state(state: State | Simulation | FormState, model: Model) -> State:
+def check_state(state: State | Simulation | FormState, model: Model, name: str = "state") -> State:
     """``state`` as a read-only State of ``model``'s shape, or :class:`ModelError`.
 
     A :class:`Simulation` gives its last state; a :class:`~funicular.results.FormState`
-    with velocities and a time is one as well.
+    with velocities and a time is one as well. Messages name the setting ``name``.
     """
     if isinstance(state, Simulation):
         state = state.state
     if isinstance(state, FormState) and state.velocities is not None and state.time is not None:
         state = State(state.positions, state.velocities, state.time)
     if not isinstance(state, State):
-        raise ModelError(f"state must be a State, got {type(state).__name__}")
+        raise ModelError(f"{name} must be a State or a Simulation, got {type(state).__name__}")
     x = np.asarray(state.positions, float)
     v = np.asarray(state.velocities, float)
     shape = (model.n_particles, 3)
     if x.shape != shape or v.shape != shape:
         raise ModelError(
-            f"state must hold positions and velocities of shape {shape}, "
+            f"{name} must hold positions and velocities of shape {shape}, "
             f"got {x.shape} and {v.shape}"
         )
     bad = ~(np.isfinite(x).all(axis=1) & np.isfinite(v).all(axis=1))
     if bad.any():
         i = int(np.argmax(bad))
-        raise ModelError(f"state: particle {i} has a non-finite position or velocity")
+        raise ModelError(f"{name}: particle {i} has a non-finite position or velocity")
     if not _validate.is_number(state.time) or not math.isfinite(float(state.time)):
-        raise ModelError(f"state: time must be finite, got {state.time!r}")
+        raise ModelError(f"{name}: time must be finite, got {state.time!r}")
     return State.of(x, v, float(state.time))
