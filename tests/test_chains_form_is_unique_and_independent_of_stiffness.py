@@ -45,6 +45,6 @@ def test_the_form_is_unique_from_a_different_start():
     free = ~model.fixed[:, 2]
     start[free, 0] += rng.normal(0.0, 0.5, free.sum())
     start[free, 2] -= rng.uniform(0.0, 3.0, free.sum())
-    second = solve(model, positions=start)
+    second = solve(model, warm_start=start)
     assert second.converged and second.stable
     assert np.abs(first.positions - second.positions).max() < 1e-8 * 12.0

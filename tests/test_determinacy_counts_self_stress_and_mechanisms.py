@@ -142,7 +142,7 @@ def test_adding_self_stress_keeps_the_form_in_equilibrium():
     np.testing.assert_allclose(forces, r.forces + 25.0 * d.self_stress[:, 0], atol=1e-12)
     np.testing.assert_allclose(springs_forces(prestressed, r.positions), forces, rtol=1e-9)
     # the prestressed model stays where it is when solved again
-    again = solve(prestressed, positions=r.positions)
+    again = solve(prestressed, warm_start=r.positions)
     assert again.converged and again.iterations == 0
 
 

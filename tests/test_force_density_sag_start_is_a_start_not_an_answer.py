@@ -94,9 +94,9 @@ def test_bad_starts_are_named():
         solve(m, start="sagged")
     assert str(info.value) == "start must be 'drawn' or 'force-density', got 'sagged'"
     with pytest.raises(ValueError) as info:
-        solve(m, start="force-density", positions=m.positions)
+        solve(m, start="force-density", warm_start=m.positions)
     assert str(info.value) == (
-        "start='force-density' and positions are two starts: give one of them, not both"
+        "start='force-density' and warm_start are two starts: give one of them, not both"
     )
 
 

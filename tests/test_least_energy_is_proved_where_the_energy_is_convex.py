@@ -110,7 +110,7 @@ def test_a_net_marked_lowest_is_found_from_any_start_and_nothing_is_lower(n, see
     assert np.all(r.forces >= 0)
     rng = np.random.default_rng(seed)
     start = model.positions + rng.normal(scale=0.5, size=model.positions.shape) * ~model.fixed
-    other = solve(model, positions=start)
+    other = solve(model, warm_start=start)
     assert other.converged
     assert other.energy == pytest.approx(r.energy, rel=1e-9, abs=1e-9)
     np.testing.assert_allclose(other.positions, r.positions, atol=1e-6 * n)

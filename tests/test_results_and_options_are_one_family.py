@@ -252,9 +252,9 @@ def test_a_force_density_model_refuses_an_iteration_setting_by_name(name):
 def test_a_force_density_model_refuses_a_start_form_and_reports_its_real_stability():
     model = build("cable-net")
     with pytest.raises(ModelError) as info:
-        solve(model, positions=model.positions)
+        solve(model, warm_start=model.positions)
     assert str(info.value) == (
-        "positions does not apply to a force-density model: it is linear, and one "
+        "warm_start does not apply to a force-density model: it is linear, and one "
         "factorisation finds its form from any start"
     )
     result = solve(model)  # the defaults given are no settings
@@ -274,14 +274,27 @@ def force_density_and_elastic():
 @pytest.mark.parametrize(
     ("positions", "message"),
     [
-        (np.zeros((2, 3)), "positions must have shape (4, 3), got (2, 3)"),
-        (np.full((4, 3), np.nan), "positions: particle 0 has a non-finite position"),
-        ("here", "positions must be numbers, got str"),
+        (np.zeros((2, 3)), "warm_start must have shape (4, 3), got (2, 3)"),
+        (np.full((4, 3), np.nan), "warm_start: particle 0 has a non-finite position"),
+        ("here", "warm_start must be numbers, got str"),
     ],
 )
 def test_bad_positions_are_a_model_error_with_one_message_on_every_model_kind(
     model, positions, message
 ):
     with pytest.raises(ModelError) as info:
-        solve(model, positions=positions)
+        solve(model, warm_start=positions)
     assert str(info.value) == message
+
+
+def test_an_earlier_answer_is_a_warm_start_and_the_old_keyword_still_works():
+    model = chain(6)
+    first = solve(model)
+    again = solve(model, warm_start=first)
+    assert again.iterations == 0 and again.converged
+    with pytest.warns(DeprecationWarning, match=r"solve\(warm_start=\.\.\.\)"):
+        old = solve(model, positions=first.positions)
+    np.testing.assert_array_equal(old.positions, again.positions)
+    with pytest.raises(ModelError) as info:
+        solve(model, warm_start=first, positions=first.positions)
+    assert str(info.value) == "warm_start and positions are one setting: give warm_start only"

@@ -117,8 +117,8 @@ def test_loads_beyond_the_springs_round_off_never_report_converged(g):
 
 
 def test_bad_solver_arguments_are_refused():
-    with pytest.raises(ValueError, match="positions must have shape"):
-        solve(chain(3), positions=np.zeros((2, 3)))
+    with pytest.raises(ValueError, match="warm_start must have shape"):
+        solve(chain(3), warm_start=np.zeros((2, 3)))
 
 
 @pytest.mark.parametrize(

@@ -118,7 +118,7 @@ def _lengthened(model: Model, positions, diagram, why_none: str, text: str):
     other = model.replace(springs_rest_lengths=rest, validate=False)
     if not other.springs_rest_lengths[s] > 0:
         raise ModelError(f"--lengthen leaves spring {s} no positive rest length")
-    result = solve(other, positions=positions)
+    result = solve(other, warm_start=positions)
     if not result.converged:
         raise ModelError(f"the lengthened network has no equilibrium: {result.reason}")
     from ..statics.graphic import force_diagram

@@ -252,7 +252,7 @@ class Forward:
         result = solve(
             model,
             tolerance=min(1e-9, 100 * self.tolerance),
-            positions=None if start is None else model.positions,
+            warm_start=None if start is None else model.positions,
             backend=_backend_for_repeats(self.backend),
             factor_threads=1,  # one of many small solves in a row (see _backend_for_repeats)
             check_stability=False,

@@ -686,7 +686,7 @@ def _finish(model, design, problem, run, method, ending, started) -> Optimizatio
     values = design.parameters.written(model, last.values)
     optimised = model_with(model, values, last.state.positions)
     warm = None if optimised.is_force_density else last.state.positions  # linear: no start
-    equilibrium = solve(optimised, positions=warm, backend=problem.forward.backend)
+    equilibrium = solve(optimised, warm_start=warm, backend=problem.forward.backend)
     constraints = [c.report(last.quantities) for c in design.constraints]
     met = all(c["met"] for c in constraints)
     reason = ending.reason

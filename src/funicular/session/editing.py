@@ -291,6 +291,7 @@ class Editor:
             "structure",
             "start",
             "options",
+            "warm_start",
         }
         for name in options:
             if name not in names:

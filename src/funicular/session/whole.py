@@ -120,7 +120,7 @@ class SolveStatic(Edit):
                 outcome["result"] = solve(
                     w.model,
                     # a force-density model is linear: it takes no start
-                    positions=None if w.model.is_force_density else np.array(w.positions),
+                    warm_start=None if w.model.is_force_density else np.array(w.positions),
                     **{**self.options, "progress": progress},
                 )
             except BaseException as exc:  # handed to the session's thread below

@@ -43,6 +43,7 @@ from __future__ import annotations
 import math
 import os
 import time
+import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -232,7 +233,7 @@ def solve(
     *,
     tolerance: float = DEFAULT,
     max_iterations: int = DEFAULT,
-    positions: np.ndarray | None = None,
+    warm_start: np.ndarray | Equilibrium | None = None,
     structure: Structure | None = None,
     backend: str | None = DEFAULT,
     progress: Callable[[int, float], None] | None = None,
@@ -242,13 +243,14 @@ def solve(
     factor_threads: int | None = DEFAULT,
     start: str = DEFAULT,
     options: NewtonOptions | None = None,
+    positions: np.ndarray | None = None,
 ) -> Equilibrium:
     """Find the static equilibrium (the hanging form) of ``model``.
 
     The settings are those of :class:`~funicular.options.NewtonOptions` (where each
     default is defined): give them as keywords or as ``options``, not both. A model
     whose springs are all force-density springs is linear, and the settings of the
-    iteration do not apply to it: ``positions``, ``tolerance``, ``max_iterations``,
+    iteration do not apply to it: ``warm_start``, ``tolerance``, ``max_iterations``,
     ``check_stability``, ``continuation`` and ``start`` other than their defaults are
     refused by name.
 
@@ -261,8 +263,9 @@ def solve(
     max_iterations : int
         Bound on Newton iterations, all stages together (default 500). The
         solver never runs longer.
-    positions : (n, 3) float, optional
-        Start (default: the model's drawn positions).
+    warm_start : (n, 3) float or Equilibrium, optional
+        Start from this form, or from an earlier answer's (default: the model's drawn
+        positions, or the form ``start`` names).
     structure : Structure, optional
         Reuse a structure built for this topology.
     backend : {"pardiso", "cholmod", "superlu"}, optional
@@ -301,6 +304,8 @@ def solve(
         ``least_energy`` in the answer says when it is provably the lowest of them all.
     options : NewtonOptions, optional
         All the settings at once (instead of the keywords).
+    positions : (n, 3) float, optional
+        The old name of ``warm_start`` (deprecated).
 
     Returns
     -------
@@ -314,7 +319,7 @@ def solve(
     ------
     ModelError
         A setting is out of range or does not apply to the model (the message names
-        it), or ``positions`` are not a form of the model.
+        it), or ``warm_start`` is not a form of the model.
 
     Examples
     --------
@@ -333,11 +338,22 @@ def solve(
     (True, True, True)
     """
     settings = options_from(NewtonOptions, options, locals())
+    name = "warm_start"
     if positions is not None:
-        positions = _checked_positions(model, positions)
+        if warm_start is not None:
+            raise ModelError("warm_start and positions are one setting: give warm_start only")
+        warnings.warn(
+            "solve(positions=...) is now solve(warm_start=...)", DeprecationWarning, stacklevel=2
+        )
+        warm_start, name = positions, "positions"
+    if isinstance(warm_start, Result):
+        warm_start = warm_start.state.positions
+    positions = None
+    if warm_start is not None:
+        positions = _checked_positions(model, warm_start, name)
         if settings.start != "drawn":
             raise ModelError(
-                f"start={settings.start!r} and positions are two starts: give one of them, not both"
+                f"start={settings.start!r} and {name} are two starts: give one of them, not both"
             )
     factor_threads = settings.factor_threads
     if factor_threads is None:
@@ -345,7 +361,7 @@ def solve(
         factor_threads = (os.cpu_count() or 1) if free >= _PARALLEL_FROM else 1
     cores = factor_threads
     if model.is_force_density:  # linear: one factorisation, no start, no iteration
-        _refuse_iteration_settings(settings, positions)
+        _refuse_iteration_settings(settings, None if positions is None else name)
         with blas_limit(settings.blas_threads, cores):
             return _solve_force_density(model, backend=settings.backend)
     factorizer = Factorizer(settings.backend)  # its library loaded before the limit: limited alike
@@ -360,22 +376,24 @@ def solve(
         )
 
 
-def _checked_positions(model: Model, positions: np.ndarray) -> np.ndarray:
-    """``positions`` as a float copy of shape (n, 3), or :class:`ModelError` (every model kind)."""
+def _checked_positions(model: Model, positions: Any, name: str) -> np.ndarray:
+    """``positions`` as a float copy of shape (n, 3), or :class:`ModelError` naming ``name``
+    (the same on every model kind)."""
     try:
         x = np.array(positions, dtype=float, copy=True)
     except (TypeError, ValueError):
-        raise ModelError(f"positions must be numbers, got {type(positions).__name__}") from None
+        raise ModelError(f"{name} must be numbers, got {type(positions).__name__}") from None
     if x.shape != model.positions.shape:
-        raise ModelError(f"positions must have shape {model.positions.shape}, got {x.shape}")
+        raise ModelError(f"{name} must have shape {model.positions.shape}, got {x.shape}")
     if not np.isfinite(x).all():
         i = int(np.argmax(~np.isfinite(x).all(axis=1)))
-        raise ModelError(f"positions: particle {i} has a non-finite position")
+        raise ModelError(f"{name}: particle {i} has a non-finite position")
     return x
 
 
 #: Why each setting of the iteration does not apply to a force-density model.
 _NOT_FOR_FORCE_DENSITY = {
+    "warm_start": "it is linear, and one factorisation finds its form from any start",
     "positions": "it is linear, and one factorisation finds its form from any start",
     "tolerance": "one factorisation solves it to round-off, with no iterations to stop",
     "max_iterations": "one factorisation solves it, with no iterations to bound",
@@ -385,11 +403,12 @@ _NOT_FOR_FORCE_DENSITY = {
 }
 
 
-def _refuse_iteration_settings(settings: NewtonOptions, positions: np.ndarray | None) -> None:
-    """Refuse, by name, a setting the linear force-density solve would ignore."""
+def _refuse_iteration_settings(settings: NewtonOptions, start_form: str | None) -> None:
+    """Refuse, by name, a setting the linear force-density solve would ignore
+    (``start_form``: the keyword a start form was given by, if one was)."""
     given = [name for name in settings.changed() if name in _NOT_FOR_FORCE_DENSITY]
-    if positions is not None:
-        given.insert(0, "positions")
+    if start_form is not None:
+        given.insert(0, start_form)
     if given:
         name = given[0]
         raise ModelError(

@@ -335,7 +335,7 @@ def length_true(
     target = design_lengths(model, lengths)
     solve_tol = max(tolerance / 100.0, 1e-13) if solve_tolerance is None else solve_tolerance
     current = model.copy()
-    result = solve(current, positions=positions, tolerance=solve_tol, **options)
+    result = solve(current, warm_start=positions, tolerance=solve_tol, **options)
     history: list[float] = []
     reason = ""
     iterations = 0
@@ -365,7 +365,7 @@ def length_true(
                 why = "a spring would need a non-positive rest length"
             if not why:
                 current.springs_rest_lengths = rest
-                result = solve(current, positions=x, tolerance=solve_tol, **options)
+                result = solve(current, warm_start=x, tolerance=solve_tol, **options)
                 note = f"force-density Newton ({steps} iterations); "
                 continue
             note = f"force-density Newton failed ({why}); "
@@ -390,7 +390,7 @@ def length_true(
         rest = mixer.step(current.springs_rest_lengths, rest)
         current.springs_rest_lengths = rest
         iterations += 1
-        result = solve(current, positions=result.positions, tolerance=solve_tol, **options)
+        result = solve(current, warm_start=result.positions, tolerance=solve_tol, **options)
     converged = bool(settled and history[-1] <= tolerance)
     return LengthTrue(
         current, result, target, history[-1], converged, iterations, tuple(history), note + reason

@@ -128,7 +128,7 @@ def tension_only(model: Model) -> Model:
 
 
 def _solve(model: Model, positions: np.ndarray | None, options: dict) -> Any:
-    return solve(model, positions=positions, **options)
+    return solve(model, warm_start=positions, **options)
 
 
 def solve_tension_only(model: Model, *, before: Any = None, **options: Any) -> Remedy:

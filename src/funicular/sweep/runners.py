@@ -87,7 +87,7 @@ def _solve_task(plan: SweepPlan, task: Sequence[int], forms: bool, results: bool
                 "max_iterations": plan.max_iterations,
                 "factor_threads": 1,
             }
-            result = solve(model, positions=start, structure=structure, **kwargs)
+            result = solve(model, warm_start=start, structure=structure, **kwargs)
             warm = start is not None
             if warm and not result.converged:
                 result = solve(model, structure=structure, **kwargs)
