@@ -290,6 +290,8 @@ class Editor:
             "positions",
             "structure",
             "start",
+            "options",
+            "warm_start",
         }
         for name in options:
             if name not in names:

@@ -42,11 +42,12 @@ import scipy.sparse.linalg as spla
 from .._validate import LARGEST, SMALLEST
 from ..errors import ModelError, quote
 from ..model import COMPRESSION_ONLY, TENSION_ONLY, Model
-from ..solvers.static import MAX_TOLERANCE, solve, tolerance_bound_message
+from ..options import MAX_TOLERANCE, tolerance_bound_message
+from ..solvers.static import solve
 
 __all__ = ["LENGTH_ERROR_MEANING", "LengthTrue", "design_lengths", "length_true", "scaled_lengths"]
 
-#: Why a length tolerance above :data:`funicular.solvers.static.MAX_TOLERANCE` is refused.
+#: Why a length tolerance above :data:`funicular.options.MAX_TOLERANCE` is refused.
 LENGTH_ERROR_MEANING = "a relative length error above that is not length-true"
 
 NEWTON_FROM = 1e-3  # "auto" switches to Newton once the length error is this small
@@ -343,7 +344,7 @@ def length_true(
     target = design_lengths(model, lengths)
     solve_tol = max(tolerance / 100.0, 1e-13) if solve_tolerance is None else solve_tolerance
     current = model.copy()
-    result = solve(current, positions=positions, tolerance=solve_tol, **options)
+    result = solve(current, warm_start=positions, tolerance=solve_tol, **options)
     history: list[float] = []
     reason = ""
     iterations = 0
@@ -373,7 +374,7 @@ def length_true(
                 why = "a spring would need a non-positive rest length"
             if not why:
                 current.springs_rest_lengths = rest
-                result = solve(current, positions=x, tolerance=solve_tol, **options)
+                result = solve(current, warm_start=x, tolerance=solve_tol, **options)
                 note = f"force-density Newton ({steps} iterations); "
                 continue
             note = f"force-density Newton failed ({why}); "
@@ -398,7 +399,7 @@ def length_true(
         rest = mixer.step(current.springs_rest_lengths, rest)
         current.springs_rest_lengths = rest
         iterations += 1
-        result = solve(current, positions=result.positions, tolerance=solve_tol, **options)
+        result = solve(current, warm_start=result.positions, tolerance=solve_tol, **options)
     converged = bool(settled and history[-1] <= tolerance)
     return LengthTrue(
         current, result, target, history[-1], converged, iterations, tuple(history), note + reason

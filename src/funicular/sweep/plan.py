@@ -267,7 +267,7 @@ def _check_options(mode, vary, samples, seed, chain, tolerance, max_iterations, 
     _positive_count(max_iterations, "max_iterations")
     if not (_validate.is_number(tolerance) and math.isfinite(tolerance) and tolerance > 0):
         raise ModelError(f"tolerance must be > 0, got {tolerance!r}")
-    from ..solvers.static import MAX_TOLERANCE, tolerance_bound_message
+    from ..options import MAX_TOLERANCE, tolerance_bound_message
 
     if tolerance > MAX_TOLERANCE:
         raise ModelError(f"tolerance {tolerance_bound_message(float(tolerance))}")
