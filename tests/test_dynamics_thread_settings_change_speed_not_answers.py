@@ -37,12 +37,8 @@ def test_the_fall_is_the_same_with_every_thread_setting(backend):
 
 
 def session_integrator(session):
-    """The integrator a session steps with, under its current or its earlier name."""
-    for attribute in ("integrator", "_integrator", "_stepper"):
-        found = getattr(session, attribute, None)
-        if found is not None and hasattr(found, "blas_threads"):
-            return found
-    raise AttributeError("this Session does not expose its integrator")
+    """The integrator a session's loop steps with (the session coordinates the loop)."""
+    return session._loop.stepper
 
 
 def test_a_session_passes_its_thread_settings_to_the_step():

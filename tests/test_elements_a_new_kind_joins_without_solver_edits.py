@@ -323,16 +323,15 @@ def test_a_kind_that_is_not_convex_never_passes_its_exact_hessian_off_as_semi_de
     # a compressed two-point spring: its exact Hessian is indefinite, so the Newton step
     # must not offer it as the "pd" fallback (the springs' own test is their compression)
     from funicular.linalg import Factorizer
-    from funicular.solvers._newton import Budget, DampedNewton
+    from funicular.solvers._newton import Budget, DampedNewton, NewtonRun
 
     b = ModelBuilder()
     top = b.add_particle([0.0, 0.0, 0.0], mass=0.0, fixed=True)
     p = b.add_particle([0.2, 0.0, -0.5], mass=1.0)
     model = with_elements(b.build(), TwoPointSprings([[top, p]], [10.0], [1.0]))
     problem = Problem(model, structure_of(model))
-    run = DampedNewton(
-        problem, model.positions, 1e-9, Budget(10), Factorizer(), None, [], False, None
-    )
+    settings = NewtonRun(1e-9, Budget(10), Factorizer(), None, [])
+    run = DampedNewton(problem, model.positions, settings, False, None)
     h_exact, h_pd = run.hessians()
     assert np.linalg.eigvalsh(problem.structure.matrix(h_exact).toarray()).min() < 0
     assert h_pd is None  # made with treatment "pd" when the exact one fails

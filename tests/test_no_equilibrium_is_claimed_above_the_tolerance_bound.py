@@ -9,6 +9,8 @@ verified stable or of least energy, by the solver or by the report.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -103,7 +105,10 @@ def test_the_report_claims_nothing_for_an_answer_above_the_bound_from_any_route(
     model, result, x = far_from_equilibrium()
     honest = result.equilibrium(x, True, "converged", True, "verified: positive definite")
     # an answer that claims everything, however it was made (another route, a file)
-    claims = honest._replace(converged=True, stable=True, least_energy=True, reason="converged")
+    claimed = dataclasses.replace(
+        honest.report, converged=True, stable=True, least_energy=True, reason="converged"
+    )
+    claims = dataclasses.replace(honest, report=claimed)
     report = format_summary(model, claims)
     first = report.splitlines()[0]
     assert first == (
