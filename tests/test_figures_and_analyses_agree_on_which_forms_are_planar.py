@@ -33,7 +33,7 @@ def v_model(off_plane: float) -> Model:
 
 @given(fraction=st.floats(0.0, 0.99) | st.floats(1.01, 1e6))
 def test_plane_axes_and_planar_axes_agree_either_side_of_the_tolerance(fraction):
-    x = v_model(0.0).positions
+    x = v_model(0.0).positions.copy()
     x[1, 1] = fraction * PLANE_RTOL * 2.0  # the form's size is 2 (x from -1 to 1)
     planar = fraction < 1.0
     assert plane_axes(x) == ((0, 2) if planar else (0, 1, 2))
