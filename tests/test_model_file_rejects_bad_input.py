@@ -212,7 +212,7 @@ def mutate(doc, data):
     return doc
 
 
-# An independent reading of the rules the README's "The model file" states: the items a
+# An independent reading of the rules docs/files.md's "The model file" states: the items a
 # document breaks, each named as the loader's messages name it ("particle 2", "spring 0",
 # "'gravity'", "the model's extent", ...). A document is a valid model when it breaks none.
 
