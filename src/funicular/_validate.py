@@ -215,3 +215,39 @@ def force_density_exclusive(s: int, given: dict[str, Any]) -> None:
                 f"(a force-density spring has force q·l and no rest length), "
                 f"got {key}={quote(value)}"
             )
+
+
+def check_drag(drag: float) -> float:
+    """A drag coefficient must be a finite number >= 0."""
+    value = number(drag, "drag")
+    if value < 0:
+        raise ModelError(f"drag must be a finite number >= 0, got {drag!r}")
+    return value
+
+
+MAX_DT = 1e30  # dt² multiplies stiffnesses in the implicit step: keep it far from overflow
+
+
+def check_dt(dt: float) -> float:
+    """A time step must be a finite number > 0 and at most ``MAX_DT``.
+
+    The implicit step works with ``dt²`` times stiffnesses and ``masses / dt²``; the
+    bound keeps both finite for every model the model checks admit.
+    """
+    value = number(dt, "dt")
+    if value <= 0:
+        raise ModelError(f"dt must be a finite number > 0, got {dt!r}")
+    if value > MAX_DT:
+        raise ModelError(f"dt must be at most {MAX_DT:g} (its square enters the step), got {dt!r}")
+    return value
+
+
+def check_count(value: int, name: str) -> int:
+    """An integer >= 1 (``max_substeps``, ``record_every``), else :class:`ModelError`."""
+    if (
+        isinstance(value, (bool, np.bool_))
+        or not isinstance(value, (int, np.integer))
+        or int(value) < 1
+    ):
+        raise ModelError(f"{name} must be an integer >= 1, got {value!r}")
+    return int(value)

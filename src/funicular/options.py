@@ -30,14 +30,17 @@ from typing import Any, TypeVar
 
 import numpy as np
 
+from ._validate import check_count, check_drag, check_dt
 from .errors import ModelError
 
 __all__ = [
     "DEFAULT",
     "MAX_TOLERANCE",
+    "METHODS",
     "DynamicsOptions",
     "NewtonOptions",
     "OptimizerOptions",
+    "method_name",
     "options_from",
     "tolerance_bound_message",
 ]
@@ -45,6 +48,39 @@ __all__ = [
 #: The largest relative residual that can still mean equilibrium. A tolerance above it is
 #: refused, and no answer above it is reported converged, stable or of least energy.
 MAX_TOLERANCE = 1e-2
+
+
+#: The optimisers design by goals can run (:class:`OptimizerOptions`, the goals file).
+METHODS = ("L-BFGS-B", "SLSQP", "trust-constr", "least-squares")
+
+
+def method_name(value: Any, label: str = "'method'") -> str:
+    """The name of an optimiser given in any case (l-bfgs-b, slsqp, trust-constr, least-squares)."""
+    if isinstance(value, str):
+        for name in METHODS:
+            if value.lower() == name.lower():
+                return name
+    raise ModelError(
+        f"{label}: unknown optimiser {value!r}; expected one of "
+        + ", ".join(repr(m) for m in METHODS)
+    )
+
+
+#: Where a static solve starts when no form is given (:func:`funicular.solve`'s ``start``).
+STARTS = ("drawn", "force-density")
+
+#: The time integrators by name, the default first (their classes:
+#: :data:`funicular.solvers.dynamics.INTEGRATOR_CLASSES`, which hold the same names).
+INTEGRATORS = ("implicit", "rk4", "semi-implicit")
+
+
+def check_integrator(name: str) -> str:
+    """Return ``name`` if it is a known integrator, else raise :class:`ModelError`."""
+    if not isinstance(name, str) or name not in INTEGRATORS:
+        raise ModelError(
+            f"unknown integrator {name!r}; use " + ", ".join(repr(i) for i in INTEGRATORS)
+        )
+    return name
 
 
 def tolerance_bound_message(
@@ -174,8 +210,6 @@ class NewtonOptions(_Options):
     factor_threads: int | None = None
 
     def _checked(self) -> dict[str, Any]:
-        from .solvers.starts import STARTS
-
         tolerance, bound = self.tolerance, self.max_iterations
         if not (_is_number(tolerance) and math.isfinite(tolerance) and tolerance > 0):
             raise ModelError(f"tolerance must be a positive number, got {tolerance!r}")
@@ -230,8 +264,6 @@ class DynamicsOptions(_Options):
     factor_threads: int | None = None
 
     def _checked(self) -> dict[str, Any]:
-        from .solvers.dynamics.schemes import check_integrator
-        from .solvers.dynamics.system import check_count, check_drag, check_dt
 
         return {
             "integrator": check_integrator(self.integrator),
@@ -275,8 +307,6 @@ class OptimizerOptions(_Options):
     target_start: bool = True
 
     def _checked(self) -> dict[str, Any]:
-        from .design.goals_file import method_name
-
         bound, tolerance = self.max_iterations, self.tolerance
         if bound is not None and not (_is_integer(bound) and bound >= 1):
             raise ModelError(f"max_iterations must be an integer >= 1, got {bound!r}")

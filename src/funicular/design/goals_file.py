@@ -34,6 +34,7 @@ from ..errors import ModelError
 from ..io.model_file import read_json
 from ..io.reading import GOALS_LIMIT
 from ..model import Model
+from ..options import METHODS, method_name
 from .constraints import CONSTRAINT_TYPES, Constraint
 from .goals import GOAL_TYPES, Goal, entry_value
 from .parameters import PARAMETER_TYPES, Parameter, Parameters
@@ -57,7 +58,6 @@ __all__ = [
 ]
 
 GOALS_FORMAT, GOALS_VERSION = "funicular-goals", 1
-METHODS = ("L-BFGS-B", "SLSQP", "trust-constr", "least-squares")
 
 _GOALS = {t.kind: t for t in GOAL_TYPES}
 _PARAMETERS = {t.kind: t for t in PARAMETER_TYPES}
@@ -125,18 +125,6 @@ class Design:
     max_iterations: int = 1000
     tolerance: float = 1e-12
     document: dict = field(default_factory=dict)
-
-
-def method_name(value: Any, label: str = "'method'") -> str:
-    """The name of an optimiser given in any case (l-bfgs-b, slsqp, trust-constr, least-squares)."""
-    if isinstance(value, str):
-        for name in METHODS:
-            if value.lower() == name.lower():
-                return name
-    raise ModelError(
-        f"{label}: unknown optimiser {value!r}; expected one of "
-        + ", ".join(repr(m) for m in METHODS)
-    )
 
 
 def design_from_dict(doc: Any, model: Model, base: str | os.PathLike | None = None) -> Design:

@@ -30,12 +30,12 @@ import numpy as np
 from ..assembly import springs_energy
 from ..errors import SolverError
 from ..model import TENSION_ONLY
+from ..options import STARTS  # noqa: F401 - the starts are named with the options
 from ._newton import Problem
 
 __all__ = ["STARTS", "least_energy", "sag_start"]
 
 #: The static solver's starts: the drawn positions, or the drawn plan with a sag.
-STARTS = ("drawn", "force-density")
 
 _GOLDEN = (math.sqrt(5.0) - 1.0) / 2.0
 _BRACKET = np.logspace(-2.0, 4.0, 25)  # amplitudes, in moves of one rest length

@@ -11,10 +11,9 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from ...errors import ModelError
 from ...linalg import check_backend
 from ...model import Model
-from ...options import DEFAULT, DynamicsOptions, options_from
+from ...options import DEFAULT, INTEGRATORS, DynamicsOptions, check_integrator, options_from
 from ...state import State
 from .base import TimeIntegrator
 from .explicit import ExplicitIntegrator
@@ -36,17 +35,7 @@ __all__ = [
 INTEGRATOR_CLASSES: dict[str, type[TimeIntegrator]] = {
     cls.name: cls for cls in (ImplicitEulerIntegrator, RK4Integrator, SemiImplicitEulerIntegrator)
 }
-INTEGRATORS: tuple[str, ...] = tuple(INTEGRATOR_CLASSES)
-"""The integrator names, the default (``"implicit"``) first."""
-
-
-def check_integrator(name: str) -> str:
-    """Return ``name`` if it is a known integrator, else raise :class:`ModelError`."""
-    if not isinstance(name, str) or name not in INTEGRATOR_CLASSES:
-        raise ModelError(
-            f"unknown integrator {name!r}; use " + ", ".join(repr(i) for i in INTEGRATORS)
-        )
-    return name
+assert tuple(INTEGRATOR_CLASSES) == INTEGRATORS, "the options name every integrator class"
 
 
 def integrator_class(name: str) -> type[TimeIntegrator]:
