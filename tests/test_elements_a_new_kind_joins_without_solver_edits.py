@@ -214,25 +214,6 @@ def test_particles_of_the_wrong_shape_are_refused():
     )
 
 
-def test_the_time_integrators_and_the_design_refuse_a_kind_they_do_not_evaluate():
-    from funicular.design.forward import Forward
-    from funicular.solvers.dynamics import simulate
-
-    model = two_levels(10.0, 20.0, 1.0)
-    with pytest.raises(ModelError) as error:
-        simulate(model, dt=0.01)
-    assert str(error.value) == (
-        "the time integrators cannot evaluate the model's 2 'midpoint_spring' elements "
-        "(only springs and force-density members)"
-    )
-    with pytest.raises(ModelError) as error:
-        Forward(model)
-    assert str(error.value) == (
-        "design by goals cannot evaluate the model's 2 'midpoint_spring' elements "
-        "(only springs and force-density members)"
-    )
-
-
 class TwoPointSprings:
     """Springs of rest length L written through the protocol alone (not the spring table):
     energy ½ k (|x_j − x_i| − L)², not convex shorter than the rest length."""

@@ -27,12 +27,12 @@ from ..assembly import (
     springs_tangent_blocks3,
     springs_vectors,
 )
-from ..elements import is_linear, spring_table
+from ..elements import element_sets, general_sets, is_linear
 from ..errors import SolverError
 from ..linalg import Factorizer
 from ..model import Model
 from ..solvers.force_density import FDSystem, Incidence
-from ..structure import BlockScatter, build_structure
+from ..structure import BlockScatter, build_structure, element_tuples
 from .parameters import Values, model_with
 
 __all__ = ["DesignState", "Forward"]
@@ -120,8 +120,10 @@ class Forward:
         self.backend = backend
         self.tolerance = float(tolerance)
         self.max_iterations = int(max_iterations)
-        spring_table(model, "design by goals")  # refuses kinds it does not evaluate
-        self.linear = is_linear(model)
+        #: the element sets beyond the spring table (their values are no parameters): each
+        #: adds its energy, forces and Hessian blocks through its protocol
+        self.others = general_sets(element_sets(model))
+        self.linear = is_linear(model) and not self.others
         self.ends = model.springs_ends
         self.fixed = model.fixed
         self.weights = model.masses[:, None] * model.gravity[None, :]
@@ -133,7 +135,7 @@ class Forward:
         if self.linear:
             self.system = FDSystem(self.ends, self.fixed, backend=backend)
         else:
-            self.structure = build_structure(self.ends, self.fixed)
+            self.structure = build_structure(self.ends, self.fixed, element_tuples(model))
             self.scatter = BlockScatter(self.structure)
             self.factorizer = Factorizer(_backend_for_repeats(backend))
             self.free = self.structure.free_dofs
@@ -203,13 +205,20 @@ class Forward:
         e = lengths - springs.rest_lengths
         energy = 0.5 * float(np.sum(np.where(active, springs.k * e * e, 0.0)))
         energy -= float(np.sum(external.ravel()[self.free] * x.ravel()[self.free]))
-        return energy, net, (d, lengths, forces, active)
+        for s in self.others:
+            net = net + s.forces(x)
+            energy += float(s.energy(x))
+        return energy, net, (d, lengths, forces, active, x)
 
     def _factor(self, springs: Springs, cache: tuple):
-        d, lengths, forces, active = cache
+        d, lengths, forces, active, x = cache
         blocks = springs_tangent_blocks3(d, lengths, forces, active, springs, treatment="exact")
-        matrix = self.structure.matrix(self.scatter.data(blocks))
-        return self.factorizer.factor(matrix), matrix, blocks
+        data = self.scatter.data(blocks)
+        others = [np.asarray(s.hessian_blocks(x, "exact"), float) for s in self.others]
+        for t, b in enumerate(others):
+            data += self.structure.scatter_tuples(t, b)
+        matrix = self.structure.matrix(data)
+        return self.factorizer.factor(matrix), matrix, (blocks, others)
 
     def _newton(self, springs: Springs, external: np.ndarray, x: np.ndarray):
         """Newton with the exact Hessian and a backtracking line search; None if it fails."""
@@ -269,8 +278,8 @@ class Forward:
 
     def _state(self, springs: Springs, external: np.ndarray, x: np.ndarray, iterations: int):
         _, net, cache = self._evaluate(springs, external, x)
-        d, lengths, forces, active = cache
-        fac, matrix, blocks = self._factor(springs, cache)
+        d, lengths, forces, active, _ = cache
+        fac, matrix, (blocks, others) = self._factor(springs, cache)
         free = self.free
         n = len(x)
         if fac.positive_definite:
@@ -297,7 +306,10 @@ class Forward:
 
         def product(w: np.ndarray) -> np.ndarray:
             t = np.einsum("sab,...sb->...sa", blocks, self.incidence.diff(w))
-            return self.incidence.gather(t)
+            out = self.incidence.gather(t)
+            for s, b in zip(self.others, others, strict=True):
+                out = out + _tuples_product(s, b, w)
+            return out
 
         residual = float(np.abs(net.ravel()[free]).max(initial=0.0)) / self.scale
         self.last = x
@@ -315,3 +327,14 @@ class Forward:
             relative_residual=residual,
             iterations=int(iterations),
         )
+
+
+def _tuples_product(s, blocks: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """H_s w (..., n, 3) of one element set's Hessian blocks (m, 3a, 3a) and ``w`` (..., n, 3)."""
+    p = np.asarray(s.particles, np.int64).reshape(len(s), s.arity)
+    lead = w.shape[:-2]
+    local = w[..., p, :].reshape(lead + (len(s), 3 * s.arity))
+    t = np.einsum("mab,...mb->...ma", blocks, local).reshape(lead + (len(s) * s.arity, 3))
+    out = np.zeros(w.shape)
+    np.add.at(out, (..., p.ravel(), slice(None)), t)
+    return out

@@ -124,9 +124,12 @@ class ImplicitEulerIntegrator(TimeIntegrator):
         diagonal = system.mass_free + h * system.drag
         iterations = _NEWTON_ITERATIONS if system.structure.n_free else 0  # else nothing moves
         for iteration in range(iterations):
+            extra, bad_others = _others_stiffness(system, at.positions, h)
             matrix = StepMatrix(
-                at, springs.k, h, diagonal, potential.u0, potential.damping, incidence
+                at, springs.k, h, diagonal, potential.u0, potential.damping, incidence, *extra
             )
+            if bad_others:
+                raise NonFinite(bad_others)
             if not (matrix.finite() and np.isfinite(grad).all()):
                 raise NonFinite(_springs_particles(springs.ends, matrix.non_finite()))
             step = -self.solver.solve(matrix, grad)
@@ -249,7 +252,7 @@ def _line_search(potential, y, yf, value, grad, step):
             t_yf = yf + alpha * step
             trial = y.copy()
             trial.reshape(-1)[free] = t_yf
-        t_at = SpringsAt.of(system.incidence, system.springs, trial)
+        t_at = system.evaluate(trial)
         t_value, t_grad, t_static = potential(t_at, t_yf)
         if alpha == 1.0 and not (np.isfinite(t_value) and np.isfinite(t_grad).all()):
             n = system.model.n_particles
@@ -259,6 +262,28 @@ def _line_search(potential, y, yf, value, grad, step):
             return alpha, (trial, t_yf, t_value, t_grad, t_static, t_at)
         alpha *= 0.5
     return None
+
+
+def _others_stiffness(system: MotionSystem, positions: np.ndarray, h: float):
+    """((CSR data, CSR matrix) of h² times the ``"pd"`` Hessian of the element sets beyond
+    the spring table, or (None, None) where there are none; the particles of elements whose
+    blocks are not finite)."""
+    if not system.others:
+        return (None, None), []
+    structure = system.structure
+    data = np.zeros(structure.nnz)
+    bad: set[int] = set()
+    for t, (s, blocks) in enumerate(
+        zip(system.others, system.others_blocks(positions, "pd"), strict=True)
+    ):
+        broken = ~np.isfinite(blocks.reshape(len(s), -1)).all(axis=1)
+        if broken.any():
+            p = np.asarray(s.particles, np.int64).reshape(len(s), s.arity)
+            bad.update(p[broken].ravel().tolist())
+            continue
+        data += structure.scatter_tuples(t, blocks)
+    data *= h * h
+    return (data, structure.matrix(data)), sorted(bad)
 
 
 def _overflowing(trial, y, t_grad, t_at, free, ends, n) -> list[int]:

@@ -59,6 +59,10 @@ class StepMatrix:
     direction u₀ at the start of the step. A product needs no matrix (B δ = a (u · δ) u
     + g δ + c (u₀ · δ) u₀ with δ = p_j − p_i); :meth:`blocks` gives what the CSR
     assembly of a factorisation needs.
+
+    ``extra``, when given, is the CSR data (on the structure's pattern) of h² times the
+    ``"pd"`` Hessian of the element sets beyond the spring table; ``extra_matrix`` the
+    CSR matrix of it, for products.
     """
 
     def __init__(
@@ -70,8 +74,11 @@ class StepMatrix:
         u0: np.ndarray | None,
         damping: np.ndarray | None,
         incidence: Incidence,
+        extra: np.ndarray | None = None,
+        extra_matrix=None,
     ) -> None:
         self.diagonal = diagonal
+        self.extra, self.extra_matrix = extra, extra_matrix
         self.u0, self.damping = u0, damping
         self._incidence = incidence
         self._fast = kernels.compiled(len(at.lengths))
@@ -101,6 +108,8 @@ class StepMatrix:
 
     def finite(self) -> bool:
         """True when every block is finite (three sums: one non-finite term makes them so)."""
+        if self.extra is not None and not np.isfinite(self.extra).all():
+            return False
         if self._finite is not None and self.damping is None:
             return self._finite
         total = float(np.sum(self.along)) + float(np.sum(self.across)) + float(np.sum(self.u))
@@ -133,6 +142,8 @@ class StepMatrix:
                 self.diagonal,
                 out,
             )
+            if self.extra_matrix is not None:
+                out += self.extra_matrix @ p
             return out
         delta = self._incidence.differences(p)
         along = np.einsum("ij,ij->j", self.u, delta)
@@ -147,6 +158,8 @@ class StepMatrix:
             w += damped * self.u0
         out = self._incidence.sums(w)
         out += self.diagonal * p
+        if self.extra_matrix is not None:
+            out += self.extra_matrix @ p
         return out
 
     def blocks(self) -> tuple[np.ndarray, np.ndarray]:
@@ -285,7 +298,10 @@ class StepSolver:
 
     def matrix(self, A: StepMatrix):
         """The assembled CSR matrix of ``A`` on the structure's free unknowns."""
-        return self.structure.matrix(self._assembly.data(*A.blocks()))
+        data = self._assembly.data(*A.blocks())
+        if A.extra is not None:
+            data = data + A.extra
+        return self.structure.matrix(data)
 
     def solve(self, A: StepMatrix, b: np.ndarray) -> np.ndarray:
         """x with A x ≈ b to :data:`PCG_TOLERANCE` (after a fresh factorisation, to its precision).

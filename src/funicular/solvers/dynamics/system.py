@@ -25,10 +25,10 @@ from ...assembly import (
     springs_axial_forces,
     springs_vectors,
 )
-from ...elements import spring_table
+from ...elements import axial_part, element_sets, general_sets
 from ...errors import ModelError
 from ...model import Model
-from ...structure import Structure, build_structure
+from ...structure import Structure, build_structure, element_tuples
 from ..static import unsupported_particles
 
 __all__ = [
@@ -124,7 +124,11 @@ class MotionSystem:
         ``topology=None`` checks; ``False`` promises they did not change.
         """
         self.model = model
-        self.springs = spring_table(model, "the time integrators")
+        sets = element_sets(model)
+        self.springs = axial_part(sets, model.n_springs)
+        #: the element sets beyond the spring table, evaluated through their protocol
+        self.others = general_sets(sets)
+        tuples = element_tuples(model)
         self.masses = dynamic_masses(model.masses)
         self.free = ~model.fixed
         with np.errstate(over="ignore", invalid="ignore"):
@@ -145,10 +149,13 @@ class MotionSystem:
         rebuild = (
             self.structure is None
             or topology is True
-            or (topology is None and not self.structure.matches(model.springs_ends, model.fixed))
+            or (
+                topology is None
+                and not self.structure.matches(model.springs_ends, model.fixed, tuples)
+            )
         )
         if rebuild:
-            self.structure = build_structure(model.springs_ends, model.fixed)
+            self.structure = build_structure(model.springs_ends, model.fixed, tuples)
             self.structure_builds += 1
             self.incidence = Incidence(
                 model.springs_ends, self.structure.n_particles, self.structure.free_dofs
@@ -192,7 +199,23 @@ class MotionSystem:
             or np.array_equal(last.positions, positions)
         ):
             return last
-        return SpringsAt.of(self.incidence, self.springs, positions)
+        return self.evaluate(positions)
+
+    def evaluate(self, positions: np.ndarray) -> SpringsAt:
+        """Every element set at ``positions``: the spring table by the spring kernels, its
+        ``energy`` and ``forces`` joined by those of the other sets (their protocol)."""
+        at = SpringsAt.of(self.incidence, self.springs, positions)
+        if not self.others:
+            return at
+        forces, energy = at.forces, at.energy
+        for s in self.others:
+            forces = forces + s.forces(positions)
+            energy += float(s.energy(positions))
+        return at._replace(forces=forces, energy=energy)
+
+    def others_blocks(self, positions: np.ndarray, treatment: str) -> list[np.ndarray]:
+        """The Hessian blocks (m_t, 3a, 3a) of each set beyond the spring table."""
+        return [np.asarray(s.hessian_blocks(positions, treatment), float) for s in self.others]
 
     def remember(self, at: SpringsAt, static: np.ndarray) -> None:
         """Keep the evaluation a step ended on (and its out-of-balance force) for the next."""
@@ -210,6 +233,8 @@ class MotionSystem:
     def accelerations(self, x: np.ndarray, v: np.ndarray) -> np.ndarray:
         """(n, 3) accelerations of the free unknowns (zero on supported axes) at (x, v)."""
         total = particles_moving_spring_forces(self.incidence, self.springs, x, v) + self.external
+        for s in self.others:
+            total = total + s.forces(x)
         if self.drag:
             total = total - self.drag * v
         a = total / self.masses[:, None]
@@ -220,7 +245,9 @@ class MotionSystem:
 
         Block Gershgorin on M⁻¹K and M⁻¹C: ``ω² = max_i (2 / M_i) Σ_{s∋i} (k_s + |N_s| /
         l_s)``, ``γ = max_i (2 Σ_{s∋i} c_s + c_drag) / M_i`` and ``ρ = (γ + √(γ² + 4ω²)) /
-        2`` (for a chain of equal masses ω is exact: 2√(k/m)).
+        2`` (for a chain of equal masses ω is exact: 2√(k/m)). A set beyond the spring
+        table adds, on each of its particles, the Frobenius norms of its exact Hessian
+        blocks in that particle's rows (a bound on their spectral norms).
         """
         springs = self.springs
         n = self.model.n_particles
@@ -248,10 +275,25 @@ class MotionSystem:
                 springs.ends.ravel(), weights=np.repeat(per_spring, 2), minlength=n
             )
             omega2 = float(np.max(2 * per_particle[movable] / self.masses[movable], initial=0.0))
+        if self.others:
+            rows = self._others_row_norms(x)
+            per = (2 * per_particle if len(springs.k) else 0.0) + rows
+            omega2 = float(np.max(per[movable] / self.masses[movable], initial=0.0))
         gamma = float(
             np.max((2 * self._damping_sum[movable] + self.drag) / self.masses[movable], initial=0.0)
         )
         return 0.5 * (gamma + math.sqrt(gamma * gamma + 4 * omega2))
+
+    def _others_row_norms(self, x: np.ndarray) -> np.ndarray:
+        """(n,) per particle: Σ ‖H_ab‖_F over the 3×3 blocks of its rows, every other set."""
+        out = np.zeros(self.model.n_particles)
+        for s, blocks in zip(self.others, self.others_blocks(x, "exact"), strict=True):
+            a = s.arity
+            p = np.asarray(s.particles, np.int64).reshape(len(s), a)
+            b = blocks.reshape(len(s), a, 3, a, 3)
+            norms = np.sqrt(np.einsum("mixjy,mixjy->mij", b, b))
+            out += np.bincount(p.ravel(), weights=norms.sum(axis=2).ravel(), minlength=len(out))
+        return out
 
     # --------------------------------------------------------------- measure
     def measure(
