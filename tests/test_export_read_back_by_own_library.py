@@ -249,3 +249,30 @@ def test_standing_export_mirrors_the_form_and_negates_the_forces(net, tmp_path):
 def test_the_registry_names_every_format():
     assert set(FORMATS) == {"dxf", "3dm", "obj", "gltf", "glb", "csv", "compas", "opensees"}
     assert json.dumps(sorted(f.suffix for f in FORMATS.values()))
+
+
+def test_3dm_user_strings_carry_what_each_members_kind_declares(tmp_path):
+    # a spring given by EA, one by a stiffness and a force-density member: each line
+    # carries its kind's attributes (EA, stiffness and rest length; force_density)
+    from funicular import ModelBuilder
+
+    b = ModelBuilder()
+    b.add_particle([0, 0, 0], mass=0.0, fixed=True)
+    b.add_particle([1, 0, -0.2], mass=1.0)
+    b.add_particle([2, 0, -0.2], mass=1.0)
+    b.add_particle([3, 0, 0], mass=0.0, fixed=True)
+    b.add_spring(0, 1, EA=300.0, rest_length=0.9)
+    b.add_spring(1, 2, stiffness=80.0, rest_length=0.8)
+    b.add_spring(2, 3, force_density=7.5)
+    model = b.build()
+    path = tmp_path / "kinds.3dm"
+    export("3dm", path, model, solve(model).positions)
+    strings = {}
+    for o in rhino3dm.File3dm.Read(str(path)).Objects:
+        if isinstance(o.Geometry, rhino3dm.LineCurve):
+            found = dict(o.Attributes.GetUserStrings())  # (key, value) pairs
+            strings[int(found["index"])] = found
+    assert float(strings[0]["EA"]) == 300.0 and float(strings[0]["rest_length"]) == 0.9
+    assert "force_density" not in strings[0] and "EA" not in strings[1]
+    assert float(strings[1]["stiffness"]) == 80.0
+    assert float(strings[2]["force_density"]) == 7.5 and "EA" not in strings[2]

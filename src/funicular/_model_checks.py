@@ -18,22 +18,18 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ._validate import (
-    BEHAVIORS,
     LARGEST,
-    SMALLEST,
     array,
-    force_density_exclusive,
     norms,
     text,
 )
+from .elements import TABLE_KINDS
 from .errors import ModelError, quote
 
 if TYPE_CHECKING:
     from .model import Model
 
 __all__ = ["check_model", "check_springs", "check_positions"]
-
-_ELASTIC = BEHAVIORS.index("elastic")
 
 
 def check_model(model: Model) -> None:
@@ -50,9 +46,8 @@ def check_springs(model: Model, only: slice | None = None) -> None:
     sl = slice(None) if only is None else only
     offset = 0 if only is None else (only.start or 0)
     _check_ends(model, sl, offset)
-    _check_force_densities(model, sl, offset)
-    _check_laws(model, sl, offset)
-    _check_rest_lengths(model, sl, offset)
+    for kind in TABLE_KINDS:  # each kind of the spring table checks its own rows
+        kind.check_table(model, sl, offset)
     _check_spring_scales(model, sl, offset)
     _check_damping(model, sl, offset)
     _check_duplicates(model)
@@ -111,94 +106,6 @@ def _check_ends(model: Model, sl: slice, offset: int) -> None:
     if same.any():
         s = _first(same)
         raise ModelError(f"spring {s + offset} joins particle {int(ends[s, 0])} to itself")
-
-
-def _check_force_densities(model: Model, sl: slice, offset: int) -> None:
-    """A force-density spring: q finite and nonzero, no k / EA / rest length, elastic."""
-    q = model.springs_force_density[sl]
-    by_q = ~np.isnan(q)
-    if not by_q.any():
-        return
-    k, ea = model.springs_stiffness[sl], model.springs_EA[sl]
-    rest = model.springs_rest_lengths[sl]
-    clash = by_q & (~np.isnan(k) | ~np.isnan(ea) | (rest != 0))
-    if clash.any():
-        s = _first(clash)
-        force_density_exclusive(
-            s + offset,
-            {
-                "stiffness": None if np.isnan(k[s]) else float(k[s]),
-                "EA": None if np.isnan(ea[s]) else float(ea[s]),
-                "rest_length": None if rest[s] == 0 else float(rest[s]),
-            },
-        )
-    bad = by_q & ~(np.isfinite(q) & (q != 0))
-    if bad.any():
-        s = _first(bad)
-        raise ModelError(
-            f"spring {s + offset}: force density must be finite and nonzero, got {q[s]}"
-        )
-    ends = model.springs_ends[sl]
-    same = by_q & (model.positions[ends[:, 0]] == model.positions[ends[:, 1]]).all(axis=1)
-    if same.any():
-        s = _first(same)
-        i, j = (int(v) for v in ends[s])
-        raise ModelError(
-            f"spring {s + offset}: its ends coincide (particles {i} and {j} are both at "
-            f"{model.positions[i].tolist()}): a force-density member needs a length"
-        )
-    behavior = model.springs_behavior[sl]
-    bad = by_q & (behavior != _ELASTIC)
-    if bad.any():
-        s = _first(bad)
-        raise ModelError(
-            f"spring {s + offset}: a force-density spring is elastic (the sign of q "
-            f"makes it a tie or a strut), got behavior {BEHAVIORS[int(behavior[s])]!r}"
-        )
-
-
-def _check_laws(model: Model, sl: slice, offset: int) -> None:
-    """An ordinary spring gives exactly one of k and EA, finite and > 0."""
-    by_q = ~np.isnan(model.springs_force_density[sl])
-    k, ea = model.springs_stiffness[sl], model.springs_EA[sl]
-    both = ~by_q & ~np.isnan(k) & ~np.isnan(ea)
-    neither = ~by_q & np.isnan(k) & np.isnan(ea)
-    for mask, word in ((both, "both"), (neither, "neither")):
-        if mask.any():
-            s = _first(mask)
-            raise ModelError(
-                f"spring {s + offset}: give exactly one of 'stiffness' and 'EA', got {word}"
-            )
-    for values, label in ((k, "stiffness"), (ea, "EA")):
-        bad = ~np.isnan(values) & ~(np.isfinite(values) & (values > 0))
-        if bad.any():
-            s = _first(bad)
-            raise ModelError(
-                f"spring {s + offset}: {label} must be finite and > 0, got {values[s]}"
-            )
-
-
-def _check_rest_lengths(model: Model, sl: slice, offset: int) -> None:
-    """Finite and > 0, and not below :data:`SMALLEST`: the strain l / L - 1 stays finite."""
-    by_q = ~np.isnan(model.springs_force_density[sl])
-    rest = model.springs_rest_lengths[sl]
-    tiny = ~by_q & (rest > 0) & (rest < SMALLEST)
-    if tiny.any():
-        s = _first(tiny)
-        raise ModelError(
-            f"spring {s + offset}: rest length {rest[s]:.6g} is below {SMALLEST:.3g}, the "
-            f"smallest a length may be (a length up to {LARGEST:.3g} divided by it overflows)"
-        )
-    bad = ~by_q & ~(np.isfinite(rest) & (rest > 0))
-    if bad.any():
-        s = _first(bad)
-        defaulted = getattr(model, "_rest_defaulted", None)
-        from_distance = defaulted is not None and len(defaulted) == model.n_springs
-        coincide = from_distance and bool(defaulted[s + offset]) and rest[s] == 0
-        hint = " (its ends coincide: give rest_length)" if coincide else ""
-        raise ModelError(
-            f"spring {s + offset}: rest length must be finite and > 0, got {rest[s]}{hint}"
-        )
 
 
 def _check_damping(model: Model, sl: slice, offset: int) -> None:

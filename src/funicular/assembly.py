@@ -20,13 +20,18 @@ otherwise (see :mod:`funicular.solvers.static`).
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 import scipy.sparse as sp
 
 from . import kernels
-from .model import COMPRESSION_ONLY, TENSION_ONLY, Model
+from .operations import Behavior
+
+if TYPE_CHECKING:
+    from .model import Model
+
+TENSION_ONLY, COMPRESSION_ONLY = Behavior.TENSION_ONLY, Behavior.COMPRESSION_ONLY
 
 __all__ = [
     "Springs",

@@ -32,6 +32,7 @@ from typing import Any, ClassVar, NamedTuple
 
 import numpy as np
 
+from ..elements import springs_without
 from ..errors import ModelError
 from ..model import Model
 from .selection import (
@@ -244,7 +245,7 @@ class _SpringParameter(Parameter):
         return springs, np.zeros(len(springs), np.int64)
 
     def _check(self, model: Model, springs: np.ndarray, label: str) -> None:
-        fd = model.springs_is_force_density[springs]
+        fd = springs_without(model, self.kind)[springs]  # its kind has no such value
         if fd.any():
             s = int(springs[np.argmax(fd)])
             raise ModelError(
@@ -364,9 +365,9 @@ class ForceDensity(_SpringParameter):
     kind: ClassVar[str] = "force_density"
 
     def _check(self, model, springs, label):
-        fd = model.springs_is_force_density[springs]
-        if not fd.all():
-            s = int(springs[np.argmin(fd)])
+        other = springs_without(model, self.kind)[springs]  # not force-density members
+        if other.any():
+            s = int(springs[np.argmax(other)])
             raise ModelError(
                 f"{label}: spring {s} is not a force-density spring (the model gives it "
                 "a stiffness or EA; a force-density parameter needs 'force_density' there)"

@@ -19,16 +19,21 @@ static solver, the structure's sparsity pattern and the analysis take it from th
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from ..assembly import Springs, particles_spring_forces, springs_axial_forces, springs_vectors
 from ..errors import ModelError
-from ..model import Model
 from .base import TREATMENTS, AxialMembers, ElementSet, combined_springs, psd_part
 from .force_density import ForceDensityMembers, force_density_set
 from .springs import AxialSprings, springs_set
 
+if TYPE_CHECKING:
+    from ..model import Model
+
 __all__ = [
+    "TABLE_KINDS",
     "TREATMENTS",
     "AxialMembers",
     "AxialSprings",
@@ -41,10 +46,15 @@ __all__ = [
     "is_linear",
     "joined_pairs",
     "spring_table",
+    "springs_without",
     "member_forces",
     "psd_part",
     "with_elements",
 ]
+
+TABLE_KINDS = (ForceDensityMembers, AxialSprings)
+"""The kinds stored in the model's spring table, in the order their checks of its rows
+(``check_table``) run when a model is validated."""
 
 _EXTRA = "_extra_elements"  # where a model holds the sets added by with_elements
 
@@ -122,9 +132,30 @@ def spring_table(model: Model, what: str) -> Springs:
 
 def is_linear(model: Model) -> bool:
     """True when the model has elements and every set is ``linear`` (a force linear in
-    the positions): its equilibrium solves one linear system."""
+    the positions) and stored in its spring table: its equilibrium solves the table's
+    one q-weighted Laplacian (the static solver's and the design's linear route)."""
     sets = element_sets(model)
-    return bool(sets) and all(getattr(s, "linear", False) for s in sets)
+    return bool(sets) and all(getattr(s, "linear", False) and s.index is not None for s in sets)
+
+
+def springs_without(model: Model, attribute: str) -> np.ndarray:
+    """(m,) bool: the rows of ``model``'s spring table whose element kind does not define
+    its members by ``attribute`` (its ``law``: ``rest_length``, ``stiffness``, ``EA`` for
+    springs, ``force_density`` for force-density members). What an edit or a design
+    parameter of that attribute asks before it touches a member.
+
+    >>> from funicular import ModelBuilder
+    >>> b = ModelBuilder()
+    >>> _ = [b.add_particle([i, 0, 0], fixed=i == 0) for i in range(3)]
+    >>> _ = b.add_spring(0, 1, stiffness=1.0), b.add_spring(1, 2, force_density=2.0)
+    >>> springs_without(b.build(), "rest_length").tolist()
+    [False, True]
+    """
+    has = np.zeros(model.n_springs, bool)
+    for s in element_sets(model):
+        if s.index is not None and attribute in getattr(s, "law", {}):
+            has[s.index] = True
+    return ~has
 
 
 def general_sets(sets: tuple[ElementSet, ...]) -> tuple[ElementSet, ...]:

@@ -98,6 +98,11 @@ class ElementSet(Protocol):
         ...
 
 
+def _first_of(mask: np.ndarray) -> int:
+    """The first True of ``mask``."""
+    return int(np.argmax(mask))
+
+
 def psd_part(blocks: np.ndarray) -> np.ndarray:
     """The nearest positive semi-definite blocks: symmetric blocks with their negative
     eigenvalues set to zero (a ``"pd"`` treatment for any kind)."""
@@ -139,6 +144,13 @@ class AxialMembers:
 
     def __len__(self) -> int:
         return len(self.springs.ends)
+
+    @staticmethod
+    def check_table(model, sl: slice, offset: int) -> None:
+        """Check the kind's rows of ``model``'s spring table within ``sl`` (spring numbers
+        from ``offset``), raising :class:`~funicular.errors.ModelError` naming the first
+        bad one: what :meth:`~funicular.model.Model.validate` asks of each kind in
+        :data:`~funicular.elements.TABLE_KINDS` (none by default)."""
 
     def __repr__(self) -> str:
         return f"<{type(self).__name__}: {len(self)} {self.kind} members>"

@@ -14,8 +14,10 @@ from typing import ClassVar
 
 import numpy as np
 
+from .._validate import LARGEST, SMALLEST
 from ..assembly import Springs
-from .base import AxialMembers
+from ..errors import ModelError
+from .base import AxialMembers, _first_of
 
 __all__ = ["AxialSprings", "springs_set"]
 
@@ -25,6 +27,14 @@ class AxialSprings(AxialMembers):
 
     kind: ClassVar[str] = "spring"
     convex = False
+
+    @staticmethod
+    def check_table(model, sl: slice, offset: int) -> None:
+        """Its rows of ``model``'s spring table (within ``sl``, numbered from ``offset``):
+        exactly one of stiffness and EA, finite and > 0; a rest length finite, > 0 and not
+        below the smallest length."""
+        _check_laws(model, sl, offset)
+        _check_rest_lengths(model, sl, offset)
 
 
 def springs_set(model, rows: np.ndarray) -> AxialSprings:
@@ -52,3 +62,47 @@ def _springs(model, rows: np.ndarray) -> Springs:
         behavior=_at(model.springs_behavior, rows, model),
         damping=_at(model.springs_damping, rows, model),
     )
+
+
+def _check_laws(model, sl: slice, offset: int) -> None:
+    """An ordinary spring gives exactly one of k and EA, finite and > 0."""
+    by_q = ~np.isnan(model.springs_force_density[sl])
+    k, ea = model.springs_stiffness[sl], model.springs_EA[sl]
+    both = ~by_q & ~np.isnan(k) & ~np.isnan(ea)
+    neither = ~by_q & np.isnan(k) & np.isnan(ea)
+    for mask, word in ((both, "both"), (neither, "neither")):
+        if mask.any():
+            s = _first_of(mask)
+            raise ModelError(
+                f"spring {s + offset}: give exactly one of 'stiffness' and 'EA', got {word}"
+            )
+    for values, label in ((k, "stiffness"), (ea, "EA")):
+        bad = ~np.isnan(values) & ~(np.isfinite(values) & (values > 0))
+        if bad.any():
+            s = _first_of(bad)
+            raise ModelError(
+                f"spring {s + offset}: {label} must be finite and > 0, got {values[s]}"
+            )
+
+
+def _check_rest_lengths(model, sl: slice, offset: int) -> None:
+    """Finite and > 0, and not below :data:`SMALLEST`: the strain l / L - 1 stays finite."""
+    by_q = ~np.isnan(model.springs_force_density[sl])
+    rest = model.springs_rest_lengths[sl]
+    tiny = ~by_q & (rest > 0) & (rest < SMALLEST)
+    if tiny.any():
+        s = _first_of(tiny)
+        raise ModelError(
+            f"spring {s + offset}: rest length {rest[s]:.6g} is below {SMALLEST:.3g}, the "
+            f"smallest a length may be (a length up to {LARGEST:.3g} divided by it overflows)"
+        )
+    bad = ~by_q & ~(np.isfinite(rest) & (rest > 0))
+    if bad.any():
+        s = _first_of(bad)
+        defaulted = getattr(model, "_rest_defaulted", None)
+        from_distance = defaulted is not None and len(defaulted) == model.n_springs
+        coincide = from_distance and bool(defaulted[s + offset]) and rest[s] == 0
+        hint = " (its ends coincide: give rest_length)" if coincide else ""
+        raise ModelError(
+            f"spring {s + offset}: rest length must be finite and > 0, got {rest[s]}{hint}"
+        )

@@ -2,8 +2,10 @@
 
 Every spring a line curve on layer ``tension``, ``compression`` or ``slack``
 with user strings ``index``, ``i``, ``j``, ``force``, ``length``,
-``rest_length``, ``stiffness``, ``behavior`` (17 significant digits; a
-force-density spring adds ``force_density``, its rest length 0); every
+``rest_length``, ``stiffness``, ``behavior`` (17 significant digits), and the
+attributes its element kind declares besides (:func:`~funicular.io.exporters.spring_law`:
+a force-density spring adds ``force_density``, its rest length 0; a spring given by
+EA adds ``EA``); every
 support a point on layer ``supports`` with user strings ``index``, ``fixed``
 and ``reaction``; a faced net adds a double-precision mesh on layer ``faces``.
 The model unit system follows the model's length unit.
@@ -15,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .exporters import ExportData, atomic_paths, buckled, provenance, require
+from .exporters import ExportData, atomic_paths, buckled, provenance, require, spring_law
 
 __all__ = ["write", "LAYERS", "UNIT_SYSTEMS"]
 
@@ -63,8 +65,8 @@ def write(path: Path, data: ExportData) -> list[Path]:
             "behavior": str(data.behaviors[s]),
             "state": str(data.states[s]),
         }
-        if data.is_force_density(s):
-            strings["force_density"] = repr(float(data.force_density[s]))
+        for name, value in spring_law(data, s):  # what the member's kind declares
+            strings.setdefault(name, repr(value))
         if np.isfinite(data.utilisation[s]):
             strings["buckling_utilisation"] = repr(float(data.utilisation[s]))
         for key, value in strings.items():

@@ -33,6 +33,7 @@ import numpy as np
 from .. import operations as _ops
 from .._validate import index as _index
 from .._validate import norms
+from ..elements import springs_without
 from ..errors import ModelError
 from ..model import Model
 from .items import frozen, particle, particles, replace_rows, selection, spring, support
@@ -327,7 +328,8 @@ class SpringValues(Edit):
         model = w.model
         index = selection(model, self.springs, self.group, self.what)
         if self.attribute in ("springs_stiffness", "springs_rest_lengths"):
-            fd = model.springs_is_force_density[index]
+            law = "stiffness" if self.attribute == "springs_stiffness" else "rest_length"
+            fd = springs_without(model, law)[index]  # a kind without it: force q·l
             if fd.any():  # its force is q·l: a stiffness or rest length would break that
                 s = int(np.arange(model.n_springs)[index][int(np.argmax(fd))])
                 raise ModelError(

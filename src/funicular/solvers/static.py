@@ -55,7 +55,7 @@ from typing import Any
 import numpy as np
 
 from ..analysis import load_scale
-from ..elements import joined_pairs
+from ..elements import is_linear, joined_pairs
 from ..errors import ModelError, SolverError
 from ..linalg import Factorizer, blas_limit
 from ..model import Model
@@ -368,7 +368,7 @@ def solve(
         free = model.fixed.size - int(np.count_nonzero(model.fixed))
         factor_threads = (os.cpu_count() or 1) if free >= _PARALLEL_FROM else 1
     cores = factor_threads
-    if model.is_force_density and not element_tuples(model):  # linear: one factorisation
+    if is_linear(model):  # linear: one factorisation
         _refuse_iteration_settings(settings, None if positions is None else name)
         with blas_limit(settings.blas_threads, cores):
             return within_bound(_solve_force_density(model, backend=settings.backend))
