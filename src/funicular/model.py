@@ -43,6 +43,7 @@ from ._validate import block as _block
 from ._validate import column as _column
 from ._validate import index as _index_value
 from ._validate import norms as _norms
+from .elements import carry_elements
 from .errors import ModelError
 from .io.atomic import atomic_output, atomic_paths, write_json_atomic, write_text_atomic
 from .operations import Axes, Behavior
@@ -300,7 +301,8 @@ class Model(TopologyOperations):
         arguments["faces"] = list(self.faces)
         arguments["units"] = dict(self.units)
         arguments.update(changes)
-        return Model(**arguments, validate=validate)
+        new = Model(**arguments, validate=validate)
+        return carry_elements(self, new, what="replace")  # the sets of with_elements
 
     def with_fixed(self, i: int | Sequence[int], axes: Axes = True) -> Model:
         """A copy with particle ``i`` (or each of several) restrained on ``axes`` as well.

@@ -17,6 +17,7 @@ from ._model_checks import check_model, check_springs
 from ._validate import index as _index_value
 from ._validate import norms
 from ._validate import number as _number_value
+from .elements import carry_elements
 from .errors import ModelError
 from .operations import Axes, Behavior, particle_values, spring_values
 
@@ -83,7 +84,8 @@ class TopologyOperations:
             setattr(out, name, getattr(out, name)[keep])
         out.springs_ends = out.springs_ends - (out.springs_ends > i)
         out.faces = [tuple(v - (v > i) for v in f) for f in self.faces if i not in f]
-        return out
+        mapping = np.where(keep, np.cumsum(keep) - 1, -1)
+        return carry_elements(self, out, mapping, f"without_particle {i}")
 
     def with_particle(
         self,

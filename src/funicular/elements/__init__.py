@@ -19,6 +19,7 @@ static solver, the structure's sparsity pattern and the analysis take it from th
 
 from __future__ import annotations
 
+import copy
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -40,6 +41,7 @@ __all__ = [
     "ElementSet",
     "ForceDensityMembers",
     "axial_part",
+    "carry_elements",
     "element_sets",
     "general_sets",
     "internal_forces",
@@ -76,8 +78,9 @@ def element_sets(model: Model) -> tuple[ElementSet, ...]:
 def with_elements(model: Model, *sets: ElementSet) -> Model:
     """A copy of ``model`` with element ``sets`` of one's own kinds added to its energy.
 
-    The copy carries them through :meth:`~funicular.model.Model.copy`; edits that build a
-    new model from its arrays (``replace``, topology operations) leave them out.
+    The copy carries them through :meth:`~funicular.model.Model.copy`,
+    :meth:`~funicular.model.Model.replace` and the topology operations (which renumber
+    their particles, :func:`carry_elements`).
 
     Raises
     ------
@@ -102,6 +105,58 @@ def with_elements(model: Model, *sets: ElementSet) -> Model:
             )
     out = model.copy()
     out.__dict__[_EXTRA] = (*model.__dict__.get(_EXTRA, ()), *sets)
+    return out
+
+
+def carry_elements(
+    source: Model, target: Model, mapping: np.ndarray | None = None, what: str = "the edit"
+) -> Model:
+    """``target`` holding the sets ``source`` was given by :func:`with_elements` (in place
+    of any it holds), their particles renumbered by ``mapping`` where given.
+
+    ``mapping`` (n_source,) is each old particle's new number, −1 for one removed. A set
+    is renumbered by its own ``renumbered(mapping)`` where it has one, else as a shallow
+    copy with ``particles`` replaced.
+
+    Raises
+    ------
+    ModelError
+        An element names a removed particle (a set is not cut), a set cannot be
+        renumbered, or an element names a particle ``target`` lacks (``what`` says which
+        operation).
+    """
+    sets = source.__dict__.get(_EXTRA, ())
+    if mapping is not None:
+        sets = tuple(_renumbered(s, np.asarray(mapping, np.int64), what) for s in sets)
+    out = target.copy()
+    out.__dict__.pop(_EXTRA, None)
+    return with_elements(out, *sets) if sets else out
+
+
+def _renumbered(s: ElementSet, mapping: np.ndarray, what: str) -> ElementSet:
+    p = np.asarray(s.particles, np.int64).reshape(len(s), s.arity)
+    new = mapping[p]
+    gone = np.flatnonzero((new < 0).any(axis=1))
+    if len(gone):
+        j = int(gone[0])
+        i = int(p[j][new[j] < 0][0])
+        raise ModelError(
+            f"{what}: particle {i} is in element {j} of the {s.kind!r} set added by "
+            "with_elements, which an edit does not cut; remove it from the set first"
+        )
+    if np.array_equal(new, p):
+        return s
+    own = getattr(s, "renumbered", None)
+    if own is not None:
+        return own(mapping)
+    out = copy.copy(s)
+    try:
+        out.particles = new
+    except AttributeError:
+        raise ModelError(
+            f"{what}: the {s.kind!r} set cannot be renumbered (its particles cannot be "
+            "set; give it a renumbered(mapping) method)"
+        ) from None
     return out
 
 
