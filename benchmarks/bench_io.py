@@ -103,11 +103,13 @@ def row(what: str, new: float, old: float) -> str:
 def measure(n: int, repeat: int) -> None:
     """Print the three rows for an n×n net."""
     model = irregular_net(n, 0)
-    model.faces = [
-        (i * n + j, i * n + j + 1, (i + 1) * n + j + 1, (i + 1) * n + j)
-        for i in range(n - 1)
-        for j in range(n - 1)
-    ]
+    model = model.replace(
+        faces=[
+            (i * n + j, i * n + j + 1, (i + 1) * n + j + 1, (i + 1) * n + j)
+            for i in range(n - 1)
+            for j in range(n - 1)
+        ]
+    )
     result = fake_result(model)
     with tempfile.TemporaryDirectory() as tmp:
         path = os.path.join(tmp, "model.json")

@@ -89,8 +89,7 @@ def irregular_net(n: int, seed: int):
     cells = rng.choice(n * n, size=count, replace=False)
     supports = [(int(c) // n, int(c) % n) for c in cells]
     model = grid(n, spacing=0.4, mass=0.1, stiffness=3e4, supports=supports)
-    model.name = f"{n}x{n} net on {count} random supports (seed {seed})"
-    return model
+    return model.replace(name=f"{n}x{n} net on {count} random supports (seed {seed})")
 
 
 def build(kind: str, n: int, k: float, seed: int):

@@ -124,8 +124,7 @@ def test_elastic_values_supports_and_constraints(elastic):
 
 def test_shape_matching_takes_the_same_target_start(elastic):
     free = np.flatnonzero(~elastic.fixed.all(axis=1))
-    shorter = elastic.copy()
-    shorter.springs_rest_lengths = 0.9 * elastic.springs_rest_lengths
+    shorter = elastic.replace(springs_rest_lengths=0.9 * elastic.springs_rest_lengths)
     target = solve(shorter).positions[free]  # a reachable form
     goals = [TargetPosition(particles=free, target=target)]
     parameters = [RestLength(min=0.05)]

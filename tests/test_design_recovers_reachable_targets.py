@@ -61,16 +61,14 @@ def recover(model, target_model, parameters, way):
 def test_elastic_chain_rest_lengths(way):
     rng = np.random.default_rng(4)
     model = chain(12, rest_length=1.0, stiffness=200.0, planar=True)
-    target = model.copy()
-    target.springs_rest_lengths = rng.uniform(0.8, 1.3, model.n_springs)
+    target = model.replace(springs_rest_lengths=rng.uniform(0.8, 1.3, model.n_springs))
     recover(model, target, [{"kind": "rest_length", "springs": "all", "min": 0.3, "max": 3.0}], way)
 
 
 def test_elastic_net_rest_lengths(way):
     rng = np.random.default_rng(5)
     model = grid(7, inset=0, stiffness=80.0)
-    target = model.copy()
-    target.springs_rest_lengths = rng.uniform(0.85, 1.15, model.n_springs)
+    target = model.replace(springs_rest_lengths=rng.uniform(0.85, 1.15, model.n_springs))
     recover(model, target, [{"kind": "rest_length", "springs": "all", "min": 0.3, "max": 3.0}], way)
 
 
@@ -78,8 +76,7 @@ def test_elastic_net_rest_lengths(way):
 def test_force_density_grid(n, way):
     rng = np.random.default_rng(n)
     model = compression_grid(n)  # q = -1 everywhere: the uniform start
-    target = model.copy()
-    target.springs_force_density = rng.uniform(-3.0, -0.5, model.n_springs)
+    target = model.replace(springs_force_density=rng.uniform(-3.0, -0.5, model.n_springs))
     result = recover(
         model,
         target,

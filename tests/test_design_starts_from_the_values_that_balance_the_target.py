@@ -41,8 +41,7 @@ def shape_goals(model, positions, parameters, axes="xyz"):
 
 
 def hung(model, rng):
-    target = model.copy()
-    target.springs_rest_lengths = rng.uniform(0.85, 1.15, model.n_springs)
+    target = model.replace(springs_rest_lengths=rng.uniform(0.85, 1.15, model.n_springs))
     return solve(target, tolerance=1e-14)  # a target as exact as the solver makes it
 
 
@@ -74,12 +73,11 @@ def test_a_reachable_target_is_balanced_exactly_before_any_iteration():
 def test_the_start_holds_loads_and_stiffnesses_too():
     rng = np.random.default_rng(8)
     model = chain(10, rest_length=1.0, stiffness=150.0, planar=True)
-    target_model = model.copy()
-    target_model.springs_stiffness = rng.uniform(100.0, 300.0, model.n_springs)
+    target_model = model.replace(springs_stiffness=rng.uniform(100.0, 300.0, model.n_springs))
     free = np.flatnonzero(~model.fixed.all(axis=1))
     loads = target_model.loads.copy()
     loads[free, 2] = rng.uniform(-2.0, 0.0, len(free))
-    target_model.loads = loads
+    target_model = target_model.replace(loads=loads)
     target = solve(target_model)
     parameters = [{"kind": "stiffness", "springs": "all", "min": 10.0, "max": 1e3},
                   {"kind": "load", "particles": free.tolist(), "axes": "z", "min": -5.0,
@@ -185,13 +183,15 @@ def test_cables_slack_in_the_target_stay_slack(kind):
     rng = np.random.default_rng(1)
     model = target_model.copy()
     if kind == "rest_length":
-        model.springs_rest_lengths = target_model.springs_rest_lengths * rng.uniform(
-            0.9, 1.1, model.n_springs
+        model = model.replace(
+            springs_rest_lengths=target_model.springs_rest_lengths
+            * rng.uniform(0.9, 1.1, model.n_springs)
         )
         parameters = [{"kind": kind, "springs": "all", "min": 0.2, "max": 3.0}]
     else:
-        model.springs_stiffness = target_model.springs_stiffness * rng.uniform(
-            0.8, 1.2, model.n_springs
+        model = model.replace(
+            springs_stiffness=target_model.springs_stiffness
+            * rng.uniform(0.8, 1.2, model.n_springs)
         )
         parameters = [{"kind": kind, "springs": "all", "min": 1.0, "max": 500.0}]
     result = optimize(model, shape_goals(model, target.positions, parameters))

@@ -59,8 +59,10 @@ def random_net(seed: int):
     rng = np.random.default_rng(seed)
     model = grid(6, inset=1, stiffness=300.0)
     m = model.n_springs
-    model.springs_behavior = rng.integers(0, 3, size=m)
-    model.springs_damping = rng.uniform(0.0, 3.0, size=m) * (rng.random(m) < 0.5)
+    model = model.replace(
+        springs_behavior=rng.integers(0, 3, size=m),
+        springs_damping=rng.uniform(0.0, 3.0, size=m) * (rng.random(m) < 0.5),
+    )
     model = model.with_released(7).with_fixed(7, "y")
     x = model.positions + 0.3 * rng.normal(size=model.positions.shape)
     v = np.where(model.fixed, 0.0, rng.normal(size=x.shape))

@@ -26,10 +26,11 @@ from funicular.solvers.dynamics import MotionSystem, dynamic_masses
 def test_accelerations_equal_the_per_spring_formulas(seed, drag):
     rng = np.random.default_rng(seed)
     model = grid(5, inset=1)
-    model.springs_damping = rng.uniform(0.0, 4.0, size=model.n_springs) * (
-        rng.random(model.n_springs) < 0.5
+    model = model.replace(
+        springs_damping=rng.uniform(0.0, 4.0, size=model.n_springs)
+        * (rng.random(model.n_springs) < 0.5),
+        springs_behavior=rng.integers(0, 3, size=model.n_springs),
     )
-    model.springs_behavior = rng.integers(0, 3, size=model.n_springs)
     model = model.with_released(3).with_fixed(3, "y")  # a partial support
     x = model.positions + 0.3 * rng.normal(size=model.positions.shape)
     v = rng.normal(size=x.shape)

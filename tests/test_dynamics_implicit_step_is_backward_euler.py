@@ -109,8 +109,7 @@ def test_a_value_edit_is_not_answered_from_the_last_evaluation():
     model = grid(4, inset=1)
     integrator = ImplicitEulerIntegrator(model, drag=0.5)
     state, _ = integrator.step(State.of(model.positions), 0.05)
-    stiffer = model.copy()
-    stiffer.springs_stiffness = 3.0 * model.springs_stiffness
+    stiffer = model.replace(springs_stiffness=3.0 * model.springs_stiffness)
     integrator.update(stiffer)
     ours = integrator.measure(state.positions, state.velocities)
     fresh = ImplicitEulerIntegrator(stiffer, drag=0.5).measure(state.positions, state.velocities)

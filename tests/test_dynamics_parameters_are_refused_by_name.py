@@ -100,9 +100,10 @@ def test_loads_that_overflow_are_refused_before_any_step(changes, message):
     # system refuses it, and simulate, which validates the model first, too
     model = chain(6)
     if "gravity" in changes:
-        model.gravity = np.array([0.0, 0.0, -changes["gravity"]])
+        model = model.replace(validate=False, gravity=np.array([0.0, 0.0, -changes["gravity"]]))
     else:
-        model.masses = np.where(np.arange(model.n_particles) == 1, changes["mass"], model.masses)
+        masses = np.where(np.arange(model.n_particles) == 1, changes["mass"], model.masses)
+        model = model.replace(validate=False, masses=masses)
     with pytest.raises(ModelError, match=f"^{re.escape(message)}"):
         MotionSystem(model)
     with pytest.raises(ModelError, match="overflows"):

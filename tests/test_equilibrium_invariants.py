@@ -58,8 +58,7 @@ def test_chain_between_level_supports_is_mirror_symmetric():
 def test_moving_the_whole_model_moves_the_answer_and_changes_no_force(shift, k, n, rise):
     model = chain(n, rest_length=12.0 / n, span=10.0, rise=rise, stiffness=k)
     base = solve(model)
-    moved_model = model.copy()
-    moved_model.positions = model.positions + np.array(shift)
+    moved_model = model.replace(positions=model.positions + np.array(shift))
     moved = solve(moved_model)
     assert base.converged and (moved.converged or moved.roundoff_limited)
     span = 10.0

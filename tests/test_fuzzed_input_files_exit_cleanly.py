@@ -160,8 +160,7 @@ def _drawing(fmt: str) -> bytes:
     if "obj" not in _DRAWINGS:
         import tempfile
 
-        model = chain(4)
-        model.faces = [(0, 1, 2)]
+        model = chain(4).replace(faces=[(0, 1, 2)])
         with tempfile.TemporaryDirectory() as where:
             for name, suffix in (("obj", ".obj"), ("dxf", ".dxf"), ("compas", ".json")):
                 (path,) = export(name, Path(where) / f"d{suffix}", model)

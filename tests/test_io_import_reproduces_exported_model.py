@@ -83,8 +83,7 @@ def test_found_form_round_trips_with_its_rest_lengths(fmt, suffix, tmp_path):
     x = solve(original).positions
     export(fmt, tmp_path / f"form.{suffix}", original, x)
     imported = import_model(tmp_path / f"form.{suffix}")
-    found = original.copy()
-    found.positions = x
+    found = original.replace(positions=x)
     _assert_same_model(found, imported, masses=(fmt == "compas"))
     # the imported model is already in equilibrium at its positions
     again = solve(imported)

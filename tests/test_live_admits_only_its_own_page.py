@@ -217,7 +217,7 @@ def test_listening_beyond_loopback_admits_the_address_the_page_was_opened_at(
 
 def test_strings_from_a_model_file_reach_the_page_as_text(tmp_path):
     model = chain(4)
-    model.units = {**model.units, "force": "<img src=x onerror=alert(1)>"}
+    model = model.replace(units={**model.units, "force": "<img src=x onerror=alert(1)>"})
     with LiveApp(model, port=0, start=False) as live:
         live.panels.status.update(force=True)
         assert "<img" not in live.panels.status.status_md.content

@@ -205,9 +205,7 @@ def test_optimiser_moves_the_session_form_to_the_target_and_undo_brings_it_back(
 
 
 def before_model(session, positions):
-    m = session.model.copy()
-    m.positions = positions
-    return m
+    return session.model.replace(positions=positions)
 
 
 def test_stop_keeps_the_best_form_so_far_and_the_session_steps_again(net):

@@ -176,8 +176,7 @@ def test_a_bug_while_loading_a_goals_file_is_logged_and_the_page_hears_it_failed
 def test_an_export_of_a_model_with_a_5000_character_name_downloads_under_a_short_name(
     app, capsys, caplog
 ):
-    model = chain(5)
-    model.name = "q" * 5000
+    model = chain(5).replace(validate=False, name="q" * 5000)
     app.open_model(model)
     page = Page()
     files = app.files.download_export("obj", page)

@@ -18,7 +18,9 @@ import pytest
 
 from funicular import Model, ModelBuilder, solve
 from funicular import _model_checks as checks
+from funicular.errors import ModelError
 from funicular.examples import chain, grid
+from funicular.model import FrozenModelError
 
 SPRINGS = 200_000
 
@@ -116,12 +118,40 @@ def test_every_way_of_making_a_model_gives_read_only_arrays(made):
 
 
 def test_an_array_handed_to_a_model_is_kept_as_a_read_only_copy():
-    model = chain(3)
-    mine = model.positions + 1.0
-    model.positions = mine
+    mine = chain(3).positions + 1.0
+    model = chain(3).replace(positions=mine)
     assert not model.positions.flags.writeable and mine.flags.writeable
     mine[0] = 99.0  # the caller's array stays theirs
     assert model.positions[0, 0] != 99.0
+
+
+@pytest.mark.parametrize(
+    "name, value",
+    [
+        ("masses", np.ones(5)),
+        ("positions", np.zeros((5, 3))),
+        ("springs_stiffness", 2.0),
+        ("gravity", [0.0, 0.0, -1.0]),
+        ("name", "renamed"),
+        ("faces", []),
+        ("anything_new", 1),
+    ],
+)
+def test_a_built_model_refuses_reassignment_and_points_at_replace(name, value):
+    model = chain(4)
+    before = {k: v for k, v in vars(model).items()}
+    with pytest.raises(FrozenModelError) as error:
+        setattr(model, name, value)
+    assert str(error.value) == (
+        f"a Model is frozen: its attribute {name!r} cannot be reassigned; "
+        f"make a new model with model.replace({name}=...)"
+    )
+    assert isinstance(error.value, ModelError) and isinstance(error.value, AttributeError)
+    after = vars(model)  # nothing changed
+    assert after.keys() == before.keys() and all(after[k] is v for k, v in before.items())
+    with pytest.raises(FrozenModelError, match="cannot be deleted"):
+        del model.masses
+    assert model.copy().masses is model.masses  # copies share the frozen arrays
 
 
 def test_copying_operations_leave_the_model_they_came_from_as_it_was():

@@ -95,8 +95,8 @@ def test_an_iteration_bound_below_one_is_refused(bound):
 
 
 def test_a_load_whose_total_overflows_is_reported_not_converged():
-    model = chain(5)
-    model.gravity = np.array([0.0, 0.0, -1e308])  # each weight is finite, their sum is not
+    # each weight is finite, their sum is not
+    model = chain(5).replace(validate=False, gravity=np.array([0.0, 0.0, -1e308]))
     with np.errstate(over="ignore"):
         result = solve(model)
     assert not result.converged
@@ -108,8 +108,7 @@ def test_a_load_whose_total_overflows_is_reported_not_converged():
 
 @pytest.mark.parametrize("g", [1e200, 1e250])
 def test_loads_beyond_the_springs_round_off_never_report_converged(g):
-    model = chain(5)
-    model.gravity = np.array([0.0, 0.0, -g])
+    model = chain(5).replace(validate=False, gravity=np.array([0.0, 0.0, -g]))
     with np.errstate(all="ignore"):
         result = solve(model)
     assert not result.converged

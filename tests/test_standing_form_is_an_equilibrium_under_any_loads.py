@@ -24,8 +24,7 @@ def test_a_chain_pulled_sideways_stands_as_an_arch_pushed_the_other_way():
     assert np.abs(particles_residuals(up, up.positions)).max() < 1e-9 * scale
     assert up.loads[3].tolist() == [-40.0, 0.0, -5.0]
     # with the loads left as they were the mirrored form would not balance
-    wrong = up.copy()
-    wrong.loads = model.loads
+    wrong = up.replace(loads=model.loads)
     assert np.abs(particles_residuals(wrong, up.positions)).max() > 1.0
 
 

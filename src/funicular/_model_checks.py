@@ -11,7 +11,6 @@ any form of a model (a result file's, an export's) the same way.
 
 from __future__ import annotations
 
-import copy
 from collections.abc import Callable
 from typing import TYPE_CHECKING
 
@@ -147,8 +146,7 @@ def check_positions(model: Model, positions: np.ndarray, what: str) -> np.ndarra
         raise ModelError(f"{what} must have shape ({model.n_particles}, 3), got {x.shape}")
     if not np.isfinite(x).all():
         raise ModelError(f"{what} must be finite numbers")
-    form = copy.copy(model)
-    form.positions = x
+    form = model._assigned(positions=x)
     try:
         _check_extent(x, "the form's extent")
         _check_spring_scales(form, slice(None), 0)

@@ -220,16 +220,19 @@ def standing_model(model: Model, positions: np.ndarray, axis: int | None = None)
     >>> bool(np.allclose(springs_forces(up, up.positions), -r.forces))
     True
     """
-    up = model.copy()
-    up.positions = standing_positions(model, positions, axis)
     lengths = springs_lengths(model, positions)
-    up.springs_stiffness = model.springs_k.astype(float)
-    up.springs_EA = np.full(model.n_springs, np.nan)
-    up.springs_rest_lengths = 2.0 * lengths - model.springs_rest_lengths
     behavior = model.springs_behavior.copy()
     behavior[model.springs_behavior == 1] = 2
     behavior[model.springs_behavior == 2] = 1
-    up.springs_behavior = behavior
-    up.gravity, up.loads = standing_loads(model, axis)
-    up.name = f"{model.name} (standing)" if model.name else "standing form"
-    return up
+    gravity, loads = standing_loads(model, axis)
+    return model.replace(
+        validate=False,  # as the hanging model was checked
+        positions=standing_positions(model, positions, axis),
+        springs_stiffness=model.springs_k.astype(float),
+        springs_EA=np.full(model.n_springs, np.nan),
+        springs_rest_lengths=2.0 * lengths - model.springs_rest_lengths,
+        springs_behavior=behavior,
+        gravity=gravity,
+        loads=loads,
+        name=f"{model.name} (standing)" if model.name else "standing form",
+    )

@@ -56,6 +56,7 @@ __all__ = [
     "TENSION_ONLY",
     "COMPRESSION_ONLY",
     "DEFAULT_UNITS",
+    "FrozenModelError",
     "SPRING_ARRAYS",
     "LARGEST",
     "Model",
@@ -65,6 +66,12 @@ __all__ = [
     "atomic_output",
     "atomic_paths",
 ]
+
+
+class FrozenModelError(ModelError, AttributeError):
+    """An attribute of a built :class:`Model` was reassigned: use
+    :meth:`Model.replace` (or the ``with_*`` and topology operations) for a new model."""
+
 
 ELASTIC, TENSION_ONLY, COMPRESSION_ONLY = (
     Behavior.ELASTIC,
@@ -100,7 +107,9 @@ _ARGUMENTS = (
 
 
 class Model(TopologyOperations):
-    """A particle-spring model (structure of arrays), frozen: its arrays are read-only.
+    """A particle-spring model (structure of arrays), frozen: its arrays are read-only and
+    its attributes cannot be reassigned (:class:`FrozenModelError`); :meth:`replace`, the
+    ``with_*`` and the topology operations make a new model instead.
 
     Parameters are keyword-only arrays; every one may be omitted to start empty.
     To build one item by item use :class:`~funicular.builder.ModelBuilder`.
@@ -345,12 +354,31 @@ class Model(TopologyOperations):
         return out
 
     def __setattr__(self, name: str, value: Any) -> None:
-        # a model's arrays are read-only: an array handed in is kept as a read-only copy
-        frozen = self.__dict__.get("_frozen", False)
-        if frozen and isinstance(value, np.ndarray) and value.flags.writeable:
-            value = value.copy()
-            value.flags.writeable = False
+        # a built model is frozen: an edit makes a new one (replace, with_*, topology)
+        if self.__dict__.get("_frozen", False):
+            raise FrozenModelError(
+                f"a Model is frozen: its attribute {name!r} cannot be reassigned; "
+                f"make a new model with model.replace({name}=...)"
+            )
         object.__setattr__(self, name, value)
+
+    def __delattr__(self, name: str) -> None:
+        raise FrozenModelError(
+            f"a Model is frozen: its attribute {name!r} cannot be deleted; "
+            "make a new model with model.replace(...)"
+        )
+
+    def _assigned(self, **values: Any) -> Model:
+        """A copy with ``values`` in place of its attributes, unchecked (the package's own
+        staged edits, which check once they are done); arrays are kept as read-only
+        copies where they were writeable."""
+        out = self.copy()
+        for name, value in values.items():
+            if isinstance(value, np.ndarray) and value.flags.writeable:
+                value = value.copy()
+                value.flags.writeable = False
+            out.__dict__[name] = value
+        return out
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         for value in state.values():

@@ -58,13 +58,11 @@ class TopologyOperations:
                 self._check_spring(int(s))
             if len(np.unique(rows)) != len(rows):
                 raise ModelError("select_springs: a spring is selected more than once")
-        out = self.copy()
-        for name in self._SPRING_ARRAYS:
-            setattr(out, name, getattr(self, name)[rows].copy())
+        values = {name: getattr(self, name)[rows].copy() for name in self._SPRING_ARRAYS}
         defaulted = getattr(self, "_rest_defaulted", None)
         if defaulted is not None and len(defaulted) == self.n_springs:
-            out._rest_defaulted = defaulted[rows].copy()
-        return out
+            values["_rest_defaulted"] = defaulted[rows].copy()
+        return self._assigned(**values)
 
     def without_particle(self, i: int) -> Model:
         """A copy without particle ``i`` and the springs and faces that meet it.
@@ -80,10 +78,10 @@ class TopologyOperations:
         i = _index_value(i, "particle")
         out = self.select_springs(~(self.springs_ends == i).any(axis=1))
         keep = np.arange(self.n_particles) != i
-        for name in self._PARTICLE_ARRAYS:
-            setattr(out, name, getattr(out, name)[keep])
-        out.springs_ends = out.springs_ends - (out.springs_ends > i)
-        out.faces = [tuple(v - (v > i) for v in f) for f in self.faces if i not in f]
+        values = {name: getattr(out, name)[keep] for name in self._PARTICLE_ARRAYS}
+        values["springs_ends"] = out.springs_ends - (out.springs_ends > i)
+        values["faces"] = [tuple(v - (v > i) for v in f) for f in self.faces if i not in f]
+        out = out._assigned(**values)
         mapping = np.where(keep, np.cumsum(keep) - 1, -1)
         return carry_elements(self, out, mapping, f"without_particle {i}")
 
@@ -103,11 +101,12 @@ class TopologyOperations:
         [False, False, True]
         """
         p = particle_values(self.n_particles, position, mass=mass, fixed=fixed, load=load)
-        out = self.copy()
-        out.positions = np.vstack([self.positions, p.position[None, :]])
-        out.masses = np.append(self.masses, p.mass)
-        out.fixed = np.vstack([self.fixed, p.fixed[None, :]])
-        out.loads = np.vstack([self.loads, p.load[None, :]])
+        out = self._assigned(
+            positions=np.vstack([self.positions, p.position[None, :]]),
+            masses=np.append(self.masses, p.mass),
+            fixed=np.vstack([self.fixed, p.fixed[None, :]]),
+            loads=np.vstack([self.loads, p.load[None, :]]),
+        )
         check_model(out)  # its extent, weight and load
         return out
 
@@ -144,14 +143,13 @@ class TopologyOperations:
             behavior=behavior,
             group=group,
         )
-        out = self.copy()
         rest = v.rest_length
         defaulted = bool(np.isnan(rest))
         if defaulted and all(0 <= e < self.n_particles for e in v.ends):
             a, b = v.ends
             with np.errstate(over="ignore", invalid="ignore"):  # the check says which
                 rest = float(norms((self.positions[b] - self.positions[a])[None])[0])
-        out.springs_ends = np.vstack([self.springs_ends, np.array([v.ends], np.int64)])
+        values = {"springs_ends": np.vstack([self.springs_ends, np.array([v.ends], np.int64)])}
         row = {
             "springs_stiffness": v.stiffness,
             "springs_EA": v.EA,
@@ -163,9 +161,10 @@ class TopologyOperations:
         }
         for name, value in row.items():
             column = getattr(self, name)
-            setattr(out, name, np.append(column, np.array([value], column.dtype)))
+            values[name] = np.append(column, np.array([value], column.dtype))
         before = getattr(self, "_rest_defaulted", np.zeros(s, bool))
-        out._rest_defaulted = np.append(before, defaulted)
+        values["_rest_defaulted"] = np.append(before, defaulted)
+        out = self._assigned(**values)
         check_springs(out, only=slice(s, s + 1))
         return out
 
@@ -225,11 +224,12 @@ class TopologyOperations:
                     f"got shape {new.shape}"
                 )
         first = self.n_particles
-        out = self.copy()
-        out.positions = np.vstack([self.positions, new])
-        out.masses = np.append(self.masses, np.full(n - 1, m_value))
-        out.fixed = np.vstack([self.fixed, np.zeros((n - 1, 3), bool)])
-        out.loads = np.vstack([self.loads, np.zeros((n - 1, 3))])
+        values = {
+            "positions": np.vstack([self.positions, new]),
+            "masses": np.append(self.masses, np.full(n - 1, m_value)),
+            "fixed": np.vstack([self.fixed, np.zeros((n - 1, 3), bool)]),
+            "loads": np.vstack([self.loads, np.zeros((n - 1, 3))]),
+        }
         chain = [a, *range(first, first + n - 1), b]
         ends = np.array([chain[:-1], chain[1:]], np.int64).T
         k, ea, q = self.springs_stiffness[s], self.springs_EA[s], self.springs_force_density[s]
@@ -243,14 +243,14 @@ class TopologyOperations:
             "springs_behavior": np.full(n, self.springs_behavior[s], np.int8),
             "springs_groups": np.array([self.springs_groups[s]] * n, dtype=object),
         }
-        for name, values in pieces.items():
+        for name, piece in pieces.items():
             column = getattr(self, name).copy()
-            column[s] = values[0]
-            setattr(out, name, np.concatenate([column, values[1:]]))
+            column[s] = piece[0]
+            values[name] = np.concatenate([column, piece[1:]])
         defaulted = getattr(self, "_rest_defaulted", None)
         if defaulted is not None and len(defaulted) == self.n_springs:
-            out._rest_defaulted = np.concatenate([defaulted, np.full(n - 1, defaulted[s])])
-        return out
+            values["_rest_defaulted"] = np.concatenate([defaulted, np.full(n - 1, defaulted[s])])
+        return self._assigned(**values)
 
     def _check_spring(self, s: Any) -> None:
         s = _index_value(s, "spring")

@@ -157,7 +157,7 @@ def run(args: argparse.Namespace) -> int:
     outputs, result_file, figure = _plan(args, goals)
     model, positions = load_target(args.model)
     if positions is not None:
-        model.positions = positions  # a result file: start from its form
+        model = model.replace(validate=False, positions=positions)  # start from its form
     if args.tension_only:
         from ..statics.remedies import tension_only
 

@@ -260,7 +260,8 @@ def run(args: argparse.Namespace) -> int:
     outputs, paths = _plan(args)
     model, positions = load_target(args.model)
     if args.damping is not None:
-        model.springs_damping = np.full(model.n_springs, float(args.damping))
+        damping = np.full(model.n_springs, float(args.damping))
+        model = model.replace(validate=False, springs_damping=damping)
     if not args.json:
         print(
             f"simulating {model.name or args.model}: {model.n_particles} particles, "

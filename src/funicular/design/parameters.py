@@ -109,17 +109,18 @@ def values_of(model: Model) -> Values:
 
 def model_with(model: Model, values: Values, positions: np.ndarray | None = None) -> Model:
     """A copy of ``model`` holding ``values`` (and the free coordinates of ``positions``)."""
-    new = model.copy()
-    new.springs_rest_lengths = values.rest.copy()
-    new.springs_stiffness = values.stiffness.copy()
-    new.springs_EA = values.ea.copy()
-    new.springs_force_density = values.q.copy()
     x = values.positions
     if positions is not None:
         x = np.where(model.fixed, values.positions, positions)
-    new.positions = np.array(x, dtype=float, copy=True)
-    new.loads = values.loads.copy()
-    return new
+    return model.replace(
+        validate=False,  # the parameters' bounds keep the values valid
+        springs_rest_lengths=values.rest,
+        springs_stiffness=values.stiffness,
+        springs_EA=values.ea,
+        springs_force_density=values.q,
+        positions=np.array(x, dtype=float),
+        loads=values.loads,
+    )
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)

@@ -165,6 +165,4 @@ def build(name: str, **params: Any) -> Model:
             f"example {quote(name)} has no parameter {quote(unknown[0])}; its parameters are: "
             + ", ".join(known)
         )
-    model = builder(**{**defaults, **params})
-    model.name = name
-    return model
+    return builder(**{**defaults, **params}).replace(validate=False, name=name)

@@ -96,8 +96,7 @@ def catenary(
         gravity=gravity,
         planar=True,
     )
-    model.name = f"catenary of {masses} masses"
-    return model
+    return model.replace(validate=False, name=f"catenary of {masses} masses")
 
 
 def _polyline(a: np.ndarray, b: np.ndarray, segments: int) -> tuple[np.ndarray, np.ndarray]:

@@ -438,7 +438,7 @@ class LiveApp:
                     f"start positions have shape {positions.shape}, the model needs "
                     f"{model.positions.shape}"
                 )
-            model.positions = positions.copy()
+            model = model.replace(validate=False, positions=positions)
         model.validate()
         session = Session(model, options=self.dynamics)
         with self.lock:

@@ -579,8 +579,9 @@ class Optimiser:
                 raise ModelError("optimise: an optimisation is running; stop it first")
             session = self._session() if callable(self._session) else self._session
             session.flush()
-            model = session.model.copy()
-            model.positions = np.array(session.state.positions, float)
+            model = session.model.replace(
+                validate=False, positions=np.array(session.state.positions, float)
+            )
             design = self.board.design(model)
             self.session = session
             self._stop.clear()

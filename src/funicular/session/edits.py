@@ -139,8 +139,8 @@ class MoveSupport(Edit):
         i = support(w.model, self.i)
         mask = w.model.fixed[i]
         p = self.position
-        w.model.positions = replace_rows(
-            w.model.positions, i, np.where(mask, p, w.model.positions[i])
+        w.model = w.model._assigned(
+            positions=replace_rows(w.model.positions, i, np.where(mask, p, w.model.positions[i]))
         )
         w.positions = frozen(replace_rows(w.positions, i, np.where(mask, p, w.positions[i])))
         w.velocities = frozen(replace_rows(w.velocities, i, np.where(mask, 0.0, w.velocities[i])))
@@ -178,8 +178,10 @@ class Arrive(Edit):
     def apply(self, w: World, t: float) -> Change:
         i, mask = self.i, w.model.fixed[self.i]
         w.motions.pop(i, None)
-        w.model.positions = replace_rows(
-            w.model.positions, i, np.where(mask, self.target, w.model.positions[i])
+        w.model = w.model._assigned(
+            positions=replace_rows(
+                w.model.positions, i, np.where(mask, self.target, w.model.positions[i])
+            )
         )
         w.positions = frozen(
             replace_rows(w.positions, i, np.where(mask, self.target, w.positions[i]))
@@ -217,7 +219,7 @@ class SetGravity(Edit):
         return ("gravity", ALL)
 
     def apply(self, w: World, t: float) -> Change:
-        w.model.gravity = self.vector.copy()
+        w.model = w.model._assigned(gravity=self.vector.copy())
         return Change(None, self)
 
 
@@ -240,11 +242,8 @@ class SetParticles(Edit):
 
     def apply(self, w: World, t: float) -> Change:
         rows = particles(w.model, self.particles)
-        setattr(
-            w.model,
-            self.attribute,
-            replace_rows(getattr(w.model, self.attribute), rows, self.value),
-        )
+        value = replace_rows(getattr(w.model, self.attribute), rows, self.value)
+        w.model = w.model._assigned(**{self.attribute: value})
         return Change(None, self)
 
 
@@ -341,7 +340,7 @@ class SpringValues(Edit):
             ea = model.springs_EA.copy()
             k[index] *= self.scale
             ea[index] *= self.scale
-            model.springs_stiffness, model.springs_EA = k, ea
+            w.model = model._assigned(springs_stiffness=k, springs_EA=ea)
             return Change(None, self)
         current = getattr(model, self.attribute)
         if self.scale is not None:
@@ -363,9 +362,10 @@ class SpringValues(Edit):
             raise ModelError(
                 f"spring {s}: {self.what} must be finite and {bound}, got {float(new[bad][0])}"
             )
-        setattr(model, self.attribute, replace_rows(current, index, new))
+        values = {self.attribute: replace_rows(current, index, new)}
         if self.attribute == "springs_stiffness":
-            model.springs_EA = replace_rows(model.springs_EA, index, np.nan)  # k replaces EA
+            values["springs_EA"] = replace_rows(model.springs_EA, index, np.nan)  # k replaces EA
+        w.model = model._assigned(**values)
         return Change(None, self)
 
 
@@ -381,7 +381,9 @@ class SetGroup(Edit):
 
     def apply(self, w: World, t: float) -> Change:
         rows = np.array([spring(w.model, s) for s in self.springs], np.int64)
-        w.model.springs_groups = replace_rows(w.model.springs_groups, rows, self.group)
+        w.model = w.model._assigned(
+            springs_groups=replace_rows(w.model.springs_groups, rows, self.group)
+        )
         return Change(None, self)
 
 
@@ -401,8 +403,8 @@ class Fix(Edit):
         rows = _ops.rows(model.n_particles, self.particles)
         mask = _ops.axes(self.particles, self.axes)
         at = w.positions[rows] if self.at is None else self.at
-        model.positions = replace_rows(
-            model.positions, rows, np.where(mask, at, model.positions[rows])
+        w.model = model._assigned(
+            positions=replace_rows(model.positions, rows, np.where(mask, at, model.positions[rows]))
         )
         w.velocities = frozen(
             replace_rows(w.velocities, rows, np.where(mask, 0.0, w.velocities[rows]))

@@ -522,8 +522,6 @@ def add_self_stress(
             f"spring {s} is a {('cable', 'strut')[model.springs_behavior[s] == COMPRESSION_ONLY]} "
             f"but would carry {new[s]:.6g}; choose other amplitudes"
         )
-    out = model.copy()
-    out.positions = x.copy()
     ea = model.springs_EA
     has_ea = np.isfinite(ea)
     rest = np.where(
@@ -537,5 +535,4 @@ def add_self_stress(
             f"spring {s} would need rest length {rest[s]:.6g} to carry {new[s]:.6g}; "
             "the amplitude is too large for its stiffness"
         )
-    out.springs_rest_lengths = rest
-    return out, new
+    return model.replace(validate=False, positions=x, springs_rest_lengths=rest), new

@@ -373,7 +373,7 @@ def length_true(
             if not why and not np.all(np.isfinite(rest) & (rest > 0)):
                 why = "a spring would need a non-positive rest length"
             if not why:
-                current.springs_rest_lengths = rest
+                current = current.replace(validate=False, springs_rest_lengths=rest)
                 result = solve(current, warm_start=x, tolerance=solve_tol, **options)
                 note = f"force-density Newton ({steps} iterations); "
                 continue
@@ -397,7 +397,7 @@ def length_true(
                 f"{target[s]:.6g} with a positive rest length (too soft for this load)"
             )
         rest = mixer.step(current.springs_rest_lengths, rest)
-        current.springs_rest_lengths = rest
+        current = current.replace(validate=False, springs_rest_lengths=rest)
         iterations += 1
         result = solve(current, warm_start=result.positions, tolerance=solve_tol, **options)
     converged = bool(settled and history[-1] <= tolerance)

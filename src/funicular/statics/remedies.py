@@ -122,9 +122,8 @@ def _height_change(before: dict, after: dict) -> float:
 
 def tension_only(model: Model) -> Model:
     """A copy of ``model`` with every spring a cable (tension only)."""
-    out = model.copy()
-    out.springs_behavior = np.full(model.n_springs, TENSION_ONLY, np.int8)
-    return out
+    behavior = np.full(model.n_springs, TENSION_ONLY, np.int8)
+    return model.replace(validate=False, springs_behavior=behavior)
 
 
 def _solve(model: Model, positions: np.ndarray | None, options: dict) -> Any:
@@ -334,8 +333,7 @@ def subdivide_compression(
             reason = f"stopped after {max_rounds} subdivisions with {int(np.sum(f < 0))} left"
             break
         s = int(np.argmin(f))
-        staged = current.copy()
-        staged.positions = np.array(result.positions, float)
+        staged = current.replace(validate=False, positions=np.array(result.positions, float))
         current = _subdivide(staged, s, offset, mass_fraction)
         origin.append(origin[s])
         changed.append(origin[s])

@@ -579,21 +579,20 @@ def variant_model(plan: SweepPlan, variant: int) -> Model:
             for name in names:  # the model's arrays are read-only: scale a copy
                 scaled = getattr(model, name).copy()
                 scaled[mask] *= v
-                setattr(model, name, scaled)
+                model = model.replace(validate=False, **{name: scaled})
         elif p.kind == "gravity":
-            model.gravity = float(v) * down
+            model = model.replace(validate=False, gravity=float(v) * down)
         elif p.kind == "support":
             resolved = model_parameter(p.name, model, what)
             positions = model.positions.copy()
             positions[resolved["index"], resolved["axis"]] = float(v)
-            model.positions = positions
+            model = model.replace(validate=False, positions=positions)
         elif p.kind == "load":
             index = model_parameter(p.name, model, what)["index"]
             loads = model.loads.copy()
             loads[index] = float(v) * _direction(model.loads[index], down)
-            model.loads = loads
+            model = model.replace(validate=False, loads=loads)
     model.validate()
     _refuse_overflowing_form(plan, values, model)
     described = ", ".join(f"{k}={v!r}" for k, v in zip(plan.names, values, strict=True))
-    model.name = f"{model.name or plan.target} [{described}]"
-    return model
+    return model.replace(validate=False, name=f"{model.name or plan.target} [{described}]")
