@@ -199,3 +199,34 @@ def test_the_adjoint_gradient_sees_the_angle_springs(k_angle):
     # the angle springs change the loss and its gradient: the check is about them
     plain = DesignProblem(bent_chain(0.0)[0], compile_design(model, doc))
     assert np.abs(plain.loss_and_gradient(p)[1] - gradient).max() > 1e-3 * np.abs(gradient).max()
+
+
+def test_axial_members_with_arrays_of_their_own_solve_move_and_design_as_table_springs():
+    # a spring added as a set of its own (index None) is the same spring as one in the
+    # table: the static solve, an implicit step and the design's forward solve agree
+    from funicular.assembly import Springs
+    from funicular.design.forward import Forward
+    from funicular.design.parameters import values_of
+    from funicular.elements import AxialSprings
+
+    def two_springs(own: bool):
+        b = ModelBuilder()
+        b.add_particle([0.0, 0.0, 0.0], mass=0.0, fixed=True)
+        b.add_particle([1.0, 0.0, -0.1], mass=1.0)
+        b.add_particle([2.0, 0.0, 0.0], mass=0.0, fixed=True)
+        b.add_spring(0, 1, stiffness=100.0, rest_length=0.9)
+        if not own:
+            b.add_spring(1, 2, stiffness=60.0, rest_length=0.8)
+            return b.build()
+        arrays = Springs(np.array([[1, 2]]), np.array([60.0]), np.array([0.8]),
+                         np.zeros(1, np.int8), np.zeros(1))  # fmt: skip
+        return with_elements(b.build(), AxialSprings(arrays, None))
+
+    own, table = two_springs(True), two_springs(False)
+    np.testing.assert_allclose(solve(own).positions, solve(table).positions, rtol=0, atol=1e-9)
+    step_own, _ = ImplicitEulerIntegrator(own).step(at_rest(own), 0.02)
+    step_table, _ = ImplicitEulerIntegrator(table).step(at_rest(table), 0.02)
+    np.testing.assert_allclose(step_own.positions, step_table.positions, rtol=0, atol=1e-11)
+    values = values_of(own)
+    forward = Forward(own).solve(values)
+    np.testing.assert_allclose(forward.positions, solve(table).positions, rtol=0, atol=1e-9)

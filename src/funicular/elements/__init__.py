@@ -160,10 +160,15 @@ def _renumbered(s: ElementSet, mapping: np.ndarray, what: str) -> ElementSet:
     return out
 
 
+def _in_table(s: ElementSet) -> bool:
+    """Whether ``s`` is axial members stored in the model's spring table."""
+    return isinstance(s, AxialMembers) and s.index is not None
+
+
 def axial_part(sets: tuple[ElementSet, ...], m: int | None = None) -> Springs:
-    """The two-particle axial sets as one spring table, in the model's order: what the
-    spring kernels (compiled or NumPy) evaluate in one pass."""
-    return combined_springs(tuple(s for s in sets if isinstance(s, AxialMembers)), m)
+    """The axial sets stored in the spring table as one table, in the model's order: what
+    the spring kernels (compiled or NumPy) evaluate in one pass."""
+    return combined_springs(tuple(s for s in sets if _in_table(s)), m)
 
 
 def spring_table(model: Model, what: str) -> Springs:
@@ -214,8 +219,9 @@ def springs_without(model: Model, attribute: str) -> np.ndarray:
 
 
 def general_sets(sets: tuple[ElementSet, ...]) -> tuple[ElementSet, ...]:
-    """The sets the spring kernels do not cover: evaluated through the protocol."""
-    return tuple(s for s in sets if not isinstance(s, AxialMembers))
+    """The sets the spring kernels do not cover (every set but the spring table's, axial
+    members with arrays of their own included): evaluated through the protocol."""
+    return tuple(s for s in sets if not _in_table(s))
 
 
 def joined_pairs(model: Model) -> np.ndarray:
