@@ -172,8 +172,8 @@ def axial_part(sets: tuple[ElementSet, ...], m: int | None = None) -> Springs:
 
 
 def spring_table(model: Model, what: str) -> Springs:
-    """The model's axial sets as one spring table, for ``what`` (a solver that evaluates
-    the spring table alone: the time integrators, the design's forward solve).
+    """The model's axial sets as one spring table, for ``what`` (a caller that evaluates
+    the spring table alone; the package's solvers, dynamics and design take every set).
 
     Raises
     ------
