@@ -32,6 +32,7 @@ from typing import Any, ClassVar, NamedTuple
 
 import numpy as np
 
+from ..elements import springs_without
 from ..errors import ModelError
 from ..model import Model
 from .selection import (
@@ -108,17 +109,18 @@ def values_of(model: Model) -> Values:
 
 def model_with(model: Model, values: Values, positions: np.ndarray | None = None) -> Model:
     """A copy of ``model`` holding ``values`` (and the free coordinates of ``positions``)."""
-    new = model.copy()
-    new.springs_rest_lengths = values.rest.copy()
-    new.springs_stiffness = values.stiffness.copy()
-    new.springs_EA = values.ea.copy()
-    new.springs_force_density = values.q.copy()
     x = values.positions
     if positions is not None:
         x = np.where(model.fixed, values.positions, positions)
-    new.positions = np.array(x, dtype=float, copy=True)
-    new.loads = values.loads.copy()
-    return new
+    return model.replace(
+        validate=False,  # the parameters' bounds keep the values valid
+        springs_rest_lengths=values.rest,
+        springs_stiffness=values.stiffness,
+        springs_EA=values.ea,
+        springs_force_density=values.q,
+        positions=np.array(x, dtype=float),
+        loads=values.loads,
+    )
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -244,7 +246,7 @@ class _SpringParameter(Parameter):
         return springs, np.zeros(len(springs), np.int64)
 
     def _check(self, model: Model, springs: np.ndarray, label: str) -> None:
-        fd = model.springs_is_force_density[springs]
+        fd = springs_without(model, self.kind)[springs]  # its kind has no such value
         if fd.any():
             s = int(springs[np.argmax(fd)])
             raise ModelError(
@@ -364,9 +366,9 @@ class ForceDensity(_SpringParameter):
     kind: ClassVar[str] = "force_density"
 
     def _check(self, model, springs, label):
-        fd = model.springs_is_force_density[springs]
-        if not fd.all():
-            s = int(springs[np.argmin(fd)])
+        other = springs_without(model, self.kind)[springs]  # not force-density members
+        if other.any():
+            s = int(springs[np.argmax(other)])
             raise ModelError(
                 f"{label}: spring {s} is not a force-density spring (the model gives it "
                 "a stiffness or EA; a force-density parameter needs 'force_density' there)"

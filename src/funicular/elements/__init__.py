@@ -19,32 +19,44 @@ static solver, the structure's sparsity pattern and the analysis take it from th
 
 from __future__ import annotations
 
+import copy
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from ..assembly import Springs, particles_spring_forces, springs_axial_forces, springs_vectors
 from ..errors import ModelError
-from ..model import Model
 from .base import TREATMENTS, AxialMembers, ElementSet, combined_springs, psd_part
 from .force_density import ForceDensityMembers, force_density_set
 from .springs import AxialSprings, springs_set
 
+if TYPE_CHECKING:
+    from ..model import Model
+
 __all__ = [
+    "TABLE_KINDS",
     "TREATMENTS",
     "AxialMembers",
     "AxialSprings",
     "ElementSet",
     "ForceDensityMembers",
     "axial_part",
+    "carry_elements",
     "element_sets",
     "general_sets",
     "internal_forces",
     "is_linear",
     "joined_pairs",
     "spring_table",
+    "springs_without",
     "member_forces",
     "psd_part",
     "with_elements",
 ]
+
+TABLE_KINDS = (ForceDensityMembers, AxialSprings)
+"""The kinds stored in the model's spring table, in the order their checks of its rows
+(``check_table``) run when a model is validated."""
 
 _EXTRA = "_extra_elements"  # where a model holds the sets added by with_elements
 
@@ -66,8 +78,9 @@ def element_sets(model: Model) -> tuple[ElementSet, ...]:
 def with_elements(model: Model, *sets: ElementSet) -> Model:
     """A copy of ``model`` with element ``sets`` of one's own kinds added to its energy.
 
-    The copy carries them through :meth:`~funicular.model.Model.copy`; edits that build a
-    new model from its arrays (``replace``, topology operations) leave them out.
+    The copy carries them through :meth:`~funicular.model.Model.copy`,
+    :meth:`~funicular.model.Model.replace` and the topology operations (which renumber
+    their particles, :func:`carry_elements`).
 
     Raises
     ------
@@ -95,15 +108,72 @@ def with_elements(model: Model, *sets: ElementSet) -> Model:
     return out
 
 
+def carry_elements(
+    source: Model, target: Model, mapping: np.ndarray | None = None, what: str = "the edit"
+) -> Model:
+    """``target`` holding the sets ``source`` was given by :func:`with_elements` (in place
+    of any it holds), their particles renumbered by ``mapping`` where given.
+
+    ``mapping`` (n_source,) is each old particle's new number, −1 for one removed. A set
+    is renumbered by its own ``renumbered(mapping)`` where it has one, else as a shallow
+    copy with ``particles`` replaced.
+
+    Raises
+    ------
+    ModelError
+        An element names a removed particle (a set is not cut), a set cannot be
+        renumbered, or an element names a particle ``target`` lacks (``what`` says which
+        operation).
+    """
+    sets = source.__dict__.get(_EXTRA, ())
+    if mapping is not None:
+        sets = tuple(_renumbered(s, np.asarray(mapping, np.int64), what) for s in sets)
+    out = target.copy()
+    out.__dict__.pop(_EXTRA, None)
+    return with_elements(out, *sets) if sets else out
+
+
+def _renumbered(s: ElementSet, mapping: np.ndarray, what: str) -> ElementSet:
+    p = np.asarray(s.particles, np.int64).reshape(len(s), s.arity)
+    new = mapping[p]
+    gone = np.flatnonzero((new < 0).any(axis=1))
+    if len(gone):
+        j = int(gone[0])
+        i = int(p[j][new[j] < 0][0])
+        raise ModelError(
+            f"{what}: particle {i} is in element {j} of the {s.kind!r} set added by "
+            "with_elements, which an edit does not cut; remove it from the set first"
+        )
+    if np.array_equal(new, p):
+        return s
+    own = getattr(s, "renumbered", None)
+    if own is not None:
+        return own(mapping)
+    out = copy.copy(s)
+    try:
+        out.particles = new
+    except AttributeError:
+        raise ModelError(
+            f"{what}: the {s.kind!r} set cannot be renumbered (its particles cannot be "
+            "set; give it a renumbered(mapping) method)"
+        ) from None
+    return out
+
+
+def _in_table(s: ElementSet) -> bool:
+    """Whether ``s`` is axial members stored in the model's spring table."""
+    return isinstance(s, AxialMembers) and s.index is not None
+
+
 def axial_part(sets: tuple[ElementSet, ...], m: int | None = None) -> Springs:
-    """The two-particle axial sets as one spring table, in the model's order: what the
-    spring kernels (compiled or NumPy) evaluate in one pass."""
-    return combined_springs(tuple(s for s in sets if isinstance(s, AxialMembers)), m)
+    """The axial sets stored in the spring table as one table, in the model's order: what
+    the spring kernels (compiled or NumPy) evaluate in one pass."""
+    return combined_springs(tuple(s for s in sets if _in_table(s)), m)
 
 
 def spring_table(model: Model, what: str) -> Springs:
-    """The model's axial sets as one spring table, for ``what`` (a solver that evaluates
-    the spring table alone: the time integrators, the design's forward solve).
+    """The model's axial sets as one spring table, for ``what`` (a caller that evaluates
+    the spring table alone; the package's solvers, dynamics and design take every set).
 
     Raises
     ------
@@ -122,14 +192,36 @@ def spring_table(model: Model, what: str) -> Springs:
 
 def is_linear(model: Model) -> bool:
     """True when the model has elements and every set is ``linear`` (a force linear in
-    the positions): its equilibrium solves one linear system."""
+    the positions) and stored in its spring table: its equilibrium solves the table's
+    one q-weighted Laplacian (the static solver's and the design's linear route)."""
     sets = element_sets(model)
-    return bool(sets) and all(getattr(s, "linear", False) for s in sets)
+    return bool(sets) and all(getattr(s, "linear", False) and s.index is not None for s in sets)
+
+
+def springs_without(model: Model, attribute: str) -> np.ndarray:
+    """(m,) bool: the rows of ``model``'s spring table whose element kind does not define
+    its members by ``attribute`` (its ``law``: ``rest_length``, ``stiffness``, ``EA`` for
+    springs, ``force_density`` for force-density members). What an edit or a design
+    parameter of that attribute asks before it touches a member.
+
+    >>> from funicular import ModelBuilder
+    >>> b = ModelBuilder()
+    >>> _ = [b.add_particle([i, 0, 0], fixed=i == 0) for i in range(3)]
+    >>> _ = b.add_spring(0, 1, stiffness=1.0), b.add_spring(1, 2, force_density=2.0)
+    >>> springs_without(b.build(), "rest_length").tolist()
+    [False, True]
+    """
+    has = np.zeros(model.n_springs, bool)
+    for s in element_sets(model):
+        if s.index is not None and attribute in getattr(s, "law", {}):
+            has[s.index] = True
+    return ~has
 
 
 def general_sets(sets: tuple[ElementSet, ...]) -> tuple[ElementSet, ...]:
-    """The sets the spring kernels do not cover: evaluated through the protocol."""
-    return tuple(s for s in sets if not isinstance(s, AxialMembers))
+    """The sets the spring kernels do not cover (every set but the spring table's, axial
+    members with arrays of their own included): evaluated through the protocol."""
+    return tuple(s for s in sets if not _in_table(s))
 
 
 def joined_pairs(model: Model) -> np.ndarray:
