@@ -26,7 +26,15 @@ import numpy as np
 
 from ..assembly import Springs, particles_spring_forces, springs_axial_forces, springs_vectors
 from ..errors import ModelError
-from .base import TREATMENTS, AxialMembers, ElementSet, combined_springs, psd_part
+from .base import (
+    TREATMENTS,
+    AxialMembers,
+    ElementSet,
+    Polyline,
+    combined_springs,
+    polylines,
+    psd_part,
+)
 from .force_density import ForceDensityMembers, force_density_set
 from .springs import AxialSprings, springs_set
 
@@ -40,6 +48,7 @@ __all__ = [
     "AxialSprings",
     "ElementSet",
     "ForceDensityMembers",
+    "Polyline",
     "axial_part",
     "carry_elements",
     "element_sets",
@@ -50,6 +59,8 @@ __all__ = [
     "spring_table",
     "springs_without",
     "member_forces",
+    "polylines",
+    "element_polylines",
     "psd_part",
     "with_elements",
 ]
@@ -252,3 +263,9 @@ def member_forces(model: Model, x: np.ndarray) -> dict[str, np.ndarray]:
     for s in element_sets(model):
         out.setdefault(s.kind, []).append(np.asarray(s.member_forces(x), float))
     return {kind: np.concatenate(parts) for kind, parts in out.items()}
+
+
+def element_polylines(model: Model, x: np.ndarray) -> list[Polyline]:
+    """The polylines of every set outside the spring table at ``x`` (the table's members
+    are written by the exporters as lines of their own)."""
+    return [line for s in general_sets(element_sets(model)) for line in polylines(s, x)]

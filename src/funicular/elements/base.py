@@ -17,7 +17,7 @@ table into kinds changes no number.
 
 from __future__ import annotations
 
-from typing import ClassVar, Protocol, runtime_checkable
+from typing import ClassVar, NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -30,7 +30,7 @@ from ..assembly import (
     springs_vectors,
 )
 
-__all__ = ["AxialMembers", "ElementSet", "TREATMENTS", "psd_part"]
+__all__ = ["AxialMembers", "ElementSet", "Polyline", "TREATMENTS", "polylines", "psd_part"]
 
 TREATMENTS = ("exact", "pd")
 """The Hessian treatments a set answers: the exact Hessian, or a positive semi-definite
@@ -96,6 +96,41 @@ class ElementSet(Protocol):
         """What defines element ``j``, as (attribute, value) pairs an exporter writes and a
         reader gives back."""
         ...
+
+
+class Polyline(NamedTuple):
+    """One element as the drawing exports (DXF, 3dm, glTF, OBJ, COMPAS JSON) write it.
+
+    ``kind`` names its set, ``element`` its row there, ``particles`` (k,) the particles
+    it passes through in order, ``force`` its reported member force (+ tension) and
+    ``attributes`` the (name, value) pairs written beside it (what defines it, then what
+    the kind reports, such as moments).
+    """
+
+    kind: str
+    element: int
+    particles: np.ndarray
+    force: float
+    attributes: list[tuple[str, float]]
+
+
+def polylines(elements: ElementSet, x: np.ndarray) -> list[Polyline]:
+    """The polylines an exporter draws for a set at positions ``x``.
+
+    A set that has a ``polylines(x)`` method of its own (a rod drawn as one line along its
+    chain, say) gives them; any other set gives one polyline per element through its
+    particles in order, with its :meth:`~ElementSet.member_forces` and
+    :meth:`~ElementSet.attributes`.
+    """
+    own = getattr(elements, "polylines", None)
+    if own is not None:
+        return list(own(x))
+    forces = np.asarray(elements.member_forces(x), float).reshape(len(elements))
+    ends = np.asarray(elements.particles, np.int64).reshape(len(elements), elements.arity)
+    return [
+        Polyline(elements.kind, j, ends[j], float(forces[j]), list(elements.attributes(j)))
+        for j in range(len(elements))
+    ]
 
 
 def _first_of(mask: np.ndarray) -> int:

@@ -80,6 +80,17 @@ def document(data: ExportData) -> dict[str, Any]:
         "standing": data.standing,
         "provenance": provenance(data),
     }
+    if data.polylines:  # elements beyond the springs: a graph's edges cannot hold them
+        attributes["elements"] = [
+            {
+                "kind": p.kind,
+                "index": int(p.element),
+                "particles": p.particles.tolist(),
+                "force": float(p.force),
+                **{k: float(v) for k, v in p.attributes},
+            }
+            for p in data.polylines
+        ]
     pairs = {(min(i, j), max(i, j)) for i, j, _ in edges}
     as_mesh = bool(data.faces) and pairs == _face_edges(data.faces) and len(pairs) == len(edges)
     if as_mesh:

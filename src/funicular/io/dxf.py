@@ -26,7 +26,15 @@ import numpy as np
 
 from ..errors import ModelError, quote
 from .escape import one_line
-from .exporters import ExportData, atomic_paths, buckled, provenance, require, spring_law
+from .exporters import (
+    ExportData,
+    atomic_paths,
+    buckled,
+    polyline_layer,
+    provenance,
+    require,
+    spring_law,
+)
 from .importers import Drawing, vertex_coordinates
 from .reading import read_bytes
 
@@ -86,6 +94,23 @@ def write(path: Path, data: ExportData) -> list[Path]:
         if data.groups[s]:
             items.append(("group", str(data.groups[s])))
         line.set_xdata(APPID, _pairs(items))
+    for line in data.polylines:
+        layer = polyline_layer(line.kind)
+        if layer not in doc.layers:
+            doc.layers.add(layer, color=4)  # cyan: elements beyond the springs
+        drawn = msp.add_polyline3d([tuple(x[i]) for i in line.particles.tolist()])
+        drawn.dxf.layer = layer
+        drawn.set_xdata(
+            APPID,
+            _pairs(
+                [
+                    ("kind", line.kind),
+                    ("index", int(line.element)),
+                    ("force", line.force),
+                    *line.attributes,
+                ]
+            ),
+        )
     for i in np.flatnonzero(data.supports).tolist():
         point = msp.add_point(tuple(x[i]), dxfattribs={"layer": "supports"})
         axes = "".join(a for a, f in zip("xyz", data.fixed[i], strict=True) if f)

@@ -36,7 +36,7 @@ import numpy as np
 
 from ..analysis import springs_forces, springs_states, standing_loads, standing_positions
 from ..assembly import particles_spring_forces, springs_vectors
-from ..elements import element_sets
+from ..elements import Polyline, element_polylines, element_sets, general_sets
 from ..errors import ModelError
 from ..model import BEHAVIORS, COMPRESSION_ONLY, TENSION_ONLY, Model, check_positions
 from .atomic import atomic_paths
@@ -50,6 +50,8 @@ __all__ = [
     "buckled",
     "atomic_paths",
     "require",
+    "refuse_polylines",
+    "polyline_layer",
     "provenance",
     "spring_law",
 ]
@@ -74,7 +76,11 @@ class ExportData(NamedTuple):
     format carries spring attributes (DXF, 3dm, COMPAS JSON); ``element_sets``: the
     exported form's element sets stored in the spring table (their laws as written, the
     standing form's included) and ``owner (m, 2)``: each spring's set and row in it,
-    what :func:`spring_law` asks.
+    what :func:`spring_law` asks; ``polylines``: the elements outside the spring table
+    (rods, hinges, kinds of one's own: :func:`funicular.elements.element_polylines`), each
+    written as a polyline with its kind, force and attributes where the format draws
+    (DXF, 3dm, glTF, OBJ, COMPAS JSON); the formats that cannot carry them (CSV, OpenSees)
+    refuse such a model by name.
     """
 
     def is_force_density(self, s: int) -> bool:
@@ -105,6 +111,7 @@ class ExportData(NamedTuple):
     force_density: np.ndarray | None = None
     element_sets: tuple = ()
     owner: np.ndarray | None = None
+    polylines: tuple[Polyline, ...] = ()
 
     @property
     def span(self) -> float:
@@ -156,6 +163,11 @@ def prepare(
         f = np.array(forces, dtype=float)
         if f.shape != (model.n_springs,):
             raise ModelError(f"forces must have shape ({model.n_springs},), got {f.shape}")
+    others = general_sets(element_sets(model))
+    lines = tuple(element_polylines(model, x))
+    beyond = np.zeros((model.n_particles, 3))  # what the sets outside the table exert
+    for s in others:
+        beyond += s.forces(x)
     behaviors = np.array(model.springs_behavior, dtype=np.int8)
     k = np.asarray(model.springs_k, float)
     ea = np.array(model.springs_EA, dtype=float)
@@ -166,11 +178,15 @@ def prepare(
         swapped[behaviors == TENSION_ONLY] = COMPRESSION_ONLY
         swapped[behaviors == COMPRESSION_ONLY] = TENSION_ONLY
         behaviors = swapped
+        # mirrored in z with every force negated: (gx, gy, gz) becomes (-gx, -gy, gz)
+        beyond = beyond * np.array([-1.0, -1.0, 1.0])
+        lines = tuple(line._replace(force=-line.force) for line in lines)
     d, lengths = springs_vectors(x, model.springs_ends)
     rest = np.array(model.springs_rest_lengths, dtype=float)
     if standing:
         rest = 2.0 * lengths - rest  # k (l - L0') = -k (l - L0)
     internal = particles_spring_forces(model.n_particles, model.springs_ends, d, lengths, f)
+    internal = internal + beyond
     loads = model.external_forces
     if standing:  # horizontal loads reverse with the inversion (analysis.standing_loads)
         gravity, point = standing_loads(model)
@@ -207,6 +223,7 @@ def prepare(
         force_density=q,
         element_sets=sets,
         owner=owner,
+        polylines=lines,
     )
 
 
@@ -262,6 +279,30 @@ def provenance(data: ExportData) -> str:
 def unit(data: ExportData, quantity: str) -> str:
     """The unit the model records for ``quantity`` (``length``, ``force``, ``mass``), or ''."""
     return str(data.units.get(quantity, ""))
+
+
+def refuse_polylines(data: ExportData, fmt: str) -> None:
+    """Refuse, naming the kind, to write a model whose elements outside the spring table
+    ``fmt`` cannot carry (a table of springs, a truss script).
+
+    Raises
+    ------
+    ModelError
+        ``data`` holds such elements.
+    """
+    if data.polylines:
+        kinds = sorted({line.kind for line in data.polylines})
+        raise ModelError(
+            f"{fmt} export writes springs only and cannot carry the model's "
+            f"{len(data.polylines)} {', '.join(repr(k) for k in kinds)} element(s): "
+            "export DXF, 3dm, glTF, OBJ or COMPAS JSON instead"
+        )
+
+
+def polyline_layer(kind: str) -> str:
+    """The layer (or group) a drawing puts the elements of ``kind`` on: the kind's name
+    with anything but letters, digits, ``_`` and ``-`` replaced by ``_``."""
+    return "".join(c if c.isascii() and (c.isalnum() or c in "_-") else "_" for c in kind)
 
 
 def require(module: str, fmt: str, extra: str) -> Any:

@@ -134,6 +134,26 @@ def _document(data: ExportData):
         )
         attrs._FORCE = add(forces, g.SCALAR, g.FLOAT, g.ARRAY_BUFFER)
         primitives.append(g.Primitive(attributes=attrs, mode=g.LINES))
+    if data.polylines:  # the elements beyond the springs, one line segment per step
+        pairs = np.concatenate(
+            [np.column_stack([p.particles[:-1], p.particles[1:]]) for p in data.polylines]
+        ).astype(np.int64)
+        steps = np.concatenate([np.full(len(p.particles) - 1, p.force) for p in data.polylines])
+        attrs = g.Attributes(
+            POSITION=add(
+                x[pairs.ravel()].astype(np.float32), g.VEC3, g.FLOAT, g.ARRAY_BUFFER, bounds=True
+            ),
+            COLOR_0=add(
+                np.repeat(force_colours(steps), 2, axis=0).astype(np.float32),
+                g.VEC4,
+                g.FLOAT,
+                g.ARRAY_BUFFER,
+            ),
+        )
+        attrs._FORCE = add(
+            np.repeat(steps, 2).astype(np.float32), g.SCALAR, g.FLOAT, g.ARRAY_BUFFER
+        )
+        primitives.append(g.Primitive(attributes=attrs, mode=g.LINES))
     supports = np.flatnonzero(data.supports)
     if supports.size:
         pts = x[supports].astype(np.float32)
@@ -178,6 +198,16 @@ def _document(data: ExportData):
             "rest_lengths": data.rest_lengths.tolist(),
             "supports": supports.tolist(),
             "reactions": data.reactions[supports].tolist(),
+            "elements": [
+                {
+                    "kind": p.kind,
+                    "index": int(p.element),
+                    "particles": p.particles.tolist(),
+                    "force": float(p.force),
+                    "attributes": {k: float(v) for k, v in p.attributes},
+                }
+                for p in data.polylines
+            ],
         }
     }
     doc = g.GLTF2(

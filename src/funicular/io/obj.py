@@ -24,7 +24,7 @@ import numpy as np
 
 from ..errors import ModelError, quote
 from .escape import one_line, token, untoken
-from .exporters import ExportData, atomic_paths, provenance
+from .exporters import ExportData, atomic_paths, polyline_layer, provenance
 from .importers import Drawing, vertex_coordinates
 from .reading import read_text
 
@@ -46,6 +46,13 @@ def write(path: Path, data: ExportData) -> list[Path]:
         if picked.size:
             lines.append(f"g {state}")
             lines += [f"l {i + 1} {j + 1}" for i, j in data.ends[picked].tolist()]
+    for kind in sorted({p.kind for p in data.polylines}):
+        lines.append(f"g {polyline_layer(kind)}")
+        lines += [
+            "l " + " ".join(str(i + 1) for i in p.particles.tolist())
+            for p in data.polylines
+            if p.kind == kind
+        ]
     if data.faces:
         lines.append("g faces")
         lines += ["f " + " ".join(str(v + 1) for v in face) for face in data.faces]

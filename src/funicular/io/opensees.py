@@ -24,7 +24,7 @@ import numpy as np
 
 from ..errors import ModelError
 from .escape import python_text
-from .exporters import ExportData, atomic_paths, provenance
+from .exporters import ExportData, atomic_paths, provenance, refuse_polylines
 
 __all__ = ["write", "script"]
 
@@ -177,7 +177,9 @@ def script(data: ExportData, filename: str = "model.py") -> str:
 
 
 def write(path: Path, data: ExportData) -> list[Path]:
-    """Write the openseespy script of ``data`` at ``path``."""
+    """Write the openseespy script of ``data`` at ``path`` (a model with elements beyond its
+    springs is refused: :func:`~funicular.io.exporters.refuse_polylines`)."""
+    refuse_polylines(data, "OpenSees")
     text = script(data, Path(path).name)
     with atomic_paths(path) as (tmp,):
         tmp.write_text(text, encoding="utf-8")

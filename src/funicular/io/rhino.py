@@ -17,7 +17,15 @@ from pathlib import Path
 
 import numpy as np
 
-from .exporters import ExportData, atomic_paths, buckled, provenance, require, spring_law
+from .exporters import (
+    ExportData,
+    atomic_paths,
+    buckled,
+    polyline_layer,
+    provenance,
+    require,
+    spring_law,
+)
 
 __all__ = ["write", "LAYERS", "UNIT_SYSTEMS"]
 
@@ -72,6 +80,21 @@ def write(path: Path, data: ExportData) -> list[Path]:
         for key, value in strings.items():
             attrs.SetUserString(key, value)
         f.Objects.AddCurve(r.LineCurve(point(i), point(j)), attrs)
+    for line in data.polylines:
+        name = polyline_layer(line.kind)
+        if name not in layer:
+            layer[name] = f.Layers.AddLayer(name, (0, 160, 200, 255))
+        attrs = r.ObjectAttributes()
+        attrs.LayerIndex = layer[name]
+        attrs.Name = f"{name} {line.element}"
+        attrs.SetUserString("kind", line.kind)
+        attrs.SetUserString("index", str(line.element))
+        attrs.SetUserString("particles", " ".join(str(i) for i in line.particles.tolist()))
+        attrs.SetUserString("force", repr(float(line.force)))
+        for key, value in line.attributes:
+            attrs.SetUserString(key, repr(float(value)))
+        curve = r.Polyline([point(i) for i in line.particles.tolist()]).ToPolylineCurve()
+        f.Objects.AddCurve(curve, attrs)
     for i in np.flatnonzero(data.supports).tolist():
         attrs = r.ObjectAttributes()
         attrs.LayerIndex = layer["supports"]

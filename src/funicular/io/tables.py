@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from .escape import one_line
-from .exporters import ExportData, atomic_paths, unit
+from .exporters import ExportData, atomic_paths, refuse_polylines, unit
 
 __all__ = ["write", "particles_path", "SPRING_COLUMNS", "PARTICLE_COLUMNS"]
 
@@ -54,7 +54,9 @@ def _label(name: str, units: str) -> str:
 
 
 def write(path: Path, data: ExportData) -> list[Path]:
-    """Write the springs table at ``path`` and the particles table beside it."""
+    """Write the springs table at ``path`` and the particles table beside it (a model with
+    elements beyond its springs is refused: :func:`~funicular.io.exporters.refuse_polylines`)."""
+    refuse_polylines(data, "CSV")
     length, force, mass = unit(data, "length"), unit(data, "force"), unit(data, "mass")
     per_length = f"{force}/{length}" if force and length else ""
     spring_units = {

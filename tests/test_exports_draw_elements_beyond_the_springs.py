@@ -1,0 +1,125 @@
+"""Every drawing export writes the elements outside the spring table; the tables refuse.
+
+The kind is the test-only angle spring (``angle_springs.py``), added with
+:func:`funicular.elements.with_elements` to a chain bent by a sideways load: it exerts
+forces, so the exported reactions balance the loads only if they count them. Each
+drawing format is read back with its own library (ezdxf, rhino3dm, pygltflib, the OBJ
+text, the COMPAS JSON) and must hold one polyline per angle spring through its three
+particles, with its force and the attributes that define it; CSV and OpenSees, which
+write springs only, refuse the model by name and leave no file.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from angle_springs import AngleSprings
+from funicular import ModelBuilder, solve
+from funicular.elements import with_elements
+from funicular.errors import ModelError
+from funicular.io.exporters import export, prepare
+
+
+def bent_chain():
+    """A five-particle chain on two supports, loaded sideways at its middle, with an angle
+    spring at each inner particle (rest cosine as drawn); its solved positions."""
+    b = ModelBuilder()
+    for i in range(5):
+        b.add_particle([float(i), 0.0, 0.2 * np.sin(i)], mass=1.0, fixed=i in (0, 4))
+    for i in range(4):
+        b.add_spring(i, i + 1, stiffness=80.0, rest_length=0.9)
+    b.set_load(2, [0.0, 3.0, 0.0])
+    model = b.build()
+    angles = AngleSprings.at_rest([[0, 1, 2], [1, 2, 3], [2, 3, 4]], [40.0] * 3, model.positions)
+    model = with_elements(model, angles)
+    result = solve(model)
+    assert result.converged
+    return model, angles, result.positions
+
+
+@pytest.mark.parametrize("standing", [False, True])
+def test_reactions_count_the_elements_beyond_the_springs(standing):
+    model, angles, x = bent_chain()
+    data = prepare(model, x, standing=standing)
+    # equal to the free particles' residual: within the solve's tolerance of the loads
+    assert np.abs(data.reactions.sum(axis=0) + data.loads.sum(axis=0)).max() < 1e-8 * 49.05
+    assert [p.kind for p in data.polylines] == ["angle_spring"] * 3
+    forces = angles.member_forces(x) * (-1 if standing else 1)
+    np.testing.assert_allclose([p.force for p in data.polylines], forces, rtol=0, atol=0)
+    assert np.abs(angles.member_forces(x)).max() > 1e-3  # the kind carries force here
+
+
+def test_dxf_draws_each_element_as_a_3d_polyline(tmp_path):
+    import ezdxf
+
+    from funicular.io.dxf import APPID, xdata_dict
+
+    model, angles, x = bent_chain()
+    export("dxf", tmp_path / "net.dxf", model, x)
+    lines = list(ezdxf.readfile(tmp_path / "net.dxf").modelspace().query("POLYLINE"))
+    assert [e.dxf.layer for e in lines] == ["angle_spring"] * 3
+    for j, e in enumerate(lines):
+        points = np.array([v.dxf.location for v in e.vertices])
+        np.testing.assert_allclose(points, x[angles.particles[j]], atol=1e-12)
+        attrs = xdata_dict(e)
+        assert attrs["kind"] == "angle_spring" and attrs["index"] == j
+        assert attrs["force"] == pytest.approx(angles.member_forces(x)[j], abs=1e-12)
+        assert attrs["rest_cosine"] == pytest.approx(angles.c0[j], abs=1e-15)
+    assert APPID
+
+
+def test_3dm_draws_each_element_as_a_polyline_curve(tmp_path):
+    import rhino3dm
+
+    model, angles, x = bent_chain()
+    export("3dm", tmp_path / "net.3dm", model, x)
+    f = rhino3dm.File3dm.Read(str(tmp_path / "net.3dm"))
+    drawn = [o for o in f.Objects if o.Attributes.GetUserString("kind") == "angle_spring"]
+    assert len(drawn) == 3
+    for o in drawn:
+        j = int(o.Attributes.GetUserString("index"))
+        assert o.Attributes.GetUserString("particles") == " ".join(
+            str(i) for i in angles.particles[j]
+        )
+        assert float(o.Attributes.GetUserString("force")) == angles.member_forces(x)[j]
+        curve = o.Geometry
+        ends = [curve.PointAtStart, curve.PointAtEnd]
+        np.testing.assert_allclose(
+            [[p.X, p.Y, p.Z] for p in ends], x[angles.particles[j][[0, 2]]], atol=1e-12
+        )
+
+
+def test_gltf_obj_and_compas_carry_the_elements(tmp_path):
+    import pygltflib
+
+    model, angles, x = bent_chain()
+    export("gltf", tmp_path / "net.gltf", model, x)
+    extras = pygltflib.GLTF2().load(str(tmp_path / "net.gltf")).nodes[0].extras["funicular"]
+    assert [e["particles"] for e in extras["elements"]] == angles.particles.tolist()
+    assert [e["force"] for e in extras["elements"]] == angles.member_forces(x).tolist()
+
+    export("obj", tmp_path / "net.obj", model, x)
+    text = (tmp_path / "net.obj").read_text().splitlines()
+    group = text.index("g angle_spring")
+    assert text[group + 1 : group + 4] == ["l 1 2 3", "l 2 3 4", "l 3 4 5"]
+
+    export("compas", tmp_path / "net.json", model, x)
+    elements = json.loads((tmp_path / "net.json").read_text())["data"]["attributes"]["elements"]
+    assert [(e["kind"], e["stiffness"]) for e in elements] == [("angle_spring", 40.0)] * 3
+
+
+@pytest.mark.parametrize(
+    ("fmt", "name", "shown"), [("csv", "net.csv", "CSV"), ("opensees", "net.py", "OpenSees")]
+)
+def test_springs_only_formats_refuse_by_name(tmp_path, fmt, name, shown):
+    model, _, x = bent_chain()
+    with pytest.raises(ModelError) as caught:
+        export(fmt, tmp_path / name, model, x)
+    assert str(caught.value) == (
+        f"{shown} export writes springs only and cannot carry the model's 3 'angle_spring' "
+        "element(s): export DXF, 3dm, glTF, OBJ or COMPAS JSON instead"
+    )
+    assert list(tmp_path.iterdir()) == []
