@@ -63,6 +63,7 @@ from ..options import DEFAULT, MAX_TOLERANCE, NewtonOptions, options_from, toler
 from ..results import FormState, Result, StaticReport, _from
 from ..structure import Structure, build_structure, element_tuples, structure_of  # noqa: F401
 from ._newton import Budget, NewtonRun, Problem, damped_newton, largest_load
+from .constrained import has_constraints, solve_constrained
 from .force_density import FDSystem
 from .starts import least_energy, sag_start
 
@@ -374,6 +375,9 @@ def solve(
             return within_bound(_solve_force_density(model, backend=settings.backend))
     factorizer = Factorizer(settings.backend)  # its library loaded before the limit: limited alike
     with blas_limit(settings.blas_threads, cores):
+        if has_constraints(model):  # rigid links: Newton on the KKT system
+            args = {"positions": positions, "factorizer": factorizer, "progress": progress}
+            return solve_constrained(model, settings, **args)
         return _solve(
             model,
             settings,
