@@ -200,9 +200,11 @@ class Hinges:
             if len(set(p[j].tolist())) < 4:
                 raise ModelError(f"hinge {j}: its four particles must differ, got {p[j].tolist()}")
             if not (np.isfinite(k[j]) and k[j] >= 0):
-                raise ModelError(f"hinge {j}: stiffness must be a number >= 0, got {k[j]!r}")
+                raise ModelError(f"hinge {j}: stiffness must be a number >= 0, got {float(k[j])!r}")
             if not (np.isfinite(rest[j]) and -np.pi < rest[j] <= np.pi):
-                raise ModelError(f"hinge {j}: rest angle must be in (-pi, pi], got {rest[j]!r}")
+                raise ModelError(
+                    f"hinge {j}: rest angle must be in (-pi, pi], got {float(rest[j])!r}"
+                )
         self.particles = p
         self.stiffness = k
         self.rest_angle = rest
@@ -354,3 +356,52 @@ def net_hinges(
     k = hinge_stiffness(p, x, rigidity) if rigidity is not None else np.full(len(p), stiffness)
     rest_angle = _plain_angles(x[p]) if rest == "drawn" and len(p) else 0.0
     return Hinges(p, k, rest_angle)
+
+
+def hinges_from_block(entries: list, n: int) -> Hinges:
+    """The model file's ``hinges`` block as a set: each entry
+    ``{"particles": [i, j, k, l], "stiffness": k, "rest_angle": θ̄}`` (θ̄ optional, 0).
+
+    Raises
+    ------
+    ModelError
+        An entry that is not an object, a particle out of range, a value that is not a
+        number or out of range; the message names the hinge.
+    """
+    from .._validate import index, number
+    from ..errors import quote
+
+    particles, stiffness, rest = [], [], []
+    for h, entry in enumerate(entries):
+        if not isinstance(entry, dict):
+            raise ModelError(f"hinge {h}: must be an object, got {quote(entry)}")
+        p = entry.get("particles")
+        if not isinstance(p, list) or len(p) != 4:
+            raise ModelError(
+                f"hinge {h}: 'particles' must be four particle indices, got {quote(p)}"
+            )
+        ids = [index(v, f"hinge {h}: particle") for v in p]
+        for i in ids:
+            if not 0 <= i < n:
+                raise ModelError(
+                    f"hinge {h}: particle {i} is out of range (the model has {n} particles)"
+                )
+        particles.append(ids)
+        if "stiffness" not in entry:
+            raise ModelError(f"hinge {h}: 'stiffness' is missing")
+        stiffness.append(number(entry["stiffness"], f"hinge {h}: stiffness"))
+        rest.append(number(entry.get("rest_angle", 0.0), f"hinge {h}: rest angle"))
+    return Hinges(np.asarray(particles, np.int64).reshape(-1, 4), stiffness, rest)
+
+
+def hinges_block(hinges: Hinges) -> list[dict]:
+    """The set as the model file's ``hinges`` entries (what :func:`hinges_from_block` reads)."""
+    return [
+        {"particles": p, "stiffness": k, "rest_angle": r}
+        for p, k, r in zip(
+            hinges.particles.tolist(),
+            hinges.stiffness.tolist(),
+            hinges.rest_angle.tolist(),
+            strict=True,
+        )
+    ]

@@ -63,7 +63,9 @@ class RigidLinks:
             if p[j, 0] == p[j, 1]:
                 raise ModelError(f"rigid link {j}: its ends must differ, got {p[j].tolist()}")
             if not (np.isfinite(length[j]) and length[j] > 0):
-                raise ModelError(f"rigid link {j}: length must be a number > 0, got {length[j]!r}")
+                raise ModelError(
+                    f"rigid link {j}: length must be a number > 0, got {float(length[j])!r}"
+                )
         self.particles = p
         self.lengths = length
 
@@ -237,3 +239,46 @@ def link_forces(model, x: np.ndarray) -> np.ndarray:
         return np.atleast_1d(forces)
     limit = 20 * jac.shape[0] + 100
     return spla.lsqr(jac.T, net, atol=1e-15, btol=1e-15, iter_lim=limit)[0]
+
+
+def links_from_block(entries: list, positions: np.ndarray) -> RigidLinks:
+    """The model file's ``rigid_links`` block as a set: each entry
+    ``{"ends": [a, b], "length": L}`` (L optional: the length as drawn).
+
+    Raises
+    ------
+    ModelError
+        An entry that is not an object, an end out of range, a length that is not a
+        number > 0; the message names the link.
+    """
+    from .._validate import index, number
+    from ..errors import quote
+
+    n = len(positions)
+    ends, lengths = [], []
+    for j, entry in enumerate(entries):
+        if not isinstance(entry, dict):
+            raise ModelError(f"rigid link {j}: must be an object, got {quote(entry)}")
+        e = entry.get("ends")
+        if not isinstance(e, list) or len(e) != 2:
+            raise ModelError(f"rigid link {j}: 'ends' must be two particle indices, got {quote(e)}")
+        ids = [index(v, f"rigid link {j}: end") for v in e]
+        for i in ids:
+            if not 0 <= i < n:
+                raise ModelError(
+                    f"rigid link {j}: end {i} is out of range (the model has {n} particles)"
+                )
+        ends.append(ids)
+        if "length" in entry:
+            lengths.append(number(entry["length"], f"rigid link {j}: length"))
+        else:
+            lengths.append(float(np.linalg.norm(positions[ids[1]] - positions[ids[0]])))
+    return RigidLinks(np.asarray(ends, np.int64).reshape(-1, 2), lengths)
+
+
+def links_block(links: RigidLinks) -> list[dict]:
+    """The set as the model file's ``rigid_links`` entries."""
+    return [
+        {"ends": e, "length": length}
+        for e, length in zip(links.particles.tolist(), links.lengths.tolist(), strict=True)
+    ]

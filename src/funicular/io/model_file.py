@@ -8,7 +8,11 @@ Contract (fields are added, never renamed; see the README)::
      "springs": [{"ends": [i, j], "stiffness": k | "EA": EA | "force_density": q,
                   "rest_length": L, "damping": c, "behavior": str, "group": str}],
      "loads": [{"particle": i, "force": [fx, fy, fz]}],
-     "faces": [[i, j, k, ...]]}
+     "faces": [[i, j, k, ...]],
+     "hinges": [{"particles": [i, j, k, l], "stiffness": k, "rest_angle": a}],
+     "rigid_links": [{"ends": [i, j], "length": L}]}
+
+(``hinges`` and ``rigid_links`` are optional: ``docs/elements.md``.)
 
 Reading is a loop of named steps, one per part of the document (header,
 units, gravity, particles, springs, loads, faces); each checks its part with
@@ -123,6 +127,7 @@ def model_document(model: Model) -> dict[str, Any]:
     }
     if model.faces:
         doc["faces"] = [list(f) for f in model.faces]
+    doc.update(_element_entries(model))
     return doc
 
 
@@ -181,7 +186,37 @@ def model_from_document(doc: Any) -> Model:
     arguments: dict[str, Any] = {}
     for step in _STEPS:
         arguments.update(step(doc, arguments))
-    return Model(**arguments)
+    return _element_blocks(doc, Model(**arguments))
+
+
+def _element_blocks(doc: dict[str, Any], model: Model) -> Model:
+    """``model`` with the optional blocks of further element kinds (hinges, rigid links)."""
+    from ..elements import with_elements
+    from ..elements.hinges import hinges_from_block
+    from ..elements.rigid import links_from_block
+
+    sets = []
+    if "hinges" in doc:
+        sets.append(hinges_from_block(_list(doc, "hinges", []), model.n_particles))
+    if "rigid_links" in doc:
+        sets.append(links_from_block(_list(doc, "rigid_links", []), model.positions))
+    sets = [s for s in sets if len(s)]
+    return with_elements(model, *sets) if sets else model
+
+
+def _element_entries(model: Model) -> dict[str, list[dict[str, Any]]]:
+    """The blocks of ``model``'s hinges and rigid links (none where it has none)."""
+    from ..elements import element_sets
+    from ..elements.hinges import Hinges, hinges_block
+    from ..elements.rigid import RigidLinks, links_block
+
+    out: dict[str, list[dict[str, Any]]] = {}
+    for s in element_sets(model):
+        if isinstance(s, Hinges):
+            out.setdefault("hinges", []).extend(hinges_block(s))
+        elif isinstance(s, RigidLinks):
+            out.setdefault("rigid_links", []).extend(links_block(s))
+    return out
 
 
 def _header(doc: dict[str, Any], _: dict[str, Any]) -> dict[str, Any]:

@@ -149,9 +149,34 @@ def result_document(model: Model, result: Any, **extra: Any) -> dict[str, Any]:
             forces.tolist(), np.asarray(result.lengths).tolist(), states, strict=True
         )
     ]
+    doc.update(_element_results(model, positions, report.get("link_forces")))
     doc.update(extra)
     doc["model"] = model_document(model)
     return doc
+
+
+def _element_results(model: Model, positions: np.ndarray, forces: Any) -> dict[str, Any]:
+    """The hinges' moments and the rigid links' forces and lengths, in the model's order
+    (a link's force: the solve's multiplier where it reports one, else the balance's)."""
+    from ..elements import element_sets
+    from ..elements.hinges import Hinges
+    from ..elements.rigid import constraint_sets, link_forces
+
+    out: dict[str, Any] = {}
+    sets = element_sets(model)
+    for s in sets:
+        if isinstance(s, Hinges):
+            moments = s.member_forces(positions).tolist()
+            out.setdefault("hinges", []).extend({"moment": m} for m in moments)
+    links = constraint_sets(sets)
+    if links:
+        forces = link_forces(model, positions) if forces is None else np.asarray(forces)
+        lengths = np.concatenate([s.vectors(positions)[1] for s in links])
+        out["rigid_links"] = [
+            {"force": f, "length": length}
+            for f, length in zip(forces.tolist(), lengths.tolist(), strict=True)
+        ]
+    return out
 
 
 def _json_ready(value: Any) -> Any:

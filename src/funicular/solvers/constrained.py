@@ -15,10 +15,11 @@ with W = ∇²Π + Σ N_j ∇²c_j (each link adds N (I − u uᵀ) / l, the geo
 member of force N) and J the constraints' Jacobian, by a sparse LU factorisation with
 partial pivoting (SuperLU): the system is indefinite. The step is taken in full where it
 lowers the merit ‖∇ℒ‖ / load + ‖c / L‖, else halved (at most 30 times). The iteration
-starts from the form with the links as stiff springs (:class:`~funicular.elements.rigid.PenaltyLinks`, a strain of
-about 1e-3 under the total load), found by the ordinary static solver, and from their
-forces; it ends when the out-of-balance force is within ``tolerance`` of the total load
-and every link's length is within :data:`LENGTH_TOLERANCE` of L, relative.
+starts from the form with the links as stiff springs
+(:class:`~funicular.elements.rigid.PenaltyLinks`, a strain of about 1e-3 under the total
+load), found by the ordinary static solver, and from their forces; it ends when the
+out-of-balance force is within ``tolerance`` of the total load and every link's length is
+within :data:`LENGTH_TOLERANCE` of L, relative.
 
 Stability: the equilibrium is a strict minimum of Π on the links' constraint surface when
 the reduced Hessian Zᵀ W Z (Z a basis of the tangent space, J Z = 0) is positive
@@ -150,7 +151,7 @@ def solve_constrained(
     scale = load_scale(model)
     x = np.array(model.positions if positions is None else positions, float)
     history: list[float] = []
-    iterations = 0
+    iterations = start_factorizations = 0
 
     def answer(x, forces, converged, reason, stable=False, stability="not checked"):
         energy, net, cache = problem.evaluate(x)
@@ -174,7 +175,7 @@ def solve_constrained(
             stability=stability,
             energy=float(energy),
             unsupported=tuple(falling),
-            factorizations=factorizer.factorizations,
+            factorizations=factorizer.factorizations + start_factorizations,
             least_energy=False,
             link_forces=tuple(float(f) for f in forces),
             link_error=error,
@@ -204,6 +205,7 @@ def solve_constrained(
             blas_threads=None,
         )
         iterations += start.iterations
+        start_factorizations = start.factorizations
         x = start.positions.copy()
         forces = stiffness * links.violations(x)
     else:
