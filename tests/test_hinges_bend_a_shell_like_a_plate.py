@@ -220,7 +220,8 @@ def test_a_simply_supported_plate_deflects_as_navier_and_converges():
     modulus, thickness, q = 1e4, 0.05, 1e-2  # deflection ~ 1e-4 of the span: linear
     for columns in (8, 16, 32):
         model, d, depth = plate_model(columns, q, modulus, thickness)
-        result = solve(model)
+        # the membrane is stiff against so small a load: no softened stages needed
+        result = solve(model, continuation=False)
         assert result.converged and result.stable
         x0 = model.positions
         centre = int(np.argmin(np.linalg.norm(x0[:, :2] - [0.5, depth / 2], axis=1)))

@@ -45,27 +45,35 @@ _N = 12  # coordinates of a hinge
 
 
 class _Jet:
-    """Values with their gradient and Hessian in the hinge's 12 coordinates, per hinge."""
+    """Values with their gradient and Hessian in the hinge's 12 coordinates, per hinge
+    (``second`` False: the gradient alone, every Hessian left None)."""
 
-    __slots__ = ("v", "g", "h")
+    __slots__ = ("v", "g", "h", "second")
 
-    def __init__(self, v: np.ndarray, g: np.ndarray, h: np.ndarray | None) -> None:
+    def __init__(
+        self, v: np.ndarray, g: np.ndarray, h: np.ndarray | None, second: bool = True
+    ) -> None:
         self.v, self.g, self.h = v, g, h  # h None: zero (a linear quantity)
+        self.second = second
 
     def __add__(self, o: _Jet) -> _Jet:
-        return _Jet(self.v + o.v, self.g + o.g, _sum(self.h, o.h))
+        return _Jet(self.v + o.v, self.g + o.g, _sum(self.h, o.h), self.second)
 
     def __sub__(self, o: _Jet) -> _Jet:
-        return _Jet(self.v - o.v, self.g - o.g, _sum(self.h, None if o.h is None else -o.h))
+        h = _sum(self.h, None if o.h is None else -o.h)
+        return _Jet(self.v - o.v, self.g - o.g, h, self.second)
 
     def __mul__(self, o: _Jet) -> _Jet:
+        g = self.v[:, None] * o.g + o.v[:, None] * self.g
+        if not self.second:
+            return _Jet(self.v * o.v, g, None, False)
         cross = np.einsum("mi,mj->mij", self.g, o.g)
         h = cross + cross.transpose(0, 2, 1)
         if self.h is not None:
             h += o.v[:, None, None] * self.h
         if o.h is not None:
             h += self.v[:, None, None] * o.h
-        return _Jet(self.v * o.v, self.v[:, None] * o.g + o.v[:, None] * self.g, h)
+        return _Jet(self.v * o.v, g, h)
 
 
 def _sum(a: np.ndarray | None, b: np.ndarray | None) -> np.ndarray | None:
@@ -85,6 +93,8 @@ def _atan2(y: _Jet, x: _Jet, shift: np.ndarray) -> _Jet:
     value = value - 2 * np.pi * np.ceil((value - np.pi) / (2 * np.pi))
     dy, dx = x.v / r2, -y.v / r2
     g = dy[:, None] * y.g + dx[:, None] * x.g
+    if not y.second:
+        return _Jet(value, g, None, False)
     r4 = r2 * r2
     dyy, dxx, dxy = -2 * x.v * y.v / r4, 2 * x.v * y.v / r4, (y.v * y.v - x.v * x.v) / r4
     gy, gx = y.g, x.g
@@ -101,6 +111,8 @@ def _atan2(y: _Jet, x: _Jet, shift: np.ndarray) -> _Jet:
 def _sqrt(u: _Jet) -> _Jet:
     s = np.sqrt(u.v)
     d1, d2 = 0.5 / s, -0.25 / (s * u.v)
+    if not u.second:
+        return _Jet(s, d1[:, None] * u.g, None, False)
     h = d2[:, None, None] * np.einsum("mi,mj->mij", u.g, u.g)
     if u.h is not None:
         h += d1[:, None, None] * u.h
@@ -111,6 +123,8 @@ def _divide(u: _Jet, w: _Jet) -> _Jet:
     """u / w."""
     inv_v = 1.0 / w.v
     g = -(inv_v * inv_v)[:, None] * w.g
+    if not w.second:
+        return u * _Jet(inv_v, g, None, False)
     h = 2 * (inv_v**3)[:, None, None] * np.einsum("mi,mj->mij", w.g, w.g)
     if w.h is not None:
         h -= (inv_v * inv_v)[:, None, None] * w.h
@@ -125,7 +139,7 @@ def _dot(a: list[_Jet], b: list[_Jet]) -> _Jet:
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
-def _coordinates(p: np.ndarray) -> list[list[_Jet]]:
+def _coordinates(p: np.ndarray, second: bool = True) -> list[list[_Jet]]:
     """The 4 × 3 coordinates of each hinge (m, 4, 3) as jets of themselves."""
     m = len(p)
     out = []
@@ -134,7 +148,7 @@ def _coordinates(p: np.ndarray) -> list[list[_Jet]]:
         for c in range(3):
             g = np.zeros((m, _N))
             g[:, 3 * a + c] = 1.0
-            row.append(_Jet(p[:, a, c], g, None))
+            row.append(_Jet(p[:, a, c], g, None, second))
         out.append(row)
     return out
 
@@ -143,9 +157,10 @@ def _minus(a: list[_Jet], b: list[_Jet]) -> list[_Jet]:
     return [a[c] - b[c] for c in range(3)]
 
 
-def _angle_jet(p: np.ndarray, rest: np.ndarray) -> _Jet:
-    """φ = θ − θ̄ (wrapped) with its exact derivatives, for hinges at positions p (m, 4, 3)."""
-    xi, xj, xk, xl = _coordinates(p)
+def _angle_jet(p: np.ndarray, rest: np.ndarray, second: bool = True) -> _Jet:
+    """φ = θ − θ̄ (wrapped) with its exact derivatives, for hinges at positions p (m, 4, 3)
+    (``second`` False: the gradient alone)."""
+    xi, xj, xk, xl = _coordinates(p, second)
     e = _minus(xj, xi)
     n1 = _cross(e, _minus(xk, xi))
     n2 = _cross(_minus(xi, xj), _minus(xl, xj))
@@ -227,14 +242,14 @@ class Hinges:
         phi = self._phi(x)
         return 0.5 * float(np.sum(self.stiffness * phi * phi))
 
-    def _jet(self, x: np.ndarray) -> _Jet:
-        return _angle_jet(np.asarray(x, float)[self.particles], self.rest_angle)
+    def _jet(self, x: np.ndarray, second: bool = True) -> _Jet:
+        return _angle_jet(np.asarray(x, float)[self.particles], self.rest_angle, second)
 
     def forces(self, x: np.ndarray) -> np.ndarray:
         """Minus the energy gradient (n, 3): −k φ ∇φ summed on the particles."""
         out = np.zeros((len(x), 3))
         if len(self):
-            phi = self._jet(x)
+            phi = self._jet(x, second=False)
             grad = (self.stiffness * phi.v)[:, None] * phi.g
             np.add.at(out, self.particles.ravel(), -grad.reshape(-1, 3))
         return out
