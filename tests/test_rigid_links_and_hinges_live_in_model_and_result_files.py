@@ -169,6 +169,7 @@ def test_the_cli_solves_a_file_with_links_and_refuses_a_bad_one(tmp_path):
     out = tmp_path / "result.json"
     run = _solve_command(good, out)
     assert run.returncode == 0, run.stderr
+    assert "\nrigid links: 2; max tension " in run.stdout
     written = json.loads(out.read_text())
     assert len(written["rigid_links"]) == 2 and len(written["hinges"]) == 1
     bad.write_text(json.dumps(_with("rigid_links", {"ends": [0, 4]})))

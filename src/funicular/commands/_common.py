@@ -278,6 +278,15 @@ def format_summary(model: Model, result) -> str:
         + ", ".join(f"{v:.6g}" for v in weight)
         + "]",
     ]
+    links = getattr(getattr(result, "report", None), "link_forces", ())
+    if links:  # rigid links: their forces are the multipliers of the constrained solve
+        n = np.asarray(links, float)
+        lines.insert(
+            -1,
+            f"rigid links: {len(n)}; max tension {n.max(initial=0.0):.6g} {force_unit}, "
+            f"max compression {max(0.0, -n.min(initial=0.0)):.6g} {force_unit}; lengths "
+            f"held to {result.report.link_error:.1e} relative",
+        )
     if getattr(result, "least_energy", False):
         lines.insert(
             3,

@@ -320,6 +320,8 @@ def solve(
     -------
     Equilibrium
         The form (``state``) and the :class:`~funicular.results.StaticReport`. A model
+        with rigid links is solved by Newton on its KKT system
+        (:mod:`funicular.solvers.constrained`; its report adds the links' forces). A model
         whose springs are all force-density springs is linear: it is solved by one
         factorisation of the q-weighted Laplacian (:mod:`funicular.solvers.force_density`),
         and the report says so.
