@@ -205,13 +205,14 @@ def link_jacobian(links: RigidLinks, x: np.ndarray, n: int):
     return sp.csr_matrix((values, (rows, cols)), shape=(m, 3 * n))
 
 
-def link_forces(model, x: np.ndarray) -> np.ndarray:
+def link_forces(model, x: np.ndarray, net: np.ndarray | None = None) -> np.ndarray:
     """(k,) the forces of ``model``'s rigid links at ``x`` (all its link sets, in order).
 
     The forces N that balance the free particles: least squares of Jᵀ N = f on the free
-    degrees of freedom, f the net force of the loads and every other element. At an
-    equilibrium they balance it exactly; where links are redundant (more than the form
-    needs), the least of the balancing force sets.
+    degrees of freedom, f the net force (n, 3) of the loads and every other element
+    (``net``; default: the model's at ``x``). At an equilibrium they balance it exactly;
+    where links are redundant (more than the form needs), the least of the balancing
+    force sets.
     """
     import scipy.sparse as sp
     import scipy.sparse.linalg as spla
@@ -224,7 +225,9 @@ def link_forces(model, x: np.ndarray) -> np.ndarray:
     x = np.asarray(x, float)
     n = model.n_particles
     free = np.flatnonzero(~model.fixed.ravel())
-    net = (internal_forces(model, x) + model.external_forces).ravel()[free]
+    if net is None:
+        net = internal_forces(model, x) + model.external_forces
+    net = np.asarray(net, float).ravel()[free]
 
     jac = sp.vstack([link_jacobian(s, x, n) for s in links]).tocsc()[:, free]
     if jac.shape[0] == 0 or len(free) == 0:

@@ -14,6 +14,13 @@ exactly by E = k l and the initial strain ε0 = (l - L0) / l (for a spring
 carrying force N, ε0 = N / (k l)). Tension-only springs use an Elastic
 material with no compression stiffness, compression-only ones no tension
 stiffness. Loads are the particles' weights plus the point loads.
+
+Rigid links (:mod:`funicular.elements.rigid`) follow the springs as stiff corotational
+trusses: OpenSees's ``rigidLink`` and ``equalDOF`` are linear constraints that do not
+hold a length under rotation. Each carries its force N at the exported form as the
+initial strain N / E, with E = 1e8 × the peak force (a strain of at most 1e-8 more as the
+analysis moves); their forces join ``FORCES``. Shell hinges have no counterpart among
+OpenSees's truss elements: a model with hinges is refused, naming them.
 """
 
 from __future__ import annotations
@@ -156,6 +163,10 @@ def script(data: ExportData, filename: str = "model.py") -> str:
         (i, j, float(e[s]), float(eps0[s]), kinds[str(data.behaviors[s])])
         for s, (i, j) in enumerate(data.ends.tolist())
     ]
+    forces = [float(f) for f in data.forces]
+    for i, j, e_link, n_link in _rigid_links(data):
+        elements.append((i, j, e_link, n_link / e_link, 0))
+        forces.append(n_link)
     fixed = [(i, *(int(v) for v in data.fixed[i])) for i in np.flatnonzero(data.supports).tolist()]
     loads = [
         (i, *data.loads[i].tolist())
@@ -171,9 +182,38 @@ def script(data: ExportData, filename: str = "model.py") -> str:
         fixed=_rows(fixed),
         loads=_rows(loads),
         elements=_rows(elements),
-        forces="[" + ", ".join(repr(float(f)) for f in data.forces) + "]",
+        forces="[" + ", ".join(repr(f) for f in forces) + "]",
         span=float(data.span),
     )
+
+
+def _rigid_links(data: ExportData) -> list[tuple[int, int, float, float]]:
+    """(i, j, E, N) of the model's rigid links as stiff trusses; hinges refused."""
+    from ..elements import element_sets
+    from ..elements.rigid import constraint_sets, link_forces
+
+    sets = element_sets(data.model)
+    hinges = [s for s in sets if s.kind == "hinge"]
+    if hinges:
+        raise ModelError(
+            f"OpenSees export cannot carry the model's {len(hinges[0])} 'hinge' elements "
+            "(shell bending has no truss counterpart)"
+        )
+    links = constraint_sets(sets)
+    if not links:
+        return []
+    # the balance of the exported form: its loads and spring forces (a standing form's too)
+    x, ends = data.positions, data.ends
+    d = x[ends[:, 1]] - x[ends[:, 0]]
+    pull = (data.forces / np.where(data.lengths > 0, data.lengths, 1.0))[:, None] * d
+    net = np.array(data.loads, float)
+    np.add.at(net, ends[:, 0], pull)
+    np.add.at(net, ends[:, 1], -pull)
+    n = link_forces(data.model, x, net)
+    peak = max(float(np.abs(n).max(initial=0.0)), float(np.abs(data.forces).max(initial=0.0)))
+    e = 1e8 * (peak or 1.0)
+    ends = np.concatenate([s.particles for s in links]).tolist()
+    return [(i, j, e, float(f)) for (i, j), f in zip(ends, n.tolist(), strict=True)]
 
 
 def write(path: Path, data: ExportData) -> list[Path]:
