@@ -195,3 +195,20 @@ def test_solvers_that_hold_no_constraints_refuse_links_by_name():
     model = chain_model(3, 1.0, 2.0, 0.0, mass=1.0)
     with pytest.raises(ModelError, match="'rigid_link' elements"):
         spring_table(model, "the time integrators")
+
+
+def test_the_constrained_solve_keeps_the_iteration_bound_and_its_settings():
+    model = chain_model(10, 1.0, 7.0, 0.0, mass=0.7)
+    # the bound holds all stages together (the stiff-spring start included), and a
+    # spring-less start that runs out of iterations says so rather than fails
+    short = solve(model, max_iterations=3)
+    assert not short.converged and short.iterations == 3
+    assert short.reason == "not converged within 3 iterations"
+    assert short.report.stopped_by == "max_iterations"
+    seen = []
+    answer = solve(model, check_stability=False, progress=lambda i, r: seen.append((i, r)))
+    assert answer.converged and not answer.stable and answer.stability == "not checked"
+    assert seen and seen[-1][1] <= 1e-9
+    again = solve(model, warm_start=answer)
+    assert again.converged and again.iterations == 0
+    np.testing.assert_array_equal(again.positions, answer.positions)

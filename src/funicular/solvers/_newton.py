@@ -158,6 +158,7 @@ class Problem:
         size = np.maximum(size, lengths)
         per_spring = _EPS * (np.abs(forces) + np.where(active, self.springs.k, 0.0) * size)
         squares = np.bincount(ends.ravel(), weights=np.repeat(per_spring**2, 2), minlength=self.n)
+        squares = squares.astype(float)  # no springs: bincount's integer zeros
         squares += (_EPS * np.linalg.norm(self.external, axis=1)) ** 2
         return float(np.sqrt(squares.max(initial=0.0)))
 

@@ -202,6 +202,8 @@ def solve_constrained(
             check_stability=False,
             backend=factorizer.backend,
             max_iterations=settings.max_iterations,
+            continuation=settings.continuation,
+            start=settings.start if positions is None else "drawn",
             blas_threads=None,
         )
         iterations += start.iterations
