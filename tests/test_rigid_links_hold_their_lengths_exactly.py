@@ -49,7 +49,7 @@ def discrete_catenary(n: int, a: float, dx: float, dz: float, weight: float):
         t = np.hypot(h, v)
         return [np.sum(a * h / t) - dx, -np.sum(a * v / t) - dz]
 
-    h, v1 = fsolve(gaps, [weight * n, weight * (n - 1) / 2], xtol=1e-15)
+    h, v1 = fsolve(gaps, [weight * n, weight * (n - 1) / 2], xtol=1e-13)
     v = v1 - weight * np.arange(n)
     t = np.hypot(h, v)
     nodes = np.zeros((n + 1, 2))
@@ -184,11 +184,39 @@ def test_bad_links_are_refused_naming_the_link(call, message):
         call()
 
 
-def test_a_link_between_two_supports_is_refused_by_name():
+def test_a_link_between_two_supports_is_held_by_them_or_refused_by_name():
     model = chain_model(3, 1.0, 2.0, 0.0, mass=1.0)
-    model = with_elements(model, RigidLinks([[0, 1], [0, 3]], [1.0, 2.0]))
-    with pytest.raises(ModelError, match="^rigid link 4: both its ends are supported"):
-        solve(model)
+    held = solve(with_elements(model, RigidLinks([[0, 3]], [2.0])))  # the supports' distance
+    alone = solve(model)
+    assert held.converged and held.stable
+    np.testing.assert_allclose(held.positions, alone.positions, atol=1e-12)
+    assert held.report.link_forces[3] == 0.0
+    np.testing.assert_allclose(held.report.link_forces[:3], alone.report.link_forces, rtol=1e-12)
+    wrong = with_elements(model, RigidLinks([[0, 1], [0, 3]], [1.0, 2.5]))
+    with pytest.raises(ModelError) as caught:
+        solve(wrong)
+    assert str(caught.value) == (
+        "rigid link 4: both its ends are supported in every direction, 2 apart, which is not "
+        "its length 2.5"
+    )
+
+
+def test_short_links_far_from_the_origin_are_held_to_the_round_off_of_their_coordinates():
+    far = chain_model(8, 0.01, 0.07, 0.0, mass=1e-3)
+    far = with_elements(
+        Model(
+            positions=far.positions + [1e4, -3e3, 500.0],
+            masses=far.masses,
+            fixed=far.fixed,
+            springs_ends=np.zeros((0, 2), int),
+        ),
+        element_sets(far)[-1],
+    )
+    result = solve(far)
+    assert result.converged and result.stable
+    nodes, tensions = discrete_catenary(8, 0.01, 0.07, 0.0, 1e-3 * G)
+    np.testing.assert_allclose(result.positions[:, [0, 2]] - [1e4, 500.0], nodes, atol=1e-10)
+    assert result.report.link_error <= 16 * np.finfo(float).eps * 1e4 / 0.01
 
 
 def test_solvers_that_hold_no_constraints_refuse_links_by_name():

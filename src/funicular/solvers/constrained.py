@@ -19,7 +19,9 @@ starts from the form with the links as stiff springs
 (:class:`~funicular.elements.rigid.PenaltyLinks`, a strain of about 1e-3 under the total
 load), found by the ordinary static solver, and from their forces; it ends when the
 out-of-balance force is within ``tolerance`` of the total load and every link's length is
-within :data:`LENGTH_TOLERANCE` of L, relative.
+within :data:`LENGTH_TOLERANCE` of L, relative. A link whose two ends are supported in
+every direction is held by its supports: it takes no part and reports no force (its
+length must be theirs).
 
 Stability: the equilibrium is a strict minimum of Π on the links' constraint surface when
 the reduced Hessian Zᵀ W Z (Z a basis of the tangent space, J Z = 0) is positive
@@ -57,7 +59,8 @@ __all__ = [
     "solve_constrained",
 ]
 
-#: A link's length is held when |l − L| ≤ this × L.
+#: A link's length is held when |l − L| ≤ this × L (or, where that is larger, 16 ε times
+#: the largest coordinate: the round-off of a length computed from coordinates).
 LENGTH_TOLERANCE = 1e-13
 #: Free degrees of freedom up to which a failed Cholesky is followed by the dense reduced
 #: Hessian's eigenvalues.
@@ -79,9 +82,17 @@ class _Links:
         self.sizes = [len(s) for s in self.sets]
         self.lengths = np.concatenate([s.lengths for s in self.sets])
         self.n = model.n_particles
+        #: links whose two ends are supported in every direction: their supports hold
+        #: them, they take no part in the solve and report no force
+        held = model.fixed.all(axis=1)
+        self.held = np.concatenate([held[s.particles].all(axis=1) for s in self.sets])
+
+    def raw_violations(self, x: np.ndarray) -> np.ndarray:
+        return np.concatenate([s.violations(x) for s in self.sets])
 
     def violations(self, x: np.ndarray) -> np.ndarray:
-        return np.concatenate([s.violations(x) for s in self.sets])
+        """l − L of each link, zero for those their supports hold."""
+        return np.where(self.held, 0.0, self.raw_violations(x))
 
     def jacobian(self, x: np.ndarray):
         import scipy.sparse as sp
@@ -130,7 +141,8 @@ def solve_constrained(
     Raises
     ------
     ModelError
-        A link whose two ends are held in every direction (it constrains nothing).
+        A link whose two ends are supported in every direction at a distance that is not
+        its length.
     """
     from .static import Equilibrium, solve, unsupported_particles, within_bound
 
@@ -138,14 +150,13 @@ def solve_constrained(
     links = _Links(model)
     structure = structure_of(model)
     free = structure.free_dofs
-    fixed_particle = model.fixed.all(axis=1)
-    both = np.flatnonzero(
-        np.concatenate([fixed_particle[s.particles].all(axis=1) for s in links.sets])
-    )
-    if len(both):
+    off = links.held & (np.abs(links.raw_violations(model.positions)) > 1e-9 * links.lengths)
+    if off.any():
+        j = int(np.argmax(off))
+        apart = float(links.lengths[j] + links.raw_violations(model.positions)[j])
         raise ModelError(
-            f"rigid link {int(both[0])}: both its ends are supported in every direction, "
-            "so it holds nothing (make it a support or drop it)"
+            f"rigid link {j}: both its ends are supported in every direction, {apart:.12g} "
+            f"apart, which is not its length {float(links.lengths[j]):.12g}"
         )
     problem = Problem(model, structure)
     scale = load_scale(model)
@@ -159,7 +170,7 @@ def solve_constrained(
         total = net - (jac.T @ forces).reshape(-1, 3)
         residuals = np.where(model.fixed, 0.0, total)
         residual = float(np.abs(residuals).max(initial=0.0))
-        error = float(np.max(np.abs(links.violations(x)) / links.lengths, initial=0.0))
+        error = float(np.max(np.abs(links.raw_violations(x)) / links.lengths, initial=0.0))
         converged = bool(converged) and math.isfinite(residual)
         report = ConstrainedReport(
             converged=converged,
@@ -229,7 +240,9 @@ def solve_constrained(
         history.append(rel)
         if progress is not None:
             progress(iterations, rel)
-        held = float(np.max(np.abs(c) / links.lengths, initial=0.0)) <= LENGTH_TOLERANCE
+        # within the tolerance, or the round-off of the coordinates where that is larger
+        floor = 16 * np.finfo(float).eps * float(np.abs(x).max(initial=0.0))
+        held = bool(np.all(np.abs(c) <= np.maximum(LENGTH_TOLERANCE * links.lengths, floor)))
         if math.isfinite(rel) and rel <= settings.tolerance and held:
             converged, reason = True, "converged"
             break
@@ -284,7 +297,8 @@ def _kkt_step(problem, links, x, forces, g, c, free):
 
     w = _lagrangian_hessian(problem, links, x, forces)
     jac = links.jacobian(x)[:, free]
-    kkt = sp.bmat([[w, jac.T], [jac, None]], format="csc")
+    held = sp.diags(-links.held.astype(float))  # a held link's row: N = 0
+    kkt = sp.bmat([[w, jac.T], [jac, held]], format="csc")
     rhs = np.concatenate([-(g - jac.T @ forces), -c])
     try:
         with np.errstate(all="ignore"):
