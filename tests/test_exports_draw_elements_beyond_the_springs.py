@@ -112,14 +112,72 @@ def test_gltf_obj_and_compas_carry_the_elements(tmp_path):
 
 
 @pytest.mark.parametrize(
-    ("fmt", "name", "shown"), [("csv", "net.csv", "CSV"), ("opensees", "net.py", "OpenSees")]
+    ("fmt", "name", "shown"),
+    [
+        ("csv", "net.csv", "CSV export writes springs"),
+        ("opensees", "net.py", "OpenSees export writes springs and rigid_link elements"),
+    ],
 )
 def test_springs_only_formats_refuse_by_name(tmp_path, fmt, name, shown):
     model, _, x = bent_chain()
     with pytest.raises(ModelError) as caught:
         export(fmt, tmp_path / name, model, x)
     assert str(caught.value) == (
-        f"{shown} export writes springs only and cannot carry the model's 3 'angle_spring' "
+        f"{shown} only and cannot carry the model's 3 'angle_spring' "
         "element(s): export DXF, 3dm, glTF, OBJ or COMPAS JSON instead"
     )
     assert list(tmp_path.iterdir()) == []
+
+
+def linked_chain():
+    """Six rigid links of length 1 hung between (0, 0, 0) and (5, 0, 0), solved."""
+    from funicular.elements.rigid import RigidLinks
+    from funicular.model import Model
+
+    n = 6
+    x = np.zeros((n + 1, 3))
+    x[:, 0] = np.linspace(0.0, 5.0, n + 1)
+    fixed = np.zeros((n + 1, 3), bool)
+    fixed[[0, -1]] = True
+    model = Model(
+        positions=x, masses=np.full(n + 1, 0.5), fixed=fixed, springs_ends=np.zeros((0, 2), int)
+    )
+    ends = np.column_stack([np.arange(n), np.arange(1, n + 1)])
+    model = with_elements(model, RigidLinks(ends, np.ones(n)))
+    result = solve(model)
+    assert result.converged
+    return model, result
+
+
+def test_rigid_links_export_with_their_multipliers_and_balance(tmp_path):
+    import ezdxf
+
+    from funicular.io.dxf import xdata_dict
+
+    model, result = linked_chain()
+    data = prepare(model, result.positions)
+    np.testing.assert_allclose(
+        [p.force for p in data.polylines], result.report.link_forces, rtol=1e-12
+    )
+    assert min(p.force for p in data.polylines) > 0  # a hanging chain pulls
+    total = data.reactions.sum(axis=0) + data.loads.sum(axis=0)
+    np.testing.assert_allclose(total, 0.0, atol=1e-9 * np.abs(data.loads).sum())
+    np.testing.assert_allclose(data.reactions, result.state.reactions, atol=1e-9)
+    export("dxf", tmp_path / "chain.dxf", model, result.positions)
+    drawn = list(ezdxf.readfile(tmp_path / "chain.dxf").modelspace().query("POLYLINE"))
+    assert [xdata_dict(e)["length"] for e in drawn] == [1.0] * 6
+    with pytest.raises(ModelError, match=r"^CSV export writes springs only and cannot carry "):
+        export("csv", tmp_path / "chain.csv", model, result.positions)
+
+
+def test_solvers_that_cannot_hold_links_refuse_them_by_name():
+    from funicular import simulate
+
+    model, _ = linked_chain()
+    with pytest.raises(ModelError) as caught:
+        simulate(model)
+    assert str(caught.value) == (
+        "the time integrators cannot hold the model's 6 'rigid_link' constraints: rigid links "
+        "are held by the static solver only (solve the model, or replace the links by stiff "
+        "springs)"
+    )

@@ -27,7 +27,7 @@ from ..assembly import (
     springs_tangent_blocks3,
     springs_vectors,
 )
-from ..elements import element_sets, general_sets, is_linear
+from ..elements import element_sets, general_sets, is_linear, refuse_constraints
 from ..errors import SolverError
 from ..linalg import Factorizer
 from ..model import Model
@@ -123,6 +123,7 @@ class Forward:
         #: the element sets beyond the spring table (their values are no parameters): each
         #: adds its energy, forces and Hessian blocks through its protocol
         self.others = general_sets(element_sets(model))
+        refuse_constraints(self.others, "design by goals")
         self.linear = is_linear(model) and not self.others
         self.ends = model.springs_ends
         self.fixed = model.fixed

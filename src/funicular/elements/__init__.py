@@ -60,8 +60,8 @@ __all__ = [
     "springs_without",
     "member_forces",
     "polylines",
-    "element_polylines",
     "psd_part",
+    "refuse_constraints",
     "with_elements",
 ]
 
@@ -265,7 +265,19 @@ def member_forces(model: Model, x: np.ndarray) -> dict[str, np.ndarray]:
     return {kind: np.concatenate(parts) for kind, parts in out.items()}
 
 
-def element_polylines(model: Model, x: np.ndarray) -> list[Polyline]:
-    """The polylines of every set outside the spring table at ``x`` (the table's members
-    are written by the exporters as lines of their own)."""
-    return [line for s in general_sets(element_sets(model)) for line in polylines(s, x)]
+def refuse_constraints(sets: tuple[ElementSet, ...], what: str) -> None:
+    """Refuse, by name, constraint sets (rigid links) that ``what`` cannot hold: their
+    protocol energy and forces are zero, so evaluating them would silently drop them.
+
+    Raises
+    ------
+    ModelError
+        A set among ``sets`` is a constraint.
+    """
+    for s in sets:
+        if getattr(s, "constraint", False):
+            raise ModelError(
+                f"{what} cannot hold the model's {len(s)} {s.kind!r} constraints: rigid "
+                "links are held by the static solver only (solve the model, or replace the "
+                "links by stiff springs)"
+            )

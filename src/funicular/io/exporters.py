@@ -36,7 +36,8 @@ import numpy as np
 
 from ..analysis import springs_forces, springs_states, standing_loads, standing_positions
 from ..assembly import particles_spring_forces, springs_vectors
-from ..elements import Polyline, element_polylines, element_sets, general_sets
+from ..elements import Polyline, element_sets, general_sets, polylines
+from ..elements.rigid import constraint_sets, link_forces
 from ..errors import ModelError
 from ..model import BEHAVIORS, COMPRESSION_ONLY, TENSION_ONLY, Model, check_positions
 from .atomic import atomic_paths
@@ -163,11 +164,8 @@ def prepare(
         f = np.array(forces, dtype=float)
         if f.shape != (model.n_springs,):
             raise ModelError(f"forces must have shape ({model.n_springs},), got {f.shape}")
-    others = general_sets(element_sets(model))
-    lines = tuple(element_polylines(model, x))
-    beyond = np.zeros((model.n_particles, 3))  # what the sets outside the table exert
-    for s in others:
-        beyond += s.forces(x)
+    with np.errstate(invalid="ignore", divide="ignore"):  # NaN where an element degenerates
+        lines, beyond = _beyond_the_table(model, x)
     behaviors = np.array(model.springs_behavior, dtype=np.int8)
     k = np.asarray(model.springs_k, float)
     ea = np.array(model.springs_EA, dtype=float)
@@ -180,7 +178,7 @@ def prepare(
         behaviors = swapped
         # mirrored in z with every force negated: (gx, gy, gz) becomes (-gx, -gy, gz)
         beyond = beyond * np.array([-1.0, -1.0, 1.0])
-        lines = tuple(line._replace(force=-line.force) for line in lines)
+        lines = [line._replace(force=-line.force) for line in lines]
     d, lengths = springs_vectors(x, model.springs_ends)
     rest = np.array(model.springs_rest_lengths, dtype=float)
     if standing:
@@ -223,8 +221,33 @@ def prepare(
         force_density=q,
         element_sets=sets,
         owner=owner,
-        polylines=lines,
+        polylines=tuple(lines),
     )
+
+
+def _beyond_the_table(model: Model, x: np.ndarray) -> tuple[list[Polyline], np.ndarray]:
+    """The polylines of the sets outside the spring table at ``x`` and the forces (n, 3)
+    they exert; a rigid link's force is the multiplier that balances the form
+    (:func:`funicular.elements.rigid.link_forces`), pulling its ends together by N."""
+    lines: list[Polyline] = []
+    beyond = np.zeros((model.n_particles, 3))
+    others = general_sets(element_sets(model))
+    held = link_forces(model, x) if constraint_sets(others) else np.zeros(0)
+    at = 0
+    for s in others:
+        drawn = polylines(s, x)
+        if getattr(s, "constraint", False):
+            n = held[at : at + len(s)]
+            at += len(s)
+            drawn = [line._replace(force=float(n[line.element])) for line in drawn]
+            d, length = s.vectors(x)
+            pull = (n / length)[:, None] * d
+            np.add.at(beyond, s.particles[:, 0], pull)
+            np.add.at(beyond, s.particles[:, 1], -pull)
+        else:
+            beyond += s.forces(x)
+        lines += drawn
+    return lines, beyond
 
 
 def _laws(model: Model, columns: dict[str, np.ndarray]) -> tuple[tuple, np.ndarray]:
@@ -281,20 +304,23 @@ def unit(data: ExportData, quantity: str) -> str:
     return str(data.units.get(quantity, ""))
 
 
-def refuse_polylines(data: ExportData, fmt: str) -> None:
+def refuse_polylines(data: ExportData, fmt: str, writes: tuple[str, ...] = ()) -> None:
     """Refuse, naming the kind, to write a model whose elements outside the spring table
-    ``fmt`` cannot carry (a table of springs, a truss script).
+    ``fmt`` cannot carry (a table of springs, a truss script); ``writes``: the kinds it
+    does carry.
 
     Raises
     ------
     ModelError
         ``data`` holds such elements.
     """
-    if data.polylines:
-        kinds = sorted({line.kind for line in data.polylines})
+    refused = [line for line in data.polylines if line.kind not in writes]
+    if refused:
+        kinds = sorted({line.kind for line in refused})
+        carried = "springs" + "".join(f" and {k} elements" for k in writes)
         raise ModelError(
-            f"{fmt} export writes springs only and cannot carry the model's "
-            f"{len(data.polylines)} {', '.join(repr(k) for k in kinds)} element(s): "
+            f"{fmt} export writes {carried} only and cannot carry the model's "
+            f"{len(refused)} {', '.join(repr(k) for k in kinds)} element(s): "
             "export DXF, 3dm, glTF, OBJ or COMPAS JSON instead"
         )
 

@@ -219,8 +219,8 @@ def _rigid_links(data: ExportData) -> list[tuple[int, int, float, float]]:
 def write(path: Path, data: ExportData) -> list[Path]:
     """Write the openseespy script of ``data`` at ``path`` (a model with elements beyond its
     springs is refused: :func:`~funicular.io.exporters.refuse_polylines`)."""
-    refuse_polylines(data, "OpenSees")
-    text = script(data, Path(path).name)
+    text = script(data, Path(path).name)  # refuses hinges, naming them
+    refuse_polylines(data, "OpenSees", writes=("rigid_link",))
     with atomic_paths(path) as (tmp,):
         tmp.write_text(text, encoding="utf-8")
     return [path]

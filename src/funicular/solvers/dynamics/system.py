@@ -25,7 +25,7 @@ from ...assembly import (
     springs_axial_forces,
     springs_vectors,
 )
-from ...elements import axial_part, element_sets, general_sets
+from ...elements import axial_part, element_sets, general_sets, refuse_constraints
 from ...errors import ModelError
 from ...model import Model
 from ...structure import Structure, build_structure, element_tuples
@@ -128,6 +128,7 @@ class MotionSystem:
         self.springs = axial_part(sets, model.n_springs)
         #: the element sets beyond the spring table, evaluated through their protocol
         self.others = general_sets(sets)
+        refuse_constraints(self.others, "the time integrators")
         tuples = element_tuples(model)
         self.masses = dynamic_masses(model.masses)
         self.free = ~model.fixed
