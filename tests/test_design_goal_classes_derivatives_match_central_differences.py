@@ -105,4 +105,4 @@ def test_every_goal_kind_of_the_goals_file_has_a_class_here():
     from funicular.design.goals import GOAL_KINDS
 
     assert sorted(GOAL_KINDS) == sorted({type(g).kind for g in GOALS})
-    assert all(g.scale(MODEL) == 1.0 for g in GOALS)  # no kind scales its error yet
+    assert all(g.scale(MODEL) > 0 for g in GOALS)

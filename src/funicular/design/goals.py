@@ -2,6 +2,17 @@
 
     loss = Σ_goals weight × mean over the goal's items of (error / scale)²
 
+Each kind's ``scale`` is a size of the model in the error's unit, so that every
+term is dimensionless and a weight means relative importance whatever the units:
+
+* positions, heights and lengths: the model's **span** (:func:`span`), the largest
+  extent of the supports' bounding box (of all particles' when fewer than two
+  particles are restrained);
+* forces, equal forces and reactions: the **mean member force** (:func:`force_scale`),
+  the mean |N| of the springs in the equilibrium of the model as drawn (the
+  optimisation's start);
+* the load path Σ |N|·l: the mean member force × the span.
+
 ==============  ============  =====================  ========================================
 class           file kind     items                  error of an item
 ==============  ============  =====================  ========================================
@@ -34,6 +45,7 @@ the same shape) is what the adjoint pulls back onto the parameters.
 
 from __future__ import annotations
 
+import hashlib
 import math
 from dataclasses import dataclass, field, fields
 from typing import Any, ClassVar, NamedTuple
@@ -41,7 +53,7 @@ from typing import Any, ClassVar, NamedTuple
 import numpy as np
 
 from .._validate import is_number
-from ..errors import ModelError
+from ..errors import ModelError, SolverError
 from ..model import Model
 from .selection import (
     Item,
@@ -67,6 +79,8 @@ __all__ = [
     "TargetPosition",
     "TargetReaction",
     "entry_value",
+    "force_scale",
+    "span",
     "weight_of",
     "zero_cotangent",
 ]
@@ -180,10 +194,10 @@ class Goal(Item):
     def scale(self, model: Model) -> float:
         """The goal's unit on ``model``: its errors enter the loss divided by it.
 
-        1 for every kind so far; a kind that makes its error dimensionless (by the
-        span, the mean member force ...) overrides this alone.
+        The span (:func:`span`) for the kinds that measure lengths and positions;
+        the force kinds and the load path override it.
         """
-        return 1.0
+        return span(model)
 
     # ------------------------------------------------------------ bound
     @property
@@ -357,6 +371,10 @@ class TargetReaction(_CoordinateGoal):
     kind: ClassVar[str] = "reaction"
     _field: ClassVar[str] = "reactions"
 
+    def scale(self, model: Model) -> float:
+        """The mean member force (:func:`force_scale`)."""
+        return force_scale(model)
+
     def _particles(self, entry, model, label):
         if "particles" in entry:
             return particles_of(entry, model, label, None)
@@ -422,6 +440,10 @@ class TargetForce(_SpringGoal):
 
     kind: ClassVar[str] = "force"
 
+    def scale(self, model: Model) -> float:
+        """The mean member force (:func:`force_scale`)."""
+        return force_scale(model)
+
 
 @dataclass(frozen=True, kw_only=True, eq=False)
 class TargetLength(_SpringGoal):
@@ -477,6 +499,10 @@ class EqualForce(_EqualGoal):
 
     kind: ClassVar[str] = "equal_force"
 
+    def scale(self, model: Model) -> float:
+        """The mean member force (:func:`force_scale`)."""
+        return force_scale(model)
+
 
 @dataclass(frozen=True, kw_only=True, eq=False)
 class EqualLength(_EqualGoal):
@@ -512,6 +538,10 @@ class LoadPath(Goal):
     def _resolve(self, entry, model, label, targets):
         return springs_of_selection(entry, model, label), _NO_AXES, None
 
+    def scale(self, model: Model) -> float:
+        """The mean member force × the span: a force times a length."""
+        return force_scale(model) * span(model)
+
     def errors(self, q):
         """Each spring's |N|·l."""
         i = self.index
@@ -540,6 +570,81 @@ GOAL_TYPES: tuple[type[Goal], ...] = (
     TargetPosition, TargetForce, TargetLength, EqualForce, EqualLength, TargetReaction, LoadPath,
 )  # fmt: skip
 GOAL_KINDS = tuple(t.kind for t in GOAL_TYPES)
+
+
+def span(model: Model) -> float:
+    """The model's length scale: the largest extent of its supports' bounding box.
+
+    The particles restrained on any axis are the supports; with fewer than two, the
+    bounding box of every particle is taken. A box of no extent (a single point)
+    gives 1.
+
+    >>> import funicular
+    >>> span(funicular.examples.chain(4))  # supports at x = 0 and x = 10
+    10.0
+    """
+    x = np.asarray(model.positions, float)
+    held = np.asarray(model.fixed).any(axis=1)
+    if held.sum() >= 2:
+        x = x[held]
+    if not len(x):
+        return 1.0
+    extent = float(np.max(x.max(axis=0) - x.min(axis=0)))
+    return extent if extent > 0 and np.isfinite(extent) else 1.0
+
+
+def force_scale(model: Model) -> float:
+    """The model's force scale: the mean |N| of its members in its own equilibrium.
+
+    The equilibrium is that of the model as drawn (the start of an optimisation),
+    so the scale stays fixed while the optimiser changes the parameters. Where that
+    mean is zero or no equilibrium is found, the load per particle
+    Σ |m_i g + P_i| / n is taken, and 1 when there is no load either. The last
+    model's scale is remembered, so binding many goals solves once.
+
+    >>> import funicular
+    >>> m = funicular.examples.chain(4)
+    >>> r = funicular.solve(m)
+    >>> bool(np.isclose(force_scale(m), np.abs(r.forces).mean()))
+    True
+    """
+    key = _model_key(model)
+    if _FORCE_SCALE and _FORCE_SCALE[0] == key:
+        return _FORCE_SCALE[1]
+    value = _mean_member_force(model)
+    if not (value > 0 and np.isfinite(value)):
+        n = model.n_particles
+        total = float(np.sum(np.linalg.norm(model.external_forces, axis=1))) if n else 0.0
+        value = total / n if total > 0 and np.isfinite(total) else 1.0
+    _FORCE_SCALE[:] = [key, value]
+    return value
+
+
+_FORCE_SCALE: list = []  # [key, scale] of the last model asked
+
+
+def _model_key(model: Model) -> bytes:
+    """A digest of every array the equilibrium depends on."""
+    h = hashlib.blake2b(digest_size=16)
+    for name in (
+        "positions", "fixed", "masses", "gravity", "loads", "springs_ends",
+        "springs_rest_lengths", "springs_stiffness", "springs_EA", "springs_force_density",
+        "springs_behavior",
+    ):  # fmt: skip
+        a = np.ascontiguousarray(getattr(model, name))
+        h.update(name.encode() + str(a.dtype).encode() + str(a.shape).encode() + a.tobytes())
+    return h.digest()
+
+
+def _mean_member_force(model: Model) -> float:
+    if not model.n_springs:
+        return 0.0
+    from ..solvers.static import solve
+
+    try:
+        return float(np.abs(solve(model).forces).mean())
+    except (ModelError, SolverError):
+        return 0.0
 
 
 def _target(entry: dict, shape: tuple[int, int], label: str, targets: Any) -> np.ndarray:

@@ -361,11 +361,11 @@ class _Run:
                 lo, hi = e.lower, e.upper
                 size = hi - lo if np.isfinite(hi - lo) and hi > lo else 1.0
             self.scale[start:stop] = size
-        # L-BFGS-B sees the loss itself, its tolerance as SciPy's ``tol`` (ftol = gtol): the
-        # same problem any SciPy user poses; the constrained methods see it relative to the
-        # start, which their tolerances on the objective's value assume
+        # every method sees the loss relative to the start's: SciPy's tolerances on the
+        # objective (L-BFGS-B's ftol is relative only above 1) then read as "the loss
+        # changed by less than tol of itself", whatever the goals' scales make of its size
         self.loss_scale = 1.0
-        if self.design.constraints and first.loss > 0:
+        if first.loss > 0 and np.isfinite(first.loss):
             self.loss_scale = first.loss
         self.history = [first.loss]
         self.iterations = 0

@@ -104,7 +104,7 @@ class GoalsPanel(Panel):
                     self.guard(lambda e: self.reaction(self.reaction_number.value, e.client))
                 )
             with gui.add_folder("Of the whole model"):
-                self.load_path_number = gui.add_number("Load path weight", 1e-3, min=0.0)
+                self.load_path_number = gui.add_number("Load path weight", 1e-3, min=0.0, step=1e-6)
                 self.load_path_button = gui.add_button("Minimise load path")
                 self.load_path_button.on_click(
                     self.guard(lambda e: self.load_path(self.load_path_number.value, e.client))
@@ -115,7 +115,7 @@ class GoalsPanel(Panel):
                 )
             with gui.add_folder("Edit a goal"):
                 self.goal_number = gui.add_number("Goal number", 1, min=1, step=1)
-                self.weight_number = gui.add_number("Weight", 1.0, min=0.0, step=0.1)
+                self.weight_number = gui.add_number("Weight", 1.0, min=0.0, step=1e-6)
                 self.weight_button = gui.add_button("Re-weight")
                 self.weight_button.on_click(
                     self.guard(
