@@ -21,6 +21,7 @@ import numpy as np
 
 from .assembly import springs_vectors
 from .elements import element_sets, internal_forces
+from .errors import ModelError
 from .model import Model
 
 __all__ = [
@@ -35,6 +36,7 @@ __all__ = [
     "reactions_balance",
     "load_scale",
     "load_path",
+    "standing_datum",
     "standing_positions",
     "standing_loads",
     "vertical_axis",
@@ -151,17 +153,63 @@ def reference_height(model: Model, positions: np.ndarray, axis: int = 2) -> floa
     return float(positions[mask, axis].mean())
 
 
-def standing_positions(model: Model, positions: np.ndarray, axis: int | None = None) -> np.ndarray:
-    """The inverted (standing) form: mirror vertically about the supports' level.
+def standing_datum(model: Model, positions: np.ndarray, axis: int | None = None) -> float:
+    """The ground of the standing form: the height of the highest support.
 
-    ``z -> 2 z_ref - z``, with z the axis of the largest gravity component
-    (default). Under the same downward loads every tension of the hanging form
-    becomes the same compression of the standing one (Hooke's inversion). Loads
-    across that axis do not invert so: the standing form is in equilibrium with
-    their horizontal parts reversed (see :func:`standing_loads`).
+    Heights are along ``axis`` (default :func:`vertical_axis`), "highest" against
+    gravity. The supports are the particles restrained along that axis (else on
+    any axis, else every particle). Mirrored about this plane, a support on it
+    stays exactly where it is.
+
+    >>> from funicular.examples import chain
+    >>> m = chain(4)
+    >>> x = m.positions.copy()
+    >>> x[4, 2] = -1.0   # one support lower than the other
+    >>> standing_datum(m, x)
+    0.0
     """
     axis = vertical_axis(model) if axis is None else axis
-    z_ref = reference_height(model, positions, axis)
+    mask = model.fixed[:, axis]
+    if not mask.any():
+        mask = model.fixed.any(axis=1)
+    if not mask.any():
+        mask = np.ones(model.n_particles, bool)
+    heights = np.asarray(positions, float)[mask, axis]
+    if not len(heights):
+        return 0.0
+    up = -1.0 if model.gravity[axis] > 0 else 1.0  # gravity along +axis: "up" is -axis
+    return float(up * np.max(up * heights))
+
+
+def standing_positions(
+    model: Model,
+    positions: np.ndarray,
+    axis: int | None = None,
+    datum: float | None = None,
+) -> np.ndarray:
+    """The inverted (standing) form: mirror vertically about its ground.
+
+    ``z -> 2 z_0 - z``, with z the axis of the largest gravity component (default)
+    and z_0 the ``datum`` (default :func:`standing_datum`, the highest support's
+    height, so that the supports on it stay where they are). Under the same
+    downward loads every tension of the hanging form becomes the same compression
+    of the standing one (Hooke's inversion). Loads across that axis do not invert
+    so: the standing form is in equilibrium with their horizontal parts reversed
+    (see :func:`standing_loads`).
+
+    >>> from funicular.examples import chain
+    >>> m = chain(4)
+    >>> up = standing_positions(m, m.positions - [0.0, 0.0, 1.0] * ~m.fixed)
+    >>> up[:, 2].tolist()
+    [0.0, 1.0, 1.0, 1.0, 0.0]
+    """
+    axis = vertical_axis(model) if axis is None else axis
+    if datum is None:
+        z_ref = standing_datum(model, positions, axis)
+    else:
+        z_ref = float(datum)
+        if not np.isfinite(z_ref):
+            raise ModelError(f"the standing form's datum must be a finite number, got {datum!r}")
     out = np.array(positions, dtype=float, copy=True)
     out[:, axis] = 2.0 * z_ref - out[:, axis]
     return out
@@ -203,10 +251,12 @@ def forces_summary(forces: np.ndarray) -> dict[str, float | int]:
     }
 
 
-def standing_model(model: Model, positions: np.ndarray, axis: int | None = None) -> Model:
+def standing_model(
+    model: Model, positions: np.ndarray, axis: int | None = None, datum: float | None = None
+) -> Model:
     """The inverted model: in equilibrium at the standing form with every force negated.
 
-    Positions are :func:`standing_positions`; each spring keeps its stiffness k
+    Positions are :func:`standing_positions` (about ``datum``); each spring keeps its stiffness k
     (given explicitly, also where EA was) and gets the rest length 2 l - L, so
     that its force k (l - L') is minus the hanging one; tension-only springs
     become compression-only and vice versa. Supports are kept; loads are
@@ -221,7 +271,7 @@ def standing_model(model: Model, positions: np.ndarray, axis: int | None = None)
     True
     """
     up = model.copy()
-    up.positions = standing_positions(model, positions, axis)
+    up.positions = standing_positions(model, positions, axis, datum)
     lengths = springs_lengths(model, positions)
     up.springs_stiffness = model.springs_k.astype(float)
     up.springs_EA = np.full(model.n_springs, np.nan)

@@ -9,7 +9,7 @@ half a file.
 
 Forces are the model's own (:func:`funicular.analysis.springs_forces`), +
 tension. ``standing=True`` exports the inverted form: positions mirrored about
-the supports' level (:func:`funicular.analysis.standing_positions`), every force
+the highest support's level (:func:`funicular.analysis.standing_positions`), every force
 negated (tension becomes compression), cables become struts and struts cables.
 
 Examples
@@ -122,6 +122,7 @@ def prepare(
     standing: bool = False,
     forces: np.ndarray | None = None,
     utilisation: np.ndarray | None = None,
+    datum: float | None = None,
 ) -> ExportData:
     """Gather the export data of ``model`` at ``positions`` (default: its drawn positions).
 
@@ -137,6 +138,9 @@ def prepare(
     utilisation : (m,) float, optional
         Buckling utilisation per spring (NaN where not checked), e.g.
         ``funicular.statics.buckling.buckling(...).utilisation``.
+    datum : float, optional
+        The standing form's ground height (default: the highest support's, which
+        keeps the supports on it where they are).
 
     Returns
     -------
@@ -160,7 +164,7 @@ def prepare(
     k = np.asarray(model.springs_k, float)
     ea = np.array(model.springs_EA, dtype=float)
     if standing:
-        x = standing_positions(model, x)
+        x = standing_positions(model, x, datum=datum)
         f = -f
         swapped = behaviors.copy()
         swapped[behaviors == TENSION_ONLY] = COMPRESSION_ONLY
@@ -391,6 +395,7 @@ def export(
     standing: bool = False,
     forces: np.ndarray | None = None,
     utilisation: np.ndarray | None = None,
+    datum: float | None = None,
 ) -> list[Path]:
     """Export ``model`` at ``positions`` to ``path`` in format ``fmt``; return the paths written.
 
@@ -410,9 +415,13 @@ def export(
         The hanging form's forces at ``positions`` (default: computed).
     utilisation : (m,) float, optional
         Buckling utilisation per spring, flagged where over 1 (see :class:`ExportData`).
+    datum : float, optional
+        The standing form's ground height (default: the highest support's).
     """
     chosen = format_for(fmt, path)
-    data = prepare(model, positions, standing=standing, forces=forces, utilisation=utilisation)
+    data = prepare(
+        model, positions, standing=standing, forces=forces, utilisation=utilisation, datum=datum
+    )
     return chosen.write(Path(path), data)
 
 

@@ -8,7 +8,7 @@ Contract (fields are added, never renamed)::
      "relative_residual": float,   # residual / total applied load
      "particles": [{"position": [x, y, z], "reaction": [rx, ry, rz]}, ...],
      "springs": [{"force": f, "length": l, "state": "tension"|"compression"|"slack"}, ...],
-     "reason": str, "stable": bool, "stability": str, "energy": float,
+     "reason": str, "stable": bool | null, "stability": str, "energy": float,
      "least_energy": bool,         # the answer is provably the equilibrium of least energy
      "stopped_by": str, "seconds": float, "backend": str, ...   # the rest of the report
      "units": {...}, "name": str,
@@ -130,8 +130,9 @@ def result_document(model: Model, result: Any, **extra: Any) -> dict[str, Any]:
     for key in ("reason", "stability"):
         if hasattr(result, key):
             doc[key] = str(getattr(result, key))
-    if hasattr(result, "stable"):
-        doc["stable"] = bool(result.stable)
+    if hasattr(result, "stable"):  # null where it was not checked: neither stable nor not
+        checked = not str(getattr(result, "stability", "")).startswith("not checked")
+        doc["stable"] = bool(result.stable) if checked else None
     if hasattr(result, "energy"):
         doc["energy"] = float(result.energy)
     if hasattr(result, "least_energy"):
