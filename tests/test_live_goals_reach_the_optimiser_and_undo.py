@@ -258,3 +258,21 @@ def test_optimise_without_goals_or_parameters_says_what_is_missing(net):
     with pytest.raises(ModelError, match=r"^optimise: choose what the optimiser may change first$"):
         Optimiser(net, board).start()
     assert net.undo_steps == 1  # only the static solve of the fixture
+
+
+def test_optimise_again_goes_on_from_the_last_loss_and_never_first_rises(net):
+    model, before = _form(net)
+    board = _height_design(net, float(before[CENTRE, 2]) - 2.0)
+    board.equal_forces(model, list(range(model.n_springs)))  # cannot be met: runs go on
+    board.set_optimizer(max_iterations=15)
+    run = Optimiser(net, board)
+    run.start()
+    assert run.wait(120) and run.error is None
+    first = run.result
+    run.start()  # Optimise again, on the form the first run left
+    assert run.wait(120) and run.error is None
+    second = run.result
+    assert second.report.start == "warm start"
+    assert second.loss_initial == pytest.approx(first.loss, rel=1e-9)
+    assert all(b <= a for a, b in zip(second.history, second.history[1:], strict=False))
+    assert second.loss <= first.loss

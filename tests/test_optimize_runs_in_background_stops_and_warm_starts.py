@@ -51,8 +51,9 @@ def test_a_stop_flag_from_another_thread_keeps_the_best_so_far():
     result = box["result"]
     assert result.stopped and "stopped by the caller" in result.reason
     assert result.loss == min(seen) < result.loss_initial
-    # the returned model is the best point's: its loss is the one reported
-    again, _ = loss_and_gradient(result.model, GOALS)
+    # the returned model is the best point's: its loss (the same goals, scaled by the
+    # start's mean force) is the one reported
+    again, _ = loss_and_gradient(result.model, result.design)
     assert np.isclose(again, result.loss, rtol=1e-9)
 
 
@@ -62,8 +63,13 @@ def test_warm_start_continues_where_the_last_run_stopped():
     resumed = optimize(model, GOALS, warm_start=first, max_iterations=5)
     assert np.isclose(resumed.loss_initial, first.loss, rtol=1e-12)
     assert resumed.loss <= first.loss
-    cold = optimize(first.model, GOALS, max_iterations=5)  # the optimised model is a start too
+    # the optimised model is a start too (its design keeps the first start's scales)
+    cold = optimize(first.model, first.design, max_iterations=5)
     assert np.isclose(cold.loss_initial, first.loss, rtol=1e-9)
+    # going on from the first run keeps its scales even where the goals are compiled anew
+    again = optimize(first.model, GOALS, warm_start=first, max_iterations=5)
+    assert np.isclose(again.loss_initial, first.loss, rtol=1e-9)
+    assert all(b <= a for a, b in zip(again.history, again.history[1:], strict=False))
 
 
 def test_loss_and_gradient_for_a_users_own_optimiser():

@@ -45,6 +45,7 @@ the same shape) is what the adjoint pulls back onto the parameters.
 
 from __future__ import annotations
 
+import copy
 import hashlib
 import math
 from dataclasses import dataclass, field, fields
@@ -115,7 +116,8 @@ class _Bound(NamedTuple):
     number: int
     index: np.ndarray
     axis_index: np.ndarray
-    unit: float
+    unit: float | None  # None until first asked: then the scale of ``model``
+    model: Any = None
 
 
 def weight_of(entry: dict, label: str) -> float:
@@ -175,7 +177,20 @@ class Goal(Item):
         index, axes, target = goal._resolve(entry, model, label, targets)
         if target is not None:
             object.__setattr__(goal, "target", target)
-        object.__setattr__(goal, "_bound", _Bound(number, index, axes, float(goal.scale(model))))
+        object.__setattr__(goal, "_bound", _Bound(number, index, axes, None, model))
+        return goal
+
+    def with_unit(self, unit: float) -> Goal:
+        """This bound goal with the scale ``unit`` in place of its model's.
+
+        An optimisation that goes on from an earlier one keeps the earlier scales, so
+        that its losses are the same numbers.
+        """
+        unit = float(unit)
+        if not (unit > 0 and math.isfinite(unit)):
+            raise ModelError(f"{self.label}: a scale must be a finite number > 0, got {unit!r}")
+        goal = copy.copy(self)
+        object.__setattr__(goal, "_bound", self._need()._replace(unit=unit, model=None))
         return goal
 
     @classmethod
@@ -207,8 +222,13 @@ class Goal(Item):
 
     @property
     def unit(self) -> float:
-        """:meth:`scale` of the model it was bound to."""
-        return self._need().unit
+        """:meth:`scale` of the model it was bound to (computed when first asked)."""
+        bound = self._need()
+        if bound.unit is None:
+            unit = float(self.scale(bound.model))
+            object.__setattr__(self, "_bound", bound._replace(unit=unit, model=None))
+            return unit
+        return bound.unit
 
     # ------------------------------------------------------------- values
     def _offsets(self, q: Quantities, linear: bool = False) -> np.ndarray:

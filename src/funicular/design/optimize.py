@@ -25,6 +25,7 @@ of state never stalls it silently.
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import threading
 import time
@@ -315,6 +316,8 @@ def _optimize(model, what, settings, callback, stop, start):
     problem = DesignProblem(model, design, backend=settings.backend)
     p0 = problem.initial()
     if isinstance(start, Optimization):
+        design = _same_units(design, start.design)
+        problem = DesignProblem(model, design, backend=settings.backend)
         if start.equilibrium is not None:
             problem.forward.last = np.asarray(start.equilibrium.positions, float)
         start = start.parameters
@@ -332,6 +335,21 @@ def _optimize(model, what, settings, callback, stop, start):
         p0 = run.take_target_start(p0)
     ending = run.minimize(method, p0, iterations, tol)
     return _finish(model, design, problem, run, method, ending, started)
+
+
+def _same_units(design: Design, earlier: Design | None) -> Design:
+    """``design`` with the goals' scales of ``earlier`` where it has the same goals.
+
+    Going on from an earlier optimisation of a model whose equilibrium has changed,
+    the scales stay those of the first start, so that the losses go on from the
+    same numbers.
+    """
+    if earlier is None or len(earlier.goals) != len(design.goals):
+        return design
+    pairs = list(zip(design.goals, earlier.goals, strict=True))
+    if any(type(g) is not type(e) or not np.array_equal(g.index, e.index) for g, e in pairs):
+        return design
+    return dataclasses.replace(design, goals=[g.with_unit(e.unit) for g, e in pairs])
 
 
 def _default_method(design: Design) -> str:

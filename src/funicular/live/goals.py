@@ -582,6 +582,7 @@ class Optimiser:
             model = session.model.copy()
             model.positions = np.array(session.state.positions, float)
             design = self.board.design(model)
+            warm = self._warm_start(session, model, design)
             self.session = session
             self._stop.clear()
             self.result, self.error, self.frames = None, None, 0
@@ -591,7 +592,7 @@ class Optimiser:
                 session.pause()  # no physics while the optimiser owns the form
             self._thread = threading.Thread(
                 target=self._work,
-                args=(session, model, design, was_running),
+                args=(session, model, design, was_running, warm),
                 name="funicular-optimise",
                 daemon=True,
             )
@@ -610,8 +611,31 @@ class Optimiser:
             t.join(timeout)
         return not self.running
 
+    def _warm_start(self, session: Any, model: Model, design: Design) -> Any:
+        """The last run's result, where this run goes on from it: same session, same
+        parameter values, supports and loads. Its scales and its equilibrium carry
+        over, so that the first loss of *Optimise again* is the last one shown."""
+        last = self.result
+        if last is None or session is not self.session or last.design is None:
+            return None
+        p = design.parameters.initial(model)
+        if p.shape != last.parameters.shape or not np.allclose(
+            p, last.parameters, rtol=1e-12, atol=0.0
+        ):
+            return None
+        before = last.model
+        same = (
+            model.n_particles == before.n_particles
+            and np.array_equal(model.fixed, before.fixed)
+            and np.array_equal(model.positions[model.fixed], before.positions[before.fixed])
+            and np.array_equal(model.external_forces, before.external_forces)
+        )
+        return last if same else None
+
     # ------------------------------------------------------------ thread
-    def _work(self, session: Any, model: Model, design: Design, was_running: bool) -> None:
+    def _work(
+        self, session: Any, model: Model, design: Design, was_running: bool, warm: Any = None
+    ) -> None:
         from ..design import optimize
 
         token = ("optimise", id(self), time.monotonic())
@@ -634,7 +658,7 @@ class Optimiser:
             self._tell(Progress(step.iteration, step.loss, step.worst, step.seconds, True))
 
         try:
-            result = optimize(model, design, callback=callback, stop=self._stop)
+            result = optimize(model, design, callback=callback, stop=self._stop, warm_start=warm)
             publish(result.parameters, result.model.positions)
             self.result = result
             lines = zip(result.goals, design.goals, strict=True)
