@@ -545,7 +545,10 @@ class _Run:
             ):
                 self.restarts += 1  # a change of state broke the curvature model: start afresh
                 continue
-            return _ending(message, success, stalled, self.iterations >= iterations, iterations)
+            spent = self.iterations >= iterations
+            status = int(getattr(res, "status", 0) or 0)
+            how = _Stopping(method, status, tol, iterations, _falling(self.history))
+            return _ending(message, success, stalled, spent, how)
 
     def _call(self, method, z, bounds, budget, tol, callback):
         self.problem.evaluate(self.p(z))
@@ -656,29 +659,75 @@ _STOPPED = _Ending(
 )
 
 
-def _ending(message: str, success: bool, stalled: bool, spent: bool, bound: int) -> _Ending:
+class _Stopping(NamedTuple):
+    """What the words of an ending need: the method, its status, tolerance, bound, trend."""
+
+    method: str
+    status: int
+    tol: float
+    bound: int
+    falling: float | None  # the loss's mean fall per iteration at the end (a fraction)
+
+
+def _falling(history: list[float], last: int = 10) -> float | None:
+    """The loss's mean relative fall per iteration over its ``last`` iterations (None: no data)."""
+    h = [float(v) for v in history if np.isfinite(v)]
+    k = min(last, len(h) - 1)
+    if k < 1 or not h[-1 - k] > 0:
+        return None
+    return 1.0 - (max(h[-1], 0.0) / h[-1 - k]) ** (1.0 / k)
+
+
+def _percent(fraction: float) -> str:
+    """A fraction as a percentage with two significant digits: 0.003 -> '0.3 %'."""
+    return f"{100.0 * fraction:.2g} %"
+
+
+def _converged_words(message: str, how: _Stopping) -> str:
+    """Which test ended a converged run, in words (SciPy's message read, never shown)."""
+    tol, upper = f"{how.tol:g}", message.upper()
+    if how.method == "least-squares":
+        return {
+            1: f"converged: the loss's gradient fell below {tol}",
+            2: f"converged: the loss changed by less than {tol} of itself",
+            3: f"converged: the step changed the parameters by less than {tol} of themselves",
+            4: f"converged: the loss changed by less than {tol} of itself and the step "
+            "was as small",
+        }.get(how.status, f"converged: the loss changed by less than {tol} of itself")
+    if how.method == "trust-constr":
+        if how.status == 2:
+            return f"converged: the step fell below {tol} (the parameters scaled to 1)"
+        return f"converged: the gradient of the loss and constraints fell below {tol}"
+    if "GRADIENT" in upper:
+        return (
+            f"converged: the loss's gradient fell below {tol} (the loss measured against "
+            "its start value, the parameters scaled to 1)"
+        )
+    return f"converged: the loss changed by less than {tol} of its start value in an iteration"
+
+
+def _ending(message: str, success: bool, stalled: bool, spent: bool, how: _Stopping) -> _Ending:
     """The :class:`_Ending` of an optimiser that returned ``message``, in our words."""
     if success:
-        return _Ending(
-            "converged: the loss, its gradient or the step fell below the tolerance",
-            True,
-            "converged",
-            message,
-        )
+        return _Ending(_converged_words(message, how), True, "converged", message)
     if spent:
-        return _Ending(
-            f"not converged within max_iterations ({bound})", False, "max_iterations", message
-        )
+        reason = f"iteration limit {how.bound} reached"
+        if how.falling is not None and how.falling > 0:
+            reason += f": the loss was still falling by {_percent(how.falling)} per iteration"
+        elif how.falling is not None:
+            reason += ": the loss had stopped falling"
+        return _Ending(reason, False, "max_iterations", message)
     if stalled:
         return _Ending(
-            "stalled: the line search found no lower loss (the loss is not smooth there, or "
-            "the tolerance is below its round-off)",
+            "stalled: no step along the search direction lowered the loss (the loss is not "
+            "smooth there, or the tolerance is below its round-off)",
             False,
             "optimizer",
             message,
         )
     return _Ending(
-        "the optimiser gave up short of its tolerance (its message says why)",
+        "the optimiser stopped short of its tolerance (the result file keeps its own "
+        "message as optimizer_message)",
         False,
         "optimizer",
         message,
@@ -699,7 +748,7 @@ def _finish(model, design, problem, run, method, ending, started) -> Optimizatio
     from ..solvers.static import solve
 
     best = run.best
-    last = problem.evaluate(best.p)
+    last = best  # the point shown as best, not a fresh solve (which may find another form)
     _check_finite(design, last, "at the result")
     values = design.parameters.written(model, last.values)
     optimised = model_with(model, values, last.state.positions)

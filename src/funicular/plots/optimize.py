@@ -52,6 +52,9 @@ def optimization_figure(model: Model, before: Any, result: Any, *, title: str | 
     ax = fig.add_subplot(2, 2, 3)
     history = np.maximum(np.asarray(result.history, float), np.finfo(float).tiny)
     ax.semilogy(np.arange(len(history)), history, color="black")
+    ax.axhline(max(result.loss, np.finfo(float).tiny), color="tab:green", lw=0.8, ls="--",
+               label=f"result: {result.loss:.3g}")  # fmt: skip
+    ax.legend(loc="upper right")
     ax.set_xlabel("iteration")
     ax.set_ylabel("loss")
     ax.set_title(f"{result.method}: {result.iterations} iterations, {result.seconds:.2f} s")
