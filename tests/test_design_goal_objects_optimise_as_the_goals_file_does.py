@@ -154,7 +154,7 @@ def test_an_object_binds_to_the_arrays_its_entry_reads(net):
                             "target": [-1.0, -2.0], "weight": 3.0}  # fmt: skip
     bound = goal.bind(net, 4)
     read = design_from_dict(document([goal], [ForceDensity()]), net).goals[0]
-    assert bound.label == "goal 4 (position)" and read.label == "goal 0 (position)"
+    assert bound.label == "goal 4 (position)" and read.label == "goal 1 (position)"
     for a, b in ((bound.index, read.index), (bound.axis_index, read.axis_index),
                  (bound.target, read.target)):  # fmt: skip
         assert np.array_equal(a, b)
@@ -166,27 +166,27 @@ def test_an_object_binds_to_the_arrays_its_entry_reads(net):
     "goals, parameters, message",
     [
         ([TargetForce(springs=[999], target=1.0)], [ForceDensity()],
-         r"^goal 0 \(force\): spring 999 is out of range \(the model has \d+ springs\)$"),
+         r"^goal 1 \(force\): spring 999 is out of range \(the model has \d+ springs\)$"),
         ([LoadPath(), "force"], [ForceDensity()],
-         r"^goal 1: expected a goal object or entry, got str$"),
+         r"^goal 2: expected a goal object or entry, got str$"),
         ([LoadPath()], None,
          r"^parameters: a list of goals needs parameters=\[\.\.\.\] beside it"),
         ([LoadPath()], [], r"^'parameters' is empty: name at least one value"),
         ([], [ForceDensity()], r"^'goals' is empty: state at least one goal$"),
         ([LoadPath()], [ForceDensity(springs=[1, 2]), ForceDensity(springs=[2])],
-         r"^parameter 1 \(force_density\): spring 2 is already a parameter of parameter 0$"),
+         r"^parameter 2 \(force_density\): spring 2 is already a parameter of parameter 1$"),
         ([LoadPath()], [RestLength()],
-         r"^parameter 0 \(rest_length\): spring 0 is a force-density spring"),
+         r"^parameter 1 \(rest_length\): spring 0 is a force-density spring"),
         ([TargetLength(target=-1.0)], [ForceDensity()],
-         r"^goal 0 \(length\): a target length must be >= 0$"),
+         r"^goal 1 \(length\): a target length must be >= 0$"),
         ([EqualForce(springs=[3])], [ForceDensity()],
-         r"^goal 0 \(equal_force\): equal forces need two or more springs$"),
+         r"^goal 1 \(equal_force\): equal forces need two or more springs$"),
         ([TargetForce(target=1.0, weight=-2.0)], [ForceDensity()],
-         r"^goal 0 \(force\): 'weight' must be a finite number >= 0, got -2.0$"),
+         r"^goal 1 \(force\): 'weight' must be a finite number >= 0, got -2.0$"),
         ([TargetForce(target="forces.json")], [ForceDensity()],
-         r"^goal 0 \(force\): target 'forces.json' names a file, which only a goals file"),
+         r"^goal 1 \(force\): target 'forces.json' names a file, which only a goals file"),
         ([LoadPath()], [ForceDensity(shared="yes")],
-         r"^parameter 0 \(force_density\): 'shared' must be true or false, got 'yes'$"),
+         r"^parameter 1 \(force_density\): 'shared' must be true or false, got 'yes'$"),
         ([LoadPath()], ForceDensity(), r"^'parameters' must be a list, got ForceDensity$"),
     ],
 )  # fmt: skip

@@ -121,7 +121,7 @@ def test_least_squares_refuses_what_it_cannot_take():
     goals = shape_goals(model, model.positions, REST)
     goals["goals"].append({"kind": "load_path", "weight": 1e-3})
     with pytest.raises(ModelError, match=(
-        r"^goal 1 \(load_path\): the least-squares method needs every goal to be a sum of "
+        r"^goal 2 \(load_path\): the least-squares method needs every goal to be a sum of "
         r"squares, and a load path is not \(use L-BFGS-B\)$"
     )):  # fmt: skip
         optimize(model, goals, method="least-squares")

@@ -79,3 +79,36 @@ def test_changing_units_leaves_every_iterate_the_same(length, force):
     np.testing.assert_allclose(b, a, rtol=1e-6, atol=1e-14)
     for g0, g1, unit in zip(ours.goals, theirs.goals, (length, force), strict=True):
         assert g1["worst"] == pytest.approx(g0["worst"] * unit, rel=1e-5, abs=1e-12 * unit)
+
+
+def test_the_command_and_the_result_file_give_each_error_in_its_unit_and_relative(
+    tmp_path, capsys
+):
+    import json
+    import re
+
+    from funicular.cli import main
+
+    out = tmp_path / "r.json"
+    code = main(["optimize", "cable-net", "--goals", "cable-net", "--max-iterations", "3",
+                 "-o", str(out)])  # fmt: skip
+    text = capsys.readouterr().out
+    assert code == 1, text  # three iterations do not converge
+    lines = json.loads(out.read_text())["optimization"]["goals"]
+    assert [g["goal"] for g in lines] == [1, 2]  # numbered from 1, as the page does
+    model = funicular.examples.build("cable-net")
+    assert lines[0]["scale"] == pytest.approx(force_scale(model))
+    assert lines[1]["scale"] == pytest.approx(span(model))
+    for g, unit, name in zip(lines, ("kN", "m"), ("mean member force", "span"), strict=True):
+        assert g["scale_name"] == name
+        assert g["relative_worst"] == pytest.approx(g["worst"] / g["scale"], rel=1e-12)
+        shown = re.search(
+            rf"^goal {g['goal']} \({g['kind']}, {g['items']} items\): worst error (\S+) {unit} "
+            rf"= (\S+) % of the {name} (\S+) {unit} \(was (\S+) {unit}\)",
+            text,
+            re.M,
+        )
+        assert shown, text
+        assert float(shown.group(1)) == pytest.approx(g["worst"], rel=1e-5)
+        assert float(shown.group(2)) == pytest.approx(100 * g["relative_worst"], rel=1e-2)
+    assert "iteration limit 3 reached: the loss was still falling by" in text

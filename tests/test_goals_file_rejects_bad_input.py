@@ -37,44 +37,44 @@ def doc(parameters=None, goals=None, constraints=None, **extra):
     "document, message",
     [
         (doc(parameters=[{"kind": "rest_lenght", "springs": "all"}]),
-         "parameter 0: unknown kind 'rest_lenght'; expected one of 'rest_length', "
+         "parameter 1: unknown kind 'rest_lenght'; expected one of 'rest_length', "
          "'force_density', 'stiffness', 'support', 'load'"),
         (doc(goals=[{"kind": "load_path"}, {"kind": "height"}]),
-         "goal 1: unknown kind 'height'; expected one of 'position', 'force', 'length', "
+         "goal 2: unknown kind 'height'; expected one of 'position', 'force', 'length', "
          "'equal_force', 'equal_length', 'reaction', 'load_path'"),
         (doc(constraints=[{"kind": "stress", "min": 0}]),
-         "constraint 0: unknown kind 'stress'; expected one of 'force', 'length', 'position'"),
+         "constraint 1: unknown kind 'stress'; expected one of 'force', 'length', 'position'"),
         (doc(goals=[{"kind": "force", "springs": [7, 24], "target": 1.0}]),
-         r"goal 0 \(force\): spring 24 is out of range \(the model has 24 springs\)"),
+         r"goal 1 \(force\): spring 24 is out of range \(the model has 24 springs\)"),
         (doc(goals=[{"kind": "position", "particles": [4, 5], "target": [[1, 2, 3]]}]),
-         r"goal 0 \(position\): target must be a number or have shape \(2, 3\), got \(1, 3\)"),
+         r"goal 1 \(position\): target must be a number or have shape \(2, 3\), got \(1, 3\)"),
         (doc(goals=[{"kind": "position", "particles": [5], "axes": "z", "target": [1, 2]}]),
-         r"goal 0 \(position\): target must be a number or have shape \(1, 1\) or \(1,\), "
+         r"goal 1 \(position\): target must be a number or have shape \(1, 1\) or \(1,\), "
          r"got \(2,\)"),
         (doc(parameters=[{"kind": "rest_length", "springs": "all", "min": 2.0, "max": 1.0}]),
-         r"parameter 0 \(rest_length\): min 2 > max 1"),
+         r"parameter 1 \(rest_length\): min 2 > max 1"),
         (doc(parameters=[{"kind": "force_density", "springs": [0, 1]}]),
-         r"parameter 0 \(force_density\): spring 0 is not a force-density spring"),
+         r"parameter 1 \(force_density\): spring 0 is not a force-density spring"),
         (doc(parameters=[{"kind": "support", "particles": [5], "axes": "z"}]),
-         r"parameter 0 \(support\): particle 5 is not restrained along z"),
+         r"parameter 1 \(support\): particle 5 is not restrained along z"),
         (doc(goals=[{"kind": "reaction", "particles": [5], "target": 1.0}]),
-         r"goal 0 \(reaction\): particle 5 is not restrained along x, so it has no reaction"),
+         r"goal 1 \(reaction\): particle 5 is not restrained along x, so it has no reaction"),
         (doc(parameters=[{"kind": "stiffness", "group": "cables"}]),
-         r"parameter 0 \(stiffness\): no spring is in group 'cables'"),
+         r"parameter 1 \(stiffness\): no spring is in group 'cables'"),
         (doc(parameters=[{"kind": "rest_length", "springs": [1, 1]}]),
-         r"parameter 0 \(rest_length\): spring 1 is listed twice"),
+         r"parameter 1 \(rest_length\): spring 1 is listed twice"),
         (doc(parameters=[{"kind": "rest_length", "springs": [1, 2]},
                          {"kind": "rest_length", "springs": [2]}]),
-         r"parameter 1 \(rest_length\): spring 2 is already a parameter of parameter 0"),
+         r"parameter 2 \(rest_length\): spring 2 is already a parameter of parameter 1"),
         (doc(goals=[{"kind": "force", "springs": "all", "target": 1.0, "wieght": 2}]),
-         r"goal 0 \(force\): unknown key 'wieght'"),
-        (doc(goals=[{"kind": "force", "springs": "all"}]), r"goal 0 \(force\): missing 'target'"),
+         r"goal 1 \(force\): unknown key 'wieght'"),
+        (doc(goals=[{"kind": "force", "springs": "all"}]), r"goal 1 \(force\): missing 'target'"),
         (doc(goals=[{"kind": "length", "target": 1.0, "weight": -1}]),
-         r"goal 0 \(length\): 'weight' must be a finite number >= 0, got -1"),
+         r"goal 1 \(length\): 'weight' must be a finite number >= 0, got -1"),
         (doc(constraints=[{"kind": "force", "springs": "all"}]),
-         r"constraint 0 \(force\): give 'min', 'max' or both"),
+         r"constraint 1 \(force\): give 'min', 'max' or both"),
         (doc(goals=[{"kind": "position", "particles": [5], "target": "../secret.json"}]),
-         r"goal 0 \(position\): target '../secret.json' names a file"),
+         r"goal 1 \(position\): target '../secret.json' names a file"),
         (doc(optimizer={"method": "newton"}),
          "'optimizer': 'method': unknown optimiser 'newton'; expected one of 'L-BFGS-B', "
          "'SLSQP', 'trust-constr', 'least-squares'"),
@@ -92,7 +92,7 @@ def test_message_names_the_item(net, document, message):
 
 def test_an_elastic_parameter_on_force_density_springs():
     with pytest.raises(
-        ModelError, match=r"parameter 0 \(rest_length\): spring 0 is a force-density spring"
+        ModelError, match=r"parameter 1 \(rest_length\): spring 0 is a force-density spring"
     ):
         design_from_dict(doc(), cable_net(4))
 

@@ -33,7 +33,7 @@ def test_a_link_out_of_the_folder_is_refused(folders):
     path = folders / "goals.json"
     path.write_text(json.dumps(goals_document("sub/out.json")))
     message = (
-        f"{path}: goal 0 (position): target file 'sub/out.json' leads outside the goals "
+        f"{path}: goal 1 (position): target file 'sub/out.json' leads outside the goals "
         "file's folder (through a link); it must lie inside it"
     )
     with pytest.raises(ModelError) as caught:

@@ -5,6 +5,7 @@ an optimisation survives the tab that started it, and every tab sees one goal li
 from __future__ import annotations
 
 import json
+import re
 import threading
 from types import SimpleNamespace
 
@@ -276,7 +277,7 @@ def test_every_goal_button_adds_its_goal_and_the_file_runs_as_funicular_optimize
         ("force", "target force: target force: springs: select one or more springs first"),
         (
             "reaction",
-            "reaction: goal 0 (reaction): particle 44 is not restrained along z, "
+            "reaction: goal 1 (reaction): particle 44 is not restrained along z, "
             "so it has no reaction there",
         ),  # fmt: skip
         ("bound", "allow rest_length: min must be a number or blank, got 'low'"),
@@ -352,8 +353,19 @@ def test_optimise_reaches_the_target_height_and_undo_brings_the_form_back(app):
     assert g.optimiser.wait(120) and g.optimiser.error is None
     app.session.flush()
     assert abs(app.current_positions()[CENTRE, 2] - target) <= g.board.tolerance
-    assert (
-        g.list_md.content.startswith("1. height of particle 44") and "· met " in g.list_md.content
+    assert g.list_md.content.startswith("1. height of particle 44")
+    length = app.session.model.units["length"]
+    met = re.search(
+        rf"· met: ([0-9.e+-]+) {length} \(([0-9.e+-]+) % of the span\), "
+        rf"within {g.board.tolerance:g} {length}",
+        g.list_md.content,
+    )
+    assert met, g.list_md.content  # the error in its unit, its relative size, the tolerance
+    span = float(
+        np.ptp(app.session.model.positions[app.session.model.fixed.any(axis=1)], axis=0).max()
+    )
+    assert float(met.group(2)) == pytest.approx(
+        100 * float(met.group(1)) / span, rel=0.06, abs=1e-9
     )
     ghost = g.ghosts_handle
     g.draw_goals()

@@ -88,12 +88,12 @@ def _lengths(model, x):
         ),
         (
             lambda b, m, x: b.target_force(m, [999], 1.0),
-            r"^goal 1 \(force\): spring 999 is out of range",
+            r"^goal 2 \(force\): spring 999 is out of range",
         ),
         (lambda b, m, x: b.target_length(m, [1], -1.0), r"^target length must be >= 0, got -1.0$"),
         (
             lambda b, m, x: b.equal_forces(m, [1]),
-            r"^goal 1 \(equal_force\): equal forces need two or more springs$",
+            r"^goal 2 \(equal_force\): equal forces need two or more springs$",
         ),
         (
             lambda b, m, x: b.equal_lengths(m, x, [1]),
@@ -101,7 +101,7 @@ def _lengths(model, x):
         ),
         (
             lambda b, m, x: b.reaction(m, [5], 1.0),
-            r"^goal 1 \(reaction\): particle 5 is not restrained along z, "
+            r"^goal 2 \(reaction\): particle 5 is not restrained along z, "
             r"so it has no reaction there$",
         ),
         (
@@ -114,15 +114,15 @@ def _lengths(model, x):
         ),
         (
             lambda b, m, x: b.set_parameter(m, "rest_length", "all", low=2.0, high=1.0),
-            r"^parameter 0 \(rest_length\): min 2 > max 1$",
+            r"^parameter 1 \(rest_length\): min 2 > max 1$",
         ),
         (
             lambda b, m, x: b.set_parameter(m, "force_density", "all"),
-            r"^parameter 0 \(force_density\): spring 0 is not a force-density spring",
+            r"^parameter 1 \(force_density\): spring 0 is not a force-density spring",
         ),
         (
             lambda b, m, x: b.set_parameter(m, "support", [5]),
-            r"^parameter 0 \(support\): particle 5 is not restrained along z",
+            r"^parameter 1 \(support\): particle 5 is not restrained along z",
         ),
         (lambda b, m, x: b.reweight(12345, 1.0), r"^goal 12345 does not exist$"),
         (

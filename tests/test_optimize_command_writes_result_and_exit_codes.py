@@ -28,7 +28,7 @@ def test_converged_run_writes_the_optimised_form(tmp_path, capsys):
     code = main(["optimize", "cable-net", "--goals", goals, "-o", str(out)])
     text = capsys.readouterr().out
     assert code == 0, text
-    assert "converged:" in text and "goal 0 (force, 40 items): worst error" in text
+    assert "converged:" in text and "goal 1 (force, 40 items): worst error" in text
     assert "parameters at their bounds:" in text and f"wrote {out}" in text
     model, positions, doc = read_result(out)
     block = doc["optimization"]
@@ -58,11 +58,11 @@ def test_stopped_without_converging_is_written_and_marked(tmp_path, capsys):
     "change, message",
     [
         ({"goals": [{"kind": "force", "springs": [999], "target": 1.0}]},
-         "goal 0 (force): spring 999 is out of range (the model has 220 springs)"),
+         "goal 1 (force): spring 999 is out of range (the model has 220 springs)"),
         ({"parameters": [{"kind": "rest_length", "springs": "all"}]},
-         "parameter 0 (rest_length): spring 0 is a force-density spring"),
+         "parameter 1 (rest_length): spring 0 is a force-density spring"),
         ({"parameters": [{"kind": "force_density", "springs": "all", "min": 2, "max": 1}]},
-         "parameter 0 (force_density): min 2 > max 1"),
+         "parameter 1 (force_density): min 2 > max 1"),
     ],
 )  # fmt: skip
 def test_bad_input_exits_2_and_writes_nothing(tmp_path, capsys, change, message):

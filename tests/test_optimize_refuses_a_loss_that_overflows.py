@@ -31,7 +31,7 @@ def test_the_command_exits_2_naming_the_goal_and_writes_nothing(tmp_path, capsys
     captured = capsys.readouterr()
     assert code == 2
     assert captured.err.strip() == (
-        "funicular: error: goal 1 (force): its loss term overflows at the start "
+        "funicular: error: goal 2 (force): its loss term overflows at the start "
         "(weight 1e+308); give it a smaller weight or a nearer target"
     )
     assert "loss inf" not in captured.out and "wrote" not in captured.out
@@ -45,7 +45,7 @@ def test_a_far_target_overflows_too():
         optimize(model, [TargetHeight(particles=[12], target=-1e200)],
                  parameters=[ForceDensity(min=0.1)])  # fmt: skip
     assert str(caught.value) == (
-        "goal 0 (position): its loss term overflows at the start (weight 1); give it a "
+        "goal 1 (position): its loss term overflows at the start (weight 1); give it a "
         "smaller weight or a nearer target"
     )
 

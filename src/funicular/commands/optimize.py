@@ -85,9 +85,17 @@ def _unit(model, kind: str) -> str:
     return model.units.get(_UNITS[kind], "")
 
 
+def _percent(fraction: float) -> str:
+    """A relative size with three significant digits: 0.00234 -> '0.234 %'."""
+    return f"{100.0 * fraction:.3g} %"
+
+
 def _report_lines(model, result) -> list[str]:
+    head = f"{'converged' if result.converged else 'NOT converged'}: {result.reason}"
+    if result.converged and result.reason.startswith("converged"):
+        head = result.reason  # its words say so already
     lines = [
-        f"{'converged' if result.converged else 'NOT converged'}: {result.reason}",
+        head,
         f"loss {result.loss_initial:.6g} -> {result.loss:.6g} in {result.iterations} "
         f"iterations ({result.evaluations} equilibrium solves), {result.method}",
     ]
@@ -98,9 +106,12 @@ def _report_lines(model, result) -> list[str]:
         )
     for g in result.goals:
         what = "load path" if g["kind"] == "load_path" else "worst error"
+        unit = _unit(model, g["kind"])
         lines.append(
             f"goal {g['goal']} ({g['kind']}, {g['items']} items): {what} {g['worst']:.6g} "
-            f"{_unit(model, g['kind'])} (was {g['worst_initial']:.6g}), loss {g['loss']:.6g}"
+            f"{unit} = {_percent(g['relative_worst'])} of the {g['scale_name']} "
+            f"{g['scale']:.4g} {unit} (was {g['worst_initial']:.6g} {unit}), "
+            f"loss {g['loss']:.6g}"
         )
     for c in result.constraints:
         bound = " and ".join(
@@ -115,7 +126,7 @@ def _report_lines(model, result) -> list[str]:
             f"constraint {c['constraint']} ({c['kind']} {bound}): {state}; worst "
             f"{c['worst_value']:.6g} {unit} at {item} {c['worst_item']}"
         )
-    at = [(i, t) for i, t in enumerate(result.parameter_table) if t["at_bounds"]]
+    at = [(i, t) for i, t in enumerate(result.parameter_table, 1) if t["at_bounds"]]
     total = sum(len(t["values"]) for t in result.parameter_table)
     if at:
         shown = ", ".join(f"parameter {i} ({t['kind']}): {t['at_bounds']}" for i, t in at)

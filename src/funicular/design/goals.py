@@ -40,7 +40,7 @@ the same shape) is what the adjoint pulls back onto the parameters.
 >>> model = funicular.examples.build("cable-net", n=5)
 >>> goal = TargetForce(group="boundary", target=20.0).bind(model)
 >>> goal.label, goal.index.shape, goal.target.shape
-('goal 0 (force)', (16,), (16, 1))
+('goal 1 (force)', (16,), (16, 1))
 """
 
 from __future__ import annotations
@@ -149,6 +149,8 @@ class Goal(Item):
     measures_error: ClassVar[bool] = True
     #: Whether the term is a sum of squares (every kind but the load path).
     is_least_squares: ClassVar[bool] = True
+    #: What :meth:`scale` is, in words (reports say "0.3 % of the span").
+    scale_name: ClassVar[str] = "span"
     weight: float = 1.0
 
     # ---------------------------------------------------------- building
@@ -159,10 +161,10 @@ class Goal(Item):
             out["weight"] = entry_value(self.weight)
         return out
 
-    def bind(self, model: Model, number: int = 0, targets: Any = None) -> Goal:
+    def bind(self, model: Model, number: int = 1, targets: Any = None) -> Goal:
         """This goal checked against ``model``: a copy holding its index and target arrays.
 
-        ``number`` is its place in the goal list (messages say ``goal NUMBER (kind)``);
+        ``number`` is its place in the goal list, from 1 (messages say ``goal NUMBER (kind)``);
         ``targets`` resolves a target given as a file name (None refuses such targets).
         """
         return type(self).from_entry(number, self.entry(), model, targets)
@@ -261,7 +263,8 @@ class Goal(Item):
     def report(
         self, before: Quantities, after: Quantities, loss_before: float, loss_after: float
     ) -> dict[str, Any]:
-        """The goal's line of a result: kind, weight, loss terms, worst error before and after."""
+        """The goal's line of a result: kind, weight, loss terms, worst error before and after
+        (model units, and relative: divided by the goal's ``scale``, named ``scale_name``)."""
         return {
             "goal": self.number,
             "kind": self.kind,
@@ -271,6 +274,10 @@ class Goal(Item):
             "loss": float(loss_after),
             "worst_initial": self.worst(before),
             "worst": self.worst(after),
+            "scale": self.unit,
+            "scale_name": self.scale_name,
+            "relative_worst_initial": self.worst(before) / self.unit,
+            "relative_worst": self.worst(after) / self.unit,
         }
 
     # ------------------------------------------------- as least-squares residuals
@@ -390,6 +397,7 @@ class TargetReaction(_CoordinateGoal):
 
     kind: ClassVar[str] = "reaction"
     _field: ClassVar[str] = "reactions"
+    scale_name: ClassVar[str] = "mean member force"
 
     def scale(self, model: Model) -> float:
         """The mean member force (:func:`force_scale`)."""
@@ -459,6 +467,7 @@ class TargetForce(_SpringGoal):
     """
 
     kind: ClassVar[str] = "force"
+    scale_name: ClassVar[str] = "mean member force"
 
     def scale(self, model: Model) -> float:
         """The mean member force (:func:`force_scale`)."""
@@ -518,6 +527,7 @@ class EqualForce(_EqualGoal):
     """
 
     kind: ClassVar[str] = "equal_force"
+    scale_name: ClassVar[str] = "mean member force"
 
     def scale(self, model: Model) -> float:
         """The mean member force (:func:`force_scale`)."""
@@ -549,6 +559,7 @@ class LoadPath(Goal):
     """
 
     kind: ClassVar[str] = "load_path"
+    scale_name: ClassVar[str] = "mean member force × span"
     keys: ClassVar[frozenset[str]] = frozenset({"springs", "group"})
     measures_error: ClassVar[bool] = False
     is_least_squares: ClassVar[bool] = False

@@ -151,18 +151,20 @@ def design_from_dict(doc: Any, model: Model, base: str | os.PathLike | None = No
         raise ModelError(f"'parameters' must be a list, got {type(entries).__name__}")
     if not entries:
         raise ModelError(_NO_PARAMETERS)
-    parameters = Parameters([parameter_of_entry(i, e, model) for i, e in enumerate(entries)], model)
+    parameters = Parameters(
+        [parameter_of_entry(i, e, model) for i, e in enumerate(entries, 1)], model
+    )
     goal_entries = doc.get("goals")
     if not isinstance(goal_entries, list):
         raise ModelError(f"'goals' must be a list, got {type(goal_entries).__name__}")
     if not goal_entries:
         raise ModelError(_NO_GOALS)
     targets = None if base is None else _TargetFiles(Path(base))
-    goals = [goal_of_entry(i, g, model, targets) for i, g in enumerate(goal_entries)]
+    goals = [goal_of_entry(i, g, model, targets) for i, g in enumerate(goal_entries, 1)]
     entries = doc.get("constraints", [])
     if not isinstance(entries, list):
         raise ModelError(f"'constraints' must be a list, got {type(entries).__name__}")
-    constraints = [constraint_of_entry(i, c, model) for i, c in enumerate(entries)]
+    constraints = [constraint_of_entry(i, c, model) for i, c in enumerate(entries, 1)]
     method, iterations, tolerance = optimizer_options(doc.get("optimizer", {}))
     return Design(
         parameters=parameters,
@@ -222,18 +224,18 @@ def design_of(
     parameters = _listed(parameters, "parameters", Parameter, "a parameter", _NO_PARAMETERS)
     bound_parameters = [
         parameter_of_entry(i, p, model) if isinstance(p, dict) else p.bind(model, i)
-        for i, p in enumerate(parameters)
+        for i, p in enumerate(parameters, 1)
     ]
     bound = Parameters(bound_parameters, model)
     goals = _listed(goals, "goals", Goal, "a goal", _NO_GOALS)
     bound_goals = [
         goal_of_entry(i, g, model) if isinstance(g, dict) else g.bind(model, i)
-        for i, g in enumerate(goals)
+        for i, g in enumerate(goals, 1)
     ]
     constraints = _listed(constraints, "constraints", Constraint, "a constraint", None)
     bound_constraints = [
         constraint_of_entry(i, c, model) if isinstance(c, dict) else c.bind(model, i)
-        for i, c in enumerate(constraints)
+        for i, c in enumerate(constraints, 1)
     ]
     method, iterations, tolerance = optimizer_options({} if options is None else options)
     if document is None:
@@ -262,7 +264,7 @@ def _listed(items: Any, name: str, kind: type, what: str, empty: str | None) -> 
     items = list(items)
     if not items and empty is not None:
         raise ModelError(empty)
-    for i, item in enumerate(items):
+    for i, item in enumerate(items, 1):
         if not isinstance(item, (kind, dict)):
             raise ModelError(
                 f"{name[:-1]} {i}: expected {what} object or entry, got {type(item).__name__}"

@@ -295,7 +295,7 @@ class BoundedItem(Item):
         """This object as a ``funicular-goals`` entry (fields left at None left out)."""
         return self._given(("min", "max"))
 
-    def bind(self, model: Model, number: int = 0) -> BoundedItem:
+    def bind(self, model: Model, number: int = 1) -> BoundedItem:
         """This object checked against ``model``: a copy holding its items and bounds."""
         return type(self).from_entry(number, self.entry(), model)
 

@@ -363,7 +363,7 @@ class GoalBoard:
         entry = parameter.entry()
         with self._lock:
             kept = [p for p in self._parameters if p[0]["kind"] != kind]
-        parameter.bind(model, len(kept))  # refuse what does not fit, changing nothing
+        parameter.bind(model, len(kept) + 1)  # refuse what does not fit, changing nothing
         with self._lock:
             self._parameters = kept + [(entry, parameter)]
         self._changed()
@@ -421,7 +421,7 @@ class GoalBoard:
 
     # ------------------------------------------------------------ inside
     def _add(self, model: Model, goal: Goal, label: str) -> GoalRow:
-        goal.bind(model, len(self._goals))  # refuse what does not fit, changing nothing
+        goal.bind(model, len(self._goals) + 1)  # refuse what does not fit, changing nothing
         with self._lock:
             row = GoalRow(next(self._ids), label, goal.entry(), goal)
             self._goals.append(row)

@@ -65,13 +65,13 @@ def optimization_figure(model: Model, before: Any, result: Any, *, title: str | 
     width = 0.38
     at = np.arange(len(goals))
     floor = np.finfo(float).tiny
-    ax.bar(at - width / 2, [max(g["worst_initial"], floor) for g in goals], width,
+    ax.bar(at - width / 2, [max(g["relative_worst_initial"], floor) for g in goals], width,
            color="0.7", label="before")  # fmt: skip
-    ax.bar(at + width / 2, [max(g["worst"], floor) for g in goals], width,
+    ax.bar(at + width / 2, [max(g["relative_worst"], floor) for g in goals], width,
            color="tab:green", label="after")  # fmt: skip
     ax.set_yscale("log")
     ax.set_xticks(at, labels, rotation=20, ha="right")
-    ax.set_ylabel("worst error (model units; load path: its value)")
+    ax.set_ylabel("worst error / the goal's scale (span, mean member force)")
     ax.set_title("goals")
     ax.legend()
     fig.suptitle(title if title is not None else f"design by goals: {model.name or 'model'}")

@@ -388,13 +388,13 @@ class GoalsPanel(Panel):
         model, x = session.model, self.app.current_positions()
         lines = []
         if len(x) == model.n_particles:
+            sizes = _Sizes(model, x)
             for k, (row, worst) in enumerate(self.board.errors(model, x), start=1):
                 w = row.entry.get("weight", 1.0)
                 if math.isnan(worst):
                     state = "no longer fits the model"
                 else:
-                    met = "met" if worst <= self.board.tolerance else "worst error"
-                    state = f"{met} {worst:.3g}"
+                    state = sizes.words(type(row.goal), worst, self.board.tolerance)
                 lines.append(f"{k}. {markdown_literal(row.label)} · weight {w:g} · {state}")
         if self.board.tension_only:
             lines.append("constraint: tension only")
@@ -451,3 +451,45 @@ class GoalsPanel(Panel):
             self.targets_handle.point_size = 0.3 * float(app.selection.particles_handle.point_size)
             self.ghosts_handle.points = np.stack([a, b], axis=1).astype(np.float32)
             self.ghosts_handle.visible = True
+
+
+class _Sizes:
+    """A goal's error in words: in the model's unit and relative to the goal's scale.
+
+    The span is the loss's own (:func:`funicular.design.goals.span`); a force goal's
+    relative size is taken against the mean member force of the form shown (the
+    loss takes it at the optimisation's start, which the page would have to solve for).
+    """
+
+    def __init__(self, model: Any, positions: np.ndarray) -> None:
+        self.model, self.positions = model, positions
+        self._span: float | None = None
+        self._force: float | None = None
+
+    def scale(self, name: str) -> float:
+        from ...analysis import springs_forces
+        from ...design.goals import span
+
+        if self._span is None:
+            self._span = span(self.model)
+        if name == "span":
+            return self._span
+        if self._force is None:
+            forces = np.abs(springs_forces(self.model, self.positions))
+            mean = float(forces.mean()) if len(forces) else 0.0
+            self._force = mean if mean > 0 and math.isfinite(mean) else 1.0
+        return self._force if name == "mean member force" else self._force * self._span
+
+    def words(self, kind: type, worst: float, tolerance: float) -> str:
+        """``met: 0.0004 m (within 0.001 m)`` or ``worst error 0.0269 m (0.17 % of the span)``."""
+        units = self.model.units
+        force, length = units.get("force", ""), units.get("length", "")
+        name = getattr(kind, "scale_name", "span")
+        unit = {"span": length, "mean member force": force}.get(name, f"{force}·{length}")
+        if not getattr(kind, "measures_error", True):
+            return f"load path {worst:.4g} {unit}"
+        relative = worst / self.scale(name)
+        size = f"{worst:.3g} {unit} ({100.0 * relative:.2g} % of the {name})"
+        if worst <= tolerance:
+            return f"met: {size}, within {tolerance:g} {unit}"
+        return f"worst error {size}"
