@@ -81,9 +81,7 @@ def test_changing_units_leaves_every_iterate_the_same(length, force):
         assert g1["worst"] == pytest.approx(g0["worst"] * unit, rel=1e-5, abs=1e-12 * unit)
 
 
-def test_the_command_and_the_result_file_give_each_error_in_its_unit_and_relative(
-    tmp_path, capsys
-):
+def test_the_command_and_result_file_give_errors_in_their_unit_and_relative(tmp_path, capsys):
     import json
     import re
 

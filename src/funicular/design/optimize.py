@@ -376,7 +376,7 @@ class _Run:
         ):
             size = float(np.median(np.abs(p0[start:stop])))
             if not size > 0:
-                lo, hi = e.lower, e.upper
+                lo, hi = float(np.min(e.lower)), float(np.max(e.upper))
                 size = hi - lo if np.isfinite(hi - lo) and hi > lo else 1.0
             self.scale[start:stop] = size
         # every method sees the loss relative to the start's: SciPy's tolerances on the

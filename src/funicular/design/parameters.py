@@ -27,6 +27,7 @@ hooks for the adjoint, :mod:`funicular.design.adjoint`).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any, ClassVar, NamedTuple
 
@@ -158,13 +159,19 @@ class Parameter(BoundedItem):
         parameter = cls.spec(entry)
         index, axis = parameter._select(entry, model, label)
         lower, upper = bounds_of(entry, label)
+        lower, upper = parameter._default_bounds(model, index, entry, lower, upper, label)
         lower = parameter._floor(model, index, lower, upper, label)
         shared = entry.get("shared", False)
         if not isinstance(shared, bool):
             raise ModelError(f"{label}: 'shared' must be true or false, got {shared!r}")
-        bound = Slots(number, index, axis, float(lower), float(upper))
+        lower, upper = _bound_value(lower, shared), _bound_value(upper, shared)
+        bound = Slots(number, index, axis, lower, upper)
         object.__setattr__(parameter, "_bound", bound)
         return parameter
+
+    def _default_bounds(self, model, index, entry, lower, upper, label):
+        """The bounds where the entry gives none (open for most kinds)."""
+        return lower, upper
 
     def _select(self, entry: dict, model: Model, label: str) -> tuple[np.ndarray, np.ndarray]:
         """(index, axis) of the slots ``entry`` selects on ``model``."""
@@ -288,10 +295,12 @@ class _PositiveSpringParameter(_SpringParameter):
     """A spring value that must stay positive: an open lower bound is a small floor."""
 
     def _floor(self, model, index, lower, upper, label):
-        if upper <= 0:
+        if np.any(np.asarray(upper) <= 0):
             raise ModelError(
                 f"{label}: max must be > 0 (a {self.kind.replace('_', ' ')} is positive)"
             )
+        if np.ndim(lower):  # one default bound per slot: a ratio of a positive value
+            return lower
         if not np.isfinite(lower) or lower <= 0:
             now = self.read(values_of(model), index)
             floor = 1e-6 * float(np.min(now, initial=np.inf)) if len(now) else 1e-12
@@ -310,12 +319,51 @@ class RestLength(_PositiveSpringParameter):
     group : str, optional
         Short for ``springs={"group": NAME}``.
     min, max : float, optional
-        Bounds (an open or non-positive ``min`` becomes 1e-6 × the smallest rest length).
+        Bounds for every slot. Where one is not given, each spring's bound is
+        ``min_ratio`` (``max_ratio``) × its drawn rest length (a shared entry: × their
+        mean), which keeps members physical.
+    min_ratio, max_ratio : float, optional
+        Default 0.1 and 10: a rest length between a tenth and ten times its drawn value.
     shared : bool
         One rest length for every selected spring.
+
+    >>> import funicular
+    >>> m = funicular.examples.chain(4)
+    >>> p = RestLength().bind(m)
+    >>> p.lower, p.upper   # every drawn rest length is 1.2
+    (0.12, 12.0)
     """
 
     kind: ClassVar[str] = "rest_length"
+    keys: ClassVar[frozenset[str]] = frozenset({"springs", "group", "min_ratio", "max_ratio"})
+    min_ratio: Any = None
+    max_ratio: Any = None
+
+    def _default_bounds(self, model, index, entry, lower, upper, label):
+        ratios = []
+        for key, default in (("min_ratio", 0.1), ("max_ratio", 10.0)):
+            v = entry.get(key)
+            v = default if v is None else v
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0 < v < math.inf:
+                raise ModelError(f"{label}: {key!r} must be a finite number > 0, got {v!r}")
+            ratios.append(float(v))
+        if ratios[0] > ratios[1]:
+            raise ModelError(f"{label}: min_ratio {ratios[0]:g} > max_ratio {ratios[1]:g}")
+        drawn = self.read(values_of(model), index)
+        if entry.get("shared", False) is True:
+            drawn = np.full(len(drawn), float(np.mean(drawn)) if len(drawn) else 1.0)
+        if entry.get("min") is None:
+            lower = ratios[0] * drawn
+        if entry.get("max") is None:
+            upper = ratios[1] * drawn
+        lo, hi = np.broadcast_to(lower, drawn.shape), np.broadcast_to(upper, drawn.shape)
+        if np.any(lo > hi):
+            bad = int(np.argmax(lo > hi))
+            raise ModelError(
+                f"{label}: spring {int(index[bad])}: min {lo[bad]:g} > max {hi[bad]:g} "
+                "(a default bound is a ratio of its drawn rest length)"
+            )
+        return lower, upper
 
     def read(self, values, index=None):
         return values.rest[self.index if index is None else index]
@@ -604,15 +652,31 @@ class Parameters:
             if e.shared:
                 item["shared"] = True
             lo, hi = e.lower, e.upper
+            item["min"], item["max"] = _bound_shown(lo), _bound_shown(hi)
             at = np.zeros(len(owner), bool)
             scale = np.maximum(1.0, np.abs(p[owner]))
-            if np.isfinite(lo):
-                at |= p[owner] <= lo + 1e-9 * scale
-            if np.isfinite(hi):
-                at |= p[owner] >= hi - 1e-9 * scale
+            at |= np.isfinite(lo) & (p[owner] <= lo + 1e-9 * scale)
+            at |= np.isfinite(hi) & (p[owner] >= hi - 1e-9 * scale)
             item["at_bounds"] = int(at[:1].sum() if e.shared else at.sum())
             out.append(item)
         return out
+
+
+def _bound_value(value: Any, shared: bool) -> float | np.ndarray:
+    """A bound as one number, or one per slot (a shared entry takes the first)."""
+    a = np.asarray(value, float)
+    if a.ndim == 0:
+        return float(a)
+    if shared or np.all(a == a[0]):
+        return float(a[0])
+    return a
+
+
+def _bound_shown(value: Any) -> Any:
+    """A bound as a result file lists it: a number, one per slot, or None when open."""
+    if np.ndim(value):
+        return np.asarray(value, float).tolist()
+    return float(value) if np.isfinite(value) else None
 
 
 def _check_distinct(entries: list[Parameter]) -> None:

@@ -403,7 +403,11 @@ class GoalsPanel(Panel):
         for p in self.board.parameters:
             sel = p.get("springs", p.get("particles"))
             shown = sel if isinstance(sel, str) else f"{len(sel)} items"
-            bounds = f"[{p.get('min', '-∞')}, {p.get('max', '∞')}]"
+            low, high = p.get("min", "-∞"), p.get("max", "∞")
+            if p["kind"] == "rest_length":  # default: a ratio of each drawn rest length
+                low = p.get("min", f"{p.get('min_ratio', 0.1):g} × drawn")
+                high = p.get("max", f"{p.get('max_ratio', 10.0):g} × drawn")
+            bounds = f"[{low}, {high}]"
             params.append(f"{p['kind'].replace('_', ' ')} of {shown} in {bounds}")
         self.params_md.content = "\n\n".join(params) or "Nothing yet: allow rest lengths, say."
         method = self.board.document()["optimizer"].get("method") or "auto"
