@@ -367,6 +367,10 @@ def test_optimise_reaches_the_target_height_and_undo_brings_the_form_back(app):
     assert float(met.group(2)) == pytest.approx(
         100 * float(met.group(1)) / span, rel=0.06, abs=1e-9
     )
+    g.met_number.value = 0.0  # a stricter tolerance: the same error is no longer "met"
+    assert "· worst error " in g.list_md.content and "· met" not in g.list_md.content
+    g.met_number.value = 0.5
+    assert f"within 0.5 {length}" in g.list_md.content and g.board.tolerance == 0.5
     ghost = g.ghosts_handle
     g.draw_goals()
     assert ghost.visible and np.asarray(g.targets_handle.points)[0, 2] == pytest.approx(target)

@@ -128,6 +128,12 @@ class GoalsPanel(Panel):
                 self.remove_button.on_click(
                     self.guard(lambda e: self.remove(self.goal_number.value, e.client))
                 )
+                self.met_number = gui.add_number(
+                    "Met within", self.board.tolerance, min=0.0, step=1e-6
+                )
+                self.met_number.on_update(
+                    self.guard(lambda e: self.met_within(self.met_number.value, e.client))
+                )
             with gui.add_folder("May change"):
                 self.params_md = gui.add_markdown("Nothing yet: allow rest lengths, say.")
                 self.kind_dd = gui.add_dropdown(
@@ -254,6 +260,16 @@ class GoalsPanel(Panel):
             self.app.refuse(client, f"remove goal: {exc}")
             return
         self.app.note(f"goal {int(number)} removed")
+
+    def met_within(self, tolerance: float, client: Any = None) -> None:
+        """A goal is *met* where its worst error is within ``tolerance`` (the model's unit)."""
+        t = float(tolerance)
+        if not (t >= 0 and math.isfinite(t)):
+            self.app.refuse(client, f"met within: must be a finite number >= 0, got {t:g}")
+            return
+        self.board.tolerance = t
+        self.show()
+        self.app.note(f"a goal is met within {t:g} of its target")
 
     def _goal_id(self, number: float) -> int:
         rows = self.board.goals
