@@ -2,6 +2,17 @@
 
     loss = Σ_goals weight × mean over the goal's items of (error / scale)²
 
+Each kind's ``scale`` is a size of the model in the error's unit, so that every
+term is dimensionless and a weight means relative importance whatever the units:
+
+* positions, heights and lengths: the model's **span** (:func:`span`), the largest
+  extent of the supports' bounding box (of all particles' when fewer than two
+  particles are restrained);
+* forces, equal forces and reactions: the **mean member force** (:func:`force_scale`),
+  the mean |N| of the springs in the equilibrium of the model as drawn (the
+  optimisation's start);
+* the load path Σ |N|·l: the mean member force × the span.
+
 ==============  ============  =====================  ========================================
 class           file kind     items                  error of an item
 ==============  ============  =====================  ========================================
@@ -29,11 +40,13 @@ the same shape) is what the adjoint pulls back onto the parameters.
 >>> model = funicular.examples.build("cable-net", n=5)
 >>> goal = TargetForce(group="boundary", target=20.0).bind(model)
 >>> goal.label, goal.index.shape, goal.target.shape
-('goal 0 (force)', (16,), (16, 1))
+('goal 1 (force)', (16,), (16, 1))
 """
 
 from __future__ import annotations
 
+import copy
+import hashlib
 import math
 from dataclasses import dataclass, field, fields
 from typing import Any, ClassVar, NamedTuple
@@ -41,7 +54,7 @@ from typing import Any, ClassVar, NamedTuple
 import numpy as np
 
 from .._validate import is_number
-from ..errors import ModelError
+from ..errors import ModelError, SolverError
 from ..model import Model
 from .selection import (
     Item,
@@ -67,6 +80,8 @@ __all__ = [
     "TargetPosition",
     "TargetReaction",
     "entry_value",
+    "force_scale",
+    "span",
     "weight_of",
     "zero_cotangent",
 ]
@@ -101,7 +116,8 @@ class _Bound(NamedTuple):
     number: int
     index: np.ndarray
     axis_index: np.ndarray
-    unit: float
+    unit: float | None  # None until first asked: then the scale of ``model``
+    model: Any = None
 
 
 def weight_of(entry: dict, label: str) -> float:
@@ -133,6 +149,8 @@ class Goal(Item):
     measures_error: ClassVar[bool] = True
     #: Whether the term is a sum of squares (every kind but the load path).
     is_least_squares: ClassVar[bool] = True
+    #: What :meth:`scale` is, in words (reports say "0.3 % of the span").
+    scale_name: ClassVar[str] = "span"
     weight: float = 1.0
 
     # ---------------------------------------------------------- building
@@ -143,10 +161,10 @@ class Goal(Item):
             out["weight"] = entry_value(self.weight)
         return out
 
-    def bind(self, model: Model, number: int = 0, targets: Any = None) -> Goal:
+    def bind(self, model: Model, number: int = 1, targets: Any = None) -> Goal:
         """This goal checked against ``model``: a copy holding its index and target arrays.
 
-        ``number`` is its place in the goal list (messages say ``goal NUMBER (kind)``);
+        ``number`` is its place in the goal list, from 1 (messages say ``goal NUMBER (kind)``);
         ``targets`` resolves a target given as a file name (None refuses such targets).
         """
         return type(self).from_entry(number, self.entry(), model, targets)
@@ -161,7 +179,20 @@ class Goal(Item):
         index, axes, target = goal._resolve(entry, model, label, targets)
         if target is not None:
             object.__setattr__(goal, "target", target)
-        object.__setattr__(goal, "_bound", _Bound(number, index, axes, float(goal.scale(model))))
+        object.__setattr__(goal, "_bound", _Bound(number, index, axes, None, model))
+        return goal
+
+    def with_unit(self, unit: float) -> Goal:
+        """This bound goal with the scale ``unit`` in place of its model's.
+
+        An optimisation that goes on from an earlier one keeps the earlier scales, so
+        that its losses are the same numbers.
+        """
+        unit = float(unit)
+        if not (unit > 0 and math.isfinite(unit)):
+            raise ModelError(f"{self.label}: a scale must be a finite number > 0, got {unit!r}")
+        goal = copy.copy(self)
+        object.__setattr__(goal, "_bound", self._need()._replace(unit=unit, model=None))
         return goal
 
     @classmethod
@@ -180,10 +211,10 @@ class Goal(Item):
     def scale(self, model: Model) -> float:
         """The goal's unit on ``model``: its errors enter the loss divided by it.
 
-        1 for every kind so far; a kind that makes its error dimensionless (by the
-        span, the mean member force ...) overrides this alone.
+        The span (:func:`span`) for the kinds that measure lengths and positions;
+        the force kinds and the load path override it.
         """
-        return 1.0
+        return span(model)
 
     # ------------------------------------------------------------ bound
     @property
@@ -193,8 +224,13 @@ class Goal(Item):
 
     @property
     def unit(self) -> float:
-        """:meth:`scale` of the model it was bound to."""
-        return self._need().unit
+        """:meth:`scale` of the model it was bound to (computed when first asked)."""
+        bound = self._need()
+        if bound.unit is None:
+            unit = float(self.scale(bound.model))
+            object.__setattr__(self, "_bound", bound._replace(unit=unit, model=None))
+            return unit
+        return bound.unit
 
     # ------------------------------------------------------------- values
     def _offsets(self, q: Quantities, linear: bool = False) -> np.ndarray:
@@ -227,7 +263,8 @@ class Goal(Item):
     def report(
         self, before: Quantities, after: Quantities, loss_before: float, loss_after: float
     ) -> dict[str, Any]:
-        """The goal's line of a result: kind, weight, loss terms, worst error before and after."""
+        """The goal's line of a result: kind, weight, loss terms, worst error before and after
+        (model units, and relative: divided by the goal's ``scale``, named ``scale_name``)."""
         return {
             "goal": self.number,
             "kind": self.kind,
@@ -237,6 +274,10 @@ class Goal(Item):
             "loss": float(loss_after),
             "worst_initial": self.worst(before),
             "worst": self.worst(after),
+            "scale": self.unit,
+            "scale_name": self.scale_name,
+            "relative_worst_initial": self.worst(before) / self.unit,
+            "relative_worst": self.worst(after) / self.unit,
         }
 
     # ------------------------------------------------- as least-squares residuals
@@ -356,6 +397,11 @@ class TargetReaction(_CoordinateGoal):
 
     kind: ClassVar[str] = "reaction"
     _field: ClassVar[str] = "reactions"
+    scale_name: ClassVar[str] = "mean member force"
+
+    def scale(self, model: Model) -> float:
+        """The mean member force (:func:`force_scale`)."""
+        return force_scale(model)
 
     def _particles(self, entry, model, label):
         if "particles" in entry:
@@ -421,6 +467,11 @@ class TargetForce(_SpringGoal):
     """
 
     kind: ClassVar[str] = "force"
+    scale_name: ClassVar[str] = "mean member force"
+
+    def scale(self, model: Model) -> float:
+        """The mean member force (:func:`force_scale`)."""
+        return force_scale(model)
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -476,6 +527,11 @@ class EqualForce(_EqualGoal):
     """
 
     kind: ClassVar[str] = "equal_force"
+    scale_name: ClassVar[str] = "mean member force"
+
+    def scale(self, model: Model) -> float:
+        """The mean member force (:func:`force_scale`)."""
+        return force_scale(model)
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -503,6 +559,7 @@ class LoadPath(Goal):
     """
 
     kind: ClassVar[str] = "load_path"
+    scale_name: ClassVar[str] = "mean member force × span"
     keys: ClassVar[frozenset[str]] = frozenset({"springs", "group"})
     measures_error: ClassVar[bool] = False
     is_least_squares: ClassVar[bool] = False
@@ -511,6 +568,10 @@ class LoadPath(Goal):
 
     def _resolve(self, entry, model, label, targets):
         return springs_of_selection(entry, model, label), _NO_AXES, None
+
+    def scale(self, model: Model) -> float:
+        """The mean member force × the span: a force times a length."""
+        return force_scale(model) * span(model)
 
     def errors(self, q):
         """Each spring's |N|·l."""
@@ -540,6 +601,81 @@ GOAL_TYPES: tuple[type[Goal], ...] = (
     TargetPosition, TargetForce, TargetLength, EqualForce, EqualLength, TargetReaction, LoadPath,
 )  # fmt: skip
 GOAL_KINDS = tuple(t.kind for t in GOAL_TYPES)
+
+
+def span(model: Model) -> float:
+    """The model's length scale: the largest extent of its supports' bounding box.
+
+    The particles restrained on any axis are the supports; with fewer than two, the
+    bounding box of every particle is taken. A box of no extent (a single point)
+    gives 1.
+
+    >>> import funicular
+    >>> span(funicular.examples.chain(4))  # supports at x = 0 and x = 10
+    10.0
+    """
+    x = np.asarray(model.positions, float)
+    held = np.asarray(model.fixed).any(axis=1)
+    if held.sum() >= 2:
+        x = x[held]
+    if not len(x):
+        return 1.0
+    extent = float(np.max(x.max(axis=0) - x.min(axis=0)))
+    return extent if extent > 0 and np.isfinite(extent) else 1.0
+
+
+def force_scale(model: Model) -> float:
+    """The model's force scale: the mean |N| of its members in its own equilibrium.
+
+    The equilibrium is that of the model as drawn (the start of an optimisation),
+    so the scale stays fixed while the optimiser changes the parameters. Where that
+    mean is zero or no equilibrium is found, the load per particle
+    Σ |m_i g + P_i| / n is taken, and 1 when there is no load either. The last
+    model's scale is remembered, so binding many goals solves once.
+
+    >>> import funicular
+    >>> m = funicular.examples.chain(4)
+    >>> r = funicular.solve(m)
+    >>> bool(np.isclose(force_scale(m), np.abs(r.forces).mean()))
+    True
+    """
+    key = _model_key(model)
+    if _FORCE_SCALE and _FORCE_SCALE[0] == key:
+        return _FORCE_SCALE[1]
+    value = _mean_member_force(model)
+    if not (value > 0 and np.isfinite(value)):
+        n = model.n_particles
+        total = float(np.sum(np.linalg.norm(model.external_forces, axis=1))) if n else 0.0
+        value = total / n if total > 0 and np.isfinite(total) else 1.0
+    _FORCE_SCALE[:] = [key, value]
+    return value
+
+
+_FORCE_SCALE: list = []  # [key, scale] of the last model asked
+
+
+def _model_key(model: Model) -> bytes:
+    """A digest of every array the equilibrium depends on."""
+    h = hashlib.blake2b(digest_size=16)
+    for name in (
+        "positions", "fixed", "masses", "gravity", "loads", "springs_ends",
+        "springs_rest_lengths", "springs_stiffness", "springs_EA", "springs_force_density",
+        "springs_behavior",
+    ):  # fmt: skip
+        a = np.ascontiguousarray(getattr(model, name))
+        h.update(name.encode() + str(a.dtype).encode() + str(a.shape).encode() + a.tobytes())
+    return h.digest()
+
+
+def _mean_member_force(model: Model) -> float:
+    if not model.n_springs:
+        return 0.0
+    from ..solvers.static import solve
+
+    try:
+        return float(np.abs(solve(model).forces).mean())
+    except (ModelError, SolverError):
+        return 0.0
 
 
 def _target(entry: dict, shape: tuple[int, int], label: str, targets: Any) -> np.ndarray:

@@ -363,7 +363,7 @@ class GoalBoard:
         entry = parameter.entry()
         with self._lock:
             kept = [p for p in self._parameters if p[0]["kind"] != kind]
-        parameter.bind(model, len(kept))  # refuse what does not fit, changing nothing
+        parameter.bind(model, len(kept) + 1)  # refuse what does not fit, changing nothing
         with self._lock:
             self._parameters = kept + [(entry, parameter)]
         self._changed()
@@ -421,7 +421,7 @@ class GoalBoard:
 
     # ------------------------------------------------------------ inside
     def _add(self, model: Model, goal: Goal, label: str) -> GoalRow:
-        goal.bind(model, len(self._goals))  # refuse what does not fit, changing nothing
+        goal.bind(model, len(self._goals) + 1)  # refuse what does not fit, changing nothing
         with self._lock:
             row = GoalRow(next(self._ids), label, goal.entry(), goal)
             self._goals.append(row)
@@ -583,6 +583,7 @@ class Optimiser:
                 validate=False, positions=np.array(session.state.positions, float)
             )
             design = self.board.design(model)
+            warm = self._warm_start(session, model, design)
             self.session = session
             self._stop.clear()
             self.result, self.error, self.frames = None, None, 0
@@ -592,7 +593,7 @@ class Optimiser:
                 session.pause()  # no physics while the optimiser owns the form
             self._thread = threading.Thread(
                 target=self._work,
-                args=(session, model, design, was_running),
+                args=(session, model, design, was_running, warm),
                 name="funicular-optimise",
                 daemon=True,
             )
@@ -611,8 +612,31 @@ class Optimiser:
             t.join(timeout)
         return not self.running
 
+    def _warm_start(self, session: Any, model: Model, design: Design) -> Any:
+        """The last run's result, where this run goes on from it: same session, same
+        parameter values, supports and loads. Its scales and its equilibrium carry
+        over, so that the first loss of *Optimise again* is the last one shown."""
+        last = self.result
+        if last is None or session is not self.session or last.design is None:
+            return None
+        p = design.parameters.initial(model)
+        if p.shape != last.parameters.shape or not np.allclose(
+            p, last.parameters, rtol=1e-12, atol=0.0
+        ):
+            return None
+        before = last.model
+        same = (
+            model.n_particles == before.n_particles
+            and np.array_equal(model.fixed, before.fixed)
+            and np.array_equal(model.positions[model.fixed], before.positions[before.fixed])
+            and np.array_equal(model.external_forces, before.external_forces)
+        )
+        return last if same else None
+
     # ------------------------------------------------------------ thread
-    def _work(self, session: Any, model: Model, design: Design, was_running: bool) -> None:
+    def _work(
+        self, session: Any, model: Model, design: Design, was_running: bool, warm: Any = None
+    ) -> None:
         from ..design import optimize
 
         token = ("optimise", id(self), time.monotonic())
@@ -635,7 +659,7 @@ class Optimiser:
             self._tell(Progress(step.iteration, step.loss, step.worst, step.seconds, True))
 
         try:
-            result = optimize(model, design, callback=callback, stop=self._stop)
+            result = optimize(model, design, callback=callback, stop=self._stop, warm_start=warm)
             publish(result.parameters, result.model.positions)
             self.result = result
             lines = zip(result.goals, design.goals, strict=True)

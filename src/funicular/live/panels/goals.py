@@ -104,7 +104,7 @@ class GoalsPanel(Panel):
                     self.guard(lambda e: self.reaction(self.reaction_number.value, e.client))
                 )
             with gui.add_folder("Of the whole model"):
-                self.load_path_number = gui.add_number("Load path weight", 1e-3, min=0.0)
+                self.load_path_number = gui.add_number("Load path weight", 1e-3, min=0.0, step=1e-6)
                 self.load_path_button = gui.add_button("Minimise load path")
                 self.load_path_button.on_click(
                     self.guard(lambda e: self.load_path(self.load_path_number.value, e.client))
@@ -115,7 +115,7 @@ class GoalsPanel(Panel):
                 )
             with gui.add_folder("Edit a goal"):
                 self.goal_number = gui.add_number("Goal number", 1, min=1, step=1)
-                self.weight_number = gui.add_number("Weight", 1.0, min=0.0, step=0.1)
+                self.weight_number = gui.add_number("Weight", 1.0, min=0.0, step=1e-6)
                 self.weight_button = gui.add_button("Re-weight")
                 self.weight_button.on_click(
                     self.guard(
@@ -127,6 +127,12 @@ class GoalsPanel(Panel):
                 self.remove_button = gui.add_button("Remove goal")
                 self.remove_button.on_click(
                     self.guard(lambda e: self.remove(self.goal_number.value, e.client))
+                )
+                self.met_number = gui.add_number(
+                    "Met within", self.board.tolerance, min=0.0, step=1e-6
+                )
+                self.met_number.on_update(
+                    self.guard(lambda e: self.met_within(self.met_number.value, e.client))
                 )
             with gui.add_folder("May change"):
                 self.params_md = gui.add_markdown("Nothing yet: allow rest lengths, say.")
@@ -254,6 +260,16 @@ class GoalsPanel(Panel):
             self.app.refuse(client, f"remove goal: {exc}")
             return
         self.app.note(f"goal {int(number)} removed")
+
+    def met_within(self, tolerance: float, client: Any = None) -> None:
+        """A goal is *met* where its worst error is within ``tolerance`` (the model's unit)."""
+        t = float(tolerance)
+        if not (t >= 0 and math.isfinite(t)):
+            self.app.refuse(client, f"met within: must be a finite number >= 0, got {t:g}")
+            return
+        self.board.tolerance = t
+        self.show()
+        self.app.note(f"a goal is met within {t:g} of its target")
 
     def _goal_id(self, number: float) -> int:
         rows = self.board.goals
@@ -388,13 +404,13 @@ class GoalsPanel(Panel):
         model, x = session.model, self.app.current_positions()
         lines = []
         if len(x) == model.n_particles:
+            sizes = _Sizes(model, x)
             for k, (row, worst) in enumerate(self.board.errors(model, x), start=1):
                 w = row.entry.get("weight", 1.0)
                 if math.isnan(worst):
                     state = "no longer fits the model"
                 else:
-                    met = "met" if worst <= self.board.tolerance else "worst error"
-                    state = f"{met} {worst:.3g}"
+                    state = sizes.words(type(row.goal), worst, self.board.tolerance)
                 lines.append(f"{k}. {markdown_literal(row.label)} · weight {w:g} · {state}")
         if self.board.tension_only:
             lines.append("constraint: tension only")
@@ -403,7 +419,11 @@ class GoalsPanel(Panel):
         for p in self.board.parameters:
             sel = p.get("springs", p.get("particles"))
             shown = sel if isinstance(sel, str) else f"{len(sel)} items"
-            bounds = f"[{p.get('min', '-∞')}, {p.get('max', '∞')}]"
+            low, high = p.get("min", "-∞"), p.get("max", "∞")
+            if p["kind"] == "rest_length":  # default: a ratio of each drawn rest length
+                low = p.get("min", f"{p.get('min_ratio', 0.1):g} × drawn")
+                high = p.get("max", f"{p.get('max_ratio', 10.0):g} × drawn")
+            bounds = f"[{low}, {high}]"
             params.append(f"{p['kind'].replace('_', ' ')} of {shown} in {bounds}")
         self.params_md.content = "\n\n".join(params) or "Nothing yet: allow rest lengths, say."
         method = self.board.document()["optimizer"].get("method") or "auto"
@@ -451,3 +471,45 @@ class GoalsPanel(Panel):
             self.targets_handle.point_size = 0.3 * float(app.selection.particles_handle.point_size)
             self.ghosts_handle.points = np.stack([a, b], axis=1).astype(np.float32)
             self.ghosts_handle.visible = True
+
+
+class _Sizes:
+    """A goal's error in words: in the model's unit and relative to the goal's scale.
+
+    The span is the loss's own (:func:`funicular.design.goals.span`); a force goal's
+    relative size is taken against the mean member force of the form shown (the
+    loss takes it at the optimisation's start, which the page would have to solve for).
+    """
+
+    def __init__(self, model: Any, positions: np.ndarray) -> None:
+        self.model, self.positions = model, positions
+        self._span: float | None = None
+        self._force: float | None = None
+
+    def scale(self, name: str) -> float:
+        from ...analysis import springs_forces
+        from ...design.goals import span
+
+        if self._span is None:
+            self._span = span(self.model)
+        if name == "span":
+            return self._span
+        if self._force is None:
+            forces = np.abs(springs_forces(self.model, self.positions))
+            mean = float(forces.mean()) if len(forces) else 0.0
+            self._force = mean if mean > 0 and math.isfinite(mean) else 1.0
+        return self._force if name == "mean member force" else self._force * self._span
+
+    def words(self, kind: type, worst: float, tolerance: float) -> str:
+        """``met: 0.0004 m (within 0.001 m)`` or ``worst error 0.0269 m (0.17 % of the span)``."""
+        units = self.model.units
+        force, length = units.get("force", ""), units.get("length", "")
+        name = getattr(kind, "scale_name", "span")
+        unit = {"span": length, "mean member force": force}.get(name, f"{force}·{length}")
+        if not getattr(kind, "measures_error", True):
+            return f"load path {worst:.4g} {unit}"
+        relative = worst / self.scale(name)
+        size = f"{worst:.3g} {unit} ({100.0 * relative:.2g} % of the {name})"
+        if worst <= tolerance:
+            return f"met: {size}, within {tolerance:g} {unit}"
+        return f"worst error {size}"
