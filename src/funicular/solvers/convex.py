@@ -1,0 +1,554 @@
+"""The convex relaxation of a hanging net, solved by a primal–dual interior-point method.
+
+With every spring's compression switched off the total potential energy is convex:
+
+    Π_r(x) = Σ_s ½ k_s max(l_s − L_s, 0)²  +  Σ_q ½ q l_q²  −  Σ_i f_i · x_i .
+
+A tension-only spring's energy is min { ½ k t² : t ≥ 0, l ≤ L + t }, so the minimum of
+Π_r is the second-order cone program
+
+    min  Σ_s ½ k_s t_s² + Σ_q ½ q l_q² − fᵀx   s.t.  ‖x_j − x_i‖ ≤ L_s + t_s,  t_s ≥ 0
+
+(one 4-dimensional cone and one non-negative slack per spring). Force-density members
+of q > 0 enter as the quadratic ½ q l²; a compression-only member contributes nothing;
+an elastic spring enters by its tension branch. Supports remove their coordinates, per
+axis, and their fixed positions enter each spring's cone as a constant.
+
+The method is Mehrotra's predictor–corrector with Nesterov–Todd scaling (the scheme of
+Vandenberghe's conic QP solver). Each spring's own unknown t_s appears in that spring's
+two cones only, so it is eliminated spring by spring: every Newton system is a 3×3 block
+per spring scattered into the stiffness pattern the static solver assembles
+(:class:`~funicular.structure.BlockScatter`), factorised once per iteration (the
+predictor and the corrector share it) by :class:`~funicular.linalg.Factorizer`, which
+keeps the symbolic analysis. The interior point stops at a relative KKT residual of
+:data:`IPM_TOLERANCE`; the damped Newton of :mod:`funicular.solvers._newton` on the same
+convex energy then takes the form to the tolerance asked for, in a few steps from there.
+
+Since Π_r ≤ Π pointwise for the model's own energy Π (dropping a compressive branch
+never raises the energy), min Π_r is a lower bound on the energy of every equilibrium of
+the model. Where no spring that resists compression is shorter than its rest length at
+that minimum, Π = Π_r there: the minimum is an equilibrium of the model and the lowest
+one (:func:`certificate`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import NamedTuple
+
+import numpy as np
+
+from ..analysis import load_scale
+from ..assembly import Incidence, Springs
+from ..elements import element_sets, general_sets
+from ..errors import ModelError
+from ..linalg import Factorizer
+from ..model import COMPRESSION_ONLY, ELASTIC, TENSION_ONLY, Model
+from ..structure import BlockScatter, Structure
+from ._newton import Budget, NewtonRun, Problem, damped_newton
+
+__all__ = [
+    "IPM_TOLERANCE",
+    "MAX_IPM_ITERATIONS",
+    "ConvexMinimum",
+    "certificate",
+    "convex_minimum",
+    "convex_problem",
+    "relaxed_springs",
+]
+
+#: Relative KKT residual (stationarity over the total load, cone residual over the
+#: length scale, duality gap over the energy scale) at which the interior point hands
+#: over to the Newton polish.
+IPM_TOLERANCE = 1e-8
+#: Bound on interior-point iterations (a path-following method needs a few dozen).
+MAX_IPM_ITERATIONS = 200
+_STEP = 0.99  # fraction of the longest step that stays inside the cones
+_STALL = 5  # iterations without halving the KKT residual that end the interior point
+
+
+class ConvexMinimum(NamedTuple):
+    """What :func:`convex_minimum` found.
+
+    Attributes
+    ----------
+    positions : (n, 3) float
+        The minimiser of the relaxed energy Π_r.
+    energy : float
+        Π_r there: a lower bound on the energy of every equilibrium of the model.
+    converged : bool
+        The interior point reached :data:`IPM_TOLERANCE` and the polish the tolerance.
+    reason : str
+        How it ended, in words.
+    iterations : int
+        Interior-point iterations.
+    polish_iterations : int
+        Newton iterations of the polish.
+    factorizations : int
+        Factorisations of both.
+    kkt : float
+        The interior point's relative KKT residual at its last iterate.
+    history : tuple of float
+        Its relative KKT residual at each iteration.
+    """
+
+    positions: np.ndarray
+    energy: float
+    converged: bool
+    reason: str
+    iterations: int
+    polish_iterations: int
+    factorizations: int
+    kkt: float
+    history: tuple
+
+
+def relaxed_springs(model: Model) -> Springs:
+    """The model's spring table with every compressive branch dropped.
+
+    Elastic springs become tension-only, compression-only members get zero stiffness
+    (they contribute nothing), tension-only springs and force-density members of q > 0
+    stay as they are.
+
+    Raises
+    ------
+    ModelError
+        The model holds a force-density member of q ≤ 0 (a concave energy: no convex
+        relaxation bounds it from below), or elements other than springs and
+        force-density members.
+    """
+    others = general_sets(element_sets(model))
+    if others:
+        raise ModelError(
+            f"the convex solver cannot take the model's {len(others[0])} {others[0].kind!r} "
+            "elements (only springs and force-density members)"
+        )
+    fd = model.springs_is_force_density
+    q = model.springs_force_density
+    bad = np.flatnonzero(fd & ~(q > 0))
+    if len(bad):
+        raise ModelError(
+            f"the convex solver needs force densities q > 0: spring {int(bad[0])} has "
+            f"q = {float(q[bad[0]]):g} (a compressed force-density member has no convex "
+            "relaxation)"
+        )
+    k = np.array(model.springs_k, dtype=float)
+    behavior = np.array(model.springs_behavior, copy=True)
+    k[(behavior == COMPRESSION_ONLY) & ~fd] = 0.0
+    behavior[(behavior == ELASTIC) & ~fd] = TENSION_ONLY
+    return Springs(
+        ends=np.ascontiguousarray(model.springs_ends),
+        k=np.ascontiguousarray(k),
+        rest_lengths=np.ascontiguousarray(model.springs_rest_lengths),
+        behavior=np.ascontiguousarray(behavior),
+        damping=np.ascontiguousarray(model.springs_damping),
+    )
+
+
+def convex_problem(model: Model, structure: Structure) -> Problem:
+    """The :class:`~funicular.solvers._newton.Problem` of the relaxed energy Π_r
+    (:func:`relaxed_springs`) on ``structure``: what the polish iterates on."""
+    problem = Problem(model, structure)
+    problem.springs = relaxed_springs(model)
+    return problem
+
+
+def pushing_springs(model: Model) -> np.ndarray:
+    """Indices of the springs whose compressive branch the relaxation drops: elastic
+    springs and compression-only members (force-density members excluded)."""
+    behavior = model.springs_behavior
+    fd = model.springs_is_force_density
+    return np.flatnonzero(((behavior == ELASTIC) | (behavior == COMPRESSION_ONLY)) & ~fd)
+
+
+def certificate(model: Model, minimum: ConvexMinimum, energy: float | None) -> tuple[bool, str]:
+    """Whether the convex minimum proves the least energy, and the words for it.
+
+    Proved when no spring that resists compression is shorter than its rest length at
+    the minimum (the model's energy equals the relaxed one there) and the answer's
+    ``energy`` is that minimum's; otherwise the interval [bound, ``energy``] in which the
+    least energy of every equilibrium lies (``energy`` None: no equilibrium found).
+    """
+    bound = minimum.energy
+    if not minimum.converged:
+        return False, "least energy: not bounded (the convex minimum was not found)"
+    pushing = pushing_springs(model)
+    x = minimum.positions
+    ends = model.springs_ends[pushing]
+    lengths = np.linalg.norm(x[ends[:, 1]] - x[ends[:, 0]], axis=1)
+    rest = model.springs_rest_lengths[pushing]
+    short = lengths < rest * (1.0 - 1e-12)
+    scale = max(abs(bound), 1e-300)
+    if not short.any() and energy is not None and energy <= bound + 1e-9 * scale:
+        return True, f"least energy: proved (the convex minimum {bound:.10g} is an equilibrium)"
+    if energy is None:
+        return False, f"least energy: at least {bound:.10g} (no equilibrium found)"
+    slack = int(short.sum())
+    return False, (
+        f"least energy: between {bound:.10g} and {energy:.10g} "
+        f"({slack} spring{'s' if slack != 1 else ''} that push slack at the convex minimum)"
+    )
+
+
+# -- second-order cone algebra, vectorised over springs: v is (m, 4), v[:, 0] the axis --
+
+
+def _jnorm(v: np.ndarray) -> np.ndarray:
+    """sqrt(v0² − ‖v̄‖²), the cone's own norm (positive inside)."""
+    bar = np.sqrt(np.einsum("ij,ij->i", v[:, 1:], v[:, 1:]))
+    return np.sqrt(np.maximum((v[:, 0] - bar) * (v[:, 0] + bar), 0.0))
+
+
+def _jordan(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a ∘ b = (aᵀb, a0 b̄ + b0 ā)."""
+    out = np.empty_like(a)
+    out[:, 0] = np.einsum("ij,ij->i", a, b)
+    out[:, 1:] = a[:, :1] * b[:, 1:] + b[:, :1] * a[:, 1:]
+    return out
+
+
+def _jordan_solve(lam: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """z with lam ∘ z = r."""
+    det = _jnorm(lam) ** 2
+    z = np.empty_like(r)
+    z[:, 0] = (lam[:, 0] * r[:, 0] - np.einsum("ij,ij->i", lam[:, 1:], r[:, 1:])) / det
+    z[:, 1:] = (r[:, 1:] - z[:, :1] * lam[:, 1:]) / lam[:, :1]
+    return z
+
+
+def _mat(a: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Per-spring products a v: (m, 4, 4) by (m, 4)."""
+    return np.einsum("mij,mj->mi", a, v)
+
+
+class _Scaling(NamedTuple):
+    """Nesterov–Todd scaling of one iterate: W, W⁻¹ (m, 4, 4) of the cones, λ = W u,
+    and the slacks' scalar scaling w, λ_o."""
+
+    w: np.ndarray
+    w_inv: np.ndarray
+    lam: np.ndarray
+    w_o: np.ndarray
+    lam_o: np.ndarray
+
+
+def _scaling(s: np.ndarray, u: np.ndarray, s_o: np.ndarray, u_o: np.ndarray) -> _Scaling:
+    ns, nu = _jnorm(s), _jnorm(u)
+    sb, ub = s / ns[:, None], u / nu[:, None]
+    gamma = np.sqrt(0.5 * (1.0 + np.einsum("ij,ij->i", sb, ub)))
+    jub = ub.copy()
+    jub[:, 1:] *= -1.0
+    wb = (sb + jub) / (2.0 * gamma[:, None])  # the scaling point, wbᵀ J wb = 1
+    # W = β (2 v vᵀ − J), a hyperbolic reflection: v = (wb + e) / sqrt(2 (wb0 + 1))
+    v = wb.copy()
+    v[:, 0] += 1.0
+    v /= np.sqrt(2.0 * v[:, :1])
+    jv = v.copy()
+    jv[:, 1:] *= -1.0
+    beta = np.sqrt(ns / nu)
+    j = np.diag([1.0, -1.0, -1.0, -1.0])
+    w = beta[:, None, None] * (2.0 * v[:, :, None] * v[:, None, :] - j)
+    w_inv = (2.0 * jv[:, :, None] * jv[:, None, :] - j) / beta[:, None, None]
+    return _Scaling(w, w_inv, _mat(w, u), np.sqrt(s_o / u_o), np.sqrt(s_o * u_o))
+
+
+def _cone_step(v: np.ndarray, d: np.ndarray) -> float:
+    """The largest α with v + α d in the cones (v inside), vectorised."""
+    a = d[:, 0] ** 2 - np.einsum("ij,ij->i", d[:, 1:], d[:, 1:])
+    b = v[:, 0] * d[:, 0] - np.einsum("ij,ij->i", v[:, 1:], d[:, 1:])
+    c = _jnorm(v) ** 2
+    disc = b * b - a * c
+    with np.errstate(divide="ignore", invalid="ignore"):
+        root = np.sqrt(np.maximum(disc, 0.0))
+        qq = -(b + np.copysign(root, b))
+        r1 = qq / a
+        r2 = c / qq
+    roots = np.stack([r1, r2])
+    roots = np.where((roots > 0) & np.isfinite(roots) & (disc >= 0), roots, np.inf)
+    return float(roots.min(initial=np.inf))
+
+
+def _orthant_step(v: np.ndarray, d: np.ndarray) -> float:
+    down = d < 0
+    if not down.any():
+        return math.inf
+    return float(np.min(-v[down] / d[down]))
+
+
+class _InteriorPoint:
+    """The cone program of a relaxed net on its structure, and its Newton systems."""
+
+    def __init__(
+        self, model: Model, structure: Structure, springs: Springs, factorizer: Factorizer
+    ):
+        self.model, self.structure, self.factorizer = model, structure, factorizer
+        fd = model.springs_is_force_density
+        self.cone = np.flatnonzero(~fd & (springs.k > 0))
+        self.quad = np.flatnonzero(fd)
+        self.m_all = len(springs.k)
+        free = structure.free_dofs
+        n = model.n_particles
+        self.free = free
+        self.k = springs.k[self.cone]
+        self.rest = springs.rest_lengths[self.cone]
+        self.q = springs.k[self.quad]
+        self.inc = Incidence(springs.ends[self.cone], n, free)
+        self.inc_q = Incidence(springs.ends[self.quad], n, free)
+        self.f = model.external_forces.ravel()[free]
+        self.base = np.array(model.positions, dtype=float)
+        self.scatter = BlockScatter(structure)
+        self.load = load_scale(model)
+        rest = springs.rest_lengths[springs.k > 0]
+        self.length = float(np.median(rest)) if len(rest) and np.median(rest) > 0 else 1.0
+
+    def positions(self, x: np.ndarray) -> np.ndarray:
+        out = self.base.copy()
+        out.ravel()[self.free] = x
+        return out
+
+    def vectors(self, x: np.ndarray) -> np.ndarray:
+        """Cone springs' vectors (m, 3)."""
+        return self.inc.vectors(self.positions(x)).T
+
+    def smooth_gradient(self, x: np.ndarray) -> np.ndarray:
+        """∇_x of Σ ½ q l² − fᵀx."""
+        g = -self.f
+        if len(self.quad):
+            d = self.inc_q.vectors(self.positions(x))
+            g = g + self.inc_q.sums(self.q[None, :] * d)
+        return g
+
+    def objective(self, x: np.ndarray, t: np.ndarray) -> float:
+        value = 0.5 * float(self.k @ (t * t)) - float(self.f @ x)
+        if len(self.quad):
+            d = self.inc_q.vectors(self.positions(x))
+            value += 0.5 * float(self.q @ np.einsum("ij,ij->j", d, d))
+        return value
+
+    def start(self, x: np.ndarray):
+        """A strictly feasible primal start at ``x`` and a central dual."""
+        d = self.vectors(x)
+        lengths = np.linalg.norm(d, axis=1)
+        margin = 0.1 * np.maximum(self.rest, lengths) + 1e-3 * self.length
+        t = np.maximum(lengths - self.rest, 0.0) + margin
+        s = np.column_stack([self.rest + t, d])
+        s_o = t.copy()
+        # a force of the order a support spring carries, for the dual start
+        weight = float(np.abs(self.f).sum()) + 1e-300
+        at_supports = max(int(np.sum(~self.structure.free.all(axis=1)[self.inc.ends].all(1))), 1)
+        tau = max(weight / at_supports, float(np.median(self.k * margin)) if len(t) else 1.0)
+        u = np.zeros_like(s)
+        u[:, 0] = tau
+        u_o = np.full(len(t), tau)
+        return t, s, u, s_o, u_o
+
+    def residuals(self, x, t, s, u, s_o, u_o):
+        d = self.vectors(x)
+        r_p = s - np.column_stack([self.rest + t, d])
+        r_po = s_o - t
+        r_x = self.smooth_gradient(x) - self.inc.sums(u[:, 1:].T)
+        r_t = self.k * t - u[:, 0] - u_o
+        return r_x, r_t, r_p, r_po
+
+    def factor(self, sc: _Scaling):
+        """Factorise the reduced Newton matrix of scaling ``sc``; keep what the solves
+        need."""
+        q = np.einsum("mij,mjk->mik", sc.w_inv, sc.w_inv)  # W⁻²
+        o = 1.0 / sc.w_o**2
+        a = self.k + q[:, 0, 0] + o
+        c = q[:, 1:, 0]
+        blocks = np.zeros((self.m_all, 3, 3))
+        blocks[self.cone] = q[:, 1:, 1:] - c[:, :, None] * c[:, None, :] / a[:, None, None]
+        if len(self.quad):
+            blocks[self.quad] = self.q[:, None, None] * np.eye(3)
+        data = self.scatter.data(blocks)
+        diag = data[self.structure.diagonal_slots]
+        data[self.structure.diagonal_slots] += 1e-14 * float(np.abs(diag).max(initial=1.0))
+        fac = self.factorizer.factor(self.structure.matrix(data))
+        return fac, q, o, a, c
+
+    def step(self, sc: _Scaling, system, res, r_c, r_co):
+        """The Newton step for residuals ``res`` and complementarity targets ``r_c``."""
+        fac, q, o, a, c = system
+        r_x, r_t, r_p, r_po = res
+        g = _mat(q, r_p) + _mat(sc.w_inv, _jordan_solve(sc.lam, r_c))
+        g_o = o * r_po + r_co / sc.lam_o / sc.w_o
+        b_x = -r_x + self.inc.sums(g[:, 1:].T)
+        b_t = -r_t + g[:, 0] + g_o
+        rhs = b_x - self.inc.sums((c * (b_t / a)[:, None]).T)
+        dx = fac.solve(rhs)
+        dd = self.inc.differences(dx).T
+        dt = (b_t - np.einsum("ij,ij->i", c, dd)) / a
+        gdz = -np.column_stack([dt, dd])
+        du = _mat(q, gdz) + g
+        du_o = o * (-dt) + g_o
+        ds = -r_p - gdz
+        ds_o = -r_po + dt
+        return dx, dt, ds, du, ds_o, du_o
+
+
+def convex_minimum(
+    model: Model,
+    structure: Structure,
+    factorizer: Factorizer,
+    *,
+    start: np.ndarray | None = None,
+    tolerance: float = 1e-9,
+    budget: Budget | None = None,
+    progress: Callable[[int, float], None] | None = None,
+) -> ConvexMinimum:
+    """The minimum of the relaxed energy Π_r of ``model`` (see the module's notes).
+
+    The interior point starts strictly inside the cones at ``start`` (default the drawn
+    positions) and stops at :data:`IPM_TOLERANCE` or after :data:`MAX_IPM_ITERATIONS`;
+    the damped Newton on Π_r then takes the form to ``tolerance`` (relative residual, as
+    :func:`funicular.solve`'s) within ``budget``'s iterations. ``progress(iteration,
+    relative KKT residual)`` is called once per interior-point iteration, then once per
+    Newton iteration.
+
+    The model's unsupported parts are the caller's to refuse
+    (:func:`funicular.solvers.static.unsupported_particles`), and the relaxation's:
+    :func:`relaxed_unsupported`.
+
+    Raises
+    ------
+    ModelError
+        As :func:`relaxed_springs`.
+    """
+    springs = relaxed_springs(model)
+    ip = _InteriorPoint(model, structure, springs, factorizer)
+    budget = budget if budget is not None else Budget(500)
+    x0 = np.array(model.positions if start is None else start, dtype=float)
+    x = x0.ravel()[structure.free_dofs].copy()
+    t, s, u, s_o, u_o = ip.start(x)
+    degree = 2 * len(t)
+    energy_scale = ip.load * ip.length + 1e-300
+    history: list[float] = []
+    reason, kkt, done = "", math.inf, False
+    iterations = 0
+    for iterations in range(MAX_IPM_ITERATIONS + 1):  # noqa: B007 - read after the loop
+        res = ip.residuals(x, t, s, u, s_o, u_o)
+        r_x, r_t, r_p, r_po = res
+        gap = float(np.einsum("ij,ij->", s, u) + s_o @ u_o)
+        dual = max(float(np.abs(r_x).max(initial=0.0)), float(np.abs(r_t).max(initial=0.0)))
+        primal = max(float(np.abs(r_p).max(initial=0.0)), float(np.abs(r_po).max(initial=0.0)))
+        kkt = max(dual / ip.load, primal / ip.length, gap / energy_scale)
+        history.append(kkt)
+        if not math.isfinite(kkt):
+            reason = "the interior point's iterate is not finite"
+            break
+        if kkt <= IPM_TOLERANCE or degree == 0:
+            done = True
+            break
+        if iterations == MAX_IPM_ITERATIONS:
+            reason = f"the interior point did not converge within {MAX_IPM_ITERATIONS} iterations"
+            break
+        if len(history) > _STALL and kkt > 0.5 * min(history[-_STALL - 1 : -1]):
+            reason = f"the interior point stalled at a relative KKT residual of {kkt:.3g}"
+            break
+        if not (_jnorm(s).min() > 0 and _jnorm(u).min() > 0):
+            reason = (
+                f"the interior point reached the cones' boundary in round-off at a relative "
+                f"KKT residual of {kkt:.3g}"
+            )
+            break
+        if progress is not None:
+            progress(iterations, kkt)
+        mu = gap / degree
+        sc = _scaling(s, u, s_o, u_o)
+        system = ip.factor(sc)
+        lam, lam_o = sc.lam, sc.lam_o
+        # predictor: the affine direction
+        aff = ip.step(sc, system, res, -_jordan(lam, lam), -(lam_o**2))
+        dx, dt, ds, du, ds_o, du_o = aff
+        alpha = min(
+            1.0,
+            _cone_step(s, ds),
+            _cone_step(u, du),
+            _orthant_step(s_o, ds_o),
+            _orthant_step(u_o, du_o),
+        )
+        gap_aff = float(
+            np.einsum("ij,ij->", s + alpha * ds, u + alpha * du)
+            + (s_o + alpha * ds_o) @ (u_o + alpha * du_o)
+        )
+        sigma = min(1.0, max(0.0, gap_aff / gap)) ** 3
+        # corrector: centring and the second-order term
+        e = np.zeros_like(lam)
+        e[:, 0] = 1.0
+        cross = _jordan(_mat(sc.w_inv, ds), _mat(sc.w, du))
+        r_c = -_jordan(lam, lam) - cross + sigma * mu * e
+        r_co = -(lam_o**2) - (ds_o / sc.w_o) * (du_o * sc.w_o) + sigma * mu
+        dx, dt, ds, du, ds_o, du_o = ip.step(sc, system, res, r_c, r_co)
+        alpha = min(
+            1.0,
+            _STEP
+            * min(
+                _cone_step(s, ds),
+                _cone_step(u, du),
+                _orthant_step(s_o, ds_o),
+                _orthant_step(u_o, du_o),
+            ),
+        )
+        x, t = x + alpha * dx, t + alpha * dt
+        s, u = s + alpha * ds, u + alpha * du
+        s_o, u_o = s_o + alpha * ds_o, u_o + alpha * du_o
+    positions = ip.positions(x)
+    problem = convex_problem(model, structure)
+    polish, converged = 0, False
+    if not math.isfinite(kkt):  # start the polish from the start instead
+        positions = x0
+    before = budget.iterations
+    run = NewtonRun(tolerance, budget, factorizer, progress, [])
+    out = damped_newton(problem, positions, run, warm=math.isfinite(kkt))
+    polish = budget.iterations - before
+    positions, converged, energy = out.x, out.status == "converged", float(out.energy)
+    ipm = (
+        f"the interior point in {iterations} iterations"
+        if done
+        else f"the interior point ({reason})"
+    )
+    if converged:
+        reason = f"converged: the convex minimum by {ipm} and {polish} Newton iterations"
+    else:
+        reason = f"the convex minimum not found: after {ipm}, the Newton polish: {out.reason}"
+    return ConvexMinimum(
+        positions=positions,
+        energy=energy,
+        converged=converged,
+        reason=reason,
+        iterations=iterations,
+        polish_iterations=polish,
+        factorizations=factorizer.factorizations,
+        kkt=kkt,
+        history=tuple(history),
+    )
+
+
+def relaxed_unsupported(model: Model) -> tuple[list[int], str]:
+    """Particles the relaxation leaves falling: parts held only through compression-only
+    members (which it drops) that carry a net load along an axis nothing restrains.
+
+    Returns the particles (sorted) and a sentence naming them, both empty if none.
+    """
+    from .static import connected_parts
+
+    keep = ~((model.springs_behavior == COMPRESSION_ONLY) & ~model.springs_is_force_density)
+    n = model.n_particles
+    n_parts, labels = connected_parts(n, model.springs_ends[keep])
+    restrained = np.zeros((n_parts, 3), bool)
+    np.logical_or.at(restrained, labels, model.fixed)
+    net = np.zeros((n_parts, 3))
+    np.add.at(net, labels, model.external_forces)
+    falls = (~restrained) & (np.abs(net) > 1e-12 * load_scale(model))
+    bad = np.flatnonzero(falls.any(axis=1))
+    if not len(bad):
+        return [], ""
+    particles = np.flatnonzero(np.isin(labels, bad)).tolist()
+    listed = ", ".join(str(i) for i in particles[:8]) + (", …" if len(particles) > 8 else "")
+    return particles, (
+        f"the convex relaxation has no minimum: {len(particles)} particle"
+        f"{'s' if len(particles) != 1 else ''} ({listed}) held only through "
+        "compression-only members, which it drops, fall under their loads"
+    )
