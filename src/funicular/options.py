@@ -68,6 +68,10 @@ def method_name(value: Any, label: str = "'method'") -> str:
 
 #: Where a static solve starts when no form is given (:func:`funicular.solve`'s ``start``).
 STARTS = ("drawn", "force-density")
+#: How a static solve finds the form (:func:`funicular.solve`'s ``method``): the damped
+#: Newton, the convex interior point (tension-only nets), or the interior point on the
+#: convex relaxation followed by the damped Newton on the model itself.
+SOLVE_METHODS = ("newton", "convex", "auto")
 
 #: The time integrators by name, the default first (their classes:
 #: :data:`funicular.solvers.dynamics.INTEGRATOR_CLASSES`, which hold the same names).
@@ -198,6 +202,8 @@ class NewtonOptions(_Options):
     factor_threads : int or None
         Threads of the factorisation's BLAS (default None: one below 100 000 free degrees
         of freedom, every core from there on).
+    method : {"newton", "convex", "auto"}
+        How the form is found (default "newton"; :data:`SOLVE_METHODS`).
     """
 
     tolerance: float = 1e-9
@@ -208,9 +214,13 @@ class NewtonOptions(_Options):
     backend: str | None = None
     blas_threads: int | None = 1
     factor_threads: int | None = None
+    method: str = "newton"
 
     def _checked(self) -> dict[str, Any]:
         tolerance, bound = self.tolerance, self.max_iterations
+        if not isinstance(self.method, str) or self.method not in SOLVE_METHODS:
+            names = ", ".join(repr(name) for name in SOLVE_METHODS)
+            raise ModelError(f"method must be one of {names}, got {self.method!r}")
         if not (_is_number(tolerance) and math.isfinite(tolerance) and tolerance > 0):
             raise ModelError(f"tolerance must be a positive number, got {tolerance!r}")
         if tolerance > MAX_TOLERANCE:

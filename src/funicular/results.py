@@ -173,6 +173,14 @@ class StaticReport(Report):
     factorizations : int
     least_energy : bool
         The answer is provably the equilibrium of least energy.
+    method : str
+        How the form was found: "newton", "convex" or "auto".
+    energy_bound : float or None
+        The convex relaxation's minimum, a lower bound on the energy of every
+        equilibrium (None where it was not computed).
+    certificate : str
+        What the bound proves, in words ("least energy: proved ..." or the interval the
+        least energy lies in; empty where no bound was computed).
     """
 
     history: tuple = ()
@@ -183,6 +191,9 @@ class StaticReport(Report):
     unsupported: tuple = ()
     factorizations: int = 0
     least_energy: bool = False
+    method: str = "newton"
+    energy_bound: float | None = None
+    certificate: str = ""
 
 
 @dataclass(frozen=True)

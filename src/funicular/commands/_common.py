@@ -284,6 +284,9 @@ def format_summary(model: Model, result) -> str:
             "least energy: proved — no spring that resists compression is shorter than its "
             "rest length, where the energy is convex: no form has less energy",
         )
+    certificate = getattr(getattr(result, "report", None), "certificate", "")
+    if certificate and not getattr(result, "least_energy", False):
+        lines.insert(3, certificate)
     return "\n".join(lines)
 
 
@@ -315,6 +318,7 @@ def solve_and_report(model: Model, args):
             max_iterations=args.max_iterations,
             backend=args.backend,
             start=getattr(args, "start", NewtonOptions.start),
+            method=getattr(args, "method", NewtonOptions.method),
         )
         result = solve(model, options=options, progress=progress)
     finally:

@@ -6,6 +6,7 @@ import argparse
 
 from ..io.outputs import Outputs
 from ..io.result import write_result
+from ..options import SOLVE_METHODS, NewtonOptions
 from ._common import (
     add_overwrite_option,
     add_solver_options,
@@ -24,6 +25,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("-o", "--output", type=output_file(".json"), help="result file to write (JSON)")
     add_overwrite_option(p)
     add_solver_options(p)
+    p.add_argument(
+        "--method",
+        choices=SOLVE_METHODS,
+        default=NewtonOptions.method,
+        help="newton: damped Newton (default); convex: the interior point of a tension-only "
+        "net; auto: the interior point on the convex relaxation, then Newton on the model, "
+        "with a lower bound on the energy of every equilibrium",
+    )
     p.add_argument(
         "--progress",
         action="store_true",

@@ -10,6 +10,9 @@ Contract (fields are added, never renamed)::
      "springs": [{"force": f, "length": l, "state": "tension"|"compression"|"slack"}, ...],
      "reason": str, "stable": bool, "stability": str, "energy": float,
      "least_energy": bool,         # the answer is provably the equilibrium of least energy
+     "method": str,                # newton, convex or auto
+     "energy_bound": float|null,   # the convex minimum: no equilibrium has less energy
+     "certificate": str,           # what that bound proves, in words
      "stopped_by": str, "seconds": float, "backend": str, ...   # the rest of the report
      "units": {...}, "name": str,
      "model": {...}}               # the model file it came from, so exports need nothing else

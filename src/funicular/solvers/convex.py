@@ -33,6 +33,7 @@ one (:func:`certificate`).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable
 from typing import NamedTuple
@@ -50,6 +51,7 @@ from ._newton import Budget, NewtonRun, Problem, damped_newton
 
 __all__ = [
     "IPM_TOLERANCE",
+    "solve_from_convex",
     "MAX_IPM_ITERATIONS",
     "ConvexMinimum",
     "certificate",
@@ -65,7 +67,7 @@ IPM_TOLERANCE = 1e-8
 #: Bound on interior-point iterations (a path-following method needs a few dozen).
 MAX_IPM_ITERATIONS = 200
 _STEP = 0.99  # fraction of the longest step that stays inside the cones
-_STALL = 5  # iterations without halving the KKT residual that end the interior point
+_STALL = 8  # iterations without a tenth off the best KKT residual that end it
 
 
 class ConvexMinimum(NamedTuple):
@@ -444,7 +446,7 @@ def convex_minimum(
         if iterations == MAX_IPM_ITERATIONS:
             reason = f"the interior point did not converge within {MAX_IPM_ITERATIONS} iterations"
             break
-        if len(history) > _STALL and kkt > 0.5 * min(history[-_STALL - 1 : -1]):
+        if len(history) > 2 * _STALL and min(history[-_STALL:]) > 0.9 * min(history[:-_STALL]):
             reason = f"the interior point stalled at a relative KKT residual of {kkt:.3g}"
             break
         if not (_jnorm(s).min() > 0 and _jnorm(u).min() > 0):
@@ -494,6 +496,7 @@ def convex_minimum(
         x, t = x + alpha * dx, t + alpha * dt
         s, u = s + alpha * ds, u + alpha * du
         s_o, u_o = s_o + alpha * ds_o, u_o + alpha * du_o
+    budget.iterations += iterations
     positions = ip.positions(x)
     problem = convex_problem(model, structure)
     polish, converged = 0, False
@@ -552,3 +555,93 @@ def relaxed_unsupported(model: Model) -> tuple[list[int], str]:
         f"{'s' if len(particles) != 1 else ''} ({listed}) held only through "
         "compression-only members, which it drops, fall under their loads"
     )
+
+
+def _own_relaxation(model: Model) -> str:
+    """Empty when ``model`` is its own convex relaxation (every spring tension-only or a
+    force-density member of q > 0, no other elements), else why not, naming a spring."""
+    others = general_sets(element_sets(model))
+    if others:
+        return f"the model holds {len(others[0])} {others[0].kind!r} elements"
+    fd = model.springs_is_force_density
+    pushing = pushing_springs(model)
+    if len(pushing):
+        i = int(pushing[0])
+        kind = "elastic" if model.springs_behavior[i] == ELASTIC else "compression-only"
+        return f"spring {i} is {kind} (it pushes when shorter than its rest length)"
+    bad = np.flatnonzero(fd & ~(model.springs_force_density > 0))
+    if len(bad):
+        return f"spring {int(bad[0])} is a force-density member of q <= 0"
+    return ""
+
+
+def solve_from_convex(problem: Problem, x: np.ndarray, run: NewtonRun, result, settings, warm):
+    """The ``convex`` and ``auto`` routes of :func:`funicular.solve` (its ``_solve``).
+
+    ``convex``: the model must be its own relaxation (a tension-only net); its minimum is
+    the answer, checked for stability like the damped Newton's. ``auto``: the minimum of
+    the relaxation, then the damped Newton on the model itself from there and the
+    stability check; a model with no convex relaxation, or a start already near an
+    equilibrium, goes to the damped Newton directly. Where the minimum was found, the
+    report holds it as ``energy_bound`` with the :func:`certificate`.
+
+    Raises
+    ------
+    ModelError
+        ``convex`` on a model that is not its own relaxation (the message names a spring).
+    """
+    from .static import _refine_and_verify
+
+    model, method = problem.model, settings.method
+    why = _own_relaxation(model)
+    if method == "convex" and why:
+        raise ModelError(
+            f"method 'convex' solves tension-only nets, and {why}: use method 'auto' "
+            "(the convex relaxation, then the damped Newton on the model)"
+        )
+    falling, message = relaxed_unsupported(model) if not why or method == "convex" else ([], "")
+    relaxable = not general_sets(element_sets(model)) and not np.any(
+        model.springs_is_force_density & ~(model.springs_force_density > 0)
+    )
+    if method == "convex" and falling:
+        answer = result.equilibrium(
+            x, False, message, stability="not checked: no equilibrium", unsupported=falling
+        )
+        return _marked(answer, method)
+    if warm or not relaxable or falling:
+        answer = _refine_and_verify(problem, x, run, result, warm, None, settings.check_stability)
+        return _marked(answer, method)
+    minimum = convex_minimum(
+        model,
+        problem.structure,
+        run.factorizer,
+        start=x,
+        tolerance=run.tolerance,
+        budget=run.budget,
+        progress=run.progress,
+    )
+    run.history.extend(minimum.history)
+    if not minimum.converged and method == "convex":
+        result.iterations = run.budget.iterations
+        return _marked(result.equilibrium(minimum.positions, False, minimum.reason), method)
+    start = minimum.positions if minimum.converged else x
+    answer = _refine_and_verify(
+        problem, start, run, result, minimum.converged, None, settings.check_stability
+    )
+    energy = answer.energy if answer.converged else None
+    proved, words = certificate(model, minimum, energy)
+    report = dataclasses.replace(
+        answer.report,
+        method=method,
+        energy_bound=minimum.energy if minimum.converged else None,
+        certificate=words,
+        least_energy=bool(answer.report.least_energy or (proved and answer.converged)),
+    )
+    if method == "convex" and answer.converged:
+        report = dataclasses.replace(report, reason=minimum.reason)
+    return dataclasses.replace(answer, report=report)
+
+
+def _marked(answer, method: str):
+    """``answer`` with its report's ``method`` set."""
+    return dataclasses.replace(answer, report=dataclasses.replace(answer.report, method=method))

@@ -250,6 +250,7 @@ def solve(
     blas_threads: int | None = DEFAULT,
     factor_threads: int | None = DEFAULT,
     start: str = DEFAULT,
+    method: str = DEFAULT,
     options: NewtonOptions | None = None,
     positions: np.ndarray | None = None,
 ) -> Equilibrium:
@@ -310,6 +311,13 @@ def solve(
         soft net needs far fewer iterations, and a large irregular net can need more.
         Where a net has several equilibria, the two starts may end in different ones;
         ``least_energy`` in the answer says when it is provably the lowest of them all.
+    method : {"newton", "convex", "auto"}
+        How the form is found (default "newton"): the damped Newton with stiffness
+        continuation; the interior point of :mod:`funicular.solvers.convex` (a net of
+        tension-only springs and force-density members of q > 0, else refused); or
+        ``"auto"``, that interior point on the convex relaxation, then the damped Newton
+        on the model itself from there, with a lower bound on the energy of every
+        equilibrium in the report (``energy_bound``, ``certificate``).
     options : NewtonOptions, optional
         All the settings at once (instead of the keywords).
     positions : (n, 3) float, optional
@@ -648,6 +656,10 @@ def _solve(
     warm, hint = start_residual <= 1e-2 * largest_load(problem), None
     if settings.start == "force-density" and positions is None and not warm:
         x, result.start_factorizations = sag_start(problem, x, factorizer.backend)
+    if settings.method != "newton":
+        from .convex import solve_from_convex
+
+        return solve_from_convex(problem, x, run, result, settings, warm)
     if settings.continuation and positions is None and not warm:
         x, warm, hint = _stiffness_stages(problem, x, run, result)
     return _refine_and_verify(problem, x, run, result, warm, hint, settings.check_stability)
