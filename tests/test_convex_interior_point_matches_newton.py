@@ -200,3 +200,14 @@ def test_the_command_takes_the_method_and_writes_the_bound(tmp_path, capsys):
     assert doc["certificate"] in capsys.readouterr().out
     assert main(["solve", "gridshell", "--method", "convex"]) == 2
     assert "method 'convex' solves tension-only nets" in capsys.readouterr().err
+
+
+def test_a_stiff_nets_polish_takes_a_few_newton_steps():
+    # many springs of a stiff net are within round-off of taut: the polish fixes which
+    # are taut from the interior point's forces instead of crawling along the kinks
+    model = cables(grid(32, stiffness=1e6))
+    minimum = convex_minimum(model, structure_of(model), Factorizer())
+    assert minimum.converged, minimum.reason
+    assert minimum.polish_iterations <= 8
+    newton = solve(model)
+    assert np.abs(minimum.positions - newton.positions).max() <= 1e-9 * span_of(model)

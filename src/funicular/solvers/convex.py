@@ -67,6 +67,7 @@ IPM_TOLERANCE = 1e-8
 #: Bound on interior-point iterations (a path-following method needs a few dozen).
 MAX_IPM_ITERATIONS = 200
 _STEP = 0.99  # fraction of the longest step that stays inside the cones
+_ACTIVE_ROUNDS = 8  # bound on the taut/slack corrections of the polish
 _STALL = 8  # iterations without a tenth off the best KKT residual that end it
 
 
@@ -504,7 +505,12 @@ def convex_minimum(
         positions = x0
     before = budget.iterations
     run = NewtonRun(tolerance, budget, factorizer, progress, [])
-    out = damped_newton(problem, positions, run, warm=math.isfinite(kkt))
+    out = None
+    if math.isfinite(kkt):
+        out = _active_set_polish(ip, problem, positions, u[:, 0], run)
+    if out is None or out.status != "converged":
+        start_x = positions if out is None else out.x
+        out = damped_newton(problem, start_x, run, warm=math.isfinite(kkt))
     polish = budget.iterations - before
     positions, converged, energy = out.x, out.status == "converged", float(out.energy)
     ipm = (
@@ -527,6 +533,42 @@ def convex_minimum(
         kkt=kkt,
         history=tuple(history),
     )
+
+
+def _active_set_polish(ip: _InteriorPoint, problem: Problem, x: np.ndarray, forces, run):
+    """Newton on the smooth energy of the springs the interior point found taut.
+
+    The relaxed energy has a kink wherever a spring is just taut, and many springs of a
+    stiff net are within round-off of it: a damped Newton there crawls. The interior
+    point's duals are the spring forces, so they tell the taut springs (a force above
+    1e-6 of the largest) from the slack ones; on that set the energy is a smooth sum of
+    quadratics and Newton converges fast. The answer is the relaxed minimum when every
+    taut spring ends no shorter than its rest length and every slack one no longer;
+    otherwise None (the caller goes on with the relaxed energy itself).
+    """
+    taut = forces > 1e-6 * float(np.max(forces, initial=0.0))
+    springs = problem.springs
+    smooth = Problem(problem.model, problem.structure, scatter=problem.scatter)
+    hint = np.zeros(ip.m_all)
+    hint[ip.cone] = np.where(taut, forces, 0.0)
+    for _round in range(_ACTIVE_ROUNDS):
+        behavior = springs.behavior.copy()
+        k = springs.k.copy()
+        behavior[ip.cone[taut]] = ELASTIC
+        k[ip.cone[~taut]] = 0.0
+        smooth.springs = springs._replace(behavior=behavior, k=k)
+        out = damped_newton(smooth, x, run, warm=True, hint=hint)
+        if out.status != "converged":
+            return None
+        x, hint = out.x, None
+        stretch = out.cache[1][ip.cone] - ip.rest
+        wrong = (taut & (stretch < 0)) | (~taut & (stretch > 0))
+        if not wrong.any():
+            # the relaxed energy's own evaluation at the answer (the same forces)
+            energy, _, cache = problem.evaluate(out.x)
+            return out._replace(energy=energy, cache=cache)
+        taut = taut ^ wrong  # a compressed taut spring goes slack, a stretched slack one taut
+    return None
 
 
 def relaxed_unsupported(model: Model) -> tuple[list[int], str]:
