@@ -80,7 +80,7 @@ BAD = [
     (
         lambda s: s.solve_static(foo=1),
         "solve_static: unknown option 'foo'; use 'backend', 'blas_threads', 'check_stability', "
-        "'continuation', 'factor_threads', 'max_iterations', 'progress', 'tolerance'",
+        "'continuation', 'factor_threads', 'max_iterations', 'method', 'progress', 'tolerance'",
     ),
     (lambda s: s.fix([3, 25]), "particle 25 does not exist (the model has 25 particles)"),
     (

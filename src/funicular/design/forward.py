@@ -248,11 +248,13 @@ class Forward:
         return None
 
     def _damped(self, values: Values, start: np.ndarray | None):
+        from ..solvers.convex import applies as convex_applies
         from ..solvers.static import solve
 
         model = model_with(self.model, values, start)
         result = solve(
             model,
+            method="auto" if convex_applies(model) else "newton",
             tolerance=min(1e-9, 100 * self.tolerance),
             warm_start=None if start is None else model.positions,
             backend=_backend_for_repeats(self.backend),

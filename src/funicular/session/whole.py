@@ -104,6 +104,7 @@ class SolveStatic(Edit):
         Newton's iterations end at the next one; a step that cannot be cut short
         (the stability check's eigen-solve) is left to finish in its thread, unused.
         """
+        from ..solvers.convex import applies as convex_applies
         from ..solvers.static import solve
 
         given = self.options.get("progress")
@@ -117,11 +118,14 @@ class SolveStatic(Edit):
 
         def work() -> None:
             try:
+                options = {**self.options, "progress": progress}
+                if convex_applies(w.model) and not {"method", "options"} & set(options):
+                    options["method"] = "auto"  # a tension-only net: the convex route
                 outcome["result"] = solve(
                     w.model,
                     # a force-density model is linear: it takes no start
                     warm_start=None if w.model.is_force_density else np.array(w.positions),
-                    **{**self.options, "progress": progress},
+                    **options,
                 )
             except BaseException as exc:  # handed to the session's thread below
                 outcome["error"] = exc

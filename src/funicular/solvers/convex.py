@@ -51,6 +51,7 @@ from ._newton import Budget, NewtonRun, Problem, damped_newton
 
 __all__ = [
     "IPM_TOLERANCE",
+    "applies",
     "solve_from_convex",
     "MAX_IPM_ITERATIONS",
     "ConvexMinimum",
@@ -615,6 +616,14 @@ def _own_relaxation(model: Model) -> str:
     if len(bad):
         return f"spring {int(bad[0])} is a force-density member of q <= 0"
     return ""
+
+
+def applies(model: Model) -> bool:
+    """True when ``model`` is a net the convex route solves as it is: springs all
+    tension-only or force-density members of q > 0 (not all force densities: that model
+    is linear), and no other elements. What the session, sweeps and the design's forward
+    solves pass ``method="auto"`` for."""
+    return model.n_springs > 0 and not model.is_force_density and not _own_relaxation(model)
 
 
 def solve_from_convex(problem: Problem, x: np.ndarray, run: NewtonRun, result, settings, warm):

@@ -55,6 +55,7 @@ def _one_thread():
 
 def _solve_task(plan: SweepPlan, task: Sequence[int], forms: bool, results: bool) -> list:
     from ..io.result import result_document
+    from ..solvers.convex import applies as convex_applies
     from ..solvers.static import solve
     from ..structure import build_structure
 
@@ -87,6 +88,8 @@ def _solve_task(plan: SweepPlan, task: Sequence[int], forms: bool, results: bool
                 "max_iterations": plan.max_iterations,
                 "factor_threads": 1,
             }
+            if convex_applies(model):  # a tension-only variant: the convex route
+                kwargs["method"] = "auto"
             result = solve(model, warm_start=start, structure=structure, **kwargs)
             warm = start is not None
             if warm and not result.converged:

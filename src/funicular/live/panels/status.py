@@ -67,6 +67,9 @@ class StatusPanel(Panel):
             "particles": model.n_particles,
             "springs": model.n_springs,
             "shown_springs": len(app.publisher.shown_springs),
+            "certificate": getattr(
+                getattr(session.last_equilibrium, "report", None), "certificate", ""
+            ),
         }
 
     def update(self, force: bool = False) -> None:
@@ -99,6 +102,7 @@ class StatusPanel(Panel):
                 "",
                 f"lowest point {s['lowest']:.4g} · {s['particles']:,} particles · "
                 f"{s['springs']:,} springs{shown}",
+                *(["", markdown_literal(s["certificate"])] if s["certificate"] else []),
             ]
         )
 
