@@ -2,7 +2,7 @@
 
     python benchmarks/bench_convex.py                       # 32, 100 (10³, 10⁴ particles)
     python benchmarks/bench_convex.py --sizes 32 100 317    # + 10⁵ (the targets)
-    python benchmarks/bench_convex.py --sizes 1000 --parts grids --ks 1e4   # 10⁶
+    python benchmarks/bench_convex.py --sizes 1000 --parts grids --ks 1e4 --models tension
 
 Every net is solved in this process to relative residual 1e-9, once by each route:
 
@@ -78,6 +78,7 @@ def main() -> None:
     parser.add_argument("--sizes", type=int, nargs="+", default=[32, 100])
     parser.add_argument("--ks", type=float, nargs="+", default=list(KS))
     parser.add_argument("--parts", nargs="+", default=["grids", "irregular"])
+    parser.add_argument("--models", nargs="+", default=["tension", "elastic"])
     parser.add_argument("--out", default=os.path.join("out", "bench_convex"))
     args = parser.parse_args()
     os.makedirs(args.out, exist_ok=True)
@@ -90,6 +91,8 @@ def main() -> None:
             ("tension", cables(model), ("newton", "convex")),
             ("elastic", model, ("newton", "auto")),
         ):
+            if kind not in args.models:
+                continue
             found = [timed(m, method) for method in methods]
             newton_energy = found[0]["energy"]
             for f in found:
