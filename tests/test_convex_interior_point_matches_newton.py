@@ -211,3 +211,42 @@ def test_a_stiff_nets_polish_takes_a_few_newton_steps():
     assert minimum.polish_iterations <= 8
     newton = solve(model)
     assert np.abs(minimum.positions - newton.positions).max() <= 1e-9 * span_of(model)
+
+
+def test_auto_goes_to_the_damped_newton_where_the_relaxation_has_no_minimum():
+    # particle 2 can move along x only, pushed towards a support by its load and held
+    # there by a strut alone: dropping the strut leaves nothing against that load, so
+    # the relaxation is unbounded (a cable elsewhere keeps the model a net)
+    b = ModelBuilder()
+    a = b.add_particle([0, 0, 1], fixed=True)
+    c = b.add_particle([1, 0, 0], fixed=True)
+    p = b.add_particle([0, 0, 0], mass=1.0, fixed="yz", load=[1.0, 0.0, 0.0])
+    q = b.add_particle([0, 0, 0.5], mass=1.0)
+    b.add_spring(a, q, stiffness=1e3, behavior=TENSION_ONLY)
+    b.add_spring(c, p, stiffness=1e3, behavior=COMPRESSION_ONLY)
+    model = b.build()
+    auto = solve(model, method="auto")
+    newton = solve(model)
+    assert auto.converged and auto.report.energy_bound is None
+    # the damped Newton's own route, stages and all: no interior-point iteration
+    assert auto.report.method == "newton"
+    assert (auto.iterations, auto.factorizations) == (newton.iterations, newton.factorizations)
+    assert np.array_equal(auto.positions, newton.positions)
+    with pytest.raises(ModelError) as error:
+        solve(model, method="convex")
+    assert str(error.value).startswith(
+        "method 'convex' solves tension-only nets, and spring 1 is compression-only"
+    )
+
+
+def test_a_compressed_force_density_member_has_no_convex_relaxation():
+    model = build("cable-net")
+    q = model.springs_force_density.copy()
+    q[0] = -1.0
+    model = model.replace(springs_force_density=q)
+    with pytest.raises(ModelError) as error:
+        convex_minimum(model, structure_of(model), Factorizer())
+    assert str(error.value) == (
+        "the convex solver needs force densities q > 0: spring 0 has q = -1 (a compressed "
+        "force-density member has no convex relaxation)"
+    )

@@ -58,7 +58,9 @@ __all__ = [
     "certificate",
     "convex_minimum",
     "convex_problem",
+    "pushing_springs",
     "relaxed_springs",
+    "relaxed_unsupported",
 ]
 
 #: Relative KKT residual (stationarity over the total load, cone residual over the
@@ -632,9 +634,11 @@ def solve_from_convex(problem: Problem, x: np.ndarray, run: NewtonRun, result, s
     ``convex``: the model must be its own relaxation (a tension-only net); its minimum is
     the answer, checked for stability like the damped Newton's. ``auto``: the minimum of
     the relaxation, then the damped Newton on the model itself from there and the
-    stability check; a model with no convex relaxation, or a start already near an
-    equilibrium, goes to the damped Newton directly. Where the minimum was found, the
-    report holds it as ``energy_bound`` with the :func:`certificate`.
+    stability check. Where the minimum was found, the report holds it as
+    ``energy_bound`` with the :func:`certificate`. None where the damped Newton's own
+    route applies instead (``auto`` on a model with no convex relaxation or whose
+    relaxation has no minimum, or from a start already near an equilibrium, ``warm``);
+    its report then says ``method`` "newton".
 
     Raises
     ------
@@ -650,18 +654,13 @@ def solve_from_convex(problem: Problem, x: np.ndarray, run: NewtonRun, result, s
             f"method 'convex' solves tension-only nets, and {why}: use method 'auto' "
             "(the convex relaxation, then the damped Newton on the model)"
         )
-    falling, message = relaxed_unsupported(model) if not why or method == "convex" else ([], "")
     relaxable = not general_sets(element_sets(model)) and not np.any(
         model.springs_is_force_density & ~(model.springs_force_density > 0)
     )
-    if method == "convex" and falling:
-        answer = result.equilibrium(
-            x, False, message, stability="not checked: no equilibrium", unsupported=falling
-        )
-        return _marked(answer, method)
+    # a part held only through compression-only members: the relaxation has no minimum
+    falling = relaxable and bool(relaxed_unsupported(model)[0])
     if warm or not relaxable or falling:
-        answer = _refine_and_verify(problem, x, run, result, warm, None, settings.check_stability)
-        return _marked(answer, method)
+        return None
     minimum = convex_minimum(
         model,
         problem.structure,

@@ -659,7 +659,9 @@ def _solve(
     if settings.method != "newton":
         from .convex import solve_from_convex
 
-        return solve_from_convex(problem, x, run, result, settings, warm)
+        answer = solve_from_convex(problem, x, run, result, settings, warm)
+        if answer is not None:  # None: the damped Newton's route below
+            return answer
     if settings.continuation and positions is None and not warm:
         x, warm, hint = _stiffness_stages(problem, x, run, result)
     return _refine_and_verify(problem, x, run, result, warm, hint, settings.check_stability)
