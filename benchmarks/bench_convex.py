@@ -79,6 +79,9 @@ def main() -> None:
     parser.add_argument("--ks", type=float, nargs="+", default=list(KS))
     parser.add_argument("--parts", nargs="+", default=["grids", "irregular"])
     parser.add_argument("--models", nargs="+", default=["tension", "elastic"])
+    parser.add_argument(
+        "--routes", nargs="+", default=["newton", "convex", "auto"], help="the solves to run"
+    )
     parser.add_argument("--out", default=os.path.join("out", "bench_convex"))
     args = parser.parse_args()
     os.makedirs(args.out, exist_ok=True)
@@ -93,12 +96,14 @@ def main() -> None:
         ):
             if kind not in args.models:
                 continue
-            found = [timed(m, method) for method in methods]
-            newton_energy = found[0]["energy"]
+            found = [timed(m, method) for method in methods if method in args.routes]
+            if not found:
+                continue
+            newton_energy = found[0]["energy"] if "newton" in args.routes else None
             for f in found:
                 f.update(net=name, model=kind, particles=model.n_particles)
                 note = ""
-                if f["energy_bound"] is not None:
+                if f["energy_bound"] is not None and newton_energy is not None:
                     inside = f["energy_bound"] <= newton_energy + 1e-9 * abs(newton_energy)
                     note = f"{f['energy_bound']:.10g} ({'below' if inside else 'ABOVE'} newton's)"
                 if not f["converged"]:

@@ -41,13 +41,14 @@ from typing import NamedTuple
 import numpy as np
 
 from ..analysis import load_scale
-from ..assembly import Incidence, Springs
+from ..assembly import Springs
 from ..elements import element_sets, general_sets
 from ..errors import ModelError
 from ..linalg import Factorizer
 from ..model import COMPRESSION_ONLY, ELASTIC, TENSION_ONLY, Model
-from ..structure import BlockScatter, Structure
+from ..structure import Structure
 from ._newton import Budget, NewtonRun, Problem, damped_newton
+from .convex_cones import InteriorPoint, cone_step, jnorm, jordan, mat, orthant_step, scaling
 
 __all__ = [
     "IPM_TOLERANCE",
@@ -197,203 +198,6 @@ def certificate(model: Model, minimum: ConvexMinimum, energy: float | None) -> t
     )
 
 
-# -- second-order cone algebra, vectorised over springs: v is (m, 4), v[:, 0] the axis --
-
-
-def _jnorm(v: np.ndarray) -> np.ndarray:
-    """sqrt(v0² − ‖v̄‖²), the cone's own norm (positive inside)."""
-    bar = np.sqrt(np.einsum("ij,ij->i", v[:, 1:], v[:, 1:]))
-    return np.sqrt(np.maximum((v[:, 0] - bar) * (v[:, 0] + bar), 0.0))
-
-
-def _jordan(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a ∘ b = (aᵀb, a0 b̄ + b0 ā)."""
-    out = np.empty_like(a)
-    out[:, 0] = np.einsum("ij,ij->i", a, b)
-    out[:, 1:] = a[:, :1] * b[:, 1:] + b[:, :1] * a[:, 1:]
-    return out
-
-
-def _jordan_solve(lam: np.ndarray, r: np.ndarray) -> np.ndarray:
-    """z with lam ∘ z = r."""
-    det = _jnorm(lam) ** 2
-    z = np.empty_like(r)
-    z[:, 0] = (lam[:, 0] * r[:, 0] - np.einsum("ij,ij->i", lam[:, 1:], r[:, 1:])) / det
-    z[:, 1:] = (r[:, 1:] - z[:, :1] * lam[:, 1:]) / lam[:, :1]
-    return z
-
-
-def _mat(a: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Per-spring products a v: (m, 4, 4) by (m, 4)."""
-    return np.einsum("mij,mj->mi", a, v)
-
-
-class _Scaling(NamedTuple):
-    """Nesterov–Todd scaling of one iterate: W, W⁻¹ (m, 4, 4) of the cones, λ = W u,
-    and the slacks' scalar scaling w, λ_o."""
-
-    w: np.ndarray
-    w_inv: np.ndarray
-    lam: np.ndarray
-    w_o: np.ndarray
-    lam_o: np.ndarray
-
-
-def _scaling(s: np.ndarray, u: np.ndarray, s_o: np.ndarray, u_o: np.ndarray) -> _Scaling:
-    ns, nu = _jnorm(s), _jnorm(u)
-    sb, ub = s / ns[:, None], u / nu[:, None]
-    gamma = np.sqrt(0.5 * (1.0 + np.einsum("ij,ij->i", sb, ub)))
-    jub = ub.copy()
-    jub[:, 1:] *= -1.0
-    wb = (sb + jub) / (2.0 * gamma[:, None])  # the scaling point, wbᵀ J wb = 1
-    # W = β (2 v vᵀ − J), a hyperbolic reflection: v = (wb + e) / sqrt(2 (wb0 + 1))
-    v = wb.copy()
-    v[:, 0] += 1.0
-    v /= np.sqrt(2.0 * v[:, :1])
-    jv = v.copy()
-    jv[:, 1:] *= -1.0
-    beta = np.sqrt(ns / nu)
-    j = np.diag([1.0, -1.0, -1.0, -1.0])
-    w = beta[:, None, None] * (2.0 * v[:, :, None] * v[:, None, :] - j)
-    w_inv = (2.0 * jv[:, :, None] * jv[:, None, :] - j) / beta[:, None, None]
-    return _Scaling(w, w_inv, _mat(w, u), np.sqrt(s_o / u_o), np.sqrt(s_o * u_o))
-
-
-def _cone_step(v: np.ndarray, d: np.ndarray) -> float:
-    """The largest α with v + α d in the cones (v inside), vectorised."""
-    a = d[:, 0] ** 2 - np.einsum("ij,ij->i", d[:, 1:], d[:, 1:])
-    b = v[:, 0] * d[:, 0] - np.einsum("ij,ij->i", v[:, 1:], d[:, 1:])
-    c = _jnorm(v) ** 2
-    disc = b * b - a * c
-    with np.errstate(divide="ignore", invalid="ignore"):
-        root = np.sqrt(np.maximum(disc, 0.0))
-        qq = -(b + np.copysign(root, b))
-        r1 = qq / a
-        r2 = c / qq
-    roots = np.stack([r1, r2])
-    roots = np.where((roots > 0) & np.isfinite(roots) & (disc >= 0), roots, np.inf)
-    return float(roots.min(initial=np.inf))
-
-
-def _orthant_step(v: np.ndarray, d: np.ndarray) -> float:
-    down = d < 0
-    if not down.any():
-        return math.inf
-    return float(np.min(-v[down] / d[down]))
-
-
-class _InteriorPoint:
-    """The cone program of a relaxed net on its structure, and its Newton systems."""
-
-    def __init__(
-        self, model: Model, structure: Structure, springs: Springs, factorizer: Factorizer
-    ):
-        self.model, self.structure, self.factorizer = model, structure, factorizer
-        fd = model.springs_is_force_density
-        self.cone = np.flatnonzero(~fd & (springs.k > 0))
-        self.quad = np.flatnonzero(fd)
-        self.m_all = len(springs.k)
-        free = structure.free_dofs
-        n = model.n_particles
-        self.free = free
-        self.k = springs.k[self.cone]
-        self.rest = springs.rest_lengths[self.cone]
-        self.q = springs.k[self.quad]
-        self.inc = Incidence(springs.ends[self.cone], n, free)
-        self.inc_q = Incidence(springs.ends[self.quad], n, free)
-        self.f = model.external_forces.ravel()[free]
-        self.base = np.array(model.positions, dtype=float)
-        self.scatter = BlockScatter(structure)
-        self.load = load_scale(model)
-        rest = springs.rest_lengths[springs.k > 0]
-        self.length = float(np.median(rest)) if len(rest) and np.median(rest) > 0 else 1.0
-
-    def positions(self, x: np.ndarray) -> np.ndarray:
-        out = self.base.copy()
-        out.ravel()[self.free] = x
-        return out
-
-    def vectors(self, x: np.ndarray) -> np.ndarray:
-        """Cone springs' vectors (m, 3)."""
-        return self.inc.vectors(self.positions(x)).T
-
-    def smooth_gradient(self, x: np.ndarray) -> np.ndarray:
-        """∇_x of Σ ½ q l² − fᵀx."""
-        g = -self.f
-        if len(self.quad):
-            d = self.inc_q.vectors(self.positions(x))
-            g = g + self.inc_q.sums(self.q[None, :] * d)
-        return g
-
-    def objective(self, x: np.ndarray, t: np.ndarray) -> float:
-        value = 0.5 * float(self.k @ (t * t)) - float(self.f @ x)
-        if len(self.quad):
-            d = self.inc_q.vectors(self.positions(x))
-            value += 0.5 * float(self.q @ np.einsum("ij,ij->j", d, d))
-        return value
-
-    def start(self, x: np.ndarray):
-        """A strictly feasible primal start at ``x`` and a central dual."""
-        d = self.vectors(x)
-        lengths = np.linalg.norm(d, axis=1)
-        margin = 0.1 * np.maximum(self.rest, lengths) + 1e-3 * self.length
-        t = np.maximum(lengths - self.rest, 0.0) + margin
-        s = np.column_stack([self.rest + t, d])
-        s_o = t.copy()
-        # a force of the order a support spring carries, for the dual start
-        weight = float(np.abs(self.f).sum()) + 1e-300
-        at_supports = max(int(np.sum(~self.structure.free.all(axis=1)[self.inc.ends].all(1))), 1)
-        tau = max(weight / at_supports, float(np.median(self.k * margin)) if len(t) else 1.0)
-        u = np.zeros_like(s)
-        u[:, 0] = tau
-        u_o = np.full(len(t), tau)
-        return t, s, u, s_o, u_o
-
-    def residuals(self, x, t, s, u, s_o, u_o):
-        d = self.vectors(x)
-        r_p = s - np.column_stack([self.rest + t, d])
-        r_po = s_o - t
-        r_x = self.smooth_gradient(x) - self.inc.sums(u[:, 1:].T)
-        r_t = self.k * t - u[:, 0] - u_o
-        return r_x, r_t, r_p, r_po
-
-    def factor(self, sc: _Scaling):
-        """Factorise the reduced Newton matrix of scaling ``sc``; keep what the solves
-        need."""
-        q = np.einsum("mij,mjk->mik", sc.w_inv, sc.w_inv)  # W⁻²
-        o = 1.0 / sc.w_o**2
-        a = self.k + q[:, 0, 0] + o
-        c = q[:, 1:, 0]
-        blocks = np.zeros((self.m_all, 3, 3))
-        blocks[self.cone] = q[:, 1:, 1:] - c[:, :, None] * c[:, None, :] / a[:, None, None]
-        if len(self.quad):
-            blocks[self.quad] = self.q[:, None, None] * np.eye(3)
-        data = self.scatter.data(blocks)
-        diag = data[self.structure.diagonal_slots]
-        data[self.structure.diagonal_slots] += 1e-14 * float(np.abs(diag).max(initial=1.0))
-        fac = self.factorizer.factor(self.structure.matrix(data))
-        return fac, q, o, a, c
-
-    def step(self, sc: _Scaling, system, res, r_c, r_co):
-        """The Newton step for residuals ``res`` and complementarity targets ``r_c``."""
-        fac, q, o, a, c = system
-        r_x, r_t, r_p, r_po = res
-        g = _mat(q, r_p) + _mat(sc.w_inv, _jordan_solve(sc.lam, r_c))
-        g_o = o * r_po + r_co / sc.lam_o / sc.w_o
-        b_x = -r_x + self.inc.sums(g[:, 1:].T)
-        b_t = -r_t + g[:, 0] + g_o
-        rhs = b_x - self.inc.sums((c * (b_t / a)[:, None]).T)
-        dx = fac.solve(rhs)
-        dd = self.inc.differences(dx).T
-        dt = (b_t - np.einsum("ij,ij->i", c, dd)) / a
-        gdz = -np.column_stack([dt, dd])
-        du = _mat(q, gdz) + g
-        du_o = o * (-dt) + g_o
-        ds = -r_p - gdz
-        ds_o = -r_po + dt
-        return dx, dt, ds, du, ds_o, du_o
-
-
 def convex_minimum(
     model: Model,
     structure: Structure,
@@ -423,7 +227,7 @@ def convex_minimum(
         As :func:`relaxed_springs`.
     """
     springs = relaxed_springs(model)
-    ip = _InteriorPoint(model, structure, springs, factorizer)
+    ip = InteriorPoint(model, structure, springs, factorizer)
     budget = budget if budget is not None else Budget(500)
     x0 = np.array(model.positions if start is None else start, dtype=float)
     x = x0.ravel()[structure.free_dofs].copy()
@@ -453,7 +257,7 @@ def convex_minimum(
         if len(history) > 2 * _STALL and min(history[-_STALL:]) > 0.9 * min(history[:-_STALL]):
             reason = f"the interior point stalled at a relative KKT residual of {kkt:.3g}"
             break
-        if not (_jnorm(s).min() > 0 and _jnorm(u).min() > 0):
+        if not (jnorm(s).min() > 0 and jnorm(u).min() > 0):
             reason = (
                 f"the interior point reached the cones' boundary in round-off at a relative "
                 f"KKT residual of {kkt:.3g}"
@@ -462,18 +266,18 @@ def convex_minimum(
         if progress is not None:
             progress(iterations, kkt)
         mu = gap / degree
-        sc = _scaling(s, u, s_o, u_o)
+        sc = scaling(s, u, s_o, u_o)
         system = ip.factor(sc)
         lam, lam_o = sc.lam, sc.lam_o
         # predictor: the affine direction
-        aff = ip.step(sc, system, res, -_jordan(lam, lam), -(lam_o**2))
+        aff = ip.step(sc, system, res, -jordan(lam, lam), -(lam_o**2))
         dx, dt, ds, du, ds_o, du_o = aff
         alpha = min(
             1.0,
-            _cone_step(s, ds),
-            _cone_step(u, du),
-            _orthant_step(s_o, ds_o),
-            _orthant_step(u_o, du_o),
+            cone_step(s, ds),
+            cone_step(u, du),
+            orthant_step(s_o, ds_o),
+            orthant_step(u_o, du_o),
         )
         gap_aff = float(
             np.einsum("ij,ij->", s + alpha * ds, u + alpha * du)
@@ -483,18 +287,18 @@ def convex_minimum(
         # corrector: centring and the second-order term
         e = np.zeros_like(lam)
         e[:, 0] = 1.0
-        cross = _jordan(_mat(sc.w_inv, ds), _mat(sc.w, du))
-        r_c = -_jordan(lam, lam) - cross + sigma * mu * e
+        cross = jordan(mat(sc.w_inv, ds), mat(sc.w, du))
+        r_c = -jordan(lam, lam) - cross + sigma * mu * e
         r_co = -(lam_o**2) - (ds_o / sc.w_o) * (du_o * sc.w_o) + sigma * mu
         dx, dt, ds, du, ds_o, du_o = ip.step(sc, system, res, r_c, r_co)
         alpha = min(
             1.0,
             _STEP
             * min(
-                _cone_step(s, ds),
-                _cone_step(u, du),
-                _orthant_step(s_o, ds_o),
-                _orthant_step(u_o, du_o),
+                cone_step(s, ds),
+                cone_step(u, du),
+                orthant_step(s_o, ds_o),
+                orthant_step(u_o, du_o),
             ),
         )
         x, t = x + alpha * dx, t + alpha * dt
@@ -538,7 +342,7 @@ def convex_minimum(
     )
 
 
-def _active_set_polish(ip: _InteriorPoint, problem: Problem, x: np.ndarray, forces, run):
+def _active_set_polish(ip: InteriorPoint, problem: Problem, x: np.ndarray, forces, run):
     """Newton on the smooth energy of the springs the interior point found taut.
 
     The relaxed energy has a kink wherever a spring is just taut, and many springs of a
