@@ -384,11 +384,14 @@ def relaxed_unsupported(model: Model) -> tuple[list[int], str]:
 
     Returns the particles (sorted) and a sentence naming them, both empty if none.
     """
-    from .static import connected_parts
+    import scipy.sparse as sp
+    from scipy.sparse.csgraph import connected_components
 
     keep = ~((model.springs_behavior == COMPRESSION_ONLY) & ~model.springs_is_force_density)
     n = model.n_particles
-    n_parts, labels = connected_parts(n, model.springs_ends[keep])
+    ends = model.springs_ends[keep]
+    graph = sp.coo_matrix((np.ones(len(ends)), (ends[:, 0], ends[:, 1])), shape=(n, n))
+    n_parts, labels = connected_components(graph, directed=False)
     restrained = np.zeros((n_parts, 3), bool)
     np.logical_or.at(restrained, labels, model.fixed)
     net = np.zeros((n_parts, 3))
@@ -432,7 +435,9 @@ def applies(model: Model) -> bool:
     return model.n_springs > 0 and not model.is_force_density and not _own_relaxation(model)
 
 
-def solve_from_convex(problem: Problem, x: np.ndarray, run: NewtonRun, result, settings, warm):
+def solve_from_convex(
+    problem: Problem, x: np.ndarray, run: NewtonRun, result, settings, warm, refine
+):
     """The ``convex`` and ``auto`` routes of :func:`funicular.solve` (its ``_solve``).
 
     ``convex``: the model must be its own relaxation (a tension-only net); its minimum is
@@ -442,15 +447,14 @@ def solve_from_convex(problem: Problem, x: np.ndarray, run: NewtonRun, result, s
     ``energy_bound`` with the :func:`certificate`. None where the damped Newton's own
     route applies instead (``auto`` on a model with no convex relaxation or whose
     relaxation has no minimum, or from a start already near an equilibrium, ``warm``);
-    its report then says ``method`` "newton".
+    its report then says ``method`` "newton". ``refine(problem, x, run, result, warm, hint,
+    check_stability)`` is the static solver's Newton-and-stability-check stage.
 
     Raises
     ------
     ModelError
         ``convex`` on a model that is not its own relaxation (the message names a spring).
     """
-    from .static import _refine_and_verify
-
     model, method = problem.model, settings.method
     why = _own_relaxation(model)
     if method == "convex" and why:
@@ -479,9 +483,7 @@ def solve_from_convex(problem: Problem, x: np.ndarray, run: NewtonRun, result, s
         result.iterations = run.budget.iterations
         return _marked(result.equilibrium(minimum.positions, False, minimum.reason), method)
     start = minimum.positions if minimum.converged else x
-    answer = _refine_and_verify(
-        problem, start, run, result, minimum.converged, None, settings.check_stability
-    )
+    answer = refine(problem, start, run, result, minimum.converged, None, settings.check_stability)
     energy = answer.energy if answer.converged else None
     proved, words = certificate(model, minimum, energy)
     report = dataclasses.replace(

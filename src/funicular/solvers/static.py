@@ -659,7 +659,7 @@ def _solve(
     if settings.method != "newton":
         from .convex import solve_from_convex
 
-        answer = solve_from_convex(problem, x, run, result, settings, warm)
+        answer = solve_from_convex(problem, x, run, result, settings, warm, _refine_and_verify)
         if answer is not None:  # None: the damped Newton's route below
             return answer
     if settings.continuation and positions is None and not warm:
