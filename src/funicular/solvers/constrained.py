@@ -37,6 +37,8 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
+from collections.abc import Callable
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -126,6 +128,17 @@ class ConstrainedReport(StaticReport):
     link_error: float = 0.0
 
 
+class StaticParts(NamedTuple):
+    """What the constrained solve takes from :mod:`funicular.solvers.static`: the result
+    type, the damped Newton's ``solve`` (its stiff-spring start), the unsupported-particle
+    check and the tolerance bound."""
+
+    equilibrium: type
+    solve: Callable[..., Any]
+    unsupported_particles: Callable[[Model], tuple[list[int], str]]
+    within_bound: Callable[[Any], Any]
+
+
 def solve_constrained(
     model: Model,
     settings: NewtonOptions,
@@ -133,10 +146,12 @@ def solve_constrained(
     positions: np.ndarray | None,
     factorizer: Factorizer,
     progress,
+    static: StaticParts,
 ):
     """The equilibrium of a model with rigid links (what :func:`funicular.solve` returns
     for one): an :class:`~funicular.solvers.static.Equilibrium` whose report is a
-    :class:`ConstrainedReport`.
+    :class:`ConstrainedReport`. ``static``: the static solver's parts it builds on (handed
+    in by :func:`funicular.solve`, which calls this one: no import circle).
 
     Raises
     ------
@@ -144,7 +159,7 @@ def solve_constrained(
         A link whose two ends are supported in every direction at a distance that is not
         its length.
     """
-    from .static import Equilibrium, solve, unsupported_particles, within_bound
+    Equilibrium, solve, unsupported_particles, within_bound = static
 
     started = time.perf_counter()
     links = _Links(model)

@@ -63,7 +63,7 @@ from ..options import DEFAULT, MAX_TOLERANCE, NewtonOptions, options_from, toler
 from ..results import FormState, Result, StaticReport, _from
 from ..structure import Structure, build_structure, element_tuples, structure_of  # noqa: F401
 from ._newton import Budget, NewtonRun, Problem, damped_newton, largest_load
-from .constrained import has_constraints, solve_constrained
+from .constrained import StaticParts, has_constraints, solve_constrained
 from .force_density import FDSystem
 from .starts import least_energy, sag_start
 
@@ -387,7 +387,8 @@ def solve(
     with blas_limit(settings.blas_threads, cores):
         if has_constraints(model):  # rigid links: Newton on the KKT system
             args = {"positions": positions, "factorizer": factorizer, "progress": progress}
-            return solve_constrained(model, settings, **args)
+            parts = StaticParts(Equilibrium, solve, unsupported_particles, within_bound)
+            return solve_constrained(model, settings, **args, static=parts)
         return _solve(
             model,
             settings,
