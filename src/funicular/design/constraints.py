@@ -18,6 +18,7 @@ value.
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
@@ -47,7 +48,7 @@ __all__ = [
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
-class Constraint(BoundedItem):
+class Constraint(BoundedItem, ABC):
     """One constraint: ``min ≤ value ≤ max`` for every selected item.
 
     A subclass sets :attr:`kind` and implements the selection (:meth:`_select`),
@@ -72,17 +73,17 @@ class Constraint(BoundedItem):
         object.__setattr__(constraint, "_bound", Slots(number, index, axis, lower, upper))
         return constraint
 
+    @abstractmethod
     def _select(self, entry: dict, model: Model, label: str) -> tuple[np.ndarray, np.ndarray]:
         """(index, axis) of the items ``entry`` selects on ``model``."""
-        raise NotImplementedError
 
+    @abstractmethod
     def values(self, q: Quantities) -> np.ndarray:
         """The constrained values (k,)."""
-        raise NotImplementedError
 
+    @abstractmethod
     def _mark(self, out: Quantities, rows: np.ndarray, item: np.ndarray, sign: np.ndarray):
         """Put ``sign`` at each row's item in the batched cotangent ``out``."""
-        raise NotImplementedError
 
     def rows(self, q: Quantities) -> np.ndarray:
         """Rows that must be ≥ 0: value − lower, then upper − value (finite sides only)."""

@@ -28,6 +28,7 @@ hooks for the adjoint, :mod:`funicular.design.adjoint`).
 from __future__ import annotations
 
 import math
+from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from typing import Any, ClassVar, NamedTuple
 
@@ -125,7 +126,7 @@ def model_with(model: Model, values: Values, positions: np.ndarray | None = None
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
-class Parameter(BoundedItem):
+class Parameter(BoundedItem, ABC):
     """One parameter entry: the model values of its selection, within bounds.
 
     A subclass sets :attr:`kind` (the goals file's name) and implements the
@@ -175,9 +176,9 @@ class Parameter(BoundedItem):
         """The bounds where the entry gives none (open for most kinds)."""
         return lower, upper
 
+    @abstractmethod
     def _select(self, entry: dict, model: Model, label: str) -> tuple[np.ndarray, np.ndarray]:
         """(index, axis) of the slots ``entry`` selects on ``model``."""
-        raise NotImplementedError
 
     def _floor(self, model: Model, index: np.ndarray, lower: float, upper: float, label: str):
         """The lower bound the kind takes (a positive value keeps it above 0)."""
@@ -189,53 +190,53 @@ class Parameter(BoundedItem):
         return 1 if self.shared else len(self.index)
 
     # ------------------------------------------------------------ values
+    @abstractmethod
     def read(self, values: Values) -> np.ndarray:
         """The slots' current values (k,)."""
-        raise NotImplementedError
 
+    @abstractmethod
     def write(self, arrays: dict[str, np.ndarray], v: np.ndarray) -> None:
         """Set the slots to ``v`` in ``arrays`` (the fields of :class:`Values`, copies)."""
-        raise NotImplementedError
 
+    @abstractmethod
     def take(self, g: np.ndarray) -> np.ndarray:
         """The slots' part (..., k) of an array over the model's values (..., m) or (..., n, 3)."""
-        raise NotImplementedError
 
+    @abstractmethod
     def put(self, out: np.ndarray, v: np.ndarray) -> None:
         """Add ``v`` (k,) onto the slots of ``out``, an array over the model's values."""
-        raise NotImplementedError
 
     @classmethod
+    @abstractmethod
     def zeros(cls, n: int, m: int) -> np.ndarray:
         """A zero array over the model's values of this kind."""
-        raise NotImplementedError
 
+    @abstractmethod
     def where(self, i: int, a: int) -> str:
         """A slot in words (``spring 3``, ``particle 5 along z``)."""
-        raise NotImplementedError
 
+    @abstractmethod
     def selection(self) -> dict[str, Any]:
         """The slots as a result file lists them."""
-        raise NotImplementedError
 
     # ------------------------------------------------------- the adjoint
     @classmethod
+    @abstractmethod
     def gradient(cls, adjoint: Any) -> np.ndarray:
         """A loss's gradient by every model value of this kind, from the adjoint's pieces.
 
         ``adjoint`` is :class:`funicular.design.adjoint.Pieces`: the equilibrium, its
         values, the adjoint solution and the force factor N̄ + uᵀ(w_j − w_i).
         """
-        raise NotImplementedError
 
     @classmethod
+    @abstractmethod
     def tangent(cls, change: np.ndarray, state: Any, values: Values, parts: dict) -> None:
         """Add a change of this kind's values to the linearised equilibrium's ``parts``.
 
         ``parts`` holds ``"force"`` (∂N/∂p δp at the fixed geometry, (..., m)),
         ``"load"`` ((..., n, 3)) and ``"support"`` (moved restrained coordinates).
         """
-        raise NotImplementedError
 
 
 # ------------------------------------------------------------------ springs
@@ -278,9 +279,9 @@ class _SpringParameter(Parameter):
         return {"springs": self.index.tolist()}
 
     @staticmethod
+    @abstractmethod
     def force_derivative(state: Any, values: Values) -> np.ndarray:
         """∂N/∂(value) of every spring at the fixed geometry (m,)."""
-        raise NotImplementedError
 
     @classmethod
     def gradient(cls, adjoint):
