@@ -58,3 +58,18 @@ def test_redo_while_queued_checks_against_the_queued_future():
     assert j == 6  # the redone particle is 5
     s.flush()
     assert s.model.n_particles == 7
+
+
+def test_redo_steps_count_what_redo_can_take_again_queued_edits_included():
+    s = Session(chain(4))
+    assert (s.undo_steps, s.redo_steps) == (0, 0)
+    s.set_mass(1, 3.0)
+    s.set_mass(2, 5.0)
+    s.undo()
+    s.undo()
+    assert s.pending == 4 and (s.undo_steps, s.redo_steps) == (0, 2)
+    s.redo()
+    s.flush()
+    assert (s.undo_steps, s.redo_steps) == (1, 1)
+    s.set_gravity((0.0, 0.0, -1.0))  # a new edit forgets what was undone
+    assert (s.undo_steps, s.redo_steps) == (2, 0)

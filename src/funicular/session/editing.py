@@ -44,6 +44,7 @@ EDITS = (
     "set_rest_lengths",
     "set_stiffness",
     "set_damping",
+    "set_behavior",
     "set_group",
     "set_drag",
     "set_integrator",
@@ -163,6 +164,24 @@ class Editor:
     ) -> None:
         """Set the damping coefficient along springs (all, ``springs`` or ``group``)."""
         self._spring_values("damping", "springs_damping", c, None, springs, group)
+
+    def set_behavior(
+        self,
+        behavior: Behavior | str | int | Sequence[Behavior | str | int],
+        *,
+        springs: int | Sequence[int] | None = None,
+        group: str | None = None,
+    ) -> None:
+        """Make springs (all, ``springs`` or ``group``) ``"elastic"``, ``"tension_only"``
+        (cables: slack when shorter than their rest length) or ``"compression_only"``.
+
+        ``behavior`` is one behaviour for all of them, or one per spring.
+        """
+        if springs is not None and group is not None:
+            raise ModelError("behavior: give springs or group, not both")
+        chosen = None if springs is None else _which(springs, "spring")
+        many = isinstance(behavior, (list, tuple, np.ndarray))
+        self._submit(E.SetBehavior(_copied(behavior) if many else behavior, chosen, group))
 
     def set_group(self, springs: int | Sequence[int], group: str) -> None:
         """Put ``springs`` in the named ``group`` ("" takes them out of any)."""

@@ -368,6 +368,41 @@ class SpringValues(Edit):
 
 
 @dataclass(frozen=True, eq=False)
+class SetBehavior(Edit):
+    """Make the selected springs elastic, tension only (cables) or compression only.
+
+    ``behavior`` is one behaviour (name or code) for all of them, or one per spring.
+    """
+
+    behavior: Any
+    springs: int | tuple[int, ...] | None
+    group: str | None
+    name: ClassVar[str] = "set_behavior"
+
+    @property
+    def key(self):
+        if self.group is not None:
+            return None
+        targets = ALL if self.springs is None else frozenset(np.atleast_1d(self.springs).tolist())
+        return ("springs_behavior", targets)
+
+    def apply(self, w: World, t: float) -> Change:
+        from .._validate import behaviors
+
+        model = w.model
+        index = selection(model, self.springs, self.group, "behavior")
+        current = model.springs_behavior
+        count = len(current[index])
+        given = self.behavior
+        many = isinstance(given, (list, tuple))
+        if many and len(given) != count:
+            raise ModelError(f"behavior: {len(given)} values for {count} springs")
+        new = behaviors(list(given) if many else [given] * count, count)
+        model.springs_behavior = replace_rows(current, index, new)
+        return Change(None, self)
+
+
+@dataclass(frozen=True, eq=False)
 class SetGroup(Edit):
     springs: tuple[int, ...]
     group: str

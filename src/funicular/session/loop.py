@@ -100,7 +100,7 @@ class Loop:
         return self.world.model
 
     # ------------------------------------------------------------ the thread
-    def start(self, rules: StopRules, realtime: bool) -> None:
+    def start(self, rules: StopRules, realtime: bool, rest: bool = False) -> None:
         """Step in a background thread until ``rules`` hold or :meth:`stop`."""
         if self.runner.alive:
             raise FunicularError("the session is already running; stop() it first")
@@ -108,7 +108,7 @@ class Loop:
         # would otherwise search for them while editing threads crowd it out
         check_backend(self.stepper.backend)
         look_at_pools()
-        self.runner.start(lambda: self.background(rules), realtime)
+        self.runner.start(lambda: self.background(rules), realtime, rest)
 
     def stop(self, timeout: float) -> Simulation | None:
         """Stop the background thread, wait up to ``timeout`` s for it, return its report."""
@@ -286,7 +286,13 @@ class Loop:
 
     def _before_background_step(self) -> None:
         runner, pending = self.runner, lambda: len(self.queue) > 0
-        if runner.hold_while_paused(self.lock, self.apply_batch, pending):
+        while True:  # each round waits for a pause to end or an edit to arrive
+            if runner.hold_while_paused(self.lock, self.apply_batch, pending):
+                runner.restart_clock(self.state.time)
+            resting = runner.rest and not pending() and self.frame().settled
+            if not resting or runner.paused or runner.stop_requested:
+                break
+            runner.rest_until_edit(self.lock, self.apply_batch, pending)
             runner.restart_clock(self.state.time)
         self.apply_batch()
         runner.pace(self.state.time, self.apply_batch, pending)

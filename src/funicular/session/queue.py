@@ -73,6 +73,13 @@ class EditQueue:
             self._resync()
             return len(self._shadow_history)
 
+    @property
+    def redo_steps(self) -> int:
+        """Redo steps available once every waiting edit has applied."""
+        with self._lock:
+            self._resync()
+            return len(self._shadow_history.redo_stack)
+
     def submit(self, edit: Edit, t: float, make_room: Callable[[], bool] | None = None) -> World:
         """Check ``edit`` on the shadow and queue it; return the shadow after it.
 

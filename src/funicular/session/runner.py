@@ -4,7 +4,8 @@ The thread steps while it holds the session's lock; between steps it applies a
 bounded batch of waiting edits, so stepping goes on while edits keep arriving.
 While paused it lets the lock go and applies edits as they come. With
 ``realtime`` it waits so that simulated time keeps pace with the clock, and
-applies edits that arrive while it waits.
+applies edits that arrive while it waits. With ``rest`` it stops stepping once
+the form has settled (resting) and takes up stepping again when an edit arrives.
 """
 
 from __future__ import annotations
@@ -27,6 +28,8 @@ class Runner:
         self.paused = False
         self.idle = False  # the thread is waiting, paused
         self.realtime = True
+        self.rest = False  # stop stepping while settled, until an edit arrives
+        self.resting = False  # the thread is waiting, settled
         self._wake = threading.Condition(threading.Lock())
         self._clock = (0.0, 0.0)  # (wall clock, simulated time) when pacing (re)started
 
@@ -47,10 +50,11 @@ class Runner:
                 f"cannot {what}: the session is running in the background; pause() or stop() it"
             )
 
-    def start(self, target: Callable[[], None], realtime: bool) -> None:
+    def start(self, target: Callable[[], None], realtime: bool, rest: bool = False) -> None:
         self.stop_requested = False
         self.paused = False
         self.realtime = bool(realtime)
+        self.rest = bool(rest)
         self.thread = threading.Thread(target=target, name="funicular-session", daemon=True)
         self.thread.start()
 
@@ -100,6 +104,23 @@ class Runner:
             lock.acquire()
             self.idle = False
         return True
+
+    def rest_until_edit(self, lock: threading.RLock, apply: Callable[[], None], pending) -> None:
+        """Settled: let ``lock`` go until an edit arrives (applied here), a pause or a stop."""
+        lock.release()
+        self.resting = True
+        try:
+            while not self.paused and not self.stop_requested:
+                with self._wake:
+                    if not pending() and not self.paused and not self.stop_requested:
+                        self._wake.wait(0.1)
+                if pending() and not self.stop_requested:
+                    with lock:
+                        apply()
+                    return
+        finally:
+            lock.acquire()
+            self.resting = False
 
     def pace(self, sim_time: float, apply: Callable[[], None], pending) -> None:
         """Wait until the clock catches up with ``sim_time``, applying edits meanwhile."""

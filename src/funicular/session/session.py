@@ -200,6 +200,12 @@ class Session:
         return self._loop.runner.alive and self._loop.runner.paused
 
     @property
+    def resting(self) -> bool:
+        """True while a background thread started with ``rest`` waits, settled, for an edit."""
+        runner = self._loop.runner
+        return runner.alive and not runner.paused and runner.resting
+
+    @property
     def pending(self) -> int:
         """Edits queued but not applied yet."""
         return len(self._loop.queue)
@@ -208,6 +214,11 @@ class Session:
     def undo_steps(self) -> int:
         """How many times :meth:`undo` can be called now (queued edits counted)."""
         return self._loop.queue.undo_steps
+
+    @property
+    def redo_steps(self) -> int:
+        """How many times :meth:`redo` can be called now (queued edits counted)."""
+        return self._loop.queue.redo_steps
 
     @property
     def structure(self):
@@ -292,15 +303,21 @@ class Session:
         with self._loop.lock:
             return self._loop.run(stop)
 
-    def start(self, stop: StopRules | None = None, *, realtime: bool = True) -> None:
+    def start(
+        self, stop: StopRules | None = None, *, realtime: bool = True, rest: bool = False
+    ) -> None:
         """Step in a background thread until :meth:`stop` (or ``stop`` rules hold).
 
         With ``realtime`` the thread waits so that simulated time keeps pace
-        with the clock (one ``dt`` per ``dt`` seconds) when it can.
+        with the clock (one ``dt`` per ``dt`` seconds) when it can. With ``rest``
+        it stops stepping while the newest frame is settled (:attr:`resting`;
+        time and the step count stand still) and steps again once an edit
+        arrives; it is still running (:meth:`pause` pauses it).
         """
         if stop is not None and not isinstance(stop, StopRules):
             raise ModelError(f"stop must be a StopRules, got {type(stop).__name__}")
-        self._loop.start(stop if stop is not None else StopRules(max_steps=2**62), realtime)
+        rules = stop if stop is not None else StopRules(max_steps=2**62)
+        self._loop.start(rules, realtime, bool(rest))
 
     def pause(self, timeout: float = 5.0) -> None:
         """Pause the background thread after its current step (edits still apply as they come).
