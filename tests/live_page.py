@@ -162,3 +162,31 @@ def retry(action: Callable[[], None], done: Callable[[], bool], timeout: float =
         if wait(done, min(1.0, max(end - time.monotonic(), 0.0))):
             return True
     return False
+
+
+def open_page(browser, app, viewport=None):
+    """A new tab on ``app``'s page, once its controls show."""
+    page = browser.new_page(viewport=viewport or {"width": 1100, "height": 900})
+    page.goto(app.url)
+    page.get_by_role("button", name="Solve now").wait_for(timeout=60_000)
+    return page
+
+
+def open_folder(page, title, inside) -> None:
+    """Expand the GUI folder ``title`` until the button ``inside`` shows."""
+    if not page.get_by_role("button", name=inside, exact=True).is_visible():
+        page.get_by_text(title, exact=True).first.click()
+    page.get_by_role("button", name=inside, exact=True).wait_for(timeout=60_000)
+
+
+def shift_box(page, half: float) -> None:
+    """Shift-drag a square box of half-width ``half`` px about the canvas's centre."""
+    canvas = page.locator("canvas[data-engine^='three.js']").first
+    box = canvas.bounding_box()
+    cx, cy = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
+    page.keyboard.down("Shift")
+    page.mouse.move(cx - half, cy - half)
+    page.mouse.down()
+    page.mouse.move(cx + half, cy + half, steps=5)
+    page.mouse.up()
+    page.keyboard.up("Shift")

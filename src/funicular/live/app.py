@@ -35,6 +35,7 @@ import numpy as np
 from ..errors import FunicularError, ModelError
 from ..model import Model
 from ..options import DynamicsOptions
+from ..session.settling import settling_drag
 from ..solvers.dynamics import INTEGRATORS
 from . import access, panels, scene
 from .files import ModelFiles
@@ -179,8 +180,18 @@ class LiveApp:
         sent less often rather than falling behind.
     max_springs, max_points : int
         Springs / particles drawn at most (evenly decimated above).
-    integrator, dt, drag, kinetic_damping
-        Passed to the :class:`~funicular.session.Session`.
+    integrator, dt, kinetic_damping
+        Passed to the :class:`~funicular.session.Session` (defaults: those of
+        :class:`~funicular.options.DynamicsOptions`).
+    drag : float, optional
+        Viscous drag on every particle. Default None: each model opened or created
+        gets the drag that damps its lowest mode critically
+        (:func:`~funicular.session.settling.settling_drag`); a drag given here or
+        typed in the page is kept for the models opened after it.
+    realtime : bool
+        Pace simulated time with the clock. Default False: the session steps as
+        fast as it can and rests once the form has settled (``Session.start``'s
+        ``rest``), stepping again at the next edit.
     start : bool
         Start the session's stepping thread at once (paused otherwise).
     token : str, optional
@@ -223,10 +234,11 @@ class LiveApp:
         byte_rate: float = 60e6,
         max_springs: int = 60_000,
         max_points: int = 60_000,
-        integrator: str = "implicit",
-        dt: float = 1 / 30,
-        drag: float = 0.0,
-        kinetic_damping: bool = False,
+        integrator: str = DynamicsOptions.integrator,
+        dt: float = DynamicsOptions.dt,
+        drag: float | None = None,
+        kinetic_damping: bool = DynamicsOptions.kinetic_damping,
+        realtime: bool = False,
         start: bool = True,
         token: str | None = None,
         stop_timeout: float = 10.0,
@@ -245,13 +257,18 @@ class LiveApp:
         self.dynamics = DynamicsOptions(
             integrator=integrator,
             dt=dt,
-            drag=drag,
+            drag=DynamicsOptions.drag if drag is None else drag,
             kinetic_damping=kinetic_damping,
             factor_threads=1,
         )
+        #: Each model opened or created gets its settling drag (until a drag is set).
+        self.auto_drag = drag is None
+        self.realtime = bool(realtime)
         self.autostart = bool(start)
         self.lock = threading.RLock()
-        self.syncing = False
+        self._quiet = threading.local()  # set while this thread writes widget values
+        self._refresh_wanted = threading.Event()
+        self._shown_key: tuple | None = None
         self.standing = False
         self.session = None
         self.initial_model: Model | None = None
@@ -279,6 +296,7 @@ class LiveApp:
             )
             self.selection = Selection(self)
             self.server.on_client_connect(self.frame_client)
+            self.server.on_client_connect(lambda client: self.refresh())
             self.open_model(model, positions=positions, label=None, source=source)
         except BaseException:  # a model that does not open leaves no server listening
             if self.session is not None:
@@ -287,6 +305,10 @@ class LiveApp:
             self.server.stop()
             raise
         self.publisher.start()
+        self._refresher = threading.Thread(
+            target=self._refresh_loop, name="funicular-live-refresh", daemon=True
+        )
+        self._refresher.start()
 
     # ------------------------------------------------------------------ the server
     @property
@@ -381,7 +403,9 @@ class LiveApp:
             def left() -> float:
                 return max(deadline - time.monotonic(), 0.0)
 
+            self._refresh_wanted.set()
             self.publisher.stop(timeout=left())
+            self._refresher.join(left())
             if self._subscription is not None:
                 self._subscription.remove()
                 self._subscription = None
@@ -440,7 +464,10 @@ class LiveApp:
                 )
             model.positions = positions.copy()
         model.validate()
-        session = Session(model, options=self.dynamics)
+        options = self.dynamics
+        if self.auto_drag:
+            options = options.replace(drag=settling_drag(model))
+        session = Session(model, options=options)
         with self.lock:
             self._close_session()
             self.session = session
@@ -459,10 +486,14 @@ class LiveApp:
                 self.publisher.on_frame, rate=self.publisher.rate
             )
             if self.autostart:
-                session.start()
+                self.start_session()
         self.publisher.publish_now()
         for client in self.server.get_clients().values():
             self.frame_client(client)
+
+    def start_session(self) -> None:
+        """Start the session's stepping thread (paced or resting, as :attr:`realtime` says)."""
+        self.session.start(realtime=self.realtime, rest=not self.realtime)
 
     # ------------------------------------------------------------------ state
     def current_frame(self) -> Any:
@@ -477,14 +508,68 @@ class LiveApp:
         """The figures of the status panel, as numbers."""
         return self.panels.status.figures()
 
+    @property
+    def syncing(self) -> bool:
+        """True while this thread writes widget values (their callbacks then do nothing).
+
+        Per thread: a user's event handled in another thread meanwhile still acts.
+        """
+        return bool(getattr(self._quiet, "active", False))
+
     @contextlib.contextmanager
     def quiet_widgets(self) -> Iterator[None]:
         """Set widget values without their callbacks acting on them."""
-        self.syncing = True
+        outer = self.syncing
+        self._quiet.active = True
         try:
             yield
         finally:
-            self.syncing = False
+            self._quiet.active = outer
+
+    # ------------------------------------------------------------------ one refresh path
+    def _state_key(self) -> tuple:
+        """What the panels show depends on: the session, its edits, the selection, the run."""
+        s = self.session
+        picks = tuple(self.selection.particles)
+        goals = self.panels.goals
+        return (
+            id(s),
+            s.model_version,
+            len(picks),
+            hash(picks),
+            self.selection.spring,
+            s.running,
+            s.paused,
+            goals.optimiser.running,
+        )
+
+    def refresh(self) -> None:
+        """Show the session's state in every panel now, from this thread.
+
+        The one way panels learn of a change: every GUI action calls it once it
+        is done, and a watcher thread calls it whenever the session has applied
+        an edit since (an edit, undo or redo that a running session applies
+        later, an optimiser's step) or the selection or the run changed.
+        """
+        with self.lock:
+            if self.session is None:
+                return
+            key = self._state_key()
+            self.panels.refresh()
+            self._shown_key = key
+
+    def _refresh_loop(self) -> None:
+        """Watcher thread: :meth:`refresh` whenever :meth:`_state_key` changed (10 Hz)."""
+        while not self._stopped:
+            self._refresh_wanted.wait(0.1)
+            self._refresh_wanted.clear()
+            if self._stopped:
+                break
+            try:
+                if self.session is not None and self._state_key() != self._shown_key:
+                    self.refresh()
+            except Exception as exc:  # noqa: BLE001 - keep the viewer alive, say why
+                self.note(f"display error: {type(exc).__name__}: {exc}")
 
     # ------------------------------------------------------------------ edits and messages
     def note(self, text: str) -> None:
@@ -519,4 +604,5 @@ class LiveApp:
         if not self.session.running:
             self.session.flush()
             self.publisher.publish_now()
+        self.refresh()  # a running session applies it later: the watcher refreshes again
         return True, out

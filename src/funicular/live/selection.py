@@ -121,7 +121,7 @@ class Selection:
         else:
             self.spring = int(spring)
             self.particles = []
-        self.app.panels.selection.sync()
+        self.app.refresh()  # every panel shows the new selection
         self.app.publisher.publish_now()
 
     def select_many(self, particles: Sequence[int], *, add: bool = False) -> None:
@@ -130,7 +130,7 @@ class Selection:
         kept = [i for i in self.particles if i not in set(chosen)] if add else []
         self.particles = [*kept, *chosen][-_MOST:]
         self.spring = None
-        self.app.panels.selection.sync()
+        self.app.refresh()  # every panel shows the new selection
         self.app.publisher.publish_now()
 
     def on_rect(self, event: Any) -> None:

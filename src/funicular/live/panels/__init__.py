@@ -49,9 +49,22 @@ class Panels:
     goals: GoalsPanel
 
     def sync(self) -> None:
-        """Refresh every folder from the current model."""
+        """Set up every folder for a newly opened model."""
         for f in fields(self):
             getattr(self, f.name).sync()
+
+    def refresh(self) -> None:
+        """Show the session's current state in every folder (see ``LiveApp.refresh``).
+
+        A folder whose class keeps :meth:`Panel.refresh` as it is shows that state
+        in its ``sync``.
+        """
+        for f in fields(self):
+            panel = getattr(self, f.name)
+            if type(panel).refresh is Panel.refresh:
+                panel.sync()
+            else:
+                panel.refresh()
 
 
 def build(app: Any) -> Panels:

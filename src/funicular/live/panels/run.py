@@ -1,4 +1,8 @@
-"""The *Run* folder: play and pause, step, reset, undo, solve, the integrator."""
+"""The *Run* folder: play and pause, step, reset, undo and redo, solve, the integrator.
+
+Ctrl+Z presses *Undo*, Ctrl+Shift+Z and Ctrl+Y press *Redo* (Cmd on a Mac), except
+while a text box has the keyboard (there the keys edit the text).
+"""
 
 from __future__ import annotations
 
@@ -7,7 +11,22 @@ from typing import Any
 from ...solvers.dynamics import INTEGRATORS
 from .base import Panel
 
-__all__ = ["RunPanel"]
+__all__ = ["RunPanel", "KEYS_HTML"]
+
+#: A script (run by the page as it draws this element) that turns the undo and redo
+#: keys into clicks on the *Undo* and *Redo* buttons, once per page.
+_KEYS_SCRIPT = (
+    "if(!window.funicularKeys){window.funicularKeys=1;"
+    "document.addEventListener('keydown',function(e){"
+    "if(!(e.ctrlKey||e.metaKey)||e.altKey)return;"
+    "var t=e.target;if(t&&(t.isContentEditable||/^(INPUT|TEXTAREA|SELECT)$/.test(t.tagName)))"
+    "return;var k=(e.key||'').toLowerCase(),name=null;"
+    "if(k==='z')name=e.shiftKey?'Redo':'Undo';else if(k==='y'&&!e.shiftKey)name='Redo';"
+    "if(!name)return;var b=Array.prototype.find.call(document.querySelectorAll('button'),"
+    "function(x){return x.textContent.trim()===name;});"
+    "if(b&&!b.disabled){e.preventDefault();b.click();}});}"
+)
+KEYS_HTML = f'<img alt="" src="data:," style="display:none" onerror="{_KEYS_SCRIPT}">'
 
 
 class RunPanel(Panel):
@@ -29,24 +48,40 @@ class RunPanel(Panel):
             self.undo_button = gui.add_button("Undo")
             self.undo_button.on_click(self.guard(lambda e: self.undo(e.client)))
 
+            self.redo_button = gui.add_button("Redo")
+            self.redo_button.on_click(self.guard(lambda e: self.redo(e.client)))
+            self.keys_html = gui.add_html(KEYS_HTML)
+
             self.solve_button = gui.add_button("Solve now")
             self.solve_button.on_click(self.guard(lambda e: self.solve(e.client)))
 
             self.integrator_dd = gui.add_dropdown(
-                "Integrator", INTEGRATORS, initial_value="implicit"
+                "Integrator", INTEGRATORS, initial_value=app.dynamics.integrator
             )
             self.integrator_dd.on_update(self.guard(lambda e: self.set_integrator(e.client)))
 
-            self.dt_number = gui.add_number("Time step", 1 / 30, step=0.001)
+            self.dt_number = gui.add_number("Time step", float(app.dynamics.dt), step=0.001)
             self.dt_number.on_update(self.guard(lambda e: self.set_integrator(e.client)))
+
+    def refresh(self) -> None:
+        self.sync()
 
     def sync(self, running: bool | None = None) -> None:
         """Show the integrator and time step in use; Play or Pause as ``running`` says.
 
-        ``running`` defaults to whether a newly opened model starts stepping.
+        ``running`` defaults to whether the session steps (or, before its thread
+        started, whether a newly opened model starts stepping); while the optimiser
+        holds the session paused the button keeps its word.
         """
         app = self.app
-        running = app.autostart if running is None else running
+        session = app.session
+        if running is None:
+            if app.panels.goals.optimiser.running:
+                running = self.play_button.label == "Pause"
+            elif session.running or session.paused:
+                running = session.running
+            else:
+                running = app.autostart and session.steps == 0
         with app.quiet_widgets():
             self.integrator_dd.value = app.dynamics.integrator
             self.dt_number.value = float(app.dynamics.dt)
@@ -63,7 +98,7 @@ class RunPanel(Panel):
             if s.paused:
                 s.resume()
             else:
-                s.start()
+                self.app.start_session()
             self.play_button.label = "Pause"
             self.app.note("running")
 
@@ -78,14 +113,15 @@ class RunPanel(Panel):
         app = self.app
         app.edit("reset to the start", client, app.session.reset)
         app.panels.loads.restart(app.initial_model)
-        app.panels.loads.sync()
-        self.sync(running=bool(app.session.running))
-        app.panels.selection.sync()
+        app.refresh()
 
     def undo(self, client: Any = None) -> None:
         """Undo the last edit."""
         self.app.edit("undone", client, self.app.session.undo)
-        self.app.panels.selection.sync()
+
+    def redo(self, client: Any = None) -> None:
+        """Take the last undone edit again."""
+        self.app.edit("redone", client, self.app.session.redo)
 
     def solve(self, client: Any = None) -> None:
         """Newton to static equilibrium from the current form."""

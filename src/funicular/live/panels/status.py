@@ -28,6 +28,25 @@ class StatusPanel(Panel):
 
     def sync(self) -> None:
         self._rate_clock = None
+        self.update(force=True)
+
+    def refresh(self) -> None:
+        self.update(force=True)
+
+    def state(self) -> str:
+        """The run's state in a word.
+
+        "settled" while the session has stopped stepping because its form is at
+        rest in equilibrium (resting, or paused there); "running" while it steps;
+        else "paused".
+        """
+        session = self.app.session
+        if session.resting:
+            return "settled"
+        if session.running:
+            return "running"
+        frame = self.app.current_frame()
+        return "settled" if frame is not None and frame.settled else "paused"
 
     def figures(self) -> dict[str, Any]:
         """The figures of the status panel, as numbers."""
@@ -83,7 +102,7 @@ class StatusPanel(Panel):
         force_unit = markdown_literal(self.app.session.model.units.get("force", ""))
         r, w = s["reactions"], s["loads"]
         shown = f" (showing {s['shown_springs']:,})" if s["shown_springs"] < s["springs"] else ""
-        state = "settled" if s["settled"] else ("running" if s["running"] else "paused")
+        state = self.state()
         self.status_md.content = "\n".join(
             [
                 f"**{state}** · t = {s['time']:.3f} s · step {s['step']} · "
