@@ -47,7 +47,8 @@ class Page:
     def add_notification(self, title, body, **options):
         self.notes.append((title, body))
 
-    def send_file_download(self, name, data):
+    def send_file_download(self, name, data, save_immediately=False):
+        assert save_immediately  # one click saves it; no link lingers in a notification
         self.notes.append(("download", name))
 
 

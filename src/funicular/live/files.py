@@ -1,7 +1,8 @@
 """The viewer's file actions: open an example or an upload, download, save, export.
 
-A client reads the model through downloads (sent to that tab only) and
-writes at most one file: the one the current model was opened from, which
+A client reads the model through downloads (sent to that tab only, saved at
+once: one click, and the page's notice of it closes by itself) and writes at
+most one file: the one the current model was opened from, which
 :class:`ModelFiles` remembers per model (an example or an upload has none).
 An uploaded file is parsed as data and validated like any model file.
 """
@@ -187,7 +188,9 @@ class ModelFiles:
         """Send the result JSON to ``client`` (returns the bytes)."""
         data = (json.dumps(self.result_document(), indent=1, allow_nan=False) + "\n").encode()
         if client is not None:
-            client.send_file_download(f"{self.file_stem()}-result.json", data)
+            client.send_file_download(
+                f"{self.file_stem()}-result.json", data, save_immediately=True
+            )
         self.app.note("result JSON sent")
         return data
 
@@ -196,7 +199,7 @@ class ModelFiles:
         model = self.app.session.model
         data = (json.dumps(model_document(model), indent=1, allow_nan=False) + "\n").encode()
         if client is not None:
-            client.send_file_download(f"{self.file_stem()}.json", data)
+            client.send_file_download(f"{self.file_stem()}.json", data, save_immediately=True)
         self.app.note("model JSON sent")
         return data
 
@@ -234,7 +237,7 @@ class ModelFiles:
             return {}
         if client is not None:
             for name, data in files.items():
-                client.send_file_download(name, data)
+                client.send_file_download(name, data, save_immediately=True)
         app.note(f"{chosen.name} export sent: " + ", ".join(files))
         return files
 

@@ -264,8 +264,11 @@ class Editor:
             raise ModelError(f"spring {s}: subdivide into an integer n >= 2 pieces, got {n!r}")
         return self._submit(E.Subdivide(s, int(n), m)).model.n_particles - (int(n) - 1)
 
-    def replace_model(self, model: Model, *, token: Any = None) -> None:
+    def replace_model(self, model: Model, *, token: Any = None, restart: bool = False) -> None:
         """Replace the whole model by ``model`` (copied), at rest in its positions.
+
+        With ``restart`` the clock starts again from 0 (a new model), as after
+        :meth:`reset`; without, the time goes on.
 
         One undo step brings the model and motion before it back. Consecutive
         replacements with the same hashable ``token`` (the frames of one
@@ -279,7 +282,7 @@ class Editor:
             hash(token)
         except TypeError:
             raise ModelError(f"replace_model: token must be hashable, got {token!r}") from None
-        self._submit(W.ReplaceModel(model.copy(), token))
+        self._submit(W.ReplaceModel(model.copy(), token, bool(restart)))
 
     def reset(self) -> None:
         """Back to the initial model, at rest in its drawn positions, at t = 0."""

@@ -223,7 +223,8 @@ class Loop:
             self._topology = True
         elif owed is None or self._topology is None:
             self._topology = None
-        time = 0.0 if edit.kind == "reset" else t
+        rewinds = edit.kind == "reset" or getattr(edit, "restart", False)
+        time = 0.0 if rewinds else t
         self.state = State(world.positions, world.velocities, time)
         self.model_version += 1
         self.log.append((self.steps, time, edit.name))

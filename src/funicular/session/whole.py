@@ -42,14 +42,16 @@ class Reset(Edit):
 
 @dataclass(frozen=True, eq=False)
 class ReplaceModel(Edit):
-    """The whole model replaced by ``model``, at rest in its positions (the time goes on).
+    """The whole model replaced by ``model``, at rest in its positions.
 
-    Edits sharing a ``token`` (the frames of one optimisation) supersede each other
-    while they wait and are one undo step: undo brings the world before the first back.
+    The time goes on, or with ``restart`` starts again from 0 (a new model). Edits
+    sharing a ``token`` (the frames of one optimisation) supersede each other while
+    they wait and are one undo step: undo brings the world before the first back.
     """
 
     model: Model
     token: Hashable | None = None
+    restart: bool = False
     name: ClassVar[str] = "replace_model"
     kind: ClassVar[str] = "topology"
     whole: ClassVar[bool] = True

@@ -13,7 +13,8 @@ from typing import Any
 import numpy as np
 
 from ...errors import FunicularError, ModelError
-from ...examples.nets import NETS, SUPPORTS
+from ...examples.nets import NETS, SUPPORTS, net
+from ...session.settling import settling_drag
 from ..drawing import Drawing, plane_point, springs_between
 from ..publish import ROOT
 from .base import Panel
@@ -170,17 +171,31 @@ class DrawPanel(Panel):
         return kind, {}
 
     def create(self, client: Any = None) -> None:
-        """Replace the model by the net the panel describes (one undo step)."""
+        """Replace the model by the net the panel describes (one undo step).
+
+        The clock starts again from 0; the drag is the new net's settling drag
+        (``LiveApp``'s ``drag``), or the one set by hand, kept.
+        """
         kind, params = self.net_parameters()
-        ok, _ = self._run(f"new {kind} net", client, self.drawing.create, kind, **params)
+        ok, _ = self._run(f"new {kind} net", client, self._create, kind, params)
         if ok:
             self.app.session.flush()
             self.app.selection.select(None)
             self.app.publisher.reset(self.app.session.model)
+            self.app.panels.loads.restart(self.app.session.model)
             self.app.panels.sync()
             for c in self.app.server.get_clients().values():
                 self.app.frame_client(c)
             self.show_plane()
+
+    def _create(self, kind: str, params: dict[str, Any]) -> None:
+        app = self.app
+        session = app.session
+        model = net(kind, **params)
+        drag = settling_drag(model) if app.auto_drag else float(app.dynamics.drag)
+        with session.undo_step():
+            session.replace_model(model, restart=True)
+            session.set_drag(drag)
 
     # ------------------------------------------------------------------ particles
     def show_plane(self) -> None:
