@@ -141,9 +141,10 @@ def test_reset_in_the_page_restores_the_start(browser, running_app):
     assert _wait(lambda: field(page, "Gravity").input_value() == "9.81")
     press(page, "Pause")
     assert _wait(lambda: not running_app.session.running)
-    # Reset put the particles back at rest where they were drawn, at t = 0; since then
-    # the session may have stepped a little (it keeps running): it is near the start.
-    assert running_app.session.time < 5.0
+    # Reset put the particles back at rest where they were drawn, at t = 0 (since then
+    # the session has stepped until the chain settled again)
+    resets = [when for _, when, name in running_app.session.log if name == "reset"]
+    assert resets == [0.0]
     press(page, "Reset")
     assert _wait(lambda: running_app.session.pending == 0 and running_app.session.time == 0.0)
     np.testing.assert_allclose(running_app.current_positions(), start)
@@ -202,9 +203,10 @@ def test_two_tabs_share_the_session_and_closing_one_leaves_it_running(browser, r
     first.close()
     assert _wait(lambda: len(running_app.server.get_clients()) == 1)
     t = running_app.session.time
-    assert _wait(lambda: running_app.session.time > t + 0.3)
     status = second.get_by_text("particles ·").first
     text = status.inner_text()
+    type_into(second, "Gravity", "16")  # settled or not, the session steps on after an edit
+    assert _wait(lambda: running_app.session.time > t + 0.3)
     assert _wait(lambda: status.inner_text() != text)
     second.close()
 
