@@ -44,6 +44,7 @@ EDITS = (
     "set_rest_lengths",
     "set_stiffness",
     "set_damping",
+    "set_behavior",
     "set_group",
     "set_drag",
     "set_integrator",
@@ -164,6 +165,24 @@ class Editor:
         """Set the damping coefficient along springs (all, ``springs`` or ``group``)."""
         self._spring_values("damping", "springs_damping", c, None, springs, group)
 
+    def set_behavior(
+        self,
+        behavior: Behavior | str | int | Sequence[Behavior | str | int],
+        *,
+        springs: int | Sequence[int] | None = None,
+        group: str | None = None,
+    ) -> None:
+        """Make springs (all, ``springs`` or ``group``) ``"elastic"``, ``"tension_only"``
+        (cables: slack when shorter than their rest length) or ``"compression_only"``.
+
+        ``behavior`` is one behaviour for all of them, or one per spring.
+        """
+        if springs is not None and group is not None:
+            raise ModelError("behavior: give springs or group, not both")
+        chosen = None if springs is None else _which(springs, "spring")
+        many = isinstance(behavior, (list, tuple, np.ndarray))
+        self._submit(E.SetBehavior(_copied(behavior) if many else behavior, chosen, group))
+
     def set_group(self, springs: int | Sequence[int], group: str) -> None:
         """Put ``springs`` in the named ``group`` ("" takes them out of any)."""
         if not isinstance(group, str):
@@ -245,8 +264,11 @@ class Editor:
             raise ModelError(f"spring {s}: subdivide into an integer n >= 2 pieces, got {n!r}")
         return self._submit(E.Subdivide(s, int(n), m)).model.n_particles - (int(n) - 1)
 
-    def replace_model(self, model: Model, *, token: Any = None) -> None:
+    def replace_model(self, model: Model, *, token: Any = None, restart: bool = False) -> None:
         """Replace the whole model by ``model`` (copied), at rest in its positions.
+
+        With ``restart`` the clock starts again from 0 (a new model), as after
+        :meth:`reset`; without, the time goes on.
 
         One undo step brings the model and motion before it back. Consecutive
         replacements with the same hashable ``token`` (the frames of one
@@ -260,7 +282,7 @@ class Editor:
             hash(token)
         except TypeError:
             raise ModelError(f"replace_model: token must be hashable, got {token!r}") from None
-        self._submit(W.ReplaceModel(model.copy(), token))
+        self._submit(W.ReplaceModel(model.copy(), token, bool(restart)))
 
     def reset(self) -> None:
         """Back to the initial model, at rest in its drawn positions, at t = 0."""
