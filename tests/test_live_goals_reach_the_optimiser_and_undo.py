@@ -128,7 +128,8 @@ def _lengths(model, x):
         (
             lambda b, m, x: b.set_optimizer("newton"),
             r"^optimiser: unknown method 'newton'; "
-            r"expected one of 'L-BFGS-B', 'SLSQP', 'trust-constr', 'least-squares'$",
+            r"expected one of 'L-BFGS-B', 'SLSQP', 'trust-constr', 'least-squares', "
+            r"'gauss-newton'$",
         ),
         (
             lambda b, m, x: b.load({"format": "funicular-goals", "version": 2}, m),

@@ -51,7 +51,7 @@ MAX_TOLERANCE = 1e-2
 
 
 #: The optimisers design by goals can run (:class:`OptimizerOptions`, the goals file).
-METHODS = ("L-BFGS-B", "SLSQP", "trust-constr", "least-squares")
+METHODS = ("L-BFGS-B", "SLSQP", "trust-constr", "least-squares", "gauss-newton")
 
 
 def method_name(value: Any, label: str = "'method'") -> str:

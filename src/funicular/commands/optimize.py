@@ -58,7 +58,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--method",
         type=str.lower,
-        choices=["l-bfgs-b", "slsqp", "trust-constr", "least-squares"],
+        choices=["l-bfgs-b", "slsqp", "trust-constr", "least-squares", "gauss-newton"],
         help="optimiser (default: the goals file's, else L-BFGS-B, or SLSQP with constraints)",
     )
     p.add_argument("--max-iterations", type=int, help="iteration bound (default: the goals')")

@@ -297,12 +297,12 @@ def _optimize(model, what, settings, callback, stop, start):
     design = compile_design(model, *what)  # (goals, parameters, constraints)
     method = settings.method or design.method or _default_method(design)
     method = method_name(method, "method")
-    if design.constraints and method in ("L-BFGS-B", "least-squares"):
+    if design.constraints and method in ("L-BFGS-B", "least-squares", "gauss-newton"):
         raise ModelError(
             "constraints need a constrained optimiser (SLSQP or trust-constr); "
             f"{method} takes bounds only"
         )
-    if method == "least-squares":
+    if method in ("least-squares", "gauss-newton"):
         for g in design.goals:
             if not g.is_least_squares:
                 raise ModelError(
@@ -533,6 +533,10 @@ class _Run:
         self.problem.evaluate(self.p(z))
         if method == "least-squares":
             return self._least_squares(z, bounds, budget, tol)
+        if method == "gauss-newton":
+            from .gauss_newton import minimize_design
+
+            return minimize_design(self, z, bounds, budget, tol)
         if method == "L-BFGS-B":
             return so.minimize(
                 self.fun_and_jac,
