@@ -23,9 +23,12 @@ the step turns into a short projected steepest-descent step, which lowers the lo
 wherever the projected gradient is not zero. A step is accepted only when the loss
 falls, so the loss never rises between accepted iterates.
 
-It stops when an accepted step lowers the loss by less than ``tolerance`` of itself,
-when the step becomes smaller than ``tolerance`` of the parameters, when no parameter
-can move (the projected gradient is zero), at the iteration bound, or after a bounded
+It stops when an accepted step lowers the loss by less than ``tolerance`` of itself
+(or the next step, refused, was predicted to lower it by less than that or its
+round-off),
+when the step becomes smaller than ``tolerance`` of the parameters, when the gradient's
+part that the bounds let through is below ``tolerance`` of the loss (in the scaled
+parameters), at the iteration bound, or after a bounded
 number of refused steps in a row (μ out of range: no step lowers the loss).
 
 The functions work on the scaled parameters z = p / scale of
@@ -48,8 +51,14 @@ __all__ = ["GaussNewtonResult", "gauss_newton", "minimize_design", "projected_gr
 #: Refused steps in a row before the method gives up (μ grows at least 2× per refusal).
 MAX_REFUSALS = 40
 
+#: A decrease below this fraction of the loss is lost in its round-off.
+ROUND_OFF = 1e-13
+
 #: The largest Jacobian (residuals × parameters) formed densely; larger ones are applied.
 DENSE_ENTRIES = 250_000
+
+#: Rounds per step that send parameters whose step crosses a bound to that bound.
+CAP_ROUNDS = 3
 
 #: Inner conjugate-gradient iterations per step (and at most the number of free parameters).
 MAX_INNER = 60
@@ -65,7 +74,7 @@ class GaussNewtonResult(NamedTuple):
     success : bool
         A convergence test was met (not the iteration bound, not a stall).
     status : int
-        1 converged (loss), 2 converged (step), 3 converged (no free direction),
+        1 converged (loss), 2 converged (step), 3 converged (projected gradient),
         0 iteration bound, −1 no step lowers the loss, −2 stopped by the caller.
     z : (P,) float
         The last accepted point (scaled parameters).
@@ -92,18 +101,13 @@ def projected_gradient(z: np.ndarray, g: np.ndarray, lb: np.ndarray, ub: np.ndar
     return np.clip(z - g, lb, ub) - z
 
 
-def _held(
-    z: np.ndarray, g: np.ndarray, lb: np.ndarray, ub: np.ndarray, margin: float
-) -> tuple[np.ndarray, np.ndarray]:
-    """Parameters within ``margin`` of a bound that the gradient pushes them onto.
+def _held(z: np.ndarray, g: np.ndarray, lb: np.ndarray, ub: np.ndarray, margin: float):
+    """Parameters within ``margin`` of a bound that the gradient pushes towards it.
 
-    Returns the mask and the bound each such parameter is sent to (Bertsekas' ε-active
-    set: a parameter near its bound is held there rather than let the curvature step
-    drag it across, which the projection would then cut short).
+    Bertsekas' ε-active set: such a parameter takes a gradient step, which the box
+    stops at the bound, rather than a curvature step that the projection would cut short.
     """
-    low = (z <= lb + margin) & (g > 0)
-    high = (z >= ub - margin) & (g < 0)
-    return low | high, np.where(low, lb, ub)
+    return ((z <= lb + margin) & (g > 0)) | ((z >= ub - margin) & (g < 0))
 
 
 def _cg(
@@ -137,18 +141,18 @@ def _cg(
     return x, count
 
 
-def _dense_step(jac: np.ndarray, g: np.ndarray, free: np.ndarray, mu: float) -> np.ndarray:
-    """The damped Gauss–Newton step on ``free``: (J_FᵀJ_F + μ I) δ_F = −g_F, δ zero elsewhere."""
-    step = np.zeros(len(g))
+def _dense_step(jac: np.ndarray, b: np.ndarray, free: np.ndarray, mu: float) -> np.ndarray:
+    """(J_FᵀJ_F + μ I) δ_F = b_F on ``free`` by Cholesky, δ zero elsewhere."""
+    step = np.zeros(len(b))
     f = np.flatnonzero(free)
     if len(f):
         jf = jac[:, f]
         a = jf.T @ jf
         a[np.diag_indices_from(a)] += mu
         try:
-            step[f] = sl.cho_solve(sl.cho_factor(a), -g[f])
+            step[f] = sl.cho_solve(sl.cho_factor(a), b[f])
         except np.linalg.LinAlgError:  # μ below round-off of a singular JᵀJ: solve it anyway
-            step[f] = np.linalg.lstsq(a, -g[f], rcond=None)[0]
+            step[f] = np.linalg.lstsq(a, b[f], rcond=None)[0]
     return step
 
 
@@ -205,6 +209,7 @@ def gauss_newton(
     mu: float | None = None
     nu = 2.0
     iterations = inner = refusals = 0
+    noise = max(float(tolerance), ROUND_OFF)
     dense = None
     if jacobian is not None:
         dense = jacobian(z)
@@ -221,9 +226,9 @@ def gauss_newton(
             return GaussNewtonResult(
                 "converged: every residual is zero", True, 1, z, iterations, inner
             )
-        if not np.any(projected_gradient(z, g, lb, ub)):
+        if float(np.abs(projected_gradient(z, g, lb, ub)).max(initial=0.0)) <= tolerance * loss:
             return GaussNewtonResult(
-                "converged: no parameter can move (the projected gradient is zero)",
+                f"converged: the projected gradient is below {tolerance:g} of the loss",
                 True,
                 3,
                 z,
@@ -238,23 +243,39 @@ def gauss_newton(
         curvature = float(jg @ jg) / max(float(g @ g), 1e-300)  # JᵀJ along the gradient
         curvature = curvature if curvature > 0 else 1.0
         margin = min(1e-2, float(np.abs(projected_gradient(z, g / curvature, lb, ub)).max()))
-        held, bound = _held(z, g, lb, ub, margin)
+        held = _held(z, g, lb, ub, margin)
         free = ~held
         gf = np.where(free, g, 0.0)
+        free = free.copy()
         if mu is None:
             mu = 1e-3 * curvature
 
         def normal(v, mu=mu, z=z):
             return vjp(z, jvp(z, v)) + mu * v
 
-        if dense is not None:
-            step = _dense_step(dense, gf, free, mu)
-        else:
-            norm = float(np.sqrt(gf @ gf))
-            forcing = min(0.1, np.sqrt(norm / max(np.sqrt(loss), 1e-300)))
-            step, count = _cg(normal, -gf, free, forcing, min(MAX_INNER, int(free.sum())))
-            inner += count
-        trial_z = np.clip(np.where(held, bound, z + step), lb, ub)
+        # the step on the free parameters; one that would cross its bound is sent to the
+        # bound instead, and the others' step solved again with it (a bounded few rounds)
+        capped = np.zeros(len(z))
+        for round_ in range(CAP_ROUNDS + 1):
+            b = -gf
+            if np.any(capped):
+                b = b - vjp(z, jvp(z, capped))
+            if dense is not None:
+                step = _dense_step(dense, b, free, mu)
+            else:
+                norm = float(np.sqrt(np.where(free, b, 0.0) @ np.where(free, b, 0.0)))
+                forcing = min(0.1, np.sqrt(norm / max(np.sqrt(loss), 1e-300)))
+                step, count = _cg(normal, b, free, forcing, min(MAX_INNER, int(free.sum())))
+                inner += count
+            wanted = z + step
+            crossing = free & ((wanted < lb) | (wanted > ub))
+            if round_ == CAP_ROUNDS or not np.any(crossing):
+                break
+            capped[crossing] = np.clip(wanted, lb, ub)[crossing] - z[crossing]
+            free = free & ~crossing
+        # a held parameter takes a damped gradient step, which the box stops at its bound
+        move = np.where(held, -g / (curvature + mu), np.where(free, step, capped))
+        trial_z = np.clip(z + move, lb, ub)
         s = trial_z - z
         js = jvp(z, s)
         predicted = -float(2.0 * (r @ js) + js @ js)  # ‖r‖² − ‖r + J s‖²
@@ -302,6 +323,29 @@ def gauss_newton(
             g = vjp(z, r)
             continue
         refusals += 1
+        if refusals == 1 and float(np.abs(s).max()) <= tolerance * (
+            float(np.abs(z).max()) + tolerance
+        ):
+            residuals(z)  # the products' point again: the last accepted one
+            return GaussNewtonResult(
+                f"converged: the next step was smaller than {tolerance:g} of the parameters",
+                True,
+                2,
+                z,
+                iterations,
+                inner,
+            )
+        if refusals == 1 and trial_r is not None and 0.0 < predicted <= noise * loss:
+            residuals(z)  # the products' point again: the last accepted one
+            return GaussNewtonResult(
+                f"converged: the next step would lower the loss by less than {noise:g} of "
+                "itself, and did not lower it",
+                True,
+                1,
+                z,
+                iterations,
+                inner,
+            )
         if refusals > MAX_REFUSALS or not np.isfinite(mu * nu):
             residuals(z)  # the products' point again: the last accepted one
             return GaussNewtonResult(
