@@ -26,9 +26,9 @@ falls, so the loss never rises between accepted iterates.
 It stops when an accepted step lowers the loss by less than ``tolerance`` of itself
 (or the next step, refused, was predicted to lower it by less than that or its
 round-off),
-when the step becomes smaller than ``tolerance`` of the parameters, when the gradient's
-part that the bounds let through is below ``tolerance`` of the loss (in the scaled
-parameters), at the iteration bound, or after a bounded
+when the step becomes smaller than ``tolerance`` of the parameters, when the gradient
+(but for parameters it pushes against their bound) is below ``tolerance`` of the loss
+(in the scaled parameters), at the iteration bound, or after a bounded
 number of refused steps in a row (μ out of range: no step lowers the loss).
 
 The functions work on the scaled parameters z = p / scale of
@@ -46,7 +46,14 @@ import scipy.linalg as sl
 from ..errors import SolverError
 from .goals import zero_cotangent
 
-__all__ = ["GaussNewtonResult", "gauss_newton", "minimize_design", "projected_gradient"]
+__all__ = [
+    "GaussNewtonResult",
+    "dense_jacobian",
+    "gauss_newton",
+    "minimize_design",
+    "prefers_gauss_newton",
+    "projected_gradient",
+]
 
 #: Refused steps in a row before the method gives up (μ grows at least 2× per refusal).
 MAX_REFUSALS = 40
@@ -74,7 +81,7 @@ class GaussNewtonResult(NamedTuple):
     success : bool
         A convergence test was met (not the iteration bound, not a stall).
     status : int
-        1 converged (loss), 2 converged (step), 3 converged (projected gradient),
+        1 converged (loss), 2 converged (step), 3 converged (gradient),
         0 iteration bound, −1 no step lowers the loss, −2 stopped by the caller.
     z : (P,) float
         The last accepted point (scaled parameters).
@@ -119,7 +126,10 @@ def _cg(
 ) -> tuple[np.ndarray, int]:
     """CG on ``normal(x) = b`` restricted to ``free``; stops at ``forcing``·‖b‖ or ``limit``."""
     x = np.zeros_like(b)
-    r = np.where(free, b, 0.0)
+    size = float(np.abs(np.where(free, b, 0.0)).max(initial=0.0))
+    if not size > 0:
+        return x, 0
+    r = np.where(free, b, 0.0) / size  # (scaled: the squares of a huge gradient do not overflow)
     d = r.copy()
     rr = float(r @ r)
     goal = (forcing**2) * rr
@@ -138,7 +148,7 @@ def _cg(
             break
         d = r + (rr_new / rr) * d
         rr = rr_new
-    return x, count
+    return x * size, count
 
 
 def _dense_step(jac: np.ndarray, b: np.ndarray, free: np.ndarray, mu: float) -> np.ndarray:
@@ -226,9 +236,10 @@ def gauss_newton(
             return GaussNewtonResult(
                 "converged: every residual is zero", True, 1, z, iterations, inner
             )
-        if float(np.abs(projected_gradient(z, g, lb, ub)).max(initial=0.0)) <= tolerance * loss:
+        pushing = np.where(_held(z, g, lb, ub, 0.0), 0.0, g)  # the bounds let it move so
+        if float(np.abs(pushing).max(initial=0.0)) <= tolerance * loss:
             return GaussNewtonResult(
-                f"converged: the projected gradient is below {tolerance:g} of the loss",
+                f"converged: the gradient the bounds let act is below {tolerance:g} of the loss",
                 True,
                 3,
                 z,
@@ -239,9 +250,10 @@ def gauss_newton(
             return GaussNewtonResult(
                 f"iteration limit {max_iterations} reached", False, 0, z, iterations, inner
             )
-        jg = jvp(z, g)
-        curvature = float(jg @ jg) / max(float(g @ g), 1e-300)  # JᵀJ along the gradient
-        curvature = curvature if curvature > 0 else 1.0
+        unit = g / float(np.abs(g).max())  # (scaled: a huge loss's squares do not overflow)
+        jg = jvp(z, unit)
+        curvature = float(jg @ jg) / float(unit @ unit)  # JᵀJ along the gradient
+        curvature = curvature if np.isfinite(curvature) and curvature > 0 else 1.0
         margin = min(1e-2, float(np.abs(projected_gradient(z, g / curvature, lb, ub)).max()))
         held = _held(z, g, lb, ub, margin)
         free = ~held
@@ -323,12 +335,11 @@ def gauss_newton(
             g = vjp(z, r)
             continue
         refusals += 1
-        if refusals == 1 and float(np.abs(s).max()) <= tolerance * (
-            float(np.abs(z).max()) + tolerance
-        ):
+        if refusals == 1 and float(np.abs(s).max()) <= noise * (float(np.abs(z).max()) + noise):
             residuals(z)  # the products' point again: the last accepted one
             return GaussNewtonResult(
-                f"converged: the next step was smaller than {tolerance:g} of the parameters",
+                f"converged: the next step, smaller than {noise:g} of the parameters, did not "
+                "lower the loss (it is flat to round-off there)",
                 True,
                 2,
                 z,
@@ -380,6 +391,28 @@ def dense_jacobian(problem: Any, p: np.ndarray, chunk: int = 128) -> np.ndarray:
             start = stop
         blocks.append(problem._pull(e, cot))
     return np.vstack(blocks) if blocks else np.zeros((0, problem.size))
+
+
+def prefers_gauss_newton(design: Any, model: Any) -> bool:
+    """Whether ``gauss-newton`` is the default method for ``design`` (without constraints).
+
+    Where it measured faster than L-BFGS-B (``benchmarks/bench_optimize.py``): a
+    force-density model (a smooth loss: no spring changes state) whose goals are all sums
+    of squares, with a Jacobian small enough to form (residuals × parameters at most
+    :data:`DENSE_ENTRIES`) or only position goals (shape matching, whose residuals vanish
+    at the optimum, where Gauss–Newton converges fastest). On larger nets with force or
+    length goals that no design meets the truncated inner solves cost more than
+    L-BFGS-B's many cheap iterations.
+    """
+    from .goals import TargetPosition
+
+    goals = design.goals
+    if not goals or not model.is_force_density or not all(g.is_least_squares for g in goals):
+        return False
+    rows = sum(g.n_residuals for g in goals)
+    if rows * design.parameters.size <= DENSE_ENTRIES:
+        return True
+    return all(isinstance(g, TargetPosition) for g in goals)
 
 
 def minimize_design(run: Any, z: np.ndarray, bounds: Any, budget: int, tol: float):

@@ -295,7 +295,7 @@ def optimize(
 def _optimize(model, what, settings, callback, stop, start):
     started = time.perf_counter()
     design = compile_design(model, *what)  # (goals, parameters, constraints)
-    method = settings.method or design.method or _default_method(design)
+    method = settings.method or design.method or _default_method(design, model)
     method = method_name(method, "method")
     if design.constraints and method in ("L-BFGS-B", "least-squares", "gauss-newton"):
         raise ModelError(
@@ -334,8 +334,12 @@ def _optimize(model, what, settings, callback, stop, start):
     return _finish(model, design, problem, run, method, ending, started)
 
 
-def _default_method(design: Design) -> str:
-    return "SLSQP" if design.constraints else "L-BFGS-B"
+def _default_method(design: Design, model: Model) -> str:
+    from .gauss_newton import prefers_gauss_newton
+
+    if design.constraints:
+        return "SLSQP"
+    return "gauss-newton" if prefers_gauss_newton(design, model) else "L-BFGS-B"
 
 
 class _Run:
