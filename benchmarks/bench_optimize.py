@@ -20,13 +20,13 @@ excluded (its optimiser's SciPy call is timed); its final loss is computed by
 funicular from its final force densities. Each goal is weighted 1 / (its item count)
 in jax_fdm (or a mean error per goal, as the published scripts have it), so that both
 minimise the same function. Then funicular (its first-call imports excluded by a short
-warm-up of each method) runs each method until its loss is no higher than jax_fdm's
-final loss: the time to that loss is read from its per-iteration callback
-(``Step.seconds``, from the call of ``optimize``), so it includes compiling the goals
-and the first solve. "never" means the method stopped (converged or at its iteration
-bound) above that loss. NumPy's BLAS runs on one thread for both (threadpoolctl), as
-funicular's optimiser sets it; on a shared machine only the side-by-side ratio of one
-run means anything.
+warm-up of each method) runs each method, and the one it chooses by default, until its
+loss is no higher than jax_fdm's final loss: the time to that loss is read from its
+per-iteration callback (``Step.seconds``, from the call of ``optimize``), so it includes
+compiling the goals and the first solve. "never" means the method stopped (converged or
+at its iteration bound) above that loss. NumPy's BLAS runs on one thread for both
+(threadpoolctl), as funicular's optimiser sets it; on a shared machine only the
+side-by-side ratio of one run means anything.
 
 Run (needs ``pip install 'funicular[bench]'`` for jax_fdm)::
 
@@ -210,16 +210,18 @@ def compare(label, model, goals, jax: dict, methods, shape: bool = False) -> Non
     their_loss, _ = loss_and_gradient(model, goals, q)
     cells = []
     ways = [(m, {"target_start": False}) for m in methods]
+    ways.append(("default", {"target_start": False}))  # the method optimize chooses itself
     if shape:  # funicular's own start for shape goals: the values that balance the target form
         ways.append(("target-form start", {}))
     for method, options in ways:
-        name = None if method == "target-form start" else method
+        name = None if method in ("default", "target-form start") else method
         t, it, result = until(model, goals, name, their_loss, **options)
+        which = f"{result.method}: " if method == "default" else ""
         if t is None:
-            cells.append(f"never (stops at {result.loss:.4g} after {result.iterations} it, "
-                         f"{result.seconds:.2f} s)")  # fmt: skip
+            cells.append(f"{which}never (stops at {result.loss:.4g} after {result.iterations} "
+                         f"it, {result.seconds:.2f} s)")  # fmt: skip
         else:
-            cells.append(f"{t:.2f} s, {it} it (**{seconds / max(t, 1e-9):.1f}×**)")
+            cells.append(f"{which}{t:.2f} s, {it} it (**{seconds / max(t, 1e-9):.1f}×**)")
     if not shape:
         cells.append("—")
     print(
@@ -290,8 +292,8 @@ def main() -> None:
         f"{os.cpu_count()} cores; BLAS on one thread for both"
     )
     head = " | ".join(f"funicular {m}: time to jax_fdm's loss" for m in methods)
-    print(f"| problem | particles | jax_fdm | {head} | target-form start |")
-    print("|---|---|---|" + "---|" * (len(methods) + 1))
+    print(f"| problem | particles | jax_fdm | {head} | funicular's default | target-form start |")
+    print("|---|---|---|" + "---|" * (len(methods) + 2))
     jax = {"max_iterations": 1000, "tol": args.jax_tol}
     with threadpool_limits(1):
         warm_up(methods)
