@@ -283,8 +283,10 @@ class OptimizerOptions(_Options):
 
     Attributes
     ----------
-    method : {"L-BFGS-B", "SLSQP", "trust-constr", "least-squares"} or None
-        Default None: the goals' choice, else L-BFGS-B without constraints and SLSQP with.
+    method : {"L-BFGS-B", "SLSQP", "trust-constr", "least-squares", "gauss-newton"} or None
+        Default None: the goals' choice, else SLSQP with constraints and without them
+        gauss-newton where it suits (see ``design.gauss_newton.prefers_gauss_newton``),
+        else L-BFGS-B.
     max_iterations : int or None
         Bound on optimiser iterations (default None: the goals', else 1000).
     tolerance : float or None

@@ -59,7 +59,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--method",
         type=str.lower,
         choices=["l-bfgs-b", "slsqp", "trust-constr", "least-squares", "gauss-newton"],
-        help="optimiser (default: the goals file's, else L-BFGS-B, or SLSQP with constraints)",
+        help="optimiser (default: the goals file's, else SLSQP with constraints, gauss-newton "
+        "on small or shape-matching force-density designs, L-BFGS-B otherwise)",
     )
     p.add_argument("--max-iterations", type=int, help="iteration bound (default: the goals')")
     p.add_argument("--backend", choices=BACKENDS, help="sparse solver back end")

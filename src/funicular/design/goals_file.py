@@ -6,7 +6,8 @@ Contract (fields are added, never renamed)::
      "parameters": [{"kind": KIND, SELECTION, "min": a, "max": b, "shared": bool}, ...],
      "goals": [{"kind": KIND, SELECTION, "target": ..., "weight": w}, ...],
      "constraints": [{"kind": KIND, SELECTION, "min": a, "max": b}, ...],
-     "optimizer": {"method": "L-BFGS-B" | "SLSQP" | "trust-constr" | "least-squares",
+     "optimizer": {"method": "L-BFGS-B" | "SLSQP" | "trust-constr" | "least-squares"
+                   | "gauss-newton",
                    "max_iterations": N, "tolerance": t}}
 
 A target given as a string names a JSON file in the goals file's folder (or below,

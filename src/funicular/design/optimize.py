@@ -1,7 +1,8 @@
 """Design by goals: find the parameters whose exact equilibrium meets the goals.
 
-:func:`optimize` drives a SciPy optimiser (L-BFGS-B by default; SLSQP or
-trust-constr when there are constraints) over the parameter vector of a
+:func:`optimize` drives an optimiser (L-BFGS-B, or :mod:`~funicular.design.gauss_newton`
+where it suits, by default; SLSQP or trust-constr when there are constraints) over the
+parameter vector of a
 :class:`~funicular.design.problem.DesignProblem`: every evaluation is one forward
 solve warm-started from the last equilibrium, every gradient one adjoint
 back-solve. It reports after each iteration to a callback, stops when asked
@@ -243,8 +244,10 @@ def optimize(
     constraints : list of Constraint, optional
         With a list of goals: hard bounds
         (:class:`~funicular.design.constraints.ForceConstraint` ...).
-    method : {"L-BFGS-B", "SLSQP", "trust-constr", "least-squares"}, optional
-        Default: the goals' choice, else L-BFGS-B without constraints and SLSQP with.
+    method : {"L-BFGS-B", "SLSQP", "trust-constr", "least-squares", "gauss-newton"}, optional
+        Default: the goals' choice, else SLSQP with constraints and without them
+        gauss-newton where it suits (:func:`~funicular.design.gauss_newton.prefers_gauss_newton`),
+        else L-BFGS-B.
         ``least-squares`` (Gauss–Newton with matrix-free Jacobian products) takes
         bounds only and goals that are sums of squares (every kind but load_path).
     max_iterations, tolerance : optional
