@@ -309,7 +309,7 @@ def _optimize(model, what, settings, callback, stop, start):
         for g in design.goals:
             if not g.is_least_squares:
                 raise ModelError(
-                    f"{g.label}: the least-squares method needs every goal to be a sum of "
+                    f"{g.label}: the {method} method needs every goal to be a sum of "
                     "squares, and a load path is not (use L-BFGS-B)"
                 )
     iterations = settings.max_iterations
