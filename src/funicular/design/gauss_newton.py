@@ -258,7 +258,6 @@ def gauss_newton(
         held = _held(z, g, lb, ub, margin)
         free = ~held
         gf = np.where(free, g, 0.0)
-        free = free.copy()
         if mu is None:
             mu = 1e-3 * curvature
 
