@@ -51,7 +51,7 @@ MAX_TOLERANCE = 1e-2
 
 
 #: The optimisers design by goals can run (:class:`OptimizerOptions`, the goals file).
-METHODS = ("L-BFGS-B", "SLSQP", "trust-constr", "least-squares")
+METHODS = ("L-BFGS-B", "SLSQP", "trust-constr", "least-squares", "gauss-newton")
 
 
 def method_name(value: Any, label: str = "'method'") -> str:
@@ -293,8 +293,10 @@ class OptimizerOptions(_Options):
 
     Attributes
     ----------
-    method : {"L-BFGS-B", "SLSQP", "trust-constr", "least-squares"} or None
-        Default None: the goals' choice, else L-BFGS-B without constraints and SLSQP with.
+    method : {"L-BFGS-B", "SLSQP", "trust-constr", "least-squares", "gauss-newton"} or None
+        Default None: the goals' choice, else SLSQP with constraints and without them
+        gauss-newton where it suits (see ``design.gauss_newton.prefers_gauss_newton``),
+        else L-BFGS-B.
     max_iterations : int or None
         Bound on optimiser iterations (default None: the goals', else 1000).
     tolerance : float or None

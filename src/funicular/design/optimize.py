@@ -1,7 +1,8 @@
 """Design by goals: find the parameters whose exact equilibrium meets the goals.
 
-:func:`optimize` drives a SciPy optimiser (L-BFGS-B by default; SLSQP or
-trust-constr when there are constraints) over the parameter vector of a
+:func:`optimize` drives an optimiser (L-BFGS-B, or :mod:`~funicular.design.gauss_newton`
+where it suits, by default; SLSQP or trust-constr when there are constraints) over the
+parameter vector of a
 :class:`~funicular.design.problem.DesignProblem`: every evaluation is one forward
 solve warm-started from the last equilibrium, every gradient one adjoint
 back-solve. It reports after each iteration to a callback, stops when asked
@@ -244,8 +245,10 @@ def optimize(
     constraints : list of Constraint, optional
         With a list of goals: hard bounds
         (:class:`~funicular.design.constraints.ForceConstraint` ...).
-    method : {"L-BFGS-B", "SLSQP", "trust-constr", "least-squares"}, optional
-        Default: the goals' choice, else L-BFGS-B without constraints and SLSQP with.
+    method : {"L-BFGS-B", "SLSQP", "trust-constr", "least-squares", "gauss-newton"}, optional
+        Default: the goals' choice, else SLSQP with constraints and without them
+        gauss-newton where it suits (:func:`~funicular.design.gauss_newton.prefers_gauss_newton`),
+        else L-BFGS-B.
         ``least-squares`` (Gauss–Newton with matrix-free Jacobian products) takes
         bounds only and goals that are sums of squares (every kind but load_path).
     max_iterations, tolerance : optional
@@ -296,18 +299,18 @@ def optimize(
 def _optimize(model, what, settings, callback, stop, start):
     started = time.perf_counter()
     design = compile_design(model, *what)  # (goals, parameters, constraints)
-    method = settings.method or design.method or _default_method(design)
+    method = settings.method or design.method or _default_method(design, model)
     method = method_name(method, "method")
-    if design.constraints and method in ("L-BFGS-B", "least-squares"):
+    if design.constraints and method in ("L-BFGS-B", "least-squares", "gauss-newton"):
         raise ModelError(
             "constraints need a constrained optimiser (SLSQP or trust-constr); "
             f"{method} takes bounds only"
         )
-    if method == "least-squares":
+    if method in ("least-squares", "gauss-newton"):
         for g in design.goals:
             if not g.is_least_squares:
                 raise ModelError(
-                    f"{g.label}: the least-squares method needs every goal to be a sum of "
+                    f"{g.label}: the {method} method needs every goal to be a sum of "
                     "squares, and a load path is not (use L-BFGS-B)"
                 )
     iterations = settings.max_iterations
@@ -352,8 +355,12 @@ def _same_units(design: Design, earlier: Design | None) -> Design:
     return dataclasses.replace(design, goals=[g.with_unit(e.unit) for g, e in pairs])
 
 
-def _default_method(design: Design) -> str:
-    return "SLSQP" if design.constraints else "L-BFGS-B"
+def _default_method(design: Design, model: Model) -> str:
+    from .gauss_newton import prefers_gauss_newton
+
+    if design.constraints:
+        return "SLSQP"
+    return "gauss-newton" if prefers_gauss_newton(design, model) else "L-BFGS-B"
 
 
 class _Run:
@@ -554,6 +561,10 @@ class _Run:
         self.problem.evaluate(self.p(z))
         if method == "least-squares":
             return self._least_squares(z, bounds, budget, tol)
+        if method == "gauss-newton":
+            from .gauss_newton import minimize_design
+
+            return minimize_design(self, z, bounds, budget, tol)
         if method == "L-BFGS-B":
             return so.minimize(
                 self.fun_and_jac,
