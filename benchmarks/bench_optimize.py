@@ -75,8 +75,7 @@ def cable_goals(model, tolerance: float, low: float = 0.1) -> dict:
 def shape_problem(n: int, seed: int = 0):
     model = compression_grid(n)
     rng = np.random.default_rng(seed)
-    target = model.copy()
-    target.springs_force_density = rng.uniform(-3.0, -0.5, model.n_springs)
+    target = model.replace(springs_force_density=rng.uniform(-3.0, -0.5, model.n_springs))
     positions = solve(target).positions
     free = np.flatnonzero(~model.fixed.all(axis=1))
     goals = {
@@ -243,8 +242,7 @@ def warm_up(methods) -> None:
 def elastic(n: int, seed: int = 1) -> None:
     model = grid(n, inset=0, stiffness=100.0)
     rng = np.random.default_rng(seed)
-    target = model.copy()
-    target.springs_rest_lengths = rng.uniform(0.9, 1.1, model.n_springs)
+    target = model.replace(springs_rest_lengths=rng.uniform(0.9, 1.1, model.n_springs))
     positions = solve(target, tolerance=1e-13).positions
     free = np.flatnonzero(~model.fixed.all(axis=1))
     goals = {

@@ -74,7 +74,7 @@ def test_gauss_newton_refuses_constraints_and_a_load_path():
     goals = [*CABLE_GOALS, {"kind": "load_path", "weight": 1e-3}]
     with pytest.raises(
         ModelError,
-        match=r"^goal 2 \(load_path\): the gauss-newton method needs every goal to be a sum "
+        match=r"^goal 3 \(load_path\): the gauss-newton method needs every goal to be a sum "
         r"of squares, and a load path is not \(use L-BFGS-B\)$",
     ):
         optimize(model, _doc(q, goals), method="gauss-newton")

@@ -50,9 +50,8 @@ def test_rosenbrock_reaches_its_minimum_and_the_bounded_one(dense):
 
 def _shape(n: int = 4, seed: int = 3):
     model = compression_grid(n)
-    target = model.copy()
     q = np.random.default_rng(seed).uniform(-3.0, -0.5, model.n_springs)
-    target.springs_force_density = q
+    target = model.replace(springs_force_density=q)
     form = solve(target)
     free = np.flatnonzero(~model.fixed.all(axis=1))
     goals = {
@@ -116,9 +115,15 @@ def test_loss_never_rises_and_bounds_hold(n, low, high):
     history = np.asarray(result.history)
     assert len(losses) == result.iterations > 0
     assert np.all(np.diff(history) <= 0.0), history
-    lbfgsb = optimize(model, goals, method="L-BFGS-B", target_start=False, max_iterations=3000)
     assert result.converged, result.reason
-    assert result.loss <= lbfgsb.loss * (1 + 1e-9)  # as low as L-BFGS-B's 3000 iterations
+    # a minimum under the bounds: L-BFGS-B started there finds nothing lower (the goals'
+    # scales make this net's loss have more than one minimum once cables sit at a bound,
+    # so L-BFGS-B from the drawing may end in another one, lower or higher)
+    polish = optimize(
+        model, goals, method="L-BFGS-B", target_start=False, warm_start=result,
+        max_iterations=3000,
+    )  # fmt: skip
+    assert polish.loss >= result.loss * (1 - 1e-9)
     p = result.parameters
     assert p.min() >= low
     if high is not None:
