@@ -45,7 +45,7 @@ from ..errors import ModelError
 from ._jet import atan2, cross, dot, sqrt, variables
 from .base import psd_part
 
-__all__ = ["ENDS", "Rods", "add_rod", "buckling_mode", "rod_measures"]
+__all__ = ["ENDS", "Rods", "add_rod", "buckling_mode", "place_rod", "rod_measures"]
 
 ENDS = ("free", "pinned", "fork", "clamped")
 """How a rod's end is held: free; pinned (the end particle fixed, free to turn and to
@@ -395,9 +395,11 @@ def add_rod(
         where[p] = beyond
         g = ghost_at(beyond, x[i]) if at_start else ghost_at(x[i], beyond)
         builder.fix(g)
+        phantoms.append((p, g, int(nodes[i]), int(nodes[j])))
         return p, g, 0.5 * h[0 if at_start else -1]
 
-    extra = []
+    extra: list[tuple] = []
+    phantoms: list[tuple] = []
     for at_start, how in ((True, start), (False, end)):
         i = 0 if at_start else len(x) - 1
         if how in ("pinned", "fork", "clamped"):
@@ -430,8 +432,48 @@ def add_rod(
     if natural:
         out.curvature = np.stack(got["curvature"], axis=1)
         out.twist = np.asarray(got["twist"], float)
-    out.nodes, out.ghosts = nodes, ghosts
+    out.nodes, out.ghosts, out.phantoms, out.normal = nodes, ghosts, phantoms, up
     return out
+
+
+def place_rod(model, rod: Rods, centreline: Any, normal: Any = None, tangents: Any = None):
+    """``model`` with ``rod`` (made by :func:`add_rod`) drawn along ``centreline``: its
+    particles there, each frame particle at its arm from its edge's midpoint towards
+    ``normal`` (default the rod's), the fixed edge beyond a fork or clamped end along
+    ``tangents`` (the rod's direction at its start and at its end; default continuing
+    the end edges: what a clamp then holds). The
+    rest shape stays as it was: a start far from it, or the form of supports moved. The
+    element sets ``model`` carries stay with it."""
+    x = np.asarray(centreline, float)
+    if x.shape != (len(rod.nodes), 3) or not np.isfinite(x).all():
+        raise ModelError(
+            f"a rod of {len(rod.nodes)} particles needs {len(rod.nodes)} points (x, y, z), "
+            f"got shape {x.shape}"
+        )
+    up = rod.normal if normal is None else np.asarray(normal, float)
+    arm = float(rod.arm[0, 0])
+    positions = np.array(model.positions, float)
+    positions[rod.nodes] = x
+
+    def ghost(p: np.ndarray, q: np.ndarray) -> np.ndarray:
+        t = (q - p) / np.linalg.norm(q - p)
+        across = up - (up @ t) * t
+        return 0.5 * (p + q) + arm * across / np.linalg.norm(across)
+
+    for i, g in enumerate(rod.ghosts):
+        positions[g] = ghost(x[i], x[i + 1])
+    for p, g, end, inner in rod.phantoms:
+        at_start = end == rod.nodes[0]
+        beyond = 2 * positions[end] - positions[inner]
+        if tangents is not None:
+            t = np.asarray(tangents[0 if at_start else 1], float)
+            step = np.linalg.norm(positions[end] - positions[inner]) / np.linalg.norm(t)
+            beyond = positions[end] + (-step if at_start else step) * t
+        positions[p] = beyond
+        positions[g] = ghost(beyond, positions[end]) if at_start else ghost(positions[end], beyond)
+    from . import _EXTRA, with_elements
+
+    return with_elements(model.replace(positions=positions), *model.__dict__.get(_EXTRA, ()))
 
 
 def buckling_mode(model, positions: np.ndarray) -> tuple[float, np.ndarray]:
