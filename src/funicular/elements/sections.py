@@ -4,9 +4,8 @@ Axis 1 is the rod frame's m1 (the direction to its frame particle), axis 2 is m2
 rectangle of width ``b`` along m1 and depth ``h`` along m2 bends about m1 with
 I1 = b h³ / 12 (the easy way for a lath laid flat, b > h) and about m2 with h b³ / 12.
 An I-section has its flanges (width ``b``) along m1 and its web along m2: it is strong
-about m1. Torsion constants: Saint-Venant's series for a rectangle (Roark, to 4 digits
-of the exact), 2I for a round tube (exact), Σ b t³ / 3 of its plates for an open
-I-section.
+about m1. Torsion constants: Saint-Venant's series for a rectangle (summed to
+round-off), 2I for a round tube (exact), Σ b t³ / 3 of its plates for an open I-section.
 
 >>> s = rectangle(E=10e9, G=0.6e9, b=0.05, h=0.01)
 >>> round(s.EI1, 3), round(s.EI2, 1), s.EA
@@ -89,8 +88,9 @@ def rectangle(*, E: float, G: float, b: float, h: float) -> Section:
     """A solid rectangle, ``b`` along axis 1, ``h`` along axis 2."""
     _positive(E=E, G=G, b=b, h=h)
     long, short = max(b, h), min(b, h)
-    r = short / long
-    J = long * short**3 * (1.0 / 3.0 - 0.21 * r * (1.0 - r**4 / 12.0))
+    odd = range(1, 60, 2)  # terms fall as 1/n⁵: 30 reach round-off
+    series = sum(math.tanh(n * math.pi * long / (2 * short)) / n**5 for n in odd)
+    J = long * short**3 / 3.0 * (1.0 - 192.0 * short / (math.pi**5 * long) * series)
     return Section(E, G, b * h, b * h**3 / 12.0, h * b**3 / 12.0, J, h / 2.0, b / 2.0)
 
 
