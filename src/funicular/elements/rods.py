@@ -298,6 +298,7 @@ def add_rod(
     start: str = "free",
     end: str = "free",
     natural: bool = False,
+    shared: dict[int, int] | None = None,
 ) -> Rods:
     """Add a rod along ``points`` to ``builder``: its particles, centreline springs, frame
     particles and supports; return its elements (add them with ``with_elements``).
@@ -320,6 +321,9 @@ def add_rod(
     natural : bool
         True: the drawn shape is the rest shape (rest curvature and twist from it);
         False: the rest shape is straight and untwisted.
+    shared : dict of int to int, optional
+        Points that are particles already in ``builder`` (another rod's, where two rods
+        cross): point index to particle index. Such a point takes no mass here.
 
     Raises
     ------
@@ -348,8 +352,18 @@ def add_rod(
     if (np.einsum("ij,ij->i", tangents[1:], tangents[:-1]) <= -0.5).any():
         raise ModelError("a rod may not fold back on itself (a turn of more than 120°)")
     masses = np.broadcast_to(np.asarray(mass, float), (len(x),))
+    shared = {} if shared is None else dict(shared)
+    for i, particle in shared.items():
+        if not (0 <= i < len(x)) or not (0 <= particle < builder.n_particles):
+            raise ModelError(
+                f"rod point {i} cannot share particle {particle}: the rod has {len(x)} "
+                f"points and the builder {builder.n_particles} particles"
+            )
     nodes = np.array(
-        [builder.add_particle(p, mass=float(w)) for p, w in zip(x, masses, strict=True)]
+        [
+            shared[i] if i in shared else builder.add_particle(p, mass=float(w))
+            for i, (p, w) in enumerate(zip(x, masses, strict=True))
+        ]
     )
     where = dict(zip(nodes.tolist(), x, strict=True))  # each new particle's position
     for i in range(len(x) - 1):
@@ -433,6 +447,7 @@ def add_rod(
         out.curvature = np.stack(got["curvature"], axis=1)
         out.twist = np.asarray(got["twist"], float)
     out.nodes, out.ghosts, out.phantoms, out.normal = nodes, ghosts, phantoms, up
+    out.rest = where  # the particles' drawn positions, by index
     return out
 
 
