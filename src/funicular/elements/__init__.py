@@ -8,8 +8,9 @@ the :class:`~funicular.elements.base.ElementSet` protocol. Today's kinds:
 - :mod:`~funicular.elements.force_density` — members whose force is q·l.
 
 (Rods that bend and twist, with their sections and joints, are
-:mod:`~funicular.elements.rods`, ``docs/elements.md``.) The first two live in the model's spring table (the file's ``springs`` block) and are handed out
-as views per kind. A kind of one's own joins a model with :func:`with_elements`; the
+:mod:`~funicular.elements.rods`, ``docs/elements.md``.) The first two live in the
+model's spring table (the file's ``springs`` block) and are handed out as views per
+kind. A kind of one's own joins a model with :func:`with_elements`; the
 static solver, the structure's sparsity pattern and the analysis take it from there
 (``docs/extending.md`` shows one).
 
