@@ -215,3 +215,53 @@ def joint(
     return Joints(
         particles[None], stiffness, turn_k, np.array([float(v[0]) for v in measures]), (kind,)
     )
+
+
+def joints_from_entries(entries: Any) -> Joints:
+    """The ``joints`` block of a model file: one object per joint with its ``particles``
+    (6), ``kind``, ``stiffness``, ``turn`` and ``rest`` (3: the tilts and the angle).
+
+    Raises
+    ------
+    ModelError
+        Naming the entry: not an object, a missing or bad value.
+    """
+    from .rods import _numbers_of, _particles_of
+
+    if not isinstance(entries, list):
+        raise ModelError(f"'joints' must be a list, got {type(entries).__name__}")
+    particles, kinds, stiffness, turn, rest = [], [], [], [], []
+    for j, entry in enumerate(entries):
+        what = f"joint {j}"
+        if not isinstance(entry, dict):
+            raise ModelError(f"{what}: must be an object, got {type(entry).__name__}")
+        for key in ("kind", "stiffness", "turn", "rest"):
+            if key not in entry:
+                raise ModelError(f"{what}: {key!r} is missing")
+        particles.append(_particles_of(entry, 6, what))
+        kinds.append(entry["kind"] if isinstance(entry["kind"], str) else repr(entry["kind"]))
+        stiffness.append(_numbers_of(entry, "stiffness", 1, what))
+        turn.append(_numbers_of(entry, "turn", 1, what))
+        rest.append(_numbers_of(entry, "rest", 3, what))
+    m = len(entries)
+    return Joints(
+        np.array(particles, np.int64).reshape(m, 6),
+        np.array(stiffness, float),
+        np.array(turn, float),
+        np.array(rest, float).reshape(m, 3),
+        kinds,
+    )
+
+
+def joints_entries(joints: Joints) -> list[dict[str, Any]]:
+    """``joints`` as the model file's ``joints`` block."""
+    return [
+        {
+            "particles": joints.particles[j].tolist(),
+            "kind": joints.kinds[j],
+            "stiffness": float(joints.stiffness[j]),
+            "turn": float(joints.turn[j]),
+            "rest": joints.rest[j].tolist(),
+        }
+        for j in range(len(joints))
+    ]

@@ -508,3 +508,122 @@ def buckling_mode(model, positions: np.ndarray) -> tuple[float, np.ndarray]:
     mode[problem.free] = vectors[:, 0]
     mode /= mode[np.argmax(np.abs(mode))]
     return float(values[0]), mode.reshape(x.shape)
+
+
+# ------------------------------------------------------------------ the model file
+_ENTRY = {"EI": 2, "GJ": 1, "length": 1, "curvature": 4, "twist": 1, "hold": 2, "arm": 2}
+_OPTIONAL = {"curvature", "twist", "hold", "arm"}
+
+
+def _numbers_of(entry: dict, key: str, size: int, what: str) -> Any:
+    from .._validate import number
+
+    value = entry[key]
+    if size == 1:
+        return number(value, f"{what}: {key!r}")
+    if not isinstance(value, list) or len(value) != size:
+        raise ModelError(f"{what}: {key!r} must be {size} finite numbers, got {value!r}"[:200])
+    return [number(v, f"{what}: {key!r}") for v in value]
+
+
+def _particles_of(entry: dict, size: int, what: str) -> list[int]:
+    from .._validate import index
+
+    value = entry.get("particles")
+    if not isinstance(value, list) or len(value) != size:
+        raise ModelError(f"{what}: 'particles' must be {size} particle indices"[:200])
+    return [index(v, f"{what}: particle") for v in value]
+
+
+def rods_from_entries(entries: Any) -> Rods:
+    """The ``rods`` block of a model file as a set: one object per element with its
+    ``particles`` (5), ``EI`` (2), ``GJ``, ``length`` and optionally ``curvature`` (4),
+    ``twist``, ``hold`` (2), ``arm`` (2), ``modulus`` (2).
+
+    Raises
+    ------
+    ModelError
+        Naming the entry: not an object, a missing or bad value.
+    """
+    if not isinstance(entries, list):
+        raise ModelError(f"'rods' must be a list, got {type(entries).__name__}")
+    columns: dict[str, list] = {"particles": [], "modulus": [], **{k: [] for k in _ENTRY}}
+    for j, entry in enumerate(entries):
+        what = f"rod element {j}"
+        if not isinstance(entry, dict):
+            raise ModelError(f"{what}: must be an object, got {type(entry).__name__}")
+        unknown = sorted(set(entry) - {"particles", "modulus", *_ENTRY})
+        if unknown:
+            raise ModelError(f"{what}: unknown attribute {unknown[0]!r}"[:200])
+        columns["particles"].append(_particles_of(entry, 5, what))
+        for key, size in _ENTRY.items():
+            if key not in entry:
+                if key in _OPTIONAL:
+                    columns[key].append(None)
+                    continue
+                raise ModelError(f"{what}: {key!r} is missing")
+            columns[key].append(_numbers_of(entry, key, size, what))
+        modulus = entry.get("modulus")
+        columns["modulus"].append(
+            [np.nan, np.nan] if modulus is None else _numbers_of(entry, "modulus", 2, what)
+        )
+    defaults = {"curvature": [0.0] * 4, "twist": 0.0, "hold": [0.0, 0.0], "arm": [1.0, 1.0]}
+    values = {
+        k: [defaults[k] if v is None else v for v in columns[k]] for k in (*_ENTRY, "modulus")
+    }
+    m = len(entries)
+    shaped = {}
+    for k, v in values.items():
+        size = _ENTRY.get(k, 2)
+        shaped[k] = np.array(v, float).reshape((m, size) if size > 1 else (m,))
+    return Rods(np.array(columns["particles"], np.int64).reshape(m, 5), **shaped)
+
+
+def rods_entries(rods: Rods) -> list[dict[str, Any]]:
+    """``rods`` as the model file's ``rods`` block (:func:`rods_from_entries` reads it)."""
+    out = []
+    for j in range(len(rods)):
+        entry: dict[str, Any] = {
+            "particles": rods.particles[j].tolist(),
+            "EI": rods.EI[j].tolist(),
+            "GJ": float(rods.GJ[j]),
+            "length": float(rods.length[j]),
+            "curvature": rods.curvature[j].tolist(),
+            "twist": float(rods.twist[j]),
+            "hold": rods.hold[j].tolist(),
+            "arm": rods.arm[j].tolist(),
+        }
+        if not np.isnan(rods.modulus[j]).any():
+            entry["modulus"] = rods.modulus[j].tolist()
+        out.append(entry)
+    return out
+
+
+def file_blocks(model) -> dict[str, list]:
+    """The model file's ``rods`` and ``joints`` blocks of ``model``'s added sets (empty
+    where it has none)."""
+    from . import _EXTRA
+    from .joints import Joints, joints_entries
+
+    sets = model.__dict__.get(_EXTRA, ())
+    rods = [s for s in sets if isinstance(s, Rods)]
+    joints = [s for s in sets if isinstance(s, Joints)]
+    out: dict[str, list] = {}
+    if rods:
+        out["rods"] = rods_entries(Rods.concatenate(*rods))
+    if joints:
+        out["joints"] = joints_entries(Joints.concatenate(*joints))
+    return out
+
+
+def with_file_blocks(model, doc: dict):
+    """``model`` with the rods and joints of a model document's optional blocks."""
+    from . import with_elements
+    from .joints import joints_from_entries
+
+    sets = []
+    if "rods" in doc:
+        sets.append(rods_from_entries(doc["rods"]))
+    if "joints" in doc:
+        sets.append(joints_from_entries(doc["joints"]))
+    return with_elements(model, *sets)

@@ -123,6 +123,10 @@ def model_document(model: Model) -> dict[str, Any]:
     }
     if model.faces:
         doc["faces"] = [list(f) for f in model.faces]
+    if model.__dict__.get("_extra_elements"):  # optional blocks: rods that bend, joints
+        from ..elements.rods import file_blocks
+
+        doc.update(file_blocks(model))
     return doc
 
 
@@ -181,7 +185,12 @@ def model_from_document(doc: Any) -> Model:
     arguments: dict[str, Any] = {}
     for step in _STEPS:
         arguments.update(step(doc, arguments))
-    return Model(**arguments)
+    model = Model(**arguments)
+    if "rods" in doc or "joints" in doc:  # optional blocks: rods that bend, their joints
+        from ..elements.rods import with_file_blocks
+
+        model = with_file_blocks(model, doc)
+    return model
 
 
 def _header(doc: dict[str, Any], _: dict[str, Any]) -> dict[str, Any]:
