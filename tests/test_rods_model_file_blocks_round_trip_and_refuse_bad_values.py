@@ -133,3 +133,28 @@ def test_the_command_line_refuses_a_bad_rod_with_exit_2_and_writes_nothing(tmp_p
     assert run.stderr.strip().splitlines()[-1].endswith("rod element 1: GJ must be >= 0, got -3.0")
     assert "Traceback" not in run.stderr and len(run.stderr.strip().splitlines()) == 1
     assert not out.exists()
+
+
+def test_the_solve_command_reports_each_rods_moments_torque_and_stress(tmp_path):
+    model = crossed_laths()
+    path, out = tmp_path / "laths.json", tmp_path / "result.json"
+    write_model(path, model)
+    run = subprocess.run(
+        [sys.executable, "-m", "funicular", "solve", str(path), "-o", str(out)],
+        capture_output=True,
+        text=True,
+        env=os.environ,
+        timeout=300,
+    )
+    assert run.returncode == 0, run.stderr
+    doc = json.loads(out.read_text())
+    x = np.array([p["position"] for p in doc["particles"]])
+    rods = [s for s in element_sets(model) if s.kind == "rod"]
+    moments = np.vstack([r.moments(x) for r in rods])
+    stresses = np.concatenate([r.stresses(x) for r in rods])
+    np.testing.assert_allclose([r["moments"] for r in doc["rods"]], moments[:, :2], rtol=1e-12)
+    np.testing.assert_allclose([r["torque"] for r in doc["rods"]], moments[:, 2], rtol=1e-12)
+    np.testing.assert_allclose([r["stress"] for r in doc["rods"]], stresses, rtol=1e-12)
+    joints = [s for s in element_sets(model) if s.kind == "joint"][0]
+    assert [j["moment"] for j in doc["joints"]] == joints.moments(x).tolist()
+    assert np.abs(moments).max() > 0  # the laths bend

@@ -627,3 +627,31 @@ def with_file_blocks(model, doc: dict):
     if "joints" in doc:
         sets.append(joints_from_entries(doc["joints"]))
     return with_elements(model, *sets)
+
+
+def member_report(model, positions: np.ndarray) -> dict[str, list]:
+    """The result file's ``rods`` and ``joints`` blocks at ``positions``: each rod
+    element's ``moments`` (about m1 and m2), ``torque`` and ``stress`` (None without a
+    section), each joint's ``moment`` about its normal; in the model file's order."""
+    from . import _EXTRA
+    from .joints import Joints
+
+    sets = model.__dict__.get(_EXTRA, ())
+    rods = [s for s in sets if isinstance(s, Rods)]
+    joints = [s for s in sets if isinstance(s, Joints)]
+    out: dict[str, list] = {}
+    if rods:
+        together = Rods.concatenate(*rods)
+        moments, stresses = together.moments(positions), together.stresses(positions)
+        out["rods"] = [
+            {
+                "moments": m[:2].tolist(),
+                "torque": float(m[2]),
+                "stress": None if np.isnan(s) else float(s),
+            }
+            for m, s in zip(moments, stresses, strict=True)
+        ]
+    if joints:
+        moments = Joints.concatenate(*joints).moments(positions)
+        out["joints"] = [{"moment": float(m)} for m in moments]
+    return out

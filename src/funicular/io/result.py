@@ -8,6 +8,8 @@ Contract (fields are added, never renamed)::
      "relative_residual": float,   # residual / total applied load
      "particles": [{"position": [x, y, z], "reaction": [rx, ry, rz]}, ...],
      "springs": [{"force": f, "length": l, "state": "tension"|"compression"|"slack"}, ...],
+     "rods": [{"moments": [M1, M2], "torque": T, "stress": s}, ...],  # where there are
+     "joints": [{"moment": M}, ...],                                   # (docs/elements.md)
      "reason": str, "stable": bool, "stability": str, "energy": float,
      "least_energy": bool,         # the answer is provably the equilibrium of least energy
      "stopped_by": str, "seconds": float, "backend": str, ...   # the rest of the report
@@ -149,6 +151,10 @@ def result_document(model: Model, result: Any, **extra: Any) -> dict[str, Any]:
             forces.tolist(), np.asarray(result.lengths).tolist(), states, strict=True
         )
     ]
+    if model.__dict__.get("_extra_elements"):  # rods and joints: moments, torque, stress
+        from ..elements.rods import member_report
+
+        doc.update(member_report(model, positions))
     doc.update(extra)
     doc["model"] = model_document(model)
     return doc
