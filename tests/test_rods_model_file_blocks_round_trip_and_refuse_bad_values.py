@@ -74,6 +74,17 @@ def test_a_file_without_the_blocks_reads_as_before(tmp_path):
     assert [s.kind for s in element_sets(read_model(path))] == ["spring"]
 
 
+def solve_command(path, out) -> subprocess.CompletedProcess:
+    """``funicular solve path -o out`` as a user runs it."""
+    return subprocess.run(
+        [sys.executable, "-m", "funicular", "solve", str(path), "-o", str(out)],
+        capture_output=True,
+        text=True,
+        env=os.environ,
+        timeout=300,
+    )
+
+
 def spoiled(tmp_path, block: str, j: int, key: str, value):
     doc = model_document(crossed_laths())
     doc[block][j][key] = value
@@ -122,13 +133,7 @@ def test_a_bad_value_is_refused_naming_the_element(tmp_path, block, j, key, valu
 def test_the_command_line_refuses_a_bad_rod_with_exit_2_and_writes_nothing(tmp_path):
     path = spoiled(tmp_path, "rods", 1, "GJ", -3.0)
     out = tmp_path / "result.json"
-    run = subprocess.run(
-        [sys.executable, "-m", "funicular", "solve", str(path), "-o", str(out)],
-        capture_output=True,
-        text=True,
-        env=os.environ,
-        timeout=300,
-    )
+    run = solve_command(path, out)
     assert run.returncode == 2
     assert run.stderr.strip().splitlines()[-1].endswith("rod element 1: GJ must be >= 0, got -3.0")
     assert "Traceback" not in run.stderr and len(run.stderr.strip().splitlines()) == 1
@@ -139,13 +144,7 @@ def test_the_solve_command_reports_each_rods_moments_torque_and_stress(tmp_path)
     model = crossed_laths()
     path, out = tmp_path / "laths.json", tmp_path / "result.json"
     write_model(path, model)
-    run = subprocess.run(
-        [sys.executable, "-m", "funicular", "solve", str(path), "-o", str(out)],
-        capture_output=True,
-        text=True,
-        env=os.environ,
-        timeout=300,
-    )
+    run = solve_command(path, out)
     assert run.returncode == 0, run.stderr
     doc = json.loads(out.read_text())
     x = np.array([p["position"] for p in doc["particles"]])
