@@ -43,6 +43,7 @@ from .paper import (
     gridshell,
     three_bar,
 )
+from .rods import arch_with_bending, bent_strip, cantilever
 
 __all__ = [
     "EXAMPLES",
@@ -117,6 +118,13 @@ EXAMPLES: dict[str, tuple[Callable[..., Model], str, dict[str, Any]]] = {
     "compression-grid": (
         compression_grid,
         "a force-density grid held along its edge, standing up in compression",
+        {},
+    ),
+    "cantilever": (cantilever, "a clamped rod under a dead tip load: the elastica", {}),
+    "bent-strip": (bent_strip, "a strip whose clamped ends are pushed together", {}),
+    "arch-with-bending": (
+        arch_with_bending,
+        "a catenary arch given bending stiffness, loaded off its funicular",
         {},
     ),
 }
