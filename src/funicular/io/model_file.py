@@ -128,6 +128,10 @@ def model_document(model: Model) -> dict[str, Any]:
     if model.faces:
         doc["faces"] = [list(f) for f in model.faces]
     doc.update(_element_entries(model))
+    if model.__dict__.get("_extra_elements"):  # optional blocks: rods that bend, joints
+        from ..elements.rods import file_blocks
+
+        doc.update(file_blocks(model))
     return doc
 
 
@@ -186,7 +190,12 @@ def model_from_document(doc: Any) -> Model:
     arguments: dict[str, Any] = {}
     for step in _STEPS:
         arguments.update(step(doc, arguments))
-    return _element_blocks(doc, Model(**arguments))
+    model = _element_blocks(doc, Model(**arguments))
+    if "rods" in doc or "joints" in doc:  # optional blocks: rods that bend, their joints
+        from ..elements.rods import with_file_blocks
+
+        model = with_file_blocks(model, doc)
+    return model
 
 
 def _element_blocks(doc: dict[str, Any], model: Model) -> Model:
