@@ -486,9 +486,7 @@ def place_rod(model, rod: Rods, centreline: Any, normal: Any = None, tangents: A
             beyond = positions[end] + (-step if at_start else step) * t
         positions[p] = beyond
         positions[g] = ghost(beyond, positions[end]) if at_start else ghost(positions[end], beyond)
-    from . import _EXTRA, with_elements
-
-    return with_elements(model.replace(positions=positions), *model.__dict__.get(_EXTRA, ()))
+    return model.replace(positions=positions)  # it carries the rods and joints
 
 
 def buckling_mode(model, positions: np.ndarray) -> tuple[float, np.ndarray]:
@@ -596,62 +594,4 @@ def rods_entries(rods: Rods) -> list[dict[str, Any]]:
         if not np.isnan(rods.modulus[j]).any():
             entry["modulus"] = rods.modulus[j].tolist()
         out.append(entry)
-    return out
-
-
-def file_blocks(model) -> dict[str, list]:
-    """The model file's ``rods`` and ``joints`` blocks of ``model``'s added sets (empty
-    where it has none)."""
-    from . import _EXTRA
-    from .joints import Joints, joints_entries
-
-    sets = model.__dict__.get(_EXTRA, ())
-    rods = [s for s in sets if isinstance(s, Rods)]
-    joints = [s for s in sets if isinstance(s, Joints)]
-    out: dict[str, list] = {}
-    if rods:
-        out["rods"] = rods_entries(Rods.concatenate(*rods))
-    if joints:
-        out["joints"] = joints_entries(Joints.concatenate(*joints))
-    return out
-
-
-def with_file_blocks(model, doc: dict):
-    """``model`` with the rods and joints of a model document's optional blocks."""
-    from . import with_elements
-    from .joints import joints_from_entries
-
-    sets = []
-    if "rods" in doc:
-        sets.append(rods_from_entries(doc["rods"]))
-    if "joints" in doc:
-        sets.append(joints_from_entries(doc["joints"]))
-    return with_elements(model, *sets)
-
-
-def member_report(model, positions: np.ndarray) -> dict[str, list]:
-    """The result file's ``rods`` and ``joints`` blocks at ``positions``: each rod
-    element's ``moments`` (about m1 and m2), ``torque`` and ``stress`` (None without a
-    section), each joint's ``moment`` about its normal; in the model file's order."""
-    from . import _EXTRA
-    from .joints import Joints
-
-    sets = model.__dict__.get(_EXTRA, ())
-    rods = [s for s in sets if isinstance(s, Rods)]
-    joints = [s for s in sets if isinstance(s, Joints)]
-    out: dict[str, list] = {}
-    if rods:
-        together = Rods.concatenate(*rods)
-        moments, stresses = together.moments(positions), together.stresses(positions)
-        out["rods"] = [
-            {
-                "moments": m[:2].tolist(),
-                "torque": float(m[2]),
-                "stress": None if np.isnan(s) else float(s),
-            }
-            for m, s in zip(moments, stresses, strict=True)
-        ]
-    if joints:
-        moments = Joints.concatenate(*joints).moments(positions)
-        out["joints"] = [{"moment": float(m)} for m in moments]
     return out

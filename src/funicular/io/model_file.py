@@ -129,7 +129,7 @@ def model_document(model: Model) -> dict[str, Any]:
         doc["faces"] = [list(f) for f in model.faces]
     doc.update(_element_entries(model))
     if model.__dict__.get("_extra_elements"):  # optional blocks: rods that bend, joints
-        from ..elements.rods import file_blocks
+        from ..elements.rod_blocks import file_blocks
 
         doc.update(file_blocks(model))
     return doc
@@ -192,7 +192,7 @@ def model_from_document(doc: Any) -> Model:
         arguments.update(step(doc, arguments))
     model = _element_blocks(doc, Model(**arguments))
     if "rods" in doc or "joints" in doc:  # optional blocks: rods that bend, their joints
-        from ..elements.rods import with_file_blocks
+        from ..elements.rod_blocks import with_file_blocks
 
         model = with_file_blocks(model, doc)
     return model

@@ -157,7 +157,7 @@ def result_document(model: Model, result: Any, **extra: Any) -> dict[str, Any]:
     ]
     doc.update(_element_results(model, positions, report.get("link_forces")))
     if model.__dict__.get("_extra_elements"):  # rods and joints: moments, torque, stress
-        from ..elements.rods import member_report
+        from ..elements.rod_blocks import member_report
 
         doc.update(member_report(model, positions))
     doc.update(extra)
