@@ -181,3 +181,31 @@ def test_solvers_that_cannot_hold_links_refuse_them_by_name():
         "are held by the static solver only (solve the model, or replace the links by stiff "
         "springs)"
     )
+
+
+def test_a_rod_is_drawn_once_along_its_centreline_with_its_moments(tmp_path):
+    import ezdxf
+
+    from funicular import ModelBuilder
+    from funicular.elements.rods import add_rod
+    from funicular.io.dxf import xdata_dict
+
+    b = ModelBuilder()
+    rod = add_rod(b, [[0.1 * i, 0, 0] for i in range(11)], EI=1.0, GJ=1.0, EA=1e4, start="clamped")
+    b.add_load(rod.nodes[-1], [0, 0, -0.1])
+    model = with_elements(b.build(), rod)
+    x = solve(model).positions
+    export("dxf", tmp_path / "rod.dxf", model, x)
+    drawn = list(ezdxf.readfile(tmp_path / "rod.dxf").modelspace().query("POLYLINE"))
+    assert {e.dxf.layer for e in drawn} == {"rod"}
+    edges = [
+        tuple(sorted((tuple(a.dxf.location), tuple(b.dxf.location))))
+        for e in drawn
+        for a, b in zip(list(e.vertices)[:-1], list(e.vertices)[1:], strict=True)
+    ]
+    # every centreline edge once (the clamp's phantom particle behind the start included)
+    assert len(edges) == len(set(edges)) == len(rod) + 1
+    # the clamp's moment is the tip load times the lever arm (statics of the whole beam)
+    root = xdata_dict(drawn[0])
+    lever = x[rod.nodes[-1], 0] - x[rod.nodes[1], 0]
+    assert abs(root["M1"]) + abs(root["M2"]) == pytest.approx(0.1 * lever, rel=0.05)

@@ -252,6 +252,30 @@ class Rods:
         m = self.moments(x)
         return np.hypot(m[:, 0], m[:, 1])
 
+    def polylines(self, x: np.ndarray) -> list:
+        """What the drawing exports write (:func:`funicular.elements.polylines`): each
+        element from its vertex x_i to x_{i+1} (from x_{i-1} where no element draws that edge),
+        so that
+        every centreline edge is drawn once, with the vertex's moments ``M1``, ``M2``, its
+        ``torque`` and ``stress`` (where the section gives one) as attributes; the frame
+        particles are not drawn."""
+        from .base import Polyline
+
+        p = self.particles
+        moments, stresses = self.moments(x), self.stresses(x)
+        ahead = {(int(a), int(b)) for a, b in p[:, 1:3]}  # the edges drawn from a vertex
+        lines = []
+        for j in range(len(self)):
+            starts = (int(p[j, 0]), int(p[j, 1])) not in ahead  # no element draws x_{i-1}–x_i
+            path = p[j, :3] if starts else p[j, 1:3]
+            report = [("M1", moments[j, 0]), ("M2", moments[j, 1]), ("torque", moments[j, 2])]
+            if not np.isnan(stresses[j]):
+                report.append(("stress", stresses[j]))
+            force = float(np.hypot(moments[j, 0], moments[j, 1]))
+            pairs = self.attributes(j) + [(k, float(v)) for k, v in report]
+            lines.append(Polyline(self.kind, j, path, force, pairs))
+        return lines
+
     def scaled(self, factor: float) -> Rods:
         """The rods with EI, GJ and the holds times ``factor``."""
         out = Rods(self.particles, **{f: getattr(self, f) for f in _FIELDS})
