@@ -254,11 +254,10 @@ class Rods:
 
     def polylines(self, x: np.ndarray) -> list:
         """What the drawing exports write (:func:`funicular.elements.polylines`): each
-        element from its vertex x_i to x_{i+1} (from x_{i-1} where no element draws that edge),
-        so that
-        every centreline edge is drawn once, with the vertex's moments ``M1``, ``M2``, its
-        ``torque`` and ``stress`` (where the section gives one) as attributes; the frame
-        particles are not drawn."""
+        element from its vertex x_i to x_{i+1} (from x_{i-1} where no element draws that
+        edge), so that every centreline edge is drawn once, with the vertex's moments
+        ``M1``, ``M2``, its ``torque`` and ``stress`` (where the section gives one) as
+        attributes; the frame particles are not drawn."""
         from .base import Polyline
 
         p = self.particles
