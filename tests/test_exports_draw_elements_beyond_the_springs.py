@@ -209,3 +209,21 @@ def test_a_rod_is_drawn_once_along_its_centreline_with_its_moments(tmp_path):
     root = xdata_dict(drawn[0])
     lever = x[rod.nodes[-1], 0] - x[rod.nodes[1], 0]
     assert abs(root["M1"]) + abs(root["M2"]) == pytest.approx(0.1 * lever, rel=0.05)
+
+
+def test_the_determinacy_line_says_it_counts_springs_only():
+    from funicular.statics.determinacy import determinacy_summary
+
+    model, _, x = bent_chain()
+    line, warning = determinacy_summary(model, x)
+    assert line.endswith("; springs only: the model's 3 'angle_spring' elements also hold it")
+    assert warning == ""  # no mechanism warning from a count that leaves them out
+
+
+def test_the_summary_has_a_line_per_kind_beyond_the_springs():
+    from funicular.commands._common import format_summary
+
+    model, angles, x = bent_chain()
+    lines = format_summary(model, solve(model)).splitlines()
+    largest = float(np.abs(angles.member_forces(x)).max())
+    assert f"angle_spring elements: 3; largest force {largest:.6g} kN" in lines

@@ -253,6 +253,30 @@ class Progress:
             self.stream.flush()
 
 
+def _beyond_lines(model: Model, x: np.ndarray, units: dict) -> list[str]:
+    """One line per kind of element beyond the spring table (rigid links have their own):
+    how many, and the largest of what each reports (its ``reports`` attribute: ``"force"``
+    unless a kind says ``"moment"``, as rods, hinges and joints do), in the model's units."""
+    from ..elements import element_sets, general_sets
+
+    found: dict[tuple[str, str], list[np.ndarray]] = {}
+    for s in general_sets(element_sets(model)):
+        if not getattr(s, "constraint", False):
+            what = getattr(s, "reports", "force")  # what its member_forces are
+            with np.errstate(invalid="ignore", divide="ignore"):
+                found.setdefault((s.kind, what), []).append(np.asarray(s.member_forces(x), float))
+    moment = "·".join(u for u in (units.get("force", ""), units.get("length", "")) if u)
+    out = []
+    for (kind, what), parts in found.items():
+        values = np.abs(np.concatenate(parts))
+        unit = moment if what == "moment" else units.get("force", "")
+        out.append(
+            f"{kind} elements: {len(values)}; largest {what} "
+            f"{np.nanmax(values, initial=0.0):.6g} {unit}".rstrip()
+        )
+    return out
+
+
 def format_summary(model: Model, result) -> str:
     """A few lines an engineer reads first."""
     from ..solvers.static import within_bound
@@ -287,6 +311,7 @@ def format_summary(model: Model, result) -> str:
             f"max compression {max(0.0, -n.min(initial=0.0)):.6g} {force_unit}; lengths "
             f"held to {result.report.link_error:.1e} relative",
         )
+    lines[-1:-1] = _beyond_lines(model, result.positions, model.units)
     if getattr(result, "least_energy", False):
         lines.insert(
             3,

@@ -196,6 +196,7 @@ class Hinges:
     """
 
     kind: ClassVar[str] = "hinge"
+    reports = "moment"  # what member_forces gives (the command line's summary)
     file_block: ClassVar[str] = "hinges"
     arity: ClassVar[int] = 4
     convex: ClassVar[bool] = False

@@ -65,6 +65,7 @@ class Joints:
     """
 
     kind = "joint"
+    reports = "moment"  # what member_forces gives (the command line's summary)
     file_block = "joints"
     arity = 6
     convex = False

@@ -132,6 +132,7 @@ class Rods:
     """
 
     kind = "rod"
+    reports = "moment"  # what member_forces gives (the command line's summary)
     file_block = "rods"
     arity = 5
     convex = False

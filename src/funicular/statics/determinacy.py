@@ -435,6 +435,15 @@ def determinacy_summary(model: Model, positions: np.ndarray | None = None) -> tu
     if not d.exact:
         line += f"; {d.free_dofs} free dofs: bounds only, `funicular statics` ranks A sparsely"
     warning = ""
+    from ..elements import element_sets, general_sets
+
+    beyond = general_sets(element_sets(model))
+    if beyond:  # rods, hinges, links also hold the form: a springs' mechanism may not move
+        count: dict[str, int] = {}
+        for s in beyond:
+            count[s.kind] = count.get(s.kind, 0) + len(s)
+        kinds = ", ".join(f"{n} {kind!r}" for kind, n in sorted(count.items()))
+        return line + f"; springs only: the model's {kinds} elements also hold it", ""
     if d.mechanisms > 0:
         moving = ""
         if d.mechanism_modes.shape[0]:
