@@ -361,10 +361,7 @@ class LiveApp:
 
     def frame_client(self, client: Any) -> None:
         """Point ``client``'s camera at the whole net (every new tab, *Frame model*)."""
-        eye, target = scene.camera_framing(self.current_positions())
-        client.camera.up_direction = (0.0, 0.0, 1.0)
-        client.camera.position = tuple(eye)
-        client.camera.look_at = tuple(target)
+        self.panels.view.frame(client)
 
     # ------------------------------------------------------------------ life cycle
     def stop(self) -> bool:
@@ -382,6 +379,7 @@ class LiveApp:
                 return max(deadline - time.monotonic(), 0.0)
 
             self.publisher.stop(timeout=left())
+            self.selection.stop()
             if self._subscription is not None:
                 self._subscription.remove()
                 self._subscription = None

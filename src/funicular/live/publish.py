@@ -2,8 +2,9 @@
 
 The session steps in its own thread and hands every frame to
 :meth:`ScenePublisher.on_frame`, which only keeps the newest one and wakes the
-publisher thread. That thread draws it (springs coloured by force, supports,
-the selection, the surface) at most ``rate`` times a second and within a byte
+publisher thread. That thread draws it (springs coloured by force, supports
+with a bar per restrained axis, load arrows, slack and buckling markers, the
+selection, the surface, the legend) at most ``rate`` times a second and within a byte
 budget shared by all tabs, so that a big net is sent less often instead of
 building a backlog. What is drawn comes from the array functions of
 :mod:`funicular.live.scene`.
@@ -20,6 +21,7 @@ import numpy as np
 
 from ..model import Model
 from . import scene
+from .legend import Legend
 
 if TYPE_CHECKING:
     from .app import LiveApp
@@ -95,7 +97,27 @@ class ScenePublisher:
         self.particles_handle = points("particles", (60, 60, 60), 5.0, "circle")
         self.supports_handle = points("supports", (20, 20, 20), 14.0, "square")
         self.partial_handle = points("partial_supports", (230, 140, 0), 12.0, "diamond")
+        self.slack_handle = points("slack", scene.SLACK_COLOR, 6.0, "circle")
+        self.buckling_handle = points("buckling", scene.BUCKLING_COLOR, 8.0, "diamond")
+        self.ticks_handle = sc.add_line_segments(
+            f"{ROOT}/support_axes",
+            np.zeros((0, 2, 3), np.float32),
+            (20, 20, 20),
+            thickness=4.0,
+            thickness_units="screen",
+            visible=False,
+        )
+        self.loads_handle = sc.add_line_segments(
+            f"{ROOT}/loads",
+            np.zeros((0, 2, 3), np.float32),
+            scene.LOAD_COLOR,
+            thickness=4.0,
+            thickness_units="screen",
+            visible=False,
+        )
+        self.legend = Legend(self.app.server.gui)
         self.surface_handle = None
+        self._size = 1.0
 
     # ------------------------------------------------------------------ life cycle
     def start(self) -> None:
@@ -164,7 +186,13 @@ class ScenePublisher:
         self.particles_handle.point_size = 0.12 * size
         self.supports_handle.point_size = 0.45 * size
         self.partial_handle.point_size = 0.5 * size
+        self.slack_handle.point_size = 0.2 * size
+        self.buckling_handle.point_size = 0.3 * size
+        self._size = size
         self.app.selection.size_markers(size)
+        draw = getattr(self.app.panels, "draw", None)
+        if draw is not None:  # an empty model shows the drawing plane's grid
+            draw.show_plane()
 
     def _topology(self, model: Model) -> None:
         """Index arrays of what is drawn; rebuilt when the topology changes."""
@@ -210,8 +238,11 @@ class ScenePublisher:
                 forces = springs_forces(model, positions)
             self._topology(model)
             shown = scene.display_positions(model, positions, app.standing)
-            sent = self._draw_springs(shown, -forces if app.standing else forces)
+            self._shown_for_flags = shown
+            shown_forces = -forces if app.standing else forces
+            sent = self._draw_springs(shown, shown_forces)
             sent += self._draw_particles(shown)
+            sent += self._draw_marks(shown, model)
             sent += app.selection.draw(shown)
             sent += self._draw_surface(shown)
             self.last_shown = shown
@@ -227,12 +258,45 @@ class ScenePublisher:
         segments = scene.springs_segments(shown, self.shown_ends)
         self.springs_handle.points = segments
         sent = segments.nbytes
-        colors = scene.springs_colors(shown_forces[self.shown_springs])
+        figures = scene.force_legend(shown_forces, standing=self.app.standing)
+        scales = (figures["tension_scale"], figures["compression_scale"])
+        colors = scene.springs_colors(shown_forces[self.shown_springs], scales)
+        sent += self._draw_flagged(shown_forces, figures)
         if self._last_colors is None or not np.array_equal(colors, self._last_colors):
             self._last_colors = colors
             both = np.repeat(colors[:, None, :], 2, axis=1)
             self.springs_handle.colors = both
             sent += both.nbytes
+        return sent
+
+    def _draw_flagged(self, shown_forces: np.ndarray, figures: dict) -> int:
+        """Markers at the middle of slack members and of members that buckle; the legend."""
+        shown = self._shown_for_flags
+        ends = self.app.session.model.springs_ends
+        sent = 0
+        against = shown_forces > 0 if self.app.standing else shown_forces < 0
+        flagged = ((self.slack_handle, shown_forces == 0), (self.buckling_handle, against))
+        for handle, mask in flagged:
+            which = np.flatnonzero(mask)
+            which = which[scene.decimation(len(which), self.max_points)]
+            points = (0.5 * (shown[ends[which, 0]] + shown[ends[which, 1]])).astype(np.float32)
+            sent += _set_points(handle, points)
+        unit = self.app.session.model.units.get("force", "")
+        largest = float(np.linalg.norm(self.app.session.model.loads, axis=1).max(initial=0.0))
+        sent += self.legend.show(figures, unit, largest)
+        return sent
+
+    def _draw_marks(self, shown: np.ndarray, model: Model) -> int:
+        """The load arrows (the largest load 3 spring lengths long), the support bars."""
+        arrows, _ = scene.load_arrows(shown, model.loads, 3.0 * self._size)
+        ticks = scene.support_ticks(shown, model.fixed, 1.6 * self._size)
+        sent = 0
+        for handle, points in ((self.loads_handle, arrows), (self.ticks_handle, ticks)):
+            if len(points):
+                handle.points = points
+                sent += points.nbytes
+            if handle.visible != bool(len(points)):
+                handle.visible = bool(len(points))
         return sent
 
     def _draw_particles(self, shown: np.ndarray) -> int:
@@ -246,11 +310,11 @@ class ScenePublisher:
         sent = 0
         for handle, index, color in clouds:
             points = shown[index].astype(np.float32)
+            if recolor:  # the colours change only with the topology
+                handle.colors = np.array(color, np.uint8)  # one for all: never an empty buffer
+                sent += 3
             handle.points = points
             sent += points.nbytes
-            if recolor:  # the colours change only with the topology
-                handle.colors = np.tile(np.array([color], np.uint8), (len(points), 1))
-                sent += len(points) * 3
         return sent
 
     def _draw_surface(self, shown: np.ndarray) -> int:
@@ -277,3 +341,13 @@ class ScenePublisher:
             self.surface_handle.vertices = vertices
             self.surface_handle.visible = True
         return vertices.nbytes
+
+
+def _set_points(handle: Any, points: np.ndarray) -> int:
+    """Send ``points`` to a point cloud of one colour, hidden while it has none."""
+    if len(points):
+        handle.points = points
+    visible = bool(len(points))
+    if handle.visible != visible:
+        handle.visible = visible
+    return points.nbytes

@@ -10,7 +10,7 @@ Examples
 --------
 >>> import numpy as np
 >>> springs_colors(np.array([2.0, -1.0, 0.0])).tolist()
-[[200, 30, 30], [77, 113, 219], [170, 170, 170]]
+[[200, 30, 30], [20, 60, 200], [170, 170, 170]]
 >>> pick_particle((0, 0, 10), (0, 0, -1), np.array([[0.0, 0, 0], [1.0, 0, 0]]))
 0
 """
@@ -36,23 +36,65 @@ __all__ = [
     "pick_particle",
     "pick_spring",
     "camera_framing",
+    "camera_view",
+    "VIEWS",
+    "force_scales",
+    "force_legend",
+    "legend_html",
+    "load_arrows",
+    "support_ticks",
+    "mirror_particles",
+    "snap",
     "live_result",
     "surface_triangles",
+    "TENSION_PALE",
+    "COMPRESSION_PALE",
+    "BUCKLING_COLOR",
 ]
 
 TENSION_COLOR = (200, 30, 30)
-COMPRESSION_COLOR = (30, 80, 220)
+COMPRESSION_COLOR = (20, 60, 200)
 SLACK_COLOR = (170, 170, 170)
-_PALE = np.array([225.0, 215.0, 215.0])
+#: The shade of the smallest non-zero force, on each side of zero.
+TENSION_PALE = (240, 160, 150)
+COMPRESSION_PALE = (140, 170, 240)
+#: Markers of members that carry nothing (slack) and of members whose force
+#: goes against the form (compression in a hanging net: a cable there buckles).
+BUCKLING_COLOR = (150, 0, 170)
 
 
-def springs_colors(forces: np.ndarray, scale: float | None = None) -> np.ndarray:
+def force_scales(forces: np.ndarray) -> tuple[float, float]:
+    """(tension scale, compression scale): the forces drawn at full colour on each side.
+
+    Each side is scaled on its own, so that a small compression next to a large
+    tension still shows in full blue: twice the upper quartile of that side's
+    magnitudes, at most its largest; 0 for a side with no member.
+
+    >>> force_scales(np.array([1.0, 2.0, 3.0, 4.0, -0.5]))
+    (4.0, 0.5)
+    """
+    f = np.asarray(forces, dtype=float)
+    out = []
+    for side in (f[f > 0], -f[f < 0]):
+        if len(side) == 0:
+            out.append(0.0)
+            continue
+        largest = float(side.max())
+        scale = min(2.0 * float(np.percentile(side, 75)), largest)
+        out.append(scale if scale > 0 else largest)
+    return out[0], out[1]
+
+
+def springs_colors(
+    forces: np.ndarray, scale: float | tuple[float, float] | None = None
+) -> np.ndarray:
     """(m, 3) uint8 colours: tension red, compression blue, slack (zero force) grey.
 
     The shade goes from pale to full colour as ``|force| / scale`` goes from 0
-    to 1 (power 0.4, so that small forces stay visible); ``scale`` defaults
-    to twice the upper quartile of ``|force|`` (at most the largest), so that
-    a few peak forces at the supports do not wash out the rest.
+    to 1 (power 0.5); ``scale`` is one number for both sides or a pair
+    (tension, compression), by default :func:`force_scales`, so that a few peak
+    forces at the supports do not wash out the rest and a small compression is
+    as plain as a large tension.
     """
     f = np.asarray(forces, dtype=float)
     out = np.empty((len(f), 3), dtype=np.uint8)
@@ -60,15 +102,21 @@ def springs_colors(forces: np.ndarray, scale: float | None = None) -> np.ndarray
     if len(f) == 0:
         return out
     if scale is None:
-        scale = min(2.0 * float(np.percentile(np.abs(f), 75)), float(np.abs(f).max()))
-        scale = scale if scale > 0 else float(np.abs(f).max())
-    if not scale > 0:
-        return out
-    t = np.clip(np.abs(f) / scale, 0.0, 1.0)[:, None] ** 0.4
-    tension = _PALE + t * (np.array(TENSION_COLOR, float) - _PALE)
-    compression = _PALE + t * (np.array(COMPRESSION_COLOR, float) - _PALE)
-    out[f > 0] = np.rint(tension[f > 0]).astype(np.uint8)
-    out[f < 0] = np.rint(compression[f < 0]).astype(np.uint8)
+        scale = force_scales(f)
+    pair = (float(scale), float(scale)) if np.ndim(scale) == 0 else tuple(map(float, scale))
+    sides = (
+        (f > 0, pair[0], TENSION_PALE, TENSION_COLOR),
+        (f < 0, pair[1], COMPRESSION_PALE, COMPRESSION_COLOR),
+    )
+    for mask, side_scale, pale, full in sides:
+        if not mask.any():
+            continue
+        if side_scale > 0:
+            t = np.clip(np.abs(f[mask]) / side_scale, 0.0, 1.0)[:, None] ** 0.5
+        else:
+            t = np.ones((int(mask.sum()), 1))
+        shade = np.array(pale, float) + t * (np.array(full, float) - np.array(pale, float))
+        out[mask] = np.rint(shade).astype(np.uint8)
     return out
 
 
@@ -156,22 +204,258 @@ def pick_spring(
     return best if angle[best] <= tolerance else None
 
 
+#: View presets: the direction from the look-at point to the eye (z is up). The top
+#: view leans a thousandth off the vertical, so that the screen's up is +y and the
+#: camera still orbits about z.
+VIEWS: dict[str, tuple[float, float, float]] = {
+    "iso": (0.55, -1.0, 0.6),
+    "top": (0.0, -1e-3, 1.0),
+    "front": (0.0, -1.0, 0.0),
+    "side": (1.0, 0.0, 0.0),
+}
+
+
+def camera_view(
+    positions: np.ndarray,
+    view: str = "iso",
+    *,
+    fov: float = 1.3,
+    aspect: float = 1.0,
+    margin: float = 1.1,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(eye, look-at point, up direction) that fit all of ``positions`` in the view ``view``.
+
+    ``view`` is one of :data:`VIEWS` (iso, top, front, side). The bounding
+    sphere of the positions, enlarged by ``margin``, fits inside a camera of
+    vertical field of view ``fov`` (radians) on a canvas of width / height
+    ``aspect``: the narrower of the two angles decides the distance.
+
+    >>> eye, target, up = camera_view(np.array([[0.0, 0, 0], [2.0, 0, 0]]), "top")
+    >>> target.tolist(), up.tolist(), bool(eye[2] > 1)
+    ([1.0, 0.0, 0.0], [0.0, 0.0, 1.0], True)
+    >>> camera_view(np.zeros((1, 3)), "below")
+    Traceback (most recent call last):
+    ...
+    ValueError: unknown view 'below': one of iso, top, front, side
+    """
+    if view not in VIEWS:
+        raise ValueError(f"unknown view {view!r}: one of {', '.join(VIEWS)}")
+    direction, up = np.array(VIEWS[view], dtype=float), np.array([0.0, 0.0, 1.0])
+    p = np.asarray(positions, dtype=float).reshape(-1, 3)
+    p = p[np.isfinite(p).all(axis=1)]
+    if len(p) == 0:
+        p = np.array([[-5.0, -5.0, 0.0], [5.0, 5.0, 0.0]])
+    lo, hi = p.min(axis=0), p.max(axis=0)
+    center = 0.5 * (lo + hi)
+    radius = max(float(np.linalg.norm(hi - lo)) / 2.0, 1e-3) * float(margin)
+    half_v = 0.5 * float(fov)
+    half_h = math.atan(math.tan(half_v) * max(float(aspect), 1e-3))
+    distance = radius / math.sin(min(half_v, half_h))
+    eye = center + direction / np.linalg.norm(direction) * distance
+    return eye, center, up
+
+
 def camera_framing(positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(camera position, look-at point) showing all of ``positions`` from above and aside.
+
+    The iso view of :func:`camera_view` on a square canvas.
 
     >>> eye, target = camera_framing(np.array([[0.0, 0, 0], [10.0, 0, 0]]))
     >>> target.tolist()
     [5.0, 0.0, 0.0]
     """
-    p = np.asarray(positions, dtype=float)
-    if len(p) == 0:
-        return np.array([5.0, -5.0, 3.0]), np.zeros(3)
-    lo, hi = p.min(axis=0), p.max(axis=0)
-    center = 0.5 * (lo + hi)
-    radius = max(float(np.linalg.norm(hi - lo)) / 2.0, 1e-3)
-    direction = np.array([0.55, -1.0, 0.6])
-    eye = center + direction / np.linalg.norm(direction) * radius * 1.9
+    eye, center, _ = camera_view(positions, "iso")
     return eye, center
+
+
+def force_legend(forces: np.ndarray, *, standing: bool = False) -> dict:
+    """The figures the legend shows for the member ``forces`` as drawn.
+
+    ``forces`` are those of the view (negated for the standing form). Returns
+    the colour scales (:func:`force_scales`), the largest tension and
+    compression, the slack members (zero force) and the members whose force
+    goes against the form (``against``: compression in a hanging net, where a
+    cable buckles; tension in a standing form, where a vault member pulls).
+
+    >>> fig = force_legend(np.array([3.0, -1.0, 0.0]))
+    >>> fig["max_tension"], fig["max_compression"], fig["slack"], fig["against"]
+    (3.0, 1.0, 1, 1)
+    >>> force_legend(np.array([3.0, -1.0, 0.0]), standing=True)["against"]
+    1
+    """
+    f = np.asarray(forces, dtype=float)
+    tension_scale, compression_scale = force_scales(f)
+    against = f > 0 if standing else f < 0
+    return {
+        "tension_scale": tension_scale,
+        "compression_scale": compression_scale,
+        "max_tension": float(f.max(initial=0.0)),
+        "max_compression": float(max(0.0, -f.min(initial=0.0))),
+        "slack": int(np.count_nonzero(f == 0)),
+        "against": int(np.count_nonzero(against)),
+        "members": len(f),
+        "standing": bool(standing),
+    }
+
+
+def _rgb(color) -> str:
+    return "rgb({},{},{})".format(*(int(c) for c in color))
+
+
+def _figure(value: float) -> str:
+    return f"{value:,.4g}" if abs(value) < 1e5 else f"{value:.3e}"
+
+
+def legend_html(figures: dict, unit: str, *, largest_load: float = 0.0) -> str:
+    """The legend of the scene as HTML: the colour scale of the member forces with its
+    numbers and ``unit``, tension and compression named, the slack and buckling markers,
+    the load arrows and the support symbols.
+
+    ``figures`` is :func:`force_legend`'s; ``largest_load`` the largest point load
+    (the length the load arrows are scaled to).
+    """
+    import html
+
+    u = html.escape(unit or "force units")
+    form = "standing form" if figures["standing"] else "hanging form"
+    c, t = figures["compression_scale"], figures["tension_scale"]
+    bar = ", ".join(
+        _rgb(x) for x in (COMPRESSION_COLOR, COMPRESSION_PALE, SLACK_COLOR, TENSION_PALE,
+                          TENSION_COLOR)
+    )  # fmt: skip
+    more_c = "≥ " if figures["max_compression"] > c else ""
+    more_t = "≥ " if figures["max_tension"] > t else ""
+    against = (
+        "tension in a standing form (a vault member there pulls)"
+        if figures["standing"]
+        else "compression in a hanging net (a cable there buckles)"
+    )
+    rows = [
+        f"<div><b>Member forces ({u})</b> · {form}</div>",
+        f'<div style="height:14px;border-radius:3px;margin:4px 0 2px 0;'
+        f'background:linear-gradient(to right, {bar})"></div>',
+        '<div style="display:flex;justify-content:space-between">'
+        f'<span data-legend="compression">{more_c}−{_figure(c)}</span><span>0</span>'
+        f'<span data-legend="tension">{more_t}{_figure(t)}</span></div>',
+        '<div style="display:flex;justify-content:space-between;font-weight:600">'
+        f'<span style="color:{_rgb(COMPRESSION_COLOR)}">◀ compression</span>'
+        f'<span style="color:{_rgb(TENSION_COLOR)}">tension ▶</span></div>',
+        f"<div>max tension {_figure(figures['max_tension'])} {u} · max compression "
+        f"{_figure(figures['max_compression'])} {u}</div>",
+        f'<div><span style="color:{_rgb(SLACK_COLOR)}">●</span> slack (no force): '
+        f"{figures['slack']:,} of {figures['members']:,}</div>",
+        f'<div><span style="color:{_rgb(BUCKLING_COLOR)}">◆</span> buckling: '
+        f"{figures['against']:,} in {against}</div>",
+    ]
+    if largest_load > 0:
+        rows.append(
+            f'<div><span style="color:{_rgb(LOAD_COLOR)}">➘</span> point loads, the longest '
+            f"arrow {_figure(largest_load)} {u}</div>"
+        )
+    rows.append("<div>supports: ■ fixed in x, y, z · ◆ partly fixed (a bar per fixed axis)</div>")
+    return '<div style="font-size:12px;line-height:1.35">' + "".join(rows) + "</div>"
+
+
+LOAD_COLOR = (0, 140, 70)
+
+
+def load_arrows(
+    positions: np.ndarray, loads: np.ndarray, length: float
+) -> tuple[np.ndarray, float]:
+    """((5 k, 2, 3) line segments, largest load): an arrow onto each loaded particle.
+
+    Each arrow ends at its particle and points along its load; the largest
+    load's arrow is ``length`` long, the others in proportion. An arrow is five
+    segments: its shaft, then a head of four strokes (two crossed V's, seen from
+    any side) a quarter of its length.
+
+    >>> arrows, largest = load_arrows(np.zeros((2, 3)), np.array([[0, 0, -4.0], [0, 0, 0]]), 2.0)
+    >>> arrows.shape, largest, arrows[0].tolist()
+    ((5, 2, 3), 4.0, [[0.0, 0.0, 2.0], [0.0, 0.0, 0.0]])
+    """
+    p = np.asarray(positions, dtype=float)
+    w = np.asarray(loads, dtype=float)
+    size = np.linalg.norm(w, axis=1)
+    loaded = np.flatnonzero(size > 0)
+    if len(loaded) == 0:
+        return np.zeros((0, 2, 3), np.float32), 0.0
+    largest = float(size[loaded].max())
+    tips = p[loaded]
+    vectors = w[loaded] / largest * float(length)
+    tails = tips - vectors
+    unit = w[loaded] / size[loaded, None]
+    # two directions across each arrow
+    helper = np.where(np.abs(unit[:, 2:3]) < 0.9, [[0.0, 0.0, 1.0]], [[1.0, 0.0, 0.0]])
+    across = np.cross(unit, helper)
+    across /= np.linalg.norm(across, axis=1)[:, None]
+    other = np.cross(unit, across)
+    head = 0.25 * np.linalg.norm(vectors, axis=1)[:, None]
+    back = tips - unit * head
+    segments = [np.stack([tails, tips], axis=1)]
+    for side in (across, -across, other, -other):
+        segments.append(np.stack([back + 0.5 * head * side, tips], axis=1))
+    return np.concatenate(segments).astype(np.float32), largest
+
+
+def support_ticks(positions: np.ndarray, fixed: np.ndarray, length: float) -> np.ndarray:
+    """(k, 2, 3) bars, one along each restrained axis of each support, ``length`` long.
+
+    >>> support_ticks(np.zeros((2, 3)), np.array([[False, False, True], [False] * 3]), 2.0).tolist()
+    [[[0.0, 0.0, -1.0], [0.0, 0.0, 1.0]]]
+    """
+    p = np.asarray(positions, dtype=float)
+    rows, axes = np.nonzero(np.asarray(fixed, dtype=bool))
+    offset = np.zeros((len(rows), 3))
+    offset[np.arange(len(rows)), axes] = 0.5 * float(length)
+    return np.stack([p[rows] - offset, p[rows] + offset], axis=1).astype(np.float32)
+
+
+def mirror_particles(
+    positions: np.ndarray, chosen, axes: str, tolerance: float
+) -> tuple[list[int], list[int]]:
+    """(mirrors, unmatched): the particles at the mirror images of ``chosen``.
+
+    The mirror is taken through the middle of the bounding box of ``positions``:
+    ``axes`` "x" flips x, "y" flips y, "xy" flips both (the point image through the
+    vertical axis). A mirror image farther than ``tolerance`` from every particle
+    leaves its particle in ``unmatched``.
+
+    >>> x = np.array([[0.0, 0, 0], [1, 0, 0], [3, 0, 0], [4, 0, 0]])
+    >>> mirror_particles(x, [0, 1], "x", 0.1)
+    ([3, 2], [])
+    >>> mirror_particles(x, [0], "z", 0.1)
+    Traceback (most recent call last):
+    ...
+    ValueError: mirror axes must be 'x', 'y' or 'xy', got 'z'
+    """
+    if axes not in ("x", "y", "xy"):
+        raise ValueError(f"mirror axes must be 'x', 'y' or 'xy', got {axes!r}")
+    p = np.asarray(positions, dtype=float)
+    chosen = [int(i) for i in chosen]
+    if len(p) == 0 or not chosen:
+        return [], []
+    center = 0.5 * (p.min(axis=0) + p.max(axis=0))
+    flip = np.array(["x" in axes, "y" in axes, False])
+    images = np.where(flip, 2.0 * center - p[chosen], p[chosen])
+    from scipy.spatial import cKDTree
+
+    distance, nearest = cKDTree(p).query(images)
+    mirrors = [int(j) for j, d in zip(nearest, distance, strict=True) if d <= tolerance]
+    unmatched = [i for i, d in zip(chosen, distance, strict=True) if d > tolerance]
+    return mirrors, unmatched
+
+
+def snap(point, step: float, origin=(0.0, 0.0, 0.0)) -> np.ndarray:
+    """``point`` with each coordinate at the nearest grid line ``origin + k step``.
+
+    >>> snap((0.26, -0.74, 1.0), 0.5).tolist()
+    [0.5, -0.5, 1.0]
+    """
+    p = np.asarray(point, dtype=float)
+    o = np.asarray(origin, dtype=float)
+    if not step > 0:
+        return p.copy()
+    return o + np.round((p - o) / float(step)) * float(step)
 
 
 def live_result(

@@ -1,14 +1,23 @@
-"""What is selected in the viewer, how a click picks it, and the support gizmo.
+"""What is selected in the viewer, how a click picks it, the grab handle and the gizmo.
 
 One selection is shared by every tab: particles (the last two a picked pair,
 for *Connect*; shift-click and a shift-drag box add more) or one spring. A
 click's ray picks the nearest particle, else the nearest spring
 (:func:`~funicular.live.scene.pick_particle`, :func:`~funicular.live.scene.pick_spring`).
-A selected support shows a transform gizmo; dragging it moves the support through the session.
+
+The selected particle shows a grab handle, a ball larger than the particle.
+Dragging it grabs the particle, as Kangaroo's grab does: a free particle is
+pinned for the drag and follows the pointer (in the plane facing the camera)
+while the net keeps relaxing, and is released on mouse-up; a support moves
+with it and stays where it is dropped. A selected support also shows a
+transform gizmo, to move it along one axis. Every move goes through the
+session; one drag is one undo step. With *Snap to grid* on, a move ends on
+the drawing grid (:func:`~funicular.live.scene.snap`).
 """
 
 from __future__ import annotations
 
+import concurrent.futures
 from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
@@ -25,6 +34,7 @@ if TYPE_CHECKING:
 __all__ = ["Selection"]
 
 _HIGHLIGHT = (255, 200, 0)
+_HANDLE = (255, 150, 0)
 _MOST = 100_000  # particles selected at most
 
 
@@ -68,6 +78,18 @@ class Selection:
             f"{ROOT}/gizmo", scale=1.0, disable_rotations=True, visible=False, depth_test=False
         )
         self.gizmo.on_update(self.on_gizmo)
+        self.handle = sc.add_icosphere(
+            f"{ROOT}/grab", radius=0.3, color=_HANDLE, opacity=0.55, visible=False
+        )
+        #: Grab events run here one at a time, in the order the page sent them.
+        self._grabs = concurrent.futures.ThreadPoolExecutor(1, "funicular-live-grab")
+        self.grab: dict | None = None
+        self.grabs = 0  # grabs ended
+
+        async def on_drag(event: Any) -> None:  # async: viser keeps the phases in order
+            self._grabs.submit(self._grab_event, event.phase, event.end_position, event.client)
+
+        self.handle.on_drag(on_drag)
         #: Called with (origin, direction, client) when a click hits nothing; one that
         #: returns True has used the click (the Draw folder places a particle).
         self.on_empty_click: list = []
@@ -86,9 +108,10 @@ class Selection:
         self.particles, self.spring = [], None
 
     def size_markers(self, size: float) -> None:
-        """Scale the highlight and the gizmo to the net's typical spring length."""
-        self.particles_handle.point_size = 0.7 * size
-        self.gizmo.scale = max(2.0 * size, 1e-3)
+        """Scale the highlight, the grab handle and the gizmo to the typical spring length."""
+        self.particles_handle.point_size = 0.3 * size
+        self.handle.radius = max(0.3 * size, 1e-4)
+        self.gizmo.scale = max(2.5 * size, 1e-3)
 
     def particle(self) -> int | None:
         """The selected particle (the last picked), if it is still in the model."""
@@ -182,8 +205,10 @@ class Selection:
         """Highlight the selection at the drawn positions; returns the bytes sent."""
         picks = [i for i in self.particles if i < len(shown)]
         pts = shown[picks].astype(np.float32).reshape(-1, 3)
-        self.particles_handle.points = pts
-        self.particles_handle.colors = np.tile(np.array([_HIGHLIGHT], np.uint8), (len(pts), 1))
+        if len(pts):  # one colour for all (an empty colour buffer is a page error)
+            self.particles_handle.points = pts
+        if self.particles_handle.visible != bool(len(pts)):
+            self.particles_handle.visible = bool(len(pts))
         model = self.app.session.model
         s = self.spring
         if s is not None and s < model.n_springs:
@@ -196,7 +221,95 @@ class Selection:
             self.gizmo.visible = True
         elif not picks or not model.fixed[picks[-1]].any():
             self.gizmo.visible = False
+        if picks and self.grab is None:  # while grabbed, the page moves the handle itself
+            self.handle.position = tuple(float(v) for v in shown[picks[-1]])
+        if self.handle.visible != bool(picks):
+            self.handle.visible = bool(picks)
         return pts.nbytes
+
+    # ------------------------------------------------------------------ grab
+    def _grab_event(self, phase: str, position: Sequence[float], client: Any) -> None:
+        """One drag event of the grab handle (in the grab thread, in order)."""
+        try:
+            with self.app.lock:
+                if phase == "start":
+                    self.grab_start(client)
+                elif self.grab is not None:
+                    self.grab_move(position, client)
+                    if phase == "end":
+                        self.grab_end(client)
+        except Exception as exc:  # noqa: BLE001 - keep the viewer alive, say why
+            self.app.refuse(client, f"grab: {type(exc).__name__}: {exc}")
+
+    def grab_start(self, client: Any = None) -> None:
+        """Grab the selected particle: a free one is pinned (on its free axes) for the drag."""
+        app = self.app
+        i = self.particle()
+        if i is None:
+            return
+        session = app.session
+        free = ~session.model.fixed[i]
+        step = session.undo_step()  # the whole drag is one undo step (this thread's edits)
+        step.__enter__()
+        self.grab = {"particle": i, "free": free.copy(), "step": step, "session": session}
+        if free.any():
+            ok, _ = app.edit(f"particle {i} grabbed", client, session.fix, i, axes=list(free))
+            if not ok:
+                self._grab_close()
+
+    def grab_move(self, shown_position: Sequence[float], client: Any = None) -> None:
+        """Move the grabbed particle to where the pointer shows it (snapped, if on)."""
+        grab = self.grab
+        if grab is None or grab["session"] is not self.app.session:
+            self._grab_close()
+            return
+        self.move_support(grab["particle"], self.snapped(shown_position), client)
+
+    def grab_end(self, client: Any = None) -> None:
+        """Release the grabbed particle on the axes it was free on; it relaxes from there."""
+        grab = self.grab
+        if grab is None:
+            return
+        i, free = grab["particle"], grab["free"]
+        if free.any() and grab["session"] is self.app.session:
+            self.app.edit(f"particle {i} released", client, self.app.session.release, i,
+                          axes=list(free))  # fmt: skip
+        self._grab_close()
+        self.grabs += 1
+        self.app.publisher.publish_now()
+
+    def _grab_close(self) -> None:
+        grab, self.grab = self.grab, None
+        if grab is not None:
+            grab["step"].__exit__(None, None, None)
+
+    def snapped(self, position: Sequence[float]) -> np.ndarray:
+        """``position`` on the drawing grid when *Snap to grid* is on, else as it is."""
+        panel = getattr(self.app.panels, "selection", None)
+        step = panel.snap_step() if panel is not None else 0.0
+        origin = (0.0, 0.0, panel.plane_height()) if panel is not None else (0.0, 0.0, 0.0)
+        return scene.snap(position, step, origin)
+
+    def mirror(self, axes: str, client: Any = None) -> None:
+        """Add to the selection the mirror images of the selected particles (x, y or xy)."""
+        app = self.app
+        picks = list(dict.fromkeys(self.picks()))
+        if not picks:
+            app.refuse(client, "select particles to mirror first")
+            return
+        model = app.session.model
+        shown = app.publisher.last_shown
+        if shown is None or len(shown) != model.n_particles:
+            shown = scene.display_positions(model, app.current_positions(), app.standing)
+        lengths = model.springs_rest_lengths[np.isfinite(model.springs_rest_lengths)]
+        typical = float(np.median(lengths)) if len(lengths) else 1.0
+        tolerance = 0.25 * typical if typical > 0 else 1e-6
+        mirrors, unmatched = scene.mirror_particles(shown, picks, axes, tolerance)
+        self.select_many([*picks, *mirrors])
+        text = f"mirrored in {axes}: {len(self.particles)} selected"
+        if unmatched:
+            text += f"; no particle within {tolerance:.3g} of the mirror of {unmatched[:5]}"
+        app.note(text)
 
     # ------------------------------------------------------------------ the gizmo
     def on_gizmo(self, event: Any) -> None:
@@ -211,7 +324,7 @@ class Selection:
         self._dragging = phase != "end"
         if not self.particles:
             return
-        target = (self.particles[-1], np.asarray(self.gizmo.position, dtype=float), event.client)
+        target = (self.particles[-1], self.snapped(self.gizmo.position), event.client)
         if phase != "end" and self.app.session.pending > 0:
             self._gizmo_target = target  # sent by the publisher once the queue drains
             return
@@ -224,6 +337,10 @@ class Selection:
         if target is not None and self.app.session.pending == 0:
             self._gizmo_target = None
             self.move_support(*target)
+
+    def stop(self) -> None:
+        """End the grab thread (for the viewer's stop)."""
+        self._grabs.shutdown(wait=False, cancel_futures=True)
 
     def move_support(self, i: int, shown_position: Sequence[float], client: Any = None) -> None:
         """Move support ``i`` to where the gizmo shows it (mirrored back when standing)."""

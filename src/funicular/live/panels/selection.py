@@ -1,4 +1,5 @@
-"""The *Selection* folder: edit the selected particle or spring, connect a picked pair."""
+"""The *Selection* folder: edit the selected particle or spring, connect a picked pair,
+type a support's coordinates, snap to the drawing grid, select by symmetry."""
 
 from __future__ import annotations
 
@@ -52,6 +53,12 @@ class SelectionPanel(Panel):
                     )
                 )
 
+            self.position_text = gui.add_text("Position (x, y, z)", "0, 0, 0", disabled=True)
+            self.position_button = gui.add_button("Move support", disabled=True)
+            self.position_button.on_click(
+                self.guard(lambda e: self.move_to(self.position_text.value, e.client))
+            )
+
             self.load_text = gui.add_text("Load (fx, fy, fz)", "0, 0, 0", disabled=True)
             self.load_button = gui.add_button("Apply load", disabled=True)
             self.load_button.on_click(
@@ -74,8 +81,44 @@ class SelectionPanel(Panel):
             self.connect_button = gui.add_button("Connect picked particles", disabled=True)
             self.connect_button.on_click(self.guard(lambda e: self.connect_picked(e.client)))
 
+            self.mirror_buttons = gui.add_button_group("Add mirror in", ("x", "y", "x and y"))
+            self.mirror_buttons.on_click(
+                self.guard(
+                    lambda e: app.selection.mirror(e.target.value.replace(" and ", ""), e.client)
+                )
+            )
+
+            self.snap_box = gui.add_checkbox("Snap to grid", False)
+            self.snap_box.on_update(self.guard(lambda e: self.show_grid()))
+            self.step_number = gui.add_number("Grid step", 0.5, min=1e-6, step=0.1)
+            self.step_number.on_update(self.guard(lambda e: self.show_grid()))
+
             self.clear_button = gui.add_button("Clear selection")
             self.clear_button.on_click(self.guard(lambda e: app.selection.select(None)))
+
+    # ------------------------------------------------------------------ snapping
+    def snap_step(self) -> float:
+        """The drawing grid's step while *Snap to grid* is on, else 0 (no snapping)."""
+        step = float(self.step_number.value)
+        return step if self.snap_box.value and step > 0 else 0.0
+
+    def plane_height(self) -> float:
+        """The height of the drawing plane (the grid's origin in z)."""
+        draw = getattr(self.app.panels, "draw", None)
+        return float(draw.plane_number.value) if draw is not None else 0.0
+
+    def show_grid(self) -> None:
+        """Draw the drawing plane's grid at the snapping step while snapping is on."""
+        draw = getattr(self.app.panels, "draw", None)
+        if draw is None:
+            return
+        step = float(self.step_number.value)
+        if step > 0:
+            draw.ground.cell_size = step
+            draw.ground.section_size = 5.0 * step
+        draw.show_plane()
+        if self.snap_box.value:
+            draw.ground.visible = True
 
     def _number_and_button(
         self, label: str, initial: float, step: float, button: str, apply: Any
@@ -104,6 +147,26 @@ class SelectionPanel(Panel):
         fn = session.fix if fixed else session.release
         word = "fixed" if fixed else "released"
         self.app.edit(f"particle {i} {word} in {_AXES[axis]}", client, fn, i, axes=mask)
+        self.sync()
+
+    def move_to(self, text: str, client: Any = None) -> None:
+        """Move the selected support to the typed ``"x, y, z"`` (the model's coordinates).
+
+        Only its restrained coordinates move; a free particle is refused.
+        """
+        i = self._particle(client)
+        if i is None:
+            return
+        session = self.app.session
+        if not session.model.fixed[i].any():
+            self.app.refuse(client, f"particle {i} is not a support: fix it first")
+            return
+        try:
+            p = parse_vector(text, f"the position of support {i}")
+        except ModelError as exc:
+            self.app.refuse(client, str(exc))
+            return
+        self.app.edit(f"support {i} moved", client, session.move_support, i, tuple(p))
         self.sync()
 
     def apply_load(self, text: str, client: Any = None) -> None:
@@ -189,7 +252,11 @@ class SelectionPanel(Panel):
                 box.value = bool(model.fixed[particle, axis]) if particle is not None else False
             for w in (self.load_text, self.load_button, self.mass_number, self.mass_button):
                 w.disabled = particle is None
+            support = particle is not None and bool(model.fixed[particle].any())
+            self.position_text.disabled = self.position_button.disabled = not support
             if particle is not None:
+                p = app.current_positions()[particle]
+                self.position_text.value = ", ".join(f"{v:.6g}" for v in p)
                 self.load_text.value = ", ".join(f"{v:g}" for v in model.loads[particle])
                 self.mass_number.value = float(model.masses[particle])
             for w in (

@@ -44,6 +44,8 @@ class StatusPanel(Panel):
             from ...analysis import springs_forces
 
             forces = springs_forces(model, positions)
+        if app.standing:  # the standing form carries the hanging form's forces reversed
+            forces = -forces
         reactions = particles_reactions(model, positions).sum(axis=0)
         loads = model.external_forces.sum(axis=0)
         direction = app.panels.loads.gravity_direction
