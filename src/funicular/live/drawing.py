@@ -33,6 +33,7 @@ __all__ = [
     "Drawing",
     "particles_in_rect",
     "plane_point",
+    "screen_points",
     "selected",
     "springs_between",
 ]
@@ -73,28 +74,24 @@ def plane_point(
     return p
 
 
-def particles_in_rect(
+def screen_points(
     positions: np.ndarray,
     camera_position: Sequence[float],
     camera_wxyz: Sequence[float],
     fov: float,
     aspect: float,
-    screen_min: Sequence[float],
-    screen_max: Sequence[float],
-) -> list[int]:
-    """The particles a camera shows inside a screen rectangle (a box selection).
+) -> tuple[np.ndarray, np.ndarray]:
+    """((n, 2) screen coordinates, (n,) in front): where a camera shows ``positions``.
 
     The camera is viser's: position and orientation quaternion (w, x, y, z) in
     world coordinates, looking along its +z with +y down (OpenCV), ``fov`` the
     vertical field of view in radians, ``aspect`` width / height. Screen
     coordinates run from (0, 0) at the upper left to (1, 1) at the lower right.
-    Only particles in front of the camera count.
 
-    >>> import numpy as np
     >>> down = [0.0, 1.0, 0.0, 0.0]  # 180 degrees about x: looking along -z
-    >>> pts = np.array([[0.0, 0.0, 0.0], [3.0, 0.0, 0.0], [0.0, 0.0, 20.0]])
-    >>> particles_in_rect(pts, [0, 0, 10], down, 1.0, 1.0, (0.4, 0.4), (0.6, 0.6))
-    [0]
+    >>> uv, ahead = screen_points(np.array([[0.0, 0, 0]]), [0, 0, 10], down, 1.0, 1.0)
+    >>> uv.tolist(), ahead.tolist()
+    ([[0.5, 0.5]], [True])
     """
     x = np.asarray(positions, float).reshape(-1, 3)
     w, qx, qy, qz = (float(v) for v in camera_wxyz)
@@ -112,6 +109,31 @@ def particles_in_rect(
     with np.errstate(divide="ignore", invalid="ignore"):
         u = 0.5 + local[:, 0] / np.where(ahead, depth, 1.0) / (2 * half * float(aspect))
         v = 0.5 + local[:, 1] / np.where(ahead, depth, 1.0) / (2 * half)
+    return np.stack([u, v], axis=1), ahead
+
+
+def particles_in_rect(
+    positions: np.ndarray,
+    camera_position: Sequence[float],
+    camera_wxyz: Sequence[float],
+    fov: float,
+    aspect: float,
+    screen_min: Sequence[float],
+    screen_max: Sequence[float],
+) -> list[int]:
+    """The particles a camera shows inside a screen rectangle (a box selection).
+
+    The camera and the screen coordinates are those of :func:`screen_points`.
+    Only particles in front of the camera count.
+
+    >>> import numpy as np
+    >>> down = [0.0, 1.0, 0.0, 0.0]  # 180 degrees about x: looking along -z
+    >>> pts = np.array([[0.0, 0.0, 0.0], [3.0, 0.0, 0.0], [0.0, 0.0, 20.0]])
+    >>> particles_in_rect(pts, [0, 0, 10], down, 1.0, 1.0, (0.4, 0.4), (0.6, 0.6))
+    [0]
+    """
+    uv, ahead = screen_points(positions, camera_position, camera_wxyz, fov, aspect)
+    u, v = uv[:, 0], uv[:, 1]
     (u0, v0), (u1, v1) = screen_min, screen_max
     inside = (
         ahead & (u >= min(u0, u1)) & (u <= max(u0, u1)) & (v >= min(v0, v1)) & (v <= max(v0, v1))

@@ -5,14 +5,14 @@ for *Connect*; shift-click and a shift-drag box add more) or one spring. A
 click's ray picks the nearest particle, else the nearest spring
 (:func:`~funicular.live.scene.pick_particle`, :func:`~funicular.live.scene.pick_spring`).
 
-The selected particle shows a grab handle, a ball larger than the particle.
-Dragging it grabs the particle, as Kangaroo's grab does: a free particle is
-pinned for the drag and follows the pointer (in the plane facing the camera)
-while the net keeps relaxing, and is released on mouse-up; a support moves
-with it and stays where it is dropped. A selected support also shows a
-transform gizmo, to move it along one axis. Every move goes through the
-session; one drag is one undo step. With *Snap to grid* on, a move ends on
-the drawing grid (:func:`~funicular.live.scene.snap`).
+The selected particle, free or a support, shows a grab handle: a transform
+gizmo of a fixed size on screen (its arrows move along an axis, its squares in
+a plane). Dragging it grabs the particle, as Kangaroo's grab does: a free
+particle is pinned for the drag and follows the pointer while the net keeps
+relaxing, and is released on mouse-up; a support moves with it and stays where
+it is dropped. Every move goes through the session; one drag is one undo
+step. With *Snap to grid* on, a move ends on the drawing grid
+(:func:`~funicular.live.scene.snap`).
 """
 
 from __future__ import annotations
@@ -34,7 +34,7 @@ if TYPE_CHECKING:
 __all__ = ["Selection"]
 
 _HIGHLIGHT = (255, 200, 0)
-_HANDLE = (255, 150, 0)
+_HANDLE_PIXELS = 110.0  # the grab gizmo's size on screen
 _MOST = 100_000  # particles selected at most
 
 
@@ -75,21 +75,23 @@ class Selection:
             visible=False,
         )
         self.gizmo = sc.add_transform_controls(
-            f"{ROOT}/gizmo", scale=1.0, disable_rotations=True, visible=False, depth_test=False
+            f"{ROOT}/gizmo",
+            scale=_HANDLE_PIXELS,
+            line_width=4.0,
+            fixed=True,
+            disable_rotations=True,
+            visible=False,
+            depth_test=False,
         )
-        self.gizmo.on_update(self.on_gizmo)
-        self.handle = sc.add_icosphere(
-            f"{ROOT}/grab", radius=0.3, color=_HANDLE, opacity=0.55, visible=False
-        )
-        #: Grab events run here one at a time, in the order the page sent them.
+        #: Gizmo events run here one at a time, in the order the page sent them.
         self._grabs = concurrent.futures.ThreadPoolExecutor(1, "funicular-live-grab")
         self.grab: dict | None = None
         self.grabs = 0  # grabs ended
 
-        async def on_drag(event: Any) -> None:  # async: viser keeps the phases in order
-            self._grabs.submit(self._grab_event, event.phase, event.end_position, event.client)
+        async def on_update(event: Any) -> None:  # async: viser keeps the phases in order
+            self._grabs.submit(self._in_order, event)
 
-        self.handle.on_drag(on_drag)
+        self.gizmo.on_update(on_update)
         #: Called with (origin, direction, client) when a click hits nothing; one that
         #: returns True has used the click (the Draw folder places a particle).
         self.on_empty_click: list = []
@@ -108,10 +110,8 @@ class Selection:
         self.particles, self.spring = [], None
 
     def size_markers(self, size: float) -> None:
-        """Scale the highlight, the grab handle and the gizmo to the typical spring length."""
+        """Scale the highlight to the net's typical spring length (the gizmo keeps its pixels)."""
         self.particles_handle.point_size = 0.3 * size
-        self.handle.radius = max(0.3 * size, 1e-4)
-        self.gizmo.scale = max(2.5 * size, 1e-3)
 
     def particle(self) -> int | None:
         """The selected particle (the last picked), if it is still in the model."""
@@ -216,34 +216,25 @@ class Selection:
             self.spring_handle.visible = True
         else:
             self.spring_handle.visible = False
-        if picks and model.fixed[picks[-1]].any() and not self._dragging:
+        if picks and not self._dragging:  # while dragged, the page moves the gizmo itself
             self.gizmo.position = tuple(float(v) for v in shown[picks[-1]])
-            self.gizmo.visible = True
-        elif not picks or not model.fixed[picks[-1]].any():
-            self.gizmo.visible = False
-        if picks and self.grab is None:  # while grabbed, the page moves the handle itself
-            self.handle.position = tuple(float(v) for v in shown[picks[-1]])
-        if self.handle.visible != bool(picks):
-            self.handle.visible = bool(picks)
+        if self.gizmo.visible != bool(picks):
+            self.gizmo.visible = bool(picks)
         return pts.nbytes
 
     # ------------------------------------------------------------------ grab
-    def _grab_event(self, phase: str, position: Sequence[float], client: Any) -> None:
-        """One drag event of the grab handle (in the grab thread, in order)."""
+    def _in_order(self, event: Any) -> None:
+        """A gizmo event, in the grab thread (so the whole drag is one undo step)."""
         try:
             with self.app.lock:
-                if phase == "start":
-                    self.grab_start(client)
-                elif self.grab is not None:
-                    self.grab_move(position, client)
-                    if phase == "end":
-                        self.grab_end(client)
+                self.on_gizmo(event)
         except Exception as exc:  # noqa: BLE001 - keep the viewer alive, say why
-            self.app.refuse(client, f"grab: {type(exc).__name__}: {exc}")
+            self.app.refuse(getattr(event, "client", None), f"grab: {type(exc).__name__}: {exc}")
 
     def grab_start(self, client: Any = None) -> None:
         """Grab the selected particle: a free one is pinned (on its free axes) for the drag."""
         app = self.app
+        self._grab_close()
         i = self.particle()
         if i is None:
             return
@@ -257,14 +248,6 @@ class Selection:
             if not ok:
                 self._grab_close()
 
-    def grab_move(self, shown_position: Sequence[float], client: Any = None) -> None:
-        """Move the grabbed particle to where the pointer shows it (snapped, if on)."""
-        grab = self.grab
-        if grab is None or grab["session"] is not self.app.session:
-            self._grab_close()
-            return
-        self.move_support(grab["particle"], self.snapped(shown_position), client)
-
     def grab_end(self, client: Any = None) -> None:
         """Release the grabbed particle on the axes it was free on; it relaxes from there."""
         grab = self.grab
@@ -276,7 +259,6 @@ class Selection:
                           axes=list(free))  # fmt: skip
         self._grab_close()
         self.grabs += 1
-        self.app.publisher.publish_now()
 
     def _grab_close(self) -> None:
         grab, self.grab = self.grab, None
@@ -313,30 +295,48 @@ class Selection:
 
     # ------------------------------------------------------------------ the gizmo
     def on_gizmo(self, event: Any) -> None:
-        """A gizmo drag moves the selected support.
+        """A gizmo drag grabs the selected particle and moves it (see the module's text).
 
         Updates the session has not caught up with are coalesced (a slow step
         must not queue a backlog of moves, nor fill the undo history with
         them): the newest waits until the queue drains. The end of a drag
-        always applies at once.
+        always applies at once, then lets a grabbed free particle go.
         """
         phase = getattr(event, "phase", "update")
         self._dragging = phase != "end"
         if not self.particles:
             return
+        if phase == "start" or self.grab is None:
+            self.grab_start(event.client)
         target = (self.particles[-1], self.snapped(self.gizmo.position), event.client)
         if phase != "end" and self.app.session.pending > 0:
-            self._gizmo_target = target  # sent by the publisher once the queue drains
+            self._gizmo_target = target  # sent once the queue drains
             return
         self._gizmo_target = None
         self.move_support(*target)
+        if phase == "end":
+            self._gizmo_target = None
+            self.grab_end(event.client)
+            self.app.publisher.publish_now()
 
     def send_gizmo_target(self) -> None:
-        """Apply the newest coalesced gizmo move once the session's queue is empty."""
-        target = self._gizmo_target
-        if target is not None and self.app.session.pending == 0:
-            self._gizmo_target = None
-            self.move_support(*target)
+        """Apply the newest coalesced gizmo move once the session's queue is empty.
+
+        Called by the publisher; the move itself runs in the grab thread, with the
+        drag's other edits.
+        """
+        if self._gizmo_target is not None and self.app.session.pending == 0:
+            try:
+                self._grabs.submit(self._send_target).result(timeout=30.0)
+            except (RuntimeError, concurrent.futures.TimeoutError):  # stopping, or stuck
+                return
+
+    def _send_target(self) -> None:
+        with self.app.lock:
+            target = self._gizmo_target
+            if target is not None and self.app.session.pending == 0:
+                self._gizmo_target = None
+                self.move_support(*target)
 
     def stop(self) -> None:
         """End the grab thread (for the viewer's stop)."""
