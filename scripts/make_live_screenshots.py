@@ -3,9 +3,15 @@
 Opens the viewer on 127.0.0.1 with the 25×25 grid (Fig. 7 of the paper),
 brings it to equilibrium, and saves into ``docs/screenshots/``:
 
-* ``live-hanging.png``: the hanging net, tension red, supports black, with the controls;
-* ``live-standing.png``: the same net inverted (the standing vault), compression blue;
-* ``live-selection.png``: a support selected, with its drag gizmo and the selection panel;
+* ``live-hanging.png``: the hanging net, tension red, supports black, with the controls
+  and the legend (the force scale with its numbers and unit);
+* ``live-loads.png``: the same net with point loads on a row of particles: the load
+  arrows, scaled to the largest load, and the legend naming it;
+* ``live-standing.png``: the same net inverted (the standing vault), compression blue,
+  the legend following it;
+* ``live-selection.png``: a support selected, with its grab gizmo and the selection panel;
+* ``live-grab.png``: a grab in progress: a free particle in the middle of the net pulled
+  up by its gizmo while the net relaxes around it;
 * ``live-drawing.png``: a net drawn from the *Draw* folder (a 12×12 grid fixed at its
   corners, a chain between two of them), several particles selected;
 * ``live-optimising.png``: an optimisation in progress from the *Goals* folder: the
@@ -27,6 +33,8 @@ import numpy as np
 
 from funicular.examples import build
 from funicular.live.app import LiveApp
+from funicular.live.drawing import screen_points
+from funicular.live.selection import _HANDLE_PIXELS
 
 ARGS = [
     "--no-sandbox",
@@ -62,6 +70,36 @@ def _press(button) -> None:
     button.value = True
 
 
+def _grab_shot(app, page, out: Path) -> Path:
+    """Pull the middle particle up by its gizmo's z arrow, the net running; shoot mid-drag."""
+    x = app.current_positions()
+    middle = int(np.argmin(np.linalg.norm(x[:, :2] - x[:, :2].mean(axis=0), axis=1)))
+    app.selection.select(middle)
+    _press(app.panels.run.play_button)
+    _settle(page, 1.0)
+    cam = next(iter(app.server.get_clients().values())).camera
+    box = page.locator("canvas[data-engine^='three.js']").first.bounding_box()
+    p = app.current_positions()[middle]
+    uv, _ = screen_points(np.array([p, p + [0, 0, 1e-3]]), cam.position, cam.wxyz, cam.fov,
+                          cam.aspect)  # fmt: skip
+    xy = uv * [box["width"], box["height"]] + [box["x"], box["y"]]
+    up = (xy[1] - xy[0]) / np.linalg.norm(xy[1] - xy[0])
+    at = xy[0] + 0.7 * _HANDLE_PIXELS * up
+    page.mouse.move(*at)
+    page.mouse.down()
+    for k in range(1, 16):
+        page.mouse.move(*(at + 10 * k * up))
+        page.wait_for_timeout(60)
+    _settle(page, 2.5)
+    path = out / "live-grab.png"
+    page.screenshot(path=str(path), timeout=180_000)
+    page.mouse.up()
+    _settle(page, 0.5)
+    _press(app.panels.run.play_button)  # pause again
+    app.session.flush()
+    return path
+
+
 def _design_shots(app, page, out: Path) -> list[Path]:
     """Draw a net from the Draw folder, then optimise it from the Goals folder."""
     draw, goals = app.panels.draw, app.panels.goals
@@ -81,7 +119,7 @@ def _design_shots(app, page, out: Path) -> list[Path]:
     _scroll_to(page, "Draw")
     _settle(page, 2.0)
     path_drawing = out / "live-drawing.png"
-    page.screenshot(path=str(path_drawing))
+    page.screenshot(path=str(path_drawing), timeout=180_000)
 
     page.get_by_text("Draw", exact=True).first.click()
     _open_folder(page, "Goals", "Optimise")
@@ -101,7 +139,7 @@ def _design_shots(app, page, out: Path) -> list[Path]:
         page.wait_for_timeout(100)
     _settle(page, 0.5)
     path_optimising = out / "live-optimising.png"
-    page.screenshot(path=str(path_optimising))
+    page.screenshot(path=str(path_optimising), timeout=180_000)
     goals.optimiser.stop(60)
     return [path_drawing, path_optimising]
 
@@ -132,13 +170,32 @@ def main() -> None:
             written = []
 
             path = out / "live-hanging.png"
-            page.screenshot(path=str(path))
+            page.screenshot(path=str(path), timeout=180_000)
             written.append(path)
+
+            loads = app.session.model.loads.copy()
+            ys = np.unique(np.round(app.session.model.positions[:, 1], 9))
+            row = np.flatnonzero(
+                np.abs(app.session.model.positions[:, 1] - ys[len(ys) // 2]) < 1e-6
+            )
+            row = row[~app.session.model.fixed[row].any(axis=1)][::3]
+            app.session.set_load(list(row), (0.0, 0.0, -150.0))
+            app.session.solve_static()
+            app.session.flush()
+            app.publisher.publish_now()
+            _settle(page, 2.0)
+            path = out / "live-loads.png"
+            page.screenshot(path=str(path), timeout=180_000)
+            written.append(path)
+            app.session.set_load(list(row), (0.0, 0.0, 0.0))
+            app.session.solve_static()
+            app.session.flush()
+            assert np.array_equal(app.session.model.loads, loads)
 
             app.panels.view.standing_box.value = True
             _settle(page, 1.5)
             path = out / "live-standing.png"
-            page.screenshot(path=str(path))
+            page.screenshot(path=str(path), timeout=180_000)
             written.append(path)
 
             app.panels.view.standing_box.value = False
@@ -146,9 +203,13 @@ def main() -> None:
             app.selection.select(support)
             _settle(page, 1.5)
             path = out / "live-selection.png"
-            page.screenshot(path=str(path))
+            page.screenshot(path=str(path), timeout=180_000)
             written.append(path)
 
+            written.append(_grab_shot(app, page, out))
+            app.session.reset()
+            app.session.solve_static()
+            app.session.flush()
             written += _design_shots(app, page, out)
             browser.close()
     finally:

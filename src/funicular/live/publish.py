@@ -183,7 +183,7 @@ class ScenePublisher:
         if not size > 0:
             extent = np.ptp(model.positions, axis=0) if model.n_particles else np.ones(3)
             size = max(float(np.linalg.norm(extent)) / 50.0, 1e-3)
-        self.particles_handle.point_size = 0.12 * size
+        self.particles_handle.point_size = 0.09 * size
         self.supports_handle.point_size = 0.45 * size
         self.partial_handle.point_size = 0.5 * size
         self.slack_handle.point_size = 0.2 * size

@@ -323,7 +323,7 @@ def legend_html(figures: dict, unit: str, *, largest_load: float = 0.0) -> str:
         _rgb(x) for x in (COMPRESSION_COLOR, COMPRESSION_PALE, SLACK_COLOR, TENSION_PALE,
                           TENSION_COLOR)
     )  # fmt: skip
-    more_c = "≥ " if figures["max_compression"] > c else ""
+    more_c = "≤ " if figures["max_compression"] > c else ""
     more_t = "≥ " if figures["max_tension"] > t else ""
     against = (
         "tension in a standing form (a vault member there pulls)"
@@ -335,7 +335,7 @@ def legend_html(figures: dict, unit: str, *, largest_load: float = 0.0) -> str:
         f'<div style="height:14px;border-radius:3px;margin:4px 0 2px 0;'
         f'background:linear-gradient(to right, {bar})"></div>',
         '<div style="display:flex;justify-content:space-between">'
-        f'<span data-legend="compression">{more_c}−{_figure(c)}</span><span>0</span>'
+        f'<span data-legend="compression">{more_c}{_figure(-c) if c else "0"}</span><span>0</span>'
         f'<span data-legend="tension">{more_t}{_figure(t)}</span></div>',
         '<div style="display:flex;justify-content:space-between;font-weight:600">'
         f'<span style="color:{_rgb(COMPRESSION_COLOR)}">◀ compression</span>'

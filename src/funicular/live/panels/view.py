@@ -46,10 +46,12 @@ class ViewPanel(Panel):
             )
 
     def set_standing(self, standing: bool) -> None:
-        """Show the hanging form or its inversion (the standing form)."""
+        """Show the hanging form or its inversion (the standing form), framed anew."""
         self.app.standing = bool(standing)
         self.app.publisher.redraw_colors()
         self.app.publisher.publish_now()
+        for client in self.app.server.get_clients().values():
+            self.frame(client)
 
     def look(self, view: str, client: Any = None) -> None:
         """Look at the whole net from the preset ``view`` (top, front, side, iso)."""
