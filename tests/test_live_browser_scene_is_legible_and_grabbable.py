@@ -237,3 +237,28 @@ def test_the_mirror_buttons_add_the_mirror_images_to_the_selection(browser):
         page.get_by_role("button", name="x and y", exact=True).click()
         assert wait(lambda: sorted(live.selection.particles) == [8, 27])
         page.close()
+
+
+def test_an_empty_model_shows_the_ground_grid_and_logs_no_error(browser):
+    from io import BytesIO
+
+    from matplotlib.image import imread
+
+    from funicular.examples.nets import empty_model
+
+    with LiveApp(empty_model(), port=0, start=False) as live:
+        assert live.panels.draw.ground.visible
+        messages: list = []
+        page = _open(browser, live, messages)
+        box = _canvas(page).bounding_box()
+        shown = {}
+
+        def grid_drawn():
+            image = (imread(BytesIO(page.screenshot())) * 255).astype(int)[..., :3]
+            canvas = image[: int(box["height"]) - 200, 360 : int(box["width"])]  # no legend
+            shown["drawn"] = (np.abs(canvas - 255).sum(axis=2) > 30).mean()
+            return shown["drawn"] > 0.01
+
+        assert wait(grid_drawn), f"{shown['drawn']:.2%} of the canvas drawn"
+        page.close()
+    assert [text for kind, text in messages if kind == "error"] == []

@@ -118,6 +118,7 @@ class ScenePublisher:
         self.legend = Legend(self.app.server.gui)
         self.surface_handle = None
         self._size = 1.0
+        self._largest_load = 0.0
 
     # ------------------------------------------------------------------ life cycle
     def start(self) -> None:
@@ -240,9 +241,9 @@ class ScenePublisher:
             shown = scene.display_positions(model, positions, app.standing)
             self._shown_for_flags = shown
             shown_forces = -forces if app.standing else forces
-            sent = self._draw_springs(shown, shown_forces)
+            sent = self._draw_marks(shown, model)
+            sent += self._draw_springs(shown, shown_forces)
             sent += self._draw_particles(shown)
-            sent += self._draw_marks(shown, model)
             sent += app.selection.draw(shown)
             sent += self._draw_surface(shown)
             self.last_shown = shown
@@ -282,13 +283,12 @@ class ScenePublisher:
             points = (0.5 * (shown[ends[which, 0]] + shown[ends[which, 1]])).astype(np.float32)
             sent += _set_points(handle, points)
         unit = self.app.session.model.units.get("force", "")
-        largest = float(np.linalg.norm(self.app.session.model.loads, axis=1).max(initial=0.0))
-        sent += self.legend.show(figures, unit, largest)
+        sent += self.legend.show(figures, unit, self._largest_load)
         return sent
 
     def _draw_marks(self, shown: np.ndarray, model: Model) -> int:
         """The load arrows (the largest load 3 spring lengths long), the support bars."""
-        arrows, _ = scene.load_arrows(shown, model.loads, 3.0 * self._size)
+        arrows, self._largest_load = scene.load_arrows(shown, model.loads, 3.0 * self._size)
         ticks = scene.support_ticks(shown, model.fixed, 1.6 * self._size)
         sent = 0
         for handle, points in ((self.loads_handle, arrows), (self.ticks_handle, ticks)):

@@ -68,7 +68,8 @@ def force_scales(forces: np.ndarray) -> tuple[float, float]:
 
     Each side is scaled on its own, so that a small compression next to a large
     tension still shows in full blue: twice the upper quartile of that side's
-    magnitudes, at most its largest; 0 for a side with no member.
+    magnitudes (the lower of the two middle values when they fall between), at
+    most its largest; 0 for a side with no member.
 
     >>> force_scales(np.array([1.0, 2.0, 3.0, 4.0, -0.5]))
     (4.0, 0.5)
@@ -80,9 +81,25 @@ def force_scales(forces: np.ndarray) -> tuple[float, float]:
             out.append(0.0)
             continue
         largest = float(side.max())
-        scale = min(2.0 * float(np.percentile(side, 75)), largest)
+        k = int(0.75 * (len(side) - 1))
+        scale = min(2.0 * float(np.partition(side, k)[k]), largest)
         out.append(scale if scale > 0 else largest)
     return out[0], out[1]
+
+
+_LEVELS = 256  # shades per side
+
+
+def _shades() -> np.ndarray:
+    """(1 + 2 levels, 3) uint8: slack, then tension pale to full, then compression."""
+    t = (np.arange(_LEVELS) / (_LEVELS - 1))[:, None] ** 0.5
+    rows = [np.array([SLACK_COLOR], float)]
+    for pale, full in ((TENSION_PALE, TENSION_COLOR), (COMPRESSION_PALE, COMPRESSION_COLOR)):
+        rows.append(np.array(pale, float) + t * (np.array(full, float) - np.array(pale, float)))
+    return np.rint(np.concatenate(rows)).astype(np.uint8)
+
+
+_SHADES = _shades()
 
 
 def springs_colors(
@@ -91,33 +108,24 @@ def springs_colors(
     """(m, 3) uint8 colours: tension red, compression blue, slack (zero force) grey.
 
     The shade goes from pale to full colour as ``|force| / scale`` goes from 0
-    to 1 (power 0.5); ``scale`` is one number for both sides or a pair
-    (tension, compression), by default :func:`force_scales`, so that a few peak
-    forces at the supports do not wash out the rest and a small compression is
-    as plain as a large tension.
+    to 1 (power 0.5, in 256 steps); ``scale`` is one number for both sides or a
+    pair (tension, compression), by default :func:`force_scales`, so that a few
+    peak forces at the supports do not wash out the rest and a small compression
+    is as plain as a large tension. A side whose scale is 0 is drawn at full colour.
     """
     f = np.asarray(forces, dtype=float)
-    out = np.empty((len(f), 3), dtype=np.uint8)
-    out[:] = SLACK_COLOR
     if len(f) == 0:
-        return out
+        return np.empty((0, 3), dtype=np.uint8)
     if scale is None:
         scale = force_scales(f)
     pair = (float(scale), float(scale)) if np.ndim(scale) == 0 else tuple(map(float, scale))
-    sides = (
-        (f > 0, pair[0], TENSION_PALE, TENSION_COLOR),
-        (f < 0, pair[1], COMPRESSION_PALE, COMPRESSION_COLOR),
-    )
-    for mask, side_scale, pale, full in sides:
-        if not mask.any():
-            continue
-        if side_scale > 0:
-            t = np.clip(np.abs(f[mask]) / side_scale, 0.0, 1.0)[:, None] ** 0.5
-        else:
-            t = np.ones((int(mask.sum()), 1))
-        shade = np.array(pale, float) + t * (np.array(full, float) - np.array(pale, float))
-        out[mask] = np.rint(shade).astype(np.uint8)
-    return out
+    inverse = [1.0 / v if v > 0 else np.inf for v in pair]
+    with np.errstate(invalid="ignore"):
+        t = np.abs(f) * np.where(f > 0, inverse[0], inverse[1])
+    t = np.nan_to_num(t, nan=1.0, posinf=1.0)
+    level = np.rint(np.minimum(t, 1.0) * (_LEVELS - 1)).astype(np.intp)
+    index = np.where(f > 0, 1 + level, np.where(f < 0, 1 + _LEVELS + level, 0))
+    return _SHADES[index]
 
 
 def springs_segments(positions: np.ndarray, ends: np.ndarray) -> np.ndarray:
@@ -375,15 +383,15 @@ def load_arrows(
     """
     p = np.asarray(positions, dtype=float)
     w = np.asarray(loads, dtype=float)
-    size = np.linalg.norm(w, axis=1)
-    loaded = np.flatnonzero(size > 0)
+    loaded = np.flatnonzero(w.any(axis=1))
     if len(loaded) == 0:
         return np.zeros((0, 2, 3), np.float32), 0.0
-    largest = float(size[loaded].max())
+    size = np.linalg.norm(w[loaded], axis=1)
+    largest = float(size.max())
     tips = p[loaded]
     vectors = w[loaded] / largest * float(length)
     tails = tips - vectors
-    unit = w[loaded] / size[loaded, None]
+    unit = w[loaded] / size[:, None]
     # two directions across each arrow
     helper = np.where(np.abs(unit[:, 2:3]) < 0.9, [[0.0, 0.0, 1.0]], [[1.0, 0.0, 0.0]])
     across = np.cross(unit, helper)
