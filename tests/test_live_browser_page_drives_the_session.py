@@ -178,8 +178,9 @@ def test_bad_input_in_the_page_shows_an_error_and_changes_nothing(browser, pause
     type_into(page, "Load (fx, fy, fz)", "down, a lot, please")
     press(page, "Apply load")
     page.get_by_text("must be three numbers").first.wait_for(timeout=60_000)
-    # A spring from particle 5 to itself: shift-click the same particle, connect.
-    _click_center(page, shift=True)
+    # A spring from particle 5 to itself: pick it again (the canvas cannot: the selected
+    # particle's grab gizmo covers it), connect.
+    paused_app.selection.select(5, add=True)
     assert _wait(lambda: paused_app.selection.particles == [5, 5])
     press(page, "Connect picked particles")
     page.get_by_text("to itself").first.wait_for(timeout=60_000)
