@@ -157,6 +157,7 @@ class ScenePublisher:
         while not self._stopping.is_set():
             if not self._new_frame.wait(timeout=0.25):
                 app.selection.send_gizmo_target()
+                self.legend.flush()
                 app.panels.status.update(force=False)
                 continue
             self._new_frame.clear()
