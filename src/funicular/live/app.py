@@ -383,10 +383,7 @@ class LiveApp:
 
     def frame_client(self, client: Any) -> None:
         """Point ``client``'s camera at the whole net (every new tab, *Frame model*)."""
-        eye, target = scene.camera_framing(self.current_positions())
-        client.camera.up_direction = (0.0, 0.0, 1.0)
-        client.camera.position = tuple(eye)
-        client.camera.look_at = tuple(target)
+        self.panels.view.frame(client)
 
     # ------------------------------------------------------------------ life cycle
     def stop(self) -> bool:
@@ -405,6 +402,7 @@ class LiveApp:
 
             self._refresh_wanted.set()
             self.publisher.stop(timeout=left())
+            self.selection.stop()
             self._refresher.join(left())
             if self._subscription is not None:
                 self._subscription.remove()
