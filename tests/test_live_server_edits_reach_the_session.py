@@ -218,6 +218,15 @@ def test_standing_toggle_draws_the_inverted_form(app):
     assert app.standing
     shown = app.publisher.last_shown
     assert shown[:, 2].max() > 0.1 and app.current_positions()[:, 2].max() < 1e-9
+    # the status reads the form drawn: the vault's crown, not the hanging form's low point
+    app.panels.status.update(force=True)
+    assert (
+        f"highest point {shown[:, 2].max():.4g} (standing)" in app.panels.status.status_md.content
+    )
+    app.panels.view.standing_box.value = False
+    app.panels.status.update(force=True)
+    low = app.current_positions()[:, 2].min()
+    assert f"lowest point {low:.4g} · " in app.panels.status.status_md.content
 
 
 def test_two_clients_at_once_and_a_disconnect_leaves_the_session_running():

@@ -70,6 +70,10 @@ class StatusPanel(Panel):
         direction = app.panels.loads.gravity_direction
         axis = int(np.argmax(np.abs(direction)))
         heights = positions[:, axis] * -np.sign(direction[axis] or -1.0)
+        if app.standing:  # the vault's crown: its highest point, where it stands
+            from ...analysis import standing_positions
+
+            up = standing_positions(model, positions)[:, axis] * -np.sign(direction[axis] or -1.0)
         return {
             "time": float(state.time),
             "step": int(frame.step) if frame is not None else 0,
@@ -83,6 +87,7 @@ class StatusPanel(Panel):
             "loads": loads,
             "balance": float(np.linalg.norm(reactions + loads) / load_scale(model)),
             "lowest": float(heights.min(initial=0.0)),
+            "highest": float(up.max(initial=0.0)) if app.standing else None,
             "settled": bool(frame.settled) if frame is not None else False,
             "running": bool(session.running),
             "particles": model.n_particles,
@@ -121,7 +126,12 @@ class StatusPanel(Panel):
                 f"reactions Σ ({r[0]:.4g}, {r[1]:.4g}, {r[2]:.4g}) vs loads Σ "
                 f"({w[0]:.4g}, {w[1]:.4g}, {w[2]:.4g}) · balance {s['balance']:.2g}",
                 "",
-                f"lowest point {s['lowest']:.4g} · {s['particles']:,} particles · "
+                (
+                    f"lowest point {s['lowest']:.4g}"
+                    if s["highest"] is None
+                    else f"highest point {s['highest']:.4g} (standing)"
+                )
+                + f" · {s['particles']:,} particles · "
                 f"{s['springs']:,} springs{shown}",
                 *(["", markdown_literal(s["certificate"])] if s["certificate"] else []),
             ]
