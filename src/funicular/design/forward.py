@@ -17,7 +17,6 @@ from collections.abc import Callable
 from typing import NamedTuple
 
 import numpy as np
-import scipy.sparse.linalg as spla
 
 from ..analysis import load_scale
 from ..assembly import (
@@ -29,7 +28,7 @@ from ..assembly import (
 )
 from ..elements import element_sets, general_sets, is_linear, refuse_constraints
 from ..errors import SolverError
-from ..linalg import Factorizer
+from ..linalg import Factorizer, pivoting_lu
 from ..model import Model
 from ..solvers.force_density import FDSystem, Incidence
 from ..structure import BlockScatter, build_structure, element_tuples
@@ -288,14 +287,12 @@ class Forward:
         if fac.positive_definite:
             inverse = fac.solve
         else:  # an unstable or compression-held equilibrium: solve the indefinite system
-            try:
-                lu = spla.splu(matrix.tocsc())
-            except RuntimeError:
+            inverse = pivoting_lu(matrix.tocsc(), 0.0)
+            if inverse is None:
                 raise SolverError(
                     "the Hessian at the equilibrium is singular: a mechanism makes the "
                     "form's sensitivities undefined"
-                ) from None
-            inverse = lu.solve
+                )
 
         def solve(rhs: np.ndarray) -> np.ndarray:
             lead = rhs.shape[:-2]

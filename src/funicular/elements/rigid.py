@@ -217,6 +217,7 @@ def link_forces(model, x: np.ndarray, net: np.ndarray | None = None) -> np.ndarr
     import scipy.sparse as sp
     import scipy.sparse.linalg as spla
 
+    from ..linalg import pivoting_lu
     from . import element_sets, internal_forces
 
     links = constraint_sets(element_sets(model))
@@ -234,10 +235,9 @@ def link_forces(model, x: np.ndarray, net: np.ndarray | None = None) -> np.ndarr
         return np.zeros(jac.shape[0])
     normal = (jac @ jac.T).tocsc()
     with np.errstate(all="ignore"):
-        try:
-            forces = spla.spsolve(normal, jac @ net)
-        except RuntimeError:  # singular: redundant links
-            forces = np.full(jac.shape[0], np.nan)
+        solve = pivoting_lu(normal, 0.0)
+        # singular: redundant links (the least-squares forces below)
+        forces = solve(jac @ net) if solve is not None else np.full(jac.shape[0], np.nan)
     if np.all(np.isfinite(forces)) and np.allclose(normal @ forces, jac @ net, rtol=1e-8):
         return np.atleast_1d(forces)
     limit = 20 * jac.shape[0] + 100

@@ -26,7 +26,8 @@ default is found by asking best first: a command pays only for the library it us
 Every factorisation of the package is made here: :class:`Factorizer` for the solvers'
 stiffness matrices, :func:`fixed_pattern_factorizer` for the small matrices of one
 pattern refactorised thousands of times (the force-density Laplacians), and
-:func:`pivoting_lu` for a symmetric matrix definite with neither sign.
+:func:`pivoting_lu` for a matrix definite with neither sign or not symmetric (KKT
+and Jacobian systems).
 
 Examples
 --------

@@ -79,10 +79,11 @@ def _result(lu: Any, perm: np.ndarray | None) -> Factorization:
 def pivoting_lu(A: sp.csc_matrix, pivot_floor: float) -> Callable[[np.ndarray], np.ndarray] | None:
     """The solve of a square matrix ``A`` that may be indefinite, by an LU with pivoting.
 
-    SuperLU with SciPy's default ordering and partial pivoting, for a symmetric matrix
-    that is definite with neither sign, so that neither Cholesky nor the symmetric mode
-    of :func:`factor` applies: no inertia is known. None when ``A`` is singular: exactly,
-    or with a pivot of magnitude at most ``pivot_floor``.
+    SuperLU with SciPy's default ordering and partial pivoting, for a matrix where neither
+    Cholesky nor the symmetric mode of :func:`factor` applies: a symmetric one definite
+    with neither sign (an unstable equilibrium's Hessian, a saddle-point KKT system) or
+    one that is not symmetric (a Newton Jacobian); no inertia is known. None when ``A`` is
+    singular: exactly, or with a pivot of magnitude at most ``pivot_floor``.
     """
     import scipy.sparse.linalg as spla  # here, not at import: only SuperLU needs it
 

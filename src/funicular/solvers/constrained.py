@@ -46,7 +46,7 @@ from ..analysis import load_scale
 from ..elements import element_sets, general_sets
 from ..elements.rigid import constraint_sets, link_jacobian, penalised
 from ..errors import ModelError
-from ..linalg import Factorizer
+from ..linalg import Factorizer, pivoting_lu
 from ..model import Model
 from ..options import NewtonOptions
 from ..results import FormState, StaticReport
@@ -308,18 +308,17 @@ def _lagrangian_hessian(problem: Problem, links: _Links, x: np.ndarray, forces: 
 def _kkt_step(problem, links, x, forces, g, c, free):
     """(Δx on the free dofs, the new forces) of one Newton step, or None (singular)."""
     import scipy.sparse as sp
-    import scipy.sparse.linalg as spla
 
     w = _lagrangian_hessian(problem, links, x, forces)
     jac = links.jacobian(x)[:, free]
     held = sp.diags(-links.held.astype(float))  # a held link's row: N = 0
     kkt = sp.bmat([[w, jac.T], [jac, held]], format="csc")
     rhs = np.concatenate([-(g - jac.T @ forces), -c])
-    try:
-        with np.errstate(all="ignore"):
-            solution = spla.splu(kkt).solve(rhs)
-    except RuntimeError:
-        return None
+    with np.errstate(all="ignore"):
+        solve = pivoting_lu(kkt, 0.0)
+        if solve is None:
+            return None
+        solution = solve(rhs)
     if not np.all(np.isfinite(solution)):
         return None
     nf = len(free)

@@ -37,10 +37,10 @@ from typing import Any, NamedTuple
 
 import numpy as np
 import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 
 from .._validate import LARGEST, SMALLEST
 from ..errors import ModelError, quote
+from ..linalg import pivoting_lu
 from ..model import COMPRESSION_ONLY, TENSION_ONLY, Model
 from ..options import MAX_TOLERANCE, tolerance_bound_message
 from ..solvers.static import solve
@@ -257,10 +257,10 @@ def _inextensible_newton(
             shape=(nf + m, nf + m),
         )
         rhs = -np.concatenate([r, g])
-        try:
-            step = spla.splu(jac).solve(rhs)
-        except RuntimeError:
+        lu_solve = pivoting_lu(jac, 0.0)
+        if lu_solve is None:
             return x, q, it, "singular system (states of self-stress or loose mechanisms)"
+        step = lu_solve(rhs)
         if not np.all(np.isfinite(step)) or np.linalg.norm(jac @ step - rhs) > 1e-6 * max(
             np.linalg.norm(rhs), 1e-300
         ):
