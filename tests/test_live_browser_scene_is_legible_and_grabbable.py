@@ -39,8 +39,7 @@ def _loaded_chain():
     model = chain(10, stiffness=200.0)
     loads = model.loads.copy()
     loads[3] = (0.0, 0.0, -40.0)
-    model.loads = loads
-    return model
+    return model.replace(loads=loads)
 
 
 @pytest.fixture

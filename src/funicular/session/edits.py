@@ -400,7 +400,7 @@ class SetBehavior(Edit):
         if many and len(given) != count:
             raise ModelError(f"behavior: {len(given)} values for {count} springs")
         new = behaviors(list(given) if many else [given] * count, count)
-        model.springs_behavior = replace_rows(current, index, new)
+        w.model = model._assigned(springs_behavior=replace_rows(current, index, new))
         return Change(None, self)
 
 

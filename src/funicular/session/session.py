@@ -52,7 +52,7 @@ from __future__ import annotations
 
 import contextlib
 import functools
-from collections import deque
+import operator
 from collections.abc import Callable
 from typing import Any
 
@@ -70,6 +70,17 @@ from .history import replay
 from .loop import Loop
 
 __all__ = ["Session", "Frame", "Subscription"]
+
+
+class _Read:
+    """A read-only attribute of a session that reads ``path`` of its loop."""
+
+    def __init__(self, path: str, doc: str) -> None:
+        self.get = operator.attrgetter(path)
+        self.__doc__ = doc
+
+    def __get__(self, session: Any, owner: type | None = None) -> Any:
+        return self if session is None else self.get(session._loop)
 
 
 class Session:
@@ -153,35 +164,12 @@ class Session:
         self.edits = Editor(self._loop.submit, lambda: self._initial, self._loop.stopping)
 
     # ------------------------------------------------------------------ read
-    @property
-    def model(self) -> Model:
-        """The current model (frozen: edit through the session)."""
-        return self._loop.world.model
-
-    @property
-    def state(self) -> State:
-        """The newest state."""
-        return self._loop.state
-
-    @property
-    def time(self) -> float:
-        """Simulated time of the newest state (s)."""
-        return self._loop.state.time
-
-    @property
-    def integrator(self) -> str:
-        """Name of the integrator in use."""
-        return self._loop.world.integrator
-
-    @property
-    def dt(self) -> float:
-        """Time step in use (s)."""
-        return self._loop.world.dt
-
-    @property
-    def drag(self) -> float:
-        """Particle drag coefficient in use."""
-        return self._loop.world.drag
+    model = _Read("world.model", "The current model (frozen: edit through the session).")
+    state = _Read("state", "The newest state.")
+    time = _Read("state.time", "Simulated time of the newest state (s).")
+    integrator = _Read("world.integrator", "Name of the integrator in use.")
+    dt = _Read("world.dt", "Time step in use (s).")
+    drag = _Read("world.drag", "Particle drag coefficient in use.")
 
     @property
     def moving_supports(self) -> tuple[int, ...]:
@@ -210,60 +198,31 @@ class Session:
         """Edits queued but not applied yet."""
         return len(self._loop.queue)
 
-    @property
-    def undo_steps(self) -> int:
-        """How many times :meth:`undo` can be called now (queued edits counted)."""
-        return self._loop.queue.undo_steps
-
-    @property
-    def redo_steps(self) -> int:
-        """How many times :meth:`redo` can be called now (queued edits counted)."""
-        return self._loop.queue.redo_steps
-
-    @property
-    def structure(self):
-        """The :class:`~funicular.structure.Structure` in use."""
-        return self._loop.stepper.structure
-
-    @property
-    def structure_builds(self) -> int:
-        """How many times the structure was built (topology / support edits rebuild it)."""
-        return self._loop.stepper.structure_builds
-
-    @property
-    def model_version(self) -> int:
-        """Edits applied so far."""
-        return self._loop.model_version
-
-    @property
-    def steps(self) -> int:
-        """Steps taken so far (sub-steps not counted)."""
-        return self._loop.steps
-
-    @property
-    def errors(self) -> list[str]:
-        """What went wrong without raising (see the class)."""
-        return self._loop.errors
-
-    @property
-    def log(self) -> deque[tuple[int, float, str]]:
-        """The last 1000 applied edits as (step, time, edit name), in the order they applied."""
-        return self._loop.log
-
-    @property
-    def journal(self) -> list[E.Edit] | None:
-        """With ``journal=True``: every applied edit as applied, in order."""
-        return self._loop.journal
-
-    @property
-    def last_report(self) -> Simulation | None:
-        """The report of the last :meth:`run`, :meth:`step` or background run."""
-        return self._loop.last_report
-
-    @property
-    def last_equilibrium(self) -> Any:
-        """The :class:`~funicular.Equilibrium` of the last :meth:`solve_static`, or None."""
-        return self._loop.last_equilibrium
+    undo_steps = _Read(
+        "queue.undo_steps", "How many times :meth:`undo` can be called now (queued edits counted)."
+    )
+    redo_steps = _Read(
+        "queue.redo_steps", "How many times :meth:`redo` can be called now (queued edits counted)."
+    )
+    structure = _Read("stepper.structure", "The :class:`~funicular.structure.Structure` in use.")
+    structure_builds = _Read(
+        "stepper.structure_builds",
+        "How many times the structure was built (topology / support edits rebuild it).",
+    )
+    model_version = _Read("model_version", "Edits applied so far.")
+    steps = _Read("steps", "Steps taken so far (sub-steps not counted).")
+    errors = _Read("errors", "What went wrong without raising (see the class).")
+    log = _Read(
+        "log", "The last 1000 applied edits as (step, time, edit name), in the order they applied."
+    )
+    journal = _Read("journal", "With ``journal=True``: every applied edit as applied, in order.")
+    last_report = _Read(
+        "last_report", "The report of the last :meth:`run`, :meth:`step` or background run."
+    )
+    last_equilibrium = _Read(
+        "last_equilibrium",
+        "The :class:`~funicular.Equilibrium` of the last :meth:`solve_static`, or None.",
+    )
 
     @property
     def last_frame(self) -> Frame:
