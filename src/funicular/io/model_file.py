@@ -200,6 +200,8 @@ def model_from_document(doc: Any) -> Model:
 
 def _element_blocks(doc: dict[str, Any], model: Model) -> Model:
     """``model`` with the optional blocks of further element kinds (hinges, rigid links)."""
+    if "hinges" not in doc and "rigid_links" not in doc:
+        return model
     from ..elements import with_elements
     from ..elements.hinges import hinges_from_block
     from ..elements.rigid import links_from_block
@@ -215,6 +217,8 @@ def _element_blocks(doc: dict[str, Any], model: Model) -> Model:
 
 def _element_entries(model: Model) -> dict[str, list[dict[str, Any]]]:
     """The blocks of ``model``'s hinges and rigid links (none where it has none)."""
+    if not model.__dict__.get("_extra_elements"):  # springs only: no kind module to load
+        return {}
     from ..elements import element_sets
     from ..elements.hinges import Hinges, hinges_block
     from ..elements.rigid import RigidLinks, links_block

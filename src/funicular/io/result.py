@@ -168,6 +168,8 @@ def result_document(model: Model, result: Any, **extra: Any) -> dict[str, Any]:
 def _element_results(model: Model, positions: np.ndarray, forces: Any) -> dict[str, Any]:
     """The hinges' moments and the rigid links' forces and lengths, in the model's order
     (a link's force: the solve's multiplier where it reports one, else the balance's)."""
+    if not model.__dict__.get("_extra_elements"):  # springs only: no kind module to load
+        return {}
     from ..elements import element_sets
     from ..elements.hinges import Hinges
     from ..elements.rigid import constraint_sets, link_forces

@@ -55,7 +55,7 @@ from typing import Any
 import numpy as np
 
 from ..analysis import load_scale
-from ..elements import is_linear, joined_pairs
+from ..elements import element_sets, is_linear, joined_pairs
 from ..errors import ModelError, SolverError
 from ..linalg import Factorizer, blas_limit
 from ..model import Model
@@ -63,7 +63,6 @@ from ..options import DEFAULT, MAX_TOLERANCE, NewtonOptions, options_from, toler
 from ..results import FormState, Result, StaticReport, _from
 from ..structure import Structure, build_structure, element_tuples, structure_of  # noqa: F401
 from ._newton import Budget, NewtonRun, Problem, damped_newton, largest_load
-from .constrained import StaticParts, has_constraints, solve_constrained
 from .force_density import FDSystem
 from .starts import least_energy, sag_start
 
@@ -385,7 +384,10 @@ def solve(
             return within_bound(_solve_force_density(model, backend=settings.backend))
     factorizer = Factorizer(settings.backend)  # its library loaded before the limit: limited alike
     with blas_limit(settings.blas_threads, cores):
-        if has_constraints(model):  # rigid links: Newton on the KKT system
+        if any(getattr(s, "constraint", False) for s in element_sets(model)):
+            # rigid links: Newton on the KKT system (loaded only for a model that has them)
+            from .constrained import StaticParts, solve_constrained
+
             args = {"positions": positions, "factorizer": factorizer, "progress": progress}
             parts = StaticParts(Equilibrium, solve, unsupported_particles, within_bound)
             return solve_constrained(model, settings, **args, static=parts)
