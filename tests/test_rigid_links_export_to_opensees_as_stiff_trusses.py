@@ -70,7 +70,8 @@ def test_a_model_with_hinges_is_refused_by_the_opensees_export(tmp_path):
     run = _funicular("export", str(model), "-o", str(tmp_path / "ops.py"))
     assert run.returncode == 2
     assert run.stderr.strip() == (
-        "funicular: error: OpenSees export cannot carry the model's 1 'hinge' elements "
-        "(shell bending has no truss counterpart)"
+        "funicular: error: OpenSees export writes springs and rigid_link elements only and "
+        "cannot carry the model's 1 'hinge' element(s): export DXF, 3dm, glTF, OBJ or COMPAS "
+        "JSON instead"
     )
     assert not (tmp_path / "ops.py").exists()

@@ -19,8 +19,9 @@ Rigid links (:mod:`funicular.elements.rigid`) follow the springs as stiff corota
 trusses: OpenSees's ``rigidLink`` and ``equalDOF`` are linear constraints that do not
 hold a length under rotation. Each carries its force N at the exported form as the
 initial strain N / E, with E = 1e8 × the peak force (a strain of at most 1e-8 more as the
-analysis moves); their forces join ``FORCES``. Shell hinges have no counterpart among
-OpenSees's truss elements: a model with hinges is refused, naming them.
+analysis moves); their forces join ``FORCES``. The other kinds beyond the springs (shell
+hinges, rods) have no counterpart among OpenSees's truss elements: a model with them is
+refused, naming them (:func:`~funicular.io.exporters.refuse_polylines`).
 """
 
 from __future__ import annotations
@@ -188,18 +189,11 @@ def script(data: ExportData, filename: str = "model.py") -> str:
 
 
 def _rigid_links(data: ExportData) -> list[tuple[int, int, float, float]]:
-    """(i, j, E, N) of the model's rigid links as stiff trusses; hinges refused."""
+    """(i, j, E, N) of the model's rigid links as stiff trusses."""
     from ..elements import element_sets
     from ..elements.rigid import constraint_sets, link_forces
 
-    sets = element_sets(data.model)
-    hinges = [s for s in sets if s.kind == "hinge"]
-    if hinges:
-        raise ModelError(
-            f"OpenSees export cannot carry the model's {len(hinges[0])} 'hinge' elements "
-            "(shell bending has no truss counterpart)"
-        )
-    links = constraint_sets(sets)
+    links = constraint_sets(element_sets(data.model))
     if not links:
         return []
     # the balance of the exported form: its loads and spring forces (a standing form's too)
@@ -219,8 +213,8 @@ def _rigid_links(data: ExportData) -> list[tuple[int, int, float, float]]:
 def write(path: Path, data: ExportData) -> list[Path]:
     """Write the openseespy script of ``data`` at ``path`` (a model with elements beyond its
     springs is refused: :func:`~funicular.io.exporters.refuse_polylines`)."""
-    text = script(data, Path(path).name)  # refuses hinges, naming them
-    refuse_polylines(data, "OpenSees", writes=("rigid_link",))
+    refuse_polylines(data, "OpenSees", writes=("rigid_link",))  # trusses carry nothing else
+    text = script(data, Path(path).name)
     with atomic_paths(path) as (tmp,):
         tmp.write_text(text, encoding="utf-8")
     return [path]
