@@ -144,7 +144,7 @@ class GoalBoard:
         self._goals: list[GoalRow] = []
         self._parameters: list[tuple[dict, Parameter]] = []  # (entry, object)
         self._constraints: list[tuple[dict, Constraint]] = []
-        self._optimizer: dict = {"max_iterations": 200}
+        self._optimizer: dict = {"max_iterations": 1000}  # the goals file's default
         self._listeners: list[Callable[[GoalBoard], Any]] = []
         self.version = 0
 

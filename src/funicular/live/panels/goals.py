@@ -63,7 +63,7 @@ class GoalsPanel(Panel):
         with gui.add_folder("Goals", expand_by_default=False):
             self.list_md = gui.add_markdown("No goals yet: select particles or springs.")
             self.progress_md = gui.add_markdown("")
-            self.iterations_number = gui.add_number("Max iterations", 200, min=1, step=10)
+            self.iterations_number = gui.add_number("Max iterations", 1000, min=1, step=10)
             self.method_dd = gui.add_dropdown("Method", _METHODS, initial_value="auto")
             self.method_dd.on_update(self.guard(lambda e: self.choose_method(e.client)))
             self.optimise_button = gui.add_button("Optimise")
