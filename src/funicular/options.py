@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from abc import ABC, abstractmethod
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, TypeVar
@@ -147,15 +148,16 @@ def _backend(value: Any) -> str | None:
 
 
 @dataclass(frozen=True)
-class _Options:
+class _Options(ABC):
     """What every options class shares: checked on construction, replaced by name."""
 
     def __post_init__(self) -> None:
         for name, value in self._checked().items():
             object.__setattr__(self, name, value)
 
-    def _checked(self) -> dict[str, Any]:  # pragma: no cover - every subclass defines it
-        raise NotImplementedError
+    @abstractmethod
+    def _checked(self) -> dict[str, Any]:
+        """Every setting, checked and normalised (what the constructor stores)."""
 
     def replace(self: _T, **changes: Any) -> _T:
         """A copy with ``changes`` (checked like the constructor's arguments)."""

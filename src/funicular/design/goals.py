@@ -48,6 +48,7 @@ from __future__ import annotations
 import copy
 import hashlib
 import math
+from abc import ABC, abstractmethod
 from dataclasses import dataclass, field, fields
 from typing import Any, ClassVar, NamedTuple
 
@@ -129,7 +130,7 @@ def weight_of(entry: dict, label: str) -> float:
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
-class Goal(Item):
+class Goal(Item, ABC):
     """One goal: a term of the loss, its residuals and their derivatives.
 
     A subclass sets :attr:`kind` (the goals file's name for it) and :attr:`keys`
@@ -202,11 +203,11 @@ class Goal(Item):
             entry = {**entry, "target": None}  # required: binding refuses the entry without it
         return super().spec(entry)
 
+    @abstractmethod
     def _resolve(
         self, entry: dict, model: Model, label: str, targets: Any
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
         """(index, axis index, target or None) of ``entry`` on ``model``."""
-        raise NotImplementedError
 
     def scale(self, model: Model) -> float:
         """The goal's unit on ``model``: its errors enter the loss divided by it.
@@ -234,12 +235,16 @@ class Goal(Item):
 
     # ------------------------------------------------------------- values
     def _offsets(self, q: Quantities, linear: bool = False) -> np.ndarray:
-        """Offsets from the targets in model units (``linear``: without them, for a change)."""
-        raise NotImplementedError
+        """Offsets from the targets in model units (``linear``: without them, for a change).
+
+        A kind whose loss is not a sum of squared offsets (the load path) overrides
+        :meth:`errors`, :meth:`loss` and :meth:`add_cotangent` instead and has none."""
+        raise TypeError(f"{type(self).__name__} has no offsets: it defines its loss itself")
 
     def _add(self, c: np.ndarray, out: Quantities) -> None:
-        """Add ``c`` (shaped like the offsets) where the goal reads, in ``out``."""
-        raise NotImplementedError
+        """Add ``c`` (shaped like the offsets) where the goal reads, in ``out`` (a kind
+        without offsets has nothing to add: see :meth:`_offsets`)."""
+        raise TypeError(f"{type(self).__name__} has no offsets: it defines its loss itself")
 
     def errors(self, q: Quantities) -> np.ndarray:
         """Per item error (k,) in model units: signed, sizes for coordinate goals."""

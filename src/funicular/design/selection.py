@@ -10,6 +10,7 @@ Every problem is a :class:`ModelError` that names the item, e.g.
 from __future__ import annotations
 
 import math
+from abc import ABC, abstractmethod
 from collections.abc import Iterable
 from dataclasses import dataclass, field, fields
 from typing import Any, ClassVar, NamedTuple
@@ -285,7 +286,7 @@ class Slots(NamedTuple):
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
-class BoundedItem(Item):
+class BoundedItem(Item, ABC):
     """An item with bounds ``min`` and ``max`` on the model values it selects."""
 
     min: Any = None
@@ -300,9 +301,9 @@ class BoundedItem(Item):
         return type(self).from_entry(number, self.entry(), model)
 
     @classmethod
+    @abstractmethod
     def from_entry(cls, number: int, entry: dict, model: Model) -> BoundedItem:
         """A bound object of this class from a goals-file ``entry`` (its kind read)."""
-        raise NotImplementedError
 
     @property
     def axis(self) -> np.ndarray:
