@@ -18,8 +18,9 @@ Problems (same goals, bounds and start for both):
 jax_fdm runs first, with its JIT warmed up by a short run of the same problem and
 excluded (its optimiser's SciPy call is timed); its final loss is computed by
 funicular from its final force densities. Each goal is weighted 1 / (its item count)
-in jax_fdm (or a mean error per goal, as the published scripts have it), so that both
-minimise the same function. Then funicular (its first-call imports excluded by a short
+in jax_fdm (or a mean error per goal, as the published scripts have it) and 1 / its
+unit² (the scale funicular divides the goal's errors by: the span, the mean member
+force), so that both minimise the same function. Then funicular (its first-call imports excluded by a short
 warm-up of each method) runs each method, and the one it chooses by default, until its
 loss is no higher than jax_fdm's final loss: the time to that loss is read from its
 per-iteration callback (``Step.seconds``, from the call of ``optimize``), so it includes
@@ -54,6 +55,7 @@ from threadpoolctl import threadpool_limits
 
 from funicular import Model, solve
 from funicular.design import loss_and_gradient, optimize
+from funicular.design.goals_file import design_from_dict
 from funicular.examples import cable_net, compression_grid, grid
 
 METHODS = ("gauss-newton", "L-BFGS-B")
@@ -155,10 +157,14 @@ def run_jax(
     parameters = [EdgeForceDensityParameter(e, low, high) for e in edges]
     groups = []
     each = error == "sum"  # each item weighted 1 / its goal's items; else a mean per goal
-    for g in goals["goals"]:
+    # funicular divides each goal's errors by its unit (the span, the mean member force):
+    # jax_fdm's weights take the same 1 / unit², so that both minimise one loss
+    units = [g.unit for g in design_from_dict(goals, model).goals]
+    for g, unit in zip(goals["goals"], units, strict=True):
         if g["kind"] == "position":
             k = len(g["particles"])
-            groups.append([NodePointGoal(int(i), list(t), weight=1.0 / k if each else 1.0)
+            w = (1.0 / k if each else 1.0) / unit**2
+            groups.append([NodePointGoal(int(i), list(t), weight=w)
                            for i, t in zip(g["particles"], g["target"], strict=True)])  # fmt: skip
             continue
         if g["springs"] == "all":
@@ -166,7 +172,7 @@ def run_jax(
         else:
             chosen = [e for e in edges if model.springs_groups[index[e]] == g["springs"]["group"]]
         kind = EdgeForceGoal if g["kind"] == "force" else EdgeLengthGoal
-        weight = 1.0 / len(chosen) if each else 1.0
+        weight = (1.0 / len(chosen) if each else 1.0) / unit**2
         groups.append([kind(e, g["target"], weight=weight) for e in chosen])
     if error == "sum":
         loss = Loss(SquaredError([goal for group in groups for goal in group]))
