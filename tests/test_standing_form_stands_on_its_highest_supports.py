@@ -96,3 +96,36 @@ def test_the_result_file_says_null_where_stability_was_not_checked():
     unchecked = funicular.solve(model, check_stability=False)
     if unchecked.stability.startswith("not checked"):
         assert result_document(model, unchecked)["stable"] is None
+
+
+def test_the_command_line_takes_a_datum_for_the_standing_form(tmp_path):
+    import subprocess
+    import sys
+
+    def funicular_cli(*args):
+        return subprocess.run(
+            [sys.executable, "-m", "funicular", *args], capture_output=True, text=True
+        )
+
+    model_file = tmp_path / "net.json"
+    funicular.io.model_file.write_model(model_file, net())
+    run = funicular_cli("run", str(model_file), "-o", str(tmp_path / "out"), "--no-figures",
+                        "--datum", "10")  # fmt: skip
+    assert run.returncode == 0, run.stderr
+    hanging = json.loads((tmp_path / "out" / "result.json").read_text())
+    standing = json.loads((tmp_path / "out" / "standing.json").read_text())
+    z = np.array([p["position"][2] for p in hanging["particles"]])
+    up = np.array([p["position"][2] for p in standing["particles"]])
+    np.testing.assert_array_equal(up, 2 * 10.0 - z)  # mirrored about z = 10 exactly
+    export = funicular_cli("export", str(tmp_path / "out" / "result.json"), "-o",
+                           str(tmp_path / "up.csv"), "--standing", "--datum", "10")  # fmt: skip
+    assert export.returncode == 0, export.stderr
+    refused = funicular_cli("export", str(tmp_path / "out" / "result.json"), "-o",
+                            str(tmp_path / "x.csv"), "--datum", "10")  # fmt: skip
+    assert refused.returncode == 2
+    assert refused.stderr.strip() == (
+        "funicular: error: --datum applies to the standing form: give --standing with it"
+    )
+    bad = funicular_cli("run", str(model_file), "-o", str(tmp_path / "o2"), "--datum", "inf")
+    assert bad.returncode == 2 and "--datum" in bad.stderr and "finite" in bad.stderr
+    assert not (tmp_path / "x.csv").exists() and not (tmp_path / "o2").exists()

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import FunicularError, ModelError
+from ..errors import FunicularError, ModelError, quote
 from ..io.outputs import check_output_path
 from ..io.result import load_target as open_target
 from ..model import Model
@@ -372,3 +372,26 @@ def format_option(exc: FunicularError) -> FunicularError:
     "cannot import 'x': give --format obj, dxf or compas"
     """
     return type(exc)(str(exc).replace("give fmt", "give --format"))
+
+
+def add_datum_option(p: argparse.ArgumentParser, *, standing_flag: bool = False) -> None:
+    """``--datum Z``: the height of the plane a standing form is mirrored about (the
+    ground it stands on; default: the highest support's level)."""
+    p.add_argument(
+        "--datum",
+        type=_finite_height,
+        metavar="Z",
+        help="the height of the horizontal plane the standing form is mirrored about "
+        "(its ground; supports on it stay where they are; default: the highest support's)"
+        + (" (with --standing)" if standing_flag else ""),
+    )
+
+
+def _finite_height(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number, got {quote(text)}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"must be a finite number, got {quote(text)}")
+    return value

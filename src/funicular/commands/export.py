@@ -5,10 +5,10 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ..errors import FunicularError
+from ..errors import FunicularError, ModelError
 from ..io.exporters import FORMATS, export, format_for
 from ..io.outputs import Outputs
-from ._common import add_overwrite_option, format_option, load_target
+from ._common import add_datum_option, add_overwrite_option, format_option, load_target
 
 NAME = "export"
 HELP = "export a result (or model) file to DXF, 3dm, OBJ, glTF/GLB, CSV, COMPAS JSON or OpenSees"
@@ -36,10 +36,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="check the standing form's compression members for buckling with these sections "
         "(as for `funicular buckling`; repeatable) and flag those over 1 in the export",
     )
+    add_datum_option(p, standing_flag=True)
     add_overwrite_option(p)
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.datum is not None and not args.standing:
+        raise ModelError("--datum applies to the standing form: give --standing with it")
     try:
         fmt = format_for(args.format, args.output)
     except FunicularError as exc:
@@ -72,6 +75,7 @@ def run(args: argparse.Namespace) -> int:
             positions,
             standing=args.standing,
             utilisation=utilisation,
+            datum=args.datum,
         )
     written = sorted(outputs.written, key=lambda path: path != target)  # the named one first
     form = (

@@ -36,6 +36,7 @@ from ..io.result import write_result
 from ..model import Model
 from ..solvers.static import solve
 from ._common import (
+    add_datum_option,
     add_overwrite_option,
     add_solver_options,
     load_target,
@@ -60,6 +61,7 @@ def _add_options(p: argparse.ArgumentParser) -> None:
         "--plot-convergence", action="store_true", help="also plot residual against iteration"
     )
     p.add_argument("--no-figures", action="store_true", help="write the result files only")
+    add_datum_option(p)
     p.add_argument(
         "--export",
         help="comma-separated export formats written beside the results for both forms "
@@ -105,9 +107,10 @@ def _load(args: argparse.Namespace, tokens: list[str]) -> tuple[Model, str]:
     return model, Path(target).stem
 
 
-def standing_result(model: Model, result: Any) -> tuple[Model, Any]:
-    """The standing model and its result-like record (the hanging result, inverted)."""
-    up = standing_model(model, result.positions)
+def standing_result(model: Model, result: Any, datum: float | None = None) -> tuple[Model, Any]:
+    """The standing model and its result-like record (the hanging result, inverted about
+    ``datum``: by default the highest support's level)."""
+    up = standing_model(model, result.positions, datum=datum)
     x = up.positions
     residuals = particles_residuals(up, x)
     lengths = springs_lengths(up, x)
@@ -267,7 +270,7 @@ def planned_files(model: Model, kind: str, args, exports: list[str]) -> dict[str
 def _write(out: Path, model: Model, result: Any, kind: str, args, exports: list[str]) -> list:
     """Write the results, the standing form, the exports and the figures into ``out``."""
     write_result(out / "result.json", model, result)
-    up, record = standing_result(model, result)
+    up, record = standing_result(model, result, getattr(args, "datum", None))
     write_result(out / "standing.json", up, record, hanging_converged=bool(result.converged))
     written = [out / "result.json", out / "standing.json"]
     if exports:
