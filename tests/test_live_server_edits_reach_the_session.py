@@ -349,3 +349,21 @@ def test_a_session_that_does_not_stop_is_given_up_on_and_the_server_still_stops(
     finally:
         gate.set()
     assert _wait(lambda: not live.session.running)
+
+
+def test_the_standing_datum_field_sets_the_ground_of_the_standing_view(app):
+    app.session.solve_static()
+    app.session.flush()
+    view = app.panels.view
+    view.standing_box.value = True
+    hanging = app.current_positions()
+    view.datum_text.value = "2.5"
+    assert app.standing_datum == 2.5
+    np.testing.assert_allclose(app.publisher.last_shown[:, 2], 5.0 - hanging[:, 2], atol=1e-12)
+    view.datum_text.value = "high"  # refused: the field shows the datum in use again
+    assert app.standing_datum == 2.5 and view.datum_text.value == "2.5"
+    assert "standing datum: 'high' is not a number" in app.messages[-1]
+    view.datum_text.value = ""  # back to the highest support's level
+    assert app.standing_datum is None
+    top = hanging[app.session.model.fixed.all(axis=1), 2].max()
+    np.testing.assert_allclose(app.publisher.last_shown[:, 2], 2 * top - hanging[:, 2], atol=1e-12)

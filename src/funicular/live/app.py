@@ -270,6 +270,8 @@ class LiveApp:
         self._refresh_wanted = threading.Event()
         self._shown_key: tuple | None = None
         self.standing = False
+        #: The height the standing view mirrors about (None: the highest support's level).
+        self.standing_datum: float | None = None
         self.session = None
         self.initial_model: Model | None = None
         self.messages: list[str] = []

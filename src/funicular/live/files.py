@@ -226,6 +226,7 @@ class ModelFiles:
                     app.session.model,
                     app.current_positions(),
                     standing=app.standing,
+                    datum=app.standing_datum,
                 )
                 files = {path.name: path.read_bytes() for path in paths}
         except OSError as exc:

@@ -239,7 +239,7 @@ class ScenePublisher:
 
                 forces = springs_forces(model, positions)
             self._topology(model)
-            shown = scene.display_positions(model, positions, app.standing)
+            shown = scene.display_positions(model, positions, app.standing, app.standing_datum)
             self._shown_for_flags = shown
             shown_forces = -forces if app.standing else forces
             sent = self._draw_marks(shown, model)

@@ -147,10 +147,13 @@ def decimation(count: int, budget: int) -> np.ndarray:
     return np.arange(0, count, math.ceil(count / budget))
 
 
-def display_positions(model: Model, positions: np.ndarray, standing: bool) -> np.ndarray:
-    """The positions as drawn: hanging as computed, or the standing (inverted) form."""
+def display_positions(
+    model: Model, positions: np.ndarray, standing: bool, datum: float | None = None
+) -> np.ndarray:
+    """The positions as drawn: hanging as computed, or the standing (inverted) form, mirrored
+    about ``datum`` (default: the highest support's level)."""
     if standing:
-        return standing_positions(model, positions)
+        return standing_positions(model, positions, datum=datum)
     return np.asarray(positions, dtype=float)
 
 

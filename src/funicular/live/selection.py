@@ -164,7 +164,7 @@ class Selection:
         shown = app.publisher.last_shown
         if shown is None or len(shown) != app.session.model.n_particles:
             shown = scene.display_positions(
-                app.session.model, app.current_positions(), app.standing
+                app.session.model, app.current_positions(), app.standing, app.standing_datum
             )
         cam = event.client.camera
         inside = particles_in_rect(
@@ -189,7 +189,9 @@ class Selection:
         shown = app.publisher.last_shown
         model = app.session.model
         if shown is None or len(shown) != model.n_particles:
-            shown = scene.display_positions(model, app.current_positions(), app.standing)
+            shown = scene.display_positions(
+                model, app.current_positions(), app.standing, app.standing_datum
+            )
         i = scene.pick_particle(origin, direction, shown)
         if i is not None:
             self.select(i, add=add)
@@ -282,7 +284,9 @@ class Selection:
         model = app.session.model
         shown = app.publisher.last_shown
         if shown is None or len(shown) != model.n_particles:
-            shown = scene.display_positions(model, app.current_positions(), app.standing)
+            shown = scene.display_positions(
+                model, app.current_positions(), app.standing, app.standing_datum
+            )
         lengths = model.springs_rest_lengths[np.isfinite(model.springs_rest_lengths)]
         typical = float(np.median(lengths)) if len(lengths) else 1.0
         tolerance = 0.25 * typical if typical > 0 else 1e-6
@@ -350,7 +354,7 @@ class Selection:
         if app.standing:
             model = session.model
             positions = app.current_positions()
-            mirrored = scene.display_positions(model, positions, True)
+            mirrored = scene.display_positions(model, positions, True, app.standing_datum)
             axis = vertical_axis(model)
             ref = 0.5 * (mirrored[i, axis] + positions[i, axis])
             p[axis] = 2.0 * ref - p[axis]

@@ -73,7 +73,9 @@ class StatusPanel(Panel):
         if app.standing:  # the vault's crown: its highest point, where it stands
             from ...analysis import standing_positions
 
-            up = standing_positions(model, positions)[:, axis] * -np.sign(direction[axis] or -1.0)
+            up = standing_positions(model, positions, datum=app.standing_datum)[:, axis] * -np.sign(
+                direction[axis] or -1.0
+            )
         return {
             "time": float(state.time),
             "step": int(frame.step) if frame is not None else 0,

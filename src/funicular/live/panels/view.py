@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 from .. import scene
+from ..files import brief
 from .base import Panel
 
 __all__ = ["ViewPanel"]
@@ -32,6 +34,11 @@ class ViewPanel(Panel):
                 self.guard(lambda e: self.set_standing(self.standing_box.value))
             )
 
+            self.datum_text = gui.add_text("Standing datum z", "")
+            self.datum_text.on_update(
+                self.guard(lambda e: self.set_datum(self.datum_text.value, e.client))
+            )
+
             self.surface_box = gui.add_checkbox("Surface", False)
             self.surface_box.on_update(self.guard(lambda e: app.publisher.publish_now()))
 
@@ -53,6 +60,32 @@ class ViewPanel(Panel):
         for client in self.app.server.get_clients().values():
             self.frame(client)
 
+    def set_datum(self, text: str, client: Any = None) -> None:
+        """Mirror the standing form about the height ``text`` (its ground: supports on it stay
+        where they are); blank: about the highest support's level. Also what a standing
+        export from the page uses. A value that is not a finite number is refused, and the
+        field shows the datum in use again."""
+        text = str(text).strip()
+        if not text:
+            value = None
+        else:
+            try:
+                value = float(text)
+            except ValueError:
+                value = math.nan
+            if not math.isfinite(value):
+                shown = "" if self.app.standing_datum is None else repr(self.app.standing_datum)
+                self.datum_text.value = shown
+                self.app.refuse(client, f"standing datum: {brief(text, 20)!r} is not a number")
+                return
+        self.app.standing_datum = value
+        if self.app.standing:
+            self.app.publisher.publish_now()
+        self.app.note(
+            "standing form mirrored about "
+            + ("the highest support's level" if value is None else f"z = {value:g}")
+        )
+
     def look(self, view: str, client: Any = None) -> None:
         """Look at the whole net from the preset ``view`` (top, front, side, iso)."""
         self.view = view
@@ -65,7 +98,7 @@ class ViewPanel(Panel):
         shown = app.publisher.last_shown if hasattr(app, "publisher") else None
         if shown is None or len(shown) != app.session.model.n_particles:
             shown = scene.display_positions(app.session.model, app.current_positions(),
-                                            app.standing)  # fmt: skip
+                                            app.standing, app.standing_datum)  # fmt: skip
         camera = client.camera
         try:  # known once the tab has reported its camera
             fov, aspect = float(camera.fov), float(camera.aspect)
