@@ -232,3 +232,12 @@ def test_a_download_stem_is_a_short_safe_file_name_for_any_model_name(tmp_path_f
     else:
         assert stem == "model"
     (tmp_path_factory.mktemp("stem") / f"{stem}-standing.obj").write_bytes(b"")
+
+
+def test_every_download_saves_in_one_click(app, capsys, caplog):
+    page = Page()  # its send_file_download refuses a download that waits in a notification
+    app.files.download_result(page)
+    app.files.download_model(page)
+    app.panels.goals.download(page)
+    assert [kind for kind, _ in page.notes] == ["download"] * 3
+    _clean(capsys, caplog)

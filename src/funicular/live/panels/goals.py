@@ -365,7 +365,9 @@ class GoalsPanel(Panel):
         """Send the goals as a ``funicular-goals`` file (what ``funicular optimize`` reads)."""
         data = (json.dumps(self.board.document(), indent=2) + "\n").encode()
         if client is not None:
-            client.send_file_download(f"{self.app.files.file_stem()}-goals.json", data)
+            client.send_file_download(
+                f"{self.app.files.file_stem()}-goals.json", data, save_immediately=True
+            )
         self.app.note("goals JSON sent")
         return data
 
