@@ -57,7 +57,6 @@ __all__ = [
     "DENSE_REDUCED",
     "LENGTH_TOLERANCE",
     "ConstrainedReport",
-    "has_constraints",
     "solve_constrained",
 ]
 
@@ -67,11 +66,6 @@ LENGTH_TOLERANCE = 1e-13
 #: Free degrees of freedom up to which a failed Cholesky is followed by the dense reduced
 #: Hessian's eigenvalues.
 DENSE_REDUCED = 3000
-
-
-def has_constraints(model: Model) -> bool:
-    """True when ``model`` holds rigid links (the static solver's route here)."""
-    return bool(constraint_sets(element_sets(model)))
 
 
 class _Links:
