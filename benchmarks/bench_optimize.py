@@ -22,9 +22,9 @@ in jax_fdm (or a mean error per goal, as the published scripts have it) and 1 / 
 unit² (the scale funicular divides the goal's errors by: the span, the mean member
 force), so that both minimise the same function. Then funicular (its first-call imports
 excluded by a short warm-up of each method) runs each method, and the one it chooses by
-default, until its loss is no higher than jax_fdm's final loss: the time to that loss is read from its
-per-iteration callback (``Step.seconds``, from the call of ``optimize``), so it includes
-compiling the goals and the first solve. "never" means the method stopped (converged or
+default, until its loss is no higher than jax_fdm's final loss: the time to that loss is
+read from its per-iteration callback (``Step.seconds``, from the call of ``optimize``), so
+it includes compiling the goals and the first solve. "never" means the method stopped (converged or
 at its iteration bound) above that loss. NumPy's BLAS runs on one thread for both
 (threadpoolctl), as funicular's optimiser sets it; on a shared machine only the
 side-by-side ratio of one run means anything.
