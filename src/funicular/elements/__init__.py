@@ -61,6 +61,7 @@ __all__ = [
     "spring_table",
     "springs_without",
     "member_forces",
+    "own_sets",
     "polylines",
     "psd_part",
     "refuse_constraints",
@@ -85,7 +86,13 @@ def element_sets(model: Model) -> tuple[ElementSet, ...]:
     rows = np.flatnonzero(fd)
     if len(rows):
         sets.append(force_density_set(model, rows))
-    return (*sets, *model.__dict__.get(_EXTRA, ()))
+    return (*sets, *own_sets(model))
+
+
+def own_sets(model: Model) -> tuple[ElementSet, ...]:
+    """The element sets added to ``model`` with :func:`with_elements` (empty for most
+    models: one test, no import of any kind's module)."""
+    return model.__dict__.get(_EXTRA, ())
 
 
 def with_elements(model: Model, *sets: ElementSet) -> Model:
@@ -117,7 +124,7 @@ def with_elements(model: Model, *sets: ElementSet) -> Model:
                 f"(the model has {n} particles)"
             )
     out = model.copy()
-    out.__dict__[_EXTRA] = (*model.__dict__.get(_EXTRA, ()), *sets)
+    out.__dict__[_EXTRA] = (*own_sets(model), *sets)
     return out
 
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import _EXTRA, with_elements
+from . import own_sets, with_elements
 from .joints import Joints, joints_entries, joints_from_entries
 from .rods import Rods, rods_entries, rods_from_entries
 
@@ -20,7 +20,7 @@ def file_blocks(model) -> dict[str, list]:
     """The model file's ``rods`` and ``joints`` blocks of ``model``'s added sets (empty
     where it has none)."""
 
-    sets = model.__dict__.get(_EXTRA, ())
+    sets = own_sets(model)
     rods = [s for s in sets if isinstance(s, Rods)]
     joints = [s for s in sets if isinstance(s, Joints)]
     out: dict[str, list] = {}
@@ -47,7 +47,7 @@ def member_report(model, positions: np.ndarray) -> dict[str, list]:
     element's ``moments`` (about m1 and m2), ``torque`` and ``stress`` (None without a
     section), each joint's ``moment`` about its normal; in the model file's order."""
 
-    sets = model.__dict__.get(_EXTRA, ())
+    sets = own_sets(model)
     rods = [s for s in sets if isinstance(s, Rods)]
     joints = [s for s in sets if isinstance(s, Joints)]
     out: dict[str, list] = {}

@@ -128,7 +128,9 @@ def model_document(model: Model) -> dict[str, Any]:
     if model.faces:
         doc["faces"] = [list(f) for f in model.faces]
     doc.update(_element_entries(model))
-    if model.__dict__.get("_extra_elements"):  # optional blocks: rods that bend, joints
+    from ..elements import own_sets  # here: a plain model loads no kind
+
+    if own_sets(model):  # optional blocks: rods that bend, joints
         from ..elements.rod_blocks import file_blocks
 
         doc.update(file_blocks(model))
@@ -217,7 +219,9 @@ def _element_blocks(doc: dict[str, Any], model: Model) -> Model:
 
 def _element_entries(model: Model) -> dict[str, list[dict[str, Any]]]:
     """The blocks of ``model``'s hinges and rigid links (none where it has none)."""
-    if not model.__dict__.get("_extra_elements"):  # springs only: no kind module to load
+    from ..elements import own_sets  # here: a plain model loads no kind
+
+    if not own_sets(model):  # springs only: no kind module to load
         return {}
     from ..elements import element_sets
     from ..elements.hinges import Hinges, hinges_block

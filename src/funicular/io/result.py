@@ -156,7 +156,9 @@ def result_document(model: Model, result: Any, **extra: Any) -> dict[str, Any]:
         )
     ]
     doc.update(_element_results(model, positions, report.get("link_forces")))
-    if model.__dict__.get("_extra_elements"):  # rods and joints: moments, torque, stress
+    from ..elements import own_sets  # here: a plain model loads no kind
+
+    if own_sets(model):  # rods and joints: moments, torque, stress
         from ..elements.rod_blocks import member_report
 
         doc.update(member_report(model, positions))
@@ -168,7 +170,9 @@ def result_document(model: Model, result: Any, **extra: Any) -> dict[str, Any]:
 def _element_results(model: Model, positions: np.ndarray, forces: Any) -> dict[str, Any]:
     """The hinges' moments and the rigid links' forces and lengths, in the model's order
     (a link's force: the solve's multiplier where it reports one, else the balance's)."""
-    if not model.__dict__.get("_extra_elements"):  # springs only: no kind module to load
+    from ..elements import own_sets  # here: a plain model loads no kind
+
+    if not own_sets(model):  # springs only: no kind module to load
         return {}
     from ..elements import element_sets
     from ..elements.hinges import Hinges
